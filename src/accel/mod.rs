@@ -1,0 +1,264 @@
+//! Acceleration: the per-frame top-level BVH (obvhs CWBVH) over instance bounds swept
+//! over the shutter, and ray queries against it.
+//!
+//! obvhs's built-in TLAS/BLAS traversal does not move rays into instance space, so the
+//! top-level closure here does: it takes the ray into the instance's object space at the
+//! ray's time (through the inverse transform), then intersects the shape there, which for
+//! meshes means traversing the mesh's own object-space BVH (built once, see
+//! `geometry::mesh`). Object-space directions are not renormalised, so `t` is the same
+//! parameter in both spaces and hits of different instances compare directly.
+//! Infinite planes stay outside the BVH and are tested by every ray.
+
+use std::time::Duration;
+
+use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
+
+use crate::frame::Placement;
+use crate::geometry::{LocalHit, LocalSurface, Shape, aabox, plane, sphere, triangle};
+use crate::math::{Aabb, Ray, Vec2, Vec3A};
+use crate::transform::normal_to_world;
+
+/// A shape placed in the world with a material.
+#[derive(Clone, Debug)]
+pub struct Instance {
+    /// Object-space shape.
+    pub shape: Shape,
+    /// Where it is over time.
+    pub placement: Placement,
+    /// Index into the frame's materials.
+    pub material: u32,
+}
+
+/// Identifies a primitive: `0..bounded.len()` are BVH instances (in BVH order), the
+/// following ids are planes.
+pub type PrimId = u32;
+
+/// No primitive.
+pub const NO_PRIM: PrimId = u32::MAX;
+
+/// The nearest hit of a ray.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneHit {
+    /// Which primitive.
+    pub prim: PrimId,
+    /// Shape-level hit data.
+    pub local: LocalHit,
+}
+
+/// The surface at a hit, in world space.
+#[derive(Clone, Copy, Debug)]
+pub struct Surface {
+    /// Hit point.
+    pub p: Vec3A,
+    /// Unit geometric normal (outward / front).
+    pub n_geom: Vec3A,
+    /// Unit shading normal.
+    pub n_shading: Vec3A,
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// Material index.
+    pub material: u32,
+}
+
+/// All instances of a frame and the top-level BVH over the bounded ones.
+#[derive(Clone, Debug, Default)]
+pub struct Geometry {
+    /// Bounded instances, in BVH leaf order.
+    pub bounded: Vec<Instance>,
+    /// Infinite planes.
+    pub planes: Vec<Instance>,
+    /// Top-level BVH over `bounded` (None when there are none).
+    pub top: Option<CwBvh>,
+}
+
+/// Ray `r` in an instance's object space.
+#[inline(always)]
+fn to_object(inst: &Instance, r: &Ray) -> (Vec3A, Vec3A) {
+    let m = inst.placement.object_from_world(r.time);
+    (m.transform_point3a(r.origin), m.transform_vector3a(r.dir))
+}
+
+/// Nearest hit of `r` with one instance in `(0, t_max)`.
+#[inline]
+pub fn intersect_instance(inst: &Instance, r: &Ray, t_max: f32) -> Option<LocalHit> {
+    let (o, d) = to_object(inst, r);
+    match &inst.shape {
+        Shape::Sphere { radius } => sphere::intersect(o, d, *radius, t_max),
+        Shape::Plane { normal } => plane::intersect(o, d, *normal, t_max),
+        Shape::Triangle { v } => triangle::intersect(o, d, v[0], v[1], v[2], t_max),
+        Shape::Cuboid { min, max } => aabox::intersect(o, d, *min, *max, t_max),
+        Shape::Mesh(m) => m.intersect(o, d, t_max),
+    }
+}
+
+/// True if `r` hits the instance in `(0, t_max)`.
+#[inline]
+pub fn occludes(inst: &Instance, r: &Ray, t_max: f32) -> bool {
+    match &inst.shape {
+        Shape::Mesh(m) => {
+            let (o, d) = to_object(inst, r);
+            m.occluded(o, d, t_max)
+        }
+        _ => intersect_instance(inst, r, t_max).is_some(),
+    }
+}
+
+impl Geometry {
+    /// Builds the top-level BVH over `bounded` with their world `bounds` (swept over the
+    /// shutter) and reorders the instances into BVH leaf order.
+    pub fn build(bounded: Vec<Instance>, bounds: &[Aabb], planes: Vec<Instance>) -> Geometry {
+        assert_eq!(bounded.len(), bounds.len());
+        if bounded.is_empty() {
+            return Geometry {
+                bounded,
+                planes,
+                top: None,
+            };
+        }
+        let top = build_cwbvh(
+            bounds,
+            BvhBuildParams::fast_build(),
+            &mut Duration::default(),
+        );
+        let mut slots: Vec<Option<Instance>> = bounded.into_iter().map(Some).collect();
+        let bounded = top
+            .primitive_indices
+            .iter()
+            .map(|&i| {
+                slots[i as usize]
+                    .take()
+                    .expect("each primitive appears once")
+            })
+            .collect();
+        Geometry {
+            bounded,
+            planes,
+            top: Some(top),
+        }
+    }
+
+    /// The instance with id `prim`.
+    #[inline]
+    pub fn instance(&self, prim: PrimId) -> &Instance {
+        let i = prim as usize;
+        if i < self.bounded.len() {
+            &self.bounded[i]
+        } else {
+            &self.planes[i - self.bounded.len()]
+        }
+    }
+
+    /// Number of primitives (bounded + planes).
+    pub fn len(&self) -> usize {
+        self.bounded.len() + self.planes.len()
+    }
+
+    /// True when the frame has no geometry.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The nearest hit of `r` in `(0, r.t_max)`, through the BVH.
+    #[inline]
+    pub fn intersect(&self, r: &Ray) -> Option<SceneHit> {
+        let mut best: Option<SceneHit> = None;
+        let mut t_max = r.t_max;
+        let n = self.bounded.len() as u32;
+        for (i, p) in self.planes.iter().enumerate() {
+            if let Some(h) = intersect_instance(p, r, t_max) {
+                t_max = h.t;
+                best = Some(SceneHit {
+                    prim: n + i as u32,
+                    local: h,
+                });
+            }
+        }
+        if let Some(top) = &self.top {
+            let bray = obvhs::ray::Ray::new(r.origin, r.dir, 0.0, t_max);
+            let mut hit = obvhs::ray::RayHit::none();
+            top.ray_traverse(bray, &mut hit, |br, i| {
+                match intersect_instance(&self.bounded[i], r, br.tmax) {
+                    Some(h) => {
+                        best = Some(SceneHit {
+                            prim: i as u32,
+                            local: h,
+                        });
+                        h.t
+                    }
+                    None => f32::INFINITY,
+                }
+            });
+        }
+        best
+    }
+
+    /// The nearest hit by testing every primitive (reference for tests).
+    pub fn intersect_brute_force(&self, r: &Ray) -> Option<SceneHit> {
+        let mut best: Option<SceneHit> = None;
+        let mut t_max = r.t_max;
+        for prim in 0..self.len() as u32 {
+            if let Some(h) = intersect_instance(self.instance(prim), r, t_max) {
+                t_max = h.t;
+                best = Some(SceneHit { prim, local: h });
+            }
+        }
+        best
+    }
+
+    /// True if anything blocks `r` in `(0, r.t_max)`. Tests `*last_occluder` first (the
+    /// shadow cache) and stores the blocker found, so coherent shadow rays to one light
+    /// usually need a single test. The answer does not depend on the cache.
+    #[inline]
+    pub fn occluded(&self, r: &Ray, last_occluder: &mut PrimId) -> bool {
+        if *last_occluder != NO_PRIM && occludes(self.instance(*last_occluder), r, r.t_max) {
+            return true;
+        }
+        let n = self.bounded.len() as u32;
+        for (i, p) in self.planes.iter().enumerate() {
+            if occludes(p, r, r.t_max) {
+                *last_occluder = n + i as u32;
+                return true;
+            }
+        }
+        if let Some(top) = &self.top {
+            let bray = obvhs::ray::Ray::new(r.origin, r.dir, 0.0, r.t_max);
+            let mut found = NO_PRIM;
+            let miss = top.ray_traverse_miss(bray, |_, i| {
+                if occludes(&self.bounded[i], r, r.t_max) {
+                    found = i as u32;
+                    0.0
+                } else {
+                    f32::INFINITY
+                }
+            });
+            if !miss {
+                *last_occluder = found;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The world-space surface at a hit of `r`.
+    #[inline]
+    pub fn surface(&self, r: &Ray, hit: &SceneHit) -> Surface {
+        let inst = self.instance(hit.prim);
+        let (object_from_world, world_from_object) = inst.placement.matrices(r.time);
+        let o = object_from_world.transform_point3a(r.origin);
+        let d = object_from_world.transform_vector3a(r.dir);
+        let s: LocalSurface = match &inst.shape {
+            Shape::Sphere { radius } => sphere::surface(o, d, *radius, &hit.local),
+            Shape::Plane { normal } => plane::surface(o, d, *normal, &hit.local),
+            Shape::Triangle { v } => triangle::surface(v, &hit.local),
+            Shape::Cuboid { min, max } => aabox::surface(o, d, *min, *max, &hit.local),
+            Shape::Mesh(m) => m.surface(&hit.local),
+        };
+        Surface {
+            p: world_from_object.transform_point3a(s.p),
+            n_geom: normal_to_world(&object_from_world, s.n_geom),
+            n_shading: normal_to_world(&object_from_world, s.n_shading),
+            uv: s.uv,
+            material: inst.material,
+        }
+    }
+}

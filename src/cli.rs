@@ -1,0 +1,248 @@
+//! Command line: clap types, parsing of frame ranges, overrides merged into the scene's
+//! settings, and the commands. Errors are returned to `main`, which prints them once.
+
+use std::io::IsTerminal;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::error::Error;
+use crate::pipeline::{Hooks, render_sequence};
+use crate::scene::{self, Scene, load::validate_settings};
+
+/// Ray traces motion-blurred animation sequences from RON scenes.
+///
+/// With no arguments, renders the built-in showcase into out/showcase/.
+#[derive(Debug, Parser)]
+#[command(name = "kinescope", version, about)]
+pub struct Cli {
+    /// What to do (default: render the showcase).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Render frames of a scene to PNG files.
+    Render(RenderArgs),
+    /// Validate a scene and print a summary.
+    Check {
+        /// The scene file.
+        scene: PathBuf,
+    },
+}
+
+/// Options of `kinescope render`.
+#[derive(Debug, Args, Default)]
+pub struct RenderArgs {
+    /// The scene file (.ron).
+    pub scene: PathBuf,
+    /// Settings that override the file.
+    #[command(flatten)]
+    pub overrides: Overrides,
+}
+
+/// Settings that override the scene file.
+#[derive(Debug, Args, Default, Clone)]
+pub struct Overrides {
+    /// Output folder [default: out/<scene file stem>/].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Frames to render: A..B (half-open), A..=B (inclusive) or N.
+    #[arg(long, value_parser = parse_frames, conflicts_with = "frame")]
+    pub frames: Option<Range<u32>>,
+    /// A single frame.
+    #[arg(long)]
+    pub frame: Option<u32>,
+    /// Image width in pixels.
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels.
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Samples per pixel.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Sampler seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+/// Parses `A..B`, `A..=B` or `N` into a half-open range.
+pub fn parse_frames(s: &str) -> std::result::Result<Range<u32>, String> {
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("invalid frame number {t:?} in {s:?} (expected A..B, A..=B or N)"))
+    };
+    let r = if let Some((a, b)) = s.split_once("..=") {
+        let (a, b) = (num(a)?, num(b)?);
+        a..b.checked_add(1).ok_or("frame number too large")?
+    } else if let Some((a, b)) = s.split_once("..") {
+        num(a)?..num(b)?
+    } else {
+        let n = num(s)?;
+        n..n + 1
+    };
+    if r.start >= r.end {
+        return Err(format!("frame range {s:?} is empty"));
+    }
+    Ok(r)
+}
+
+impl Overrides {
+    /// Applies the overrides to a loaded scene and validates the result.
+    pub fn apply(&self, scene: &mut Scene) -> Result<(), Error> {
+        let s = &mut scene.settings;
+        if let Some(f) = &self.frames {
+            s.frames = f.clone();
+        }
+        if let Some(f) = self.frame {
+            s.frames = f..f
+                .checked_add(1)
+                .ok_or_else(|| Error::Usage("frame number too large".into()))?;
+        }
+        if let Some(v) = self.width {
+            s.width = v;
+        }
+        if let Some(v) = self.height {
+            s.height = v;
+        }
+        if let Some(v) = self.spp {
+            s.spp = v;
+        }
+        if let Some(v) = self.seed {
+            s.seed = v;
+        }
+        if self.threads == Some(0) {
+            return Err(Error::Usage("--threads must be at least 1".into()));
+        }
+        validate_settings(&scene.settings, Path::new("command line"))
+    }
+}
+
+/// Runs the command line `args` (including the program name).
+pub fn run<I, T>(args: I) -> Result<()>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = Cli::parse_from(args);
+    match cli.command {
+        None => {
+            let path = Path::new("scenes/showcase.ron");
+            let scene =
+                scene::load_str(scene::SHOWCASE, path).context("the embedded showcase scene")?;
+            render(scene, &Overrides::default(), PathBuf::from("out/showcase"))
+        }
+        Some(Command::Render(args)) => {
+            let scene = scene::load_file(&args.scene)?;
+            let out = default_out(&args.scene);
+            render(scene, &args.overrides, out)
+        }
+        Some(Command::Check { scene }) => {
+            let s = scene::load_file(&scene)?;
+            println!("{}", check_summary(&s));
+            Ok(())
+        }
+    }
+}
+
+/// `out/<scene file stem>`.
+pub fn default_out(scene: &Path) -> PathBuf {
+    let stem = scene
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
+    Path::new("out").join(stem)
+}
+
+/// The text `kinescope check` prints.
+pub fn check_summary(s: &Scene) -> String {
+    let m = &s.summary;
+    let f = &s.settings.frames;
+    format!(
+        "{}: ok\n  entities:  {} ({} moving)\n  triangles: {}\n  lights:    {}\n  materials: {}\n  frames:    {}..{} ({} at {} fps), {}x{} at {} spp",
+        s.path.display(),
+        m.entities,
+        m.moving,
+        m.triangles,
+        m.lights,
+        m.materials,
+        f.start,
+        f.end,
+        f.end - f.start,
+        s.settings.fps,
+        s.settings.width,
+        s.settings.height,
+        s.settings.spp
+    )
+}
+
+fn render(mut scene: Scene, o: &Overrides, default_out: PathBuf) -> Result<()> {
+    o.apply(&mut scene)?;
+    let out = o.out.clone().unwrap_or(default_out);
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = o.threads {
+        pool = pool.num_threads(n);
+    }
+    let pool = pool.build().context("creating the thread pool")?;
+    let tty = std::io::stderr().is_terminal();
+    let tiles = crate::render::tile_count(scene.settings.width, scene.settings.height);
+    let bar = if tty {
+        ProgressBar::new(tiles)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} tiles {elapsed_precise} eta {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let cancel = AtomicBool::new(false);
+    let tile_done = || bar.inc(1);
+    let mut frame_start = |f: u32| {
+        bar.reset();
+        bar.set_prefix(format!("frame {f}"));
+    };
+    let mut frame_done = |r: &crate::pipeline::FrameReport| {
+        if tty {
+            bar.println(r.summary());
+        } else {
+            println!("{}", r.summary());
+        }
+    };
+    let reports = pool.install(|| {
+        render_sequence(
+            &mut scene,
+            &out,
+            Hooks {
+                cancel: &cancel,
+                tile_done: &tile_done,
+                frame_start: &mut frame_start,
+                frame_done: &mut frame_done,
+            },
+        )
+    })?;
+    bar.finish_and_clear();
+    let rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
+    let secs: f64 = reports.iter().map(|r| r.render.as_secs_f64()).sum();
+    println!(
+        "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s",
+        reports.len(),
+        out.display(),
+        pool.current_num_threads(),
+        rays as f64 / secs.max(1e-9) / 1e6
+    );
+    Ok(())
+}

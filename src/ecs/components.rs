@@ -1,0 +1,34 @@
+//! Components: small plain types. Authored ones come from the scene file; computed ones
+//! are written by the systems each frame.
+//!
+//! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape`, [`MaterialId`], `Motion`
+//! (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
+
+use crate::frame::Placement;
+use crate::math::Aabb;
+
+pub use crate::geometry::Shape;
+pub use crate::motion::Motion;
+pub use crate::transform::Transform;
+
+/// The entity's name from the scene file (used in messages).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Name(pub String);
+
+/// Position of the entity in the scene file: extraction sorts by it, so snapshots do not
+/// depend on the World's storage order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct SpawnOrder(pub u32);
+
+/// Index of the entity's material in the scene's material list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MaterialId(pub u32);
+
+/// Where the entity is during the current frame's shutter (written by `animate`).
+#[derive(Clone, Copy, Debug)]
+pub struct Pose(pub Placement);
+
+/// World bounds swept over the current frame's shutter (written by `compute_bounds`);
+/// `None` for unbounded shapes (planes).
+#[derive(Clone, Copy, Debug)]
+pub struct WorldBounds(pub Option<Aabb>);

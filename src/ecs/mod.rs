@@ -1,0 +1,72 @@
+//! The ECS side: components and the per-frame systems, run in one visible order by
+//! [`run_frame`]. Systems are plain functions over the `hecs::World`; per-frame inputs
+//! (the shutter interval) are explicit arguments. The result is a [`FrameSnapshot`]: after
+//! `run_frame` returns, nothing reads the World until the next frame.
+
+pub mod animate;
+pub mod bounds;
+pub mod components;
+pub mod extract;
+
+use std::time::{Duration, Instant};
+
+use crate::frame::FrameSnapshot;
+use crate::scene::Scene;
+
+/// Wall time of each system for one frame.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SystemTimings {
+    /// `animate`: placements at the shutter interval.
+    pub animate: Duration,
+    /// `compute_bounds`: swept world bounds.
+    pub bounds: Duration,
+    /// `extract`: flat instance arrays.
+    pub extract: Duration,
+    /// Top-level BVH build.
+    pub accel: Duration,
+}
+
+/// Scene time (seconds) of the shutter interval of `frame`.
+pub fn shutter_interval(scene: &Scene, frame: u32) -> (f32, f32) {
+    let dt = 1.0 / scene.settings.fps;
+    let start = frame as f32 * dt;
+    (
+        start + scene.camera.shutter_open * dt,
+        start + scene.camera.shutter_close * dt,
+    )
+}
+
+/// Runs the systems for `frame` and returns its snapshot: animate → bounds → extract →
+/// accel build.
+pub fn run_frame(scene: &mut Scene, frame: u32) -> (FrameSnapshot, SystemTimings) {
+    let (t0, t1) = shutter_interval(scene, frame);
+    let mut timings = SystemTimings::default();
+
+    let start = Instant::now();
+    animate::animate(&mut scene.world, t0, t1);
+    timings.animate = start.elapsed();
+
+    let start = Instant::now();
+    bounds::compute_bounds(&mut scene.world, t0, t1);
+    timings.bounds = start.elapsed();
+
+    let start = Instant::now();
+    let extracted = extract::extract(&scene.world);
+    timings.extract = start.elapsed();
+
+    let start = Instant::now();
+    let geometry = extracted.build();
+    timings.accel = start.elapsed();
+
+    let snapshot = FrameSnapshot {
+        frame,
+        time_open: t0,
+        time_close: t1,
+        settings: scene.settings.clone(),
+        camera: scene.camera.camera(&scene.settings),
+        materials: scene.materials.clone(),
+        lights: scene.lights.clone(),
+        geometry,
+    };
+    (snapshot, timings)
+}

@@ -1,0 +1,69 @@
+//! The library's error type. Every variant names where the problem is: the file and
+//! line:column for syntax, the entity (or material, light, section) and field for invalid
+//! values, the path for I/O. Errors are printed once, in `main`.
+
+use std::path::PathBuf;
+
+/// Result alias used throughout the crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong between a scene file and an image file.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The RON text could not be parsed into the scene format.
+    #[error("{}:{line}:{col}: {msg}", path.display())]
+    Syntax {
+        /// Scene file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        col: usize,
+        /// What the parser expected or found.
+        msg: String,
+    },
+    /// The file parsed, but a value is not acceptable.
+    #[error("{}: {context}: {field}: {msg}", path.display())]
+    Invalid {
+        /// Scene file.
+        path: PathBuf,
+        /// Which item: `entity "ball"`, `material "glass"`, `render`, `camera`, `light 2`.
+        context: String,
+        /// The offending field, dotted (`shape.radius`).
+        field: String,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// Encoding or decoding an image failed.
+    #[error("{}: {msg}", path.display())]
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// What went wrong.
+        msg: String,
+    },
+    /// A command-line value is not acceptable.
+    #[error("{0}")]
+    Usage(String),
+    /// The render was cancelled (a newer scene arrived, or Ctrl-C).
+    #[error("render cancelled")]
+    Cancelled,
+}
+
+impl Error {
+    /// An I/O error on `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

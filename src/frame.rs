@@ -1,0 +1,112 @@
+//! The frame snapshot: everything the renderer may read about one frame, extracted from
+//! the World once, immutable, `Send + Sync`, with no reference to the ECS.
+
+use crate::accel::Geometry;
+use crate::camera::Camera;
+use crate::math::{Affine3A, Vec3A};
+use crate::motion::{Motion, transform_at};
+use crate::shading::{Light, Material};
+use crate::transform::Transform;
+
+/// Render parameters that apply to the whole frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Camera samples per pixel.
+    pub spp: u32,
+    /// Deepest ray-tree level (camera rays are depth 0).
+    pub max_depth: u32,
+    /// A secondary ray whose weight falls below this is not traced.
+    pub min_weight: f32,
+    /// Frames per second of the animation.
+    pub fps: f32,
+    /// Frames to render (half-open).
+    pub frames: std::ops::Range<u32>,
+    /// Sampler seed.
+    pub seed: u64,
+    /// Radiance of rays that hit nothing.
+    pub background: Vec3A,
+    /// Ambient light, multiplied by the diffuse colour.
+    pub ambient: Vec3A,
+}
+
+/// Where an instance is at a given time.
+#[derive(Clone, Copy, Debug)]
+pub enum Placement {
+    /// Does not move during the frame's shutter: matrices precomputed.
+    Static {
+        /// World → object.
+        object_from_world: Affine3A,
+        /// Object → world.
+        world_from_object: Affine3A,
+    },
+    /// Moves during the shutter: evaluated per ray with [`transform_at`].
+    Moving {
+        /// Authored transform (at time 0).
+        base: Transform,
+        /// Velocities.
+        motion: Motion,
+    },
+}
+
+impl Placement {
+    /// A placement that does not move.
+    pub fn fixed(t: &Transform) -> Placement {
+        Placement::Static {
+            object_from_world: t.object_from_world(),
+            world_from_object: t.world_from_object(),
+        }
+    }
+
+    /// World → object at `time`.
+    #[inline(always)]
+    pub fn object_from_world(&self, time: f32) -> Affine3A {
+        match self {
+            Placement::Static {
+                object_from_world, ..
+            } => *object_from_world,
+            Placement::Moving { base, motion } => {
+                transform_at(base, motion, time).object_from_world()
+            }
+        }
+    }
+
+    /// (world → object, object → world) at `time`.
+    #[inline]
+    pub fn matrices(&self, time: f32) -> (Affine3A, Affine3A) {
+        match self {
+            Placement::Static {
+                object_from_world,
+                world_from_object,
+            } => (*object_from_world, *world_from_object),
+            Placement::Moving { base, motion } => {
+                let t = transform_at(base, motion, time);
+                (t.object_from_world(), t.world_from_object())
+            }
+        }
+    }
+}
+
+/// One frame, ready to render.
+#[derive(Clone, Debug)]
+pub struct FrameSnapshot {
+    /// Absolute frame number.
+    pub frame: u32,
+    /// Scene time (seconds) when the shutter opens.
+    pub time_open: f32,
+    /// Scene time when the shutter closes (>= `time_open`).
+    pub time_close: f32,
+    /// Whole-frame settings.
+    pub settings: RenderSettings,
+    /// The camera.
+    pub camera: Camera,
+    /// Materials, indexed by instances' `material`.
+    pub materials: Vec<Material>,
+    /// Lights.
+    pub lights: Vec<Light>,
+    /// Instances and acceleration structures.
+    pub geometry: Geometry,
+}

@@ -1,0 +1,222 @@
+//! Triangle meshes with their own object-space BVH (obvhs CWBVH), built once when the mesh
+//! is loaded and shared by every instance and every frame. Triangles are stored in BVH
+//! leaf order, so traversal indexes them directly with no indirection.
+
+use std::time::Duration;
+
+use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
+
+use super::{LocalHit, LocalSurface, triangle};
+use crate::math::{Aabb, Vec2, Vec3A};
+
+/// An indexed triangle mesh in object space.
+#[derive(Clone, Debug)]
+pub struct Mesh {
+    /// Vertex positions.
+    pub positions: Vec<Vec3A>,
+    /// Per-vertex normals (unit) for smooth shading, or empty for flat shading.
+    pub normals: Vec<Vec3A>,
+    /// Per-vertex texture coordinates, or empty (barycentrics are used).
+    pub uvs: Vec<Vec2>,
+    /// Vertex indices per triangle, in BVH leaf order.
+    pub triangles: Vec<[u32; 3]>,
+    /// The object-space BVH over `triangles`.
+    pub bvh: CwBvh,
+    /// Object-space bounds.
+    pub bounds: Aabb,
+}
+
+/// Why a mesh was rejected.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MeshError {
+    /// No triangles at all.
+    Empty,
+    /// A position or normal is NaN or infinite.
+    NonFinite {
+        /// Vertex index.
+        vertex: usize,
+    },
+    /// A triangle refers to a vertex that does not exist.
+    IndexOutOfRange {
+        /// Triangle index.
+        triangle: usize,
+        /// The bad vertex index.
+        index: u32,
+        /// Number of vertices.
+        vertices: usize,
+    },
+    /// A triangle has zero area.
+    Degenerate {
+        /// Triangle index.
+        triangle: usize,
+    },
+    /// Normals or UVs are given but not one per vertex.
+    AttributeCount {
+        /// `normals` or `uvs`.
+        attribute: &'static str,
+        /// How many were given.
+        got: usize,
+        /// Number of vertices.
+        vertices: usize,
+    },
+}
+
+impl std::fmt::Display for MeshError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MeshError::Empty => write!(f, "mesh has no triangles"),
+            MeshError::NonFinite { vertex } => write!(f, "vertex {vertex} is not finite"),
+            MeshError::IndexOutOfRange {
+                triangle,
+                index,
+                vertices,
+            } => write!(
+                f,
+                "triangle {triangle} refers to vertex {index}, but there are only {vertices} vertices"
+            ),
+            MeshError::Degenerate { triangle } => {
+                write!(f, "triangle {triangle} is degenerate (zero area)")
+            }
+            MeshError::AttributeCount {
+                attribute,
+                got,
+                vertices,
+            } => write!(
+                f,
+                "{got} {attribute} given for {vertices} vertices (need one per vertex)"
+            ),
+        }
+    }
+}
+
+impl Mesh {
+    /// Validates the data and builds the object-space BVH.
+    pub fn new(
+        positions: Vec<Vec3A>,
+        normals: Vec<Vec3A>,
+        uvs: Vec<Vec2>,
+        triangles: Vec<[u32; 3]>,
+    ) -> Result<Mesh, MeshError> {
+        if triangles.is_empty() {
+            return Err(MeshError::Empty);
+        }
+        let n = positions.len();
+        if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(MeshError::NonFinite { vertex });
+        }
+        for (attribute, got) in [("normals", normals.len()), ("uvs", uvs.len())] {
+            if got != 0 && got != n {
+                return Err(MeshError::AttributeCount {
+                    attribute,
+                    got,
+                    vertices: n,
+                });
+            }
+        }
+        if let Some(vertex) = normals
+            .iter()
+            .position(|p| !p.is_finite() || *p == Vec3A::ZERO)
+        {
+            return Err(MeshError::NonFinite { vertex });
+        }
+        let normals = normals.into_iter().map(|v| v.normalize()).collect();
+        let mut aabbs = Vec::with_capacity(triangles.len());
+        for (i, tri) in triangles.iter().enumerate() {
+            if let Some(&index) = tri.iter().find(|&&k| k as usize >= n) {
+                return Err(MeshError::IndexOutOfRange {
+                    triangle: i,
+                    index,
+                    vertices: n,
+                });
+            }
+            let [a, b, c] = tri.map(|k| positions[k as usize]);
+            if triangle::normal(a, b, c).is_none() {
+                return Err(MeshError::Degenerate { triangle: i });
+            }
+            aabbs.push(Aabb::from_points(&[a, b, c]));
+        }
+        let bvh = build_cwbvh(
+            &aabbs,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let triangles = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| triangles[i as usize])
+            .collect();
+        let bounds = bvh.total_aabb;
+        Ok(Mesh {
+            positions,
+            normals,
+            uvs,
+            triangles,
+            bvh,
+            bounds,
+        })
+    }
+
+    #[inline(always)]
+    fn corners(&self, i: usize) -> [Vec3A; 3] {
+        self.triangles[i].map(|k| self.positions[k as usize])
+    }
+
+    /// Nearest hit in `(0, t_max)`; `sub` is the triangle index (BVH order).
+    #[inline]
+    pub fn intersect(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
+        let mut best = LocalHit {
+            t: t_max,
+            ..Default::default()
+        };
+        let mut hit = obvhs::ray::RayHit::none();
+        self.bvh.ray_traverse(ray, &mut hit, |r, i| {
+            let [a, b, c] = self.corners(i);
+            match triangle::intersect(r.origin, r.direction, a, b, c, r.tmax) {
+                Some(h) => {
+                    best = LocalHit { sub: i as u32, ..h };
+                    h.t
+                }
+                None => f32::INFINITY,
+            }
+        });
+        (best.t < t_max).then_some(best)
+    }
+
+    /// True if any triangle is hit in `(0, t_max)`; stops at the first hit.
+    #[inline]
+    pub fn occluded(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
+        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
+        !self.bvh.ray_traverse_miss(ray, |r, i| {
+            let [a, b, c] = self.corners(i);
+            triangle::intersect(r.origin, r.direction, a, b, c, r.tmax)
+                .map_or(f32::INFINITY, |h| h.t)
+        })
+    }
+
+    /// Surface at a hit: interpolated point, flat geometric normal, interpolated shading
+    /// normal when the mesh has normals, interpolated UVs when it has them.
+    #[inline]
+    pub fn surface(&self, hit: &LocalHit) -> LocalSurface {
+        let i = hit.sub as usize;
+        let v = self.corners(i);
+        let mut s = triangle::surface(&v, hit);
+        let idx = self.triangles[i].map(|k| k as usize);
+        let b0 = 1.0 - hit.b1 - hit.b2;
+        if !self.normals.is_empty() {
+            let n = self.normals[idx[0]] * b0
+                + self.normals[idx[1]] * hit.b1
+                + self.normals[idx[2]] * hit.b2;
+            let n = n.normalize_or(s.n_geom);
+            // Keep the geometric normal on the side the authored normals point to.
+            if n.dot(s.n_geom) < 0.0 {
+                s.n_geom = -s.n_geom;
+            }
+            s.n_shading = n;
+        }
+        if !self.uvs.is_empty() {
+            s.uv = self.uvs[idx[0]] * b0 + self.uvs[idx[1]] * hit.b1 + self.uvs[idx[2]] * hit.b2;
+        }
+        s
+    }
+}

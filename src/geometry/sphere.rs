@@ -1,0 +1,65 @@
+//! Sphere of radius `r` centred on the object-space origin: `x·x - r² = 0`.
+
+use super::{LocalHit, LocalSurface};
+use crate::math::{Vec2, Vec3A};
+use std::f32::consts::{PI, TAU};
+
+/// Nearest hit in `(0, t_max)` of the ray `o + t d` with the sphere, if any.
+///
+/// Solves `(d·d) t² + 2 (o·d) t + (o·o - r²) = 0` in a numerically careful form: the
+/// discriminant is computed from the distance between the centre and the ray's closest
+/// point (no cancellation for far-away origins) and the roots without subtracting nearly
+/// equal numbers (pbrt-v4, §6.8.1).
+#[inline]
+pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit> {
+    let a = d.length_squared();
+    let b_half = o.dot(d);
+    let c = o.length_squared() - radius * radius;
+    // |o - (o·d / d·d) d|², the squared distance from the centre to the line.
+    let perp = o - d * (b_half / a);
+    let disc = a * (radius * radius - perp.length_squared());
+    if disc < 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    let q = if b_half < 0.0 {
+        -b_half + root
+    } else {
+        -b_half - root
+    };
+    let (mut t0, mut t1) = (q / a, c / q);
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    let t = if t0 > 0.0 { t0 } else { t1 };
+    (t > 0.0 && t < t_max).then_some(LocalHit {
+        t,
+        ..Default::default()
+    })
+}
+
+/// Surface at a hit: the point is projected back onto the sphere, the normal points
+/// outward and `uv = (φ / 2π, θ / π)` with `φ` measured around +Y from +X towards +Z and
+/// `θ` from the north pole (+Y).
+#[inline]
+pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit) -> LocalSurface {
+    let p = o + d * hit.t;
+    let n = p.normalize_or(Vec3A::Y);
+    let p = n * radius;
+    LocalSurface {
+        p,
+        n_geom: n,
+        n_shading: n,
+        uv: uv(n),
+    }
+}
+
+/// Spherical texture coordinates of the unit direction `n` from the centre.
+#[inline]
+pub fn uv(n: Vec3A) -> Vec2 {
+    let mut phi = n.z.atan2(n.x);
+    if phi < 0.0 {
+        phi += TAU;
+    }
+    Vec2::new(phi / TAU, n.y.clamp(-1.0, 1.0).acos() / PI)
+}

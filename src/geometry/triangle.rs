@@ -1,0 +1,60 @@
+//! Triangles: the Möller–Trumbore test (Möller and Trumbore, 1997), double-sided.
+
+use super::{LocalHit, LocalSurface};
+use crate::math::{Vec2, Vec3A};
+
+/// Hit in `(0, t_max)` with triangle `(v0, v1, v2)`; `b1`, `b2` are the barycentrics of
+/// `v1` and `v2`.
+#[inline(always)]
+pub fn intersect(
+    o: Vec3A,
+    d: Vec3A,
+    v0: Vec3A,
+    v1: Vec3A,
+    v2: Vec3A,
+    t_max: f32,
+) -> Option<LocalHit> {
+    let e1 = v1 - v0;
+    let e2 = v2 - v0;
+    let pvec = d.cross(e2);
+    let det = e1.dot(pvec);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let tvec = o - v0;
+    let b1 = tvec.dot(pvec) * inv;
+    if !(0.0..=1.0).contains(&b1) {
+        return None;
+    }
+    let qvec = tvec.cross(e1);
+    let b2 = d.dot(qvec) * inv;
+    if b2 < 0.0 || b1 + b2 > 1.0 {
+        return None;
+    }
+    let t = e2.dot(qvec) * inv;
+    (t > 0.0 && t < t_max).then_some(LocalHit { t, b1, b2, sub: 0 })
+}
+
+/// Geometric normal of `(v0, v1, v2)` (unit; counter-clockwise front), or `None` when the
+/// triangle is degenerate (zero area or non-finite).
+pub fn normal(v0: Vec3A, v1: Vec3A, v2: Vec3A) -> Option<Vec3A> {
+    let n = (v1 - v0).cross(v2 - v0);
+    let len = n.length();
+    (len > 0.0 && len.is_finite()).then(|| n / len)
+}
+
+/// Surface at a hit: the point is interpolated from the vertices (more precise than
+/// `o + t d`); default `uv` are the barycentrics.
+#[inline]
+pub fn surface(v: &[Vec3A; 3], hit: &LocalHit) -> LocalSurface {
+    let b0 = 1.0 - hit.b1 - hit.b2;
+    let p = v[0] * b0 + v[1] * hit.b1 + v[2] * hit.b2;
+    let n = normal(v[0], v[1], v[2]).unwrap_or(Vec3A::Y);
+    LocalSurface {
+        p,
+        n_geom: n,
+        n_shading: n,
+        uv: Vec2::new(hit.b1, hit.b2),
+    }
+}

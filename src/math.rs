@@ -1,0 +1,116 @@
+//! Small math vocabulary shared by every stage: the ray, axis-aligned boxes, orthonormal
+//! frames and the robust offset of ray origins that keeps secondary rays from hitting the
+//! surface they leave.
+
+pub use glam::{Affine3A, Mat3A, Quat, Vec2, Vec3, Vec3A};
+pub use obvhs::aabb::Aabb;
+
+/// A ray `origin + t * dir` for `t` in `(0, t_max)`, at scene time `time` (seconds).
+///
+/// `dir` is not necessarily unit length: rays taken into object space keep the same `t`
+/// parametrisation as the world-space ray, so hit distances compare across instances.
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    /// Start point.
+    pub origin: Vec3A,
+    /// Direction (any non-zero length).
+    pub dir: Vec3A,
+    /// Scene time in seconds; secondary rays inherit it from the camera sample.
+    pub time: f32,
+    /// Largest accepted hit distance (exclusive).
+    pub t_max: f32,
+}
+
+impl Ray {
+    /// A ray with no upper distance bound.
+    pub fn new(origin: Vec3A, dir: Vec3A, time: f32) -> Self {
+        Ray {
+            origin,
+            dir,
+            time,
+            t_max: f32::INFINITY,
+        }
+    }
+
+    /// The point at parameter `t`.
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3A {
+        self.origin + self.dir * t
+    }
+
+    /// The same ray as an obvhs ray (which precomputes the inverse direction).
+    #[inline]
+    pub fn to_bvh(&self) -> obvhs::ray::Ray {
+        obvhs::ray::Ray::new(self.origin, self.dir, 0.0, self.t_max)
+    }
+}
+
+/// Offsets a surface point `p` along the geometric normal `n` (unit, pointing to the side
+/// the new ray leaves into) so that a ray starting there does not re-hit the surface.
+///
+/// The offset is scale aware: it moves `p` by a fixed number of units in the last place of
+/// each coordinate, so it grows with the magnitude of the coordinates (and so with the
+/// floating-point error of the hit point) instead of using one fixed epsilon. Near the
+/// origin, where ulps vanish, a small absolute offset takes over.
+/// (Wächter and Binder, "A Fast and Robust Method for Avoiding Self-Intersection",
+/// Ray Tracing Gems, 2019.)
+#[inline]
+pub fn offset_ray_origin(p: Vec3A, n: Vec3A) -> Vec3A {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let offset = |p: f32, n: f32| -> f32 {
+        if p.abs() < ORIGIN {
+            p + FLOAT_SCALE * n
+        } else {
+            let of_i = (INT_SCALE * n) as i32;
+            let of_i = if p < 0.0 { -of_i } else { of_i };
+            f32::from_bits((p.to_bits() as i32).wrapping_add(of_i) as u32)
+        }
+    };
+    Vec3A::new(offset(p.x, n.x), offset(p.y, n.y), offset(p.z, n.z))
+}
+
+/// A right-handed orthonormal basis `(t, b)` completing the unit vector `n`
+/// (Duff et al., "Building an Orthonormal Basis, Revisited", JCGT 2017).
+#[inline]
+pub fn orthonormal_basis(n: Vec3A) -> (Vec3A, Vec3A) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3A::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3A::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
+/// The eight corners of a box.
+pub fn aabb_corners(b: &Aabb) -> [Vec3A; 8] {
+    let (lo, hi) = (b.min, b.max);
+    [
+        Vec3A::new(lo.x, lo.y, lo.z),
+        Vec3A::new(hi.x, lo.y, lo.z),
+        Vec3A::new(lo.x, hi.y, lo.z),
+        Vec3A::new(hi.x, hi.y, lo.z),
+        Vec3A::new(lo.x, lo.y, hi.z),
+        Vec3A::new(hi.x, lo.y, hi.z),
+        Vec3A::new(lo.x, hi.y, hi.z),
+        Vec3A::new(hi.x, hi.y, hi.z),
+    ]
+}
+
+/// The world-space bounds of an object-space box under an affine map.
+pub fn transform_aabb(m: &Affine3A, b: &Aabb) -> Aabb {
+    // Arvo's method: per output axis, sum the min/max of each matrix column's contribution.
+    let mut lo = m.translation;
+    let mut hi = m.translation;
+    let cols = [m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis];
+    let (bmin, bmax) = (b.min.to_array(), b.max.to_array());
+    for (i, col) in cols.iter().enumerate() {
+        let a = *col * bmin[i];
+        let c = *col * bmax[i];
+        lo += a.min(c);
+        hi += a.max(c);
+    }
+    Aabb::new(lo, hi)
+}

@@ -1,0 +1,121 @@
+//! The renderer: reads a [`FrameSnapshot`] and nothing else (it cannot name `hecs`).
+//! Tiles are rendered in parallel with rayon; every pixel is a pure function of
+//! (seed, frame, pixel, sample), so the image is bit-identical whatever the thread count
+//! or tile order.
+
+pub mod integrator;
+pub mod stats;
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::film::Film;
+use crate::frame::FrameSnapshot;
+use crate::math::{Vec2, Vec3A};
+use crate::sampling::Sampler;
+pub use stats::RayStats;
+
+/// Side of a square tile in pixels.
+pub const TILE: u32 = 16;
+
+/// A rendered frame.
+#[derive(Debug)]
+pub struct Rendered {
+    /// Linear radiance per pixel.
+    pub film: Film,
+    /// Rays traced.
+    pub stats: RayStats,
+}
+
+#[derive(Clone, Copy)]
+struct Tile {
+    x0: u32,
+    y0: u32,
+    x1: u32,
+    y1: u32,
+}
+
+fn tiles(width: u32, height: u32) -> Vec<Tile> {
+    let mut v = Vec::new();
+    for y0 in (0..height).step_by(TILE as usize) {
+        for x0 in (0..width).step_by(TILE as usize) {
+            v.push(Tile {
+                x0,
+                y0,
+                x1: (x0 + TILE).min(width),
+                y1: (y0 + TILE).min(height),
+            });
+        }
+    }
+    v
+}
+
+/// Number of tiles a frame of this size is split into (for progress bars).
+pub fn tile_count(width: u32, height: u32) -> u64 {
+    (width.div_ceil(TILE) as u64) * (height.div_ceil(TILE) as u64)
+}
+
+/// Renders one frame on the current rayon pool. `cancel` is checked before each tile;
+/// `progress` is called once per finished tile.
+pub fn render_frame(
+    snap: &FrameSnapshot,
+    cancel: &AtomicBool,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Rendered> {
+    let (w, h) = (snap.settings.width, snap.settings.height);
+    let results: Vec<Option<(Tile, Vec<Vec3A>, RayStats)>> = tiles(w, h)
+        .into_par_iter()
+        .map(|tile| {
+            if cancel.load(Ordering::Relaxed) {
+                return None;
+            }
+            let r = render_tile(snap, tile);
+            progress();
+            Some(r)
+        })
+        .collect();
+    let mut film = Film::new(w, h);
+    let mut stats = RayStats::default();
+    for r in results {
+        let (tile, pixels, s) = r.ok_or(Error::Cancelled)?;
+        stats += s;
+        let tw = (tile.x1 - tile.x0) as usize;
+        for (row, y) in (tile.y0..tile.y1).enumerate() {
+            let dst = (y * w + tile.x0) as usize;
+            film.pixels[dst..dst + tw].copy_from_slice(&pixels[row * tw..(row + 1) * tw]);
+        }
+    }
+    Ok(Rendered { film, stats })
+}
+
+fn render_tile(snap: &FrameSnapshot, tile: Tile) -> (Tile, Vec<Vec3A>, RayStats) {
+    let s = &snap.settings;
+    let mut scratch = integrator::Scratch::new(snap.lights.len());
+    let mut pixels = Vec::with_capacity(((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize);
+    let inv = Vec2::new(1.0 / s.width as f32, 1.0 / s.height as f32);
+    let inv_spp = 1.0 / s.spp as f32;
+    for y in tile.y0..tile.y1 {
+        for x in tile.x0..tile.x1 {
+            let mut sum = Vec3A::ZERO;
+            for i in 0..s.spp {
+                let mut sampler = Sampler::new(s.seed, snap.frame, x, y, i);
+                let film = (Vec2::new(x as f32, y as f32) + sampler.next_2d()) * inv;
+                let lens = sampler.next_2d();
+                let u = sampler.next_1d();
+                let time = snap.time_open + (snap.time_close - snap.time_open) * u;
+                let ray = snap.camera.generate_ray(film, lens, time);
+                let l = integrator::trace_camera_ray(snap, &ray, &mut sampler, &mut scratch);
+                if l.is_finite() {
+                    sum += l.max(Vec3A::ZERO);
+                } else {
+                    scratch.stats.non_finite += 1;
+                }
+            }
+            // Box reconstruction filter over the pixel's area.
+            pixels.push(sum * inv_spp);
+        }
+    }
+    (tile, pixels, scratch.stats)
+}

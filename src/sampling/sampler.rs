@@ -1,0 +1,114 @@
+//! An Owen-scrambled Sobol sampler (Burley, "Practical Hash-based Owen Scrambling",
+//! JCGT 2020) keyed by (seed, frame, pixel, sample index).
+//!
+//! Each call to [`Sampler::next_2d`] takes a fresh pair of dimensions: the first two Sobol
+//! dimensions, with the sample index shuffled and the values nested-uniform scrambled
+//! under a hash of (pixel seed, pair index). Within a pixel the `spp` points of every pair
+//! are stratified (a (0,2)-sequence: any power-of-two prefix is perfectly stratified);
+//! different pairs and different pixels are decorrelated. Nothing depends on threads or
+//! tile order: a sample is a pure function of its key.
+
+use crate::math::Vec2;
+
+/// Per-camera-sample random number source; consumes dimensions in call order.
+#[derive(Clone, Copy, Debug)]
+pub struct Sampler {
+    seed: u32,
+    index: u32,
+    dimension: u32,
+}
+
+/// A 32-bit integer hash with good avalanche (Wellons' "lowbias32").
+#[inline]
+pub fn hash(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^= x >> 16;
+    x
+}
+
+/// Combines a seed with a value.
+#[inline]
+pub fn hash_combine(seed: u32, v: u32) -> u32 {
+    hash(
+        seed ^ v
+            .wrapping_add(0x9e37_79b9)
+            .wrapping_add(seed << 6)
+            .wrapping_add(seed >> 2),
+    )
+}
+
+#[inline]
+fn sobol0(i: u32) -> u32 {
+    i.reverse_bits()
+}
+
+#[inline]
+fn sobol1(mut i: u32) -> u32 {
+    let mut v: u32 = 1 << 31;
+    let mut r = 0;
+    while i != 0 {
+        if i & 1 != 0 {
+            r ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
+    }
+    r
+}
+
+#[inline]
+fn laine_karras(mut x: u32, seed: u32) -> u32 {
+    x = x.wrapping_add(seed);
+    x ^= x.wrapping_mul(0x6c50_b47c);
+    x ^= x.wrapping_mul(0xb82f_1e52);
+    x ^= x.wrapping_mul(0xc7af_e638);
+    x ^= x.wrapping_mul(0x8d22_f6e6);
+    x
+}
+
+#[inline]
+fn nested_uniform_scramble(x: u32, seed: u32) -> u32 {
+    laine_karras(x.reverse_bits(), seed).reverse_bits()
+}
+
+#[inline]
+fn to_unit(x: u32) -> f32 {
+    // 24 bits: exactly representable, strictly below 1.
+    (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
+impl Sampler {
+    /// The sampler for sample `sample` of pixel `(x, y)` in `frame`, under scene `seed`.
+    #[inline]
+    pub fn new(seed: u64, frame: u32, x: u32, y: u32, sample: u32) -> Sampler {
+        let s = hash_combine(hash(seed as u32), (seed >> 32) as u32);
+        let s = hash_combine(s, frame);
+        let s = hash_combine(s, x);
+        let s = hash_combine(s, y);
+        Sampler {
+            seed: s,
+            index: sample,
+            dimension: 0,
+        }
+    }
+
+    /// The next two dimensions, each in `[0, 1)`.
+    #[inline]
+    pub fn next_2d(&mut self) -> Vec2 {
+        let pair_seed = hash_combine(self.seed, self.dimension);
+        self.dimension += 1;
+        let i = nested_uniform_scramble(self.index, pair_seed);
+        let x = nested_uniform_scramble(sobol0(i), hash_combine(pair_seed, 0x5851_f42d));
+        let y = nested_uniform_scramble(sobol1(i), hash_combine(pair_seed, 0x1405_7b7e));
+        Vec2::new(to_unit(x), to_unit(y))
+    }
+
+    /// The next dimension in `[0, 1)` (uses one pair; the second value is dropped).
+    #[inline]
+    pub fn next_1d(&mut self) -> f32 {
+        self.next_2d().x
+    }
+}

@@ -1,0 +1,351 @@
+//! The scene file format. These serde types *are* the format: every field's default,
+//! unit and range is documented here, and unknown fields are errors.
+//!
+//! Vectors and colours are RON tuples `(x, y, z)`; colours are linear RGB. Angles are in
+//! degrees. Kinds are RON enum variants: `Sphere(radius: 1.0)`, `Point(position: (0, 5, 0))`.
+
+use serde::Deserialize;
+
+/// A 3-vector `(x, y, z)`.
+pub type V3 = [f32; 3];
+/// A linear RGB colour `(r, g, b)`.
+pub type Rgb = [f32; 3];
+
+/// The current format version.
+pub const VERSION: u32 = 1;
+
+/// A whole scene file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[serde(rename = "Scene")]
+pub struct SceneFile {
+    /// Format version; must be 1.
+    pub version: u32,
+    /// Render settings (all defaulted).
+    #[serde(default)]
+    pub render: RenderDesc,
+    /// The camera (all defaulted).
+    #[serde(default)]
+    pub camera: CameraDesc,
+    /// Named materials, referenced by entities.
+    #[serde(default)]
+    pub materials: Vec<MaterialDesc>,
+    /// Light sources.
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+    /// The objects of the scene.
+    #[serde(default)]
+    pub entities: Vec<EntityDesc>,
+}
+
+/// Render settings.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderDesc {
+    /// Image width in pixels, 1..=16384. Default 640.
+    pub width: u32,
+    /// Image height in pixels, 1..=16384. Default 360.
+    pub height: u32,
+    /// Camera samples per pixel (stratified), 1..=65536. Default 16.
+    pub samples: u32,
+    /// Deepest ray-tree level (0 = camera rays only, no reflection or refraction), 0..=64. Default 8.
+    pub max_depth: u32,
+    /// A reflection or refraction ray whose weight (product of the coefficients along its
+    /// path) is below this is not traced, 0..1. Default 0.002 (half an 8-bit step).
+    pub min_weight: f32,
+    /// Frames per second, > 0. Default 24.
+    pub fps: f32,
+    /// Frames to render: `(start: 0, end: 24)` renders frames 0..23. Default `(start: 0, end: 1)`.
+    pub frames: FrameRangeDesc,
+    /// Sampler seed: same seed, same image. Default 0.
+    pub seed: u64,
+    /// Colour of rays that hit nothing. Default (0, 0, 0).
+    pub background: Rgb,
+    /// Ambient light, scaled by each surface's diffuse colour. Default (0, 0, 0).
+    pub ambient: Rgb,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        RenderDesc {
+            width: 640,
+            height: 360,
+            samples: 16,
+            max_depth: 8,
+            min_weight: 0.002,
+            fps: 24.0,
+            frames: FrameRangeDesc { start: 0, end: 1 },
+            seed: 0,
+            background: [0.0; 3],
+            ambient: [0.0; 3],
+        }
+    }
+}
+
+/// A half-open range of frame numbers, `start..end`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameRangeDesc {
+    /// First frame.
+    pub start: u32,
+    /// One past the last frame (> start).
+    pub end: u32,
+}
+
+/// The camera.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraDesc {
+    /// Lens centre. Default (0, 1, 5).
+    pub position: V3,
+    /// Point looked at. Default (0, 0, 0).
+    pub look_at: V3,
+    /// Up direction (not parallel to the view). Default (0, 1, 0).
+    pub up: V3,
+    /// Vertical field of view in degrees, 0 < fov < 180. Default 45.
+    pub fov: f32,
+    /// Lens radius in scene units; 0 is a pinhole (everything sharp). Default 0.
+    pub aperture: f32,
+    /// Distance to the plane in focus; default: the distance to `look_at`.
+    pub focus_distance: Option<f32>,
+    /// When the shutter is open, as fractions of the frame interval. Default 0.0..0.5
+    /// (a 180° shutter).
+    pub shutter: ShutterDesc,
+}
+
+impl Default for CameraDesc {
+    fn default() -> Self {
+        CameraDesc {
+            position: [0.0, 1.0, 5.0],
+            look_at: [0.0; 3],
+            up: [0.0, 1.0, 0.0],
+            fov: 45.0,
+            aperture: 0.0,
+            focus_distance: None,
+            shutter: ShutterDesc::default(),
+        }
+    }
+}
+
+/// Shutter interval within a frame: `open <= close`, both in 0..=1. `open == close` gives
+/// a sharp frame; `(open: 0.0, close: 1.0)` exposes the whole frame interval.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShutterDesc {
+    /// Default 0.0.
+    pub open: f32,
+    /// Default 0.5.
+    pub close: f32,
+}
+
+impl Default for ShutterDesc {
+    fn default() -> Self {
+        ShutterDesc {
+            open: 0.0,
+            close: 0.5,
+        }
+    }
+}
+
+/// A named material.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialDesc {
+    /// Name entities refer to; unique.
+    pub name: String,
+    /// Diffuse colour. Default `Rgb(0.8, 0.8, 0.8)`.
+    #[serde(default = "default_diffuse")]
+    pub diffuse: TextureDesc,
+    /// Blinn–Phong specular coefficient, >= 0. Default 0.
+    #[serde(default)]
+    pub specular: f32,
+    /// Blinn–Phong exponent, > 0. Default 32.
+    #[serde(default = "default_shininess")]
+    pub shininess: f32,
+    /// Mirror reflectance per channel, 0..=1. Default (0, 0, 0).
+    #[serde(default)]
+    pub mirror: Rgb,
+    /// Fraction of light refracted through the surface (Fresnel-weighted), 0..=1. Default 0.
+    #[serde(default)]
+    pub transparency: f32,
+    /// Index of refraction of the inside, > 0. Default 1.5 (glass).
+    #[serde(default = "default_ior")]
+    pub ior: f32,
+    /// Emitted radiance, >= 0. Default (0, 0, 0).
+    #[serde(default)]
+    pub emission: Rgb,
+}
+
+fn default_diffuse() -> TextureDesc {
+    TextureDesc::Rgb(0.8, 0.8, 0.8)
+}
+fn default_shininess() -> f32 {
+    32.0
+}
+fn default_ior() -> f32 {
+    1.5
+}
+fn default_one() -> f32 {
+    1.0
+}
+fn default_white() -> Rgb {
+    [1.0; 3]
+}
+
+/// A colour texture.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum TextureDesc {
+    /// A constant colour: `Rgb(0.8, 0.1, 0.1)`.
+    Rgb(f32, f32, f32),
+    /// A checkerboard in the surface's uv coordinates (for planes and boxes: object units;
+    /// spheres: u around 0..1, v pole to pole 0..1).
+    Checker {
+        /// Colour of even squares.
+        even: Rgb,
+        /// Colour of odd squares.
+        odd: Rgb,
+        /// Side of a square in uv units, > 0. Default 1.
+        #[serde(default = "default_one")]
+        size: f32,
+    },
+}
+
+/// A light source.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum LightDesc {
+    /// A point light; irradiance falls off as `intensity / distance²`.
+    Point {
+        /// Position.
+        position: V3,
+        /// Colour. Default (1, 1, 1).
+        #[serde(default = "default_white")]
+        color: Rgb,
+        /// Multiplier of `color`, >= 0. Default 1.
+        #[serde(default = "default_one")]
+        intensity: f32,
+    },
+    /// A distant light (the sun).
+    Directional {
+        /// Direction the light travels in (towards the scene); non-zero.
+        direction: V3,
+        /// Colour. Default (1, 1, 1).
+        #[serde(default = "default_white")]
+        color: Rgb,
+        /// Multiplier of `color`, >= 0. Default 1.
+        #[serde(default = "default_one")]
+        intensity: f32,
+    },
+}
+
+/// An object: a shape placed by a transform, with a material and optional motion.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EntityDesc {
+    /// Name used in messages; unique.
+    pub name: String,
+    /// Geometry in object space.
+    pub shape: ShapeDesc,
+    /// Name of a material; default: a light grey diffuse.
+    #[serde(default)]
+    pub material: Option<String>,
+    /// Placement. Default: identity.
+    #[serde(default)]
+    pub transform: TransformDesc,
+    /// Motion over time. Default: none (static).
+    #[serde(default)]
+    pub motion: Option<MotionDesc>,
+}
+
+/// Object-space geometry.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ShapeDesc {
+    /// Sphere centred on the origin.
+    Sphere {
+        /// Radius, > 0. Default 1.
+        #[serde(default = "default_one")]
+        radius: f32,
+    },
+    /// Infinite plane through the origin.
+    Plane {
+        /// Normal (non-zero). Default (0, 1, 0).
+        #[serde(default = "default_up")]
+        normal: V3,
+    },
+    /// One triangle (double-sided); corners counter-clockwise seen from the front.
+    Triangle {
+        /// First corner.
+        a: V3,
+        /// Second corner.
+        b: V3,
+        /// Third corner.
+        c: V3,
+    },
+    /// Axis-aligned box (in object space; rotate it with the transform).
+    Box {
+        /// Lower corner. Default (-0.5, -0.5, -0.5).
+        #[serde(default = "default_box_min")]
+        min: V3,
+        /// Upper corner, > min on every axis. Default (0.5, 0.5, 0.5).
+        #[serde(default = "default_box_max")]
+        max: V3,
+    },
+    /// An inline indexed triangle mesh.
+    Mesh {
+        /// Vertex positions.
+        positions: Vec<V3>,
+        /// Triangles as vertex index triples, counter-clockwise front.
+        triangles: Vec<[u32; 3]>,
+        /// Per-vertex normals for smooth shading; default none (flat).
+        #[serde(default)]
+        normals: Vec<V3>,
+        /// Per-vertex texture coordinates; default none.
+        #[serde(default)]
+        uvs: Vec<[f32; 2]>,
+    },
+}
+
+fn default_up() -> V3 {
+    [0.0, 1.0, 0.0]
+}
+fn default_box_min() -> V3 {
+    [-0.5; 3]
+}
+fn default_box_max() -> V3 {
+    [0.5; 3]
+}
+
+/// Translation, rotation and scale; points are scaled, rotated, then translated.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TransformDesc {
+    /// Translation. Default (0, 0, 0).
+    pub translate: V3,
+    /// Rotation as Euler angles in degrees, applied about X, then Y, then Z. Default (0, 0, 0).
+    pub rotate: V3,
+    /// Scale per axis, each non-zero. Default (1, 1, 1).
+    pub scale: V3,
+}
+
+impl Default for TransformDesc {
+    fn default() -> Self {
+        TransformDesc {
+            translate: [0.0; 3],
+            rotate: [0.0; 3],
+            scale: [1.0; 3],
+        }
+    }
+}
+
+/// Motion from the authored transform, which is where the entity is at time 0.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionDesc {
+    /// Velocity in scene units per second. Default (0, 0, 0).
+    pub velocity: V3,
+    /// Angular velocity in degrees per second about each world axis through the entity's
+    /// origin (the vector's direction is the axis). Default (0, 0, 0).
+    pub angular_velocity: V3,
+}

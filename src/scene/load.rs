@@ -1,0 +1,470 @@
+//! Loading: RON text → [`SceneFile`] (syntax errors with file:line:column) → validation
+//! (errors name the entity, material or section and the field) → a [`Scene`] with its
+//! World. A failed load returns an error and builds nothing.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::sync::Arc;
+
+use super::format::*;
+use super::{CameraSetup, Scene, SceneSummary};
+use crate::ecs::components::{
+    MaterialId, Motion, Name, Pose, Shape, SpawnOrder, Transform, WorldBounds,
+};
+use crate::error::{Error, Result};
+use crate::frame::{Placement, RenderSettings};
+use crate::geometry::Mesh;
+use crate::geometry::triangle;
+use crate::math::{Quat, Vec2, Vec3, Vec3A};
+use crate::shading::{Light, Material, Texture};
+
+/// Largest accepted image side.
+pub const MAX_SIDE: u32 = 16384;
+/// Largest accepted samples per pixel.
+pub const MAX_SPP: u32 = 65536;
+/// Largest accepted ray depth.
+pub const MAX_DEPTH: u32 = 64;
+
+/// Reads and loads the scene file at `path`.
+pub fn load_file(path: &Path) -> Result<Scene> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    load_str(&text, path)
+}
+
+/// Parses RON text into the format types; `path` is used in messages.
+pub fn parse(text: &str, path: &Path) -> Result<SceneFile> {
+    let options =
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    options
+        .from_str::<SceneFile>(text)
+        .map_err(|e| Error::Syntax {
+            path: path.to_path_buf(),
+            line: e.span.start.line,
+            col: e.span.start.col,
+            msg: e.code.to_string(),
+        })
+}
+
+/// Loads a scene from RON text; `path` is used in messages and output naming.
+pub fn load_str(text: &str, path: &Path) -> Result<Scene> {
+    let file = parse(text, path)?;
+    build(file, path)
+}
+
+/// Validation context: which item is being checked.
+struct Ctx<'a> {
+    path: &'a Path,
+    context: String,
+}
+
+impl Ctx<'_> {
+    fn err(&self, field: &str, msg: impl Into<String>) -> Error {
+        Error::Invalid {
+            path: self.path.to_path_buf(),
+            context: self.context.clone(),
+            field: field.to_string(),
+            msg: msg.into(),
+        }
+    }
+
+    fn finite(&self, field: &str, v: f32) -> Result<f32> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be a finite number, got {v}")))
+        }
+    }
+
+    fn vec3(&self, field: &str, v: V3) -> Result<Vec3A> {
+        for x in v {
+            if !x.is_finite() {
+                return Err(self.err(field, format!("must be finite, got {v:?}")));
+            }
+        }
+        Ok(Vec3A::from_array(v))
+    }
+
+    fn direction(&self, field: &str, v: V3) -> Result<Vec3A> {
+        let d = self.vec3(field, v)?;
+        let len = d.length();
+        if len == 0.0 || !len.is_finite() {
+            return Err(self.err(field, "must be a non-zero direction"));
+        }
+        Ok(d / len)
+    }
+
+    fn positive(&self, field: &str, v: f32) -> Result<f32> {
+        let v = self.finite(field, v)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be positive, got {v}")))
+        }
+    }
+
+    fn range(&self, field: &str, v: f32, lo: f32, hi: f32) -> Result<f32> {
+        let v = self.finite(field, v)?;
+        if (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be in {lo}..={hi}, got {v}")))
+        }
+    }
+
+    fn color(&self, field: &str, c: Rgb) -> Result<Vec3A> {
+        let v = self.vec3(field, c)?;
+        if v.min_element() < 0.0 {
+            return Err(self.err(field, format!("colour components must be >= 0, got {c:?}")));
+        }
+        Ok(v)
+    }
+
+    fn int_range(&self, field: &str, v: u32, lo: u32, hi: u32) -> Result<u32> {
+        if (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be in {lo}..={hi}, got {v}")))
+        }
+    }
+}
+
+/// Validates image size, samples and depth (also used for command-line overrides).
+pub fn validate_settings(s: &RenderSettings, path: &Path) -> Result<()> {
+    let c = Ctx {
+        path,
+        context: "render".into(),
+    };
+    c.int_range("width", s.width, 1, MAX_SIDE)?;
+    c.int_range("height", s.height, 1, MAX_SIDE)?;
+    c.int_range("samples", s.spp, 1, MAX_SPP)?;
+    c.int_range("max_depth", s.max_depth, 0, MAX_DEPTH)?;
+    if s.frames.start >= s.frames.end {
+        return Err(c.err(
+            "frames",
+            format!("frame range {}..{} is empty", s.frames.start, s.frames.end),
+        ));
+    }
+    Ok(())
+}
+
+fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
+    let c = Ctx {
+        path,
+        context: "render".into(),
+    };
+    let s = RenderSettings {
+        width: r.width,
+        height: r.height,
+        spp: r.samples,
+        max_depth: r.max_depth,
+        min_weight: c.range("min_weight", r.min_weight, 0.0, 1.0)?,
+        fps: c.positive("fps", r.fps)?,
+        frames: r.frames.start..r.frames.end,
+        seed: r.seed,
+        background: c.color("background", r.background)?,
+        ambient: c.color("ambient", r.ambient)?,
+    };
+    validate_settings(&s, path)?;
+    Ok(s)
+}
+
+fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
+    let c = Ctx {
+        path,
+        context: "camera".into(),
+    };
+    let position = c.vec3("position", d.position)?;
+    let look_at = c.vec3("look_at", d.look_at)?;
+    let forward = c
+        .direction("look_at", (look_at - position).to_array())
+        .map_err(|_| c.err("look_at", "must differ from position"))?;
+    let up = c.direction("up", d.up)?;
+    if forward.cross(up).length() < 1e-6 {
+        return Err(c.err("up", "must not be parallel to the view direction"));
+    }
+    let fov = c.finite("fov", d.fov)?;
+    if !(fov > 0.0 && fov < 180.0) {
+        return Err(c.err(
+            "fov",
+            format!("must be between 0 and 180 degrees, got {fov}"),
+        ));
+    }
+    let aperture = c.finite("aperture", d.aperture)?;
+    if aperture < 0.0 {
+        return Err(c.err("aperture", format!("must be >= 0, got {aperture}")));
+    }
+    let focus_distance = match d.focus_distance {
+        Some(f) => c.positive("focus_distance", f)?,
+        None => (look_at - position).length(),
+    };
+    let open = c.range("shutter.open", d.shutter.open, 0.0, 1.0)?;
+    let close = c.range("shutter.close", d.shutter.close, 0.0, 1.0)?;
+    if close < open {
+        return Err(c.err(
+            "shutter",
+            format!("close ({close}) must not be before open ({open})"),
+        ));
+    }
+    Ok(CameraSetup {
+        position,
+        look_at,
+        up,
+        fov,
+        aperture,
+        focus_distance,
+        shutter_open: open,
+        shutter_close: close,
+    })
+}
+
+fn texture(c: &Ctx, field: &str, t: &TextureDesc) -> Result<Texture> {
+    Ok(match t {
+        TextureDesc::Rgb(r, g, b) => Texture::Constant(c.color(field, [*r, *g, *b])?),
+        TextureDesc::Checker { even, odd, size } => Texture::Checker {
+            even: c.color(&format!("{field}.even"), *even)?,
+            odd: c.color(&format!("{field}.odd"), *odd)?,
+            size: c.positive(&format!("{field}.size"), *size)?,
+        },
+    })
+}
+
+fn material(d: &MaterialDesc, path: &Path) -> Result<Material> {
+    let c = Ctx {
+        path,
+        context: format!("material {:?}", d.name),
+    };
+    let mirror = c.color("mirror", d.mirror)?;
+    if mirror.max_element() > 1.0 {
+        return Err(c.err(
+            "mirror",
+            format!("components must be <= 1, got {:?}", d.mirror),
+        ));
+    }
+    Ok(Material {
+        diffuse: texture(&c, "diffuse", &d.diffuse)?,
+        specular: c.range("specular", d.specular, 0.0, f32::MAX)?,
+        shininess: c.positive("shininess", d.shininess)?,
+        mirror,
+        transparency: c.range("transparency", d.transparency, 0.0, 1.0)?,
+        ior: c.positive("ior", d.ior)?,
+        emission: c.color("emission", d.emission)?,
+    })
+}
+
+fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
+    let c = Ctx {
+        path,
+        context: format!("light {i}"),
+    };
+    Ok(match d {
+        LightDesc::Point {
+            position,
+            color,
+            intensity,
+        } => Light::Point {
+            position: c.vec3("position", *position)?,
+            intensity: c.color("color", *color)?
+                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+        },
+        LightDesc::Directional {
+            direction,
+            color,
+            intensity,
+        } => Light::Directional {
+            direction: c.direction("direction", *direction)?,
+            irradiance: c.color("color", *color)?
+                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+        },
+    })
+}
+
+fn shape(c: &Ctx, d: &ShapeDesc) -> Result<Shape> {
+    Ok(match d {
+        ShapeDesc::Sphere { radius } => Shape::Sphere {
+            radius: c.positive("shape.radius", *radius)?,
+        },
+        ShapeDesc::Plane { normal } => Shape::Plane {
+            normal: c.direction("shape.normal", *normal)?,
+        },
+        ShapeDesc::Triangle { a, b, c: cc } => {
+            let v = [
+                c.vec3("shape.a", *a)?,
+                c.vec3("shape.b", *b)?,
+                c.vec3("shape.c", *cc)?,
+            ];
+            if triangle::normal(v[0], v[1], v[2]).is_none() {
+                return Err(c.err("shape", "triangle is degenerate (zero area)"));
+            }
+            Shape::Triangle { v }
+        }
+        ShapeDesc::Box { min, max } => {
+            let (lo, hi) = (c.vec3("shape.min", *min)?, c.vec3("shape.max", *max)?);
+            if lo.cmpge(hi).any() {
+                return Err(c.err(
+                    "shape",
+                    format!("box max {max:?} must exceed min {min:?} on every axis"),
+                ));
+            }
+            Shape::Cuboid { min: lo, max: hi }
+        }
+        ShapeDesc::Mesh {
+            positions,
+            triangles,
+            normals,
+            uvs,
+        } => {
+            let mesh = Mesh::new(
+                positions.iter().map(|p| Vec3A::from_array(*p)).collect(),
+                normals.iter().map(|p| Vec3A::from_array(*p)).collect(),
+                uvs.iter().map(|p| Vec2::from_array(*p)).collect(),
+                triangles.clone(),
+            )
+            .map_err(|e| c.err("shape", e.to_string()))?;
+            Shape::Mesh(Arc::new(mesh))
+        }
+    })
+}
+
+fn transform(c: &Ctx, d: &TransformDesc) -> Result<Transform> {
+    let translation = Vec3::from(c.vec3("transform.translate", d.translate)?);
+    let r = Vec3::from(c.vec3("transform.rotate", d.rotate)?);
+    let scale = Vec3::from(c.vec3("transform.scale", d.scale)?);
+    if scale.abs().min_element() == 0.0 {
+        return Err(c.err(
+            "transform.scale",
+            format!("components must be non-zero, got {:?}", d.scale),
+        ));
+    }
+    let rotation = Quat::from_rotation_z(r.z.to_radians())
+        * Quat::from_rotation_y(r.y.to_radians())
+        * Quat::from_rotation_x(r.x.to_radians());
+    Ok(Transform {
+        translation,
+        rotation,
+        scale,
+    })
+}
+
+fn build(file: SceneFile, path: &Path) -> Result<Scene> {
+    if file.version != VERSION {
+        return Err(Error::Invalid {
+            path: path.to_path_buf(),
+            context: "scene".into(),
+            field: "version".into(),
+            msg: format!(
+                "unsupported version {} (this build reads version {VERSION})",
+                file.version
+            ),
+        });
+    }
+    let settings = settings(&file.render, path)?;
+    let camera = camera(&file.camera, path)?;
+
+    let mut materials = vec![Material::default()];
+    let mut material_names = vec![String::from("(default)")];
+    let mut by_name = HashMap::new();
+    for d in &file.materials {
+        if by_name
+            .insert(d.name.clone(), materials.len() as u32)
+            .is_some()
+        {
+            return Err(Error::Invalid {
+                path: path.to_path_buf(),
+                context: format!("material {:?}", d.name),
+                field: "name".into(),
+                msg: "defined twice".into(),
+            });
+        }
+        materials.push(material(d, path)?);
+        material_names.push(d.name.clone());
+    }
+
+    let lights = file
+        .lights
+        .iter()
+        .enumerate()
+        .map(|(i, d)| light(i, d, path))
+        .collect::<Result<Vec<_>>>()?;
+
+    let mut world = hecs::World::new();
+    let mut names = HashMap::new();
+    let mut summary = SceneSummary {
+        lights: lights.len(),
+        materials: file.materials.len(),
+        ..Default::default()
+    };
+    for (i, e) in file.entities.iter().enumerate() {
+        let c = Ctx {
+            path,
+            context: format!("entity {:?}", e.name),
+        };
+        if names.insert(e.name.clone(), i).is_some() {
+            return Err(c.err("name", "defined twice"));
+        }
+        let material = match &e.material {
+            None => 0,
+            Some(m) => *by_name.get(m).ok_or_else(|| {
+                c.err(
+                    "material",
+                    format!(
+                        "no material named {m:?} (defined: {})",
+                        list(&file.materials)
+                    ),
+                )
+            })?,
+        };
+        let shape = shape(&c, &e.shape)?;
+        let transform = transform(&c, &e.transform)?;
+        summary.entities += 1;
+        summary.triangles += shape.triangle_count();
+        let placeholder = (Pose(Placement::fixed(&transform)), WorldBounds(None));
+        let base = (
+            Name(e.name.clone()),
+            SpawnOrder(i as u32),
+            shape,
+            transform,
+            MaterialId(material),
+        );
+        let entity = world.spawn(base);
+        world
+            .insert(entity, placeholder)
+            .expect("entity just spawned");
+        if let Some(m) = &e.motion {
+            let motion = Motion {
+                velocity: Vec3::from(c.vec3("motion.velocity", m.velocity)?),
+                angular_velocity: Vec3::from(
+                    c.vec3("motion.angular_velocity", m.angular_velocity)?,
+                ) * std::f32::consts::PI
+                    / 180.0,
+            };
+            if !motion.is_static() {
+                summary.moving += 1;
+            }
+            world
+                .insert_one(entity, motion)
+                .expect("entity just spawned");
+        }
+    }
+
+    Ok(Scene {
+        path: path.to_path_buf(),
+        settings,
+        camera,
+        materials,
+        material_names,
+        lights,
+        world,
+        summary,
+    })
+}
+
+fn list(materials: &[MaterialDesc]) -> String {
+    if materials.is_empty() {
+        return "none".into();
+    }
+    materials
+        .iter()
+        .map(|m| format!("{:?}", m.name))
+        .collect::<Vec<_>>()
+        .join(", ")
+}

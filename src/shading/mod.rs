@@ -1,0 +1,10 @@
+//! Plain-data materials, textures and lights (closed enums, no trait objects) and their
+//! evaluation. Nothing here traces rays.
+
+pub mod light;
+pub mod material;
+pub mod texture;
+
+pub use light::{Light, LightSample};
+pub use material::Material;
+pub use texture::Texture;
