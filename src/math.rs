@@ -37,12 +37,16 @@ impl Ray {
     pub fn at(&self, t: f32) -> Vec3A {
         self.origin + self.dir * t
     }
+}
 
-    /// The same ray as an obvhs ray (which precomputes the inverse direction).
-    #[inline]
-    pub fn to_bvh(&self) -> obvhs::ray::Ray {
-        obvhs::ray::Ray::new(self.origin, self.dir, 0.0, self.t_max)
-    }
+/// An obvhs ray (which precomputes the inverse direction) for BVH traversal.
+///
+/// Negative zeros in `dir` are turned into positive ones: obvhs picks the traversal octant
+/// with `d < 0` but inverts `-0.0` to a large negative number, and the mismatch makes the
+/// CWBVH node test miss (seen with light directions like `-(0, -1, 0)`).
+#[inline(always)]
+pub fn bvh_ray(origin: Vec3A, dir: Vec3A, t_max: f32) -> obvhs::ray::Ray {
+    obvhs::ray::Ray::new(origin, dir + Vec3A::ZERO, 0.0, t_max)
 }
 
 /// Offsets a surface point `p` along the geometric normal `n` (unit, pointing to the side

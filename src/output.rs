@@ -34,6 +34,16 @@ pub fn write_png_atomic(path: &Path, width: u32, height: u32, pixels: &[u8]) -> 
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
+        let expected = width as usize * height as usize * 3;
+        if pixels.len() != expected {
+            return Err(Error::Image {
+                path: path.to_path_buf(),
+                msg: format!(
+                    "{} bytes given for a {width}x{height} RGB image ({expected} needed)",
+                    pixels.len()
+                ),
+            });
+        }
         let file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
         let mut w = BufWriter::new(file);
         PngEncoder::new(&mut w)

@@ -174,7 +174,7 @@ impl Geometry {
             }
         }
         if let Some(top) = &self.top {
-            let bray = obvhs::ray::Ray::new(r.origin, r.dir, 0.0, t_max);
+            let bray = crate::math::bvh_ray(r.origin, r.dir, t_max);
             let mut hit = obvhs::ray::RayHit::none();
             top.ray_traverse(bray, &mut hit, |br, i| {
                 match intersect_instance(&self.bounded[i], r, br.tmax) {
@@ -221,7 +221,7 @@ impl Geometry {
             }
         }
         if let Some(top) = &self.top {
-            let bray = obvhs::ray::Ray::new(r.origin, r.dir, 0.0, r.t_max);
+            let bray = crate::math::bvh_ray(r.origin, r.dir, r.t_max);
             let mut found = NO_PRIM;
             let miss = top.ray_traverse_miss(bray, |_, i| {
                 if occludes(&self.bounded[i], r, r.t_max) {

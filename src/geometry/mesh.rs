@@ -164,7 +164,7 @@ impl Mesh {
     /// Nearest hit in `(0, t_max)`; `sub` is the triangle index (BVH order).
     #[inline]
     pub fn intersect(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
-        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
+        let ray = crate::math::bvh_ray(o, d, t_max);
         let mut best = LocalHit {
             t: t_max,
             ..Default::default()
@@ -186,7 +186,7 @@ impl Mesh {
     /// True if any triangle is hit in `(0, t_max)`; stops at the first hit.
     #[inline]
     pub fn occluded(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
-        let ray = obvhs::ray::Ray::new(o, d, 0.0, t_max);
+        let ray = crate::math::bvh_ray(o, d, t_max);
         !self.bvh.ray_traverse_miss(ray, |r, i| {
             let [a, b, c] = self.corners(i);
             triangle::intersect(r.origin, r.direction, a, b, c, r.tmax)

@@ -48,6 +48,7 @@ pub fn trace_camera_ray(
     radiance(snap, ray, 0, 1.0, Kind::Camera, sampler, scratch)
 }
 
+#[allow(clippy::only_used_in_recursion)] // the sampler feeds distribution effects
 fn radiance(
     snap: &FrameSnapshot,
     ray: &Ray,

@@ -1,1 +1,11 @@
-fn main() {}
+//! The integration test binary (one link for all integration tests).
+
+mod accel;
+mod cli;
+mod determinism;
+mod intersect;
+mod render_props;
+mod sampling;
+mod scene_errors;
+mod scenes;
+mod util;

@@ -1,0 +1,191 @@
+//! The BVH path agrees with a brute-force loop over all primitives, including moving
+//! instances whose bounds are swept over the shutter.
+
+use kinescope::ecs::run_frame;
+use kinescope::math::{Ray, Vec3A};
+
+use crate::util::scene;
+
+/// A small deterministic generator (xorshift*).
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    pub fn next_f32(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32) / (1u64 << 24) as f32
+    }
+    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.next_f32()
+    }
+}
+
+/// A random scene of `n` entities of every bounded kind, some moving and spinning.
+pub fn random_scene(n: usize, seed: u64) -> String {
+    let mut r = Rng::new(seed);
+    let mut e = String::new();
+    for i in 0..n {
+        let shape = match i % 4 {
+            0 => format!("Sphere(radius: {})", r.range(0.2, 1.0)),
+            1 => "Box(min: (-0.5, -0.3, -0.2), max: (0.4, 0.5, 0.6))".to_string(),
+            2 => "Triangle(a: (0, 0, 0), b: (1, 0.2, 0), c: (0.1, 1, 0.3))".to_string(),
+            _ => "Mesh(positions: [(0,0,0), (1,0,0), (0,1,0), (0,0,1)], triangles: [(0,2,1), (0,1,3), (0,3,2), (1,2,3)])".to_string(),
+        };
+        let motion = match i % 3 {
+            0 => String::new(),
+            1 => format!(
+                ", motion: (velocity: ({}, {}, {}))",
+                r.range(-3., 3.),
+                r.range(-3., 3.),
+                r.range(-3., 3.)
+            ),
+            _ => format!(
+                ", motion: (velocity: ({}, 0, 0), angular_velocity: ({}, {}, {}))",
+                r.range(-2., 2.),
+                r.range(-400., 400.),
+                r.range(-400., 400.),
+                r.range(-2000., 2000.)
+            ),
+        };
+        e += &format!(
+            "(name: \"e{i}\", shape: {shape}, transform: (translate: ({}, {}, {}), rotate: ({}, {}, {}), scale: ({}, {}, {})){motion}),\n",
+            r.range(-8., 8.),
+            r.range(-8., 8.),
+            r.range(-8., 8.),
+            r.range(0., 360.),
+            r.range(0., 360.),
+            r.range(0., 360.),
+            r.range(0.3, 2.),
+            r.range(0.3, 2.),
+            r.range(0.3, 2.),
+        );
+    }
+    e += "(name: \"ground\", shape: Plane(normal: (0.1, 1, 0)), transform: (translate: (0, -9, 0))),\n";
+    format!(
+        "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [{e}])"
+    )
+}
+
+#[test]
+fn bvh_matches_brute_force_on_a_random_moving_scene() {
+    let mut s = scene(&random_scene(400, 1));
+    let (snap, _) = run_frame(&mut s, 3);
+    let geom = &snap.geometry;
+    assert_eq!(geom.bounded.len(), 400);
+    assert_eq!(geom.planes.len(), 1);
+    let mut r = Rng::new(2);
+    let (mut hits, mut occluded) = (0, 0);
+    for _ in 0..4000 {
+        let origin = Vec3A::new(r.range(-12., 12.), r.range(-12., 12.), r.range(-12., 12.));
+        let dir = Vec3A::new(r.range(-1., 1.), r.range(-1., 1.), r.range(-1., 1.));
+        let time = r.range(snap.time_open, snap.time_close);
+        let mut ray = Ray::new(origin, dir, time);
+        let a = geom.intersect(&ray);
+        let b = geom.intersect_brute_force(&ray);
+        match (a, b) {
+            (Some(a), Some(b)) => {
+                assert_eq!(a.prim, b.prim, "ray {ray:?}");
+                assert_eq!(a.local.t, b.local.t);
+                hits += 1;
+            }
+            (None, None) => {}
+            _ => panic!("BVH {a:?} vs brute force {b:?} for {ray:?}"),
+        }
+        // Occlusion over a finite segment agrees with the brute-force nearest hit.
+        ray.t_max = r.range(0.5, 10.0);
+        let mut cache = kinescope::accel::NO_PRIM;
+        let blocked = geom.occluded(&ray, &mut cache);
+        assert_eq!(
+            blocked,
+            geom.intersect_brute_force(&ray).is_some(),
+            "{ray:?}"
+        );
+        if blocked {
+            occluded += 1;
+            // The cache now holds a blocker; asking again gives the same answer.
+            assert!(geom.occluded(&ray, &mut cache));
+        }
+    }
+    assert!(
+        hits > 1000 && occluded > 200,
+        "hits {hits}, occluded {occluded}"
+    );
+    // Axis-aligned directions with negative zeros (as produced by negating a light
+    // direction) must traverse correctly too.
+    for i in 0..2000 {
+        let origin = Vec3A::new(r.range(-9., 9.), r.range(-9., 9.), r.range(-9., 9.));
+        let axis = i % 3;
+        let mut d = [-0.0f32; 3];
+        d[axis] = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let ray = Ray::new(origin, Vec3A::from_array(d), snap.time_open);
+        let a = geom.intersect(&ray).map(|h| h.prim);
+        assert_eq!(
+            a,
+            geom.intersect_brute_force(&ray).map(|h| h.prim),
+            "{ray:?}"
+        );
+        let mut cache = kinescope::accel::NO_PRIM;
+        assert_eq!(geom.occluded(&ray, &mut cache), a.is_some());
+    }
+}
+
+#[test]
+fn swept_bounds_contain_the_object_at_every_time() {
+    use kinescope::math::aabb_corners;
+    use kinescope::motion::{Motion, swept_bounds, transform_at};
+    use kinescope::transform::Transform;
+    let local = kinescope::math::Aabb::new(Vec3A::new(-1., -0.2, -0.5), Vec3A::new(2., 0.3, 0.5));
+    let base = Transform {
+        translation: kinescope::math::Vec3::new(1., 2., 3.),
+        rotation: kinescope::math::Quat::from_rotation_x(0.3),
+        scale: kinescope::math::Vec3::new(1.5, 1., 0.7),
+    };
+    for (w, tight) in [(0.0f32, true), (2.0, true), (30.0, false)] {
+        let m = Motion {
+            velocity: kinescope::math::Vec3::new(3., -1., 0.5),
+            angular_velocity: kinescope::math::Vec3::new(0.2, 1., 0.1).normalize() * w,
+        };
+        let b = swept_bounds(&local, &base, &m, 0.25, 0.75);
+        for i in 0..=1000 {
+            let t = 0.25 + 0.5 * i as f32 / 1000.0;
+            let xf = transform_at(&base, &m, t).world_from_object();
+            for c in aabb_corners(&local) {
+                let p = xf.transform_point3a(c);
+                assert!(
+                    p.cmpge(b.min - 1e-4).all() && p.cmple(b.max + 1e-4).all(),
+                    "w {w} t {t}: {p:?} outside {b:?}"
+                );
+            }
+        }
+        if tight {
+            // Sub-stepped bounds stay close to the exact sweep: the diagonal is at most 5 %
+            // larger than that of the union of the 1000 sampled boxes.
+            let mut exact = kinescope::math::Aabb::empty();
+            for i in 0..=1000 {
+                let t = 0.25 + 0.5 * i as f32 / 1000.0;
+                let xf = transform_at(&base, &m, t).world_from_object();
+                exact = exact.union(&kinescope::math::transform_aabb(&xf, &local));
+            }
+            assert!(b.diagonal().length() <= 1.05 * exact.diagonal().length());
+        }
+    }
+}
+
+#[test]
+fn static_entities_get_tight_bounds_and_static_placements() {
+    let mut s = scene(
+        "Scene(version: 1, entities: [(name: \"s\", shape: Sphere(radius: 2), transform: (translate: (1, 2, 3)))])",
+    );
+    let (snap, _) = run_frame(&mut s, 5);
+    let top = snap.geometry.top.as_ref().unwrap();
+    assert_eq!(top.total_aabb.min, Vec3A::new(-1., 0., 1.));
+    assert_eq!(top.total_aabb.max, Vec3A::new(3., 4., 5.));
+    assert!(matches!(
+        snap.geometry.bounded[0].placement,
+        kinescope::frame::Placement::Static { .. }
+    ));
+}

@@ -1,0 +1,219 @@
+//! The real binary, run in a temporary folder.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+const SCENE: &str = r#"Scene(
+    version: 1,
+    render: (width: 24, height: 16, samples: 2, frames: (start: 0, end: 3)),
+    camera: (position: (0, 1, 4), look_at: (0, 0, 0)),
+    materials: [(name: "red", diffuse: Rgb(0.8, 0.1, 0.1))],
+    lights: [Point(position: (2, 4, 3), intensity: 20)],
+    entities: [
+        (name: "floor", shape: Plane()),
+        (name: "ball", shape: Sphere(radius: 0.5), material: "red", transform: (translate: (0, 0.5, 0))),
+    ],
+)
+"#;
+
+fn kinescope(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run kinescope")
+}
+
+fn pngs(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = match std::fs::read_dir(dir) {
+        Ok(rd) => rd
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect(),
+        Err(_) => vec![],
+    };
+    v.sort();
+    v
+}
+
+#[test]
+fn render_writes_numbered_frames_to_the_default_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("ball.ron"), SCENE).unwrap();
+    let out = kinescope(tmp.path(), &["render", "ball.ron"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let dir = tmp.path().join("out/ball");
+    assert_eq!(
+        pngs(&dir),
+        ["frame_0000.png", "frame_0001.png", "frame_0002.png"]
+    );
+    let img = image::open(dir.join("frame_0001.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (24, 16));
+    // One summary line per frame when stdout is not a terminal.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        stdout.lines().filter(|l| l.starts_with("frame ")).count(),
+        3,
+        "{stdout}"
+    );
+    assert!(stdout.contains("Mrays/s"));
+}
+
+#[test]
+fn overrides_win_and_frame_ranges_follow_rust_syntax() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    let out = kinescope(
+        tmp.path(),
+        &[
+            "render",
+            "s.ron",
+            "--out",
+            "a",
+            "--frames",
+            "5..7",
+            "--width",
+            "10",
+            "--height",
+            "6",
+            "--spp",
+            "1",
+            "--threads",
+            "1",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        pngs(&tmp.path().join("a")),
+        ["frame_0005.png", "frame_0006.png"]
+    );
+    let img = image::open(tmp.path().join("a/frame_0005.png")).unwrap();
+    assert_eq!((img.width(), img.height()), (10, 6));
+    let out = kinescope(
+        tmp.path(),
+        &["render", "s.ron", "--out", "b", "--frames", "1..=2"],
+    );
+    assert!(out.status.success());
+    assert_eq!(
+        pngs(&tmp.path().join("b")),
+        ["frame_0001.png", "frame_0002.png"]
+    );
+    let out = kinescope(
+        tmp.path(),
+        &["render", "s.ron", "--out", "c", "--frame", "9"],
+    );
+    assert!(out.status.success());
+    assert_eq!(pngs(&tmp.path().join("c")), ["frame_0009.png"]);
+}
+
+#[test]
+fn thread_count_does_not_change_the_bytes() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    for (dir, threads) in [("t1", "1"), ("t2", "2")] {
+        let out = kinescope(
+            tmp.path(),
+            &[
+                "render",
+                "s.ron",
+                "--out",
+                dir,
+                "--frame",
+                "0",
+                "--threads",
+                threads,
+            ],
+        );
+        assert!(out.status.success());
+    }
+    let a = std::fs::read(tmp.path().join("t1/frame_0000.png")).unwrap();
+    let b = std::fs::read(tmp.path().join("t2/frame_0000.png")).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn bad_input_exits_non_zero_with_the_location_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = SCENE.replace("radius: 0.5", "radius: 0.5,,");
+    std::fs::write(tmp.path().join("bad.ron"), &bad).unwrap();
+    let out = kinescope(tmp.path(), &["render", "bad.ron"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    // The error points at the second comma.
+    let (line, text) = bad
+        .lines()
+        .enumerate()
+        .find(|(_, l)| l.contains(",,"))
+        .unwrap();
+    let col = text.find(",,").unwrap() + 2;
+    assert!(
+        err.starts_with(&format!("error: bad.ron:{}:{col}: ", line + 1)),
+        "{err}"
+    );
+    assert!(
+        !tmp.path().join("out").exists(),
+        "no output for a bad scene"
+    );
+
+    std::fs::write(
+        tmp.path().join("neg.ron"),
+        SCENE.replace("radius: 0.5", "radius: -0.5"),
+    )
+    .unwrap();
+    let out = kinescope(tmp.path(), &["check", "neg.ron"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr).trim_end(),
+        r#"error: neg.ron: entity "ball": shape.radius: must be positive, got -0.5"#
+    );
+
+    let out = kinescope(tmp.path(), &["render", "missing.ron"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: missing.ron: "));
+
+    let out = kinescope(tmp.path(), &["render", "neg.ron", "--frames", "3..3"]);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("empty"));
+
+    std::fs::write(tmp.path().join("ok.ron"), SCENE).unwrap();
+    let out = kinescope(tmp.path(), &["render", "ok.ron", "--width", "0"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("width: must be in 1..=16384, got 0"));
+    assert!(!tmp.path().join("out").exists());
+}
+
+#[test]
+fn check_prints_a_summary() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    let out = kinescope(tmp.path(), &["check", "s.ron"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.starts_with("s.ron: ok\n"), "{text}");
+    assert!(text.contains("entities:  2 (0 moving)"), "{text}");
+    assert!(text.contains("lights:    1"), "{text}");
+    assert!(
+        text.contains("frames:    0..3 (3 at 24 fps), 24x16 at 2 spp"),
+        "{text}"
+    );
+}
+
+#[test]
+fn a_failed_write_leaves_the_previous_frame_untouched() {
+    let tmp = tempfile::tempdir().unwrap();
+    let path = tmp.path().join("frame_0000.png");
+    kinescope::output::write_png_atomic(&path, 1, 1, &[1, 2, 3]).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    // Too few bytes for the size: the encoder fails; the old file must survive and no
+    // temp file may be left behind.
+    assert!(kinescope::output::write_png_atomic(&path, 4, 4, &[0; 3]).is_err());
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    assert_eq!(pngs(tmp.path()), ["frame_0000.png"]);
+}

@@ -1,0 +1,225 @@
+//! Ray–shape intersections against analytic values.
+
+use kinescope::accel::{Instance, intersect_instance};
+use kinescope::frame::Placement;
+use kinescope::geometry::{Shape, aabox, plane, sphere, triangle};
+use kinescope::math::{Quat, Ray, Vec3, Vec3A};
+use kinescope::transform::Transform;
+
+const INF: f32 = f32::INFINITY;
+
+fn v(x: f32, y: f32, z: f32) -> Vec3A {
+    Vec3A::new(x, y, z)
+}
+
+fn close(a: f32, b: f32) -> bool {
+    (a - b).abs() <= 1e-5 * b.abs().max(1.0)
+}
+
+#[test]
+fn sphere_front_hit_distance() {
+    let h = sphere::intersect(v(0., 0., -5.), v(0., 0., 1.), 1.0, INF).unwrap();
+    assert!(close(h.t, 4.0), "{}", h.t);
+    // An unnormalised direction scales t: the parameter, not the distance, is returned.
+    let h = sphere::intersect(v(0., 0., -5.), v(0., 0., 2.), 1.0, INF).unwrap();
+    assert!(close(h.t, 2.0), "{}", h.t);
+    // Off-axis: x = 0.6 meets the sphere at z = -0.8.
+    let h = sphere::intersect(v(0.6, 0., -5.), v(0., 0., 1.), 1.0, INF).unwrap();
+    assert!(close(h.t, 4.2), "{}", h.t);
+}
+
+#[test]
+fn sphere_tangent_inside_behind_and_range() {
+    // Tangent ray grazes at t = 5; slightly outside misses.
+    let h = sphere::intersect(v(1.0, 0., -5.), v(0., 0., 1.), 1.0, INF).unwrap();
+    assert!(close(h.t, 5.0), "{}", h.t);
+    assert!(sphere::intersect(v(1.001, 0., -5.), v(0., 0., 1.), 1.0, INF).is_none());
+    // From the centre the only root ahead is the radius.
+    let h = sphere::intersect(v(0., 0., 0.), v(0., 1., 0.), 2.5, INF).unwrap();
+    assert!(close(h.t, 2.5));
+    // Sphere behind the origin.
+    assert!(sphere::intersect(v(0., 0., 5.), v(0., 0., 1.), 1.0, INF).is_none());
+    // t_max cuts the hit off.
+    assert!(sphere::intersect(v(0., 0., -5.), v(0., 0., 1.), 1.0, 3.99).is_none());
+    // Far away origin: no cancellation (t = 1e4 - 1).
+    let h = sphere::intersect(v(0., 0., -1e4), v(0., 0., 1.), 1.0, INF).unwrap();
+    assert!(close(h.t, 9999.0), "{}", h.t);
+}
+
+#[test]
+fn plane_hits_parallel_and_behind() {
+    let n = Vec3A::Y;
+    let h = plane::intersect(v(0., 2., 0.), v(0., -1., 0.), n, INF).unwrap();
+    assert!(close(h.t, 2.0));
+    let h = plane::intersect(v(3., 2., 1.), v(1., -1., 0.), n, INF).unwrap();
+    assert!(close(h.t, 2.0));
+    assert!(
+        plane::intersect(v(0., 2., 0.), v(1., 0., 0.), n, INF).is_none(),
+        "parallel"
+    );
+    assert!(
+        plane::intersect(v(0., 2., 0.), v(0., 1., 0.), n, INF).is_none(),
+        "behind"
+    );
+    // Seen from below the plane is hit too (it is two-sided).
+    let h = plane::intersect(v(0., -1., 0.), v(0., 1., 0.), n, INF).unwrap();
+    assert!(close(h.t, 1.0));
+}
+
+#[test]
+fn triangle_inside_edges_and_outside() {
+    let (a, b, c) = (v(0., 0., 0.), v(1., 0., 0.), v(0., 1., 0.));
+    let d = v(0., 0., -1.);
+    let h = triangle::intersect(v(0.25, 0.25, 1.), d, a, b, c, INF).unwrap();
+    assert!(close(h.t, 1.0) && close(h.b1, 0.25) && close(h.b2, 0.25));
+    // On an edge and at a vertex: still hits.
+    let h = triangle::intersect(v(0.5, 0.0, 1.), d, a, b, c, INF).unwrap();
+    assert!(close(h.b1, 0.5) && h.b2 == 0.0);
+    assert!(triangle::intersect(v(0.0, 0.0, 2.), d, a, b, c, INF).is_some());
+    // Beyond the hypotenuse and beside an edge: miss.
+    assert!(triangle::intersect(v(0.6, 0.6, 1.), d, a, b, c, INF).is_none());
+    assert!(triangle::intersect(v(-0.01, 0.5, 1.), d, a, b, c, INF).is_none());
+    // Back side is hit as well (double-sided), parallel rays are not.
+    assert!(triangle::intersect(v(0.2, 0.2, -1.), -d, a, b, c, INF).is_some());
+    assert!(triangle::intersect(v(0.2, 0.2, 1.), v(1., 0., 0.), a, b, c, INF).is_none());
+    // Degenerate triangles have no normal.
+    assert!(triangle::normal(a, b, v(2., 0., 0.)).is_none());
+}
+
+#[test]
+fn box_entry_exit_and_faces() {
+    let (lo, hi) = (v(-1., -1., -1.), v(1., 1., 1.));
+    let h = aabox::intersect(v(0., 0., -5.), v(0., 0., 1.), lo, hi, INF).unwrap();
+    assert!(close(h.t, 4.0));
+    assert_eq!(h.sub, 4, "enters through the -z face");
+    let s = aabox::surface(v(0., 0., -5.), v(0., 0., 1.), lo, hi, &h);
+    assert_eq!(s.n_geom, v(0., 0., -1.));
+    // From inside: exits through +x.
+    let h = aabox::intersect(v(0., 0., 0.), v(1., 0., 0.), lo, hi, INF).unwrap();
+    assert!(close(h.t, 1.0));
+    assert_eq!(h.sub, 1);
+    assert!(aabox::intersect(v(0., 2., -5.), v(0., 0., 1.), lo, hi, INF).is_none());
+    // A ray in the plane of a face must not produce NaN bounds.
+    assert!(aabox::intersect(v(0., 1.5, -5.), v(0., 0., 1.), lo, hi, INF).is_none());
+}
+
+fn instance(shape: Shape, t: Transform) -> Instance {
+    Instance {
+        shape,
+        placement: Placement::fixed(&t),
+        material: 0,
+    }
+}
+
+#[test]
+fn transformed_sphere_takes_rays_into_object_space() {
+    let inst = instance(
+        Shape::Sphere { radius: 1.0 },
+        Transform {
+            translation: Vec3::new(0., 0., 10.),
+            scale: Vec3::splat(2.0),
+            ..Transform::IDENTITY
+        },
+    );
+    let r = Ray::new(Vec3A::ZERO, v(0., 0., 1.), 0.0);
+    let h = intersect_instance(&inst, &r, INF).unwrap();
+    assert!(close(h.t, 8.0), "{}", h.t);
+    let geom = kinescope::accel::Geometry::build(
+        vec![inst],
+        &[kinescope::math::Aabb::new(v(-2., -2., 8.), v(2., 2., 12.))],
+        vec![],
+    );
+    let hit = geom.intersect(&r).unwrap();
+    let s = geom.surface(&r, &hit);
+    assert!((s.p - v(0., 0., 8.)).length() < 1e-5, "{:?}", s.p);
+    assert!((s.n_geom - v(0., 0., -1.)).length() < 1e-6);
+}
+
+#[test]
+fn non_uniform_scale_transforms_normals_by_inverse_transpose() {
+    // Ellipsoid x² + y²/4 + z² = 1; the ray y = 1 from +x hits at x = sqrt(3)/2 where the
+    // normal is proportional to (x, y/4, z).
+    let inst = instance(
+        Shape::Sphere { radius: 1.0 },
+        Transform {
+            scale: Vec3::new(1., 2., 1.),
+            ..Transform::IDENTITY
+        },
+    );
+    let bounds = kinescope::math::Aabb::new(v(-1., -2., -1.), v(1., 2., 1.));
+    let geom = kinescope::accel::Geometry::build(vec![inst], &[bounds], vec![]);
+    let r = Ray::new(v(5., 1., 0.), v(-1., 0., 0.), 0.0);
+    let hit = geom.intersect(&r).unwrap();
+    let x = 0.75f32.sqrt();
+    assert!(close(hit.local.t, 5.0 - x), "{}", hit.local.t);
+    let s = geom.surface(&r, &hit);
+    let expect = v(x, 0.25, 0.).normalize();
+    assert!(
+        (s.n_geom - expect).length() < 1e-5,
+        "{:?} vs {:?}",
+        s.n_geom,
+        expect
+    );
+}
+
+#[test]
+fn rotated_box_presents_its_edge() {
+    // A unit cube rotated 45° about Y shows its vertical edge at distance sqrt(2)/2.
+    let inst = instance(
+        Shape::Cuboid {
+            min: Vec3A::splat(-0.5),
+            max: Vec3A::splat(0.5),
+        },
+        Transform {
+            rotation: Quat::from_rotation_y(45f32.to_radians()),
+            ..Transform::IDENTITY
+        },
+    );
+    let h = intersect_instance(&inst, &Ray::new(v(0., 0., -5.), v(0., 0., 1.), 0.0), INF).unwrap();
+    assert!(close(h.t, 5.0 - 0.5f32.sqrt()), "{}", h.t);
+}
+
+#[test]
+fn moving_instance_is_where_motion_puts_it_at_ray_time() {
+    use kinescope::motion::Motion;
+    let inst = Instance {
+        shape: Shape::Sphere { radius: 1.0 },
+        placement: Placement::Moving {
+            base: Transform::IDENTITY,
+            motion: Motion {
+                velocity: Vec3::new(2., 0., 0.),
+                angular_velocity: Vec3::ZERO,
+            },
+        },
+        material: 0,
+    };
+    // At time 1.5 the centre is at x = 3: a ray down z at x = 3 hits at t = 4.
+    let h = intersect_instance(&inst, &Ray::new(v(3., 0., -5.), v(0., 0., 1.), 1.5), INF).unwrap();
+    assert!(close(h.t, 4.0));
+    assert!(
+        intersect_instance(&inst, &Ray::new(v(3., 0., -5.), v(0., 0., 1.), 0.0), INF).is_none()
+    );
+}
+
+#[test]
+fn offset_origin_escapes_the_surface_at_every_scale() {
+    use kinescope::math::offset_ray_origin;
+    // A point on a sphere, offset outward: a ray leaving tangentially-ish never re-hits it.
+    for &(r, c) in &[(1.0f32, 0.0f32), (1000.0, 0.0), (0.001, 0.0), (1.0, 5000.0)] {
+        let center = v(c, 0., 0.);
+        let mut misses = 0;
+        for i in 0..1000 {
+            let a = i as f32 * 0.0123;
+            let n = v(a.cos(), a.sin() * 0.3, a.sin()).normalize();
+            let p = center + n * r;
+            let o = offset_ray_origin(p, n);
+            // Direction just above the tangent plane.
+            let (t, _) = kinescope::math::orthonormal_basis(n);
+            let d = (t + n * 0.01).normalize();
+            if sphere::intersect(o - center, d, r, INF).is_none() {
+                misses += 1;
+            }
+        }
+        assert_eq!(misses, 1000, "radius {r}, centre {c}");
+    }
+}

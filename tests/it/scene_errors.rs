@@ -1,0 +1,200 @@
+//! Bad scene files: every error names the file and line:column (syntax) or the item and
+//! field (values), and loading builds nothing.
+
+use crate::util::{load_error, make};
+
+fn with_entity(entity: &str) -> String {
+    make(
+        "width: 8, height: 8",
+        "",
+        r#"(name: "red", diffuse: Rgb(0.8, 0.1, 0.1))"#,
+        "Point(position: (0, 5, 0))",
+        entity,
+    )
+}
+
+#[test]
+fn syntax_error_names_file_line_and_column() {
+    // Line 3 is `    render: (width: 8 height: 8),`: the missing comma is at column 23.
+    let text = "Scene(\n    version: 1,\n    render: (width: 8 height: 8),\n)\n";
+    let e = load_error(text);
+    assert!(e.starts_with("test.ron:3:23: "), "{e}");
+}
+
+#[test]
+fn unknown_field_is_an_error_with_position() {
+    let text = "Scene(\n    version: 1,\n    render: (width: 8, colour: 3),\n)\n";
+    let e = load_error(text);
+    assert!(e.starts_with("test.ron:3:"), "{e}");
+    assert!(e.contains("colour"), "{e}");
+}
+
+#[test]
+fn unknown_shape_kind_is_an_error_with_position() {
+    let text = with_entity(r#"(name: "b", shape: Cone(radius: 1.0))"#);
+    let e = load_error(&text);
+    assert!(e.starts_with("test.ron:7:"), "{e}");
+    assert!(e.contains("Cone"), "{e}");
+}
+
+#[test]
+fn negative_radius_names_the_entity_and_field() {
+    let e = load_error(&with_entity(
+        r#"(name: "ball", shape: Sphere(radius: -1.0), material: "red")"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "ball": shape.radius: must be positive, got -1"#
+    );
+}
+
+#[test]
+fn non_finite_numbers_are_rejected() {
+    let e = load_error(&with_entity(
+        r#"(name: "ball", shape: Sphere(radius: 1.0), transform: (translate: (NaN, 0, 0)))"#,
+    ));
+    assert!(
+        e.starts_with(r#"test.ron: entity "ball": transform.translate: must be finite"#),
+        "{e}"
+    );
+    let e = load_error(&with_entity(
+        r#"(name: "ball", shape: Sphere(radius: inf))"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "ball": shape.radius: must be a finite number, got inf"#
+    );
+}
+
+#[test]
+fn zero_length_directions_are_rejected() {
+    let e = load_error(&with_entity(
+        r#"(name: "floor", shape: Plane(normal: (0, 0, 0)))"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "floor": shape.normal: must be a non-zero direction"#
+    );
+    let text = make("", "", "", "Directional(direction: (0, 0, 0))", "");
+    assert_eq!(
+        load_error(&text),
+        "test.ron: light 0: direction: must be a non-zero direction"
+    );
+    let text = make("", "position: (1, 2, 3), look_at: (1, 2, 3)", "", "", "");
+    assert_eq!(
+        load_error(&text),
+        "test.ron: camera: look_at: must differ from position"
+    );
+    let text = make(
+        "",
+        "position: (0, 5, 0), look_at: (0, 0, 0), up: (0, 1, 0)",
+        "",
+        "",
+        "",
+    );
+    assert_eq!(
+        load_error(&text),
+        "test.ron: camera: up: must not be parallel to the view direction"
+    );
+}
+
+#[test]
+fn degenerate_triangles_are_rejected() {
+    let e = load_error(&with_entity(
+        r#"(name: "sliver", shape: Triangle(a: (0, 0, 0), b: (1, 1, 1), c: (2, 2, 2)))"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "sliver": shape: triangle is degenerate (zero area)"#
+    );
+    let e = load_error(&with_entity(
+        r#"(name: "m", shape: Mesh(positions: [(0, 0, 0), (1, 0, 0), (0, 1, 0)], triangles: [(0, 1, 2), (0, 1, 1)]))"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "m": shape: triangle 1 is degenerate (zero area)"#
+    );
+    let e = load_error(&with_entity(
+        r#"(name: "m", shape: Mesh(positions: [(0, 0, 0), (1, 0, 0), (0, 1, 0)], triangles: [(0, 1, 3)]))"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "m": shape: triangle 0 refers to vertex 3, but there are only 3 vertices"#
+    );
+}
+
+#[test]
+fn undefined_material_names_entity_and_lists_known_ones() {
+    let e = load_error(&with_entity(
+        r#"(name: "ball", shape: Sphere(radius: 1.0), material: "blue")"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "ball": material: no material named "blue" (defined: "red")"#
+    );
+}
+
+#[test]
+fn resolution_zero_or_absurd_is_rejected() {
+    let e = load_error(&make("width: 0", "", "", "", ""));
+    assert_eq!(e, "test.ron: render: width: must be in 1..=16384, got 0");
+    let e = load_error(&make("height: 100000", "", "", "", ""));
+    assert_eq!(
+        e,
+        "test.ron: render: height: must be in 1..=16384, got 100000"
+    );
+    let e = load_error(&make("samples: 0", "", "", "", ""));
+    assert_eq!(e, "test.ron: render: samples: must be in 1..=65536, got 0");
+}
+
+#[test]
+fn empty_frame_range_is_rejected() {
+    let e = load_error(&make("frames: (start: 5, end: 5)", "", "", "", ""));
+    assert_eq!(e, "test.ron: render: frames: frame range 5..5 is empty");
+}
+
+#[test]
+fn other_invalid_values() {
+    let e = load_error(&make("", "", r#"(name: "g", transparency: 1.5)"#, "", ""));
+    assert_eq!(
+        e,
+        r#"test.ron: material "g": transparency: must be in 0..=1, got 1.5"#
+    );
+    let e = load_error(&with_entity(
+        r#"(name: "flat", shape: Sphere(), transform: (scale: (1, 0, 1)))"#,
+    ));
+    assert!(
+        e.starts_with(r#"test.ron: entity "flat": transform.scale: components must be non-zero"#),
+        "{e}"
+    );
+    let e = load_error(&with_entity(
+        r#"(name: "b", shape: Box(min: (0, 0, 0), max: (1, 0, 1)))"#,
+    ));
+    assert!(
+        e.starts_with(r#"test.ron: entity "b": shape: box max"#),
+        "{e}"
+    );
+    let e = load_error(&with_entity(
+        r#"(name: "a", shape: Sphere()), (name: "a", shape: Sphere())"#,
+    ));
+    assert_eq!(e, r#"test.ron: entity "a": name: defined twice"#);
+    let e = load_error("Scene(version: 2)");
+    assert_eq!(
+        e,
+        "test.ron: scene: version: unsupported version 2 (this build reads version 1)"
+    );
+    let e = load_error(&make("", "shutter: (open: 0.6, close: 0.2)", "", "", ""));
+    assert_eq!(
+        e,
+        "test.ron: camera: shutter: close (0.2) must not be before open (0.6)"
+    );
+}
+
+#[test]
+fn missing_file_names_the_path() {
+    let e = kinescope::load_file(std::path::Path::new("no/such/scene.ron"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.starts_with("no/such/scene.ron: "), "{e}");
+}
