@@ -1,6 +1,7 @@
 //! The camera: pinhole or thin lens, and the shutter that spreads samples over time.
 
-use crate::math::{Ray, Vec2, Vec3A};
+use crate::math::{Ray, Vec2, Vec3, Vec3A};
+use crate::motion::Track;
 use crate::sampling::warp::concentric_disk;
 
 /// A camera ready to generate rays: an orthonormal frame plus lens parameters.
@@ -64,5 +65,59 @@ impl Camera {
         let d = concentric_disk(lens) * self.aperture;
         let origin = self.position + d.x * self.right + d.y * self.up;
         Ray::new(origin, (focus - origin).normalize(), time)
+    }
+}
+
+/// A camera that may move: keyed position and look-at point, evaluated per camera sample
+/// at the sample's time (so camera motion blurs the whole image, as a panning camera does).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraRig {
+    /// The camera when nothing is keyed (and the fallback for degenerate keyed poses).
+    pub base: Camera,
+    /// Up hint.
+    pub up: Vec3A,
+    /// Vertical field of view, degrees.
+    pub fov: f32,
+    /// Focus distance; `None` keeps the look-at point in focus as the camera moves.
+    pub focus_distance: Option<f32>,
+    /// Keyed lens position.
+    pub position: Option<Track<Vec3>>,
+    /// Keyed look-at point.
+    pub look_at: Option<Track<Vec3>>,
+    /// Authored look-at point (used when only the position is keyed).
+    pub look_at_point: Vec3A,
+}
+
+impl CameraRig {
+    /// True when the camera moves.
+    pub fn is_moving(&self) -> bool {
+        self.position.is_some() || self.look_at.is_some()
+    }
+
+    /// The camera at scene time `t`.
+    #[inline]
+    pub fn at(&self, t: f32) -> Camera {
+        if !self.is_moving() {
+            return self.base;
+        }
+        let pos = self
+            .position
+            .as_ref()
+            .map_or(self.base.position, |k| k.eval(t).into());
+        let target = self
+            .look_at
+            .as_ref()
+            .map_or(self.look_at_point, |k| k.eval(t).into());
+        let forward = target - pos;
+        if forward.length_squared() == 0.0 || forward.normalize().cross(self.up).length() < 1e-6 {
+            return Camera {
+                position: pos,
+                ..self.base
+            };
+        }
+        let mut cam = Camera::look_at(pos, target, self.up, self.fov, self.base.aspect);
+        cam.aperture = self.base.aperture;
+        cam.focus_distance = self.focus_distance.unwrap_or(forward.length());
+        cam
     }
 }

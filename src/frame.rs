@@ -2,9 +2,9 @@
 //! the World once, immutable, `Send + Sync`, with no reference to the ECS.
 
 use crate::accel::Geometry;
-use crate::camera::Camera;
+use crate::camera::CameraRig;
 use crate::math::{Affine3A, Vec3A};
-use crate::motion::{Motion, transform_at};
+use crate::motion::{SharedMotion, transform_at};
 use crate::shading::{Light, Material};
 use crate::transform::Transform;
 
@@ -34,7 +34,7 @@ pub struct RenderSettings {
 }
 
 /// Where an instance is at a given time.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub enum Placement {
     /// Does not move during the frame's shutter: matrices precomputed.
     Static {
@@ -47,8 +47,8 @@ pub enum Placement {
     Moving {
         /// Authored transform (at time 0).
         base: Transform,
-        /// Velocities.
-        motion: Motion,
+        /// Velocities and keyframes.
+        motion: SharedMotion,
     },
 }
 
@@ -101,8 +101,8 @@ pub struct FrameSnapshot {
     pub time_close: f32,
     /// Whole-frame settings.
     pub settings: RenderSettings,
-    /// The camera.
-    pub camera: Camera,
+    /// The camera (possibly moving).
+    pub camera: CameraRig,
     /// Materials, indexed by instances' `material`.
     pub materials: Vec<Material>,
     /// Lights.

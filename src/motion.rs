@@ -1,64 +1,216 @@
 //! Motion: how an entity's transform changes with time, and the bounds it sweeps over a
 //! shutter interval.
 //!
-//! [`transform_at`] is the one pure function that says where an entity is at time `t`.
-//! The bounds system uses it to sweep bounds and the renderer uses it per ray, so the BVH
-//! and the intersection code cannot disagree.
+//! An entity moves by constant linear and angular velocity and/or keyframe tracks for
+//! translation, rotation (quaternion slerp) and scale. [`transform_at`] is the one pure
+//! function that says where an entity is at time `t`: the bounds system uses it to sweep
+//! bounds and the renderer uses it per ray, so the BVH and the intersection code cannot
+//! disagree, and objects blur along their real path (arcs for rotation), not a smear
+//! between two poses.
 //!
 //! Swept bounds (limits documented here and in the README):
-//! - no rotation: the union of the world bounds at shutter open and close. This is exact
-//!   for linear motion, since every intermediate box is a translate between the two.
-//! - rotation of at most [`MAX_STEP_ANGLE`] × [`MAX_STEPS`]: the union of the bounds at
-//!   evenly spaced sub-steps, padded by `R (1 - cos(Δ/2))`, the most a point at distance `R`
-//!   from the pivot can stray from the chord between two sub-steps `Δ` radians apart.
-//!   Conservative, and tight to within that pad.
+//! - translation only, at constant velocity: the union of the world bounds at shutter
+//!   open and close. Exact, since every intermediate box is a translate between the two.
+//! - constant angular velocity, sweeping at most [`MAX_STEP_ANGLE`] × [`MAX_STEPS`]: the
+//!   union of the bounds at evenly spaced sub-steps, padded by `R (1 - cos(Δ/2))`, the
+//!   most a point at distance `R` from the pivot strays from the chord between two
+//!   sub-steps `Δ` radians apart. Conservative, and tight to within that pad.
 //! - faster spins: the union of the object's bounding sphere about its pivot at open and
 //!   close, which contains every orientation.
+//! - keyframe tracks: the union at [`MAX_STEPS`] sub-steps, padded by half the largest
+//!   distance a corner of the object's box moves between two sub-steps. This holds for any
+//!   path no more than √2 times longer than its chord within one sub-step (1/32 of the
+//!   shutter), i.e. anything short of a sharp turn inside a sub-step.
 
-use crate::math::{Aabb, Quat, Vec3, Vec3A, transform_aabb};
+use std::sync::Arc;
+
+use crate::math::{Aabb, Quat, Vec3, Vec3A, aabb_corners, transform_aabb};
 use crate::transform::Transform;
 
-/// Linear and angular velocity of an entity, in scene units and radians per second.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+/// How a track interpolates between keys.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Interpolation {
+    /// Piecewise linear (slerp for rotations).
+    #[default]
+    Linear,
+    /// Smooth: cubic Hermite through the keys with Catmull-Rom tangents (zero at the end
+    /// keys); for rotations, slerp with an ease-in/ease-out parameter per segment.
+    Smooth,
+}
+
+/// Keyframes of one channel, sorted by strictly increasing time (seconds). Before the
+/// first key and after the last the value holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track<T> {
+    /// `(time, value)` pairs.
+    pub keys: Vec<(f32, T)>,
+    /// Interpolation between keys.
+    pub interpolation: Interpolation,
+}
+
+impl<T: Copy> Track<T> {
+    /// The segment containing `t`: `(i, s)` with `keys[i].0 <= t < keys[i + 1].0` and
+    /// `s` in `[0, 1)`, or the held end key.
+    #[inline]
+    fn locate(&self, t: f32) -> Result<(usize, f32), T> {
+        let k = &self.keys;
+        if t <= k[0].0 {
+            return Err(k[0].1);
+        }
+        let last = k.len() - 1;
+        if t >= k[last].0 {
+            return Err(k[last].1);
+        }
+        let i = k.partition_point(|(kt, _)| *kt <= t) - 1;
+        Ok((i, (t - k[i].0) / (k[i + 1].0 - k[i].0)))
+    }
+}
+
+impl Track<Vec3> {
+    /// The value at time `t`.
+    #[inline]
+    pub fn eval(&self, t: f32) -> Vec3 {
+        let (i, s) = match self.locate(t) {
+            Ok(seg) => seg,
+            Err(held) => return held,
+        };
+        let k = &self.keys;
+        let (t0, p0) = k[i];
+        let (t1, p1) = k[i + 1];
+        match self.interpolation {
+            Interpolation::Linear => p0.lerp(p1, s),
+            Interpolation::Smooth => {
+                // Catmull-Rom tangents for non-uniform key times; zero at the ends.
+                let tangent = |j: usize| -> Vec3 {
+                    if j == 0 || j == k.len() - 1 {
+                        Vec3::ZERO
+                    } else {
+                        (k[j + 1].1 - k[j - 1].1) / (k[j + 1].0 - k[j - 1].0)
+                    }
+                };
+                let dt = t1 - t0;
+                let (m0, m1) = (tangent(i) * dt, tangent(i + 1) * dt);
+                let (s2, s3) = (s * s, s * s * s);
+                p0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+                    + m0 * (s3 - 2.0 * s2 + s)
+                    + p1 * (-2.0 * s3 + 3.0 * s2)
+                    + m1 * (s3 - s2)
+            }
+        }
+    }
+}
+
+impl Track<Quat> {
+    /// The orientation at time `t`.
+    #[inline]
+    pub fn eval(&self, t: f32) -> Quat {
+        let (i, s) = match self.locate(t) {
+            Ok(seg) => seg,
+            Err(held) => return held,
+        };
+        let s = match self.interpolation {
+            Interpolation::Linear => s,
+            Interpolation::Smooth => s * s * (3.0 - 2.0 * s),
+        };
+        self.keys[i].1.slerp(self.keys[i + 1].1, s)
+    }
+}
+
+/// How an entity moves: constant velocities plus optional keyframe tracks.
+#[derive(Clone, Debug, PartialEq, Default)]
 pub struct Motion {
-    /// Velocity of the entity's origin.
+    /// Velocity of the entity's origin (scene units per second).
     pub velocity: Vec3,
     /// Rotation axis times rate (radians per second), in world space, about the entity's origin.
     pub angular_velocity: Vec3,
+    /// Keyed translation; replaces the authored translation.
+    pub translation: Option<Track<Vec3>>,
+    /// Keyed rotation; replaces the authored rotation.
+    pub rotation: Option<Track<Quat>>,
+    /// Keyed scale; replaces the authored scale.
+    pub scale: Option<Track<Vec3>>,
 }
 
 impl Motion {
     /// True when the motion changes nothing.
     pub fn is_static(&self) -> bool {
-        self.velocity == Vec3::ZERO && self.angular_velocity == Vec3::ZERO
+        self.velocity == Vec3::ZERO && self.angular_velocity == Vec3::ZERO && !self.has_tracks()
+    }
+
+    /// True when any keyframe track is present.
+    pub fn has_tracks(&self) -> bool {
+        self.translation.is_some() || self.rotation.is_some() || self.scale.is_some()
     }
 }
 
 /// Largest angle between two sub-steps of the swept-bounds computation (radians).
 pub const MAX_STEP_ANGLE: f32 = std::f32::consts::PI / 16.0;
-/// Most sub-steps before falling back to the bounding sphere.
+/// Most sub-steps before falling back to the bounding sphere (and the number of sub-steps
+/// for keyframed motion).
 pub const MAX_STEPS: u32 = 32;
 
-/// The transform of an entity with authored transform `base` and `motion` at time `t`
-/// (seconds from scene time zero, where the entity is at `base`).
+/// The transform at time `t` (seconds) of an entity with authored transform `base` (where
+/// constant velocities start from at time 0) and `motion`.
 #[inline]
 pub fn transform_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
+    let translation = match &motion.translation {
+        Some(track) => track.eval(t),
+        None => base.translation,
+    } + motion.velocity * t;
+    let rotation = match &motion.rotation {
+        Some(track) => track.eval(t),
+        None => base.rotation,
+    };
+    let rotation = if motion.angular_velocity == Vec3::ZERO {
+        rotation
+    } else {
+        (Quat::from_scaled_axis(motion.angular_velocity * t) * rotation).normalize()
+    };
+    let scale = match &motion.scale {
+        Some(track) => track.eval(t),
+        None => base.scale,
+    };
     Transform {
-        translation: base.translation + motion.velocity * t,
-        rotation: (Quat::from_scaled_axis(motion.angular_velocity * t) * base.rotation).normalize(),
-        scale: base.scale,
+        translation,
+        rotation,
+        scale,
     }
 }
+
+/// A shared motion (keyframes make it too big to copy per instance).
+pub type SharedMotion = Arc<Motion>;
 
 /// World-space bounds of an object with object-space bounds `local` swept over `[t0, t1]`.
 pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1: f32) -> Aabb {
     let at = |t: f32| transform_aabb(&transform_at(base, motion, t).world_from_object(), local);
-    let angle = motion.angular_velocity.length() * (t1 - t0).abs();
+    let span = (t1 - t0).abs();
+    if motion.has_tracks() {
+        let steps = MAX_STEPS;
+        let corners = aabb_corners(local);
+        let mut b = Aabb::empty();
+        let mut prev: Option<[Vec3A; 8]> = None;
+        let mut chord = 0.0f32;
+        for i in 0..=steps {
+            let t = t0 + (t1 - t0) * (i as f32 / steps as f32);
+            let xf = transform_at(base, motion, t).world_from_object();
+            let pts = corners.map(|c| xf.transform_point3a(c));
+            if let Some(p) = prev {
+                for (a, c) in p.iter().zip(pts.iter()) {
+                    chord = chord.max(a.distance(*c));
+                }
+            }
+            b = b.union(&transform_aabb(&xf, local));
+            prev = Some(pts);
+        }
+        let pad = 0.5 * chord;
+        return Aabb::new(b.min - pad, b.max + pad);
+    }
+    let angle = motion.angular_velocity.length() * span;
     if angle == 0.0 {
         return at(t0).union(&at(t1));
     }
     // Radius of the object about its pivot (the entity origin), in world units.
-    let radius = crate::math::aabb_corners(local)
+    let radius = aabb_corners(local)
         .iter()
         .map(|c| (*c * Vec3A::from(base.scale)).length())
         .fold(0.0f32, f32::max);

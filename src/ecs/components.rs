@@ -1,14 +1,14 @@
 //! Components: small plain types. Authored ones come from the scene file; computed ones
 //! are written by the systems each frame.
 //!
-//! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape`, [`MaterialId`], `Motion`
-//! (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
+//! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape`, [`MaterialId`],
+//! `SharedMotion` (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
 
 use crate::frame::Placement;
 use crate::math::Aabb;
 
 pub use crate::geometry::Shape;
-pub use crate::motion::Motion;
+pub use crate::motion::{Motion, SharedMotion};
 pub use crate::transform::Transform;
 
 /// The entity's name from the scene file (used in messages).
@@ -25,7 +25,7 @@ pub struct SpawnOrder(pub u32);
 pub struct MaterialId(pub u32);
 
 /// Where the entity is during the current frame's shutter (written by `animate`).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Pose(pub Placement);
 
 /// World bounds swept over the current frame's shutter (written by `compute_bounds`);

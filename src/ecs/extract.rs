@@ -32,7 +32,7 @@ pub fn extract(world: &hecs::World) -> Extracted {
     for (_, shape, pose, material, bounds) in rows {
         let inst = Instance {
             shape: shape.clone(),
-            placement: pose.0,
+            placement: pose.0.clone(),
             material: material.0,
         };
         match bounds.0 {

@@ -1,14 +1,20 @@
-//! Whitted recursive ray tracing (Whitted 1980): local Blinn–Phong shading with shadow
-//! rays per light, recursive mirror reflection, and refraction by Snell's law with
-//! Fresnel weighting and total internal reflection. The ray tree ends at the maximum depth
+//! Whitted recursive ray tracing (Whitted 1980) extended with distribution ray tracing
+//! (Cook, Porter and Carpenter 1984): local shading with shadow rays per light (many per
+//! area light, for soft shadows), recursive mirror reflection, and refraction by Snell's
+//! law with Fresnel weighting and total internal reflection; rough surfaces spread their
+//! reflection and refraction rays over a GGX lobe. Every random decision draws from the
+//! camera sample's [`Sampler`], and secondary rays inherit the sample's time. The ray tree ends at the maximum depth
 //! or when a ray's weight (the product of the coefficients along its path) is too small
 //! to notice.
+
+use std::f32::consts::FRAC_1_PI;
 
 use super::RayStats;
 use crate::accel::{NO_PRIM, PrimId};
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
+use crate::sampling::warp::ggx_normal;
 use crate::shading::material::{fresnel_dielectric, reflect, refract};
 
 /// Per-tile mutable state: created once per tile, never per ray.
@@ -48,7 +54,6 @@ pub fn trace_camera_ray(
     radiance(snap, ray, 0, 1.0, Kind::Camera, sampler, scratch)
 }
 
-#[allow(clippy::only_used_in_recursion)] // the sampler feeds distribution effects
 fn radiance(
     snap: &FrameSnapshot,
     ray: &Ray,
@@ -84,33 +89,47 @@ fn radiance(
         n_s = n_g;
     }
 
-    let mut l = m.emission;
+    let mut l = if outside || m.emit_back {
+        m.emission
+    } else {
+        Vec3A::ZERO
+    };
 
-    // Local illumination: ambient + per light diffuse and Blinn–Phong specular.
+    // Local illumination: ambient + per light Lambert and normalised Blinn–Phong, with
+    // `samples` stratified shadow rays per area light (umbra and penumbra).
     let kd = m.diffuse.eval(s.uv) * (1.0 - m.transparency);
     l += settings.ambient * kd;
     let p_out = offset_ray_origin(s.p, n_g);
     if kd.max_element() > 0.0 || m.specular > 0.0 {
+        let diffuse = kd * FRAC_1_PI;
+        let spec_norm = m.specular * (m.shininess + 8.0) * (0.125 * FRAC_1_PI);
         for (i, light) in snap.lights.iter().enumerate() {
-            let ls = light.sample(p_out);
-            let cos = n_s.dot(ls.wi);
-            // The geometric test keeps shading normals from leaking light through surfaces.
-            if cos <= 0.0 || n_g.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0 {
-                continue;
+            let n = light.samples();
+            let set = sampler.next_2d_set(n);
+            let mut sum = Vec3A::ZERO;
+            for j in 0..n {
+                let ls = light.sample(p_out, set.point(j));
+                let cos = n_s.dot(ls.wi);
+                // The geometric test keeps shading normals from leaking light through surfaces.
+                if cos <= 0.0 || n_g.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0 {
+                    continue;
+                }
+                scratch.stats.shadow += 1;
+                let shadow = Ray {
+                    origin: p_out,
+                    dir: ls.wi,
+                    time: ray.time,
+                    // Stop short of the sampled point, which may lie on the light's own surface.
+                    t_max: ls.distance * (1.0 - 1e-4),
+                };
+                if geom.occluded(&shadow, &mut scratch.shadow_cache[i]) {
+                    continue;
+                }
+                let h = (ls.wi + wo).normalize();
+                let spec = spec_norm * n_s.dot(h).max(0.0).powf(m.shininess);
+                sum += ls.irradiance * ((diffuse + Vec3A::splat(spec)) * cos);
             }
-            scratch.stats.shadow += 1;
-            let shadow = Ray {
-                origin: p_out,
-                dir: ls.wi,
-                time: ray.time,
-                t_max: ls.distance,
-            };
-            if geom.occluded(&shadow, &mut scratch.shadow_cache[i]) {
-                continue;
-            }
-            let h = (ls.wi + wo).normalize();
-            let spec = m.specular * n_s.dot(h).max(0.0).powf(m.shininess);
-            l += ls.irradiance * (kd * cos + Vec3A::splat(spec));
+            l += sum / n as f32;
         }
     }
 
@@ -118,26 +137,36 @@ fn radiance(
         return l;
     }
 
+    // Rough surfaces reflect and refract about a microfacet normal drawn from GGX
+    // (distribution ray tracing of glossy reflection); smooth ones about the normal.
+    let m_n = if m.roughness > 0.0 && (m.mirror.max_element() > 0.0 || m.transparency > 0.0) {
+        let mf = ggx_normal(n_s, m.roughness * m.roughness, sampler.next_2d());
+        if mf.dot(wo) > 0.0 { mf } else { n_s }
+    } else {
+        n_s
+    };
+
     // Reflection and refraction weights (Fresnel for transparent materials).
     let mut kr = m.mirror;
     let mut kt = 0.0;
     let mut refracted = None;
     if m.transparency > 0.0 {
         let eta = if outside { m.ior } else { 1.0 / m.ior };
-        let cos_i = wo.dot(n_s);
+        let cos_i = wo.dot(m_n);
         let f = fresnel_dielectric(cos_i, eta);
         kr += Vec3A::splat(m.transparency * f);
         kt = m.transparency * (1.0 - f);
         if kt > 0.0 {
-            refracted = refract(wo, n_s, eta).filter(|t| t.dot(n_g) < 0.0);
+            refracted = refract(wo, m_n, eta).filter(|t| t.dot(n_g) < 0.0);
         }
     }
 
     let wr = weight * kr.max_element();
     if wr >= settings.min_weight && wr > 0.0 {
-        let mut dir = reflect(wo, n_s);
+        let mut dir = reflect(wo, m_n);
         if dir.dot(n_g) <= 0.0 {
-            dir = reflect(wo, n_g);
+            // Below the surface (grazing lobe or bent normal): mirror it back above.
+            dir -= 2.0 * dir.dot(n_g) * n_g;
         }
         let r = Ray::new(p_out, dir, ray.time);
         l += kr * radiance(snap, &r, depth + 1, wr, Kind::Reflection, sampler, scratch);

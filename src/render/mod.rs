@@ -105,7 +105,7 @@ fn render_tile(snap: &FrameSnapshot, tile: Tile) -> (Tile, Vec<Vec3A>, RayStats)
                 let lens = sampler.next_2d();
                 let u = sampler.next_1d();
                 let time = snap.time_open + (snap.time_close - snap.time_open) * u;
-                let ray = snap.camera.generate_ray(film, lens, time);
+                let ray = snap.camera.at(time).generate_ray(film, lens, time);
                 let l = integrator::trace_camera_ray(snap, &ray, &mut sampler, &mut scratch);
                 if l.is_finite() {
                     sum += l.max(Vec3A::ZERO);

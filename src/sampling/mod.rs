@@ -4,4 +4,4 @@
 pub mod sampler;
 pub mod warp;
 
-pub use sampler::Sampler;
+pub use sampler::{SampleSet, Sampler};

@@ -98,12 +98,20 @@ impl Sampler {
     /// The next two dimensions, each in `[0, 1)`.
     #[inline]
     pub fn next_2d(&mut self) -> Vec2 {
+        self.next_2d_set(1).point(0)
+    }
+
+    /// The next pair of dimensions for a set of `count` points drawn together (the shadow
+    /// rays to one light): point `j` of sample `i` is point `i * count + j` of one
+    /// sequence, so the whole pixel's `spp * count` points are stratified together.
+    #[inline]
+    pub fn next_2d_set(&mut self, count: u32) -> SampleSet {
         let pair_seed = hash_combine(self.seed, self.dimension);
         self.dimension += 1;
-        let i = nested_uniform_scramble(self.index, pair_seed);
-        let x = nested_uniform_scramble(sobol0(i), hash_combine(pair_seed, 0x5851_f42d));
-        let y = nested_uniform_scramble(sobol1(i), hash_combine(pair_seed, 0x1405_7b7e));
-        Vec2::new(to_unit(x), to_unit(y))
+        SampleSet {
+            pair_seed,
+            first: self.index.wrapping_mul(count),
+        }
     }
 
     /// The next dimension in `[0, 1)` (uses one pair; the second value is dropped).
@@ -111,4 +119,28 @@ impl Sampler {
     pub fn next_1d(&mut self) -> f32 {
         self.next_2d().x
     }
+}
+
+/// A pair of dimensions shared by a set of points (see [`Sampler::next_2d_set`]).
+#[derive(Clone, Copy, Debug)]
+pub struct SampleSet {
+    pair_seed: u32,
+    first: u32,
+}
+
+impl SampleSet {
+    /// Point `j` of the set, in `[0, 1)²`.
+    #[inline]
+    pub fn point(&self, j: u32) -> Vec2 {
+        owen_sobol_2d(self.first.wrapping_add(j), self.pair_seed)
+    }
+}
+
+/// Point `index` of the shuffled, Owen-scrambled 2D Sobol sequence keyed by `seed`.
+#[inline]
+fn owen_sobol_2d(index: u32, seed: u32) -> Vec2 {
+    let i = nested_uniform_scramble(index, seed);
+    let x = nested_uniform_scramble(sobol0(i), hash_combine(seed, 0x5851_f42d));
+    let y = nested_uniform_scramble(sobol1(i), hash_combine(seed, 0x1405_7b7e));
+    Vec2::new(to_unit(x), to_unit(y))
 }

@@ -111,6 +111,8 @@ pub struct CameraDesc {
     /// When the shutter is open, as fractions of the frame interval. Default 0.0..0.5
     /// (a 180° shutter).
     pub shutter: ShutterDesc,
+    /// Keyframed camera motion. Default: none.
+    pub motion: Option<CameraMotionDesc>,
 }
 
 impl Default for CameraDesc {
@@ -123,6 +125,7 @@ impl Default for CameraDesc {
             aperture: 0.0,
             focus_distance: None,
             shutter: ShutterDesc::default(),
+            motion: None,
         }
     }
 }
@@ -171,6 +174,11 @@ pub struct MaterialDesc {
     /// Index of refraction of the inside, > 0. Default 1.5 (glass).
     #[serde(default = "default_ior")]
     pub ior: f32,
+    /// Roughness of the mirror reflection and of the refraction, 0..=1: 0 is a perfect
+    /// mirror / clear glass, larger values blur reflections (GGX lobe, alpha = roughness²)
+    /// and frost glass. Default 0.
+    #[serde(default)]
+    pub roughness: f32,
     /// Emitted radiance, >= 0. Default (0, 0, 0).
     #[serde(default)]
     pub emission: Rgb,
@@ -211,11 +219,14 @@ pub enum TextureDesc {
     },
 }
 
-/// A light source.
+/// A light source. Point and directional lights give hard shadows; `Rect` and `Sphere`
+/// are area lights: soft shadows from `samples` shadow rays per shading point, and they
+/// are visible to the camera and in reflections.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum LightDesc {
-    /// A point light; irradiance falls off as `intensity / distance²`.
+    /// A point light of radiant intensity `color * intensity` (W/sr); irradiance falls
+    /// off as `intensity / distance²`.
     Point {
         /// Position.
         position: V3,
@@ -226,7 +237,7 @@ pub enum LightDesc {
         #[serde(default = "default_one")]
         intensity: f32,
     },
-    /// A distant light (the sun).
+    /// A distant light (the sun): irradiance `color * intensity` on a facing surface.
     Directional {
         /// Direction the light travels in (towards the scene); non-zero.
         direction: V3,
@@ -237,6 +248,49 @@ pub enum LightDesc {
         #[serde(default = "default_one")]
         intensity: f32,
     },
+    /// A rectangle emitting radiance `color * intensity` from its front side.
+    Rect {
+        /// Centre.
+        position: V3,
+        /// Direction the emitting side faces; non-zero. Default (0, -1, 0) (a ceiling light).
+        #[serde(default = "default_down")]
+        normal: V3,
+        /// Width and height. The width runs along `cross(Y, normal)` (along X when the
+        /// normal is vertical), the height along `cross(normal, width)`. Both > 0.
+        size: (f32, f32),
+        /// Colour. Default (1, 1, 1).
+        #[serde(default = "default_white")]
+        color: Rgb,
+        /// Multiplier of `color` giving the emitted radiance, >= 0. Default 1.
+        #[serde(default = "default_one")]
+        intensity: f32,
+        /// Shadow rays per shading point (stratified), 1..=1024. Default 16.
+        #[serde(default = "default_light_samples")]
+        samples: u32,
+    },
+    /// A sphere emitting radiance `color * intensity` from its surface.
+    Sphere {
+        /// Centre.
+        position: V3,
+        /// Radius, > 0.
+        radius: f32,
+        /// Colour. Default (1, 1, 1).
+        #[serde(default = "default_white")]
+        color: Rgb,
+        /// Multiplier of `color` giving the emitted radiance, >= 0. Default 1.
+        #[serde(default = "default_one")]
+        intensity: f32,
+        /// Shadow rays per shading point (stratified), 1..=1024. Default 16.
+        #[serde(default = "default_light_samples")]
+        samples: u32,
+    },
+}
+
+fn default_down() -> V3 {
+    [0.0, -1.0, 0.0]
+}
+fn default_light_samples() -> u32 {
+    16
 }
 
 /// An object: a shape placed by a transform, with a material and optional motion.
@@ -339,7 +393,9 @@ impl Default for TransformDesc {
     }
 }
 
-/// Motion from the authored transform, which is where the entity is at time 0.
+/// How an entity moves. Constant velocities start from the authored transform at time 0;
+/// a keyframe track replaces the authored value of its channel. Times are in seconds
+/// (frame `f` starts at `f / fps`).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionDesc {
@@ -348,4 +404,52 @@ pub struct MotionDesc {
     /// Angular velocity in degrees per second about each world axis through the entity's
     /// origin (the vector's direction is the axis). Default (0, 0, 0).
     pub angular_velocity: V3,
+    /// Keyed translation. Default: none.
+    pub translate: Option<TrackDesc>,
+    /// Keyed rotation as Euler angles in degrees (X, then Y, then Z), interpolated as
+    /// quaternions (slerp, shortest arc). Default: none.
+    pub rotate: Option<TrackDesc>,
+    /// Keyed scale (components non-zero). Default: none.
+    pub scale: Option<TrackDesc>,
+}
+
+/// A keyframe track: `(keys: [(time: 0.0, value: (0, 0, 0)), (time: 1.0, value: (2, 0, 0))])`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackDesc {
+    /// Keys with strictly increasing times; at least one. Values hold outside the range.
+    pub keys: Vec<KeyDesc>,
+    /// `Linear` (default) or `Smooth` (Catmull-Rom through the keys; eased slerp for rotations).
+    #[serde(default)]
+    pub interpolation: InterpolationDesc,
+}
+
+/// One key of a track.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KeyDesc {
+    /// Time in seconds.
+    pub time: f32,
+    /// Value at that time.
+    pub value: V3,
+}
+
+/// Interpolation between keys.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+pub enum InterpolationDesc {
+    /// Piecewise linear (slerp for rotations).
+    #[default]
+    Linear,
+    /// Smooth through the keys.
+    Smooth,
+}
+
+/// Camera animation: keyed position and look-at point (times in seconds).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraMotionDesc {
+    /// Keyed lens position; replaces `position`.
+    pub position: Option<TrackDesc>,
+    /// Keyed look-at point; replaces `look_at`.
+    pub look_at: Option<TrackDesc>,
 }

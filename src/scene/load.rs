@@ -16,6 +16,7 @@ use crate::frame::{Placement, RenderSettings};
 use crate::geometry::Mesh;
 use crate::geometry::triangle;
 use crate::math::{Quat, Vec2, Vec3, Vec3A};
+use crate::motion::{Interpolation, Track};
 use crate::shading::{Light, Material, Texture};
 
 /// Largest accepted image side.
@@ -194,9 +195,20 @@ fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         return Err(c.err("aperture", format!("must be >= 0, got {aperture}")));
     }
     let focus_distance = match d.focus_distance {
-        Some(f) => c.positive("focus_distance", f)?,
-        None => (look_at - position).length(),
+        Some(f) => Some(c.positive("focus_distance", f)?),
+        None => None,
     };
+    let motion = d.motion.clone().unwrap_or_default();
+    let position_track = motion
+        .position
+        .as_ref()
+        .map(|t| vec_track(&c, "motion.position", t, false))
+        .transpose()?;
+    let look_at_track = motion
+        .look_at
+        .as_ref()
+        .map(|t| vec_track(&c, "motion.look_at", t, false))
+        .transpose()?;
     let open = c.range("shutter.open", d.shutter.open, 0.0, 1.0)?;
     let close = c.range("shutter.close", d.shutter.close, 0.0, 1.0)?;
     if close < open {
@@ -214,6 +226,98 @@ fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         focus_distance,
         shutter_open: open,
         shutter_close: close,
+        position_track,
+        look_at_track,
+    })
+}
+
+/// Validates a track: keys present, finite, strictly increasing in time; `nonzero` for scale.
+fn track_keys(c: &Ctx, field: &str, t: &TrackDesc, nonzero: bool) -> Result<Vec<(f32, Vec3)>> {
+    if t.keys.is_empty() {
+        return Err(c.err(field, "a track needs at least one key"));
+    }
+    let mut keys = Vec::with_capacity(t.keys.len());
+    for (i, k) in t.keys.iter().enumerate() {
+        let time = c.finite(&format!("{field}.keys[{i}].time"), k.time)?;
+        let value = Vec3::from(c.vec3(&format!("{field}.keys[{i}].value"), k.value)?);
+        if nonzero && value.abs().min_element() == 0.0 {
+            return Err(c.err(
+                &format!("{field}.keys[{i}].value"),
+                "scale components must be non-zero",
+            ));
+        }
+        if let Some(&(prev, _)) = keys.last() {
+            if time <= prev {
+                return Err(c.err(
+                    &format!("{field}.keys[{i}].time"),
+                    format!("key times must increase, got {time} after {prev}"),
+                ));
+            }
+        }
+        keys.push((time, value));
+    }
+    Ok(keys)
+}
+
+fn interpolation(i: InterpolationDesc) -> Interpolation {
+    match i {
+        InterpolationDesc::Linear => Interpolation::Linear,
+        InterpolationDesc::Smooth => Interpolation::Smooth,
+    }
+}
+
+fn vec_track(c: &Ctx, field: &str, t: &TrackDesc, nonzero: bool) -> Result<Track<Vec3>> {
+    Ok(Track {
+        keys: track_keys(c, field, t, nonzero)?,
+        interpolation: interpolation(t.interpolation),
+    })
+}
+
+fn euler_degrees(r: Vec3) -> Quat {
+    Quat::from_rotation_z(r.z.to_radians())
+        * Quat::from_rotation_y(r.y.to_radians())
+        * Quat::from_rotation_x(r.x.to_radians())
+}
+
+fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
+    let rotation = match &m.rotate {
+        Some(t) => {
+            let keys = track_keys(c, "motion.rotate", t, false)?;
+            // Keep consecutive keys in the same hemisphere so slerp takes the short arc.
+            let mut quats: Vec<(f32, Quat)> = Vec::with_capacity(keys.len());
+            for (time, e) in keys {
+                let mut q = euler_degrees(e);
+                if let Some(&(_, prev)) = quats.last() {
+                    if prev.dot(q) < 0.0 {
+                        q = -q;
+                    }
+                }
+                quats.push((time, q));
+            }
+            Some(Track {
+                keys: quats,
+                interpolation: interpolation(t.interpolation),
+            })
+        }
+        None => None,
+    };
+    Ok(Motion {
+        velocity: Vec3::from(c.vec3("motion.velocity", m.velocity)?),
+        angular_velocity: Vec3::from(c.vec3("motion.angular_velocity", m.angular_velocity)?)
+            .to_array()
+            .map(f32::to_radians)
+            .into(),
+        translation: m
+            .translate
+            .as_ref()
+            .map(|t| vec_track(c, "motion.translate", t, false))
+            .transpose()?,
+        rotation,
+        scale: m
+            .scale
+            .as_ref()
+            .map(|t| vec_track(c, "motion.scale", t, true))
+            .transpose()?,
     })
 }
 
@@ -247,7 +351,9 @@ fn material(d: &MaterialDesc, path: &Path) -> Result<Material> {
         mirror,
         transparency: c.range("transparency", d.transparency, 0.0, 1.0)?,
         ior: c.positive("ior", d.ior)?,
+        roughness: c.range("roughness", d.roughness, 0.0, 1.0)?,
         emission: c.color("emission", d.emission)?,
+        emit_back: true,
     })
 }
 
@@ -275,7 +381,96 @@ fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             irradiance: c.color("color", *color)?
                 * c.range("intensity", *intensity, 0.0, f32::MAX)?,
         },
+        LightDesc::Rect {
+            position,
+            normal,
+            size,
+            color,
+            intensity,
+            samples,
+        } => {
+            let center = c.vec3("position", *position)?;
+            let normal = c.direction("normal", *normal)?;
+            let w = c.positive("size", size.0)?;
+            let h = c.positive("size", size.1)?;
+            let hint = if normal.cross(Vec3A::Y).length() < 1e-3 {
+                Vec3A::Z
+            } else {
+                Vec3A::Y
+            };
+            let du = hint.cross(normal).normalize() * w;
+            let dv = normal.cross(du).normalize() * h;
+            Light::Rect {
+                corner: center - 0.5 * (du + dv),
+                edge_u: du,
+                edge_v: dv,
+                normal,
+                radiance: c.color("color", *color)?
+                    * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+                samples: c.int_range("samples", *samples, 1, 1024)?,
+            }
+        }
+        LightDesc::Sphere {
+            position,
+            radius,
+            color,
+            intensity,
+            samples,
+        } => Light::Sphere {
+            center: c.vec3("position", *position)?,
+            radius: c.positive("radius", *radius)?,
+            radiance: c.color("color", *color)?
+                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+            samples: c.int_range("samples", *samples, 1, 1024)?,
+        },
     })
+}
+
+/// The visible surface of an area light: its shape, transform and emissive material.
+fn light_geometry(light: &Light) -> Option<(Shape, Transform, Material)> {
+    let emitter = |radiance: Vec3A, emit_back: bool| Material {
+        diffuse: Texture::Constant(Vec3A::ZERO),
+        emission: radiance,
+        emit_back,
+        ..Material::default()
+    };
+    match *light {
+        Light::Rect {
+            corner,
+            edge_u,
+            edge_v,
+            radiance,
+            ..
+        } => {
+            // Counter-clockwise seen from the emitting side (u x v points along the normal).
+            let positions = vec![
+                corner,
+                corner + edge_u,
+                corner + edge_u + edge_v,
+                corner + edge_v,
+            ];
+            let mesh = Mesh::new(positions, vec![], vec![], vec![[0, 1, 2], [0, 2, 3]]).ok()?;
+            Some((
+                Shape::Mesh(Arc::new(mesh)),
+                Transform::IDENTITY,
+                emitter(radiance, false),
+            ))
+        }
+        Light::Sphere {
+            center,
+            radius,
+            radiance,
+            ..
+        } => Some((
+            Shape::Sphere { radius },
+            Transform {
+                translation: center.into(),
+                ..Transform::IDENTITY
+            },
+            emitter(radiance, true),
+        )),
+        _ => None,
+    }
 }
 
 fn shape(c: &Ctx, d: &ShapeDesc) -> Result<Shape> {
@@ -335,9 +530,7 @@ fn transform(c: &Ctx, d: &TransformDesc) -> Result<Transform> {
             format!("components must be non-zero, got {:?}", d.scale),
         ));
     }
-    let rotation = Quat::from_rotation_z(r.z.to_radians())
-        * Quat::from_rotation_y(r.y.to_radians())
-        * Quat::from_rotation_x(r.x.to_radians());
+    let rotation = euler_degrees(r);
     Ok(Transform {
         translation,
         rotation,
@@ -430,19 +623,31 @@ fn build(file: SceneFile, path: &Path) -> Result<Scene> {
             .insert(entity, placeholder)
             .expect("entity just spawned");
         if let Some(m) = &e.motion {
-            let motion = Motion {
-                velocity: Vec3::from(c.vec3("motion.velocity", m.velocity)?),
-                angular_velocity: Vec3::from(
-                    c.vec3("motion.angular_velocity", m.angular_velocity)?,
-                ) * std::f32::consts::PI
-                    / 180.0,
-            };
+            let motion = motion(&c, m)?;
             if !motion.is_static() {
                 summary.moving += 1;
             }
             world
-                .insert_one(entity, motion)
+                .insert_one(entity, Arc::new(motion))
                 .expect("entity just spawned");
+        }
+    }
+
+    // Area lights are visible: each gets an emissive entity after the authored ones.
+    for (i, l) in lights.iter().enumerate() {
+        if let Some((shape, transform, material)) = light_geometry(l) {
+            let order = (file.entities.len() + i) as u32;
+            materials.push(material);
+            material_names.push(format!("(light {i})"));
+            world.spawn((
+                Name(format!("light {i}")),
+                SpawnOrder(order),
+                shape,
+                transform,
+                MaterialId(materials.len() as u32 - 1),
+                Pose(Placement::fixed(&transform)),
+                WorldBounds(None),
+            ));
         }
     }
 

@@ -6,9 +6,11 @@ pub mod load;
 
 use std::path::PathBuf;
 
-use crate::camera::Camera;
+use crate::camera::CameraRig;
 use crate::frame::RenderSettings;
+use crate::math::Vec3;
 use crate::math::Vec3A;
+use crate::motion::Track;
 use crate::shading::{Light, Material};
 
 pub use load::{load_file, load_str};
@@ -17,7 +19,7 @@ pub use load::{load_file, load_str};
 pub const SHOWCASE: &str = include_str!("../../scenes/showcase.ron");
 
 /// The validated camera parameters (the camera itself also needs the image aspect).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CameraSetup {
     /// Lens centre.
     pub position: Vec3A,
@@ -29,22 +31,37 @@ pub struct CameraSetup {
     pub fov: f32,
     /// Lens radius.
     pub aperture: f32,
-    /// Distance to the focus plane.
-    pub focus_distance: f32,
+    /// Distance to the focus plane; `None`: the distance to the look-at point.
+    pub focus_distance: Option<f32>,
     /// Shutter open, fraction of the frame interval.
     pub shutter_open: f32,
     /// Shutter close, fraction of the frame interval.
     pub shutter_close: f32,
+    /// Keyed position.
+    pub position_track: Option<Track<Vec3>>,
+    /// Keyed look-at point.
+    pub look_at_track: Option<Track<Vec3>>,
 }
 
 impl CameraSetup {
     /// The camera for images of the given settings.
-    pub fn camera(&self, settings: &RenderSettings) -> Camera {
+    pub fn camera(&self, settings: &RenderSettings) -> CameraRig {
         let aspect = settings.width as f32 / settings.height as f32;
-        let mut cam = Camera::look_at(self.position, self.look_at, self.up, self.fov, aspect);
-        cam.aperture = self.aperture;
-        cam.focus_distance = self.focus_distance;
-        cam
+        let mut base =
+            crate::camera::Camera::look_at(self.position, self.look_at, self.up, self.fov, aspect);
+        base.aperture = self.aperture;
+        base.focus_distance = self
+            .focus_distance
+            .unwrap_or((self.look_at - self.position).length());
+        CameraRig {
+            base,
+            up: self.up,
+            fov: self.fov,
+            focus_distance: self.focus_distance,
+            position: self.position_track.clone(),
+            look_at: self.look_at_track.clone(),
+            look_at_point: self.look_at,
+        }
     }
 }
 

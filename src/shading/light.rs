@@ -1,11 +1,19 @@
 //! Lights: where light comes from and how much arrives at a point.
+//!
+//! Units are radiometric and the diffuse BRDF is `albedo / π`, so emitters seen directly,
+//! area lights and ambient light agree: a white surface under a uniform sky of radiance
+//! `L` has radiance `L`, and a surface is never brighter than a light it reflects.
+//! Area lights are sampled by area (rectangles) or by the cone they subtend (spheres);
+//! the caller averages `samples` stratified shadow rays (Cook et al. 1984).
 
-use crate::math::Vec3A;
+use std::f32::consts::TAU;
+
+use crate::math::{Vec2, Vec3A, orthonormal_basis};
 
 /// A light source (closed set).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Light {
-    /// Point light radiating `intensity` (colour × power) in every direction; falls off as 1/r².
+    /// Point light of radiant `intensity` (W/sr per channel); falls off as 1/r².
     Point {
         /// World position.
         position: Vec3A,
@@ -19,6 +27,32 @@ pub enum Light {
         /// Irradiance per channel on a surface facing the light.
         irradiance: Vec3A,
     },
+    /// A one-sided rectangle emitting `radiance` from its front (along `normal`).
+    Rect {
+        /// One corner.
+        corner: Vec3A,
+        /// First edge vector.
+        edge_u: Vec3A,
+        /// Second edge vector.
+        edge_v: Vec3A,
+        /// Unit normal of the emitting side.
+        normal: Vec3A,
+        /// Emitted radiance.
+        radiance: Vec3A,
+        /// Shadow rays per shading point.
+        samples: u32,
+    },
+    /// A sphere emitting `radiance` from its surface.
+    Sphere {
+        /// Centre.
+        center: Vec3A,
+        /// Radius.
+        radius: f32,
+        /// Emitted radiance.
+        radiance: Vec3A,
+        /// Shadow rays per shading point.
+        samples: u32,
+    },
 }
 
 /// Light arriving at a point from one light sample.
@@ -28,14 +62,31 @@ pub struct LightSample {
     pub wi: Vec3A,
     /// Distance to the sampled point on the light (infinite for directional lights).
     pub distance: f32,
-    /// Irradiance arriving on a surface facing `wi`, before the cosine and visibility.
+    /// Irradiance estimate on a surface facing `wi` (before the receiver's cosine and
+    /// visibility): exact for point and directional lights, unbiased for area lights.
     pub irradiance: Vec3A,
 }
 
+const NONE: LightSample = LightSample {
+    wi: Vec3A::Y,
+    distance: 0.0,
+    irradiance: Vec3A::ZERO,
+};
+
 impl Light {
-    /// Light arriving at `p`.
+    /// Shadow rays to trace per shading point.
     #[inline]
-    pub fn sample(&self, p: Vec3A) -> LightSample {
+    pub fn samples(&self) -> u32 {
+        match self {
+            Light::Point { .. } | Light::Directional { .. } => 1,
+            Light::Rect { samples, .. } | Light::Sphere { samples, .. } => *samples,
+        }
+    }
+
+    /// Light arriving at `p` through the sample `u` in `[0,1)²` (ignored by point and
+    /// directional lights).
+    #[inline]
+    pub fn sample(&self, p: Vec3A, u: Vec2) -> LightSample {
         match *self {
             Light::Point {
                 position,
@@ -58,6 +109,66 @@ impl Light {
                 distance: f32::INFINITY,
                 irradiance,
             },
+            Light::Rect {
+                corner,
+                edge_u,
+                edge_v,
+                normal,
+                radiance,
+                ..
+            } => {
+                let q = corner + edge_u * u.x + edge_v * u.y;
+                let to = q - p;
+                let d2 = to.length_squared();
+                if d2 <= 0.0 {
+                    return NONE;
+                }
+                let distance = d2.sqrt();
+                let wi = to / distance;
+                let cos_light = -normal.dot(wi);
+                if cos_light <= 0.0 {
+                    return NONE;
+                }
+                let area = edge_u.cross(edge_v).length();
+                LightSample {
+                    wi,
+                    distance,
+                    irradiance: radiance * (cos_light * area / d2),
+                }
+            }
+            Light::Sphere {
+                center,
+                radius,
+                radiance,
+                ..
+            } => {
+                // Uniform sampling of the cone of directions the sphere subtends.
+                let to = center - p;
+                let dc2 = to.length_squared();
+                let r2 = radius * radius;
+                if dc2 <= r2 {
+                    return NONE;
+                }
+                let dc = dc2.sqrt();
+                let axis = to / dc;
+                let sin2_max = r2 / dc2;
+                let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+                let cos_t = 1.0 - u.x * (1.0 - cos_max);
+                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let phi = TAU * u.y;
+                let (t, b) = orthonormal_basis(axis);
+                let wi =
+                    (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + axis * cos_t).normalize();
+                // Distance to the near side of the sphere along wi.
+                let disc = (r2 - dc2 * sin_t * sin_t).max(0.0);
+                let distance = dc * cos_t - disc.sqrt();
+                let solid_angle = TAU * (1.0 - cos_max);
+                LightSample {
+                    wi,
+                    distance,
+                    irradiance: radiance * solid_angle,
+                }
+            }
         }
     }
 }

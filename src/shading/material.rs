@@ -1,5 +1,6 @@
-//! Whitted-style materials: diffuse + Phong/Blinn specular, mirror reflection,
-//! transparency with Fresnel-weighted refraction, emission.
+//! Whitted-style materials: Lambertian diffuse (albedo / π) + normalised Blinn–Phong
+//! specular, mirror reflection (optionally rough), transparency with Fresnel-weighted
+//! refraction (optionally frosted), emission.
 
 use super::Texture;
 use crate::math::Vec3A;
@@ -19,8 +20,13 @@ pub struct Material {
     pub transparency: f32,
     /// Index of refraction of the inside.
     pub ior: f32,
+    /// Width of the reflection and refraction lobes: 0 is a perfect mirror / clear
+    /// glass; GGX with `alpha = roughness²` otherwise.
+    pub roughness: f32,
     /// Emitted radiance.
     pub emission: Vec3A,
+    /// Whether the back side of a surface emits too (area lights emit from the front only).
+    pub emit_back: bool,
 }
 
 impl Default for Material {
@@ -32,7 +38,9 @@ impl Default for Material {
             mirror: Vec3A::ZERO,
             transparency: 0.0,
             ior: 1.5,
+            roughness: 0.0,
             emission: Vec3A::ZERO,
+            emit_back: true,
         }
     }
 }

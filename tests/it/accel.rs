@@ -148,6 +148,7 @@ fn swept_bounds_contain_the_object_at_every_time() {
         let m = Motion {
             velocity: kinescope::math::Vec3::new(3., -1., 0.5),
             angular_velocity: kinescope::math::Vec3::new(0.2, 1., 0.1).normalize() * w,
+            ..Motion::default()
         };
         let b = swept_bounds(&local, &base, &m, 0.25, 0.75);
         for i in 0..=1000 {

@@ -186,10 +186,10 @@ fn moving_instance_is_where_motion_puts_it_at_ray_time() {
         shape: Shape::Sphere { radius: 1.0 },
         placement: Placement::Moving {
             base: Transform::IDENTITY,
-            motion: Motion {
+            motion: std::sync::Arc::new(Motion {
                 velocity: Vec3::new(2., 0., 0.),
-                angular_velocity: Vec3::ZERO,
-            },
+                ..Motion::default()
+            }),
         },
         material: 0,
     };

@@ -1,13 +1,15 @@
 //! Tiny renders that measure real properties against analytic values.
 
+use std::f32::consts::PI;
+
 use kinescope::math::Vec3A;
 
 use crate::util::{lum, make, mean, project, render, scene};
 
 #[test]
 fn lit_sphere_centre_matches_lambert_and_corner_is_background() {
-    // Albedo 0.5, point light of intensity 16 at the camera, 4 units from the nearest
-    // point of the sphere: radiance 0.5 * 16 / 4² = 0.5 at the centre.
+    // Albedo 0.5 (BRDF 0.5 / π), point light of intensity 16 at the camera, 4 units from
+    // the nearest point of the sphere: radiance 0.5 / π * 16 / 4² at the centre.
     let mut s = scene(&make(
         "width: 33, height: 33, samples: 16, background: (0.1, 0.2, 0.3)",
         "position: (0, 0, 5), look_at: (0, 0, 0), fov: 30",
@@ -18,7 +20,7 @@ fn lit_sphere_centre_matches_lambert_and_corner_is_background() {
     let (film, stats) = render(&mut s, 0);
     let c = film.get(16, 16);
     for ch in c.to_array() {
-        assert!((ch - 0.5).abs() < 0.005, "centre {c:?}");
+        assert!((ch - 0.5 / PI).abs() < 0.002, "centre {c:?}");
     }
     assert!(
         (film.get(0, 0) - Vec3A::new(0.1, 0.2, 0.3))
@@ -30,7 +32,7 @@ fn lit_sphere_centre_matches_lambert_and_corner_is_background() {
     assert_eq!(stats.non_finite, 0);
     // Off-centre the radiance follows cos / d²: check a pixel against the analytic value
     // at its centre ray.
-    let cam = s.camera.camera(&s.settings);
+    let cam = s.camera.camera(&s.settings).base;
     let ray = cam.generate_ray(
         kinescope::math::Vec2::new(24.5 / 33.0, 16.5 / 33.0),
         Default::default(),
@@ -41,7 +43,8 @@ fn lit_sphere_centre_matches_lambert_and_corner_is_background() {
         .t;
     let p = ray.at(t);
     let to_light = Vec3A::new(0., 0., 5.) - p;
-    let expect = 0.5 * 16.0 * p.normalize().dot(to_light.normalize()) / to_light.length_squared();
+    let expect =
+        0.5 / PI * 16.0 * p.normalize().dot(to_light.normalize()) / to_light.length_squared();
     let got = film.get(24, 16).x;
     assert!(
         (got - expect).abs() < 0.02 * expect,
@@ -69,16 +72,16 @@ fn shadow_under_sphere_is_ambient_only_and_lit_floor_matches_analytic() {
     let (x, y) = project(&s, Vec3A::ZERO);
     let c = film.get(x, y);
     assert!((c.x - 0.05).abs() < 1e-4, "umbra {c:?}");
-    // At (2, 0, 0): 0.05 + 0.5 * 16 * cos / d² with d² = 20, cos = 4 / sqrt(20).
+    // At (2, 0, 0): 0.05 + 0.5 / π * 16 * cos / d² with d² = 20, cos = 4 / sqrt(20).
     let (x, y) = project(&s, Vec3A::new(2.0, 0.0, 0.0));
-    let expect = 0.05 + 0.5 * 16.0 * (4.0 / 20f32.sqrt()) / 20.0;
+    let expect = 0.05 + 0.5 / PI * 16.0 * (4.0 / 20f32.sqrt()) / 20.0;
     let lit = film.get(x, y);
     assert!(
         (lit.x - expect).abs() < 0.02 * expect,
         "lit {lit:?} vs {expect}"
     );
     assert!(
-        lum(lit) > 5.0 * lum(c),
+        lum(lit) > 2.5 * lum(c),
         "lit region brighter than the umbra"
     );
 }
@@ -92,7 +95,7 @@ fn directional_light_shadow_falls_along_its_direction() {
     assert!((film.get(x, y).x - 0.05).abs() < 1e-4);
     let (x, y) = project(&s, Vec3A::new(1.5, 0.0, 0.0));
     assert!(
-        (film.get(x, y).x - 0.55).abs() < 1e-3,
+        (film.get(x, y).x - (0.05 + 0.5 / PI)).abs() < 1e-3,
         "{:?}",
         film.get(x, y)
     );

@@ -64,7 +64,7 @@ pub fn make(render: &str, camera: &str, materials: &str, lights: &str, entities:
 /// The pixel containing the projection of world point `p` for a scene's camera.
 pub fn project(scene: &Scene, p: Vec3A) -> (u32, u32) {
     let s = &scene.settings;
-    let cam = scene.camera.camera(s);
+    let cam = scene.camera.camera(s).at(0.0);
     let d = p - cam.position;
     let z = d.dot(cam.forward);
     let x = d.dot(cam.right) / z / (cam.tan_half_fov * cam.aspect);
