@@ -12,7 +12,7 @@ use std::f32::consts::FRAC_1_PI;
 use super::RayStats;
 use crate::accel::{NO_PRIM, PrimId};
 use crate::frame::FrameSnapshot;
-use crate::math::{Ray, Vec3A, offset_ray_origin};
+use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
 use crate::sampling::warp::ggx_normal;
 use crate::shading::material::{fresnel_dielectric, reflect, refract};
@@ -105,10 +105,12 @@ fn radiance(
         let spec_norm = m.specular * (m.shininess + 8.0) * (0.125 * FRAC_1_PI);
         for (i, light) in snap.lights.iter().enumerate() {
             let n = light.samples();
-            let set = sampler.next_2d_set(n);
+            // Only area lights draw random numbers (point and directional lights are exact).
+            let set = light.is_area().then(|| sampler.next_2d_set(n));
             let mut sum = Vec3A::ZERO;
             for j in 0..n {
-                let ls = light.sample(p_out, set.point(j));
+                let u = set.map_or(Vec2::ZERO, |s| s.point(j));
+                let ls = light.sample(p_out, u);
                 let cos = n_s.dot(ls.wi);
                 // The geometric test keeps shading normals from leaking light through surfaces.
                 if cos <= 0.0 || n_g.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0 {

@@ -45,8 +45,8 @@ fn sobol0(i: u32) -> u32 {
     i.reverse_bits()
 }
 
-#[inline]
-fn sobol1(mut i: u32) -> u32 {
+/// The second Sobol dimension of a single index bit pattern, bit by bit (reference).
+const fn sobol1_slow(mut i: u32) -> u32 {
     let mut v: u32 = 1 << 31;
     let mut r = 0;
     while i != 0 {
@@ -57,6 +57,42 @@ fn sobol1(mut i: u32) -> u32 {
         v ^= v >> 1;
     }
     r
+}
+
+/// `SOBOL1[k][b]` is the second Sobol dimension of byte `b` placed at byte `k` of the
+/// index: the generator matrix is linear over GF(2), so four lookups replace a 32-step loop.
+static SOBOL1: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut k = 0;
+    while k < 4 {
+        let mut b = 0;
+        while b < 256 {
+            t[k][b] = sobol1_slow((b as u32) << (8 * k));
+            b += 1;
+        }
+        k += 1;
+    }
+    t
+};
+
+#[inline]
+fn sobol1(i: u32) -> u32 {
+    SOBOL1[0][(i & 0xff) as usize]
+        ^ SOBOL1[1][((i >> 8) & 0xff) as usize]
+        ^ SOBOL1[2][((i >> 16) & 0xff) as usize]
+        ^ SOBOL1[3][(i >> 24) as usize]
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn table_matches_the_bitwise_definition() {
+        let mut x = 1u32;
+        for _ in 0..100_000 {
+            x = super::hash(x);
+            assert_eq!(super::sobol1(x), super::sobol1_slow(x));
+        }
+    }
 }
 
 #[inline]

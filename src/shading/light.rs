@@ -74,6 +74,12 @@ const NONE: LightSample = LightSample {
 };
 
 impl Light {
+    /// True for lights with extent (sampled with random numbers).
+    #[inline]
+    pub fn is_area(&self) -> bool {
+        matches!(self, Light::Rect { .. } | Light::Sphere { .. })
+    }
+
     /// Shadow rays to trace per shading point.
     #[inline]
     pub fn samples(&self) -> u32 {
