@@ -190,3 +190,122 @@ fn static_entities_get_tight_bounds_and_static_placements() {
         kinescope::frame::Placement::Static { .. }
     ));
 }
+
+#[test]
+fn keyframe_tracks_interpolate_and_their_swept_bounds_contain_the_path() {
+    use kinescope::math::{Quat, Vec3, aabb_corners};
+    use kinescope::motion::{Interpolation, Motion, Track, swept_bounds, transform_at};
+    use kinescope::transform::Transform;
+    let keys = vec![
+        (0.0, Vec3::ZERO),
+        (1.0, Vec3::new(2., 0., 0.)),
+        (3.0, Vec3::new(2., 4., 0.)),
+    ];
+    let linear = Track {
+        keys: keys.clone(),
+        interpolation: Interpolation::Linear,
+    };
+    let smooth = Track {
+        keys,
+        interpolation: Interpolation::Smooth,
+    };
+    assert_eq!(linear.eval(0.5), Vec3::new(1., 0., 0.));
+    assert_eq!(linear.eval(2.0), Vec3::new(2., 2., 0.));
+    assert_eq!(linear.eval(-1.0), Vec3::ZERO, "holds before the first key");
+    assert_eq!(
+        linear.eval(9.0),
+        Vec3::new(2., 4., 0.),
+        "holds after the last key"
+    );
+    for (t, v) in [
+        (0.0, Vec3::ZERO),
+        (1.0, Vec3::new(2., 0., 0.)),
+        (3.0, Vec3::new(2., 4., 0.)),
+    ] {
+        assert!(
+            (smooth.eval(t) - v).length() < 1e-6,
+            "smooth passes through its keys"
+        );
+    }
+    // Catmull-Rom tangent at the middle key is (p2 - p0) / (t2 - t0) = (2/3, 4/3, 0):
+    // just after t = 1 the curve moves along it.
+    let d = (smooth.eval(1.001) - smooth.eval(1.0)) / 0.001;
+    assert!(
+        (d - Vec3::new(2. / 3., 4. / 3., 0.)).length() < 0.01,
+        "{d:?}"
+    );
+    let rot = Track {
+        keys: vec![(0.0, Quat::IDENTITY), (1.0, Quat::from_rotation_y(1.0))],
+        interpolation: Interpolation::Linear,
+    };
+    assert!(
+        rot.eval(0.5).angle_between(Quat::from_rotation_y(0.5)) < 1e-5,
+        "slerp"
+    );
+
+    let motion = Motion {
+        translation: Some(smooth),
+        rotation: Some(Track {
+            keys: vec![(0.0, Quat::IDENTITY), (3.0, Quat::from_rotation_z(3.0))],
+            interpolation: Interpolation::Smooth,
+        }),
+        ..Motion::default()
+    };
+    let local = kinescope::math::Aabb::new(Vec3A::new(-1., -0.1, -0.1), Vec3A::new(1., 0.1, 0.1));
+    for (t0, t1) in [(0.0, 3.0), (0.8, 1.3), (2.5, 2.6)] {
+        let b = swept_bounds(&local, &Transform::IDENTITY, &motion, t0, t1);
+        for i in 0..=2000 {
+            let t = t0 + (t1 - t0) * i as f32 / 2000.0;
+            let xf = transform_at(&Transform::IDENTITY, &motion, t).world_from_object();
+            for c in aabb_corners(&local) {
+                let p = xf.transform_point3a(c);
+                assert!(
+                    p.cmpge(b.min).all() && p.cmple(b.max).all(),
+                    "{t}: {p:?} outside {b:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn bvh_matches_brute_force_with_keyframed_entities() {
+    let mut e = String::new();
+    let mut r = Rng::new(7);
+    for i in 0..120 {
+        e += &format!(
+            "(name: \"k{i}\", shape: Box(min: (-0.6, -0.1, -0.1), max: (0.6, 0.1, 0.1)), motion: (translate: (keys: [(time: 0, value: ({}, {}, {})), (time: 0.5, value: ({}, {}, {})), (time: 1, value: ({}, {}, {}))], interpolation: Smooth), rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: ({}, {}, {}))]))),\n",
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-6., 6.),
+            r.range(-300., 300.),
+            r.range(-300., 300.),
+            r.range(-300., 300.),
+        );
+    }
+    let mut s = scene(&format!(
+        "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [{e}])"
+    ));
+    let (snap, _) = run_frame(&mut s, 0);
+    let mut hits = 0;
+    for _ in 0..4000 {
+        let origin = Vec3A::new(r.range(-8., 8.), r.range(-8., 8.), r.range(-8., 8.));
+        let dir = Vec3A::new(r.range(-1., 1.), r.range(-1., 1.), r.range(-1., 1.));
+        let ray = Ray::new(origin, dir, r.range(0.0, 1.0));
+        let a = snap.geometry.intersect(&ray).map(|h| (h.prim, h.local.t));
+        assert_eq!(
+            a,
+            snap.geometry
+                .intersect_brute_force(&ray)
+                .map(|h| (h.prim, h.local.t))
+        );
+        hits += a.is_some() as u32;
+    }
+    assert!(hits > 150, "{hits}");
+}

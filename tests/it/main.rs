@@ -3,6 +3,7 @@
 mod accel;
 mod cli;
 mod determinism;
+mod distribution;
 mod intersect;
 mod render_props;
 mod sampling;

@@ -198,3 +198,48 @@ fn missing_file_names_the_path() {
         .to_string();
     assert!(e.starts_with("no/such/scene.ron: "), "{e}");
 }
+
+#[test]
+fn keyframe_and_area_light_errors_name_the_field() {
+    let e = load_error(&with_entity(
+        r#"(name: "k", shape: Sphere(), motion: (translate: (keys: [(time: 1, value: (0, 0, 0)), (time: 1, value: (1, 0, 0))])))"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "k": motion.translate.keys[1].time: key times must increase, got 1 after 1"#
+    );
+    let e = load_error(&with_entity(
+        r#"(name: "k", shape: Sphere(), motion: (scale: (keys: [])))"#,
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: entity "k": motion.scale: a track needs at least one key"#
+    );
+    let e = load_error(&make(
+        "",
+        "",
+        "",
+        "Rect(position: (0, 3, 0), size: (0, 1))",
+        "",
+    ));
+    assert_eq!(e, "test.ron: light 0: size: must be positive, got 0");
+    let e = load_error(&make(
+        "",
+        "",
+        "",
+        "Sphere(position: (0, 3, 0), radius: 1, samples: 0)",
+        "",
+    ));
+    assert_eq!(e, "test.ron: light 0: samples: must be in 1..=1024, got 0");
+    let e = load_error(&make(
+        "",
+        "",
+        r#"(name: "m", mirror: (1, 1, 1), roughness: 2)"#,
+        "",
+        "",
+    ));
+    assert_eq!(
+        e,
+        r#"test.ron: material "m": roughness: must be in 0..=1, got 2"#
+    );
+}
