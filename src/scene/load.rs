@@ -246,13 +246,13 @@ fn track_keys(c: &Ctx, field: &str, t: &TrackDesc, nonzero: bool) -> Result<Vec<
                 "scale components must be non-zero",
             ));
         }
-        if let Some(&(prev, _)) = keys.last() {
-            if time <= prev {
-                return Err(c.err(
-                    &format!("{field}.keys[{i}].time"),
-                    format!("key times must increase, got {time} after {prev}"),
-                ));
-            }
+        if let Some(&(prev, _)) = keys.last()
+            && time <= prev
+        {
+            return Err(c.err(
+                &format!("{field}.keys[{i}].time"),
+                format!("key times must increase, got {time} after {prev}"),
+            ));
         }
         keys.push((time, value));
     }
@@ -287,10 +287,10 @@ fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
             let mut quats: Vec<(f32, Quat)> = Vec::with_capacity(keys.len());
             for (time, e) in keys {
                 let mut q = euler_degrees(e);
-                if let Some(&(_, prev)) = quats.last() {
-                    if prev.dot(q) < 0.0 {
-                        q = -q;
-                    }
+                if let Some(&(_, prev)) = quats.last()
+                    && prev.dot(q) < 0.0
+                {
+                    q = -q;
                 }
                 quats.push((time, q));
             }
