@@ -40,8 +40,15 @@ fn mostly_static(n: usize, shutter: &str) -> kinescope::Scene {
     let side = (n as f32).sqrt().ceil() as usize;
     for i in 0..n {
         let (x, z) = ((i % side) as f32 - side as f32 / 2.0, (i / side) as f32);
-        let motion = if i % 100 == 0 { ", motion: (velocity: (2, 0, 0))" } else { "" };
-        e += &format!("(name: \"s{i}\", shape: Sphere(radius: 0.3), transform: (translate: ({x}, 0.3, {})){motion}),", -z);
+        let motion = if i % 100 == 0 {
+            ", motion: (velocity: (2, 0, 0))"
+        } else {
+            ""
+        };
+        e += &format!(
+            "(name: \"s{i}\", shape: Sphere(radius: 0.3), transform: (translate: ({x}, 0.3, {})){motion}),",
+            -z
+        );
     }
     let text = format!(
         "Scene(version: 1, render: (width: 160, height: 90, samples: 4), camera: (position: (0, 4, 6), look_at: (0, 0, -10), shutter: {shutter}), lights: [Point(position: (0, 10, 0), intensity: 300)], entities: [{e}])"
@@ -55,12 +62,17 @@ fn bench_motion_overhead(c: &mut Criterion) {
     let cancel = AtomicBool::new(false);
     let mut g = c.benchmark_group("motion overhead (10k spheres, 1% moving)");
     g.sample_size(10);
-    for (name, shutter) in [("shutter closed", "(open: 0, close: 0)"), ("shutter open", "(open: 0, close: 0.5)")] {
+    for (name, shutter) in [
+        ("shutter closed", "(open: 0, close: 0)"),
+        ("shutter open", "(open: 0, close: 0.5)"),
+    ] {
         let mut scene = mostly_static(10_000, shutter);
         let (snap, _) = run_frame(&mut scene, 1);
         let rays = render_frame(&snap, &cancel, &|| {}).unwrap().stats.total();
         g.throughput(Throughput::Elements(rays));
-        g.bench_function(name, |b| b.iter(|| render_frame(&snap, &cancel, &|| {}).unwrap()));
+        g.bench_function(name, |b| {
+            b.iter(|| render_frame(&snap, &cancel, &|| {}).unwrap())
+        });
     }
     g.finish();
 }
