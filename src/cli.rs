@@ -2,7 +2,6 @@
 //! settings, and the commands. Errors are returned to `main`, which prints them once.
 
 use std::io::IsTerminal;
-use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -10,9 +9,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::error::Error;
-use crate::pipeline::{Hooks, render_sequence};
-use crate::scene::{self, Scene, load::validate_settings};
+use crate::pipeline::{Hooks, Overrides, render_sequence};
+use crate::scene::{self, Scene};
 
 /// Ray traces motion-blurred animation sequences from RON scenes.
 ///
@@ -30,6 +28,8 @@ pub struct Cli {
 pub enum Command {
     /// Render frames of a scene to PNG files.
     Render(RenderArgs),
+    /// Render, then re-render whenever the scene or a file it references changes.
+    Watch(WatchArgs),
     /// Validate a scene and print a summary.
     Check {
         /// The scene file.
@@ -47,86 +47,20 @@ pub struct RenderArgs {
     pub overrides: Overrides,
 }
 
-/// Settings that override the scene file.
-#[derive(Debug, Args, Default, Clone)]
-pub struct Overrides {
-    /// Output folder [default: out/<scene file stem>/].
+/// Options of `kinescope watch`.
+#[derive(Debug, Args, Default)]
+pub struct WatchArgs {
+    /// The scene file (.ron).
+    pub scene: PathBuf,
+    /// Settings that override the file.
+    #[command(flatten)]
+    pub overrides: Overrides,
+    /// Poll files (mtime + size) instead of relying on file-system events.
     #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Frames to render: A..B (half-open), A..=B (inclusive) or N.
-    #[arg(long, value_parser = parse_frames, conflicts_with = "frame")]
-    pub frames: Option<Range<u32>>,
-    /// A single frame.
-    #[arg(long)]
-    pub frame: Option<u32>,
-    /// Image width in pixels.
-    #[arg(long)]
-    pub width: Option<u32>,
-    /// Image height in pixels.
-    #[arg(long)]
-    pub height: Option<u32>,
-    /// Samples per pixel.
-    #[arg(long)]
-    pub spp: Option<u32>,
-    /// Worker threads [default: all cores].
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Sampler seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
-}
-
-/// Parses `A..B`, `A..=B` or `N` into a half-open range.
-pub fn parse_frames(s: &str) -> std::result::Result<Range<u32>, String> {
-    let num = |t: &str| {
-        t.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("invalid frame number {t:?} in {s:?} (expected A..B, A..=B or N)"))
-    };
-    let r = if let Some((a, b)) = s.split_once("..=") {
-        let (a, b) = (num(a)?, num(b)?);
-        a..b.checked_add(1).ok_or("frame number too large")?
-    } else if let Some((a, b)) = s.split_once("..") {
-        num(a)?..num(b)?
-    } else {
-        let n = num(s)?;
-        n..n + 1
-    };
-    if r.start >= r.end {
-        return Err(format!("frame range {s:?} is empty"));
-    }
-    Ok(r)
-}
-
-impl Overrides {
-    /// Applies the overrides to a loaded scene and validates the result.
-    pub fn apply(&self, scene: &mut Scene) -> Result<(), Error> {
-        let s = &mut scene.settings;
-        if let Some(f) = &self.frames {
-            s.frames = f.clone();
-        }
-        if let Some(f) = self.frame {
-            s.frames = f..f
-                .checked_add(1)
-                .ok_or_else(|| Error::Usage("frame number too large".into()))?;
-        }
-        if let Some(v) = self.width {
-            s.width = v;
-        }
-        if let Some(v) = self.height {
-            s.height = v;
-        }
-        if let Some(v) = self.spp {
-            s.spp = v;
-        }
-        if let Some(v) = self.seed {
-            s.seed = v;
-        }
-        if self.threads == Some(0) {
-            return Err(Error::Usage("--threads must be at least 1".into()));
-        }
-        validate_settings(&scene.settings, Path::new("command line"))
-    }
+    pub poll: bool,
+    /// Stop after N completed renders (the first one included).
+    #[arg(long, value_name = "N")]
+    pub exit_after: Option<u32>,
 }
 
 /// Runs the command line `args` (including the program name).
@@ -147,6 +81,33 @@ where
             let scene = scene::load_file(&args.scene)?;
             let out = default_out(&args.scene);
             render(scene, &args.overrides, out)
+        }
+        Some(Command::Watch(args)) => {
+            let stop = std::sync::Arc::new(AtomicBool::new(false));
+            let s = stop.clone();
+            // Ctrl-C: finish cleanly (the running tile batch stops, no temp file is left).
+            let _ = ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed));
+            let opts = crate::watch::WatchOptions {
+                out_dir: args
+                    .overrides
+                    .out
+                    .clone()
+                    .unwrap_or_else(|| default_out(&args.scene)),
+                scene: args.scene,
+                overrides: args.overrides,
+                poll: args.poll,
+                exit_after: args.exit_after,
+            };
+            println!("watching {} (Ctrl-C to stop)", opts.scene.display());
+            crate::watch::run(&opts, &stop, &mut |e| {
+                use std::io::Write;
+                match e {
+                    crate::watch::WatchEvent::Failed { .. } => eprintln!("{}", e.line()),
+                    _ => println!("{}", e.line()),
+                }
+                let _ = std::io::stdout().flush();
+            })?;
+            Ok(())
         }
         Some(Command::Check { scene }) => {
             let s = scene::load_file(&scene)?;

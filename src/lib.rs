@@ -28,6 +28,7 @@ pub mod sampling;
 pub mod scene;
 pub mod shading;
 pub mod transform;
+pub mod watch;
 
 pub use error::{Error, Result};
 pub use frame::FrameSnapshot;

@@ -6,12 +6,17 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
+use std::ops::Range;
+
+use clap::Args;
+
 use crate::ecs::{SystemTimings, run_frame};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::output::{frame_path, write_png_atomic};
 use crate::render::{RayStats, render_frame};
 use crate::scene::Scene;
+use crate::scene::load::validate_settings;
 
 /// What happened in one frame.
 #[derive(Clone, Debug)]
@@ -107,4 +112,86 @@ pub fn render_sequence(
         reports.push(report);
     }
     Ok(reports)
+}
+
+/// Settings that override the scene file.
+#[derive(Debug, Args, Default, Clone)]
+pub struct Overrides {
+    /// Output folder [default: out/<scene file stem>/].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Frames to render: A..B (half-open), A..=B (inclusive) or N.
+    #[arg(long, value_parser = parse_frames, conflicts_with = "frame")]
+    pub frames: Option<Range<u32>>,
+    /// A single frame.
+    #[arg(long)]
+    pub frame: Option<u32>,
+    /// Image width in pixels.
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels.
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Samples per pixel.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Sampler seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+/// Parses `A..B`, `A..=B` or `N` into a half-open range.
+pub fn parse_frames(s: &str) -> std::result::Result<Range<u32>, String> {
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("invalid frame number {t:?} in {s:?} (expected A..B, A..=B or N)"))
+    };
+    let r = if let Some((a, b)) = s.split_once("..=") {
+        let (a, b) = (num(a)?, num(b)?);
+        a..b.checked_add(1).ok_or("frame number too large")?
+    } else if let Some((a, b)) = s.split_once("..") {
+        num(a)?..num(b)?
+    } else {
+        let n = num(s)?;
+        n..n + 1
+    };
+    if r.start >= r.end {
+        return Err(format!("frame range {s:?} is empty"));
+    }
+    Ok(r)
+}
+
+impl Overrides {
+    /// Applies the overrides to a loaded scene and validates the result.
+    pub fn apply(&self, scene: &mut Scene) -> Result<(), Error> {
+        let s = &mut scene.settings;
+        if let Some(f) = &self.frames {
+            s.frames = f.clone();
+        }
+        if let Some(f) = self.frame {
+            s.frames = f..f
+                .checked_add(1)
+                .ok_or_else(|| Error::Usage("frame number too large".into()))?;
+        }
+        if let Some(v) = self.width {
+            s.width = v;
+        }
+        if let Some(v) = self.height {
+            s.height = v;
+        }
+        if let Some(v) = self.spp {
+            s.spp = v;
+        }
+        if let Some(v) = self.seed {
+            s.seed = v;
+        }
+        if self.threads == Some(0) {
+            return Err(Error::Usage("--threads must be at least 1".into()));
+        }
+        validate_settings(&scene.settings, Path::new("command line"))
+    }
 }

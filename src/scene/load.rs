@@ -28,8 +28,89 @@ pub const MAX_DEPTH: u32 = 64;
 
 /// Reads and loads the scene file at `path`.
 pub fn load_file(path: &Path) -> Result<Scene> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    load_str(&text, path)
+    Loader::default().load_file(path)
+}
+
+/// Loads scenes and keeps their expensive products (mesh BVHs, keyed by content) across
+/// loads, so reloading an edited scene rebuilds only what changed. A failed load leaves
+/// the cache as it was.
+#[derive(Default)]
+pub struct Loader {
+    meshes: HashMap<u64, Arc<Mesh>>,
+    /// Mesh BVHs built by the last load.
+    pub meshes_built: usize,
+    /// Mesh BVHs reused from earlier loads by the last load.
+    pub meshes_reused: usize,
+}
+
+impl Loader {
+    /// Reads and loads the scene file at `path`.
+    pub fn load_file(&mut self, path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        self.load_str(&text, path)
+    }
+
+    /// Loads a scene from RON text; `path` is used in messages and output naming.
+    pub fn load_str(&mut self, text: &str, path: &Path) -> Result<Scene> {
+        let file = parse(text, path)?;
+        let mut cache = MeshCache {
+            old: &self.meshes,
+            used: HashMap::new(),
+            built: 0,
+            reused: 0,
+        };
+        let scene = build(file, path, &mut cache)?;
+        let (used, built, reused) = (cache.used, cache.built, cache.reused);
+        self.meshes = used;
+        self.meshes_built = built;
+        self.meshes_reused = reused;
+        Ok(scene)
+    }
+}
+
+/// The mesh cache during one load: hits come from `old`, everything used goes to `used`.
+struct MeshCache<'a> {
+    old: &'a HashMap<u64, Arc<Mesh>>,
+    used: HashMap<u64, Arc<Mesh>>,
+    built: usize,
+    reused: usize,
+}
+
+impl MeshCache<'_> {
+    fn get_or_build(
+        &mut self,
+        key: u64,
+        build: impl FnOnce() -> std::result::Result<Mesh, crate::geometry::mesh::MeshError>,
+    ) -> std::result::Result<Arc<Mesh>, crate::geometry::mesh::MeshError> {
+        if let Some(m) = self.used.get(&key).or_else(|| self.old.get(&key)) {
+            self.reused += 1;
+            let m = m.clone();
+            self.used.insert(key, m.clone());
+            return Ok(m);
+        }
+        let m = Arc::new(build()?);
+        self.built += 1;
+        self.used.insert(key, m.clone());
+        Ok(m)
+    }
+}
+
+fn mesh_key(positions: &[V3], triangles: &[[u32; 3]], normals: &[V3], uvs: &[[f32; 2]]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let bits = |v: &[f32], h: &mut std::collections::hash_map::DefaultHasher| {
+        for x in v {
+            x.to_bits().hash(h);
+        }
+    };
+    positions.len().hash(&mut h);
+    bits(positions.as_flattened(), &mut h);
+    triangles.hash(&mut h);
+    normals.len().hash(&mut h);
+    bits(normals.as_flattened(), &mut h);
+    uvs.len().hash(&mut h);
+    bits(uvs.as_flattened(), &mut h);
+    h.finish()
 }
 
 /// Parses RON text into the format types; `path` is used in messages.
@@ -48,8 +129,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneFile> {
 
 /// Loads a scene from RON text; `path` is used in messages and output naming.
 pub fn load_str(text: &str, path: &Path) -> Result<Scene> {
-    let file = parse(text, path)?;
-    build(file, path)
+    Loader::default().load_str(text, path)
 }
 
 /// Validation context: which item is being checked.
@@ -473,7 +553,7 @@ fn light_geometry(light: &Light) -> Option<(Shape, Transform, Material)> {
     }
 }
 
-fn shape(c: &Ctx, d: &ShapeDesc) -> Result<Shape> {
+fn shape(c: &Ctx, d: &ShapeDesc, meshes: &mut MeshCache) -> Result<Shape> {
     Ok(match d {
         ShapeDesc::Sphere { radius } => Shape::Sphere {
             radius: c.positive("shape.radius", *radius)?,
@@ -508,14 +588,18 @@ fn shape(c: &Ctx, d: &ShapeDesc) -> Result<Shape> {
             normals,
             uvs,
         } => {
-            let mesh = Mesh::new(
-                positions.iter().map(|p| Vec3A::from_array(*p)).collect(),
-                normals.iter().map(|p| Vec3A::from_array(*p)).collect(),
-                uvs.iter().map(|p| Vec2::from_array(*p)).collect(),
-                triangles.clone(),
-            )
-            .map_err(|e| c.err("shape", e.to_string()))?;
-            Shape::Mesh(Arc::new(mesh))
+            let key = mesh_key(positions, triangles, normals, uvs);
+            let mesh = meshes
+                .get_or_build(key, || {
+                    Mesh::new(
+                        positions.iter().map(|p| Vec3A::from_array(*p)).collect(),
+                        normals.iter().map(|p| Vec3A::from_array(*p)).collect(),
+                        uvs.iter().map(|p| Vec2::from_array(*p)).collect(),
+                        triangles.clone(),
+                    )
+                })
+                .map_err(|e| c.err("shape", e.to_string()))?;
+            Shape::Mesh(mesh)
         }
     })
 }
@@ -538,7 +622,7 @@ fn transform(c: &Ctx, d: &TransformDesc) -> Result<Transform> {
     })
 }
 
-fn build(file: SceneFile, path: &Path) -> Result<Scene> {
+fn build(file: SceneFile, path: &Path, meshes: &mut MeshCache) -> Result<Scene> {
     if file.version != VERSION {
         return Err(Error::Invalid {
             path: path.to_path_buf(),
@@ -606,7 +690,7 @@ fn build(file: SceneFile, path: &Path) -> Result<Scene> {
                 )
             })?,
         };
-        let shape = shape(&c, &e.shape)?;
+        let shape = shape(&c, &e.shape, meshes)?;
         let transform = transform(&c, &e.transform)?;
         summary.entities += 1;
         summary.triangles += shape.triangle_count();
@@ -660,6 +744,7 @@ fn build(file: SceneFile, path: &Path) -> Result<Scene> {
         lights,
         world,
         summary,
+        dependencies: Vec::new(),
     })
 }
 

@@ -13,7 +13,7 @@ use crate::math::Vec3A;
 use crate::motion::Track;
 use crate::shading::{Light, Material};
 
-pub use load::{load_file, load_str};
+pub use load::{Loader, load_file, load_str};
 
 /// The showcase scene rendered by `kinescope` with no arguments (also scenes/showcase.ron).
 pub const SHOWCASE: &str = include_str!("../../scenes/showcase.ron");
@@ -98,4 +98,6 @@ pub struct Scene {
     pub world: hecs::World,
     /// Counts.
     pub summary: SceneSummary,
+    /// Files the scene references (meshes, textures), for the watcher.
+    pub dependencies: Vec<PathBuf>,
 }

@@ -217,3 +217,43 @@ fn a_failed_write_leaves_the_previous_frame_untouched() {
     assert_eq!(std::fs::read(&path).unwrap(), before);
     assert_eq!(pngs(tmp.path()), ["frame_0000.png"]);
 }
+
+#[test]
+fn watch_renders_then_rerenders_on_save_and_exits_after_n() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("w.ron"), SCENE).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        .args(["watch", "w.ron", "--frame", "0", "--exit-after", "2"])
+        .current_dir(tmp.path())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let frame = tmp.path().join("out/w/frame_0000.png");
+    let start = std::time::Instant::now();
+    while !frame.exists() {
+        assert!(start.elapsed().as_secs() < 60, "no first frame");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let first = std::fs::read(&frame).unwrap();
+    std::fs::write(
+        tmp.path().join("w.ron"),
+        SCENE.replace("0.8, 0.1, 0.1", "0.1, 0.1, 0.8"),
+    )
+    .unwrap();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success());
+            break;
+        }
+        assert!(
+            start.elapsed().as_secs() < 60,
+            "watch did not exit after 2 renders"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert_ne!(std::fs::read(&frame).unwrap(), first);
+    let mut out = String::new();
+    std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut out).unwrap();
+    assert!(out.contains("[2] w.ron changed: rendering"), "{out}");
+    assert!(out.contains("[2] preview in"), "{out}");
+}

@@ -10,3 +10,4 @@ mod sampling;
 mod scene_errors;
 mod scenes;
 mod util;
+mod watch;

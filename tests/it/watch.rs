@@ -1,0 +1,266 @@
+//! The watcher, run as a thread through the library API: edits re-render, broken edits
+//! keep the last good frame, editor save styles are picked up, bursts collapse.
+//! Deadlines are generous and states are polled, for loaded CI machines.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use kinescope::pipeline::Overrides;
+use kinescope::watch::{WatchEvent, WatchOptions, run};
+
+const DEADLINE: Duration = Duration::from_secs(60);
+
+fn scene_text(color: &str, radius: &str) -> String {
+    format!(
+        r#"Scene(
+    version: 1,
+    render: (width: 48, height: 32, samples: 2),
+    camera: (position: (0, 1, 4), look_at: (0, 0.5, 0)),
+    materials: [(name: "paint", diffuse: Rgb({color}))],
+    lights: [Point(position: (2, 4, 3), intensity: 60)],
+    entities: [
+        (name: "floor", shape: Plane()),
+        (name: "ball", shape: Sphere(radius: {radius}), material: "paint", transform: (translate: (0, 0.5, 0))),
+    ],
+)
+"#
+    )
+}
+
+struct Watcher {
+    dir: tempfile::TempDir,
+    events: Arc<Mutex<Vec<WatchEvent>>>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Watcher {
+    fn start(initial: &str, poll: bool) -> Watcher {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("scene.ron"), initial).unwrap();
+        let events = Arc::new(Mutex::new(Vec::new()));
+        let stop = Arc::new(AtomicBool::new(false));
+        let opts = WatchOptions {
+            scene: dir.path().join("scene.ron"),
+            overrides: Overrides {
+                threads: Some(2),
+                ..Overrides::default()
+            },
+            out_dir: dir.path().join("out"),
+            poll,
+            exit_after: None,
+        };
+        let (e, s) = (events.clone(), stop.clone());
+        let thread = std::thread::spawn(move || {
+            run(&opts, &s, &mut |ev| e.lock().unwrap().push(ev.clone())).unwrap();
+        });
+        Watcher {
+            dir,
+            events,
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn frame(&self) -> Option<Vec<u8>> {
+        std::fs::read(self.path("out/frame_0000.png")).ok()
+    }
+
+    fn finished(&self) -> usize {
+        self.events
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|e| matches!(e, WatchEvent::Finished { .. }))
+            .count()
+    }
+
+    fn started(&self) -> usize {
+        self.events
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|e| matches!(e, WatchEvent::Started { .. }))
+            .count()
+    }
+
+    fn errors(&self) -> Vec<String> {
+        self.events
+            .lock()
+            .unwrap()
+            .iter()
+            .filter_map(|e| match e {
+                WatchEvent::Failed { message } => Some(message.clone()),
+                _ => None,
+            })
+            .collect()
+    }
+
+    /// Waits until `f` holds (panics after the deadline).
+    fn wait(&self, what: &str, f: impl Fn(&Watcher) -> bool) {
+        let start = Instant::now();
+        while !f(self) {
+            assert!(
+                start.elapsed() < DEADLINE,
+                "timed out waiting for {what}; events: {:?}",
+                self.events.lock().unwrap()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Waits until `n` renders have finished and no render is in flight.
+    fn wait_idle(&self, n: usize) {
+        self.wait(&format!("{n} finished renders"), |w| w.finished() >= n);
+    }
+}
+
+impl Drop for Watcher {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn fresh_render(text: &str) -> Vec<u8> {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = kinescope::load_str(text, Path::new("scene.ron")).unwrap();
+    let cancel = AtomicBool::new(false);
+    kinescope::pipeline::render_sequence(
+        &mut s,
+        dir.path(),
+        kinescope::pipeline::Hooks {
+            cancel: &cancel,
+            tile_done: &|| {},
+            frame_start: &mut |_| {},
+            frame_done: &mut |_| {},
+        },
+    )
+    .unwrap();
+    std::fs::read(dir.path().join("frame_0000.png")).unwrap()
+}
+
+#[test]
+fn edits_rerender_broken_edits_keep_the_last_frame_and_fixes_resume() {
+    let w = Watcher::start(&scene_text("0.8, 0.1, 0.1", "0.5"), false);
+    w.wait_idle(1);
+    assert!(
+        w.path("out/preview.png").exists(),
+        "a preview is written first"
+    );
+    let first = w.frame().unwrap();
+    assert_eq!(first, fresh_render(&scene_text("0.8, 0.1, 0.1", "0.5")));
+
+    // In-place edit of a colour: the frame changes.
+    std::fs::write(w.path("scene.ron"), scene_text("0.1, 0.1, 0.8", "0.5")).unwrap();
+    w.wait_idle(2);
+    let blue = w.frame().unwrap();
+    assert_ne!(blue, first);
+    assert_eq!(blue, fresh_render(&scene_text("0.1, 0.1, 0.8", "0.5")));
+
+    // A broken save: the error names line and column; the frame stays byte-identical.
+    let broken = scene_text("0.1, 0.1, 0.8", "0.5").replace("radius: 0.5", "radius: 0.5,,");
+    std::fs::write(w.path("scene.ron"), &broken).unwrap();
+    w.wait("the error", |w| !w.errors().is_empty());
+    let err = &w.errors()[0];
+    assert!(err.contains("scene.ron:9:"), "{err}");
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(w.frame().unwrap(), blue, "last good frame untouched");
+    assert_eq!(w.finished(), 2);
+
+    // Fixing the file resumes rendering.
+    std::fs::write(w.path("scene.ron"), scene_text("0.1, 0.8, 0.1", "0.5")).unwrap();
+    w.wait_idle(3);
+    assert_eq!(
+        w.frame().unwrap(),
+        fresh_render(&scene_text("0.1, 0.8, 0.1", "0.5"))
+    );
+}
+
+#[test]
+fn editor_style_saves_are_picked_up() {
+    let w = Watcher::start(&scene_text("0.8, 0.1, 0.1", "0.5"), false);
+    w.wait_idle(1);
+    // vim / VS Code: write a temp file (and a swap file), then rename it over the scene.
+    std::fs::write(w.path(".scene.ron.swp"), "junk").unwrap();
+    std::fs::write(w.path("scene.ron.tmp"), scene_text("0.8, 0.8, 0.1", "0.5")).unwrap();
+    std::fs::rename(w.path("scene.ron.tmp"), w.path("scene.ron")).unwrap();
+    w.wait_idle(2);
+    assert_eq!(
+        w.frame().unwrap(),
+        fresh_render(&scene_text("0.8, 0.8, 0.1", "0.5"))
+    );
+    // neovim: delete, then create anew.
+    std::fs::remove_file(w.path("scene.ron")).unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    std::fs::write(w.path("scene.ron"), scene_text("0.8, 0.8, 0.1", "0.3")).unwrap();
+    w.wait_idle(3);
+    assert_eq!(
+        w.frame().unwrap(),
+        fresh_render(&scene_text("0.8, 0.8, 0.1", "0.3"))
+    );
+    // Truncate, then write.
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .truncate(true)
+        .open(w.path("scene.ron"))
+        .unwrap();
+    drop(f);
+    std::fs::write(w.path("scene.ron"), scene_text("0.2, 0.8, 0.8", "0.3")).unwrap();
+    w.wait_idle(4);
+    assert_eq!(
+        w.frame().unwrap(),
+        fresh_render(&scene_text("0.2, 0.8, 0.8", "0.3"))
+    );
+    // Touching the file without changing it renders nothing new.
+    std::fs::write(w.path("scene.ron"), scene_text("0.2, 0.8, 0.8", "0.3")).unwrap();
+    w.wait("the unchanged report", |w| {
+        w.events.lock().unwrap().contains(&WatchEvent::Unchanged)
+    });
+    assert_eq!(w.started(), 4);
+    assert!(w.errors().is_empty(), "{:?}", w.errors());
+}
+
+#[test]
+fn a_burst_of_edits_renders_only_the_last_state() {
+    let w = Watcher::start(&scene_text("0.8, 0.1, 0.1", "0.5"), false);
+    w.wait_idle(1);
+    let before = w.started();
+    for i in 0..10 {
+        let c = format!("0.{i}, 0.5, 0.5");
+        std::fs::write(w.path("scene.ron"), scene_text(&c, "0.5")).unwrap();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let last = scene_text("0.9, 0.5, 0.5", "0.5");
+    let expected = fresh_render(&last);
+    w.wait("the last state on disk", |w| {
+        w.frame().as_ref() == Some(&expected)
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(w.frame().unwrap(), expected);
+    let renders = w.started() - before;
+    assert!((1..10).contains(&renders), "{renders} renders for 10 edits");
+}
+
+#[test]
+fn a_failed_first_load_still_watches_and_polling_works() {
+    let w = Watcher::start("Scene(version: 1, render: (width: 0))", true);
+    w.wait("the first error", |w| !w.errors().is_empty());
+    assert!(w.errors()[0].contains("width"), "{:?}", w.errors());
+    assert!(w.frame().is_none());
+    std::fs::write(w.path("scene.ron"), scene_text("0.5, 0.5, 0.5", "0.5")).unwrap();
+    w.wait_idle(1);
+    assert_eq!(
+        w.frame().unwrap(),
+        fresh_render(&scene_text("0.5, 0.5, 0.5", "0.5"))
+    );
+}
