@@ -15,8 +15,7 @@ use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
 
 use crate::frame::Placement;
 use crate::geometry::{LocalHit, LocalSurface, Shape, aabox, plane, sphere, triangle};
-use crate::math::{Aabb, Ray, Vec2, Vec3A};
-use crate::transform::normal_to_world;
+use crate::math::{Aabb, Mat3A, Ray, Vec2, Vec3A};
 
 /// A shape placed in the world with a material.
 #[derive(Clone, Debug)]
@@ -56,6 +55,14 @@ pub struct Surface {
     pub n_shading: Vec3A,
     /// Texture coordinates.
     pub uv: Vec2,
+    /// Hit point in object space (for solid textures).
+    pub p_object: Vec3A,
+    /// World-space derivative of the point along `u`.
+    pub dpdu: Vec3A,
+    /// World-space derivative of the point along `v`.
+    pub dpdv: Vec3A,
+    /// Takes object-space normals and gradients to world space (inverse transpose).
+    pub normal_to_world: Mat3A,
     /// Material index.
     pub material: u32,
 }
@@ -253,11 +260,16 @@ impl Geometry {
             Shape::Cuboid { min, max } => aabox::surface(o, d, *min, *max, &hit.local),
             Shape::Mesh(m) => m.surface(&hit.local),
         };
+        let normal_matrix = object_from_world.matrix3.transpose();
         Surface {
             p: world_from_object.transform_point3a(s.p),
-            n_geom: normal_to_world(&object_from_world, s.n_geom),
-            n_shading: normal_to_world(&object_from_world, s.n_shading),
+            n_geom: (normal_matrix * s.n_geom).normalize(),
+            n_shading: (normal_matrix * s.n_shading).normalize(),
             uv: s.uv,
+            p_object: s.p,
+            dpdu: world_from_object.transform_vector3a(s.dpdu),
+            dpdv: world_from_object.transform_vector3a(s.dpdv),
+            normal_to_world: normal_matrix,
             material: inst.material,
         }
     }

@@ -57,10 +57,15 @@ pub fn surface(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, hit: &LocalHit) -> Lo
     let mut n = Vec3A::ZERO;
     n[axis] = if max_side { 1.0 } else { -1.0 };
     let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+    let (mut dpdu, mut dpdv) = (Vec3A::ZERO, Vec3A::ZERO);
+    dpdu[a] = 1.0;
+    dpdv[b] = 1.0;
     LocalSurface {
         p,
         n_geom: n,
         n_shading: n,
         uv: Vec2::new(p[a] - min[a], p[b] - min[b]),
+        dpdu,
+        dpdv,
     }
 }

@@ -215,7 +215,17 @@ impl Mesh {
             s.n_shading = n;
         }
         if !self.uvs.is_empty() {
-            s.uv = self.uvs[idx[0]] * b0 + self.uvs[idx[1]] * hit.b1 + self.uvs[idx[2]] * hit.b2;
+            let t = idx.map(|k| self.uvs[k]);
+            s.uv = t[0] * b0 + t[1] * hit.b1 + t[2] * hit.b2;
+            // Tangents from the uv parametrisation: [dpdu dpdv] [duv1 duv2] = [e1 e2].
+            let (d1, d2) = (t[1] - t[0], t[2] - t[0]);
+            let det = d1.x * d2.y - d1.y * d2.x;
+            if det.abs() > 1e-12 {
+                let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+                let inv = 1.0 / det;
+                s.dpdu = (e1 * d2.y - e2 * d1.y) * inv;
+                s.dpdv = (e2 * d1.x - e1 * d2.x) * inv;
+            }
         }
         s
     }

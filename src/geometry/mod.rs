@@ -3,6 +3,7 @@
 //! system); placing shapes in the world is the instance's job (see `frame.rs`).
 
 pub mod aabox;
+pub mod generate;
 pub mod mesh;
 pub mod plane;
 pub mod sphere;
@@ -90,4 +91,8 @@ pub struct LocalSurface {
     pub n_shading: Vec3A,
     /// Texture coordinates.
     pub uv: Vec2,
+    /// Derivative of the point with respect to `u` (tangent), object space.
+    pub dpdu: Vec3A,
+    /// Derivative of the point with respect to `v` (bitangent), object space.
+    pub dpdv: Vec3A,
 }

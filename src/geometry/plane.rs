@@ -29,5 +29,7 @@ pub fn surface(o: Vec3A, d: Vec3A, n: Vec3A, hit: &LocalHit) -> LocalSurface {
         n_geom: n,
         n_shading: n,
         uv: Vec2::new(p.dot(t), p.dot(b)),
+        dpdu: t,
+        dpdv: b,
     }
 }

@@ -46,11 +46,24 @@ pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit) -> LocalSurface 
     let p = o + d * hit.t;
     let n = p.normalize_or(Vec3A::Y);
     let p = n * radius;
+    // p = r (sinθ cosφ, cosθ, sinθ sinφ) with u = φ / 2π, v = θ / π.
+    let sin_t = (n.x * n.x + n.z * n.z).sqrt();
+    let (dpdu, dpdv) = if sin_t > 1e-6 {
+        let (cos_p, sin_p) = (n.x / sin_t, n.z / sin_t);
+        (
+            Vec3A::new(-p.z, 0.0, p.x) * TAU,
+            Vec3A::new(n.y * cos_p, -sin_t, n.y * sin_p) * (radius * PI),
+        )
+    } else {
+        crate::math::orthonormal_basis(n)
+    };
     LocalSurface {
         p,
         n_geom: n,
         n_shading: n,
         uv: uv(n),
+        dpdu,
+        dpdv,
     }
 }
 

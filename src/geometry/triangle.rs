@@ -56,5 +56,7 @@ pub fn surface(v: &[Vec3A; 3], hit: &LocalHit) -> LocalSurface {
         n_geom: n,
         n_shading: n,
         uv: Vec2::new(hit.b1, hit.b2),
+        dpdu: v[1] - v[0],
+        dpdv: v[2] - v[0],
     }
 }

@@ -15,7 +15,7 @@ use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
 use crate::sampling::warp::ggx_normal;
-use crate::shading::material::{fresnel_dielectric, reflect, refract};
+use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
 
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
@@ -73,8 +73,19 @@ fn radiance(
     let Some(hit) = geom.intersect(ray) else {
         return settings.background;
     };
-    let s = geom.surface(ray, &hit);
+    let mut s = geom.surface(ray, &hit);
     let m = &snap.materials[s.material as usize];
+    if let Some(bump) = &m.bump {
+        // Perturb the outward shading normal (before orienting it to the viewer).
+        s.n_shading = bump.apply(&BumpFrame {
+            n: s.n_shading,
+            dpdu: s.dpdu,
+            dpdv: s.dpdv,
+            uv: s.uv,
+            p_object: s.p_object,
+            normal_to_world: s.normal_to_world,
+        });
+    }
     let wo = -ray.dir.normalize();
 
     // Orient both normals towards the incoming ray; remember which side it came from.
@@ -97,12 +108,16 @@ fn radiance(
 
     // Local illumination: ambient + per light Lambert and normalised Blinn–Phong, with
     // `samples` stratified shadow rays per area light (umbra and penumbra).
-    let kd = m.diffuse.eval(s.uv) * (1.0 - m.transparency);
+    let kd = m.diffuse.eval(s.uv, s.p_object) * (1.0 - m.transparency);
     l += settings.ambient * kd;
     let p_out = offset_ray_origin(s.p, n_g);
     if kd.max_element() > 0.0 || m.specular > 0.0 {
         let diffuse = kd * FRAC_1_PI;
-        let spec_norm = m.specular * (m.shininess + 8.0) * (0.125 * FRAC_1_PI);
+        let ks = match &m.specular_map {
+            Some(t) => m.specular * t.eval(s.uv, s.p_object).dot(Vec3A::splat(1.0 / 3.0)),
+            None => m.specular,
+        };
+        let spec_norm = ks * (m.shininess + 8.0) * (0.125 * FRAC_1_PI);
         for (i, light) in snap.lights.iter().enumerate() {
             let n = light.samples();
             // Only area lights draw random numbers (point and directional lights are exact).
@@ -139,9 +154,13 @@ fn radiance(
         return l;
     }
 
+    let mut kr = match &m.mirror_map {
+        Some(t) => m.mirror * t.eval(s.uv, s.p_object),
+        None => m.mirror,
+    };
     // Rough surfaces reflect and refract about a microfacet normal drawn from GGX
     // (distribution ray tracing of glossy reflection); smooth ones about the normal.
-    let m_n = if m.roughness > 0.0 && (m.mirror.max_element() > 0.0 || m.transparency > 0.0) {
+    let m_n = if m.roughness > 0.0 && (kr.max_element() > 0.0 || m.transparency > 0.0) {
         let mf = ggx_normal(n_s, m.roughness * m.roughness, sampler.next_2d());
         if mf.dot(wo) > 0.0 { mf } else { n_s }
     } else {
@@ -149,7 +168,6 @@ fn radiance(
     };
 
     // Reflection and refraction weights (Fresnel for transparent materials).
-    let mut kr = m.mirror;
     let mut kt = 0.0;
     let mut refracted = None;
     if m.transparency > 0.0 {

@@ -162,6 +162,15 @@ pub struct MaterialDesc {
     /// Blinn–Phong specular coefficient, >= 0. Default 0.
     #[serde(default)]
     pub specular: f32,
+    /// Texture multiplying `specular` (its channel mean). Default: none.
+    #[serde(default)]
+    pub specular_map: Option<TextureDesc>,
+    /// Texture multiplying `mirror`. Default: none.
+    #[serde(default)]
+    pub mirror_map: Option<TextureDesc>,
+    /// Bump or normal mapping. Default: none.
+    #[serde(default)]
+    pub bump: Option<BumpDesc>,
     /// Blinn–Phong exponent, > 0. Default 32.
     #[serde(default = "default_shininess")]
     pub shininess: f32,
@@ -217,6 +226,153 @@ pub enum TextureDesc {
         #[serde(default = "default_one")]
         size: f32,
     },
+    /// A PNG or JPEG image (sRGB, decoded to linear), bilinearly filtered, placed in uv
+    /// space: `u` left to right, `v` bottom to top. Path relative to the scene file.
+    Image {
+        /// Image file.
+        path: String,
+        /// Repetitions per uv unit `(u, v)`. Default (1, 1).
+        #[serde(default = "default_scale2")]
+        scale: (f32, f32),
+        /// Shift in uv units. Default (0, 0).
+        #[serde(default)]
+        offset: (f32, f32),
+        /// `Repeat` (default), `Clamp` or `Mirror`.
+        #[serde(default)]
+        wrap: WrapDesc,
+    },
+    /// fBm noise blending `a` to `b`; a solid texture of the object-space point.
+    Noise {
+        /// Low colour.
+        a: Rgb,
+        /// High colour.
+        b: Rgb,
+        /// Features per object unit, > 0. Default 1.
+        #[serde(default = "default_one")]
+        scale: f32,
+        /// Octaves, 1..=12. Default 4.
+        #[serde(default = "default_octaves")]
+        octaves: u32,
+    },
+    /// Marble veins (sine of x plus turbulence) blending `a` (base) to `b` (veins).
+    Marble {
+        /// Base colour.
+        a: Rgb,
+        /// Vein colour.
+        b: Rgb,
+        /// Vein frequency per object unit, > 0. Default 1.
+        #[serde(default = "default_one")]
+        scale: f32,
+        /// How much the veins wander, >= 0. Default 5.
+        #[serde(default = "default_turbulence")]
+        turbulence: f32,
+        /// Octaves of turbulence, 1..=12. Default 5.
+        #[serde(default = "default_marble_octaves")]
+        octaves: u32,
+    },
+    /// Wood rings about the object's Y axis blending `a` (early wood) to `b` (rings).
+    Wood {
+        /// Early-wood colour.
+        a: Rgb,
+        /// Ring colour.
+        b: Rgb,
+        /// Rings per object unit, > 0. Default 4.
+        #[serde(default = "default_rings")]
+        scale: f32,
+        /// Ring distortion, >= 0. Default 0.3.
+        #[serde(default = "default_wood_turbulence")]
+        turbulence: f32,
+    },
+}
+
+/// How uv coordinates outside `[0, 1)` map onto an image.
+#[derive(Debug, Clone, Copy, Default, Deserialize)]
+pub enum WrapDesc {
+    /// Tile.
+    #[default]
+    Repeat,
+    /// Stretch the edge texels.
+    Clamp,
+    /// Tile, mirroring every other copy.
+    Mirror,
+}
+
+/// A perturbation of the shading normal; silhouettes stay as they are.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum BumpDesc {
+    /// Bumps from fBm noise of the object-space point.
+    Noise {
+        /// Bumps per object unit, > 0. Default 4.
+        #[serde(default = "default_rings")]
+        scale: f32,
+        /// Octaves, 1..=12. Default 4.
+        #[serde(default = "default_octaves")]
+        octaves: u32,
+        /// Slope multiplier, >= 0. Default 0.5.
+        #[serde(default = "default_half")]
+        strength: f32,
+    },
+    /// A height map: an image whose brightness is height (read as linear data).
+    Height {
+        /// Image file, relative to the scene file.
+        path: String,
+        /// Repetitions per uv unit. Default (1, 1).
+        #[serde(default = "default_scale2")]
+        scale: (f32, f32),
+        /// Shift in uv units. Default (0, 0).
+        #[serde(default)]
+        offset: (f32, f32),
+        /// Wrap mode. Default `Repeat`.
+        #[serde(default)]
+        wrap: WrapDesc,
+        /// Height change per uv unit that tilts the normal by 45° at strength 1, >= 0.
+        /// Default 0.05.
+        #[serde(default = "default_height_strength")]
+        strength: f32,
+    },
+    /// A tangent-space normal map (RGB = xyz * 0.5 + 0.5; read as linear data).
+    Normal {
+        /// Image file, relative to the scene file.
+        path: String,
+        /// Repetitions per uv unit. Default (1, 1).
+        #[serde(default = "default_scale2")]
+        scale: (f32, f32),
+        /// Shift in uv units. Default (0, 0).
+        #[serde(default)]
+        offset: (f32, f32),
+        /// Wrap mode. Default `Repeat`.
+        #[serde(default)]
+        wrap: WrapDesc,
+        /// Scales the tangential part, >= 0. Default 1.
+        #[serde(default = "default_one")]
+        strength: f32,
+    },
+}
+
+fn default_scale2() -> (f32, f32) {
+    (1.0, 1.0)
+}
+fn default_octaves() -> u32 {
+    4
+}
+fn default_marble_octaves() -> u32 {
+    5
+}
+fn default_turbulence() -> f32 {
+    5.0
+}
+fn default_rings() -> f32 {
+    4.0
+}
+fn default_wood_turbulence() -> f32 {
+    0.3
+}
+fn default_half() -> f32 {
+    0.5
+}
+fn default_height_strength() -> f32 {
+    0.05
 }
 
 /// A light source. Point and directional lights give hard shadows; `Rect` and `Sphere`
@@ -345,6 +501,13 @@ pub enum ShapeDesc {
         /// Upper corner, > min on every axis. Default (0.5, 0.5, 0.5).
         #[serde(default = "default_box_max")]
         max: V3,
+    },
+    /// A Wavefront OBJ file (path relative to the scene file): every object in it, with
+    /// its normals (smooth shading) and uvs when present. Entities naming the same file
+    /// share one mesh and one BVH.
+    Obj {
+        /// The .obj file.
+        path: String,
     },
     /// An inline indexed triangle mesh.
     Mesh {

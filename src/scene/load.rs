@@ -3,7 +3,7 @@
 //! World. A failed load returns an error and builds nothing.
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::format::*;
@@ -17,7 +17,9 @@ use crate::geometry::Mesh;
 use crate::geometry::triangle;
 use crate::math::{Quat, Vec2, Vec3, Vec3A};
 use crate::motion::{Interpolation, Track};
-use crate::shading::{Light, Material, Texture};
+use crate::shading::image::{Image, Wrap};
+use crate::shading::texture::ImageMap;
+use crate::shading::{Bump, Light, Material, Texture};
 
 /// Largest accepted image side.
 pub const MAX_SIDE: u32 = 16384;
@@ -31,16 +33,22 @@ pub fn load_file(path: &Path) -> Result<Scene> {
     Loader::default().load_file(path)
 }
 
-/// Loads scenes and keeps their expensive products (mesh BVHs, keyed by content) across
+/// Loads scenes and keeps their expensive products — mesh BVHs (inline meshes keyed by
+/// content, OBJ files by path, size and modification time) and decoded images — across
 /// loads, so reloading an edited scene rebuilds only what changed. A failed load leaves
-/// the cache as it was.
+/// the caches as they were.
 #[derive(Default)]
 pub struct Loader {
     meshes: HashMap<u64, Arc<Mesh>>,
+    images: HashMap<u64, Arc<Image>>,
     /// Mesh BVHs built by the last load.
     pub meshes_built: usize,
-    /// Mesh BVHs reused from earlier loads by the last load.
+    /// Mesh BVHs reused from earlier loads (or shared within the load) by the last load.
     pub meshes_reused: usize,
+    /// Images decoded by the last load.
+    pub images_decoded: usize,
+    /// Images reused by the last load.
+    pub images_reused: usize,
 }
 
 impl Loader {
@@ -50,38 +58,62 @@ impl Loader {
         self.load_str(&text, path)
     }
 
-    /// Loads a scene from RON text; `path` is used in messages and output naming.
+    /// Loads a scene from RON text; `path` is used in messages, output naming and to
+    /// resolve the files the scene references.
     pub fn load_str(&mut self, text: &str, path: &Path) -> Result<Scene> {
         let file = parse(text, path)?;
-        let mut cache = MeshCache {
-            old: &self.meshes,
-            used: HashMap::new(),
-            built: 0,
-            reused: 0,
+        let mut res = Resources {
+            base: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            meshes: Cache::new(&self.meshes),
+            images: Cache::new(&self.images),
+            deps: Vec::new(),
         };
-        let scene = build(file, path, &mut cache)?;
-        let (used, built, reused) = (cache.used, cache.built, cache.reused);
-        self.meshes = used;
-        self.meshes_built = built;
-        self.meshes_reused = reused;
+        let mut scene = build(file, path, &mut res)?;
+        let Resources {
+            meshes,
+            images,
+            deps,
+            ..
+        } = res;
+        let counts = (meshes.built, meshes.reused, images.built, images.reused);
+        let (mesh_map, image_map) = (meshes.used, images.used);
+        (
+            self.meshes_built,
+            self.meshes_reused,
+            self.images_decoded,
+            self.images_reused,
+        ) = counts;
+        self.meshes = mesh_map;
+        self.images = image_map;
+        scene.dependencies = deps;
         Ok(scene)
     }
 }
 
-/// The mesh cache during one load: hits come from `old`, everything used goes to `used`.
-struct MeshCache<'a> {
-    old: &'a HashMap<u64, Arc<Mesh>>,
-    used: HashMap<u64, Arc<Mesh>>,
+/// A cache during one load: hits come from `old`, everything used goes to `used` (so
+/// entries no longer referenced are dropped after a successful load).
+struct Cache<'a, T> {
+    old: &'a HashMap<u64, Arc<T>>,
+    used: HashMap<u64, Arc<T>>,
     built: usize,
     reused: usize,
 }
 
-impl MeshCache<'_> {
-    fn get_or_build(
+impl<'a, T> Cache<'a, T> {
+    fn new(old: &'a HashMap<u64, Arc<T>>) -> Self {
+        Cache {
+            old,
+            used: HashMap::new(),
+            built: 0,
+            reused: 0,
+        }
+    }
+
+    fn get_or_build<E>(
         &mut self,
         key: u64,
-        build: impl FnOnce() -> std::result::Result<Mesh, crate::geometry::mesh::MeshError>,
-    ) -> std::result::Result<Arc<Mesh>, crate::geometry::mesh::MeshError> {
+        build: impl FnOnce() -> std::result::Result<T, E>,
+    ) -> std::result::Result<Arc<T>, E> {
         if let Some(m) = self.used.get(&key).or_else(|| self.old.get(&key)) {
             self.reused += 1;
             let m = m.clone();
@@ -92,6 +124,45 @@ impl MeshCache<'_> {
         self.built += 1;
         self.used.insert(key, m.clone());
         Ok(m)
+    }
+}
+
+/// Files and caches available while building one scene.
+struct Resources<'a> {
+    /// Folder of the scene file: referenced paths are relative to it.
+    base: PathBuf,
+    meshes: Cache<'a, Mesh>,
+    images: Cache<'a, Image>,
+    /// Every file referenced, for the watcher.
+    deps: Vec<PathBuf>,
+}
+
+impl Resources<'_> {
+    /// Resolves `rel` against the scene's folder, records it as a dependency and returns
+    /// it with a cache key from its identity (path, size, modification time, `salt`).
+    fn file(&mut self, c: &Ctx, field: &str, rel: &str, salt: u64) -> Result<(PathBuf, u64)> {
+        use std::hash::{Hash, Hasher};
+        let path = self.base.join(rel);
+        if !self.deps.contains(&path) {
+            self.deps.push(path.clone());
+        }
+        let meta = std::fs::metadata(&path)
+            .map_err(|e| c.err(field, format!("{}: {e}", path.display())))?;
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        std::fs::canonicalize(&path)
+            .unwrap_or_else(|_| path.clone())
+            .hash(&mut h);
+        meta.len().hash(&mut h);
+        meta.modified().ok().hash(&mut h);
+        salt.hash(&mut h);
+        Ok((path, h.finish()))
+    }
+
+    fn image(&mut self, c: &Ctx, field: &str, rel: &str, srgb: bool) -> Result<Arc<Image>> {
+        let (path, key) = self.file(c, field, rel, srgb as u64)?;
+        self.images
+            .get_or_build(key, || Image::load(&path, srgb))
+            .map_err(|e| c.err(field, e.to_string()))
     }
 }
 
@@ -401,18 +472,137 @@ fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
     })
 }
 
-fn texture(c: &Ctx, field: &str, t: &TextureDesc) -> Result<Texture> {
+fn wrap(w: WrapDesc) -> Wrap {
+    match w {
+        WrapDesc::Repeat => Wrap::Repeat,
+        WrapDesc::Clamp => Wrap::Clamp,
+        WrapDesc::Mirror => Wrap::Mirror,
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn image_map(
+    c: &Ctx,
+    field: &str,
+    res: &mut Resources,
+    path: &str,
+    scale: (f32, f32),
+    offset: (f32, f32),
+    w: WrapDesc,
+    srgb: bool,
+) -> Result<ImageMap> {
+    let scale = Vec2::new(
+        c.finite(&format!("{field}.scale"), scale.0)?,
+        c.finite(&format!("{field}.scale"), scale.1)?,
+    );
+    if scale.x == 0.0 || scale.y == 0.0 {
+        return Err(c.err(&format!("{field}.scale"), "must be non-zero"));
+    }
+    Ok(ImageMap {
+        image: res.image(c, &format!("{field}.path"), path, srgb)?,
+        scale,
+        offset: Vec2::new(
+            c.finite(&format!("{field}.offset"), offset.0)?,
+            c.finite(&format!("{field}.offset"), offset.1)?,
+        ),
+        wrap: wrap(w),
+    })
+}
+
+fn octaves(c: &Ctx, field: &str, n: u32) -> Result<u32> {
+    c.int_range(field, n, 1, 12)
+}
+
+fn texture(c: &Ctx, field: &str, t: &TextureDesc, res: &mut Resources) -> Result<Texture> {
+    let f = |name: &str| format!("{field}.{name}");
     Ok(match t {
         TextureDesc::Rgb(r, g, b) => Texture::Constant(c.color(field, [*r, *g, *b])?),
         TextureDesc::Checker { even, odd, size } => Texture::Checker {
-            even: c.color(&format!("{field}.even"), *even)?,
-            odd: c.color(&format!("{field}.odd"), *odd)?,
-            size: c.positive(&format!("{field}.size"), *size)?,
+            even: c.color(&f("even"), *even)?,
+            odd: c.color(&f("odd"), *odd)?,
+            size: c.positive(&f("size"), *size)?,
+        },
+        TextureDesc::Image {
+            path,
+            scale,
+            offset,
+            wrap,
+        } => Texture::Image(image_map(
+            c, field, res, path, *scale, *offset, *wrap, true,
+        )?),
+        TextureDesc::Noise {
+            a,
+            b,
+            scale,
+            octaves: o,
+        } => Texture::Noise {
+            a: c.color(&f("a"), *a)?,
+            b: c.color(&f("b"), *b)?,
+            scale: c.positive(&f("scale"), *scale)?,
+            octaves: octaves(c, &f("octaves"), *o)?,
+        },
+        TextureDesc::Marble {
+            a,
+            b,
+            scale,
+            turbulence,
+            octaves: o,
+        } => Texture::Marble {
+            a: c.color(&f("a"), *a)?,
+            b: c.color(&f("b"), *b)?,
+            scale: c.positive(&f("scale"), *scale)?,
+            turbulence: c.range(&f("turbulence"), *turbulence, 0.0, f32::MAX)?,
+            octaves: octaves(c, &f("octaves"), *o)?,
+        },
+        TextureDesc::Wood {
+            a,
+            b,
+            scale,
+            turbulence,
+        } => Texture::Wood {
+            a: c.color(&f("a"), *a)?,
+            b: c.color(&f("b"), *b)?,
+            scale: c.positive(&f("scale"), *scale)?,
+            turbulence: c.range(&f("turbulence"), *turbulence, 0.0, f32::MAX)?,
         },
     })
 }
 
-fn material(d: &MaterialDesc, path: &Path) -> Result<Material> {
+fn bump(c: &Ctx, d: &BumpDesc, res: &mut Resources) -> Result<Bump> {
+    Ok(match d {
+        BumpDesc::Noise {
+            scale,
+            octaves: o,
+            strength,
+        } => Bump::Noise {
+            scale: c.positive("bump.scale", *scale)?,
+            octaves: octaves(c, "bump.octaves", *o)?,
+            strength: c.range("bump.strength", *strength, 0.0, f32::MAX)?,
+        },
+        BumpDesc::Height {
+            path,
+            scale,
+            offset,
+            wrap,
+            strength,
+        } => Bump::Height {
+            map: image_map(c, "bump", res, path, *scale, *offset, *wrap, false)?,
+            strength: c.range("bump.strength", *strength, 0.0, f32::MAX)?,
+        },
+        BumpDesc::Normal {
+            path,
+            scale,
+            offset,
+            wrap,
+            strength,
+        } => Bump::Normal {
+            map: image_map(c, "bump", res, path, *scale, *offset, *wrap, false)?,
+            strength: c.range("bump.strength", *strength, 0.0, f32::MAX)?,
+        },
+    })
+}
+
+fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Result<Material> {
     let c = Ctx {
         path,
         context: format!("material {:?}", d.name),
@@ -425,7 +615,18 @@ fn material(d: &MaterialDesc, path: &Path) -> Result<Material> {
         ));
     }
     Ok(Material {
-        diffuse: texture(&c, "diffuse", &d.diffuse)?,
+        diffuse: texture(&c, "diffuse", &d.diffuse, res)?,
+        specular_map: d
+            .specular_map
+            .as_ref()
+            .map(|t| texture(&c, "specular_map", t, res))
+            .transpose()?,
+        mirror_map: d
+            .mirror_map
+            .as_ref()
+            .map(|t| texture(&c, "mirror_map", t, res))
+            .transpose()?,
+        bump: d.bump.as_ref().map(|b| bump(&c, b, res)).transpose()?,
         specular: c.range("specular", d.specular, 0.0, f32::MAX)?,
         shininess: c.positive("shininess", d.shininess)?,
         mirror,
@@ -553,8 +754,16 @@ fn light_geometry(light: &Light) -> Option<(Shape, Transform, Material)> {
     }
 }
 
-fn shape(c: &Ctx, d: &ShapeDesc, meshes: &mut MeshCache) -> Result<Shape> {
+fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape> {
     Ok(match d {
+        ShapeDesc::Obj { path } => {
+            let (file, key) = res.file(c, "shape.path", path, 0)?;
+            let mesh = res
+                .meshes
+                .get_or_build(key, || super::obj::load(&file))
+                .map_err(|e| c.err("shape.path", e))?;
+            Shape::Mesh(mesh)
+        }
         ShapeDesc::Sphere { radius } => Shape::Sphere {
             radius: c.positive("shape.radius", *radius)?,
         },
@@ -589,7 +798,8 @@ fn shape(c: &Ctx, d: &ShapeDesc, meshes: &mut MeshCache) -> Result<Shape> {
             uvs,
         } => {
             let key = mesh_key(positions, triangles, normals, uvs);
-            let mesh = meshes
+            let mesh = res
+                .meshes
                 .get_or_build(key, || {
                     Mesh::new(
                         positions.iter().map(|p| Vec3A::from_array(*p)).collect(),
@@ -622,7 +832,7 @@ fn transform(c: &Ctx, d: &TransformDesc) -> Result<Transform> {
     })
 }
 
-fn build(file: SceneFile, path: &Path, meshes: &mut MeshCache) -> Result<Scene> {
+fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Scene> {
     if file.version != VERSION {
         return Err(Error::Invalid {
             path: path.to_path_buf(),
@@ -652,7 +862,7 @@ fn build(file: SceneFile, path: &Path, meshes: &mut MeshCache) -> Result<Scene> 
                 msg: "defined twice".into(),
             });
         }
-        materials.push(material(d, path)?);
+        materials.push(material(d, path, res)?);
         material_names.push(d.name.clone());
     }
 
@@ -690,7 +900,7 @@ fn build(file: SceneFile, path: &Path, meshes: &mut MeshCache) -> Result<Scene> 
                 )
             })?,
         };
-        let shape = shape(&c, &e.shape, meshes)?;
+        let shape = shape(&c, &e.shape, res)?;
         let transform = transform(&c, &e.transform)?;
         summary.entities += 1;
         summary.triangles += shape.triangle_count();

@@ -3,6 +3,7 @@
 
 pub mod format;
 pub mod load;
+pub mod obj;
 
 use std::path::PathBuf;
 
@@ -100,4 +101,14 @@ pub struct Scene {
     pub summary: SceneSummary,
     /// Files the scene references (meshes, textures), for the watcher.
     pub dependencies: Vec<PathBuf>,
+}
+
+impl std::fmt::Debug for Scene {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Scene")
+            .field("path", &self.path)
+            .field("settings", &self.settings)
+            .field("summary", &self.summary)
+            .finish_non_exhaustive()
+    }
 }

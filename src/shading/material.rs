@@ -3,13 +3,120 @@
 //! refraction (optionally frosted), emission.
 
 use super::Texture;
-use crate::math::Vec3A;
+use super::noise::{fbm, gradient};
+use super::texture::ImageMap;
+use crate::math::{Mat3A, Vec2, Vec3A};
+
+/// A perturbation of the shading normal (the geometry, and so silhouettes, are unchanged).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Bump {
+    /// Height from fBm noise, a solid function of the object-space point.
+    Noise {
+        /// Features per object unit.
+        scale: f32,
+        /// Octaves of detail.
+        octaves: u32,
+        /// Slope multiplier.
+        strength: f32,
+    },
+    /// Height from an image's brightness (linear data), by central differences in uv.
+    Height {
+        /// The height image.
+        map: ImageMap,
+        /// Slope multiplier.
+        strength: f32,
+    },
+    /// Tangent-space normal map: RGB = (x, y, z) * 0.5 + 0.5 along (tangent, bitangent, normal).
+    Normal {
+        /// The normal image.
+        map: ImageMap,
+        /// Scales the tangential components (1 = as authored).
+        strength: f32,
+    },
+}
+
+/// The local frame of a surface point needed to bump it.
+#[derive(Clone, Copy, Debug)]
+pub struct BumpFrame {
+    /// Unit shading normal (facing the viewer).
+    pub n: Vec3A,
+    /// World derivative along u.
+    pub dpdu: Vec3A,
+    /// World derivative along v.
+    pub dpdv: Vec3A,
+    /// Texture coordinates.
+    pub uv: Vec2,
+    /// Object-space point.
+    pub p_object: Vec3A,
+    /// Object-to-world transform for gradients (inverse transpose).
+    pub normal_to_world: Mat3A,
+}
+
+impl Bump {
+    /// The perturbed unit shading normal.
+    pub fn apply(&self, f: &BumpFrame) -> Vec3A {
+        let n = f.n;
+        // Unit tangent and bitangent in the tangent plane, right-handed with n, with the
+        // bitangent on the side of dp/dv.
+        let mut t = f.dpdu - n * n.dot(f.dpdu);
+        if t.length_squared() < 1e-20 {
+            t = crate::math::orthonormal_basis(n).0;
+        }
+        let t = t.normalize();
+        let mut b = n.cross(t);
+        if b.dot(f.dpdv) < 0.0 {
+            b = -b;
+        }
+        let bumped = match self {
+            Bump::Noise {
+                scale,
+                octaves,
+                strength,
+            } => {
+                let h = |q: Vec3A| fbm(q * *scale, *octaves);
+                let g = f.normal_to_world * gradient(h, f.p_object, 0.25 / scale.max(1e-6));
+                let g = g - n * n.dot(g);
+                n - g * *strength
+            }
+            Bump::Height { map, strength } => {
+                let (w, h) = (map.image.width as f32, map.image.height as f32);
+                let (du, dv) = (
+                    0.5 / (w * map.scale.x.abs().max(1e-6)),
+                    0.5 / (h * map.scale.y.abs().max(1e-6)),
+                );
+                let height = |uv: Vec2| {
+                    let c = map.sample(uv);
+                    (c.x + c.y + c.z) / 3.0
+                };
+                let dhdu = (height(f.uv + Vec2::new(du, 0.0)) - height(f.uv - Vec2::new(du, 0.0)))
+                    / (2.0 * du);
+                let dhdv = (height(f.uv + Vec2::new(0.0, dv)) - height(f.uv - Vec2::new(0.0, dv)))
+                    / (2.0 * dv);
+                // Slopes per uv unit, converted to per world unit along each tangent.
+                let su = dhdu / f.dpdu.length().max(1e-12);
+                let sv = dhdv / f.dpdv.length().max(1e-12);
+                n - (t * su + b * sv) * *strength
+            }
+            Bump::Normal { map, strength } => {
+                let c = map.sample(f.uv) * 2.0 - Vec3A::ONE;
+                t * (c.x * strength) + b * (c.y * strength) + n * c.z.max(1e-3)
+            }
+        };
+        bumped.normalize_or(n)
+    }
+}
 
 /// A material, referenced by index from instances.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Material {
     /// Diffuse reflectance (albedo).
     pub diffuse: Texture,
+    /// Multiplies `specular` (e.g. a grey-scale image); `None` = 1.
+    pub specular_map: Option<Texture>,
+    /// Multiplies `mirror`; `None` = 1.
+    pub mirror_map: Option<Texture>,
+    /// Shading-normal perturbation.
+    pub bump: Option<Bump>,
     /// Blinn–Phong specular coefficient.
     pub specular: f32,
     /// Blinn–Phong exponent.
@@ -33,6 +140,9 @@ impl Default for Material {
     fn default() -> Self {
         Material {
             diffuse: Texture::Constant(Vec3A::splat(0.8)),
+            specular_map: None,
+            mirror_map: None,
+            bump: None,
             specular: 0.0,
             shininess: 32.0,
             mirror: Vec3A::ZERO,

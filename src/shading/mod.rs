@@ -1,10 +1,12 @@
 //! Plain-data materials, textures and lights (closed enums, no trait objects) and their
 //! evaluation. Nothing here traces rays.
 
+pub mod image;
 pub mod light;
 pub mod material;
+pub mod noise;
 pub mod texture;
 
 pub use light::{Light, LightSample};
-pub use material::Material;
+pub use material::{Bump, Material};
 pub use texture::Texture;

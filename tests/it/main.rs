@@ -1,6 +1,7 @@
 //! The integration test binary (one link for all integration tests).
 
 mod accel;
+mod assets;
 mod cli;
 mod determinism;
 mod distribution;
@@ -9,5 +10,6 @@ mod render_props;
 mod sampling;
 mod scene_errors;
 mod scenes;
+mod textures;
 mod util;
 mod watch;

@@ -1,0 +1,103 @@
+//! Image textures: decoded once (sRGB to linear), sampled with bilinear filtering and a
+//! wrap mode. `u` runs left to right and `v` bottom to top (the OBJ convention).
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::math::{Vec2, Vec3A};
+
+/// How texture coordinates outside `[0, 1)` are mapped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Wrap {
+    /// Tile the image.
+    #[default]
+    Repeat,
+    /// Use the edge texels.
+    Clamp,
+    /// Tile, mirroring every other copy.
+    Mirror,
+}
+
+/// A decoded image in linear RGB.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Width in texels.
+    pub width: u32,
+    /// Height in texels.
+    pub height: u32,
+    /// Linear RGB, row-major from the top-left.
+    pub texels: Vec<Vec3A>,
+}
+
+/// The sRGB electro-optical transfer function (8-bit code value to linear).
+#[inline]
+pub fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+impl Image {
+    /// Decodes a PNG or JPEG file. `srgb`: the file stores sRGB-encoded colour (true for
+    /// colour images; false for height and normal maps, which store linear data).
+    pub fn load(path: &Path, srgb: bool) -> Result<Image> {
+        let img = image::open(path).map_err(|e| match e {
+            image::ImageError::IoError(err) => Error::io(path, err),
+            other => Error::Image {
+                path: path.to_path_buf(),
+                msg: other.to_string(),
+            },
+        })?;
+        let rgb = img.to_rgb8();
+        let lut: Vec<f32> = (0..256)
+            .map(|i| {
+                let c = i as f32 / 255.0;
+                if srgb { srgb_to_linear(c) } else { c }
+            })
+            .collect();
+        Ok(Image {
+            width: rgb.width(),
+            height: rgb.height(),
+            texels: rgb
+                .pixels()
+                .map(|p| Vec3A::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]))
+                .collect(),
+        })
+    }
+
+    #[inline]
+    fn texel(&self, x: i64, y: i64, wrap: Wrap) -> Vec3A {
+        let fix = |i: i64, n: i64| -> i64 {
+            match wrap {
+                Wrap::Repeat => i.rem_euclid(n),
+                Wrap::Clamp => i.clamp(0, n - 1),
+                Wrap::Mirror => {
+                    let m = i.rem_euclid(2 * n);
+                    if m < n { m } else { 2 * n - 1 - m }
+                }
+            }
+        };
+        let (w, h) = (self.width as i64, self.height as i64);
+        self.texels[(fix(y, h) * w + fix(x, w)) as usize]
+    }
+
+    /// Bilinearly filtered colour at `uv`. Texel centres sit at `((i + 0.5) / width,
+    /// 1 - (j + 0.5) / height)`, where they return the texel exactly.
+    #[inline]
+    pub fn sample(&self, uv: Vec2, wrap: Wrap) -> Vec3A {
+        let x = uv.x * self.width as f32 - 0.5;
+        let y = (1.0 - uv.y) * self.height as f32 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (ix, iy) = (x0 as i64, y0 as i64);
+        let a = self
+            .texel(ix, iy, wrap)
+            .lerp(self.texel(ix + 1, iy, wrap), fx);
+        let b = self
+            .texel(ix, iy + 1, wrap)
+            .lerp(self.texel(ix + 1, iy + 1, wrap), fx);
+        a.lerp(b, fy)
+    }
+}
