@@ -264,3 +264,37 @@ fn a_failed_first_load_still_watches_and_polling_works() {
         fresh_render(&scene_text("0.5, 0.5, 0.5", "0.5"))
     );
 }
+
+#[test]
+fn editing_a_referenced_image_rerenders() {
+    let text = scene_text("0.8, 0.1, 0.1", "0.5").replace(
+        r#"diffuse: Rgb(0.8, 0.1, 0.1)"#,
+        r#"diffuse: Image(path: "tex.png")"#,
+    );
+    let dir_img = |w: &Watcher, rgb: [u8; 3]| {
+        image::RgbImage::from_pixel(4, 4, image::Rgb(rgb))
+            .save(w.path("tex.tmp.png"))
+            .unwrap();
+        std::fs::rename(w.path("tex.tmp.png"), w.path("tex.png")).unwrap();
+    };
+    // The image must exist before the first load: write it next to the scene first.
+    let dir = tempfile::tempdir().unwrap();
+    image::RgbImage::from_pixel(4, 4, image::Rgb([200, 30, 30]))
+        .save(dir.path().join("tex.png"))
+        .unwrap();
+    let w = Watcher::start(&text, false);
+    std::fs::copy(dir.path().join("tex.png"), w.path("tex.png")).unwrap();
+    // The first load may have failed (image missing): saving the scene again retries.
+    std::fs::write(w.path("scene.ron"), format!("{text}\n")).unwrap();
+    w.wait_idle(1);
+    let before = w.frame().unwrap();
+    dir_img(&w, [30, 30, 200]);
+    w.wait("a re-render after the image changed", |w| {
+        w.frame().is_some_and(|f| f != before)
+    });
+    assert!(
+        w.errors().iter().all(|e| e.contains("tex.png")),
+        "{:?}",
+        w.errors()
+    );
+}
