@@ -26,6 +26,32 @@ pub struct SystemTimings {
     pub accel: Duration,
 }
 
+/// Spawns a renderable entity with its authored components (and the computed ones the
+/// systems write each frame). `order` is its position in the scene: extraction sorts by it.
+pub fn spawn(
+    world: &mut hecs::World,
+    order: u32,
+    name: String,
+    shape: components::Shape,
+    transform: components::Transform,
+    material: u32,
+    motion: Option<components::Motion>,
+) -> hecs::Entity {
+    use components::*;
+    let mut b = hecs::EntityBuilder::new();
+    b.add(Name(name))
+        .add(SpawnOrder(order))
+        .add(shape)
+        .add(transform)
+        .add(MaterialId(material))
+        .add(Pose(crate::frame::Placement::fixed(&transform)))
+        .add(WorldBounds(None));
+    if let Some(m) = motion {
+        b.add(std::sync::Arc::new(m));
+    }
+    world.spawn(b.build())
+}
+
 /// Scene time (seconds) of the shutter interval of `frame`.
 pub fn shutter_interval(scene: &Scene, frame: u32) -> (f32, f32) {
     let dt = 1.0 / scene.settings.fps;

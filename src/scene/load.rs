@@ -8,11 +8,9 @@ use std::sync::Arc;
 
 use super::format::*;
 use super::{CameraSetup, Scene, SceneSummary};
-use crate::ecs::components::{
-    MaterialId, Motion, Name, Pose, Shape, SpawnOrder, Transform, WorldBounds,
-};
+use crate::ecs::components::{Motion, Shape, Transform};
 use crate::error::{Error, Result};
-use crate::frame::{Placement, RenderSettings};
+use crate::frame::RenderSettings;
 use crate::geometry::Mesh;
 use crate::geometry::triangle;
 use crate::math::{Quat, Vec2, Vec3, Vec3A};
@@ -904,27 +902,19 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Scene> {
         let transform = transform(&c, &e.transform)?;
         summary.entities += 1;
         summary.triangles += shape.triangle_count();
-        let placeholder = (Pose(Placement::fixed(&transform)), WorldBounds(None));
-        let base = (
-            Name(e.name.clone()),
-            SpawnOrder(i as u32),
+        let motion = e.motion.as_ref().map(|m| motion(&c, m)).transpose()?;
+        if motion.as_ref().is_some_and(|m| !m.is_static()) {
+            summary.moving += 1;
+        }
+        crate::ecs::spawn(
+            &mut world,
+            i as u32,
+            e.name.clone(),
             shape,
             transform,
-            MaterialId(material),
+            material,
+            motion,
         );
-        let entity = world.spawn(base);
-        world
-            .insert(entity, placeholder)
-            .expect("entity just spawned");
-        if let Some(m) = &e.motion {
-            let motion = motion(&c, m)?;
-            if !motion.is_static() {
-                summary.moving += 1;
-            }
-            world
-                .insert_one(entity, Arc::new(motion))
-                .expect("entity just spawned");
-        }
     }
 
     // Area lights are visible: each gets an emissive entity after the authored ones.
@@ -933,15 +923,16 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Scene> {
             let order = (file.entities.len() + i) as u32;
             materials.push(material);
             material_names.push(format!("(light {i})"));
-            world.spawn((
-                Name(format!("light {i}")),
-                SpawnOrder(order),
+            let id = materials.len() as u32 - 1;
+            crate::ecs::spawn(
+                &mut world,
+                order,
+                format!("light {i}"),
                 shape,
                 transform,
-                MaterialId(materials.len() as u32 - 1),
-                Pose(Placement::fixed(&transform)),
-                WorldBounds(None),
-            ));
+                id,
+                None,
+            );
         }
     }
 
