@@ -30,6 +30,18 @@ pub enum Command {
     Render(RenderArgs),
     /// Render, then re-render whenever the scene or a file it references changes.
     Watch(WatchArgs),
+    /// Measure each system's throughput on generated scenes and print a table.
+    Bench {
+        /// Small sizes (a smoke run for CI).
+        #[arg(long)]
+        quick: bool,
+        /// Also write the results as JSON (with commit, CPU and thread count).
+        #[arg(long, value_name = "FILE")]
+        json: Option<PathBuf>,
+        /// Worker threads for frame renders [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Validate a scene and print a summary.
     Check {
         /// The scene file.
@@ -107,6 +119,11 @@ where
                 }
                 let _ = std::io::stdout().flush();
             })?;
+            Ok(())
+        }
+        Some(Command::Bench { quick, json, threads }) => {
+            let report = crate::bench::run(&crate::bench::BenchOptions { quick, json, threads })?;
+            print!("{}", crate::bench::table(&report));
             Ok(())
         }
         Some(Command::Check { scene }) => {

@@ -4,6 +4,7 @@
 pub mod format;
 pub mod load;
 pub mod obj;
+pub mod procedural;
 
 use std::path::PathBuf;
 

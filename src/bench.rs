@@ -1,0 +1,447 @@
+//! `kinescope bench`: a standard suite on scenes generated in code (deterministic), timing
+//! every system per frame through the same `run_frame` / `render_frame` that ship, plus
+//! ray passes by kind (camera, shadow, bounce) on one thread, next to raw obvhs tracing
+//! the very same rays over the same triangles.
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+use obvhs::BvhBuildParams;
+use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::triangle::Triangle;
+use serde::Serialize;
+
+use crate::accel::{Geometry, NO_PRIM};
+use crate::ecs::run_frame;
+use crate::error::{Error, Result};
+use crate::frame::FrameSnapshot;
+use crate::geometry::Shape;
+use crate::math::{Ray, Vec2, Vec3A, bvh_ray, offset_ray_origin, orthonormal_basis};
+use crate::render::render_frame;
+use crate::sampling::sampler::hash;
+use crate::scene::Scene;
+use crate::scene::procedural::{icosphere_field, moving_spheres};
+
+/// Options of `kinescope bench`.
+#[derive(Clone, Debug, Default)]
+pub struct BenchOptions {
+    /// Small sizes, for a CI smoke run.
+    pub quick: bool,
+    /// Write machine-readable results here.
+    pub json: Option<PathBuf>,
+    /// Worker threads for the frame renders (default: all cores).
+    pub threads: Option<usize>,
+}
+
+/// Per-frame averages for one scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct CaseResult {
+    /// Scene name.
+    pub scene: String,
+    /// Entities.
+    pub entities: usize,
+    /// Triangles (instances counted each time).
+    pub triangles: usize,
+    /// Image size and samples.
+    pub resolution: String,
+    /// Building the scene, mesh BVHs included (first frame only), ms.
+    pub build_ms: f64,
+    /// animate system, ms per frame.
+    pub animate_ms: f64,
+    /// bounds system, ms per frame.
+    pub bounds_ms: f64,
+    /// extract system, ms per frame.
+    pub extract_ms: f64,
+    /// Top-level BVH build, ms per frame.
+    pub tlas_ms: f64,
+    /// Rendering the snapshot, ms per frame.
+    pub render_ms: f64,
+    /// Rays per frame by kind.
+    pub camera_rays: u64,
+    /// Shadow rays per frame.
+    pub shadow_rays: u64,
+    /// Reflection rays per frame.
+    pub reflection_rays: u64,
+    /// Refraction rays per frame.
+    pub refraction_rays: u64,
+    /// Million rays per second of render time (all kinds).
+    pub mrays_per_s: f64,
+    /// Frames per second of the whole loop (systems + render).
+    pub fps: f64,
+    /// Peak resident memory of the process so far, MiB.
+    pub peak_mib: f64,
+}
+
+/// One ray kind traced alone, on one thread.
+#[derive(Clone, Debug, Serialize)]
+pub struct PassResult {
+    /// Scene name.
+    pub scene: String,
+    /// `camera`, `shadow` or `bounce`.
+    pub kind: String,
+    /// Rays traced.
+    pub rays: u64,
+    /// Kinescope (top-level BVH, instance transform, mesh BVH), Mrays/s.
+    pub kinescope_mrays: f64,
+    /// Raw obvhs on the same rays and triangles (world space, one CWBVH), Mrays/s.
+    pub obvhs_mrays: Option<f64>,
+}
+
+/// Everything `kinescope bench` measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    /// `git rev-parse HEAD` where available.
+    pub commit: String,
+    /// CPU model.
+    pub cpu: String,
+    /// Threads used for frame renders.
+    pub threads: usize,
+    /// Whether `--quick` was used.
+    pub quick: bool,
+    /// Per-scene results.
+    pub cases: Vec<CaseResult>,
+    /// Per-kind ray passes.
+    pub passes: Vec<PassResult>,
+    /// Scaling probe: a trivially parallel loop's speed-up on all threads vs one.
+    pub probe_speedup: f64,
+    /// The showcase's speed-up on all threads vs one.
+    pub showcase_speedup: f64,
+}
+
+fn ms(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e3
+}
+
+/// Peak resident set size of this process (VmHWM), MiB.
+pub fn peak_memory_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|k| k.parse::<f64>().ok()))
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| "unknown".into())
+}
+
+fn git_commit() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Runs `frames` frames of `scene` and averages the systems' times.
+pub fn run_case(name: &str, mut scene: Scene, build: Duration, frames: u32) -> Result<CaseResult> {
+    let cancel = AtomicBool::new(false);
+    let s = scene.settings.clone();
+    let mut r = CaseResult {
+        scene: name.into(),
+        entities: scene.summary.entities,
+        triangles: scene.summary.triangles,
+        resolution: format!("{}x{} {} spp", s.width, s.height, s.spp),
+        build_ms: ms(build),
+        animate_ms: 0.0,
+        bounds_ms: 0.0,
+        extract_ms: 0.0,
+        tlas_ms: 0.0,
+        render_ms: 0.0,
+        camera_rays: 0,
+        shadow_rays: 0,
+        reflection_rays: 0,
+        refraction_rays: 0,
+        mrays_per_s: 0.0,
+        fps: 0.0,
+        peak_mib: 0.0,
+    };
+    let start = Instant::now();
+    let mut rays = 0u64;
+    for f in 0..frames {
+        let (snap, t) = run_frame(&mut scene, f);
+        let t0 = Instant::now();
+        let out = render_frame(&snap, &cancel, &|| {})?;
+        let render = t0.elapsed();
+        r.animate_ms += ms(t.animate);
+        r.bounds_ms += ms(t.bounds);
+        r.extract_ms += ms(t.extract);
+        r.tlas_ms += ms(t.accel);
+        r.render_ms += ms(render);
+        r.camera_rays += out.stats.camera;
+        r.shadow_rays += out.stats.shadow;
+        r.reflection_rays += out.stats.reflection;
+        r.refraction_rays += out.stats.refraction;
+        rays += out.stats.total();
+    }
+    let n = frames as f64;
+    r.fps = n / start.elapsed().as_secs_f64();
+    r.mrays_per_s = rays as f64 / (r.render_ms / 1e3) / 1e6;
+    for v in [&mut r.animate_ms, &mut r.bounds_ms, &mut r.extract_ms, &mut r.tlas_ms, &mut r.render_ms] {
+        *v /= n;
+    }
+    for v in [&mut r.camera_rays, &mut r.shadow_rays, &mut r.reflection_rays, &mut r.refraction_rays] {
+        *v /= frames as u64;
+    }
+    r.peak_mib = peak_memory_mib();
+    Ok(r)
+}
+
+/// Camera rays through pixel centres (pinhole), and the shadow and cosine-bounce rays
+/// from their hit points: the ray sets of the per-kind passes.
+pub struct RaySets {
+    /// Camera rays.
+    pub camera: Vec<Ray>,
+    /// Shadow rays towards the first light.
+    pub shadow: Vec<Ray>,
+    /// One cosine-distributed bounce per hit.
+    pub bounce: Vec<Ray>,
+}
+
+/// Builds the ray sets for `snap` at `width` x `height`.
+pub fn ray_sets(snap: &FrameSnapshot, width: u32, height: u32) -> RaySets {
+    let cam = snap.camera.at(snap.time_open);
+    let mut cam = cam;
+    cam.aspect = width as f32 / height as f32;
+    let mut sets = RaySets {
+        camera: Vec::with_capacity((width * height) as usize),
+        shadow: Vec::new(),
+        bounce: Vec::new(),
+    };
+    let light_dir = snap.lights.first().map(|l| l.sample(Vec3A::ZERO, Vec2::ZERO));
+    for y in 0..height {
+        for x in 0..width {
+            let film = Vec2::new((x as f32 + 0.5) / width as f32, (y as f32 + 0.5) / height as f32);
+            let mut ray = cam.generate_ray(film, Vec2::splat(0.5), snap.time_open);
+            ray.time = snap.time_open;
+            sets.camera.push(ray);
+            let Some(hit) = snap.geometry.intersect(&ray) else { continue };
+            let s = snap.geometry.surface(&ray, &hit);
+            let n = if s.n_geom.dot(ray.dir) < 0.0 { s.n_geom } else { -s.n_geom };
+            let o = offset_ray_origin(s.p, n);
+            if let Some(l) = light_dir {
+                let ls = snap.lights[0].sample(o, Vec2::ZERO);
+                let wi = if l.distance.is_infinite() { l.wi } else { ls.wi };
+                if wi.dot(n) > 0.0 {
+                    sets.shadow.push(Ray {
+                        origin: o,
+                        dir: wi,
+                        time: ray.time,
+                        t_max: ls.distance,
+                    });
+                }
+            }
+            let h = hash(x.wrapping_mul(7919) ^ hash(y));
+            let u = Vec2::new((h >> 16) as f32 / 65536.0, (h & 0xffff) as f32 / 65536.0);
+            let (r, phi) = (u.x.sqrt(), std::f32::consts::TAU * u.y);
+            let (t, b) = orthonormal_basis(n);
+            let d = t * (r * phi.cos()) + b * (r * phi.sin()) + n * (1.0 - u.x).max(0.0).sqrt();
+            sets.bounce.push(Ray::new(o, d, ray.time));
+        }
+    }
+    sets
+}
+
+fn time_rays(rays: &[Ray], mut f: impl FnMut(&Ray) -> bool) -> (f64, u64) {
+    let start = Instant::now();
+    let mut hits = 0u64;
+    for r in rays {
+        hits += f(r) as u64;
+    }
+    (rays.len() as f64 / start.elapsed().as_secs_f64() / 1e6, hits)
+}
+
+/// Traces each ray set alone through Kinescope's geometry (and, when `triangles` are
+/// given, through raw obvhs over them), one thread, and checks both agree on hits.
+pub fn ray_passes(name: &str, geom: &Geometry, sets: &RaySets, triangles: Option<&[Triangle]>) -> Vec<PassResult> {
+    let raw = triangles.map(|tris| {
+        let bvh = build_cwbvh_from_tris(tris, BvhBuildParams::medium_build(), &mut Duration::default());
+        let ordered: Vec<Triangle> = bvh.primitive_indices.iter().map(|&i| tris[i as usize]).collect();
+        (bvh, ordered)
+    });
+    let mut out = Vec::new();
+    for (kind, rays, closest) in [("camera", &sets.camera, true), ("bounce", &sets.bounce, true), ("shadow", &sets.shadow, false)] {
+        let (kinescope, hits) = if closest {
+            time_rays(rays, |r| geom.intersect(r).is_some())
+        } else {
+            let mut cache = NO_PRIM;
+            time_rays(rays, |r| geom.occluded(r, &mut cache))
+        };
+        let obvhs_mrays = raw.as_ref().map(|(bvh, tris)| {
+            let (rate, raw_hits) = if closest {
+                time_rays(rays, |r| {
+                    let mut hit = obvhs::ray::RayHit::none();
+                    bvh.ray_traverse(bvh_ray(r.origin, r.dir, r.t_max), &mut hit, |ray, i| tris[i].intersect(ray))
+                })
+            } else {
+                time_rays(rays, |r| !bvh.ray_traverse_miss(bvh_ray(r.origin, r.dir, r.t_max), |ray, i| tris[i].intersect(ray)))
+            };
+            // Same rays, same triangles: the hit counts agree up to edge-case rays.
+            debug_assert!(hits.abs_diff(raw_hits) <= rays.len() as u64 / 1000 + 1, "{kind}: {hits} vs {raw_hits}");
+            rate
+        });
+        out.push(PassResult {
+            scene: name.into(),
+            kind: kind.into(),
+            rays: rays.len() as u64,
+            kinescope_mrays: kinescope,
+            obvhs_mrays,
+        });
+    }
+    out
+}
+
+/// World-space triangles of a snapshot whose instances are all static meshes.
+fn world_triangles(snap: &FrameSnapshot) -> Vec<Triangle> {
+    let mut tris = Vec::new();
+    for inst in &snap.geometry.bounded {
+        if let Shape::Mesh(m) = &inst.shape {
+            let (_, w) = inst.placement.matrices(snap.time_open);
+            for t in &m.triangles {
+                let [v0, v1, v2] = t.map(|k| w.transform_point3a(m.positions[k as usize]));
+                tris.push(Triangle { v0, v1, v2 });
+            }
+        }
+    }
+    tris
+}
+
+/// A trivially parallel loop: its speed-up tells how much of the second core is there.
+fn probe(threads: usize) -> f64 {
+    use rayon::prelude::*;
+    let work = |pool: &rayon::ThreadPool| {
+        let start = Instant::now();
+        let s: u64 = pool.install(|| (0..64u32).into_par_iter().map(|i| (0..400_000u32).fold(i, |a, b| hash(a ^ b)) as u64).sum());
+        std::hint::black_box(s);
+        start.elapsed().as_secs_f64()
+    };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let all = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+    work(&one) / work(&all)
+}
+
+fn showcase_speedup(threads: usize, quick: bool) -> Result<f64> {
+    let time = |n: usize| -> Result<f64> {
+        let mut s = crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
+        if quick {
+            s.settings.width = 160;
+            s.settings.height = 90;
+            s.settings.spp = 4;
+        }
+        let (snap, _) = run_frame(&mut s, 0);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| Error::Usage(e.to_string()))?;
+        let start = Instant::now();
+        pool.install(|| render_frame(&snap, &AtomicBool::new(false), &|| {}))?;
+        Ok(start.elapsed().as_secs_f64())
+    };
+    Ok(time(1)? / time(threads)?)
+}
+
+/// Runs the suite, printing progress to stderr; returns the report.
+pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
+    let mut threads = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = opts.threads {
+        threads = threads.num_threads(n);
+    }
+    let pool = threads.build().map_err(|e| Error::Usage(format!("thread pool: {e}")))?;
+    let n_threads = pool.current_num_threads();
+    let q = opts.quick;
+    let (w, h) = if q { (160, 90) } else { (640, 360) };
+    let frames = if q { 2 } else { 3 };
+    let sphere_counts: &[usize] = if q { &[1_000, 10_000] } else { &[1_000, 10_000, 100_000, 1_000_000] };
+    let subdiv = if q { 3 } else { 5 };
+    let mut cases = Vec::new();
+    let mut passes = Vec::new();
+    pool.install(|| -> Result<()> {
+        for &n in sphere_counts {
+            eprintln!("bench: {n} moving spheres");
+            let start = Instant::now();
+            let scene = moving_spheres(n, w, h, 1);
+            cases.push(run_case(&format!("spheres {n}"), scene, start.elapsed(), frames)?);
+        }
+        for instanced in [true, false] {
+            let name = if instanced { "icospheres (instanced)" } else { "icospheres (one mesh)" };
+            eprintln!("bench: {name}");
+            let start = Instant::now();
+            let scene = icosphere_field(subdiv, instanced, w, h, 1);
+            let build = start.elapsed();
+            let mut probe_scene = icosphere_field(subdiv, instanced, w, h, 1);
+            cases.push(run_case(name, scene, build, frames)?);
+            let (snap, _) = run_frame(&mut probe_scene, 0);
+            let (pw, ph) = if q { (320, 180) } else { (1920, 1080) };
+            let sets = ray_sets(&snap, pw, ph);
+            let tris = world_triangles(&snap);
+            passes.extend(ray_passes(name, &snap.geometry, &sets, Some(&tris)));
+        }
+        eprintln!("bench: showcase");
+        let start = Instant::now();
+        let mut scene = crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
+        if q {
+            scene.settings.width = 160;
+            scene.settings.height = 90;
+            scene.settings.spp = 4;
+        }
+        cases.push(run_case("showcase", scene, start.elapsed(), frames)?);
+        Ok(())
+    })?;
+    eprintln!("bench: scaling");
+    let report = BenchReport {
+        commit: git_commit(),
+        cpu: cpu_model(),
+        threads: n_threads,
+        quick: q,
+        cases,
+        passes,
+        probe_speedup: probe(n_threads),
+        showcase_speedup: showcase_speedup(n_threads, q)?,
+    };
+    if let Some(path) = &opts.json {
+        let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Usage(e.to_string()))?;
+        crate::output::write_atomic(path, text.as_bytes())?;
+    }
+    Ok(report)
+}
+
+/// The report as a readable table.
+pub fn table(r: &BenchReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "kinescope bench  commit {}  cpu {}  threads {}{}", &r.commit[..r.commit.len().min(12)], r.cpu, r.threads, if r.quick { "  (quick)" } else { "" });
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "{:<24} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>9} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>7}",
+        "scene", "entities", "tris", "build ms", "anim ms", "bound ms", "extr ms", "tlas ms", "render ms", "camera", "shadow", "reflect", "refract", "Mray/s", "fps", "MiB"
+    );
+    for c in &r.cases {
+        let _ = writeln!(
+            s,
+            "{:<24} {:>9} {:>9} {:>9.1} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>9.1} {:>8} {:>8} {:>8} {:>8} {:>7.2} {:>6.2} {:>7.0}",
+            c.scene, c.entities, c.triangles, c.build_ms, c.animate_ms, c.bounds_ms, c.extract_ms, c.tlas_ms, c.render_ms,
+            c.camera_rays, c.shadow_rays, c.reflection_rays, c.refraction_rays, c.mrays_per_s, c.fps, c.peak_mib
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "ray passes, 1 thread          {:>8} {:>10} {:>14} {:>8}", "kind", "rays", "kinescope Mr/s", "obvhs");
+    for p in &r.passes {
+        let raw = p.obvhs_mrays.map_or("-".to_string(), |v| format!("{v:.2}"));
+        let ratio = p.obvhs_mrays.map_or(String::new(), |v| format!("  ({:.0} %)", 100.0 * p.kinescope_mrays / v));
+        let _ = writeln!(s, "{:<29} {:>8} {:>10} {:>14.2} {:>8}{}", p.scene, p.kind, p.rays, p.kinescope_mrays, raw, ratio);
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "scaling on {} threads: showcase {:.2}x, trivially parallel probe {:.2}x",
+        r.threads, r.showcase_speedup, r.probe_speedup
+    );
+    s
+}
