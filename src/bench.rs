@@ -12,7 +12,7 @@ use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::triangle::Triangle;
 use serde::Serialize;
 
-use crate::accel::{Geometry, NO_PRIM};
+use crate::accel::{Geometry, Occluder};
 use crate::ecs::run_frame;
 use crate::error::{Error, Result};
 use crate::frame::FrameSnapshot;
@@ -118,9 +118,11 @@ pub fn peak_memory_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|k| k.parse::<f64>().ok()))
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|k| k.parse::<f64>().ok())
+            })
         })
         .map_or(0.0, |kb| kb / 1024.0)
 }
@@ -128,7 +130,11 @@ pub fn peak_memory_mib() -> f64 {
 fn cpu_model() -> String {
     std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown".into())
 }
 
@@ -186,10 +192,21 @@ pub fn run_case(name: &str, mut scene: Scene, build: Duration, frames: u32) -> R
     let n = frames as f64;
     r.fps = n / start.elapsed().as_secs_f64();
     r.mrays_per_s = rays as f64 / (r.render_ms / 1e3) / 1e6;
-    for v in [&mut r.animate_ms, &mut r.bounds_ms, &mut r.extract_ms, &mut r.tlas_ms, &mut r.render_ms] {
+    for v in [
+        &mut r.animate_ms,
+        &mut r.bounds_ms,
+        &mut r.extract_ms,
+        &mut r.tlas_ms,
+        &mut r.render_ms,
+    ] {
         *v /= n;
     }
-    for v in [&mut r.camera_rays, &mut r.shadow_rays, &mut r.reflection_rays, &mut r.refraction_rays] {
+    for v in [
+        &mut r.camera_rays,
+        &mut r.shadow_rays,
+        &mut r.reflection_rays,
+        &mut r.refraction_rays,
+    ] {
         *v /= frames as u64;
     }
     r.peak_mib = peak_memory_mib();
@@ -217,20 +234,36 @@ pub fn ray_sets(snap: &FrameSnapshot, width: u32, height: u32) -> RaySets {
         shadow: Vec::new(),
         bounce: Vec::new(),
     };
-    let light_dir = snap.lights.first().map(|l| l.sample(Vec3A::ZERO, Vec2::ZERO));
+    let light_dir = snap
+        .lights
+        .first()
+        .map(|l| l.sample(Vec3A::ZERO, Vec2::ZERO));
     for y in 0..height {
         for x in 0..width {
-            let film = Vec2::new((x as f32 + 0.5) / width as f32, (y as f32 + 0.5) / height as f32);
+            let film = Vec2::new(
+                (x as f32 + 0.5) / width as f32,
+                (y as f32 + 0.5) / height as f32,
+            );
             let mut ray = cam.generate_ray(film, Vec2::splat(0.5), snap.time_open);
             ray.time = snap.time_open;
             sets.camera.push(ray);
-            let Some(hit) = snap.geometry.intersect(&ray) else { continue };
+            let Some(hit) = snap.geometry.intersect(&ray) else {
+                continue;
+            };
             let s = snap.geometry.surface(&ray, &hit);
-            let n = if s.n_geom.dot(ray.dir) < 0.0 { s.n_geom } else { -s.n_geom };
+            let n = if s.n_geom.dot(ray.dir) < 0.0 {
+                s.n_geom
+            } else {
+                -s.n_geom
+            };
             let o = offset_ray_origin(s.p, n);
             if let Some(l) = light_dir {
                 let ls = snap.lights[0].sample(o, Vec2::ZERO);
-                let wi = if l.distance.is_infinite() { l.wi } else { ls.wi };
+                let wi = if l.distance.is_infinite() {
+                    l.wi
+                } else {
+                    ls.wi
+                };
                 if wi.dot(n) > 0.0 {
                     sets.shadow.push(Ray {
                         origin: o,
@@ -257,36 +290,65 @@ fn time_rays(rays: &[Ray], mut f: impl FnMut(&Ray) -> bool) -> (f64, u64) {
     for r in rays {
         hits += f(r) as u64;
     }
-    (rays.len() as f64 / start.elapsed().as_secs_f64() / 1e6, hits)
+    (
+        rays.len() as f64 / start.elapsed().as_secs_f64() / 1e6,
+        hits,
+    )
 }
 
 /// Traces each ray set alone through Kinescope's geometry (and, when `triangles` are
 /// given, through raw obvhs over them), one thread, and checks both agree on hits.
-pub fn ray_passes(name: &str, geom: &Geometry, sets: &RaySets, triangles: Option<&[Triangle]>) -> Vec<PassResult> {
+pub fn ray_passes(
+    name: &str,
+    geom: &Geometry,
+    sets: &RaySets,
+    triangles: Option<&[Triangle]>,
+) -> Vec<PassResult> {
     let raw = triangles.map(|tris| {
-        let bvh = build_cwbvh_from_tris(tris, BvhBuildParams::medium_build(), &mut Duration::default());
-        let ordered: Vec<Triangle> = bvh.primitive_indices.iter().map(|&i| tris[i as usize]).collect();
+        let bvh = build_cwbvh_from_tris(
+            tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let ordered: Vec<Triangle> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| tris[i as usize])
+            .collect();
         (bvh, ordered)
     });
     let mut out = Vec::new();
-    for (kind, rays, closest) in [("camera", &sets.camera, true), ("bounce", &sets.bounce, true), ("shadow", &sets.shadow, false)] {
+    for (kind, rays, closest) in [
+        ("camera", &sets.camera, true),
+        ("bounce", &sets.bounce, true),
+        ("shadow", &sets.shadow, false),
+    ] {
         let (kinescope, hits) = if closest {
             time_rays(rays, |r| geom.intersect(r).is_some())
         } else {
-            let mut cache = NO_PRIM;
+            let mut cache = Occluder::NONE;
             time_rays(rays, |r| geom.occluded(r, &mut cache))
         };
         let obvhs_mrays = raw.as_ref().map(|(bvh, tris)| {
             let (rate, raw_hits) = if closest {
                 time_rays(rays, |r| {
                     let mut hit = obvhs::ray::RayHit::none();
-                    bvh.ray_traverse(bvh_ray(r.origin, r.dir, r.t_max), &mut hit, |ray, i| tris[i].intersect(ray))
+                    bvh.ray_traverse(bvh_ray(r.origin, r.dir, r.t_max), &mut hit, |ray, i| {
+                        tris[i].intersect(ray)
+                    })
                 })
             } else {
-                time_rays(rays, |r| !bvh.ray_traverse_miss(bvh_ray(r.origin, r.dir, r.t_max), |ray, i| tris[i].intersect(ray)))
+                time_rays(rays, |r| {
+                    !bvh.ray_traverse_miss(bvh_ray(r.origin, r.dir, r.t_max), |ray, i| {
+                        tris[i].intersect(ray)
+                    })
+                })
             };
             // Same rays, same triangles: the hit counts agree up to edge-case rays.
-            debug_assert!(hits.abs_diff(raw_hits) <= rays.len() as u64 / 1000 + 1, "{kind}: {hits} vs {raw_hits}");
+            debug_assert!(
+                hits.abs_diff(raw_hits) <= rays.len() as u64 / 1000 + 1,
+                "{kind}: {hits} vs {raw_hits}"
+            );
             rate
         });
         out.push(PassResult {
@@ -320,25 +382,40 @@ fn probe(threads: usize) -> f64 {
     use rayon::prelude::*;
     let work = |pool: &rayon::ThreadPool| {
         let start = Instant::now();
-        let s: u64 = pool.install(|| (0..64u32).into_par_iter().map(|i| (0..400_000u32).fold(i, |a, b| hash(a ^ b)) as u64).sum());
+        let s: u64 = pool.install(|| {
+            (0..64u32)
+                .into_par_iter()
+                .map(|i| (0..400_000u32).fold(i, |a, b| hash(a ^ b)) as u64)
+                .sum()
+        });
         std::hint::black_box(s);
         start.elapsed().as_secs_f64()
     };
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
-    let all = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
+    let all = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
     work(&one) / work(&all)
 }
 
 fn showcase_speedup(threads: usize, quick: bool) -> Result<f64> {
     let time = |n: usize| -> Result<f64> {
-        let mut s = crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
+        let mut s =
+            crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
         if quick {
             s.settings.width = 160;
             s.settings.height = 90;
             s.settings.spp = 4;
         }
         let (snap, _) = run_frame(&mut s, 0);
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().map_err(|e| Error::Usage(e.to_string()))?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| Error::Usage(e.to_string()))?;
         let start = Instant::now();
         pool.install(|| render_frame(&snap, &AtomicBool::new(false), &|| {}))?;
         Ok(start.elapsed().as_secs_f64())
@@ -352,12 +429,18 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     if let Some(n) = opts.threads {
         threads = threads.num_threads(n);
     }
-    let pool = threads.build().map_err(|e| Error::Usage(format!("thread pool: {e}")))?;
+    let pool = threads
+        .build()
+        .map_err(|e| Error::Usage(format!("thread pool: {e}")))?;
     let n_threads = pool.current_num_threads();
     let q = opts.quick;
     let (w, h) = if q { (160, 90) } else { (640, 360) };
     let frames = if q { 2 } else { 3 };
-    let sphere_counts: &[usize] = if q { &[1_000, 10_000] } else { &[1_000, 10_000, 100_000, 1_000_000] };
+    let sphere_counts: &[usize] = if q {
+        &[1_000, 10_000]
+    } else {
+        &[1_000, 10_000, 100_000, 1_000_000]
+    };
     let subdiv = if q { 3 } else { 5 };
     let mut cases = Vec::new();
     let mut passes = Vec::new();
@@ -366,10 +449,19 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
             eprintln!("bench: {n} moving spheres");
             let start = Instant::now();
             let scene = moving_spheres(n, w, h, 1);
-            cases.push(run_case(&format!("spheres {n}"), scene, start.elapsed(), frames)?);
+            cases.push(run_case(
+                &format!("spheres {n}"),
+                scene,
+                start.elapsed(),
+                frames,
+            )?);
         }
         for instanced in [true, false] {
-            let name = if instanced { "icospheres (instanced)" } else { "icospheres (one mesh)" };
+            let name = if instanced {
+                "icospheres (instanced)"
+            } else {
+                "icospheres (one mesh)"
+            };
             eprintln!("bench: {name}");
             let start = Instant::now();
             let scene = icosphere_field(subdiv, instanced, w, h, 1);
@@ -384,7 +476,8 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         }
         eprintln!("bench: showcase");
         let start = Instant::now();
-        let mut scene = crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
+        let mut scene =
+            crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
         if q {
             scene.settings.width = 160;
             scene.settings.height = 90;
@@ -405,7 +498,8 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         showcase_speedup: showcase_speedup(n_threads, q)?,
     };
     if let Some(path) = &opts.json {
-        let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Usage(e.to_string()))?;
+        let text =
+            serde_json::to_string_pretty(&report).map_err(|e| Error::Usage(e.to_string()))?;
         crate::output::write_atomic(path, text.as_bytes())?;
     }
     Ok(report)
@@ -415,27 +509,73 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
 pub fn table(r: &BenchReport) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    let _ = writeln!(s, "kinescope bench  commit {}  cpu {}  threads {}{}", &r.commit[..r.commit.len().min(12)], r.cpu, r.threads, if r.quick { "  (quick)" } else { "" });
+    let _ = writeln!(
+        s,
+        "kinescope bench  commit {}  cpu {}  threads {}{}",
+        &r.commit[..r.commit.len().min(12)],
+        r.cpu,
+        r.threads,
+        if r.quick { "  (quick)" } else { "" }
+    );
     let _ = writeln!(s);
     let _ = writeln!(
         s,
         "{:<24} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>9} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>7}",
-        "scene", "entities", "tris", "build ms", "anim ms", "bound ms", "extr ms", "tlas ms", "render ms", "camera", "shadow", "reflect", "refract", "Mray/s", "fps", "MiB"
+        "scene",
+        "entities",
+        "tris",
+        "build ms",
+        "anim ms",
+        "bound ms",
+        "extr ms",
+        "tlas ms",
+        "render ms",
+        "camera",
+        "shadow",
+        "reflect",
+        "refract",
+        "Mray/s",
+        "fps",
+        "MiB"
     );
     for c in &r.cases {
         let _ = writeln!(
             s,
             "{:<24} {:>9} {:>9} {:>9.1} {:>8.2} {:>8.2} {:>8.2} {:>8.2} {:>9.1} {:>8} {:>8} {:>8} {:>8} {:>7.2} {:>6.2} {:>7.0}",
-            c.scene, c.entities, c.triangles, c.build_ms, c.animate_ms, c.bounds_ms, c.extract_ms, c.tlas_ms, c.render_ms,
-            c.camera_rays, c.shadow_rays, c.reflection_rays, c.refraction_rays, c.mrays_per_s, c.fps, c.peak_mib
+            c.scene,
+            c.entities,
+            c.triangles,
+            c.build_ms,
+            c.animate_ms,
+            c.bounds_ms,
+            c.extract_ms,
+            c.tlas_ms,
+            c.render_ms,
+            c.camera_rays,
+            c.shadow_rays,
+            c.reflection_rays,
+            c.refraction_rays,
+            c.mrays_per_s,
+            c.fps,
+            c.peak_mib
         );
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "ray passes, 1 thread          {:>8} {:>10} {:>14} {:>8}", "kind", "rays", "kinescope Mr/s", "obvhs");
+    let _ = writeln!(
+        s,
+        "ray passes, 1 thread          {:>8} {:>10} {:>14} {:>8}",
+        "kind", "rays", "kinescope Mr/s", "obvhs"
+    );
     for p in &r.passes {
         let raw = p.obvhs_mrays.map_or("-".to_string(), |v| format!("{v:.2}"));
-        let ratio = p.obvhs_mrays.map_or(String::new(), |v| format!("  ({:.0} %)", 100.0 * p.kinescope_mrays / v));
-        let _ = writeln!(s, "{:<29} {:>8} {:>10} {:>14.2} {:>8}{}", p.scene, p.kind, p.rays, p.kinescope_mrays, raw, ratio);
+        let ratio = p.obvhs_mrays.map_or(String::new(), |v| {
+            format!("  ({:.0} %)", 100.0 * p.kinescope_mrays / v)
+        });
+        let _ = writeln!(
+            s,
+            "{:<29} {:>8} {:>10} {:>14.2} {:>8}{}",
+            p.scene, p.kind, p.rays, p.kinescope_mrays, raw, ratio
+        );
     }
     let _ = writeln!(s);
     let _ = writeln!(

@@ -121,8 +121,16 @@ where
             })?;
             Ok(())
         }
-        Some(Command::Bench { quick, json, threads }) => {
-            let report = crate::bench::run(&crate::bench::BenchOptions { quick, json, threads })?;
+        Some(Command::Bench {
+            quick,
+            json,
+            threads,
+        }) => {
+            let report = crate::bench::run(&crate::bench::BenchOptions {
+                quick,
+                json,
+                threads,
+            })?;
             print!("{}", crate::bench::table(&report));
             Ok(())
         }

@@ -24,9 +24,15 @@ pub fn frame_path(dir: &Path, frame: u32) -> PathBuf {
 /// Writes `bytes` to `path` atomically: a temp file in the same folder, then a rename.
 /// On failure the temp file is removed and any previous file at `path` is untouched.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut file = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
@@ -46,7 +52,10 @@ pub fn write_png_atomic(path: &Path, width: u32, height: u32, pixels: &[u8]) -> 
     if pixels.len() != expected {
         return Err(Error::Image {
             path: path.to_path_buf(),
-            msg: format!("{} bytes given for a {width}x{height} RGB image ({expected} needed)", pixels.len()),
+            msg: format!(
+                "{} bytes given for a {width}x{height} RGB image ({expected} needed)",
+                pixels.len()
+            ),
         });
     }
     let mut png = Vec::with_capacity(expected / 2 + 1024);

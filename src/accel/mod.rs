@@ -35,6 +35,24 @@ pub type PrimId = u32;
 /// No primitive.
 pub const NO_PRIM: PrimId = u32::MAX;
 
+/// The shadow cache entry of one light: the primitive (and, for meshes, the triangle)
+/// that last blocked a shadow ray to it (the lecture's "cache of shadowing objects").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Occluder {
+    /// Primitive id, or [`NO_PRIM`].
+    pub prim: PrimId,
+    /// Triangle within a mesh.
+    pub sub: u32,
+}
+
+impl Occluder {
+    /// Nothing cached.
+    pub const NONE: Occluder = Occluder {
+        prim: NO_PRIM,
+        sub: 0,
+    };
+}
+
 /// The nearest hit of a ray.
 #[derive(Clone, Copy, Debug)]
 pub struct SceneHit {
@@ -98,15 +116,28 @@ pub fn intersect_instance(inst: &Instance, r: &Ray, t_max: f32) -> Option<LocalH
     }
 }
 
-/// True if `r` hits the instance in `(0, t_max)`.
+/// If `r` hits the instance in `(0, t_max)`, the blocking sub-primitive (the triangle of
+/// a mesh, 0 otherwise).
 #[inline]
-pub fn occludes(inst: &Instance, r: &Ray, t_max: f32) -> bool {
+pub fn occluder(inst: &Instance, r: &Ray, t_max: f32) -> Option<u32> {
     match &inst.shape {
         Shape::Mesh(m) => {
             let (o, d) = to_object(inst, r);
-            m.occluded(o, d, t_max)
+            m.occluder(o, d, t_max)
         }
-        _ => intersect_instance(inst, r, t_max).is_some(),
+        _ => intersect_instance(inst, r, t_max).map(|_| 0),
+    }
+}
+
+/// True if `r` hits the cached occluder (for meshes: just the cached triangle).
+#[inline]
+fn hits_cached(inst: &Instance, sub: u32, r: &Ray) -> bool {
+    match &inst.shape {
+        Shape::Mesh(m) => {
+            let (o, d) = to_object(inst, r);
+            m.triangle_hit(sub, o, d, r.t_max)
+        }
+        _ => intersect_instance(inst, r, r.t_max).is_some(),
     }
 }
 
@@ -212,34 +243,41 @@ impl Geometry {
         best
     }
 
-    /// True if anything blocks `r` in `(0, r.t_max)`. Tests `*last_occluder` first (the
-    /// shadow cache) and stores the blocker found, so coherent shadow rays to one light
-    /// usually need a single test. The answer does not depend on the cache.
+    /// True if anything blocks `r` in `(0, r.t_max)`. Tests the cached occluder first
+    /// (one primitive, or one triangle of a mesh) and stores the blocker found, so coherent
+    /// shadow rays to one light usually need a single test. The answer does not depend on
+    /// the cache.
     #[inline]
-    pub fn occluded(&self, r: &Ray, last_occluder: &mut PrimId) -> bool {
-        if *last_occluder != NO_PRIM && occludes(self.instance(*last_occluder), r, r.t_max) {
+    pub fn occluded(&self, r: &Ray, cache: &mut Occluder) -> bool {
+        if cache.prim != NO_PRIM && hits_cached(self.instance(cache.prim), cache.sub, r) {
             return true;
         }
         let n = self.bounded.len() as u32;
         for (i, p) in self.planes.iter().enumerate() {
-            if occludes(p, r, r.t_max) {
-                *last_occluder = n + i as u32;
+            if occluder(p, r, r.t_max).is_some() {
+                *cache = Occluder {
+                    prim: n + i as u32,
+                    sub: 0,
+                };
                 return true;
             }
         }
         if let Some(top) = &self.top {
             let bray = crate::math::bvh_ray(r.origin, r.dir, r.t_max);
-            let mut found = NO_PRIM;
-            let miss = top.ray_traverse_miss(bray, |_, i| {
-                if occludes(&self.bounded[i], r, r.t_max) {
-                    found = i as u32;
-                    0.0
-                } else {
-                    f32::INFINITY
-                }
-            });
+            let mut found = Occluder::NONE;
+            let miss =
+                top.ray_traverse_miss(bray, |_, i| match occluder(&self.bounded[i], r, r.t_max) {
+                    Some(sub) => {
+                        found = Occluder {
+                            prim: i as u32,
+                            sub,
+                        };
+                        0.0
+                    }
+                    None => f32::INFINITY,
+                });
             if !miss {
-                *last_occluder = found;
+                *cache = found;
                 return true;
             }
         }

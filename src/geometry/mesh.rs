@@ -165,33 +165,45 @@ impl Mesh {
     #[inline]
     pub fn intersect(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
         let ray = crate::math::bvh_ray(o, d, t_max);
-        let mut best = LocalHit {
-            t: t_max,
-            ..Default::default()
-        };
         let mut hit = obvhs::ray::RayHit::none();
-        self.bvh.ray_traverse(ray, &mut hit, |r, i| {
+        if !self.bvh.ray_traverse(ray, &mut hit, |r, i| {
             let [a, b, c] = self.corners(i);
-            match triangle::intersect(r.origin, r.direction, a, b, c, r.tmax) {
-                Some(h) => {
-                    best = LocalHit { sub: i as u32, ..h };
-                    h.t
-                }
-                None => f32::INFINITY,
-            }
-        });
-        (best.t < t_max).then_some(best)
+            triangle::intersect_t(r.origin, r.direction, a, b, c, r.tmax)
+        }) {
+            return None;
+        }
+        let [a, b, c] = self.corners(hit.primitive_id as usize);
+        let (b1, b2) = triangle::barycentrics(o, d, a, b, c);
+        Some(LocalHit {
+            t: hit.t,
+            b1: b1.clamp(0.0, 1.0),
+            b2: b2.clamp(0.0, 1.0 - b1.clamp(0.0, 1.0)),
+            sub: hit.primitive_id,
+        })
     }
 
-    /// True if any triangle is hit in `(0, t_max)`; stops at the first hit.
+    /// The first triangle found that is hit in `(0, t_max)` (any hit, not the nearest:
+    /// traversal stops there).
     #[inline]
-    pub fn occluded(&self, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
+    pub fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
         let ray = crate::math::bvh_ray(o, d, t_max);
-        !self.bvh.ray_traverse_miss(ray, |r, i| {
+        let mut found = None;
+        let miss = self.bvh.ray_traverse_miss(ray, |r, i| {
             let [a, b, c] = self.corners(i);
-            triangle::intersect(r.origin, r.direction, a, b, c, r.tmax)
-                .map_or(f32::INFINITY, |h| h.t)
-        })
+            let t = triangle::intersect_t(r.origin, r.direction, a, b, c, r.tmax);
+            if t < r.tmax {
+                found = Some(i as u32);
+            }
+            t
+        });
+        if miss { None } else { found }
+    }
+
+    /// True if triangle `i` is hit in `(0, t_max)`.
+    #[inline]
+    pub fn triangle_hit(&self, i: u32, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
+        let [a, b, c] = self.corners(i as usize);
+        triangle::intersect_t(o, d, a, b, c, t_max) < t_max
     }
 
     /// Surface at a hit: interpolated point, flat geometric normal, interpolated shading

@@ -36,6 +36,43 @@ pub fn intersect(
     (t > 0.0 && t < t_max).then_some(LocalHit { t, b1, b2, sub: 0 })
 }
 
+/// Distance-only test of the same triangle (infinity on a miss): the hot path of mesh
+/// traversal, branch-free (after obvhs and Embree's Möller–Trumbore); barycentrics are
+/// recomputed once for the nearest triangle with [`barycentrics`].
+#[inline(always)]
+pub fn intersect_t(o: Vec3A, d: Vec3A, v0: Vec3A, v1: Vec3A, v2: Vec3A, t_max: f32) -> f32 {
+    let e1 = v0 - v1;
+    let e2 = v2 - v0;
+    let n = e1.cross(e2);
+    let c = v0 - o;
+    let r = d.cross(c);
+    let inv_det = 1.0 / n.dot(d);
+    let u = r.dot(e2) * inv_det;
+    let v = r.dot(e1) * inv_det;
+    let w = 1.0 - u - v;
+    // All three barycentrics non-negative: their sign bits are all clear.
+    let inside = (u.to_bits() | v.to_bits() | w.to_bits()) & 0x8000_0000 == 0;
+    let t = n.dot(c) * inv_det;
+    if inside && inv_det.is_finite() && t > 0.0 && t < t_max {
+        t
+    } else {
+        f32::INFINITY
+    }
+}
+
+/// Barycentrics `(b1, b2)` of `v1` and `v2` where the line `o + t d` meets the plane of
+/// the triangle (no range checks: for a hit already found).
+#[inline]
+pub fn barycentrics(o: Vec3A, d: Vec3A, v0: Vec3A, v1: Vec3A, v2: Vec3A) -> (f32, f32) {
+    let e1 = v1 - v0;
+    let e2 = v2 - v0;
+    let pvec = d.cross(e2);
+    let inv = 1.0 / e1.dot(pvec);
+    let tvec = o - v0;
+    let qvec = tvec.cross(e1);
+    (tvec.dot(pvec) * inv, d.dot(qvec) * inv)
+}
+
 /// Geometric normal of `(v0, v1, v2)` (unit; counter-clockwise front), or `None` when the
 /// triangle is degenerate (zero area or non-finite).
 pub fn normal(v0: Vec3A, v1: Vec3A, v2: Vec3A) -> Option<Vec3A> {

@@ -10,7 +10,7 @@
 use std::f32::consts::FRAC_1_PI;
 
 use super::RayStats;
-use crate::accel::{NO_PRIM, PrimId};
+use crate::accel::Occluder;
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
@@ -20,7 +20,7 @@ use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
     /// Last occluder found for each light (the shadow cache).
-    pub shadow_cache: Vec<PrimId>,
+    pub shadow_cache: Vec<Occluder>,
     /// Ray counters.
     pub stats: RayStats,
 }
@@ -29,7 +29,7 @@ impl Scratch {
     /// Scratch for a frame with `lights` lights.
     pub fn new(lights: usize) -> Scratch {
         Scratch {
-            shadow_cache: vec![NO_PRIM; lights],
+            shadow_cache: vec![Occluder::NONE; lights],
             stats: RayStats::default(),
         }
     }

@@ -97,7 +97,7 @@ fn bvh_matches_brute_force_on_a_random_moving_scene() {
         }
         // Occlusion over a finite segment agrees with the brute-force nearest hit.
         ray.t_max = r.range(0.5, 10.0);
-        let mut cache = kinescope::accel::NO_PRIM;
+        let mut cache = kinescope::accel::Occluder::NONE;
         let blocked = geom.occluded(&ray, &mut cache);
         assert_eq!(
             blocked,
@@ -128,7 +128,7 @@ fn bvh_matches_brute_force_on_a_random_moving_scene() {
             geom.intersect_brute_force(&ray).map(|h| h.prim),
             "{ray:?}"
         );
-        let mut cache = kinescope::accel::NO_PRIM;
+        let mut cache = kinescope::accel::Occluder::NONE;
         assert_eq!(geom.occluded(&ray, &mut cache), a.is_some());
     }
 }
