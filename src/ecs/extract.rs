@@ -35,12 +35,13 @@ pub fn extract(world: &hecs::World) -> Extracted {
             placement: pose.0.clone(),
             material: material.0,
         };
-        match bounds.0 {
-            Some(b) => {
-                out.bounded.push(inst);
-                out.bounds.push(b);
-            }
-            None => out.planes.push(inst),
+        if matches!(shape, Shape::Plane { .. }) {
+            out.planes.push(inst);
+        } else {
+            // The bounds system runs first in `run_frame`; without it, stay correct.
+            debug_assert!(bounds.0.is_some(), "extract before compute_bounds");
+            out.bounded.push(inst);
+            out.bounds.push(bounds.0.unwrap_or(Aabb::LARGEST));
         }
     }
     out
