@@ -5,7 +5,8 @@
 use std::sync::atomic::AtomicBool;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use kinescope::ecs::{animate::animate, bounds::compute_bounds, extract::extract, run_frame};
+use kinescope::ecs::extract::{ExtractQuery, rows};
+use kinescope::ecs::{animate::animate, bounds::compute_bounds, run_frame};
 use kinescope::render::render_frame;
 use kinescope::scene::procedural::moving_spheres;
 
@@ -26,14 +27,15 @@ fn systems(c: &mut Criterion) {
             b.iter(|| compute_bounds(&mut s.world, 0.0, 0.02))
         });
         g.bench_with_input(BenchmarkId::new("extract", n), &n, |b, _| {
-            b.iter(|| extract(&s.world))
+            b.iter(|| {
+                let mut q = s.world.query::<ExtractQuery>();
+                rows(&mut q).bounds.len()
+            })
         });
         g.bench_with_input(BenchmarkId::new("bvh build (top level)", n), &n, |b, _| {
-            b.iter_batched(
-                || extract(&s.world),
-                |e| e.build(),
-                criterion::BatchSize::LargeInput,
-            )
+            let mut q = s.world.query::<ExtractQuery>();
+            let r = rows(&mut q);
+            b.iter(|| r.build())
         });
     }
     g.finish();

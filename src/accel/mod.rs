@@ -146,27 +146,35 @@ impl Geometry {
     /// shutter) and reorders the instances into BVH leaf order.
     pub fn build(bounded: Vec<Instance>, bounds: &[Aabb], planes: Vec<Instance>) -> Geometry {
         assert_eq!(bounded.len(), bounds.len());
-        if bounded.is_empty() {
+        Self::build_with(bounds, planes, |i| bounded[i].clone())
+    }
+
+    /// Builds the top-level BVH over `bounds` (swept over the shutter) and materialises
+    /// instance `i` of the bounds list with `instance(i)` directly in BVH leaf order, in
+    /// parallel: one copy per instance per frame, no indirection at traversal.
+    pub fn build_with(
+        bounds: &[Aabb],
+        planes: Vec<Instance>,
+        instance: impl Fn(usize) -> Instance + Sync,
+    ) -> Geometry {
+        use rayon::prelude::*;
+        if bounds.is_empty() {
             return Geometry {
-                bounded,
+                bounded: Vec::new(),
                 planes,
                 top: None,
             };
         }
+        // Rebuilt every frame: favour build speed (PLOC, light reinsertion).
         let top = build_cwbvh(
             bounds,
-            BvhBuildParams::fast_build(),
+            BvhBuildParams::very_fast_build(),
             &mut Duration::default(),
         );
-        let mut slots: Vec<Option<Instance>> = bounded.into_iter().map(Some).collect();
         let bounded = top
             .primitive_indices
-            .iter()
-            .map(|&i| {
-                slots[i as usize]
-                    .take()
-                    .expect("each primitive appears once")
-            })
+            .par_iter()
+            .map(|&i| instance(i as usize))
             .collect();
         Geometry {
             bounded,

@@ -77,12 +77,15 @@ pub fn run_frame(scene: &mut Scene, frame: u32) -> (FrameSnapshot, SystemTimings
     timings.bounds = start.elapsed();
 
     let start = Instant::now();
-    let extracted = extract::extract(&scene.world);
+    let mut query = scene.world.query::<extract::ExtractQuery>();
+    let rows = extract::rows(&mut query);
     timings.extract = start.elapsed();
 
     let start = Instant::now();
-    let geometry = extracted.build();
+    let geometry = rows.build();
     timings.accel = start.elapsed();
+    drop(rows);
+    drop(query);
 
     let snapshot = FrameSnapshot {
         frame,
