@@ -14,7 +14,8 @@
 //!   writes a quick preview (quarter resolution, 1 sample per pixel) to `preview.png`, then
 //!   the full frames. Renders of outdated scenes are never queued.
 //! - Mesh BVHs whose source did not change are reused across reloads (`scene::Loader`).
-//! - `--poll` uses notify's polling watcher for file systems whose events do not arrive.
+//! - `--poll` uses notify's polling watcher (every 100 ms, modification time and content) for
+//!   file systems whose events do not arrive.
 
 use std::collections::hash_map::DefaultHasher;
 use std::collections::{BTreeSet, HashSet};
@@ -171,8 +172,11 @@ impl AnyDebouncer {
         let config = notify_debouncer_full::Config::default().with_timeout(DEBOUNCE);
         let err = |e: notify::Error| Error::Usage(format!("cannot watch files: {e}"));
         Ok(if poll {
-            let notify_config =
-                notify::Config::default().with_poll_interval(Duration::from_millis(100));
+            // Modification time plus content: a coarse mtime (1 s on some file systems)
+            // must not hide a quick second edit.
+            let notify_config = notify::Config::default()
+                .with_poll_interval(Duration::from_millis(100))
+                .with_compare_contents(true);
             AnyDebouncer::Poll(
                 new_debouncer_opt(config.with_notify_config(notify_config), handler, NoCache)
                     .map_err(err)?,
