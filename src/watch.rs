@@ -228,14 +228,20 @@ fn read_settled(path: &Path) -> Result<String> {
     }
 }
 
-fn content_hash(text: &str, deps: &[PathBuf]) -> u64 {
+/// Identity of a scene state: its text and the contents of the files it references.
+fn combine(text: &str, deps: impl Iterator<Item = Option<u64>>) -> u64 {
     let mut h = DefaultHasher::new();
     text.hash(&mut h);
     for d in deps {
-        // Referenced files by content too (they are small next to a render).
-        std::fs::read(d).ok().hash(&mut h);
+        d.hash(&mut h);
     }
     h.finish()
+}
+
+/// The identity of the scene state on disk now (same function of the same inputs as
+/// [`combine`] over what a load read).
+fn content_hash(text: &str, deps: &[PathBuf]) -> u64 {
+    combine(text, deps.iter().map(|d| crate::scene::load::file_hash(d)))
 }
 
 /// The watched files and the folders watched for them.
@@ -368,50 +374,58 @@ pub fn run(
             break;
         }
         if let Some((cause, noticed)) = pending.take() {
-            let loaded = read_settled(&scene_path).and_then(|text| {
-                let hash = content_hash(&text, &deps);
-                if last_hash == Some(hash) {
-                    return Ok(None);
-                }
-                let mut scene = loader.load_str(&text, &opts.scene)?;
-                opts.overrides.apply(&mut scene)?;
-                Ok(Some((scene, hash)))
-            });
-            match loaded {
-                Ok(None) => report(&WatchEvent::Unchanged),
+            match read_settled(&scene_path) {
                 Err(e) => {
-                    // Remember the broken content so re-saving it does not re-report.
-                    last_hash = std::fs::read_to_string(&scene_path)
-                        .ok()
-                        .map(|t| content_hash(&t, &deps));
+                    last_hash = None;
                     report(&WatchEvent::Failed {
                         message: e.to_string(),
-                    })
+                    });
                 }
-                Ok(Some((scene, hash))) => {
-                    last_hash = Some(hash);
-                    deps = scene.dependencies.iter().map(|d| absolute(d)).collect();
+                Ok(text) if last_hash == Some(content_hash(&text, &deps)) => {
+                    report(&WatchEvent::Unchanged)
+                }
+                Ok(text) => {
+                    let loaded = loader.load_str(&text, &opts.scene).and_then(|mut scene| {
+                        opts.overrides.apply(&mut scene)?;
+                        Ok(scene)
+                    });
+                    // The files this load referenced, found or not, as the load read them:
+                    // watch them, and remember exactly what was loaded (from the text and
+                    // bytes used, never a fresh read that a newer save may have changed).
+                    deps = loader
+                        .dependencies
+                        .iter()
+                        .map(|(p, _)| absolute(p))
+                        .collect();
+                    last_hash = Some(combine(&text, loader.dependencies.iter().map(|(_, h)| *h)));
                     let mut files = deps.clone();
                     files.push(scene_path.clone());
                     watches.update(&files, &mut debouncer, report);
-                    if let Some(j) = job.take() {
-                        j.cancel.store(true, Ordering::Relaxed);
-                        let _ = j.handle.join();
+                    match loaded {
+                        Err(e) => report(&WatchEvent::Failed {
+                            message: e.to_string(),
+                        }),
+                        Ok(scene) => {
+                            if let Some(j) = job.take() {
+                                j.cancel.store(true, Ordering::Relaxed);
+                                let _ = j.handle.join();
+                            }
+                            generation += 1;
+                            report(&WatchEvent::Started {
+                                generation,
+                                cause,
+                                meshes_reused: loader.meshes_reused,
+                            });
+                            job = Some(start_job(
+                                scene,
+                                opts.out_dir.clone(),
+                                generation,
+                                noticed,
+                                pool.clone(),
+                                tx.clone(),
+                            ));
+                        }
                     }
-                    generation += 1;
-                    report(&WatchEvent::Started {
-                        generation,
-                        cause,
-                        meshes_reused: loader.meshes_reused,
-                    });
-                    job = Some(start_job(
-                        scene,
-                        opts.out_dir.clone(),
-                        generation,
-                        noticed,
-                        pool.clone(),
-                        tx.clone(),
-                    ));
                 }
             }
         }

@@ -47,6 +47,9 @@ pub struct Loader {
     pub images_decoded: usize,
     /// Images reused by the last load.
     pub images_reused: usize,
+    /// Files the last load referenced (even if it failed), with the hash of the content
+    /// it read (None: missing).
+    pub dependencies: Vec<(PathBuf, Option<u64>)>,
 }
 
 impl Loader {
@@ -59,6 +62,7 @@ impl Loader {
     /// Loads a scene from RON text; `path` is used in messages, output naming and to
     /// resolve the files the scene references.
     pub fn load_str(&mut self, text: &str, path: &Path) -> Result<Scene> {
+        self.dependencies.clear();
         let file = parse(text, path)?;
         let mut res = Resources {
             base: path.parent().map(Path::to_path_buf).unwrap_or_default(),
@@ -66,13 +70,16 @@ impl Loader {
             images: Cache::new(&self.images),
             deps: Vec::new(),
         };
-        let mut scene = build(file, path, &mut res)?;
+        let built = build(file, path, &mut res);
         let Resources {
             meshes,
             images,
             deps,
             ..
         } = res;
+        // Recorded on failure too: a watcher must notice a missing file appear.
+        self.dependencies = deps;
+        let mut scene = built?;
         let counts = (meshes.built, meshes.reused, images.built, images.reused);
         let (mesh_map, image_map) = (meshes.used, images.used);
         (
@@ -83,7 +90,7 @@ impl Loader {
         ) = counts;
         self.meshes = mesh_map;
         self.images = image_map;
-        scene.dependencies = deps;
+        scene.dependencies = self.dependencies.iter().map(|(p, _)| p.clone()).collect();
         Ok(scene)
     }
 }
@@ -131,35 +138,53 @@ struct Resources<'a> {
     base: PathBuf,
     meshes: Cache<'a, Mesh>,
     images: Cache<'a, Image>,
-    /// Every file referenced, for the watcher.
-    deps: Vec<PathBuf>,
+    /// Every file referenced, with a hash of its content as read (None: missing).
+    deps: Vec<(PathBuf, Option<u64>)>,
+}
+
+/// Hash of a file's bytes (the same function the watcher uses to detect changes).
+pub fn bytes_hash(bytes: &[u8]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    bytes.hash(&mut h);
+    h.finish()
+}
+
+/// Hash of the file at `path` now (None if it cannot be read).
+pub fn file_hash(path: &Path) -> Option<u64> {
+    std::fs::read(path).ok().map(|b| bytes_hash(&b))
 }
 
 impl Resources<'_> {
-    /// Resolves `rel` against the scene's folder, records it as a dependency and returns
-    /// it with a cache key from its identity (path, size, modification time, `salt`).
-    fn file(&mut self, c: &Ctx, field: &str, rel: &str, salt: u64) -> Result<(PathBuf, u64)> {
+    /// Resolves `rel` against the scene's folder, records it as a dependency (also when
+    /// it is missing, so a watcher notices it appear), reads it, and returns its path,
+    /// bytes and a cache key from its content (so an edit that keeps size and
+    /// modification time is still seen) and `salt`.
+    fn file(
+        &mut self,
+        c: &Ctx,
+        field: &str,
+        rel: &str,
+        salt: u64,
+    ) -> Result<(PathBuf, Vec<u8>, u64)> {
         use std::hash::{Hash, Hasher};
         let path = self.base.join(rel);
-        if !self.deps.contains(&path) {
-            self.deps.push(path.clone());
+        let read = std::fs::read(&path);
+        let content = read.as_ref().ok().map(|b| bytes_hash(b));
+        if !self.deps.iter().any(|(p, _)| *p == path) {
+            self.deps.push((path.clone(), content));
         }
-        let meta = std::fs::metadata(&path)
-            .map_err(|e| c.err(field, format!("{}: {e}", path.display())))?;
+        let bytes = read.map_err(|e| c.err(field, format!("{}: {e}", path.display())))?;
         let mut h = std::collections::hash_map::DefaultHasher::new();
-        std::fs::canonicalize(&path)
-            .unwrap_or_else(|_| path.clone())
-            .hash(&mut h);
-        meta.len().hash(&mut h);
-        meta.modified().ok().hash(&mut h);
+        content.hash(&mut h);
         salt.hash(&mut h);
-        Ok((path, h.finish()))
+        Ok((path, bytes, h.finish()))
     }
 
     fn image(&mut self, c: &Ctx, field: &str, rel: &str, srgb: bool) -> Result<Arc<Image>> {
-        let (path, key) = self.file(c, field, rel, srgb as u64)?;
+        let (path, bytes, key) = self.file(c, field, rel, srgb as u64)?;
         self.images
-            .get_or_build(key, || Image::load(&path, srgb))
+            .get_or_build(key, || Image::decode(&path, &bytes, srgb))
             .map_err(|e| c.err(field, e.to_string()))
     }
 }
@@ -755,10 +780,12 @@ fn light_geometry(light: &Light) -> Option<(Shape, Transform, Material)> {
 fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape> {
     Ok(match d {
         ShapeDesc::Obj { path } => {
-            let (file, key) = res.file(c, "shape.path", path, 0)?;
+            let (file, bytes, key) = res.file(c, "shape.path", path, 0)?;
             let mesh = res
                 .meshes
-                .get_or_build(key, || super::obj::load(&file))
+                .get_or_build(key, || {
+                    super::obj::parse(&file, &String::from_utf8_lossy(&bytes))
+                })
                 .map_err(|e| c.err("shape.path", e))?;
             Shape::Mesh(mesh)
         }

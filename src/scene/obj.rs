@@ -10,6 +10,11 @@ use crate::math::{Vec2, Vec3A};
 /// Errors are complete sentences naming the line where one applies.
 pub fn load(path: &Path) -> Result<Mesh, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    parse(path, &text)
+}
+
+/// Parses OBJ `text` read from `path` (named in errors).
+pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -19,16 +24,22 @@ pub fn load(path: &Path) -> Result<Mesh, String> {
         // Materials are the scene file's business: ignore .mtl libraries.
         Ok(Default::default())
     })
-    .map_err(|e| match locate(&text) {
+    .map_err(|e| match locate(text) {
         Some((line, why)) => format!("{}:{line}: {why} ({e})", path.display()),
         None => format!("{}: {e}", path.display()),
     })?;
-    if let Some((line, why)) = locate(&text) {
+    if let Some((line, why)) = locate(text) {
         return Err(format!("{}:{line}: {why}", path.display()));
     }
     let (mut positions, mut normals, mut uvs, mut triangles) = (vec![], vec![], vec![], vec![]);
-    let all_normals = models.iter().all(|m| !m.mesh.normals.is_empty());
-    let all_uvs = models.iter().all(|m| !m.mesh.texcoords.is_empty());
+    // An attribute is used only if every vertex has it (tobj leaves it short when only
+    // some faces give it): otherwise flat shading / barycentric uvs.
+    let all_normals = models
+        .iter()
+        .all(|m| m.mesh.normals.len() == m.mesh.positions.len());
+    let all_uvs = models
+        .iter()
+        .all(|m| m.mesh.texcoords.len() / 2 == m.mesh.positions.len() / 3);
     for m in &models {
         let base = positions.len() as u32;
         let mesh = &m.mesh;

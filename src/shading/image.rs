@@ -43,13 +43,25 @@ impl Image {
     /// Decodes a PNG or JPEG file. `srgb`: the file stores sRGB-encoded colour (true for
     /// colour images; false for height and normal maps, which store linear data).
     pub fn load(path: &Path, srgb: bool) -> Result<Image> {
-        let img = image::open(path).map_err(|e| match e {
-            image::ImageError::IoError(err) => Error::io(path, err),
-            other => Error::Image {
-                path: path.to_path_buf(),
-                msg: other.to_string(),
-            },
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        Self::decode(path, &bytes, srgb)
+    }
+
+    /// Decodes PNG or JPEG `bytes` (read from `path`, named in errors). Data images
+    /// (`srgb == false`) keep their full precision (16-bit height maps stay smooth).
+    pub fn decode(path: &Path, bytes: &[u8], srgb: bool) -> Result<Image> {
+        let img = image::load_from_memory(bytes).map_err(|e| Error::Image {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
         })?;
+        if !srgb {
+            let f = img.to_rgb32f();
+            return Ok(Image {
+                width: f.width(),
+                height: f.height(),
+                texels: f.pixels().map(|p| Vec3A::new(p[0], p[1], p[2])).collect(),
+            });
+        }
         let rgb = img.to_rgb8();
         let lut: Vec<f32> = (0..256)
             .map(|i| {

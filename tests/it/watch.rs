@@ -266,35 +266,28 @@ fn a_failed_first_load_still_watches_and_polling_works() {
 }
 
 #[test]
-fn editing_a_referenced_image_rerenders() {
+fn a_missing_referenced_image_appearing_and_changing_rerenders() {
     let text = scene_text("0.8, 0.1, 0.1", "0.5").replace(
         r#"diffuse: Rgb(0.8, 0.1, 0.1)"#,
         r#"diffuse: Image(path: "tex.png")"#,
     );
-    let dir_img = |w: &Watcher, rgb: [u8; 3]| {
+    let save_image = |w: &Watcher, rgb: [u8; 3]| {
         image::RgbImage::from_pixel(4, 4, image::Rgb(rgb))
             .save(w.path("tex.tmp.png"))
             .unwrap();
         std::fs::rename(w.path("tex.tmp.png"), w.path("tex.png")).unwrap();
     };
-    // The image must exist before the first load: write it next to the scene first.
-    let dir = tempfile::tempdir().unwrap();
-    image::RgbImage::from_pixel(4, 4, image::Rgb([200, 30, 30]))
-        .save(dir.path().join("tex.png"))
-        .unwrap();
+    // The first load fails: the image does not exist yet. The error names it.
     let w = Watcher::start(&text, false);
-    std::fs::copy(dir.path().join("tex.png"), w.path("tex.png")).unwrap();
-    // The first load may have failed (image missing): saving the scene again retries.
-    std::fs::write(w.path("scene.ron"), format!("{text}\n")).unwrap();
+    w.wait("the missing-file error", |w| !w.errors().is_empty());
+    assert!(w.errors()[0].contains("tex.png"), "{:?}", w.errors());
+    // The image appearing is noticed without touching the scene.
+    save_image(&w, [200, 30, 30]);
     w.wait_idle(1);
-    let before = w.frame().unwrap();
-    dir_img(&w, [30, 30, 200]);
+    let red = w.frame().unwrap();
+    // Editing the image re-renders (its decoded copy is not reused).
+    save_image(&w, [30, 30, 200]);
     w.wait("a re-render after the image changed", |w| {
-        w.frame().is_some_and(|f| f != before)
+        w.frame().is_some_and(|f| f != red)
     });
-    assert!(
-        w.errors().iter().all(|e| e.contains("tex.png")),
-        "{:?}",
-        w.errors()
-    );
 }
