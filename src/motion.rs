@@ -54,7 +54,8 @@ impl<T: Copy> Track<T> {
     #[inline]
     fn locate(&self, t: f32) -> Result<(usize, f32), T> {
         let k = &self.keys;
-        if t <= k[0].0 {
+        // `!(t > first)` also holds the first key for a NaN time.
+        if !(t > k[0].0) {
             return Err(k[0].1);
         }
         let last = k.len() - 1;

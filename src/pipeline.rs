@@ -157,7 +157,7 @@ pub fn parse_frames(s: &str) -> std::result::Result<Range<u32>, String> {
         num(a)?..num(b)?
     } else {
         let n = num(s)?;
-        n..n + 1
+        n..n.checked_add(1).ok_or("frame number too large")?
     };
     if r.start >= r.end {
         return Err(format!("frame range {s:?} is empty"));

@@ -224,14 +224,14 @@ impl Geometry {
             let mut hit = obvhs::ray::RayHit::none();
             top.ray_traverse(bray, &mut hit, |br, i| {
                 match intersect_instance(&self.bounded[i], r, br.tmax) {
-                    Some(h) => {
+                    Some(h) if h.t < br.tmax => {
                         best = Some(SceneHit {
                             prim: i as u32,
                             local: h,
                         });
                         h.t
                     }
-                    None => f32::INFINITY,
+                    _ => f32::INFINITY,
                 }
             });
         }

@@ -10,12 +10,14 @@ pub fn intersect(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, t_max: f32) -> Opti
     let inv = d.recip();
     let t_lo = (min - o) * inv;
     let t_hi = (max - o) * inv;
-    let t_near3 = t_lo.min(t_hi);
-    let t_far3 = t_lo.max(t_hi);
-    // NaN (0 * inf for a ray in a slab's plane) must not widen the interval: max/min skip NaN.
+    // A ray parallel to a slab with its origin exactly on the slab's plane gives
+    // 0 * inf = NaN: treat that axis as unbounded, explicitly (SIMD min/max do not skip NaN).
+    let nan = t_lo.is_nan_mask() | t_hi.is_nan_mask();
+    let t_near3 = Vec3A::select(nan, Vec3A::NEG_INFINITY, t_lo.min(t_hi));
+    let t_far3 = Vec3A::select(nan, Vec3A::INFINITY, t_lo.max(t_hi));
     let t_near = t_near3.max_element();
     let t_far = t_far3.min_element();
-    if t_near > t_far || t_far <= 0.0 {
+    if !(t_near <= t_far) || t_far <= 0.0 {
         return None;
     }
     let (t, candidates) = if t_near > 0.0 {
@@ -23,7 +25,7 @@ pub fn intersect(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, t_max: f32) -> Opti
     } else {
         (t_far, t_far3)
     };
-    if t >= t_max {
+    if !(t < t_max) {
         return None;
     }
     let axis = if candidates.x == t {
@@ -46,8 +48,8 @@ pub fn intersect(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, t_max: f32) -> Opti
     })
 }
 
-/// Surface at a hit: outward face normal; `uv` are the two in-face coordinates (object
-/// units) measured from the face's lower corner.
+/// Surface at a hit: outward face normal; `uv` are in-face coordinates in object units,
+/// oriented so that `u × v` is the outward normal and `v` points up (+Y) on side faces.
 #[inline]
 pub fn surface(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, hit: &LocalHit) -> LocalSurface {
     let axis = (hit.sub / 2) as usize;
@@ -56,16 +58,25 @@ pub fn surface(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, hit: &LocalHit) -> Lo
     p[axis] = if max_side { max[axis] } else { min[axis] };
     let mut n = Vec3A::ZERO;
     n[axis] = if max_side { 1.0 } else { -1.0 };
-    let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
-    let (mut dpdu, mut dpdv) = (Vec3A::ZERO, Vec3A::ZERO);
-    dpdu[a] = 1.0;
-    dpdv[b] = 1.0;
+    // Per face: (u direction, v direction) with u × v = outward normal and v = +Y on
+    // the side faces, so images stand upright and are not mirrored.
+    let (du, dv) = match (axis, max_side) {
+        (0, true) => (-Vec3A::Z, Vec3A::Y),
+        (0, false) => (Vec3A::Z, Vec3A::Y),
+        (1, true) => (Vec3A::X, -Vec3A::Z),
+        (1, false) => (Vec3A::X, Vec3A::Z),
+        (_, true) => (Vec3A::X, Vec3A::Y),
+        (_, false) => (-Vec3A::X, Vec3A::Y),
+    };
+    // Coordinates from the face's corner where u and v are smallest.
+    let corner = Vec3A::select(du.cmplt(Vec3A::ZERO) | dv.cmplt(Vec3A::ZERO), max, min);
+    let rel = p - corner;
     LocalSurface {
         p,
         n_geom: n,
         n_shading: n,
-        uv: Vec2::new(p[a] - min[a], p[b] - min[b]),
-        dpdu,
-        dpdv,
+        uv: Vec2::new(rel.dot(du), rel.dot(dv)),
+        dpdu: du,
+        dpdv: dv,
     }
 }

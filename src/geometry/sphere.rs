@@ -39,8 +39,10 @@ pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit
 }
 
 /// Surface at a hit: the point is projected back onto the sphere, the normal points
-/// outward and `uv = (φ / 2π, θ / π)` with `φ` measured around +Y from +X towards +Z and
-/// `θ` from the north pole (+Y).
+/// outward and `uv = (φ / 2π, 1 - θ / π)`: `φ` around +Y from +X towards -Z (so `u` runs
+/// left to right seen from outside, like an equirectangular map) and `θ` from the north
+/// pole (+Y), so `v` runs from 0 at the south pole to 1 at the north pole (images are
+/// upright).
 #[inline]
 pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit) -> LocalSurface {
     let p = o + d * hit.t;
@@ -49,11 +51,9 @@ pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit) -> LocalSurface 
     // p = r (sinθ cosφ, cosθ, sinθ sinφ) with u = φ / 2π, v = θ / π.
     let sin_t = (n.x * n.x + n.z * n.z).sqrt();
     let (dpdu, dpdv) = if sin_t > 1e-6 {
-        let (cos_p, sin_p) = (n.x / sin_t, n.z / sin_t);
-        (
-            Vec3A::new(-p.z, 0.0, p.x) * TAU,
-            Vec3A::new(n.y * cos_p, -sin_t, n.y * sin_p) * (radius * PI),
-        )
+        // p = r (sinθ cosφ, cosθ, -sinθ sinφ), u = φ / 2π, v = 1 - θ / π.
+        let dp_dtheta = Vec3A::new(n.y * n.x / sin_t, -sin_t, n.y * n.z / sin_t) * radius;
+        (Vec3A::new(p.z, 0.0, -p.x) * TAU, -dp_dtheta * PI)
     } else {
         crate::math::orthonormal_basis(n)
     };
@@ -70,9 +70,9 @@ pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit) -> LocalSurface 
 /// Spherical texture coordinates of the unit direction `n` from the centre.
 #[inline]
 pub fn uv(n: Vec3A) -> Vec2 {
-    let mut phi = n.z.atan2(n.x);
+    let mut phi = (-n.z).atan2(n.x);
     if phi < 0.0 {
         phi += TAU;
     }
-    Vec2::new(phi / TAU, n.y.clamp(-1.0, 1.0).acos() / PI)
+    Vec2::new(phi / TAU, 1.0 - n.y.clamp(-1.0, 1.0).acos() / PI)
 }

@@ -154,10 +154,12 @@ fn radiance(
         return l;
     }
 
+    // The mirror shares the light left by transparency, so mirror + Fresnel never
+    // reflect more than arrives.
     let mut kr = match &m.mirror_map {
         Some(t) => m.mirror * t.eval(s.uv, s.p_object),
         None => m.mirror,
-    };
+    } * (1.0 - m.transparency);
     // Rough surfaces reflect and refract about a microfacet normal drawn from GGX
     // (distribution ray tracing of glossy reflection); smooth ones about the normal.
     let m_n = if m.roughness > 0.0 && (kr.max_element() > 0.0 || m.transparency > 0.0) {

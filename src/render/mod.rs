@@ -99,6 +99,7 @@ fn render_tile(snap: &FrameSnapshot, tile: Tile) -> (Tile, Vec<Vec3A>, RayStats)
     for y in tile.y0..tile.y1 {
         for x in tile.x0..tile.x1 {
             let mut sum = Vec3A::ZERO;
+            let mut finite = 0u32;
             for i in 0..s.spp {
                 let mut sampler = Sampler::new(s.seed, snap.frame, x, y, i);
                 let film = (Vec2::new(x as f32, y as f32) + sampler.next_2d()) * inv;
@@ -109,12 +110,17 @@ fn render_tile(snap: &FrameSnapshot, tile: Tile) -> (Tile, Vec<Vec3A>, RayStats)
                 let l = integrator::trace_camera_ray(snap, &ray, &mut sampler, &mut scratch);
                 if l.is_finite() {
                     sum += l.max(Vec3A::ZERO);
+                    finite += 1;
                 } else {
                     scratch.stats.non_finite += 1;
                 }
             }
-            // Box reconstruction filter over the pixel's area.
-            pixels.push(sum * inv_spp);
+            // Box reconstruction filter over the pixel's area (over the finite samples).
+            pixels.push(if finite == s.spp {
+                sum * inv_spp
+            } else {
+                sum / finite.max(1) as f32
+            });
         }
     }
     (tile, pixels, scratch.stats)

@@ -53,7 +53,7 @@ pub struct RenderDesc {
     /// A reflection or refraction ray whose weight (product of the coefficients along its
     /// path) is below this is not traced, 0..1. Default 0.002 (half an 8-bit step).
     pub min_weight: f32,
-    /// Frames per second, > 0. Default 24.
+    /// Frames per second, 0.001..=10000. Default 24.
     pub fps: f32,
     /// Frames to render: `(start: 0, end: 24)` renders frames 0..23. Default `(start: 0, end: 1)`.
     pub frames: FrameRangeDesc,
@@ -570,7 +570,9 @@ pub struct MotionDesc {
     /// Keyed translation. Default: none.
     pub translate: Option<TrackDesc>,
     /// Keyed rotation as Euler angles in degrees (X, then Y, then Z), interpolated as
-    /// quaternions (slerp, shortest arc). Default: none.
+    /// quaternions (slerp). Turns of any size between `Linear` keys are followed (they are
+    /// split into sub-keys at most 90° apart); `Smooth` keys must be less than 180° apart.
+    /// Default: none.
     pub rotate: Option<TrackDesc>,
     /// Keyed scale (components non-zero). Default: none.
     pub scale: Option<TrackDesc>,

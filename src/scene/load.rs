@@ -333,7 +333,7 @@ fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
         spp: r.samples,
         max_depth: r.max_depth,
         min_weight: c.range("min_weight", r.min_weight, 0.0, 1.0)?,
-        fps: c.positive("fps", r.fps)?,
+        fps: c.range("fps", r.fps, 0.001, 10_000.0)?,
         frames: r.frames.start..r.frames.end,
         seed: r.seed,
         background: c.color("background", r.background)?,
@@ -456,7 +456,29 @@ fn euler_degrees(r: Vec3) -> Quat {
 fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
     let rotation = match &m.rotate {
         Some(t) => {
-            let keys = track_keys(c, "motion.rotate", t, false)?;
+            let authored = track_keys(c, "motion.rotate", t, false)?;
+            // Slerp takes the short arc, so a turn of 180° or more between two keys would
+            // be lost (0° -> 360° is no motion at all). Linear tracks get sub-keys at most
+            // 90° apart, interpolated in Euler angles as authored; smooth tracks, whose
+            // easing is per segment, must be keyed at most 180° apart.
+            let mut keys: Vec<(f32, Vec3)> = Vec::with_capacity(authored.len());
+            for (i, &(time, e)) in authored.iter().enumerate() {
+                if let Some(&(t0, e0)) = keys.last() {
+                    let turn = (e - e0).abs().max_element();
+                    if matches!(t.interpolation, InterpolationDesc::Smooth) && turn >= 180.0 {
+                        return Err(c.err(
+                            &format!("motion.rotate.keys[{i}].value"),
+                            format!("turns {turn}° from the previous key: keys of a Smooth rotation must be less than 180° apart (add keys, or use Linear)"),
+                        ));
+                    }
+                    let steps = (turn / 90.0).ceil().max(1.0) as u32;
+                    for s in 1..steps {
+                        let f = s as f32 / steps as f32;
+                        keys.push((t0 + (time - t0) * f, e0.lerp(e, f)));
+                    }
+                }
+                keys.push((time, e));
+            }
             // Keep consecutive keys in the same hemisphere so slerp takes the short arc.
             let mut quats: Vec<(f32, Quat)> = Vec::with_capacity(keys.len());
             for (time, e) in keys {

@@ -157,10 +157,13 @@ impl Light {
                 }
                 let dc = dc2.sqrt();
                 let axis = to / dc;
+                // 1 - cos θmax without cancellation for small, distant spheres (pbrt-v4).
                 let sin2_max = r2 / dc2;
                 let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-                let cos_t = 1.0 - u.x * (1.0 - cos_max);
-                let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+                let one_minus_cos_max = sin2_max / (1.0 + cos_max);
+                let one_minus_cos_t = u.x * one_minus_cos_max;
+                let cos_t = 1.0 - one_minus_cos_t;
+                let sin_t = (one_minus_cos_t * (2.0 - one_minus_cos_t)).max(0.0).sqrt();
                 let phi = TAU * u.y;
                 let (t, b) = orthonormal_basis(axis);
                 let wi =
@@ -168,7 +171,7 @@ impl Light {
                 // Distance to the near side of the sphere along wi.
                 let disc = (r2 - dc2 * sin_t * sin_t).max(0.0);
                 let distance = dc * cos_t - disc.sqrt();
-                let solid_angle = TAU * (1.0 - cos_max);
+                let solid_angle = TAU * one_minus_cos_max;
                 LightSample {
                     wi,
                     distance,

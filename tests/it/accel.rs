@@ -309,3 +309,29 @@ fn bvh_matches_brute_force_with_keyframed_entities() {
     }
     assert!(hits > 150, "{hits}");
 }
+
+#[test]
+fn a_full_turn_between_two_keys_is_followed() {
+    use kinescope::motion::transform_at;
+    let mut s = scene(
+        "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [(name: \"bar\", shape: Box(), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 360))])))])",
+    );
+    let (snap, _) = run_frame(&mut s, 0);
+    let kinescope::frame::Placement::Moving { base, motion } = &snap.geometry.bounded[0].placement
+    else {
+        panic!("a keyed rotation moves");
+    };
+    // Half-way through, the bar has turned 180° about Z: +X maps to -X.
+    let x = transform_at(base, motion, 0.5)
+        .world_from_object()
+        .transform_vector3a(Vec3A::X);
+    assert!((x - -Vec3A::X).length() < 1e-4, "{x:?}");
+    let x = transform_at(base, motion, 0.25)
+        .world_from_object()
+        .transform_vector3a(Vec3A::X);
+    assert!((x - Vec3A::Y).length() < 1e-4, "{x:?}");
+    let e = crate::util::load_error(
+        "Scene(version: 1, entities: [(name: \"bar\", shape: Box(), motion: (rotate: (interpolation: Smooth, keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 270))])))])",
+    );
+    assert!(e.starts_with("test.ron: entity \"bar\": motion.rotate.keys[1].value: turns 270° from the previous key"), "{e}");
+}

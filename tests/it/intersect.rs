@@ -223,3 +223,37 @@ fn offset_origin_escapes_the_surface_at_every_scale() {
         assert_eq!(misses, 1000, "radius {r}, centre {c}");
     }
 }
+
+#[test]
+fn box_ray_in_a_face_plane_gives_no_nan() {
+    // Parallel to y with the origin exactly on the max-y plane: 0 * inf = NaN in that
+    // lane must not leak out as a NaN hit (nor drop the other slabs).
+    let (lo, hi) = (v(-1., -1., -1.), v(1., 1., 1.));
+    let h =
+        aabox::intersect(v(0., 1., -5.), v(0., 0., 1.), lo, hi, INF).expect("grazes the top face");
+    assert_eq!(h.t, 4.0);
+    assert!(
+        aabox::intersect(v(3., 1., -5.), v(0., 0., 1.), lo, hi, INF).is_none(),
+        "outside in x"
+    );
+    assert!(
+        aabox::intersect(v(0., 1., -5.), v(0., 0., 1.), lo, hi, 2.0).is_none(),
+        "beyond t_max"
+    );
+}
+
+#[test]
+fn frame_ranges_parse_and_reject_overflow() {
+    use kinescope::pipeline::parse_frames;
+    assert_eq!(parse_frames("3..7"), Ok(3..7));
+    assert_eq!(parse_frames("3..=7"), Ok(3..8));
+    assert_eq!(parse_frames("9"), Ok(9..10));
+    assert!(parse_frames("4294967295").is_err());
+    assert!(parse_frames("0..=4294967295").is_err());
+    assert!(parse_frames("5..5").unwrap_err().contains("empty"));
+    assert!(
+        parse_frames("a..b")
+            .unwrap_err()
+            .contains("invalid frame number")
+    );
+}

@@ -243,3 +243,12 @@ fn keyframe_and_area_light_errors_name_the_field() {
         r#"test.ron: material "m": roughness: must be in 0..=1, got 2"#
     );
 }
+
+#[test]
+fn fps_must_be_reasonable() {
+    let e = load_error(&make("fps: 1e-39", "", "", "", ""));
+    assert_eq!(
+        e,
+        "test.ron: render: fps: must be in 0.001..=10000, got 0.000000000000000000000000000000000000001"
+    );
+}

@@ -34,13 +34,20 @@ fn close2(a: Vec2, b: Vec2) -> bool {
 #[test]
 fn uv_at_known_points_of_every_shape() {
     let sphere = || Shape::Sphere { radius: 2.0 };
-    // Sphere: u = φ / 2π around +Y from +X towards +Z, v = θ / π from the north pole.
+    // Sphere: u = φ / 2π around +Y from +X towards -Z, v = 1 - θ / π (1 at the north pole).
     let s = surface_at(sphere(), Vec3A::new(5., 0., 0.), -Vec3A::X);
     assert!(close2(s.uv, Vec2::new(0.0, 0.5)), "{:?}", s.uv);
     let s = surface_at(sphere(), Vec3A::new(0., 0., 5.), -Vec3A::Z);
-    assert!(close2(s.uv, Vec2::new(0.25, 0.5)), "{:?}", s.uv);
+    assert!(close2(s.uv, Vec2::new(0.75, 0.5)), "{:?}", s.uv);
+    // Seen from +Z, u grows to the right (+X) and v upwards (+Y): an upright, unmirrored map.
+    assert!(
+        s.dpdu.x > 0.0 && s.dpdv.y > 0.0,
+        "{:?} {:?}",
+        s.dpdu,
+        s.dpdv
+    );
     let s = surface_at(sphere(), Vec3A::new(0., 5., 0.), -Vec3A::Y);
-    assert!(s.uv.y.abs() < 1e-5, "north pole {:?}", s.uv);
+    assert!((s.uv.y - 1.0).abs() < 1e-5, "north pole {:?}", s.uv);
     let s = surface_at(sphere(), Vec3A::new(-5., 1e-4, 0.), Vec3A::X);
     assert!((s.uv.x - 0.5).abs() < 1e-4);
     // Plane y = 0: uv are coordinates in its tangent frame (x, -z).
@@ -50,13 +57,33 @@ fn uv_at_known_points_of_every_shape() {
         -Vec3A::Y,
     );
     assert!(close2(s.uv, Vec2::new(2.0, 3.0)), "{:?}", s.uv);
-    // Box: per face, the two other coordinates from the lower corner.
-    let cube = Shape::Cuboid {
+    // Box: per face, u × v = outward normal and v = +Y on side faces. On +X, u runs
+    // along -Z: (0.5, 0.2, -0.1) has u = 0.5 - (-0.1), v = 0.2 - (-0.5).
+    let cube = || Shape::Cuboid {
         min: Vec3A::splat(-0.5),
         max: Vec3A::splat(0.5),
     };
-    let s = surface_at(cube, Vec3A::new(3., 0.2, -0.1), -Vec3A::X);
-    assert!(close2(s.uv, Vec2::new(0.7, 0.4)), "{:?}", s.uv);
+    let s = surface_at(cube(), Vec3A::new(3., 0.2, -0.1), -Vec3A::X);
+    assert!(close2(s.uv, Vec2::new(0.6, 0.7)), "{:?}", s.uv);
+    for (o, d) in [
+        (Vec3A::X, -Vec3A::X),
+        (-Vec3A::X, Vec3A::X),
+        (Vec3A::Y, -Vec3A::Y),
+        (-Vec3A::Y, Vec3A::Y),
+        (Vec3A::Z, -Vec3A::Z),
+        (-Vec3A::Z, Vec3A::Z),
+    ] {
+        let s = surface_at(cube(), o * 3.0 + Vec3A::new(0.1, 0.1, 0.1), d);
+        assert!(
+            (s.dpdu.cross(s.dpdv) - s.n_geom).length() < 1e-6,
+            "face {o:?}"
+        );
+        assert!(
+            s.uv.cmpge(Vec2::ZERO).all() && s.uv.cmple(Vec2::ONE).all(),
+            "face {o:?}: {:?}",
+            s.uv
+        );
+    }
     // Triangle: barycentrics of the second and third corners.
     let tri = Shape::Triangle {
         v: [Vec3A::ZERO, Vec3A::X, Vec3A::Y],
