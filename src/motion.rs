@@ -54,8 +54,9 @@ impl<T: Copy> Track<T> {
     #[inline]
     fn locate(&self, t: f32) -> Result<(usize, f32), T> {
         let k = &self.keys;
-        // `!(t > first)` also holds the first key for a NaN time.
-        if !(t > k[0].0) {
+        // Negated so that a NaN time also holds the first key.
+        let after_first = t > k[0].0;
+        if !after_first {
             return Err(k[0].1);
         }
         let last = k.len() - 1;

@@ -17,7 +17,9 @@ pub fn intersect(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, t_max: f32) -> Opti
     let t_far3 = Vec3A::select(nan, Vec3A::INFINITY, t_lo.max(t_hi));
     let t_near = t_near3.max_element();
     let t_far = t_far3.min_element();
-    if !(t_near <= t_far) || t_far <= 0.0 {
+    // Written so that a NaN (from a NaN ray) counts as a miss.
+    let overlap = t_near <= t_far && t_far > 0.0;
+    if !overlap {
         return None;
     }
     let (t, candidates) = if t_near > 0.0 {
@@ -25,7 +27,8 @@ pub fn intersect(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, t_max: f32) -> Opti
     } else {
         (t_far, t_far3)
     };
-    if !(t < t_max) {
+    let in_range = t < t_max;
+    if !in_range {
         return None;
     }
     let axis = if candidates.x == t {
