@@ -301,7 +301,8 @@ pub enum WrapDesc {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum BumpDesc {
-    /// Bumps from fBm noise of the object-space point.
+    /// Bumps from fBm noise of the object-space point (height `fbm(p · scale) / scale`,
+    /// so `strength` is the slope whatever the bump size).
     Noise {
         /// Bumps per object unit, > 0. Default 4.
         #[serde(default = "default_rings")]

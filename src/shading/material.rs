@@ -10,7 +10,8 @@ use crate::math::{Mat3A, Vec2, Vec3A};
 /// A perturbation of the shading normal (the geometry, and so silhouettes, are unchanged).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Bump {
-    /// Height from fBm noise, a solid function of the object-space point.
+    /// Height from fBm noise, a solid function of the object-space point: `fbm(p · scale) /
+    /// scale`, so `strength` sets the slope independently of the bump size.
     Noise {
         /// Features per object unit.
         scale: f32,
@@ -73,7 +74,9 @@ impl Bump {
                 octaves,
                 strength,
             } => {
-                let h = |q: Vec3A| fbm(q * *scale, *octaves);
+                // Height fbm(p · scale) / scale: bumps keep their slope (set by `strength`)
+                // whatever their size.
+                let h = |q: Vec3A| fbm(q * *scale, *octaves) / *scale;
                 let g = f.normal_to_world * gradient(h, f.p_object, 0.25 / scale.max(1e-6));
                 let g = g - n * n.dot(g);
                 n - g * *strength
