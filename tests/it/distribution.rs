@@ -37,6 +37,20 @@ fn crossings(v: &[f32], level: f32) -> (f32, f32) {
     )
 }
 
+/// The smear of the ball (rows 10..22, which all have their half-maximum points at the
+/// centre's start and end) is 3 units of travel long, within a pixel.
+fn assert_smear_is_travel(film: &Film) {
+    let rows = profile(film, 10..22);
+    let plateau = rows[54..74].iter().sum::<f32>() / 20.0;
+    let (a, b) = crossings(&rows, plateau / 2.0);
+    let travel_px = 3.0 / units_per_pixel();
+    assert!(
+        ((b - a) - travel_px).abs() < 1.0,
+        "smear {} px, expected {travel_px}",
+        b - a
+    );
+}
+
 fn sum(film: &Film) -> f64 {
     film.pixels.iter().map(|p| p.x as f64).sum()
 }
@@ -72,15 +86,7 @@ fn motion_blur_smear_matches_the_projected_travel() {
         (plateau_centre - 1.0 / 3.0).abs() < 0.02,
         "plateau {plateau_centre}: a point is covered 2r/travel of the time"
     );
-    let rows = profile(&blurred, 10..22);
-    let plateau = rows[54..74].iter().sum::<f32>() / 20.0;
-    let (a, b) = crossings(&rows, plateau / 2.0);
-    let travel_px = 3.0 / units_per_pixel();
-    assert!(
-        ((b - a) - travel_px).abs() < 1.0,
-        "smear {} px, expected {travel_px}",
-        b - a
-    );
+    assert_smear_is_travel(&blurred);
 
     // Shutter open = close: a sharp disk of the sphere's diameter, only edge pixels partial.
     let (sharp, _) = render(&mut moving_ball("(open: 0, close: 0)"), 0);
@@ -119,15 +125,7 @@ fn a_panning_camera_blurs_a_static_object_by_its_travel() {
         r#"(name: "ball", shape: Sphere(radius: 0.5), material: "emit")"#,
     ));
     let (film, _) = render(&mut s, 0);
-    let rows = profile(&film, 10..22);
-    let plateau = rows[54..74].iter().sum::<f32>() / 20.0;
-    let (a, b) = crossings(&rows, plateau / 2.0);
-    let travel_px = 3.0 / units_per_pixel();
-    assert!(
-        ((b - a) - travel_px).abs() < 1.0,
-        "smear {} px, expected {travel_px}",
-        b - a
-    );
+    assert_smear_is_travel(&film);
 }
 
 #[test]
