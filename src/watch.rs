@@ -295,39 +295,52 @@ fn start_job(
     let c = cancel.clone();
     let handle = std::thread::spawn(move || {
         let mut preview = None;
-        let outcome = pool.install(|| -> Result<usize> {
-            // Preview: quarter resolution, 1 sample per pixel, first frame.
-            let full = scene.settings.clone();
-            scene.settings.width = (full.width / 4).max(1);
-            scene.settings.height = (full.height / 4).max(1);
-            scene.settings.spp = 1;
-            let (snap, _) = run_frame(&mut scene, full.frames.start);
-            scene.settings = full;
-            let r = render_frame(&snap, &c, &|| {})?;
-            write_png_atomic(
-                &out_dir.join("preview.png"),
-                r.film.width,
-                r.film.height,
-                &r.film.to_srgb8(),
-            )?;
-            preview = Some(noticed.elapsed());
-            let _ = tx.send(Msg::Done {
-                generation,
-                outcome: Ok(0),
-                preview,
-                total: Duration::ZERO,
-            });
-            let reports = render_sequence(
-                &mut scene,
-                &out_dir,
-                Hooks {
-                    cancel: &c,
-                    tile_done: &|| {},
-                    frame_start: &mut |_| {},
-                    frame_done: &mut |_| {},
-                },
-            )?;
-            Ok(reports.len())
+        let work = std::panic::AssertUnwindSafe(|| {
+            pool.install(|| -> Result<usize> {
+                // Preview: quarter resolution, 1 sample per pixel, first frame.
+                let full = scene.settings.clone();
+                scene.settings.width = (full.width / 4).max(1);
+                scene.settings.height = (full.height / 4).max(1);
+                scene.settings.spp = 1;
+                let (snap, _) = run_frame(&mut scene, full.frames.start);
+                scene.settings = full;
+                let r = render_frame(&snap, &c, &|| {})?;
+                write_png_atomic(
+                    &out_dir.join("preview.png"),
+                    r.film.width,
+                    r.film.height,
+                    &r.film.to_srgb8(),
+                )?;
+                preview = Some(noticed.elapsed());
+                let _ = tx.send(Msg::Done {
+                    generation,
+                    outcome: Ok(0),
+                    preview,
+                    total: Duration::ZERO,
+                });
+                let reports = render_sequence(
+                    &mut scene,
+                    &out_dir,
+                    Hooks {
+                        cancel: &c,
+                        tile_done: &|| {},
+                        frame_start: &mut |_| {},
+                        frame_done: &mut |_| {},
+                    },
+                )?;
+                Ok(reports.len())
+            })
+        });
+        // A bug must not silence the watcher: report a panic as a failed render.
+        let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {
+            let what = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Err(Error::Usage(format!(
+                "internal error while rendering: {what}"
+            )))
         });
         let _ = tx.send(Msg::Done {
             generation,
@@ -346,6 +359,9 @@ pub fn run(
     stop: &AtomicBool,
     report: &mut dyn FnMut(&WatchEvent),
 ) -> Result<()> {
+    if opts.overrides.threads == Some(0) {
+        return Err(Error::Usage("--threads must be at least 1".into()));
+    }
     let scene_path = absolute(&opts.scene);
     let mut threads = rayon::ThreadPoolBuilder::new();
     if let Some(n) = opts.overrides.threads {
