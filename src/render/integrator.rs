@@ -142,8 +142,13 @@ fn radiance(
                 if geom.occluded(&shadow, &mut scratch.shadow_cache[i]) {
                     continue;
                 }
-                let h = (ls.wi + wo).normalize();
-                let spec = spec_norm * n_s.dot(h).max(0.0).powf(m.shininess);
+                // powf is costly: skip the highlight where there is none.
+                let spec = if spec_norm > 0.0 {
+                    let h = (ls.wi + wo).normalize();
+                    spec_norm * n_s.dot(h).max(0.0).powf(m.shininess)
+                } else {
+                    0.0
+                };
                 sum += ls.irradiance * ((diffuse + Vec3A::splat(spec)) * cos);
             }
             l += sum / n as f32;
