@@ -71,7 +71,7 @@ pub fn render_frame(
             if cancel.load(Ordering::Relaxed) {
                 return None;
             }
-            let r = render_tile(snap, tile);
+            let r = render_tile(snap, tile, cancel)?;
             progress();
             Some(r)
         })
@@ -90,13 +90,22 @@ pub fn render_frame(
     Ok(Rendered { film, stats })
 }
 
-fn render_tile(snap: &FrameSnapshot, tile: Tile) -> (Tile, Vec<Vec3A>, RayStats) {
+/// Renders one tile; `None` if `cancel` was set (checked per row, so a tile of many
+/// samples still stops promptly).
+fn render_tile(
+    snap: &FrameSnapshot,
+    tile: Tile,
+    cancel: &AtomicBool,
+) -> Option<(Tile, Vec<Vec3A>, RayStats)> {
     let s = &snap.settings;
     let mut scratch = integrator::Scratch::new(snap.lights.len());
     let mut pixels = Vec::with_capacity(((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize);
     let inv = Vec2::new(1.0 / s.width as f32, 1.0 / s.height as f32);
     let inv_spp = 1.0 / s.spp as f32;
     for y in tile.y0..tile.y1 {
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
         for x in tile.x0..tile.x1 {
             let mut sum = Vec3A::ZERO;
             let mut finite = 0u32;
@@ -123,5 +132,5 @@ fn render_tile(snap: &FrameSnapshot, tile: Tile) -> (Tile, Vec<Vec3A>, RayStats)
             });
         }
     }
-    (tile, pixels, scratch.stats)
+    Some((tile, pixels, scratch.stats))
 }

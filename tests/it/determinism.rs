@@ -43,3 +43,19 @@ fn the_seed_changes_the_noise_but_not_the_picture() {
     };
     assert!((mean(&fa) - mean(&fb)).abs() < 0.01 * mean(&fa));
 }
+
+#[test]
+fn a_cancelled_render_stops_and_says_so() {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let mut s = small_showcase();
+    let (snap, _) = kinescope::ecs::run_frame(&mut s, 0);
+    let cancel = AtomicBool::new(false);
+    let done = AtomicUsize::new(0);
+    let r = kinescope::render::render_frame(&snap, &cancel, &|| {
+        if done.fetch_add(1, Ordering::Relaxed) == 1 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    });
+    assert!(matches!(r, Err(kinescope::Error::Cancelled)), "{r:?}");
+    assert!(done.load(Ordering::Relaxed) < kinescope::render::tile_count(64, 36) as usize);
+}
