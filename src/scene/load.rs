@@ -726,13 +726,15 @@ fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             };
             let du = hint.cross(normal).normalize() * w;
             let dv = normal.cross(du).normalize() * h;
+            let radiance =
+                c.color("color", *color)? * c.range("intensity", *intensity, 0.0, f32::MAX)?;
             Light::Rect {
                 corner: center - 0.5 * (du + dv),
                 edge_u: du,
                 edge_v: dv,
                 normal,
-                radiance: c.color("color", *color)?
-                    * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+                radiance_area: radiance * (w * h),
+                radiance,
                 samples: c.int_range("samples", *samples, 1, 1024)?,
             }
         }

@@ -37,6 +37,8 @@ pub enum Light {
         edge_v: Vec3A,
         /// Unit normal of the emitting side.
         normal: Vec3A,
+        /// Emitted radiance times the area (precomputed: used by every sample).
+        radiance_area: Vec3A,
         /// Emitted radiance.
         radiance: Vec3A,
         /// Shadow rays per shading point.
@@ -120,7 +122,7 @@ impl Light {
                 edge_u,
                 edge_v,
                 normal,
-                radiance,
+                radiance_area,
                 ..
             } => {
                 let q = corner + edge_u * u.x + edge_v * u.y;
@@ -135,11 +137,10 @@ impl Light {
                 if cos_light <= 0.0 {
                     return NONE;
                 }
-                let area = edge_u.cross(edge_v).length();
                 LightSample {
                     wi,
                     distance,
-                    irradiance: radiance * (cos_light * area / d2),
+                    irradiance: radiance_area * (cos_light / d2),
                 }
             }
             Light::Sphere {
