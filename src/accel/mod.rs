@@ -9,6 +9,8 @@
 //! parameter in both spaces and hits of different instances compare directly.
 //! Infinite planes stay outside the BVH and are tested by every ray.
 
+pub mod beam;
+
 use std::time::Duration;
 
 use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
@@ -16,6 +18,7 @@ use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
 use crate::frame::Placement;
 use crate::geometry::{LocalHit, LocalSurface, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Mat3A, Ray, Vec2, Vec3A};
+use beam::{Beam, Candidates};
 
 /// A shape placed in the world with a material.
 #[derive(Clone, Debug)]
@@ -90,6 +93,8 @@ pub struct Surface {
 pub struct Geometry {
     /// Bounded instances, in BVH leaf order.
     pub bounded: Vec<Instance>,
+    /// World bounds of `bounded` (swept over the shutter), in the same order.
+    pub bounds: Vec<Aabb>,
     /// Infinite planes.
     pub planes: Vec<Instance>,
     /// Top-level BVH over `bounded` (None when there are none).
@@ -161,6 +166,7 @@ impl Geometry {
         if bounds.is_empty() {
             return Geometry {
                 bounded: Vec::new(),
+                bounds: Vec::new(),
                 planes,
                 top: None,
             };
@@ -176,8 +182,14 @@ impl Geometry {
             .par_iter()
             .map(|&i| instance(i as usize))
             .collect();
+        let bounds = top
+            .primitive_indices
+            .iter()
+            .map(|&i| bounds[i as usize])
+            .collect();
         Geometry {
             bounded,
+            bounds,
             planes,
             top: Some(top),
         }
@@ -286,6 +298,60 @@ impl Geometry {
                 });
             if !miss {
                 *cache = found;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The primitives that could block some ray inside `beam` (see [`beam`]); `None`
+    /// when there are too many to be worth testing one by one, in which case each ray
+    /// should use [`Geometry::occluded`].
+    pub fn beam_candidates(
+        &self,
+        beam: &Beam,
+        skip: impl Fn(&Instance) -> bool,
+    ) -> Option<Candidates> {
+        let mut out = Candidates::EMPTY;
+        let n = self.bounded.len() as u32;
+        for (i, p) in self.planes.iter().enumerate() {
+            let maybe = match (&p.shape, &p.placement) {
+                (
+                    Shape::Plane { normal },
+                    Placement::Static {
+                        object_from_world, ..
+                    },
+                ) => beam.crosses(|v| normal.dot(object_from_world.transform_point3a(v))),
+                _ => true,
+            };
+            if maybe && !out.push(n + i as u32) {
+                return None;
+            }
+        }
+        if let Some(top) = &self.top
+            && !beam::gather(top, beam, &mut out, |id| {
+                !skip(&self.bounded[id]) && beam.overlaps(&self.bounds[id])
+            })
+        {
+            return None;
+        }
+        Some(out)
+    }
+
+    /// [`Geometry::occluded`] for a ray inside the beam that gave `candidates`: tests the
+    /// cached occluder, then only the candidates. Same answer, far fewer tests.
+    #[inline]
+    pub fn occluded_among(&self, r: &Ray, candidates: &Candidates, cache: &mut Occluder) -> bool {
+        let ids = candidates.ids();
+        if ids.is_empty() {
+            return false;
+        }
+        if cache.prim != NO_PRIM && hits_cached(self.instance(cache.prim), cache.sub, r) {
+            return true;
+        }
+        for &prim in ids {
+            if let Some(sub) = occluder(self.instance(prim), r, r.t_max) {
+                *cache = Occluder { prim, sub };
                 return true;
             }
         }

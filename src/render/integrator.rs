@@ -11,6 +11,7 @@ use std::f32::consts::FRAC_1_PI;
 
 use super::RayStats;
 use crate::accel::Occluder;
+use crate::accel::beam::Beam;
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
@@ -122,6 +123,19 @@ fn radiance(
             let n = light.samples();
             // Only area lights draw random numbers (point and directional lights are exact).
             let set = light.is_area().then(|| sampler.next_2d_set(n));
+            // Many rays to one light: gather their possible blockers once (a beam query).
+            let candidates = if n > 1 {
+                light
+                    .beam_base(p_out)
+                    .and_then(|base| Beam::new(p_out, base))
+                    .and_then(|beam| {
+                        geom.beam_candidates(&beam, |inst| {
+                            snap.materials[inst.material as usize].light == Some(i as u32)
+                        })
+                    })
+            } else {
+                None
+            };
             let mut sum = Vec3A::ZERO;
             for j in 0..n {
                 let u = set.map_or(Vec2::ZERO, |s| s.point(j));
@@ -139,7 +153,12 @@ fn radiance(
                     // Stop short of the sampled point, which may lie on the light's own surface.
                     t_max: ls.distance * (1.0 - 1e-4),
                 };
-                if geom.occluded(&shadow, &mut scratch.shadow_cache[i]) {
+                let cache = &mut scratch.shadow_cache[i];
+                let blocked = match &candidates {
+                    Some(c) => geom.occluded_among(&shadow, c, cache),
+                    None => geom.occluded(&shadow, cache),
+                };
+                if blocked {
                     continue;
                 }
                 // powf is costly: skip the highlight where there is none.

@@ -102,6 +102,8 @@ fn render_tile(
     let mut pixels = Vec::with_capacity(((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize);
     let inv = Vec2::new(1.0 / s.width as f32, 1.0 / s.height as f32);
     let inv_spp = 1.0 / s.spp as f32;
+    let has_lens = snap.camera.base.aperture > 0.0;
+    let shutter = snap.time_close - snap.time_open;
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
             return None;
@@ -112,9 +114,20 @@ fn render_tile(
             for i in 0..s.spp {
                 let mut sampler = Sampler::new(s.seed, snap.frame, x, y, i);
                 let film = (Vec2::new(x as f32, y as f32) + sampler.next_2d()) * inv;
-                let lens = sampler.next_2d();
-                let u = sampler.next_1d();
-                let time = snap.time_open + (snap.time_close - snap.time_open) * u;
+                // Lens and time keep their dimensions even when unused (a pinhole, a
+                // closed shutter), so the rest of the sample does not depend on them.
+                let lens = if has_lens {
+                    sampler.next_2d()
+                } else {
+                    sampler.skip_2d();
+                    Vec2::ZERO
+                };
+                let time = if shutter > 0.0 {
+                    snap.time_open + shutter * sampler.next_1d()
+                } else {
+                    sampler.skip_2d();
+                    snap.time_open
+                };
                 let ray = snap.camera.at(time).generate_ray(film, lens, time);
                 let l = integrator::trace_camera_ray(snap, &ray, &mut sampler, &mut scratch);
                 if l.is_finite() {

@@ -146,8 +146,17 @@ impl Sampler {
         self.dimension += 1;
         SampleSet {
             pair_seed,
+            seed_x: hash_combine(pair_seed, 0x5851_f42d),
+            seed_y: hash_combine(pair_seed, 0x1405_7b7e),
             first: self.index.wrapping_mul(count),
         }
+    }
+
+    /// Skips the next pair of dimensions (a value the caller does not need: the rest of
+    /// the sample keeps the dimensions it would have had).
+    #[inline]
+    pub fn skip_2d(&mut self) {
+        self.dimension += 1;
     }
 
     /// The next dimension in `[0, 1)` (uses one pair; the second value is dropped).
@@ -160,7 +169,11 @@ impl Sampler {
 /// A pair of dimensions shared by a set of points (see [`Sampler::next_2d_set`]).
 #[derive(Clone, Copy, Debug)]
 pub struct SampleSet {
+    /// Shuffles the sample index.
     pair_seed: u32,
+    /// Scramble the two coordinates.
+    seed_x: u32,
+    seed_y: u32,
     first: u32,
 }
 
@@ -168,15 +181,10 @@ impl SampleSet {
     /// Point `j` of the set, in `[0, 1)²`.
     #[inline]
     pub fn point(&self, j: u32) -> Vec2 {
-        owen_sobol_2d(self.first.wrapping_add(j), self.pair_seed)
+        // Point `first + j` of the shuffled, Owen-scrambled 2D Sobol sequence.
+        let i = nested_uniform_scramble(self.first.wrapping_add(j), self.pair_seed);
+        let x = nested_uniform_scramble(sobol0(i), self.seed_x);
+        let y = nested_uniform_scramble(sobol1(i), self.seed_y);
+        Vec2::new(to_unit(x), to_unit(y))
     }
-}
-
-/// Point `index` of the shuffled, Owen-scrambled 2D Sobol sequence keyed by `seed`.
-#[inline]
-fn owen_sobol_2d(index: u32, seed: u32) -> Vec2 {
-    let i = nested_uniform_scramble(index, seed);
-    let x = nested_uniform_scramble(sobol0(i), hash_combine(seed, 0x5851_f42d));
-    let y = nested_uniform_scramble(sobol1(i), hash_combine(seed, 0x1405_7b7e));
-    Vec2::new(to_unit(x), to_unit(y))
 }

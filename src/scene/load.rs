@@ -680,6 +680,7 @@ fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Result<Materi
         roughness: c.range("roughness", d.roughness, 0.0, 1.0)?,
         emission: c.color("emission", d.emission)?,
         emit_back: true,
+        light: None,
     })
 }
 
@@ -755,11 +756,12 @@ fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
 }
 
 /// The visible surface of an area light: its shape, transform and emissive material.
-fn light_geometry(light: &Light) -> Option<(Shape, Transform, Material)> {
+fn light_geometry(index: u32, light: &Light) -> Option<(Shape, Transform, Material)> {
     let emitter = |radiance: Vec3A, emit_back: bool| Material {
         diffuse: Texture::Constant(Vec3A::ZERO),
         emission: radiance,
         emit_back,
+        light: Some(index),
         ..Material::default()
     };
     match *light {
@@ -970,7 +972,7 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Scene> {
 
     // Area lights are visible: each gets an emissive entity after the authored ones.
     for (i, l) in lights.iter().enumerate() {
-        if let Some((shape, transform, material)) = light_geometry(l) {
+        if let Some((shape, transform, material)) = light_geometry(i as u32, l) {
             let order = (file.entities.len() + i) as u32;
             materials.push(material);
             material_names.push(format!("(light {i})"));

@@ -91,6 +91,47 @@ impl Light {
         }
     }
 
+    /// A quad (corners in order) such that every point this light's samples can reach
+    /// from `p` lies in the pyramid from `p` over it: the rectangle itself, or for a
+    /// sphere the square through its centre that circumscribes the cone it subtends.
+    /// `None` for lights without extent, or when `p` is inside a sphere light.
+    #[inline]
+    pub fn beam_base(&self, p: Vec3A) -> Option<[Vec3A; 4]> {
+        match *self {
+            Light::Point { .. } | Light::Directional { .. } => None,
+            Light::Rect {
+                corner,
+                edge_u,
+                edge_v,
+                ..
+            } => Some([
+                corner,
+                corner + edge_u,
+                corner + edge_u + edge_v,
+                corner + edge_v,
+            ]),
+            Light::Sphere { center, radius, .. } => {
+                // Sampled points lie on the near cap, inside the cone and short of the
+                // plane through the centre; enlarge a little for rounding.
+                let to = center - p;
+                let dc2 = to.length_squared();
+                let r2 = radius * radius;
+                if dc2 <= r2 * 1.0001 {
+                    return None;
+                }
+                let half = 1.001 * radius * (dc2 / (dc2 - r2)).sqrt();
+                let (t, b) = orthonormal_basis(to / dc2.sqrt());
+                let (t, b) = (t * half, b * half);
+                Some([
+                    center - t - b,
+                    center + t - b,
+                    center + t + b,
+                    center - t + b,
+                ])
+            }
+        }
+    }
+
     /// Light arriving at `p` through the sample `u` in `[0,1)²` (ignored by point and
     /// directional lights).
     #[inline]

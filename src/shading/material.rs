@@ -137,6 +137,9 @@ pub struct Material {
     pub emission: Vec3A,
     /// Whether the back side of a surface emits too (area lights emit from the front only).
     pub emit_back: bool,
+    /// For the visible surface of an area light, that light's index: it never blocks its
+    /// own shadow rays (they stop just short of it), so beam queries skip it.
+    pub light: Option<u32>,
 }
 
 impl Default for Material {
@@ -154,6 +157,7 @@ impl Default for Material {
             roughness: 0.0,
             emission: Vec3A::ZERO,
             emit_back: true,
+            light: None,
         }
     }
 }

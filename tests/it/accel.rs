@@ -335,3 +335,117 @@ fn a_full_turn_between_two_keys_is_followed() {
     );
     assert!(e.starts_with("test.ron: entity \"bar\": motion.rotate.keys[1].value: turns 270° from the previous key"), "{e}");
 }
+
+/// Beam queries (one BVH traversal for all shadow rays of an area light from a point)
+/// give every ray exactly the answer of its own traversal, and of brute force, on a
+/// random moving scene, for rect and sphere lights.
+#[test]
+fn shadow_beams_agree_with_per_ray_occlusion() {
+    use kinescope::accel::Occluder;
+    use kinescope::accel::beam::Beam;
+    use kinescope::math::Vec2;
+    use kinescope::shading::Light;
+    let mut s = scene(&random_scene(60, 7));
+    let (snap, _) = run_frame(&mut s, 2);
+    let geom = &snap.geometry;
+    let mut r = Rng::new(9);
+    let (mut empty, mut some, mut rays, mut blocked) = (0, 0, 0, 0);
+    for k in 0..600 {
+        let apex = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
+        let centre = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
+        let light = if k % 2 == 0 {
+            let edge_u = Vec3A::new(r.range(-2., 2.), r.range(-2., 2.), r.range(-2., 2.));
+            let edge_v = Vec3A::new(r.range(-2., 2.), r.range(-2., 2.), r.range(-2., 2.));
+            let normal = edge_u.cross(edge_v).normalize();
+            // Face the apex, so that samples reach it.
+            let (edge_u, edge_v, normal) = if normal.dot(apex - centre) < 0.0 {
+                (edge_v, edge_u, -normal)
+            } else {
+                (edge_u, edge_v, normal)
+            };
+            Light::Rect {
+                corner: centre,
+                edge_u,
+                edge_v,
+                normal,
+                radiance_area: Vec3A::ONE,
+                radiance: Vec3A::ONE,
+                samples: 16,
+            }
+        } else {
+            Light::Sphere {
+                center: centre,
+                radius: r.range(0.1, 2.0),
+                radiance: Vec3A::ONE,
+                samples: 16,
+            }
+        };
+        let Some(beam) = light.beam_base(apex).and_then(|b| Beam::new(apex, b)) else {
+            continue;
+        };
+        let Some(candidates) = geom.beam_candidates(&beam, |_| false) else {
+            continue;
+        };
+        if candidates.ids().is_empty() {
+            empty += 1;
+        } else {
+            some += 1;
+        }
+        let time = r.range(snap.time_open, snap.time_close);
+        let (mut beam_cache, mut ray_cache) = (Occluder::NONE, Occluder::NONE);
+        for _ in 0..16 {
+            let ls = light.sample(apex, Vec2::new(r.next_f32(), r.next_f32()));
+            if ls.irradiance.max_element() <= 0.0 {
+                continue;
+            }
+            let mut ray = Ray::new(apex, ls.wi, time);
+            ray.t_max = ls.distance * (1.0 - 1e-4);
+            let a = geom.occluded_among(&ray, &candidates, &mut beam_cache);
+            let b = geom.occluded(&ray, &mut ray_cache);
+            assert_eq!(a, b, "{light:?} {ray:?} {:?}", candidates.ids());
+            assert_eq!(a, geom.intersect_brute_force(&ray).is_some(), "{ray:?}");
+            rays += 1;
+            blocked += a as u32;
+        }
+    }
+    // Both paths were exercised: beams with nothing to test and beams with blockers.
+    assert!(
+        empty > 30 && some > 100 && rays > 4000 && blocked > 400,
+        "empty {empty}, some {some}, rays {rays}, blocked {blocked}"
+    );
+}
+
+/// The visible surface of an area light is skipped by its own beams: a floor point under
+/// a rect light in an empty scene has nothing to test, a ball between them is the one
+/// candidate, and the light's own emitter is there only if not skipped.
+#[test]
+fn beams_skip_the_lights_own_surface() {
+    use kinescope::accel::beam::Beam;
+    let text = |ball: &str| {
+        format!(
+            "Scene(version: 1, lights: [Rect(position: (0, 4, 0), size: (2, 2), intensity: 1, samples: 16)], \
+             entities: [(name: \"floor\", shape: Plane()){ball}])"
+        )
+    };
+    for (ball, expected) in [
+        ("", 0),
+        (
+            ", (name: \"ball\", shape: Sphere(radius: 0.5), transform: (translate: (0, 2, 0)))",
+            1,
+        ),
+    ] {
+        let mut s = scene(&text(ball));
+        let (snap, _) = run_frame(&mut s, 0);
+        let geom = &snap.geometry;
+        let light = &snap.lights[0];
+        let apex = Vec3A::new(0.2, 1e-3, -0.1);
+        let beam = Beam::new(apex, light.beam_base(apex).unwrap()).unwrap();
+        let own = |inst: &kinescope::accel::Instance| {
+            snap.materials[inst.material as usize].light == Some(0)
+        };
+        let skipping = geom.beam_candidates(&beam, own).unwrap();
+        assert_eq!(skipping.ids().len(), expected, "{ball}");
+        let all = geom.beam_candidates(&beam, |_| false).unwrap();
+        assert_eq!(all.ids().len(), expected + 1, "{ball}");
+    }
+}
