@@ -361,22 +361,35 @@ impl Geometry {
     /// The world-space surface at a hit of `r`.
     #[inline]
     pub fn surface(&self, r: &Ray, hit: &SceneHit) -> Surface {
+        self.surface_for(r, hit, true)
+    }
+
+    /// The world-space surface at a hit of `r`; without `detail`, texture coordinates and
+    /// their derivatives may be left at zero where they cost extra (for materials that
+    /// read neither, see [`Material::reads_uv`](crate::shading::Material::reads_uv)).
+    #[inline]
+    pub fn surface_for(&self, r: &Ray, hit: &SceneHit, detail: bool) -> Surface {
         let inst = self.instance(hit.prim);
         let (object_from_world, world_from_object) = inst.placement.matrices(r.time);
         let o = object_from_world.transform_point3a(r.origin);
         let d = object_from_world.transform_vector3a(r.dir);
         let s: LocalSurface = match &inst.shape {
-            Shape::Sphere { radius } => sphere::surface(o, d, *radius, &hit.local),
+            Shape::Sphere { radius } => sphere::surface(o, d, *radius, &hit.local, detail),
             Shape::Plane { normal } => plane::surface(o, d, *normal, &hit.local),
             Shape::Triangle { v } => triangle::surface(v, &hit.local),
             Shape::Cuboid { min, max } => aabox::surface(o, d, *min, *max, &hit.local),
             Shape::Mesh(m) => m.surface(&hit.local),
         };
         let normal_matrix = object_from_world.matrix3.transpose();
+        let n_geom = (normal_matrix * s.n_geom).normalize();
         Surface {
             p: world_from_object.transform_point3a(s.p),
-            n_geom: (normal_matrix * s.n_geom).normalize(),
-            n_shading: (normal_matrix * s.n_shading).normalize(),
+            n_geom,
+            n_shading: if s.n_shading == s.n_geom {
+                n_geom
+            } else {
+                (normal_matrix * s.n_shading).normalize()
+            },
             uv: s.uv,
             p_object: s.p,
             dpdu: world_from_object.transform_vector3a(s.dpdu),

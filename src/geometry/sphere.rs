@@ -42,12 +42,23 @@ pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit
 /// outward and `uv = (φ / 2π, 1 - θ / π)`: `φ` around +Y from +X towards -Z (so `u` runs
 /// left to right seen from outside, like an equirectangular map) and `θ` from the north
 /// pole (+Y), so `v` runs from 0 at the south pole to 1 at the north pole (images are
-/// upright).
+/// upright). Without `detail` the uv and its derivatives are left at zero.
 #[inline]
-pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit) -> LocalSurface {
+pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit, detail: bool) -> LocalSurface {
     let p = o + d * hit.t;
     let n = p.normalize_or(Vec3A::Y);
     let p = n * radius;
+    if !detail {
+        // No texture or bump reads them: skip the trigonometry.
+        return LocalSurface {
+            p,
+            n_geom: n,
+            n_shading: n,
+            uv: Vec2::ZERO,
+            dpdu: Vec3A::ZERO,
+            dpdv: Vec3A::ZERO,
+        };
+    }
     // p = r (sinθ cosφ, cosθ, sinθ sinφ) with u = φ / 2π, v = θ / π.
     let sin_t = (n.x * n.x + n.z * n.z).sqrt();
     let (dpdu, dpdv) = if sin_t > 1e-6 {

@@ -74,8 +74,8 @@ fn radiance(
     let Some(hit) = geom.intersect(ray) else {
         return settings.background;
     };
-    let mut s = geom.surface(ray, &hit);
-    let m = &snap.materials[s.material as usize];
+    let m = &snap.materials[geom.instance(hit.prim).material as usize];
+    let mut s = geom.surface_for(ray, &hit, m.reads_uv());
     if let Some(bump) = &m.bump {
         // Perturb the outward shading normal (before orienting it to the viewer).
         s.n_shading = bump.apply(&BumpFrame {

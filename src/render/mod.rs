@@ -15,6 +15,7 @@ use crate::film::Film;
 use crate::frame::FrameSnapshot;
 use crate::math::{Vec2, Vec3A};
 use crate::sampling::Sampler;
+use crate::sampling::sampler::Dimension;
 pub use stats::RayStats;
 
 /// Side of a square tile in pixels.
@@ -111,22 +112,21 @@ fn render_tile(
         for x in tile.x0..tile.x1 {
             let mut sum = Vec3A::ZERO;
             let mut finite = 0u32;
+            // The camera's dimensions (film, lens, time) are scrambled alike for all of
+            // the pixel's samples: their seeds are computed once. Lens and time keep their
+            // dimensions even when unused (a pinhole, a closed shutter), so the rest of the
+            // sample does not depend on them.
+            let key = Sampler::pixel_key(s.seed, snap.frame, x, y);
+            let film_dim = Dimension::new(key, 0);
+            let lens_dim = has_lens.then(|| Dimension::new(key, 1));
+            let time_dim = (shutter > 0.0).then(|| Dimension::new(key, 2));
             for i in 0..s.spp {
-                let mut sampler = Sampler::new(s.seed, snap.frame, x, y, i);
-                let film = (Vec2::new(x as f32, y as f32) + sampler.next_2d()) * inv;
-                // Lens and time keep their dimensions even when unused (a pinhole, a
-                // closed shutter), so the rest of the sample does not depend on them.
-                let lens = if has_lens {
-                    sampler.next_2d()
-                } else {
-                    sampler.skip_2d();
-                    Vec2::ZERO
-                };
-                let time = if shutter > 0.0 {
-                    snap.time_open + shutter * sampler.next_1d()
-                } else {
-                    sampler.skip_2d();
-                    snap.time_open
+                let mut sampler = Sampler::for_pixel(key, i).at_dimension(3);
+                let film = (Vec2::new(x as f32, y as f32) + film_dim.point(i)) * inv;
+                let lens = lens_dim.map_or(Vec2::ZERO, |d| d.point(i));
+                let time = match time_dim {
+                    Some(d) => snap.time_open + shutter * d.point(i).x,
+                    None => snap.time_open,
                 };
                 let ray = snap.camera.at(time).generate_ray(film, lens, time);
                 let l = integrator::trace_camera_ray(snap, &ray, &mut sampler, &mut scratch);

@@ -120,12 +120,24 @@ impl Sampler {
     /// The sampler for sample `sample` of pixel `(x, y)` in `frame`, under scene `seed`.
     #[inline]
     pub fn new(seed: u64, frame: u32, x: u32, y: u32, sample: u32) -> Sampler {
+        Sampler::for_pixel(Sampler::pixel_key(seed, frame, x, y), sample)
+    }
+
+    /// The part of the key shared by all samples of a pixel (computed once per pixel).
+    #[inline]
+    pub fn pixel_key(seed: u64, frame: u32, x: u32, y: u32) -> u32 {
         let s = hash_combine(hash(seed as u32), (seed >> 32) as u32);
         let s = hash_combine(s, frame);
         let s = hash_combine(s, x);
-        let s = hash_combine(s, y);
+        hash_combine(s, y)
+    }
+
+    /// The sampler for sample `sample` of the pixel with key `pixel` (see
+    /// [`Sampler::pixel_key`]); the same as [`Sampler::new`].
+    #[inline]
+    pub fn for_pixel(pixel: u32, sample: u32) -> Sampler {
         Sampler {
-            seed: s,
+            seed: pixel,
             index: sample,
             dimension: 0,
         }
@@ -142,27 +154,62 @@ impl Sampler {
     /// sequence, so the whole pixel's `spp * count` points are stratified together.
     #[inline]
     pub fn next_2d_set(&mut self, count: u32) -> SampleSet {
-        let pair_seed = hash_combine(self.seed, self.dimension);
+        let set = Dimension::new(self.seed, self.dimension).set(self.index, count);
         self.dimension += 1;
-        SampleSet {
-            pair_seed,
-            seed_x: hash_combine(pair_seed, 0x5851_f42d),
-            seed_y: hash_combine(pair_seed, 0x1405_7b7e),
-            first: self.index.wrapping_mul(count),
-        }
+        set
     }
 
-    /// Skips the next pair of dimensions (a value the caller does not need: the rest of
-    /// the sample keeps the dimensions it would have had).
+    /// Continues at dimension `dimension` (after the caller drew the dimensions before it
+    /// through [`Dimension`]s shared by the pixel's samples).
     #[inline]
-    pub fn skip_2d(&mut self) {
-        self.dimension += 1;
+    pub fn at_dimension(mut self, dimension: u32) -> Sampler {
+        self.dimension = dimension;
+        self
     }
 
     /// The next dimension in `[0, 1)` (uses one pair; the second value is dropped).
     #[inline]
     pub fn next_1d(&mut self) -> f32 {
         self.next_2d().x
+    }
+}
+
+/// The scrambling seeds of one pair of dimensions of a pixel: the same for all of the
+/// pixel's samples, so the renderer computes those of the camera dimensions once per pixel.
+#[derive(Clone, Copy, Debug)]
+pub struct Dimension {
+    pair_seed: u32,
+    seed_x: u32,
+    seed_y: u32,
+}
+
+impl Dimension {
+    /// Pair `dimension` of the pixel with key `pixel` (see [`Sampler::pixel_key`]).
+    #[inline]
+    pub fn new(pixel: u32, dimension: u32) -> Dimension {
+        let pair_seed = hash_combine(pixel, dimension);
+        Dimension {
+            pair_seed,
+            seed_x: hash_combine(pair_seed, 0x5851_f42d),
+            seed_y: hash_combine(pair_seed, 0x1405_7b7e),
+        }
+    }
+
+    /// The set of `count` points of sample `index` in this pair.
+    #[inline]
+    pub fn set(self, index: u32, count: u32) -> SampleSet {
+        SampleSet {
+            pair_seed: self.pair_seed,
+            seed_x: self.seed_x,
+            seed_y: self.seed_y,
+            first: index.wrapping_mul(count),
+        }
+    }
+
+    /// The point of sample `index` in this pair (what [`Sampler::next_2d`] returns).
+    #[inline]
+    pub fn point(self, index: u32) -> Vec2 {
+        self.set(index, 1).point(0)
     }
 }
 

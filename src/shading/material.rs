@@ -142,6 +142,19 @@ pub struct Material {
     pub light: Option<u32>,
 }
 
+impl Material {
+    /// True if shading reads texture coordinates or their derivatives (a texture other
+    /// than a constant, or a bump map).
+    #[inline]
+    pub fn reads_uv(&self) -> bool {
+        let textured = |t: &Texture| !matches!(t, Texture::Constant(_));
+        textured(&self.diffuse)
+            || self.specular_map.as_ref().is_some_and(textured)
+            || self.mirror_map.as_ref().is_some_and(textured)
+            || self.bump.is_some()
+    }
+}
+
 impl Default for Material {
     fn default() -> Self {
         Material {
