@@ -118,3 +118,43 @@ pub fn transform_aabb(m: &Affine3A, b: &Aabb) -> Aabb {
     }
     Aabb::new(lo, hi)
 }
+
+/// `(sin x, cos x)` from polynomials (Cephes' single-precision minimax coefficients)
+/// after a three-part reduction by π/2: within 3e-7 of the true values for |x| ≤ 100
+/// (samplers pass angles in [-π, 2π]).
+///
+/// The samplers call this per sample instead of libm's `sinf`/`cosf`: it is several
+/// times faster, and it is plain arithmetic, so results do not depend on which variant
+/// (FMA or not) the platform's libm picks at run time.
+#[inline]
+pub fn sin_cos(x: f32) -> (f32, f32) {
+    const DP1: f32 = 1.570_312_5;
+    const DP2: f32 = 4.837_512_969_970_703e-4;
+    const DP3: f32 = 7.549_789_954_891_987e-8;
+    let j = (x * std::f32::consts::FRAC_2_PI).round();
+    let y = ((x - j * DP1) - j * DP2) - j * DP3;
+    let z = y * y;
+    let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * y + y;
+    let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
+    match (j as i32) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+#[cfg(test)]
+mod sin_cos_tests {
+    #[test]
+    fn matches_f64_within_a_few_ulps() {
+        let mut worst = 0.0f64;
+        for i in -200_000..=200_000 {
+            let x = i as f32 * 5e-4;
+            let (s, c) = super::sin_cos(x);
+            let (es, ec) = (x as f64).sin_cos();
+            worst = worst.max((s as f64 - es).abs()).max((c as f64 - ec).abs());
+        }
+        assert!(worst < 3e-7, "worst error {worst}");
+    }
+}

@@ -101,6 +101,23 @@ pub struct Geometry {
     pub top: Option<CwBvh>,
 }
 
+/// Frames with at most this many bounded instances skip the top-level BVH: each ray tests
+/// the instances' bounds in a loop, which costs less than setting up a traversal.
+pub const FLAT: usize = 4;
+
+/// True if the segment `(0, t_max)` of the ray from `o` with inverse direction `inv` may
+/// touch `b` (a slab test on bounds padded by a relative 1e-5, so rounding never drops a
+/// hit the shape test would find; NaN from 0·∞ lets the ray through).
+#[inline(always)]
+fn may_hit(b: &Aabb, o: Vec3A, inv: Vec3A, t_max: f32) -> bool {
+    let pad = (b.max - b.min + b.min.abs().max(b.max.abs())) * 1e-5;
+    let t0 = (b.min - pad - o) * inv;
+    let t1 = (b.max + pad - o) * inv;
+    let near = t0.min(t1).max_element();
+    let far = t0.max(t1).min_element();
+    !(near > far || far <= 0.0 || near >= t_max)
+}
+
 /// Ray `r` in an instance's object space.
 #[inline(always)]
 fn to_object(inst: &Instance, r: &Ray) -> (Vec3A, Vec3A) {
@@ -231,6 +248,21 @@ impl Geometry {
                 });
             }
         }
+        if self.bounded.len() <= FLAT {
+            let inv = r.dir.recip();
+            for (i, (inst, b)) in self.bounded.iter().zip(&self.bounds).enumerate() {
+                if may_hit(b, r.origin, inv, t_max)
+                    && let Some(h) = intersect_instance(inst, r, t_max)
+                {
+                    t_max = h.t;
+                    best = Some(SceneHit {
+                        prim: i as u32,
+                        local: h,
+                    });
+                }
+            }
+            return best;
+        }
         if let Some(top) = &self.top {
             let bray = crate::math::bvh_ray(r.origin, r.dir, t_max);
             let mut hit = obvhs::ray::RayHit::none();
@@ -281,6 +313,21 @@ impl Geometry {
                 };
                 return true;
             }
+        }
+        if self.bounded.len() <= FLAT {
+            let inv = r.dir.recip();
+            for (i, (inst, b)) in self.bounded.iter().zip(&self.bounds).enumerate() {
+                if may_hit(b, r.origin, inv, r.t_max)
+                    && let Some(sub) = occluder(inst, r, r.t_max)
+                {
+                    *cache = Occluder {
+                        prim: i as u32,
+                        sub,
+                    };
+                    return true;
+                }
+            }
+            return false;
         }
         if let Some(top) = &self.top {
             let bray = crate::math::bvh_ray(r.origin, r.dir, r.t_max);

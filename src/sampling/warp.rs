@@ -1,6 +1,6 @@
 //! Warps from the unit square to other domains.
 
-use crate::math::{Vec2, Vec3A, orthonormal_basis};
+use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos};
 use std::f32::consts::{FRAC_PI_4, TAU};
 
 /// Maps `[0,1)²` to the unit disk preserving stratification (Shirley and Chiu's concentric
@@ -16,7 +16,8 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
     } else {
         (o.y, 2.0 * FRAC_PI_4 - FRAC_PI_4 * (o.x / o.y))
     };
-    Vec2::new(r * theta.cos(), r * theta.sin())
+    let (sin, cos) = sin_cos(theta);
+    Vec2::new(r * cos, r * sin)
 }
 
 /// A microfacet normal around the unit normal `n`, distributed as the GGX (Trowbridge–
@@ -29,5 +30,6 @@ pub fn ggx_normal(n: Vec3A, alpha: f32, u: Vec2) -> Vec3A {
     let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
     let phi = TAU * u.y;
     let (t, b) = orthonormal_basis(n);
-    (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + n * cos_t).normalize()
+    let (sin_p, cos_p) = sin_cos(phi);
+    (t * (sin_t * cos_p) + b * (sin_t * sin_p) + n * cos_t).normalize()
 }

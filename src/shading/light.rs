@@ -8,7 +8,7 @@
 
 use std::f32::consts::TAU;
 
-use crate::math::{Vec2, Vec3A, orthonormal_basis};
+use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos};
 
 /// A light source (closed set).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -208,8 +208,8 @@ impl Light {
                 let sin_t = (one_minus_cos_t * (2.0 - one_minus_cos_t)).max(0.0).sqrt();
                 let phi = TAU * u.y;
                 let (t, b) = orthonormal_basis(axis);
-                let wi =
-                    (t * (sin_t * phi.cos()) + b * (sin_t * phi.sin()) + axis * cos_t).normalize();
+                let (sin_p, cos_p) = sin_cos(phi);
+                let wi = (t * (sin_t * cos_p) + b * (sin_t * sin_p) + axis * cos_t).normalize();
                 // Distance to the near side of the sphere along wi.
                 let disc = (r2 - dc2 * sin_t * sin_t).max(0.0);
                 let distance = dc * cos_t - disc.sqrt();
