@@ -449,3 +449,47 @@ fn beams_skip_the_lights_own_surface() {
         assert_eq!(all.ids().len(), expected + 1, "{ball}");
     }
 }
+
+/// Frames with few bounded instances skip the top-level BVH (`accel::FLAT`): their rays
+/// still agree with brute force, for moving and spinning instances, nearest hits and
+/// occlusion alike, and rays aimed at the bounds' edges do not slip through.
+#[test]
+fn small_frames_without_a_top_level_bvh_match_brute_force() {
+    let mut r = Rng::new(11);
+    let (mut hits, mut blocked) = (0, 0);
+    for n in 1..=kinescope::accel::FLAT {
+        let mut s = scene(&random_scene(n, 20 + n as u64));
+        let (snap, _) = run_frame(&mut s, 1);
+        let geom = &snap.geometry;
+        assert_eq!(geom.bounded.len(), n);
+        for k in 0..3000 {
+            let b = &geom.bounds[k % n];
+            // Aim at a point in (or just around) the bounds, often on their faces.
+            let mut target = b.min
+                + (b.max - b.min)
+                    * Vec3A::new(r.range(-0.1, 1.1), r.range(-0.1, 1.1), r.range(-0.1, 1.1));
+            let axis = k % 3;
+            if k % 2 == 0 {
+                target[axis] = if k % 4 == 0 { b.min[axis] } else { b.max[axis] };
+            }
+            let origin = Vec3A::new(r.range(-14., 14.), r.range(-14., 14.), r.range(-14., 14.));
+            let time = r.range(snap.time_open, snap.time_close);
+            let mut ray = Ray::new(origin, target - origin, time);
+            let a = geom.intersect(&ray).map(|h| (h.prim, h.local.t));
+            let e = geom
+                .intersect_brute_force(&ray)
+                .map(|h| (h.prim, h.local.t));
+            assert_eq!(a, e, "{ray:?}");
+            hits += a.is_some() as u32;
+            ray.t_max = r.range(0.3, 1.2);
+            let mut cache = kinescope::accel::Occluder::NONE;
+            let o = geom.occluded(&ray, &mut cache);
+            assert_eq!(o, geom.intersect_brute_force(&ray).is_some(), "{ray:?}");
+            blocked += o as u32;
+        }
+    }
+    assert!(
+        hits > 6000 && blocked > 2000,
+        "hits {hits}, blocked {blocked}"
+    );
+}
