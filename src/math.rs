@@ -129,8 +129,8 @@ pub fn transform_aabb(m: &Affine3A, b: &Aabb) -> Aabb {
 #[inline]
 pub fn sin_cos(x: f32) -> (f32, f32) {
     const DP1: f32 = 1.570_312_5;
-    const DP2: f32 = 4.837_512_969_970_703e-4;
-    const DP3: f32 = 7.549_789_954_891_987e-8;
+    const DP2: f32 = 4.837_513e-4;
+    const DP3: f32 = 7.549_79e-8;
     let j = (x * std::f32::consts::FRAC_2_PI).round();
     let y = ((x - j * DP1) - j * DP2) - j * DP3;
     let z = y * y;

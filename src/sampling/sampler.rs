@@ -93,6 +93,32 @@ mod tests {
             assert_eq!(super::sobol1(x), super::sobol1_slow(x));
         }
     }
+
+    /// A power-of-two set is the same points as shuffling each index on its own, only in
+    /// another order.
+    #[test]
+    fn block_sets_hold_the_shuffled_points() {
+        use super::{Dimension, nested_uniform_scramble, sobol0, sobol1, to_unit};
+        for (seed, count) in [(1u32, 64u32), (7, 16), (99, 2), (1234, 256)] {
+            let d = Dimension::new(super::hash(seed), 3);
+            for index in [0u32, 1, 5, 31] {
+                let set = d.set(index, count);
+                assert!(set.block);
+                let mut got: Vec<_> = (0..count).map(|j| set.point(j).to_array()).collect();
+                let mut want: Vec<_> = (0..count)
+                    .map(|j| {
+                        let i = nested_uniform_scramble(index * count + j, d.pair_seed);
+                        let x = nested_uniform_scramble(sobol0(i), d.seed_x);
+                        let y = nested_uniform_scramble(sobol1(i), d.seed_y);
+                        [to_unit(x), to_unit(y)]
+                    })
+                    .collect();
+                got.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                want.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                assert_eq!(got, want, "seed {seed} count {count} index {index}");
+            }
+        }
+    }
 }
 
 #[inline]
@@ -198,11 +224,23 @@ impl Dimension {
     /// The set of `count` points of sample `index` in this pair.
     #[inline]
     pub fn set(self, index: u32, count: u32) -> SampleSet {
+        let first = index.wrapping_mul(count);
+        // The shuffle is a nested uniform scramble of the index: it maps an aligned block
+        // of 2^k indices onto an aligned block of 2^k (bits above k of the result depend
+        // only on bits above k of the index), so a power-of-two set is exactly the points
+        // of one block, and the block's points need no shuffle each (in another order,
+        // which a sum over the set does not see).
+        let block = count > 1 && count.is_power_of_two();
         SampleSet {
             pair_seed: self.pair_seed,
             seed_x: self.seed_x,
             seed_y: self.seed_y,
-            first: index.wrapping_mul(count),
+            first: if block {
+                nested_uniform_scramble(first, self.pair_seed) & !(count - 1)
+            } else {
+                first
+            },
+            block,
         }
     }
 
@@ -221,7 +259,10 @@ pub struct SampleSet {
     /// Scramble the two coordinates.
     seed_x: u32,
     seed_y: u32,
+    /// First index of the set (for a block: the first shuffled index).
     first: u32,
+    /// Whether the set is one aligned block of shuffled indices.
+    block: bool,
 }
 
 impl SampleSet {
@@ -229,7 +270,11 @@ impl SampleSet {
     #[inline]
     pub fn point(&self, j: u32) -> Vec2 {
         // Point `first + j` of the shuffled, Owen-scrambled 2D Sobol sequence.
-        let i = nested_uniform_scramble(self.first.wrapping_add(j), self.pair_seed);
+        let i = if self.block {
+            self.first.wrapping_add(j)
+        } else {
+            nested_uniform_scramble(self.first.wrapping_add(j), self.pair_seed)
+        };
         let x = nested_uniform_scramble(sobol0(i), self.seed_x);
         let y = nested_uniform_scramble(sobol1(i), self.seed_y);
         Vec2::new(to_unit(x), to_unit(y))
