@@ -119,6 +119,18 @@ pub fn transform_aabb(m: &Affine3A, b: &Aabb) -> Aabb {
     Aabb::new(lo, hi)
 }
 
+/// `floor(x)`, exactly, without a libm call (baseline x86-64 has no rounding instruction,
+/// and textures and noise floor coordinates per lookup).
+#[inline]
+pub fn floor(x: f32) -> f32 {
+    // Large, infinite, NaN and zero (of either sign) values are their own floor.
+    if !(x.abs() < 8_388_608.0) || x == 0.0 {
+        return x;
+    }
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
 /// `(sin x, cos x)` from polynomials (Cephes' single-precision minimax coefficients)
 /// after a three-part reduction by π/2: within 3e-7 of the true values for |x| ≤ 100
 /// (samplers pass angles in [-π, 2π]).
@@ -131,7 +143,10 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
     const DP1: f32 = 1.570_312_5;
     const DP2: f32 = 4.837_513e-4;
     const DP3: f32 = 7.549_79e-8;
-    let j = (x * std::f32::consts::FRAC_2_PI).round();
+    // Nearest quadrant by truncation (a libm call otherwise on baseline x86-64); being off
+    // by one at a tie only moves y just past ±π/4, where the polynomials still hold.
+    let v = x * std::f32::consts::FRAC_2_PI;
+    let j = (v + 0.5f32.copysign(v)) as i32 as f32;
     let y = ((x - j * DP1) - j * DP2) - j * DP3;
     let z = y * y;
     let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * y + y;
@@ -146,6 +161,21 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
 
 #[cfg(test)]
 mod sin_cos_tests {
+    #[test]
+    fn floor_is_exact() {
+        let mut x = 1u32;
+        for _ in 0..1_000_000 {
+            x = crate::sampling::sampler::hash(x);
+            // Any bit pattern: all magnitudes, both signs, infinities and NaNs.
+            let v = f32::from_bits(x);
+            let (a, b) = (super::floor(v), v.floor());
+            assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{v}");
+        }
+        for v in [0.5f32, -0.5, 1.0, -1.0, -0.0, 0.0, 8_388_607.5, -8_388_607.5, -1e-30] {
+            assert_eq!(super::floor(v).to_bits(), v.floor().to_bits(), "{v}");
+        }
+    }
+
     #[test]
     fn matches_f64_within_a_few_ulps() {
         let mut worst = 0.0f64;

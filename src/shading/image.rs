@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::error::{Error, Result};
-use crate::math::{Vec2, Vec3A};
+use crate::math::{Vec2, Vec3A, floor};
 
 /// How texture coordinates outside `[0, 1)` are mapped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -101,7 +101,7 @@ impl Image {
     pub fn sample(&self, uv: Vec2, wrap: Wrap) -> Vec3A {
         let x = uv.x * self.width as f32 - 0.5;
         let y = (1.0 - uv.y) * self.height as f32 - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
+        let (x0, y0) = (floor(x), floor(y));
         let (fx, fy) = (x - x0, y - y0);
         let (ix, iy) = (x0 as i64, y0 as i64);
         let a = self

@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use super::image::{Image, Wrap};
 use super::noise::{fbm, turbulence};
-use crate::math::{Vec2, Vec3A};
+use crate::math::{Vec2, Vec3A, floor};
 
 /// A placement of an image in uv space: `uv' = uv * scale + offset`.
 #[derive(Clone, Debug, PartialEq)]
@@ -89,8 +89,8 @@ impl Texture {
         match self {
             Texture::Constant(c) => *c,
             Texture::Checker { even, odd, size } => {
-                let s = (uv / *size).floor();
-                if (s.x as i64 + s.y as i64) & 1 == 0 {
+                let s = uv / *size;
+                if (floor(s.x) as i64 + floor(s.y) as i64) & 1 == 0 {
                     *even
                 } else {
                     *odd
