@@ -148,15 +148,24 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
     let v = x * std::f32::consts::FRAC_2_PI;
     let j = (v + 0.5f32.copysign(v)) as i32 as f32;
     let y = ((x - j * DP1) - j * DP2) - j * DP3;
+    let (s, c) = sin_cos_quarter(y);
+    // Quadrant by bit operations (random angles would mispredict a branch).
+    let q = j as i32 as u32;
+    let swap = 0u32.wrapping_sub(q & 1);
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let s1 = (sb & !swap) | (cb & swap);
+    let c1 = (cb & !swap) | ((sb ^ 0x8000_0000) & swap);
+    let flip = (q & 2) << 30;
+    (f32::from_bits(s1 ^ flip), f32::from_bits(c1 ^ flip))
+}
+
+/// `(sin y, cos y)` for |y| ≤ π/4 (a little beyond is fine): the polynomials alone.
+#[inline]
+pub fn sin_cos_quarter(y: f32) -> (f32, f32) {
     let z = y * y;
     let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * y + y;
     let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
-    match (j as i32) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    (s, c)
 }
 
 #[cfg(test)]

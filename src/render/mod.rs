@@ -13,10 +13,13 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::frame::FrameSnapshot;
-use crate::math::{Vec2, Vec3A};
+use crate::math::{Ray, Vec2, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::sampler::Dimension;
 pub use stats::RayStats;
+
+/// Camera rays made together before tracing (per pixel).
+const BATCH: u32 = 8;
 
 /// Side of a square tile in pixels.
 pub const TILE: u32 = 16;
@@ -105,6 +108,7 @@ fn render_tile(
     let inv_spp = 1.0 / s.spp as f32;
     let has_lens = snap.camera.base.aperture > 0.0;
     let shutter = snap.time_close - snap.time_open;
+    let still = (!snap.camera.is_moving()).then_some(snap.camera.base);
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
             return None;
@@ -120,21 +124,34 @@ fn render_tile(
             let film_dim = Dimension::new(key, 0);
             let lens_dim = has_lens.then(|| Dimension::new(key, 1));
             let time_dim = (shutter > 0.0).then(|| Dimension::new(key, 2));
-            for i in 0..s.spp {
-                let mut sampler = Sampler::for_pixel(key, i).at_dimension(3);
-                let film = (Vec2::new(x as f32, y as f32) + film_dim.point(i)) * inv;
-                let lens = lens_dim.map_or(Vec2::ZERO, |d| d.point(i));
-                let time = match time_dim {
-                    Some(d) => snap.time_open + shutter * d.point(i).x,
-                    None => snap.time_open,
-                };
-                let ray = snap.camera.at(time).generate_ray(film, lens, time);
-                let l = integrator::trace_camera_ray(snap, &ray, &mut sampler, &mut scratch);
-                if l.is_finite() {
-                    sum += l.max(Vec3A::ZERO);
-                    finite += 1;
-                } else {
-                    scratch.stats.non_finite += 1;
+            // Camera rays are made a batch at a time, then traced: the batch's iterations
+            // are independent, so their long arithmetic chains (scrambling, the lens
+            // warp, normalising) overlap instead of waiting on each other.
+            let mut rays = [Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0); BATCH as usize];
+            for first in (0..s.spp).step_by(BATCH as usize) {
+                let count = BATCH.min(s.spp - first);
+                for (k, ray) in rays.iter_mut().enumerate().take(count as usize) {
+                    let i = first + k as u32;
+                    let film = (Vec2::new(x as f32, y as f32) + film_dim.point(i)) * inv;
+                    let lens = lens_dim.map_or(Vec2::ZERO, |d| d.point(i));
+                    let time = match time_dim {
+                        Some(d) => snap.time_open + shutter * d.point(i).x,
+                        None => snap.time_open,
+                    };
+                    *ray = match &still {
+                        Some(c) => c.generate_ray(film, lens, time),
+                        None => snap.camera.at(time).generate_ray(film, lens, time),
+                    };
+                }
+                for (k, ray) in rays.iter().enumerate().take(count as usize) {
+                    let mut sampler = Sampler::for_pixel(key, first + k as u32).at_dimension(3);
+                    let l = integrator::trace_camera_ray(snap, ray, &mut sampler, &mut scratch);
+                    if l.is_finite() {
+                        sum += l.max(Vec3A::ZERO);
+                        finite += 1;
+                    } else {
+                        scratch.stats.non_finite += 1;
+                    }
                 }
             }
             // Box reconstruction filter over the pixel's area (over the finite samples).

@@ -1,6 +1,6 @@
 //! Warps from the unit square to other domains.
 
-use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos};
+use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos, sin_cos_quarter};
 use std::f32::consts::{FRAC_PI_4, TAU};
 
 /// Maps `[0,1)²` to the unit disk preserving stratification (Shirley and Chiu's concentric
@@ -8,16 +8,17 @@ use std::f32::consts::{FRAC_PI_4, TAU};
 #[inline]
 pub fn concentric_disk(u: Vec2) -> Vec2 {
     let o = 2.0 * u - Vec2::ONE;
-    if o == Vec2::ZERO {
+    // Wedge |y| ≤ |x|: θ = π/4 · y/x; otherwise θ = π/2 − φ with φ = π/4 · x/y, and
+    // (cos θ, sin θ) = (sin φ, cos φ). Written as selects: the wedge is a coin flip per
+    // sample, which a branch would mispredict half the time.
+    let x_major = o.x.abs() > o.y.abs();
+    let (r, other) = if x_major { (o.x, o.y) } else { (o.y, o.x) };
+    let (s, c) = sin_cos_quarter(FRAC_PI_4 * (other / r));
+    let (a, b) = if x_major { (c, s) } else { (s, c) };
+    if r == 0.0 {
         return Vec2::ZERO;
     }
-    let (r, theta) = if o.x.abs() > o.y.abs() {
-        (o.x, FRAC_PI_4 * (o.y / o.x))
-    } else {
-        (o.y, 2.0 * FRAC_PI_4 - FRAC_PI_4 * (o.x / o.y))
-    };
-    let (sin, cos) = sin_cos(theta);
-    Vec2::new(r * cos, r * sin)
+    Vec2::new(r * a, r * b)
 }
 
 /// A microfacet normal around the unit normal `n`, distributed as the GGX (Trowbridge–
