@@ -16,7 +16,6 @@ use crate::accel::{Geometry, Occluder};
 use crate::ecs::run_frame;
 use crate::error::{Error, Result};
 use crate::frame::FrameSnapshot;
-use crate::geometry::Shape;
 use crate::math::{Ray, Vec2, Vec3A, bvh_ray, offset_ray_origin, orthonormal_basis};
 use crate::render::render_frame;
 use crate::sampling::sampler::hash;
@@ -365,13 +364,12 @@ pub fn ray_passes(
 /// World-space triangles of a snapshot whose instances are all static meshes.
 fn world_triangles(snap: &FrameSnapshot) -> Vec<Triangle> {
     let mut tris = Vec::new();
-    for inst in &snap.geometry.bounded {
-        if let Shape::Mesh(m) = &inst.shape {
-            let (_, w) = inst.placement.matrices(snap.time_open);
-            for t in &m.triangles {
-                let [v0, v1, v2] = t.map(|k| w.transform_point3a(m.positions[k as usize]));
-                tris.push(Triangle { v0, v1, v2 });
-            }
+    for inst in &snap.geometry.meshes {
+        let m = &inst.shape;
+        let (_, w) = inst.placement.matrices(snap.time_open);
+        for t in &m.triangles {
+            let [v0, v1, v2] = t.map(|k| w.transform_point3a(m.positions[k as usize]));
+            tris.push(Triangle { v0, v1, v2 });
         }
     }
     tris

@@ -124,7 +124,7 @@ pub fn transform_aabb(m: &Affine3A, b: &Aabb) -> Aabb {
 #[inline]
 pub fn floor(x: f32) -> f32 {
     // Large, infinite, NaN and zero (of either sign) values are their own floor.
-    if !(x.abs() < 8_388_608.0) || x == 0.0 {
+    if x.is_nan() || x.abs() >= 8_388_608.0 || x == 0.0 {
         return x;
     }
     let t = x as i32 as f32;
@@ -178,9 +178,22 @@ mod sin_cos_tests {
             // Any bit pattern: all magnitudes, both signs, infinities and NaNs.
             let v = f32::from_bits(x);
             let (a, b) = (super::floor(v), v.floor());
-            assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{v}");
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{v}"
+            );
         }
-        for v in [0.5f32, -0.5, 1.0, -1.0, -0.0, 0.0, 8_388_607.5, -8_388_607.5, -1e-30] {
+        for v in [
+            0.5f32,
+            -0.5,
+            1.0,
+            -1.0,
+            -0.0,
+            0.0,
+            8_388_607.5,
+            -8_388_607.5,
+            -1e-30,
+        ] {
             assert_eq!(super::floor(v).to_bits(), v.floor().to_bits(), "{v}");
         }
     }

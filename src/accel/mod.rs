@@ -11,12 +11,13 @@
 
 pub mod beam;
 
+use std::sync::Arc;
 use std::time::Duration;
 
 use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
 
 use crate::frame::Placement;
-use crate::geometry::{LocalHit, LocalSurface, Shape, aabox, plane, sphere, triangle};
+use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Mat3A, Ray, Vec2, Vec3A};
 use beam::{Beam, Candidates};
 
@@ -88,21 +89,90 @@ pub struct Surface {
     pub material: u32,
 }
 
-/// All instances of a frame and the top-level BVH over the bounded ones.
+/// A shape of one kind placed in the world with a material: the element type of the
+/// per-kind arrays of [`Geometry`].
+#[derive(Clone, Debug)]
+pub struct Placed<S> {
+    /// Object-space shape parameters.
+    pub shape: S,
+    /// Where it is over time.
+    pub placement: Placement,
+    /// Index into the frame's materials.
+    pub material: u32,
+}
+
+/// The kinds of bounded primitives; each has its own flat array in [`Geometry`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    /// [`Geometry::spheres`].
+    Sphere,
+    /// [`Geometry::cuboids`].
+    Cuboid,
+    /// [`Geometry::triangles`].
+    Triangle,
+    /// [`Geometry::meshes`].
+    Mesh,
+}
+
+/// A BVH leaf slot's primitive: its kind and its index in that kind's array, in 32 bits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Leaf(u32);
+
+impl Leaf {
+    const INDEX_BITS: u32 = 30;
+
+    fn new(kind: Kind, index: usize) -> Leaf {
+        assert!(
+            index < 1 << Self::INDEX_BITS,
+            "too many primitives of one kind"
+        );
+        Leaf(((kind as u32) << Self::INDEX_BITS) | index as u32)
+    }
+
+    /// The kind of primitive.
+    #[inline(always)]
+    pub fn kind(self) -> Kind {
+        match self.0 >> Self::INDEX_BITS {
+            0 => Kind::Sphere,
+            1 => Kind::Cuboid,
+            2 => Kind::Triangle,
+            _ => Kind::Mesh,
+        }
+    }
+
+    /// Index in the kind's array.
+    #[inline(always)]
+    pub fn index(self) -> usize {
+        (self.0 & ((1 << Self::INDEX_BITS) - 1)) as usize
+    }
+}
+
+/// A frame's primitives, in flat arrays grouped by kind, and the top-level BVH over the
+/// bounded ones. Primitive ids (`PrimId`) are BVH leaf slots `0..leaves.len()`, then
+/// planes; `leaves` maps a slot to its kind and index. Each kind's array is filled in
+/// leaf order, so a traversal that walks neighbouring leaves reads neighbouring entries.
 #[derive(Clone, Debug, Default)]
 pub struct Geometry {
-    /// Bounded instances, in BVH leaf order.
-    pub bounded: Vec<Instance>,
-    /// World bounds of `bounded` (swept over the shutter), in the same order.
+    /// Spheres (radius).
+    pub spheres: Vec<Placed<f32>>,
+    /// Boxes (object-space min and max corners).
+    pub cuboids: Vec<Placed<[Vec3A; 2]>>,
+    /// Single triangles (corners).
+    pub triangles: Vec<Placed<[Vec3A; 3]>>,
+    /// Mesh instances (shared meshes with their own BVHs).
+    pub meshes: Vec<Placed<Arc<Mesh>>>,
+    /// Infinite planes (unit normal), outside the BVH.
+    pub planes: Vec<Placed<Vec3A>>,
+    /// BVH leaf slot to primitive.
+    pub leaves: Vec<Leaf>,
+    /// World bounds (swept over the shutter) per leaf slot.
     pub bounds: Vec<Aabb>,
-    /// Infinite planes.
-    pub planes: Vec<Instance>,
-    /// Top-level BVH over `bounded` (None when there are none).
+    /// Top-level BVH over the leaves (None when there are none).
     pub top: Option<CwBvh>,
 }
 
-/// Frames with at most this many bounded instances skip the top-level BVH: each ray tests
-/// the instances' bounds in a loop, which costs less than setting up a traversal.
+/// Frames with at most this many bounded primitives skip the top-level BVH: each ray
+/// tests their bounds in a loop, which costs less than setting up a traversal.
 pub const FLAT: usize = 4;
 
 /// True if the segment `(0, t_max)` of the ray from `o` with inverse direction `inv` may
@@ -118,17 +188,17 @@ fn may_hit(b: &Aabb, o: Vec3A, inv: Vec3A, t_max: f32) -> bool {
     !(near > far || far <= 0.0 || near >= t_max)
 }
 
-/// Ray `r` in an instance's object space.
+/// Ray `r` in the object space of `placement`.
 #[inline(always)]
-fn to_object(inst: &Instance, r: &Ray) -> (Vec3A, Vec3A) {
-    let m = inst.placement.object_from_world(r.time);
+fn to_object(placement: &Placement, r: &Ray) -> (Vec3A, Vec3A) {
+    let m = placement.object_from_world(r.time);
     (m.transform_point3a(r.origin), m.transform_vector3a(r.dir))
 }
 
 /// Nearest hit of `r` with one instance in `(0, t_max)`.
 #[inline]
 pub fn intersect_instance(inst: &Instance, r: &Ray, t_max: f32) -> Option<LocalHit> {
-    let (o, d) = to_object(inst, r);
+    let (o, d) = to_object(&inst.placement, r);
     match &inst.shape {
         Shape::Sphere { radius } => sphere::intersect(o, d, *radius, t_max),
         Shape::Plane { normal } => plane::intersect(o, d, *normal, t_max),
@@ -138,55 +208,45 @@ pub fn intersect_instance(inst: &Instance, r: &Ray, t_max: f32) -> Option<LocalH
     }
 }
 
-/// If `r` hits the instance in `(0, t_max)`, the blocking sub-primitive (the triangle of
-/// a mesh, 0 otherwise).
-#[inline]
-pub fn occluder(inst: &Instance, r: &Ray, t_max: f32) -> Option<u32> {
-    match &inst.shape {
-        Shape::Mesh(m) => {
-            let (o, d) = to_object(inst, r);
-            m.occluder(o, d, t_max)
-        }
-        _ => intersect_instance(inst, r, t_max).map(|_| 0),
-    }
-}
-
-/// True if `r` hits the cached occluder (for meshes: just the cached triangle).
-#[inline]
-fn hits_cached(inst: &Instance, sub: u32, r: &Ray) -> bool {
-    match &inst.shape {
-        Shape::Mesh(m) => {
-            let (o, d) = to_object(inst, r);
-            m.triangle_hit(sub, o, d, r.t_max)
-        }
-        _ => intersect_instance(inst, r, r.t_max).is_some(),
-    }
-}
-
 impl Geometry {
     /// Builds the top-level BVH over `bounded` with their world `bounds` (swept over the
-    /// shutter) and reorders the instances into BVH leaf order.
+    /// shutter) and sorts the instances into the per-kind arrays in BVH leaf order.
     pub fn build(bounded: Vec<Instance>, bounds: &[Aabb], planes: Vec<Instance>) -> Geometry {
         assert_eq!(bounded.len(), bounds.len());
-        Self::build_with(bounds, planes, |i| bounded[i].clone())
+        Self::build_with(bounds, planes, |i| {
+            let b = &bounded[i];
+            (&b.shape, &b.placement, b.material)
+        })
     }
 
-    /// Builds the top-level BVH over `bounds` (swept over the shutter) and materialises
-    /// instance `i` of the bounds list with `instance(i)` directly in BVH leaf order, in
-    /// parallel: one copy per instance per frame, no indirection at traversal.
-    pub fn build_with(
+    /// Builds the top-level BVH over `bounds` (swept over the shutter) and copies each
+    /// instance (`parts(i)`: shape, placement and material of entry `i` of the bounds list)
+    /// once, in parallel, into its kind's array in BVH leaf order.
+    pub fn build_with<'a>(
         bounds: &[Aabb],
         planes: Vec<Instance>,
-        instance: impl Fn(usize) -> Instance + Sync,
+        parts: impl Fn(usize) -> (&'a Shape, &'a Placement, u32) + Sync,
     ) -> Geometry {
         use rayon::prelude::*;
+        let mut g = Geometry {
+            planes: planes
+                .into_iter()
+                .filter_map(|p| match p.shape {
+                    Shape::Plane { normal } => Some(Placed {
+                        shape: normal,
+                        placement: p.placement,
+                        material: p.material,
+                    }),
+                    _ => {
+                        debug_assert!(false, "a bounded shape among the planes");
+                        None
+                    }
+                })
+                .collect(),
+            ..Geometry::default()
+        };
         if bounds.is_empty() {
-            return Geometry {
-                bounded: Vec::new(),
-                bounds: Vec::new(),
-                planes,
-                top: None,
-            };
+            return g;
         }
         // Rebuilt every frame: favour build speed (PLOC, light reinsertion).
         let top = build_cwbvh(
@@ -194,38 +254,90 @@ impl Geometry {
             BvhBuildParams::very_fast_build(),
             &mut Duration::default(),
         );
-        let bounded = top
-            .primitive_indices
-            .par_iter()
-            .map(|&i| instance(i as usize))
+        let order = &top.primitive_indices;
+        let kind = |shape: &Shape| match shape {
+            Shape::Cuboid { .. } => Kind::Cuboid,
+            Shape::Triangle { .. } => Kind::Triangle,
+            Shape::Mesh(_) => Kind::Mesh,
+            // Planes never get bounds; a sphere of radius 0 keeps the slot valid anyway.
+            Shape::Sphere { .. } | Shape::Plane { .. } => Kind::Sphere,
+        };
+        // Kinds in entry order first (a sequential read of the entries), so the passes
+        // below in leaf order only touch each entry once, for its own kind.
+        let by_entry: Vec<Kind> = (0..bounds.len())
+            .into_par_iter()
+            .map(|i| kind(parts(i).0))
             .collect();
-        let bounds = top
-            .primitive_indices
+        // Per kind, the entries of that kind in leaf order.
+        let mut of_kind: [Vec<u32>; 4] = Default::default();
+        g.leaves = order
             .iter()
-            .map(|&i| bounds[i as usize])
+            .map(|&i| {
+                let k = by_entry[i as usize];
+                let list = &mut of_kind[k as usize];
+                list.push(i);
+                Leaf::new(k, list.len() - 1)
+            })
             .collect();
-        Geometry {
-            bounded,
-            bounds,
-            planes,
-            top: Some(top),
+        g.bounds = order.par_iter().map(|&i| bounds[i as usize]).collect();
+        // Each kind's array in leaf order, copied in parallel (an indexed collect).
+        fn fill<'a, S: Send>(
+            entries: &[u32],
+            parts: &(impl Fn(usize) -> (&'a Shape, &'a Placement, u32) + Sync),
+            shape: impl Fn(&Shape) -> S + Sync,
+        ) -> Vec<Placed<S>> {
+            entries
+                .par_iter()
+                .map(|&i| {
+                    let (s, placement, material) = parts(i as usize);
+                    Placed {
+                        shape: shape(s),
+                        placement: placement.clone(),
+                        material,
+                    }
+                })
+                .collect()
         }
+        let [spheres, cuboids, triangles, meshes] = &of_kind;
+        // Each list holds only its kind (as `kind` sorts them), so the fallbacks below
+        // are never taken; they keep the code total.
+        g.spheres = fill(spheres, &parts, |s| match s {
+            Shape::Sphere { radius } => *radius,
+            _ => 0.0,
+        });
+        g.cuboids = fill(cuboids, &parts, |s| match s {
+            Shape::Cuboid { min, max } => [*min, *max],
+            _ => [Vec3A::ZERO; 2],
+        });
+        g.triangles = fill(triangles, &parts, |s| match s {
+            Shape::Triangle { v } => *v,
+            _ => [Vec3A::ZERO; 3],
+        });
+        // Meshes carry their `Arc`: filter, so no placeholder mesh is needed.
+        g.meshes = meshes
+            .par_iter()
+            .filter_map(|&i| match parts(i as usize) {
+                (Shape::Mesh(m), placement, material) => Some(Placed {
+                    shape: m.clone(),
+                    placement: placement.clone(),
+                    material,
+                }),
+                _ => None,
+            })
+            .collect();
+        g.top = Some(top);
+        g
     }
 
-    /// The instance with id `prim`.
+    /// Number of bounded primitives (BVH leaves).
     #[inline]
-    pub fn instance(&self, prim: PrimId) -> &Instance {
-        let i = prim as usize;
-        if i < self.bounded.len() {
-            &self.bounded[i]
-        } else {
-            &self.planes[i - self.bounded.len()]
-        }
+    pub fn bounded_len(&self) -> usize {
+        self.leaves.len()
     }
 
     /// Number of primitives (bounded + planes).
     pub fn len(&self) -> usize {
-        self.bounded.len() + self.planes.len()
+        self.leaves.len() + self.planes.len()
     }
 
     /// True when the frame has no geometry.
@@ -233,14 +345,143 @@ impl Geometry {
         self.len() == 0
     }
 
+    /// Placement and material of primitive `prim`.
+    #[inline]
+    fn parts(&self, prim: PrimId) -> (&Placement, u32) {
+        let i = prim as usize;
+        let Some(&leaf) = self.leaves.get(i) else {
+            let p = &self.planes[i - self.leaves.len()];
+            return (&p.placement, p.material);
+        };
+        let k = leaf.index();
+        match leaf.kind() {
+            Kind::Sphere => (&self.spheres[k].placement, self.spheres[k].material),
+            Kind::Cuboid => (&self.cuboids[k].placement, self.cuboids[k].material),
+            Kind::Triangle => (&self.triangles[k].placement, self.triangles[k].material),
+            Kind::Mesh => (&self.meshes[k].placement, self.meshes[k].material),
+        }
+    }
+
+    /// Material index of primitive `prim`.
+    #[inline]
+    pub fn material(&self, prim: PrimId) -> u32 {
+        self.parts(prim).1
+    }
+
+    /// Placement of primitive `prim`.
+    pub fn placement(&self, prim: PrimId) -> &Placement {
+        self.parts(prim).0
+    }
+
+    /// The object-space shape of primitive `prim` (for tools and tests; meshes share
+    /// their `Arc`).
+    pub fn shape(&self, prim: PrimId) -> Shape {
+        let i = prim as usize;
+        let Some(&leaf) = self.leaves.get(i) else {
+            return Shape::Plane {
+                normal: self.planes[i - self.leaves.len()].shape,
+            };
+        };
+        let k = leaf.index();
+        match leaf.kind() {
+            Kind::Sphere => Shape::Sphere {
+                radius: self.spheres[k].shape,
+            },
+            Kind::Cuboid => Shape::Cuboid {
+                min: self.cuboids[k].shape[0],
+                max: self.cuboids[k].shape[1],
+            },
+            Kind::Triangle => Shape::Triangle {
+                v: self.triangles[k].shape,
+            },
+            Kind::Mesh => Shape::Mesh(self.meshes[k].shape.clone()),
+        }
+    }
+
+    /// Nearest hit of `r` in `(0, t_max)` with the primitive in leaf slot `slot`.
+    #[inline(always)]
+    fn hit_leaf(&self, slot: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        let leaf = self.leaves[slot];
+        let k = leaf.index();
+        match leaf.kind() {
+            Kind::Sphere => {
+                let p = &self.spheres[k];
+                let (o, d) = to_object(&p.placement, r);
+                sphere::intersect(o, d, p.shape, t_max)
+            }
+            Kind::Cuboid => {
+                let p = &self.cuboids[k];
+                let (o, d) = to_object(&p.placement, r);
+                aabox::intersect(o, d, p.shape[0], p.shape[1], t_max)
+            }
+            Kind::Triangle => {
+                let p = &self.triangles[k];
+                let (o, d) = to_object(&p.placement, r);
+                let [a, b, c] = p.shape;
+                triangle::intersect(o, d, a, b, c, t_max)
+            }
+            Kind::Mesh => {
+                let p = &self.meshes[k];
+                let (o, d) = to_object(&p.placement, r);
+                p.shape.intersect(o, d, t_max)
+            }
+        }
+    }
+
+    /// Nearest hit of `r` in `(0, t_max)` with plane `i`.
+    #[inline(always)]
+    fn hit_plane(&self, i: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        let p = &self.planes[i];
+        let (o, d) = to_object(&p.placement, r);
+        plane::intersect(o, d, p.shape, t_max)
+    }
+
+    /// Nearest hit of `r` in `(0, t_max)` with primitive `prim`.
+    #[inline]
+    pub fn hit_prim(&self, prim: PrimId, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        let i = prim as usize;
+        if i < self.leaves.len() {
+            self.hit_leaf(i, r, t_max)
+        } else {
+            self.hit_plane(i - self.leaves.len(), r, t_max)
+        }
+    }
+
+    /// If `r` hits primitive `prim` in `(0, t_max)`, the blocking sub-primitive (the
+    /// triangle of a mesh, 0 otherwise).
+    #[inline]
+    fn occluder(&self, prim: PrimId, r: &Ray, t_max: f32) -> Option<u32> {
+        if let Some(&leaf) = self.leaves.get(prim as usize)
+            && leaf.kind() == Kind::Mesh
+        {
+            let p = &self.meshes[leaf.index()];
+            let (o, d) = to_object(&p.placement, r);
+            return p.shape.occluder(o, d, t_max);
+        }
+        self.hit_prim(prim, r, t_max).map(|_| 0)
+    }
+
+    /// True if `r` hits the cached occluder (for meshes: just the cached triangle).
+    #[inline]
+    fn hits_cached(&self, cache: Occluder, r: &Ray) -> bool {
+        if let Some(&leaf) = self.leaves.get(cache.prim as usize)
+            && leaf.kind() == Kind::Mesh
+        {
+            let p = &self.meshes[leaf.index()];
+            let (o, d) = to_object(&p.placement, r);
+            return p.shape.triangle_hit(cache.sub, o, d, r.t_max);
+        }
+        self.hit_prim(cache.prim, r, r.t_max).is_some()
+    }
+
     /// The nearest hit of `r` in `(0, r.t_max)`, through the BVH.
     #[inline]
     pub fn intersect(&self, r: &Ray) -> Option<SceneHit> {
         let mut best: Option<SceneHit> = None;
         let mut t_max = r.t_max;
-        let n = self.bounded.len() as u32;
-        for (i, p) in self.planes.iter().enumerate() {
-            if let Some(h) = intersect_instance(p, r, t_max) {
+        let n = self.leaves.len() as u32;
+        for i in 0..self.planes.len() {
+            if let Some(h) = self.hit_plane(i, r, t_max) {
                 t_max = h.t;
                 best = Some(SceneHit {
                     prim: n + i as u32,
@@ -248,11 +489,11 @@ impl Geometry {
                 });
             }
         }
-        if self.bounded.len() <= FLAT {
+        if self.leaves.len() <= FLAT {
             let inv = r.dir.recip();
-            for (i, (inst, b)) in self.bounded.iter().zip(&self.bounds).enumerate() {
+            for (i, b) in self.bounds.iter().enumerate() {
                 if may_hit(b, r.origin, inv, t_max)
-                    && let Some(h) = intersect_instance(inst, r, t_max)
+                    && let Some(h) = self.hit_leaf(i, r, t_max)
                 {
                     t_max = h.t;
                     best = Some(SceneHit {
@@ -266,17 +507,15 @@ impl Geometry {
         if let Some(top) = &self.top {
             let bray = crate::math::bvh_ray(r.origin, r.dir, t_max);
             let mut hit = obvhs::ray::RayHit::none();
-            top.ray_traverse(bray, &mut hit, |br, i| {
-                match intersect_instance(&self.bounded[i], r, br.tmax) {
-                    Some(h) if h.t < br.tmax => {
-                        best = Some(SceneHit {
-                            prim: i as u32,
-                            local: h,
-                        });
-                        h.t
-                    }
-                    _ => f32::INFINITY,
+            top.ray_traverse(bray, &mut hit, |br, i| match self.hit_leaf(i, r, br.tmax) {
+                Some(h) if h.t < br.tmax => {
+                    best = Some(SceneHit {
+                        prim: i as u32,
+                        local: h,
+                    });
+                    h.t
                 }
+                _ => f32::INFINITY,
             });
         }
         best
@@ -287,7 +526,7 @@ impl Geometry {
         let mut best: Option<SceneHit> = None;
         let mut t_max = r.t_max;
         for prim in 0..self.len() as u32 {
-            if let Some(h) = intersect_instance(self.instance(prim), r, t_max) {
+            if let Some(h) = self.hit_prim(prim, r, t_max) {
                 t_max = h.t;
                 best = Some(SceneHit { prim, local: h });
             }
@@ -301,12 +540,12 @@ impl Geometry {
     /// the cache.
     #[inline]
     pub fn occluded(&self, r: &Ray, cache: &mut Occluder) -> bool {
-        if cache.prim != NO_PRIM && hits_cached(self.instance(cache.prim), cache.sub, r) {
+        if cache.prim != NO_PRIM && self.hits_cached(*cache, r) {
             return true;
         }
-        let n = self.bounded.len() as u32;
-        for (i, p) in self.planes.iter().enumerate() {
-            if occluder(p, r, r.t_max).is_some() {
+        let n = self.leaves.len() as u32;
+        for i in 0..self.planes.len() {
+            if self.hit_plane(i, r, r.t_max).is_some() {
                 *cache = Occluder {
                     prim: n + i as u32,
                     sub: 0,
@@ -314,11 +553,11 @@ impl Geometry {
                 return true;
             }
         }
-        if self.bounded.len() <= FLAT {
+        if self.leaves.len() <= FLAT {
             let inv = r.dir.recip();
-            for (i, (inst, b)) in self.bounded.iter().zip(&self.bounds).enumerate() {
+            for (i, b) in self.bounds.iter().enumerate() {
                 if may_hit(b, r.origin, inv, r.t_max)
-                    && let Some(sub) = occluder(inst, r, r.t_max)
+                    && let Some(sub) = self.occluder(i as u32, r, r.t_max)
                 {
                     *cache = Occluder {
                         prim: i as u32,
@@ -333,7 +572,7 @@ impl Geometry {
             let bray = crate::math::bvh_ray(r.origin, r.dir, r.t_max);
             let mut found = Occluder::NONE;
             let miss =
-                top.ray_traverse_miss(bray, |_, i| match occluder(&self.bounded[i], r, r.t_max) {
+                top.ray_traverse_miss(bray, |_, i| match self.occluder(i as u32, r, r.t_max) {
                     Some(sub) => {
                         found = Occluder {
                             prim: i as u32,
@@ -351,24 +590,18 @@ impl Geometry {
         false
     }
 
-    /// The primitives that could block some ray inside `beam` (see [`beam`]); `None`
-    /// when there are too many to be worth testing one by one, in which case each ray
-    /// should use [`Geometry::occluded`].
-    pub fn beam_candidates(
-        &self,
-        beam: &Beam,
-        skip: impl Fn(&Instance) -> bool,
-    ) -> Option<Candidates> {
+    /// The primitives that could block some ray inside `beam` (see [`beam`]), leaving
+    /// out those whose material `skip` names (a light's own surface); `None` when there
+    /// are too many to be worth testing one by one, in which case each ray should use
+    /// [`Geometry::occluded`].
+    pub fn beam_candidates(&self, beam: &Beam, skip: impl Fn(u32) -> bool) -> Option<Candidates> {
         let mut out = Candidates::EMPTY;
-        let n = self.bounded.len() as u32;
+        let n = self.leaves.len() as u32;
         for (i, p) in self.planes.iter().enumerate() {
-            let maybe = match (&p.shape, &p.placement) {
-                (
-                    Shape::Plane { normal },
-                    Placement::Static {
-                        object_from_world, ..
-                    },
-                ) => beam.crosses(|v| normal.dot(object_from_world.transform_point3a(v))),
+            let maybe = match &p.placement {
+                Placement::Static {
+                    object_from_world, ..
+                } => beam.crosses(|v| p.shape.dot(object_from_world.transform_point3a(v))),
                 _ => true,
             };
             if maybe && !out.push(n + i as u32) {
@@ -377,7 +610,7 @@ impl Geometry {
         }
         if let Some(top) = &self.top
             && !beam::gather(top, beam, &mut out, |id| {
-                !skip(&self.bounded[id]) && beam.overlaps(&self.bounds[id])
+                !skip(self.material(id as u32)) && beam.overlaps(&self.bounds[id])
             })
         {
             return None;
@@ -393,11 +626,11 @@ impl Geometry {
         if ids.is_empty() {
             return false;
         }
-        if cache.prim != NO_PRIM && hits_cached(self.instance(cache.prim), cache.sub, r) {
+        if cache.prim != NO_PRIM && self.hits_cached(*cache, r) {
             return true;
         }
         for &prim in ids {
-            if let Some(sub) = occluder(self.instance(prim), r, r.t_max) {
+            if let Some(sub) = self.occluder(prim, r, r.t_max) {
                 *cache = Occluder { prim, sub };
                 return true;
             }
@@ -416,16 +649,27 @@ impl Geometry {
     /// read neither, see [`Material::reads_uv`](crate::shading::Material::reads_uv)).
     #[inline]
     pub fn surface_for(&self, r: &Ray, hit: &SceneHit, detail: bool) -> Surface {
-        let inst = self.instance(hit.prim);
-        let (object_from_world, world_from_object) = inst.placement.matrices(r.time);
+        let (placement, material) = self.parts(hit.prim);
+        let (object_from_world, world_from_object) = placement.matrices(r.time);
         let o = object_from_world.transform_point3a(r.origin);
         let d = object_from_world.transform_vector3a(r.dir);
-        let s: LocalSurface = match &inst.shape {
-            Shape::Sphere { radius } => sphere::surface(o, d, *radius, &hit.local, detail),
-            Shape::Plane { normal } => plane::surface(o, d, *normal, &hit.local),
-            Shape::Triangle { v } => triangle::surface(v, &hit.local),
-            Shape::Cuboid { min, max } => aabox::surface(o, d, *min, *max, &hit.local),
-            Shape::Mesh(m) => m.surface(&hit.local),
+        let i = hit.prim as usize;
+        let s: LocalSurface = match self.leaves.get(i) {
+            None => plane::surface(o, d, self.planes[i - self.leaves.len()].shape, &hit.local),
+            Some(leaf) => {
+                let k = leaf.index();
+                match leaf.kind() {
+                    Kind::Sphere => {
+                        sphere::surface(o, d, self.spheres[k].shape, &hit.local, detail)
+                    }
+                    Kind::Cuboid => {
+                        let [min, max] = self.cuboids[k].shape;
+                        aabox::surface(o, d, min, max, &hit.local)
+                    }
+                    Kind::Triangle => triangle::surface(&self.triangles[k].shape, &hit.local),
+                    Kind::Mesh => self.meshes[k].shape.surface(&hit.local),
+                }
+            }
         };
         let normal_matrix = object_from_world.matrix3.transpose();
         let n_geom = (normal_matrix * s.n_geom).normalize();
@@ -442,7 +686,7 @@ impl Geometry {
             dpdu: world_from_object.transform_vector3a(s.dpdu),
             dpdv: world_from_object.transform_vector3a(s.dpdv),
             normal_to_world: normal_matrix,
-            material: inst.material,
+            material,
         }
     }
 }

@@ -42,7 +42,10 @@ impl Rows<'_> {
     /// system).
     pub fn build(&self) -> Geometry {
         let planes = self.planes.iter().map(Row::instance).collect();
-        Geometry::build_with(&self.bounds, planes, |i| self.bounded[i].instance())
+        Geometry::build_with(&self.bounds, planes, |i| {
+            let r = &self.bounded[i];
+            (r.shape, &r.pose.0, r.material)
+        })
     }
 }
 

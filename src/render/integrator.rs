@@ -74,7 +74,7 @@ fn radiance(
     let Some(hit) = geom.intersect(ray) else {
         return settings.background;
     };
-    let m = &snap.materials[geom.instance(hit.prim).material as usize];
+    let m = &snap.materials[geom.material(hit.prim) as usize];
     let mut s = geom.surface_for(ray, &hit, m.reads_uv());
     if let Some(bump) = &m.bump {
         // Perturb the outward shading normal (before orienting it to the viewer).
@@ -129,8 +129,8 @@ fn radiance(
                     .beam_base(p_out)
                     .and_then(|base| Beam::new(p_out, base))
                     .and_then(|beam| {
-                        geom.beam_candidates(&beam, |inst| {
-                            snap.materials[inst.material as usize].light == Some(i as u32)
+                        geom.beam_candidates(&beam, |material| {
+                            snap.materials[material as usize].light == Some(i as u32)
                         })
                     })
             } else {

@@ -75,8 +75,22 @@ fn bvh_matches_brute_force_on_a_random_moving_scene() {
     let mut s = scene(&random_scene(400, 1));
     let (snap, _) = run_frame(&mut s, 3);
     let geom = &snap.geometry;
-    assert_eq!(geom.bounded.len(), 400);
+    assert_eq!(geom.bounded_len(), 400);
     assert_eq!(geom.planes.len(), 1);
+    // Flat arrays grouped by kind: a quarter of the entities each.
+    let kinds = [
+        geom.spheres.len(),
+        geom.cuboids.len(),
+        geom.triangles.len(),
+        geom.meshes.len(),
+    ];
+    assert_eq!(kinds, [100; 4]);
+    // Each kind's array is in leaf order: walking the leaves visits indices 0, 1, 2, …
+    let mut next = [0usize; 4];
+    for leaf in &geom.leaves {
+        assert_eq!(leaf.index(), next[leaf.kind() as usize]);
+        next[leaf.kind() as usize] += 1;
+    }
     let mut r = Rng::new(2);
     let (mut hits, mut occluded) = (0, 0);
     for _ in 0..4000 {
@@ -186,7 +200,7 @@ fn static_entities_get_tight_bounds_and_static_placements() {
     assert_eq!(top.total_aabb.min, Vec3A::new(-1., 0., 1.));
     assert_eq!(top.total_aabb.max, Vec3A::new(3., 4., 5.));
     assert!(matches!(
-        snap.geometry.bounded[0].placement,
+        snap.geometry.placement(0),
         kinescope::frame::Placement::Static { .. }
     ));
 }
@@ -317,8 +331,7 @@ fn a_full_turn_between_two_keys_is_followed() {
         "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [(name: \"bar\", shape: Box(), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 360))])))])",
     );
     let (snap, _) = run_frame(&mut s, 0);
-    let kinescope::frame::Placement::Moving { base, motion } = &snap.geometry.bounded[0].placement
-    else {
+    let kinescope::frame::Placement::Moving { base, motion } = snap.geometry.placement(0) else {
         panic!("a keyed rotation moves");
     };
     // Half-way through, the bar has turned 180° about Z: +X maps to -X.
@@ -440,9 +453,7 @@ fn beams_skip_the_lights_own_surface() {
         let light = &snap.lights[0];
         let apex = Vec3A::new(0.2, 1e-3, -0.1);
         let beam = Beam::new(apex, light.beam_base(apex).unwrap()).unwrap();
-        let own = |inst: &kinescope::accel::Instance| {
-            snap.materials[inst.material as usize].light == Some(0)
-        };
+        let own = |material: u32| snap.materials[material as usize].light == Some(0);
         let skipping = geom.beam_candidates(&beam, own).unwrap();
         assert_eq!(skipping.ids().len(), expected, "{ball}");
         let all = geom.beam_candidates(&beam, |_| false).unwrap();
@@ -461,7 +472,7 @@ fn small_frames_without_a_top_level_bvh_match_brute_force() {
         let mut s = scene(&random_scene(n, 20 + n as u64));
         let (snap, _) = run_frame(&mut s, 1);
         let geom = &snap.geometry;
-        assert_eq!(geom.bounded.len(), n);
+        assert_eq!(geom.bounded_len(), n);
         for k in 0..3000 {
             let b = &geom.bounds[k % n];
             // Aim at a point in (or just around) the bounds, often on their faces.

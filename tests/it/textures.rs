@@ -352,15 +352,8 @@ fn obj_meshes_load_with_counts_bounds_and_hits_and_instances_share_one_bvh() {
     .unwrap();
     assert_eq!(s.summary.triangles, 24, "two instances of 12 triangles");
     let (snap, _) = kinescope::ecs::run_frame(&mut s, 0);
-    let meshes: Vec<&std::sync::Arc<kinescope::geometry::Mesh>> = snap
-        .geometry
-        .bounded
-        .iter()
-        .filter_map(|i| match &i.shape {
-            Shape::Mesh(m) => Some(m),
-            _ => None,
-        })
-        .collect();
+    let meshes: Vec<&std::sync::Arc<kinescope::geometry::Mesh>> =
+        snap.geometry.meshes.iter().map(|i| &i.shape).collect();
     assert_eq!(meshes.len(), 2);
     assert!(
         std::sync::Arc::ptr_eq(meshes[0], meshes[1]),
