@@ -188,6 +188,17 @@ fn may_hit(b: &Aabb, o: Vec3A, inv: Vec3A, t_max: f32) -> bool {
     !(near > far || far <= 0.0 || near >= t_max)
 }
 
+/// `(0..n).map(f)` collected, in parallel when `n` is large enough to repay rayon's
+/// dispatch (a frame of a few entities must not pay tens of microseconds for it).
+fn tabulate<U: Send>(n: usize, f: impl Fn(usize) -> U + Sync + Send) -> Vec<U> {
+    use rayon::prelude::*;
+    if n >= 4096 {
+        (0..n).into_par_iter().map(f).collect()
+    } else {
+        (0..n).map(f).collect()
+    }
+}
+
 /// Ray `r` in the object space of `placement`.
 #[inline(always)]
 fn to_object(placement: &Placement, r: &Ray) -> (Vec3A, Vec3A) {
@@ -227,7 +238,6 @@ impl Geometry {
         planes: Vec<Instance>,
         parts: impl Fn(usize) -> (&'a Shape, &'a Placement, u32) + Sync,
     ) -> Geometry {
-        use rayon::prelude::*;
         let mut g = Geometry {
             planes: planes
                 .into_iter()
@@ -264,10 +274,7 @@ impl Geometry {
         };
         // Kinds in entry order first (a sequential read of the entries), so the passes
         // below in leaf order only touch each entry once, for its own kind.
-        let by_entry: Vec<Kind> = (0..bounds.len())
-            .into_par_iter()
-            .map(|i| kind(parts(i).0))
-            .collect();
+        let by_entry: Vec<Kind> = tabulate(bounds.len(), |i| kind(parts(i).0));
         // Per kind, the entries of that kind in leaf order.
         let mut of_kind: [Vec<u32>; 4] = Default::default();
         g.leaves = order
@@ -279,24 +286,21 @@ impl Geometry {
                 Leaf::new(k, list.len() - 1)
             })
             .collect();
-        g.bounds = order.par_iter().map(|&i| bounds[i as usize]).collect();
+        g.bounds = tabulate(order.len(), |slot| bounds[order[slot] as usize]);
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<'a, S: Send>(
             entries: &[u32],
             parts: &(impl Fn(usize) -> (&'a Shape, &'a Placement, u32) + Sync),
             shape: impl Fn(&Shape) -> S + Sync,
         ) -> Vec<Placed<S>> {
-            entries
-                .par_iter()
-                .map(|&i| {
-                    let (s, placement, material) = parts(i as usize);
-                    Placed {
-                        shape: shape(s),
-                        placement: placement.clone(),
-                        material,
-                    }
-                })
-                .collect()
+            tabulate(entries.len(), |k| {
+                let (s, placement, material) = parts(entries[k] as usize);
+                Placed {
+                    shape: shape(s),
+                    placement: placement.clone(),
+                    material,
+                }
+            })
         }
         let [spheres, cuboids, triangles, meshes] = &of_kind;
         // Each list holds only its kind (as `kind` sorts them), so the fallbacks below
@@ -314,17 +318,17 @@ impl Geometry {
             _ => [Vec3A::ZERO; 3],
         });
         // Meshes carry their `Arc`: filter, so no placeholder mesh is needed.
-        g.meshes = meshes
-            .par_iter()
-            .filter_map(|&i| match parts(i as usize) {
-                (Shape::Mesh(m), placement, material) => Some(Placed {
-                    shape: m.clone(),
-                    placement: placement.clone(),
-                    material,
-                }),
-                _ => None,
-            })
-            .collect();
+        g.meshes = tabulate(meshes.len(), |k| match parts(meshes[k] as usize) {
+            (Shape::Mesh(m), placement, material) => Some(Placed {
+                shape: m.clone(),
+                placement: placement.clone(),
+                material,
+            }),
+            _ => None,
+        })
+        .into_iter()
+        .flatten()
+        .collect();
         g.top = Some(top);
         g
     }
