@@ -22,10 +22,10 @@ pub struct Beam {
     /// Bounding box of the vertices.
     lo: Vec3A,
     hi: Vec3A,
-    /// Outward unit normals and offsets: a point `x` is outside plane `k` when
-    /// `normals[k]·x > offsets[k]`.
+    /// Outward unit normals and a point on each plane: `x` is outside plane `k` when
+    /// `normals[k]·(x - points[k]) > 0`.
     normals: [Vec3A; 5],
-    offsets: [f32; 5],
+    points: [Vec3A; 5],
     /// Distance by which bounds must clear a plane to be culled (covers rounding in the
     /// ray and shape tests).
     slack: f32,
@@ -51,7 +51,7 @@ impl Beam {
         let slack = 1e-4 * scale.max((hi - lo).max_element());
         let centroid = (base[0] + base[1] + base[2] + base[3]) * 0.25;
         let mut normals = [Vec3A::ZERO; 5];
-        let mut offsets = [0.0; 5];
+        let mut points = [apex; 5];
         for k in 0..4 {
             let n = (base[k] - apex).cross(base[(k + 1) % 4] - apex);
             let len = n.length();
@@ -67,7 +67,6 @@ impl Beam {
                 return None;
             }
             normals[k] = n;
-            offsets[k] = n.dot(apex);
         }
         let n = (base[1] - base[0]).cross(base[3] - base[0]);
         let len = n.length();
@@ -83,13 +82,13 @@ impl Beam {
             return None;
         }
         normals[4] = n;
-        offsets[4] = n.dot(centroid);
+        points[4] = centroid;
         Some(Beam {
             vertices,
             lo,
             hi,
             normals,
-            offsets,
+            points,
             slack,
         })
     }
@@ -103,12 +102,13 @@ impl Beam {
         if (bmin - s).cmpgt(self.hi).any() || (bmax + s).cmplt(self.lo).any() {
             return false;
         }
-        let c = (bmin + bmax) * 0.5;
-        let h = (bmax - bmin) * 0.5;
         for k in 0..5 {
             let n = self.normals[k];
-            // The box's nearest point to the inside of the plane.
-            if n.dot(c) - n.abs().dot(h) > self.offsets[k] + self.slack {
+            // The box's corner deepest inside the plane, relative to a point on it. The
+            // dot product's rounding grows with its terms (a huge box far from the beam):
+            // the bound γ·Σ|nᵢdᵢ| is added to the slack, so no box is culled by rounding.
+            let d = Vec3A::select(n.cmpgt(Vec3A::ZERO), bmin, bmax) - self.points[k];
+            if n.dot(d) > self.slack + 1e-6 * n.abs().dot(d.abs()) {
                 return false;
             }
         }
@@ -126,11 +126,15 @@ impl Beam {
         if apex == 0.0 || !apex.is_finite() {
             return true;
         }
-        // Scale of the object-space plane function, for the slack of the corners.
-        let unit = (side(self.vertices[0] + Vec3A::X) - apex)
+        // Scale of the (affine) object-space plane function, for the slack of the corners:
+        // steps as large as the apex's coordinates, so they register however far it is.
+        let v = self.vertices[0];
+        let step = v.abs().max_element().max(1.0);
+        let unit = (side(v + Vec3A::X * step) - apex)
             .abs()
-            .max((side(self.vertices[0] + Vec3A::Y) - apex).abs())
-            .max((side(self.vertices[0] + Vec3A::Z) - apex).abs());
+            .max((side(v + Vec3A::Y * step) - apex).abs())
+            .max((side(v + Vec3A::Z * step) - apex).abs())
+            / step;
         let slack = self.slack * unit;
         self.vertices[1..]
             .iter()

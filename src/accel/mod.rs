@@ -167,6 +167,9 @@ pub struct Geometry {
     pub leaves: Vec<Leaf>,
     /// World bounds (swept over the shutter) per leaf slot.
     pub bounds: Vec<Aabb>,
+    /// For frames of at most [`FLAT`] leaves, which rays test without the BVH: the
+    /// bounds padded against rounding (empty otherwise).
+    pub flat: Vec<Aabb>,
     /// Top-level BVH over the leaves (None when there are none).
     pub top: Option<CwBvh>,
 }
@@ -175,14 +178,21 @@ pub struct Geometry {
 /// tests their bounds in a loop, which costs less than setting up a traversal.
 pub const FLAT: usize = 4;
 
+/// `b` grown on every axis by 1e-5 of its size plus its largest coordinate (the slab
+/// test of [`may_hit`] on it cannot drop a hit by rounding, even for flat boxes).
+fn padded(b: &Aabb) -> Aabb {
+    let scale = (b.max - b.min).max_element() + b.min.abs().max(b.max.abs()).max_element();
+    let pad = Vec3A::splat(scale * 1e-5);
+    Aabb::new(b.min - pad, b.max + pad)
+}
+
 /// True if the segment `(0, t_max)` of the ray from `o` with inverse direction `inv` may
-/// touch `b` (a slab test on bounds padded by a relative 1e-5, so rounding never drops a
-/// hit the shape test would find; NaN from 0·∞ lets the ray through).
+/// touch the padded box `b`, grown further by `grow` (1e-5 of the origin's largest
+/// coordinate: far origins round more).
 #[inline(always)]
-fn may_hit(b: &Aabb, o: Vec3A, inv: Vec3A, t_max: f32) -> bool {
-    let pad = (b.max - b.min + b.min.abs().max(b.max.abs())) * 1e-5;
-    let t0 = (b.min - pad - o) * inv;
-    let t1 = (b.max + pad - o) * inv;
+fn may_hit(b: &Aabb, o: Vec3A, inv: Vec3A, t_max: f32, grow: Vec3A) -> bool {
+    let t0 = (b.min - grow - o) * inv;
+    let t1 = (b.max + grow - o) * inv;
     let near = t0.min(t1).max_element();
     let far = t0.max(t1).min_element();
     !(near > far || far <= 0.0 || near >= t_max)
@@ -287,6 +297,9 @@ impl Geometry {
             })
             .collect();
         g.bounds = tabulate(order.len(), |slot| bounds[order[slot] as usize]);
+        if g.bounds.len() <= FLAT {
+            g.flat = g.bounds.iter().map(padded).collect();
+        }
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<'a, S: Send>(
             entries: &[u32],
@@ -496,8 +509,9 @@ impl Geometry {
         }
         if self.leaves.len() <= FLAT {
             let inv = r.dir.recip();
-            for (i, b) in self.bounds.iter().enumerate() {
-                if may_hit(b, r.origin, inv, t_max)
+            let grow = Vec3A::splat(1e-5 * r.origin.abs().max_element());
+            for (i, b) in self.flat.iter().enumerate() {
+                if may_hit(b, r.origin, inv, t_max, grow)
                     && let Some(h) = self.hit_leaf(i, r, t_max)
                 {
                     t_max = h.t;
@@ -560,8 +574,9 @@ impl Geometry {
         }
         if self.leaves.len() <= FLAT {
             let inv = r.dir.recip();
-            for (i, b) in self.bounds.iter().enumerate() {
-                if may_hit(b, r.origin, inv, r.t_max)
+            let grow = Vec3A::splat(1e-5 * r.origin.abs().max_element());
+            for (i, b) in self.flat.iter().enumerate() {
+                if may_hit(b, r.origin, inv, r.t_max, grow)
                     && let Some(sub) = self.occluder(i as u32, r, r.t_max)
                 {
                     *cache = Occluder {

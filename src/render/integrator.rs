@@ -10,8 +10,8 @@
 use std::f32::consts::FRAC_1_PI;
 
 use super::RayStats;
-use crate::accel::Occluder;
 use crate::accel::beam::Beam;
+use crate::accel::{NO_PRIM, Occluder};
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
@@ -123,19 +123,23 @@ fn radiance(
             let n = light.samples();
             // Only area lights draw random numbers (point and directional lights are exact).
             let set = light.is_area().then(|| sampler.next_2d_set(n));
+            // The light's own visible surface (it never blocks its own shadow rays).
+            let own = |material: u32| snap.materials[material as usize].light == Some(i as u32);
             // Many rays to one light: gather their possible blockers once (a beam query).
             let candidates = if n > 1 {
                 light
                     .beam_base(p_out)
                     .and_then(|base| Beam::new(p_out, base))
-                    .and_then(|beam| {
-                        geom.beam_candidates(&beam, |material| {
-                            snap.materials[material as usize].light == Some(i as u32)
-                        })
-                    })
+                    .and_then(|beam| geom.beam_candidates(&beam, own))
             } else {
                 None
             };
+            // A light's own surface never blocks its beam; the cache may still hold it from
+            // a rounding-level self-hit of a ray traced alone.
+            let cached = scratch.shadow_cache[i].prim;
+            if candidates.is_some() && cached != NO_PRIM && own(geom.material(cached)) {
+                scratch.shadow_cache[i] = Occluder::NONE;
+            }
             let mut sum = Vec3A::ZERO;
             for j in 0..n {
                 let u = set.map_or(Vec2::ZERO, |s| s.point(j));

@@ -504,3 +504,31 @@ fn small_frames_without_a_top_level_bvh_match_brute_force() {
         "hits {hits}, blocked {blocked}"
     );
 }
+
+/// A box far larger than the beam, reaching only a little into it, is not culled by
+/// rounding (its plane distances cancel between terms of order 10⁵): found in review.
+#[test]
+fn beams_keep_huge_boxes_that_reach_in() {
+    use kinescope::accel::beam::Beam;
+    use kinescope::math::Aabb;
+    let apex = Vec3A::new(0.0, 1.0, 0.0);
+    let quad = [
+        Vec3A::new(-0.5, 3.0, -0.5),
+        Vec3A::new(0.5, 3.0, -0.5),
+        Vec3A::new(0.5, 3.0, 0.5),
+        Vec3A::new(-0.5, 3.0, 0.5),
+    ];
+    let beam = Beam::new(apex, quad).unwrap();
+    let huge = Aabb::new(
+        Vec3A::new(0.23556, -479_896.31, -1.0),
+        Vec3A::new(942_796.5, 2.0, 1.0),
+    );
+    // The segment to (0.49, 3, 0) runs through it for s in (0.481, 0.5) (x = 0.49 s is
+    // past 0.23556 while y = 1 + 2 s is still below 2).
+    let p = apex + (Vec3A::new(0.49, 3.0, 0.0) - apex) * 0.49;
+    assert!(p.cmpge(huge.min).all() && p.cmple(huge.max).all(), "{p:?}");
+    assert!(beam.overlaps(&huge));
+    // And a box clearly outside is still culled.
+    let outside = Aabb::new(Vec3A::new(2.0, 0.0, -1.0), Vec3A::new(3.0, 2.0, 1.0));
+    assert!(!beam.overlaps(&outside));
+}
