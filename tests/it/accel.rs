@@ -520,7 +520,7 @@ fn beams_keep_huge_boxes_that_reach_in() {
     ];
     let beam = Beam::new(apex, quad).unwrap();
     let huge = Aabb::new(
-        Vec3A::new(0.23556, -479_896.31, -1.0),
+        Vec3A::new(0.23556, -479_896.3, -1.0),
         Vec3A::new(942_796.5, 2.0, 1.0),
     );
     // The segment to (0.49, 3, 0) runs through it for s in (0.481, 0.5) (x = 0.49 s is
