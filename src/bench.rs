@@ -358,6 +358,32 @@ pub fn ray_passes(
             obvhs_mrays,
         });
     }
+    // Camera rays four at a time (neighbouring pixels of a row, as the renderer traces
+    // them), against the same raw obvhs single-ray figure.
+    let (packets, packet_hits) = {
+        let start = Instant::now();
+        let mut hits = 0u64;
+        for q in sets.camera.chunks_exact(4) {
+            let rays: &[Ray; 4] = q.try_into().expect("chunks of four");
+            hits += geom.intersect4(rays).iter().filter(|h| h.is_some()).count() as u64;
+        }
+        let n = sets.camera.len() / 4 * 4;
+        (n as f64 / start.elapsed().as_secs_f64() / 1e6, hits)
+    };
+    debug_assert!({
+        let single = sets.camera[..sets.camera.len() / 4 * 4]
+            .iter()
+            .filter(|r| geom.intersect(r).is_some())
+            .count() as u64;
+        single == packet_hits
+    });
+    out.push(PassResult {
+        scene: name.into(),
+        kind: "camera x4".into(),
+        rays: (sets.camera.len() / 4 * 4) as u64,
+        kinescope_mrays: packets,
+        obvhs_mrays: out[0].obvhs_mrays,
+    });
     out
 }
 

@@ -17,6 +17,7 @@ use std::time::Duration;
 use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
 
 use crate::frame::Placement;
+use crate::geometry::packet::{Ray4, traverse4};
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Mat3A, Ray, Vec2, Vec3A};
 use beam::{Beam, Candidates};
@@ -536,6 +537,89 @@ impl Geometry {
                 }
                 _ => f32::INFINITY,
             });
+        }
+        best
+    }
+
+    /// The nearest hits of four rays, traced as a packet (see [`geometry::packet`]): the
+    /// same hits as [`Geometry::intersect`] on each ray (up to which of two triangles at
+    /// exactly the same distance wins), faster when the rays are coherent (camera rays of
+    /// neighbouring pixels).
+    ///
+    /// [`geometry::packet`]: crate::geometry::packet
+    pub fn intersect4(&self, rays: &[Ray; 4]) -> [Option<SceneHit>; 4] {
+        let mut best: [Option<SceneHit>; 4] = [None; 4];
+        let mut t = rays.map(|r| r.t_max);
+        let n = self.leaves.len() as u32;
+        for (k, r) in rays.iter().enumerate() {
+            for i in 0..self.planes.len() {
+                if let Some(h) = self.hit_plane(i, r, t[k]) {
+                    t[k] = h.t;
+                    best[k] = Some(SceneHit {
+                        prim: n + i as u32,
+                        local: h,
+                    });
+                }
+            }
+        }
+        if self.leaves.is_empty() {
+            return best;
+        }
+        let mut world = Ray4::new(std::array::from_fn(|k| (rays[k].origin, rays[k].dir, t[k])));
+        let mut visit = |slot: u32, w: &mut Ray4, lanes: u32| {
+            let leaf = self.leaves[slot as usize];
+            if leaf.kind() == Kind::Mesh {
+                // The lanes into the mesh's object space (each at its own time); lanes
+                // that do not reach this leaf sit out with a negative range.
+                let p = &self.meshes[leaf.index()];
+                let obj: [(Vec3A, Vec3A); 4] =
+                    std::array::from_fn(|k| to_object(&p.placement, &rays[k]));
+                let mut local = Ray4::new(std::array::from_fn(|k| {
+                    let t = if lanes & (1 << k) != 0 { w.t[k] } else { -1.0 };
+                    (obj[k].0, obj[k].1, t)
+                }));
+                let tri = p.shape.intersect4(&mut local);
+                for k in 0..4 {
+                    if tri[k] != u32::MAX {
+                        let (o, d) = obj[k];
+                        w.t[k] = local.t[k];
+                        best[k] = Some(SceneHit {
+                            prim: slot,
+                            local: p.shape.hit_record(tri[k], o, d, local.t[k]),
+                        });
+                    }
+                }
+            } else {
+                for (k, r) in rays.iter().enumerate() {
+                    if lanes & (1 << k) != 0
+                        && let Some(h) = self.hit_leaf(slot as usize, r, w.t[k])
+                    {
+                        w.t[k] = h.t;
+                        best[k] = Some(SceneHit {
+                            prim: slot,
+                            local: h,
+                        });
+                    }
+                }
+            }
+        };
+        if self.leaves.len() <= FLAT {
+            let grow: [Vec3A; 4] =
+                std::array::from_fn(|k| Vec3A::splat(1e-5 * rays[k].origin.abs().max_element()));
+            let inv = rays.map(|r| r.dir.recip());
+            for (slot, b) in self.flat.iter().enumerate() {
+                let mut lanes = 0;
+                for (k, r) in rays.iter().enumerate() {
+                    if may_hit(b, r.origin, inv[k], world.t[k], grow[k]) {
+                        lanes |= 1 << k;
+                    }
+                }
+                if lanes != 0 {
+                    visit(slot as u32, &mut world, lanes);
+                }
+            }
+        } else if let Some(top) = &self.top {
+            traverse4(top, &mut world, visit);
         }
         best
     }

@@ -11,7 +11,7 @@ use std::f32::consts::FRAC_1_PI;
 
 use super::RayStats;
 use crate::accel::beam::Beam;
-use crate::accel::{NO_PRIM, Occluder};
+use crate::accel::{NO_PRIM, Occluder, SceneHit};
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
@@ -55,6 +55,20 @@ pub fn trace_camera_ray(
     radiance(snap, ray, 0, 1.0, Kind::Camera, sampler, scratch)
 }
 
+/// Radiance along a camera ray whose nearest hit `hit` is already known (traced in a
+/// packet, see [`Geometry::intersect4`](crate::accel::Geometry::intersect4)).
+#[inline]
+pub fn shade_camera_ray(
+    snap: &FrameSnapshot,
+    ray: &Ray,
+    hit: Option<SceneHit>,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> Vec3A {
+    scratch.stats.camera += 1;
+    shade(snap, ray, hit, 0, 1.0, sampler, scratch)
+}
+
 fn radiance(
     snap: &FrameSnapshot,
     ray: &Ray,
@@ -69,9 +83,23 @@ fn radiance(
         Kind::Reflection => scratch.stats.reflection += 1,
         Kind::Refraction => scratch.stats.refraction += 1,
     }
+    let hit = snap.geometry.intersect(ray);
+    shade(snap, ray, hit, depth, weight, sampler, scratch)
+}
+
+/// Radiance leaving the nearest hit `hit` of `ray` (the background if none).
+fn shade(
+    snap: &FrameSnapshot,
+    ray: &Ray,
+    hit: Option<SceneHit>,
+    depth: u32,
+    weight: f32,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> Vec3A {
     let geom = &snap.geometry;
     let settings = &snap.settings;
-    let Some(hit) = geom.intersect(ray) else {
+    let Some(hit) = hit else {
         return settings.background;
     };
     let m = &snap.materials[geom.material(hit.prim) as usize];

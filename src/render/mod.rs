@@ -18,9 +18,6 @@ use crate::sampling::Sampler;
 use crate::sampling::sampler::Dimension;
 pub use stats::RayStats;
 
-/// Camera rays made together before tracing (per pixel).
-const BATCH: u32 = 8;
-
 /// Side of a square tile in pixels.
 pub const TILE: u32 = 16;
 
@@ -113,53 +110,62 @@ fn render_tile(
         if cancel.load(Ordering::Relaxed) {
             return None;
         }
-        for x in tile.x0..tile.x1 {
-            let mut sum = Vec3A::ZERO;
-            let mut finite = 0u32;
-            // The camera's dimensions (film, lens, time) are scrambled alike for all of
-            // the pixel's samples: their seeds are computed once. Lens and time keep their
-            // dimensions even when unused (a pinhole, a closed shutter), so the rest of the
-            // sample does not depend on them.
-            let key = Sampler::pixel_key(s.seed, snap.frame, x, y);
-            let film_dim = Dimension::new(key, 0);
-            let lens_dim = has_lens.then(|| Dimension::new(key, 1));
-            let time_dim = (shutter > 0.0).then(|| Dimension::new(key, 2));
-            // Camera rays are made a batch at a time, then traced: the batch's iterations
-            // are independent, so their long arithmetic chains (scrambling, the lens
-            // warp, normalising) overlap instead of waiting on each other.
-            let mut rays = [Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0); BATCH as usize];
-            for first in (0..s.spp).step_by(BATCH as usize) {
-                let count = BATCH.min(s.spp - first);
-                for (k, ray) in rays.iter_mut().enumerate().take(count as usize) {
-                    let i = first + k as u32;
-                    let film = (Vec2::new(x as f32, y as f32) + film_dim.point(i)) * inv;
-                    let lens = lens_dim.map_or(Vec2::ZERO, |d| d.point(i));
-                    let time = match time_dim {
+        // Four neighbouring pixels at a time: their camera rays for each sample index are
+        // made together (independent arithmetic chains overlap) and traced as one packet
+        // (coherent rays share the BVH traversal); each is then shaded on its own.
+        for x0 in (tile.x0..tile.x1).step_by(4) {
+            let lanes = (tile.x1 - x0).min(4) as usize;
+            // The camera's dimensions (film, lens, time) are scrambled alike for all of a
+            // pixel's samples: their seeds are computed once per pixel. Lens and time keep
+            // their dimensions even when unused (a pinhole, a closed shutter), so the rest
+            // of the sample does not depend on them. Missing lanes (a tile edge) repeat
+            // the last pixel and are not shaded.
+            let px: [u32; 4] = std::array::from_fn(|k| x0 + (k.min(lanes - 1)) as u32);
+            let keys = px.map(|x| Sampler::pixel_key(s.seed, snap.frame, x, y));
+            let film_dim = keys.map(|key| Dimension::new(key, 0));
+            let lens_dim = keys.map(|key| has_lens.then(|| Dimension::new(key, 1)));
+            let time_dim = keys.map(|key| (shutter > 0.0).then(|| Dimension::new(key, 2)));
+            let mut sum = [Vec3A::ZERO; 4];
+            let mut finite = [0u32; 4];
+            for i in 0..s.spp {
+                let rays: [Ray; 4] = std::array::from_fn(|k| {
+                    let film = (Vec2::new(px[k] as f32, y as f32) + film_dim[k].point(i)) * inv;
+                    let lens = lens_dim[k].map_or(Vec2::ZERO, |d| d.point(i));
+                    let time = match time_dim[k] {
                         Some(d) => snap.time_open + shutter * d.point(i).x,
                         None => snap.time_open,
                     };
-                    *ray = match &still {
+                    match &still {
                         Some(c) => c.generate_ray(film, lens, time),
                         None => snap.camera.at(time).generate_ray(film, lens, time),
-                    };
-                }
-                for (k, ray) in rays.iter().enumerate().take(count as usize) {
-                    let mut sampler = Sampler::for_pixel(key, first + k as u32).at_dimension(3);
-                    let l = integrator::trace_camera_ray(snap, ray, &mut sampler, &mut scratch);
+                    }
+                });
+                let hits = snap.geometry.intersect4(&rays);
+                for k in 0..lanes {
+                    let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
+                    let l = integrator::shade_camera_ray(
+                        snap,
+                        &rays[k],
+                        hits[k],
+                        &mut sampler,
+                        &mut scratch,
+                    );
                     if l.is_finite() {
-                        sum += l.max(Vec3A::ZERO);
-                        finite += 1;
+                        sum[k] += l.max(Vec3A::ZERO);
+                        finite[k] += 1;
                     } else {
                         scratch.stats.non_finite += 1;
                     }
                 }
             }
             // Box reconstruction filter over the pixel's area (over the finite samples).
-            pixels.push(if finite == s.spp {
-                sum * inv_spp
-            } else {
-                sum / finite.max(1) as f32
-            });
+            for k in 0..lanes {
+                pixels.push(if finite[k] == s.spp {
+                    sum[k] * inv_spp
+                } else {
+                    sum[k] / finite[k].max(1) as f32
+                });
+            }
         }
     }
     Some((tile, pixels, scratch.stats))

@@ -532,3 +532,79 @@ fn beams_keep_huge_boxes_that_reach_in() {
     let outside = Aabb::new(Vec3A::new(2.0, 0.0, -1.0), Vec3A::new(3.0, 2.0, 1.0));
     assert!(!beam.overlaps(&outside));
 }
+
+/// Packets of four rays find exactly the distances single rays find (the triangle test is
+/// the same arithmetic lane by lane), on a large moving scene (top-level BVH), on small
+/// ones (no top-level BVH), and on a mesh, for coherent and for unrelated rays.
+#[test]
+fn packets_of_four_match_single_rays() {
+    use kinescope::geometry::generate::icosphere;
+    let mesh = {
+        let m = icosphere(3);
+        let pos: Vec<String> = m
+            .positions
+            .iter()
+            .map(|p| format!("({}, {}, {})", p.x, p.y, p.z))
+            .collect();
+        let tri: Vec<String> = m
+            .triangles
+            .iter()
+            .map(|t| format!("({}, {}, {})", t[0], t[1], t[2]))
+            .collect();
+        format!(
+            "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [\
+             (name: \"m\", shape: Mesh(positions: [{}], triangles: [{}]), transform: (scale: (3, 2, 3)), motion: (velocity: (0.5, 0, 0))),\
+             (name: \"n\", shape: Mesh(positions: [{}], triangles: [{}]), transform: (translate: (1, 3, 0)))])",
+            pos.join(","),
+            tri.join(","),
+            pos.join(","),
+            tri.join(",")
+        )
+    };
+    let mut r = Rng::new(31);
+    let (mut rays_hit, mut prim_ties) = (0u32, 0u32);
+    for text in [random_scene(400, 3), random_scene(3, 4), mesh] {
+        let mut s = scene(&text);
+        let (snap, _) = run_frame(&mut s, 1);
+        let geom = &snap.geometry;
+        for k in 0..3000 {
+            let origin = Vec3A::new(r.range(-14., 14.), r.range(-14., 14.), r.range(-14., 14.));
+            let target = Vec3A::new(r.range(-4., 4.), r.range(-4., 4.), r.range(-4., 4.));
+            let time = r.range(snap.time_open, snap.time_close);
+            let rays: [Ray; 4] = std::array::from_fn(|lane| {
+                if k % 2 == 0 {
+                    // Coherent: one origin, directions a pixel or so apart.
+                    let jitter = Vec3A::new(lane as f32 * 0.01, (lane / 2) as f32 * 0.01, 0.0);
+                    Ray::new(origin, target - origin + jitter, time)
+                } else {
+                    let o = Vec3A::new(r.range(-14., 14.), r.range(-14., 14.), r.range(-14., 14.));
+                    let mut ray = Ray::new(o, target - o, r.range(snap.time_open, snap.time_close));
+                    ray.t_max = if lane == 3 {
+                        r.range(1.0, 20.0)
+                    } else {
+                        f32::INFINITY
+                    };
+                    ray
+                }
+            });
+            let packet = geom.intersect4(&rays);
+            for (ray, p) in rays.iter().zip(packet) {
+                let single = geom.intersect(ray);
+                assert_eq!(p.map(|h| h.local.t), single.map(|h| h.local.t), "{ray:?}");
+                if let (Some(a), Some(b)) = (p, single) {
+                    rays_hit += 1;
+                    if a.prim != b.prim || a.local.sub != b.local.sub {
+                        prim_ties += 1;
+                    } else {
+                        assert_eq!((a.local.b1, a.local.b2), (b.local.b1, b.local.b2));
+                    }
+                }
+            }
+        }
+    }
+    assert!(rays_hit > 10_000, "hits {rays_hit}");
+    assert!(
+        prim_ties * 1000 < rays_hit,
+        "ties {prim_ties} of {rays_hit}"
+    );
+}
