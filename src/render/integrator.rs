@@ -169,8 +169,19 @@ fn shade(
                 scratch.shadow_cache[i] = Occluder::NONE;
             }
             let mut sum = Vec3A::ZERO;
+            let mut us = [Vec2::ZERO; 4];
             for j in 0..n {
-                let u = set.map_or(Vec2::ZERO, |s| s.point(j));
+                // Sample points four at a time (their scrambles run side by side).
+                if let Some(set) = &set
+                    && j % 4 == 0
+                {
+                    us = if n - j >= 4 {
+                        set.points4(j)
+                    } else {
+                        std::array::from_fn(|k| set.point((j + k as u32).min(n - 1)))
+                    };
+                }
+                let u = us[(j % 4) as usize];
                 let ls = light.sample(p_out, u);
                 let cos = n_s.dot(ls.wi);
                 // The geometric test keeps shading normals from leaking light through surfaces.

@@ -94,6 +94,21 @@ mod tests {
         }
     }
 
+    /// Four points at a time are the points one at a time, bit for bit.
+    #[test]
+    fn points4_equal_point() {
+        use super::Dimension;
+        for count in [4u32, 12, 64, 9] {
+            let set = Dimension::new(super::hash(count), 5).set(3, count);
+            for j in (0..count.saturating_sub(3)).step_by(4) {
+                let four = set.points4(j);
+                for (k, p) in four.iter().enumerate() {
+                    assert_eq!(p.to_array(), set.point(j + k as u32).to_array());
+                }
+            }
+        }
+    }
+
     /// A power-of-two set is the same points as shuffling each index on its own, only in
     /// another order.
     #[test]
@@ -278,5 +293,25 @@ impl SampleSet {
         let x = nested_uniform_scramble(sobol0(i), self.seed_x);
         let y = nested_uniform_scramble(sobol1(i), self.seed_y);
         Vec2::new(to_unit(x), to_unit(y))
+    }
+
+    /// Points `j..j + 4` of the set, the same values as [`SampleSet::point`], computed
+    /// together so the four scrambles run side by side (in SIMD lanes where the compiler
+    /// can).
+    #[inline]
+    pub fn points4(&self, j: u32) -> [Vec2; 4] {
+        let idx: [u32; 4] = std::array::from_fn(|k| {
+            let i = self.first.wrapping_add(j + k as u32);
+            if self.block {
+                i
+            } else {
+                nested_uniform_scramble(i, self.pair_seed)
+            }
+        });
+        let s1 = idx.map(sobol1);
+        let x: [u32; 4] =
+            std::array::from_fn(|k| nested_uniform_scramble(sobol0(idx[k]), self.seed_x));
+        let y: [u32; 4] = std::array::from_fn(|k| nested_uniform_scramble(s1[k], self.seed_y));
+        std::array::from_fn(|k| Vec2::new(to_unit(x[k]), to_unit(y[k])))
     }
 }
