@@ -123,16 +123,19 @@ fn render_tile(
             let px: [u32; 4] = std::array::from_fn(|k| x0 + (k.min(lanes - 1)) as u32);
             let keys = px.map(|x| Sampler::pixel_key(s.seed, snap.frame, x, y));
             let film_dim = keys.map(|key| Dimension::new(key, 0));
-            let lens_dim = keys.map(|key| has_lens.then(|| Dimension::new(key, 1)));
-            let time_dim = keys.map(|key| (shutter > 0.0).then(|| Dimension::new(key, 2)));
+            let lens_dim = has_lens.then(|| keys.map(|key| Dimension::new(key, 1)));
+            let time_dim = (shutter > 0.0).then(|| keys.map(|key| Dimension::new(key, 2)));
             let mut sum = [Vec3A::ZERO; 4];
             let mut finite = [0u32; 4];
             for i in 0..s.spp {
+                let film_u = Dimension::points4(&film_dim, i);
+                let lens_u = lens_dim.map_or([Vec2::ZERO; 4], |d| Dimension::points4(&d, i));
+                let time_u = time_dim.map(|d| Dimension::points4(&d, i));
                 let rays: [Ray; 4] = std::array::from_fn(|k| {
-                    let film = (Vec2::new(px[k] as f32, y as f32) + film_dim[k].point(i)) * inv;
-                    let lens = lens_dim[k].map_or(Vec2::ZERO, |d| d.point(i));
-                    let time = match time_dim[k] {
-                        Some(d) => snap.time_open + shutter * d.point(i).x,
+                    let film = (Vec2::new(px[k] as f32, y as f32) + film_u[k]) * inv;
+                    let lens = lens_u[k];
+                    let time = match &time_u {
+                        Some(u) => snap.time_open + shutter * u[k].x,
                         None => snap.time_open,
                     };
                     match &still {

@@ -98,6 +98,14 @@ mod tests {
     #[test]
     fn points4_equal_point() {
         use super::Dimension;
+        let dims: [Dimension; 4] =
+            std::array::from_fn(|k| Dimension::new(super::hash(k as u32), 1));
+        for index in [0u32, 1, 7, 100] {
+            let four = Dimension::points4(&dims, index);
+            for (d, p) in dims.iter().zip(four) {
+                assert_eq!(p.to_array(), d.point(index).to_array());
+            }
+        }
         for count in [4u32, 12, 64, 9] {
             let set = Dimension::new(super::hash(count), 5).set(3, count);
             for j in (0..count.saturating_sub(3)).step_by(4) {
@@ -257,6 +265,19 @@ impl Dimension {
             },
             block,
         }
+    }
+
+    /// The points of sample `index` in four pairs (four pixels' film dimension, say),
+    /// the same values as [`Dimension::point`], computed side by side.
+    #[inline]
+    pub fn points4(dims: &[Dimension; 4], index: u32) -> [Vec2; 4] {
+        let idx: [u32; 4] =
+            std::array::from_fn(|k| nested_uniform_scramble(index, dims[k].pair_seed));
+        let s1 = idx.map(sobol1);
+        let x: [u32; 4] =
+            std::array::from_fn(|k| nested_uniform_scramble(sobol0(idx[k]), dims[k].seed_x));
+        let y: [u32; 4] = std::array::from_fn(|k| nested_uniform_scramble(s1[k], dims[k].seed_y));
+        std::array::from_fn(|k| Vec2::new(to_unit(x[k]), to_unit(y[k])))
     }
 
     /// The point of sample `index` in this pair (what [`Sampler::next_2d`] returns).
