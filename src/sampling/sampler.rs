@@ -40,7 +40,7 @@ pub fn hash_combine(seed: u32, v: u32) -> u32 {
     )
 }
 
-#[inline]
+#[cfg(test)]
 fn sobol0(i: u32) -> u32 {
     i.reverse_bits()
 }
@@ -60,14 +60,15 @@ const fn sobol1_slow(mut i: u32) -> u32 {
 }
 
 /// `SOBOL1[k][b]` is the second Sobol dimension of byte `b` placed at byte `k` of the
-/// index: the generator matrix is linear over GF(2), so four lookups replace a 32-step loop.
+/// index, bit-reversed (the form the scramble takes it in): the generator matrix is linear
+/// over GF(2), so four lookups replace a 32-step loop.
 static SOBOL1: [[u32; 256]; 4] = {
     let mut t = [[0u32; 256]; 4];
     let mut k = 0;
     while k < 4 {
         let mut b = 0;
         while b < 256 {
-            t[k][b] = sobol1_slow((b as u32) << (8 * k));
+            t[k][b] = sobol1_slow((b as u32) << (8 * k)).reverse_bits();
             b += 1;
         }
         k += 1;
@@ -75,12 +76,33 @@ static SOBOL1: [[u32; 256]; 4] = {
     t
 };
 
+/// The second Sobol dimension of index `i`, bit-reversed.
 #[inline]
-fn sobol1(i: u32) -> u32 {
+fn sobol1_rev(i: u32) -> u32 {
     SOBOL1[0][(i & 0xff) as usize]
         ^ SOBOL1[1][((i >> 8) & 0xff) as usize]
         ^ SOBOL1[2][((i >> 16) & 0xff) as usize]
         ^ SOBOL1[3][(i >> 24) as usize]
+}
+
+#[cfg(test)]
+fn sobol1(i: u32) -> u32 {
+    sobol1_rev(i).reverse_bits()
+}
+
+/// [`nested_uniform_scramble`] of the value whose bit reversal is `x_rev` (Sobol
+/// coordinates come bit-reversed for free: the first dimension of `i` is `i` reversed).
+#[inline(always)]
+fn scramble_reversed(x_rev: u32, seed: u32) -> u32 {
+    laine_karras(x_rev, seed).reverse_bits()
+}
+
+/// Point `i` (an already shuffled index) of the 2D Sobol sequence, scrambled.
+#[inline(always)]
+fn sobol_point(i: u32, seed_x: u32, seed_y: u32) -> Vec2 {
+    let x = scramble_reversed(i, seed_x);
+    let y = scramble_reversed(sobol1_rev(i), seed_y);
+    Vec2::new(to_unit(x), to_unit(y))
 }
 
 #[cfg(test)]
@@ -271,13 +293,7 @@ impl Dimension {
     /// the same values as [`Dimension::point`], computed side by side.
     #[inline]
     pub fn points4(dims: &[Dimension; 4], index: u32) -> [Vec2; 4] {
-        let idx: [u32; 4] =
-            std::array::from_fn(|k| nested_uniform_scramble(index, dims[k].pair_seed));
-        let s1 = idx.map(sobol1);
-        let x: [u32; 4] =
-            std::array::from_fn(|k| nested_uniform_scramble(sobol0(idx[k]), dims[k].seed_x));
-        let y: [u32; 4] = std::array::from_fn(|k| nested_uniform_scramble(s1[k], dims[k].seed_y));
-        std::array::from_fn(|k| Vec2::new(to_unit(x[k]), to_unit(y[k])))
+        std::array::from_fn(|k| dims[k].point(index))
     }
 
     /// The point of sample `index` in this pair (what [`Sampler::next_2d`] returns).
@@ -311,9 +327,7 @@ impl SampleSet {
         } else {
             nested_uniform_scramble(self.first.wrapping_add(j), self.pair_seed)
         };
-        let x = nested_uniform_scramble(sobol0(i), self.seed_x);
-        let y = nested_uniform_scramble(sobol1(i), self.seed_y);
-        Vec2::new(to_unit(x), to_unit(y))
+        sobol_point(i, self.seed_x, self.seed_y)
     }
 
     /// Points `j..j + 4` of the set, the same values as [`SampleSet::point`], computed
@@ -329,10 +343,6 @@ impl SampleSet {
                 nested_uniform_scramble(i, self.pair_seed)
             }
         });
-        let s1 = idx.map(sobol1);
-        let x: [u32; 4] =
-            std::array::from_fn(|k| nested_uniform_scramble(sobol0(idx[k]), self.seed_x));
-        let y: [u32; 4] = std::array::from_fn(|k| nested_uniform_scramble(s1[k], self.seed_y));
-        std::array::from_fn(|k| Vec2::new(to_unit(x[k]), to_unit(y[k])))
+        idx.map(|i| sobol_point(i, self.seed_x, self.seed_y))
     }
 }
