@@ -176,6 +176,19 @@ fn laine_karras(mut x: u32, seed: u32) -> u32 {
     x
 }
 
+/// [`laine_karras`] on four lanes.
+#[inline(always)]
+fn lk4(x: &mut [u32; 4], seed: [u32; 4]) {
+    for k in 0..4 {
+        x[k] = x[k].wrapping_add(seed[k]);
+    }
+    for c in [0x6c50_b47c_u32, 0xb82f_1e52, 0xc7af_e638, 0x8d22_f6e6] {
+        for v in x.iter_mut() {
+            *v ^= v.wrapping_mul(c);
+        }
+    }
+}
+
 #[inline]
 fn nested_uniform_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
@@ -293,7 +306,21 @@ impl Dimension {
     /// the same values as [`Dimension::point`], computed side by side.
     #[inline]
     pub fn points4(dims: &[Dimension; 4], index: u32) -> [Vec2; 4] {
-        std::array::from_fn(|k| dims[k].point(index))
+        // Lane loops over plain arrays, so the compiler can keep the four scrambles in
+        // vector registers; only the table lookups go lane by lane.
+        let ps = dims.map(|d| d.pair_seed);
+        let sx = dims.map(|d| d.seed_x);
+        let sy = dims.map(|d| d.seed_y);
+        let mut i = [index.reverse_bits(); 4];
+        lk4(&mut i, ps);
+        let i = i.map(u32::reverse_bits);
+        let mut x = i;
+        let mut y = i.map(sobol1_rev);
+        lk4(&mut x, sx);
+        lk4(&mut y, sy);
+        std::array::from_fn(|k| {
+            Vec2::new(to_unit(x[k].reverse_bits()), to_unit(y[k].reverse_bits()))
+        })
     }
 
     /// The point of sample `index` in this pair (what [`Sampler::next_2d`] returns).
@@ -343,6 +370,12 @@ impl SampleSet {
                 nested_uniform_scramble(i, self.pair_seed)
             }
         });
-        idx.map(|i| sobol_point(i, self.seed_x, self.seed_y))
+        let mut x = idx;
+        let mut y = idx.map(sobol1_rev);
+        lk4(&mut x, [self.seed_x; 4]);
+        lk4(&mut y, [self.seed_y; 4]);
+        std::array::from_fn(|k| {
+            Vec2::new(to_unit(x[k].reverse_bits()), to_unit(y[k].reverse_bits()))
+        })
     }
 }
