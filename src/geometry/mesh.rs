@@ -157,8 +157,22 @@ impl Mesh {
     }
 
     #[inline(always)]
-    fn corners(&self, i: usize) -> [Vec3A; 3] {
+    pub(crate) fn corners(&self, i: usize) -> [Vec3A; 3] {
         self.triangles[i].map(|k| self.positions[k as usize])
+    }
+
+    /// The hit record of ray `(o, d)` on triangle `i` at distance `t`: barycentrics
+    /// computed once for the winning triangle (shared by [`Mesh::intersect`] and packets).
+    #[inline]
+    pub fn hit_record(&self, i: u32, o: Vec3A, d: Vec3A, t: f32) -> LocalHit {
+        let [a, b, c] = self.corners(i as usize);
+        let (b1, b2) = triangle::barycentrics(o, d, a, b, c);
+        LocalHit {
+            t,
+            b1: b1.clamp(0.0, 1.0),
+            b2: b2.clamp(0.0, 1.0 - b1.clamp(0.0, 1.0)),
+            sub: i,
+        }
     }
 
     /// Nearest hit in `(0, t_max)`; `sub` is the triangle index (BVH order).
@@ -172,14 +186,7 @@ impl Mesh {
         }) {
             return None;
         }
-        let [a, b, c] = self.corners(hit.primitive_id as usize);
-        let (b1, b2) = triangle::barycentrics(o, d, a, b, c);
-        Some(LocalHit {
-            t: hit.t,
-            b1: b1.clamp(0.0, 1.0),
-            b2: b2.clamp(0.0, 1.0 - b1.clamp(0.0, 1.0)),
-            sub: hit.primitive_id,
-        })
+        Some(self.hit_record(hit.primitive_id, o, d, hit.t))
     }
 
     /// The first triangle found that is hit in `(0, t_max)` (any hit, not the nearest:

@@ -12,7 +12,7 @@
 use glam::{BVec4A, Vec4};
 use obvhs::cwbvh::CwBvh;
 
-use super::{LocalHit, Mesh, triangle};
+use super::Mesh;
 use crate::math::Vec3A;
 
 /// Four rays in SoA form (lanes are rays).
@@ -153,23 +153,9 @@ impl Mesh {
         prim
     }
 
-    /// The hit record of lane ray `(o, d)` on triangle `i` at distance `t` (what
-    /// [`Mesh::intersect`] returns for it).
-    #[inline]
-    pub fn hit_record(&self, i: u32, o: Vec3A, d: Vec3A, t: f32) -> LocalHit {
-        let [a, b, c] = self.triangles[i as usize].map(|k| self.positions[k as usize]);
-        let (b1, b2) = triangle::barycentrics(o, d, a, b, c);
-        LocalHit {
-            t,
-            b1: b1.clamp(0.0, 1.0),
-            b2: b2.clamp(0.0, 1.0 - b1.clamp(0.0, 1.0)),
-            sub: i,
-        }
-    }
-
     #[inline(always)]
     fn triangle4(&self, i: u32, rays: &mut Ray4, prim: &mut [u32; 4]) {
-        let [a, b, c] = self.triangles[i as usize].map(|k| self.positions[k as usize]);
+        let [a, b, c] = self.corners(i as usize);
         let e1 = splat(a - b);
         let e2 = splat(c - a);
         let n = cross(e1, e2);

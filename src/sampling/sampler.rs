@@ -169,12 +169,15 @@ mod tests {
 #[inline]
 fn laine_karras(mut x: u32, seed: u32) -> u32 {
     x = x.wrapping_add(seed);
-    x ^= x.wrapping_mul(0x6c50_b47c);
-    x ^= x.wrapping_mul(0xb82f_1e52);
-    x ^= x.wrapping_mul(0xc7af_e638);
-    x ^= x.wrapping_mul(0x8d22_f6e6);
+    for c in LK_MULTIPLIERS {
+        x ^= x.wrapping_mul(c);
+    }
     x
 }
+
+/// The Laine–Karras hash's multipliers (all even, so bit k of the result depends only on
+/// bits up to k: the nested uniform scramble's structure).
+const LK_MULTIPLIERS: [u32; 4] = [0x6c50_b47c, 0xb82f_1e52, 0xc7af_e638, 0x8d22_f6e6];
 
 /// [`laine_karras`] on four lanes.
 #[inline(always)]
@@ -182,7 +185,7 @@ fn lk4(x: &mut [u32; 4], seed: [u32; 4]) {
     for k in 0..4 {
         x[k] = x[k].wrapping_add(seed[k]);
     }
-    for c in [0x6c50_b47c_u32, 0xb82f_1e52, 0xc7af_e638, 0x8d22_f6e6] {
+    for c in LK_MULTIPLIERS {
         for v in x.iter_mut() {
             *v ^= v.wrapping_mul(c);
         }
