@@ -2,7 +2,9 @@
 
 use crate::math::{Ray, Vec2, Vec3, Vec3A};
 use crate::motion::Track;
-use crate::sampling::warp::concentric_disk;
+use crate::sampling::lanes::Points4;
+use crate::sampling::warp::{concentric_disk, concentric_disk4};
+use glam::Vec4;
 
 /// A camera ready to generate rays: an orthonormal frame plus lens parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,6 +68,61 @@ impl Camera {
         let origin = self.position + d.x * self.right + d.y * self.up;
         Ray::new(origin, (focus - origin).normalize(), time)
     }
+
+    /// The rays of [`Camera::generate_ray`] for four film points (`film_x`, `film_y`), lens
+    /// samples and times at once, lanes as rays: the same operations in the same order,
+    /// so the same rays bit for bit, in a quarter of the instructions.
+    #[inline]
+    pub fn generate_rays4(
+        &self,
+        film_x: Vec4,
+        film_y: Vec4,
+        lens: Points4,
+        time: Vec4,
+    ) -> [Ray; 4] {
+        let [fx, fy, fz] = lanes(self.forward);
+        let [rx, ry, rz] = lanes(self.right);
+        let [ux, uy, uz] = lanes(self.up);
+        let [px, py, pz] = lanes(self.position);
+        let t = Vec4::splat(self.tan_half_fov);
+        let sx = (Vec4::splat(2.0) * film_x - Vec4::ONE) * t * Vec4::splat(self.aspect);
+        let sy = (Vec4::ONE - Vec4::splat(2.0) * film_y) * t;
+        let mut d = [
+            fx + sx * rx + sy * ux,
+            fy + sx * ry + sy * uy,
+            fz + sx * rz + sy * uz,
+        ];
+        let mut o = [px, py, pz];
+        if self.aperture > 0.0 {
+            let fd = Vec4::splat(self.focus_distance);
+            let focus = [px + d[0] * fd, py + d[1] * fd, pz + d[2] * fd];
+            let disk = concentric_disk4(lens);
+            let a = Vec4::splat(self.aperture);
+            let (dx, dy) = (disk.x * a, disk.y * a);
+            o = [
+                px + dx * rx + dy * ux,
+                py + dx * ry + dy * uy,
+                pz + dx * rz + dy * uz,
+            ];
+            d = [focus[0] - o[0], focus[1] - o[1], focus[2] - o[2]];
+        }
+        // glam's normalize: the length from ((x² + y²) + z²), then a division.
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let d = [d[0] / len, d[1] / len, d[2] / len];
+        std::array::from_fn(|k| {
+            Ray::new(
+                Vec3A::new(o[0][k], o[1][k], o[2][k]),
+                Vec3A::new(d[0][k], d[1][k], d[2][k]),
+                time[k],
+            )
+        })
+    }
+}
+
+/// The components of `v`, each in all four lanes.
+#[inline(always)]
+fn lanes(v: Vec3A) -> [Vec4; 3] {
+    [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)]
 }
 
 /// A camera that may move: keyed position and look-at point, evaluated per camera sample

@@ -168,6 +168,25 @@ pub fn sin_cos_quarter(y: f32) -> (f32, f32) {
     (s, c)
 }
 
+/// [`sin_cos_quarter`] on four lanes (the same operations, so the same bits).
+#[inline]
+pub fn sin_cos_quarter4(y: glam::Vec4) -> (glam::Vec4, glam::Vec4) {
+    use glam::Vec4;
+    let z = y * y;
+    let s = ((Vec4::splat(-1.951_529_6e-4) * z + Vec4::splat(8.332_161e-3)) * z
+        - Vec4::splat(1.666_665_5e-1))
+        * z
+        * y
+        + y;
+    let c = ((Vec4::splat(2.443_315_7e-5) * z - Vec4::splat(1.388_731_6e-3)) * z
+        + Vec4::splat(4.166_664_6e-2))
+        * z
+        * z
+        - Vec4::splat(0.5) * z
+        + Vec4::ONE;
+    (s, c)
+}
+
 #[cfg(test)]
 mod sin_cos_tests {
     #[test]

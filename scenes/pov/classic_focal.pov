@@ -1,6 +1,6 @@
 // POV-Ray 3.7 twin of scenes/classic_focal.ron (render: povray +Iclassic_focal.pov +W640 +H480 -A +WT2 -D)
 #version 3.7;
-global_settings { assumed_gamma 1.0 max_trace_level 5 }
+global_settings { assumed_gamma 1.0 max_trace_level 5 adc_bailout 0.0039216 }
 camera { location <0, 2.2, 7.5> look_at <0, 0.8, 0> angle 70 aperture 0.3 blur_samples 16 focal_point <1.1, 0.8, 0.9> confidence 0.99999 variance 0 }
 background { rgb <0.5, 0.6, 0.8> }
 light_source { <-2.5, 5, 3> rgb 1.0  }

@@ -23,7 +23,7 @@ import os
 import sys
 
 HEADER_POV = """#version 3.7;
-global_settings {{ assumed_gamma 1.0 max_trace_level {depth} }}
+global_settings {{ assumed_gamma 1.0 max_trace_level {depth} adc_bailout 0.0039216 }}
 camera {{ location <{cx}, {cy}, {cz}> look_at <{lx}, {ly}, {lz}> angle {angle} }}
 background {{ rgb <0.5, 0.6, 0.8> }}
 """
@@ -89,7 +89,7 @@ def spheres_10k(out):
     ron = f"""// spheres_10k.ron: written by scenes/pov/generate.py (twin: spheres_10k.pov).
 Scene(
     version: 1,
-    render: (width: 640, height: 480, samples: 1, max_depth: 5, min_weight: 0.0, background: (0.5, 0.6, 0.8), ambient: (0.05, 0.05, 0.05)),
+    render: (width: 640, height: 480, samples: 1, max_depth: 5, min_weight: 0.0039216, background: (0.5, 0.6, 0.8), ambient: (0.05, 0.05, 0.05)),
     camera: (position: {cam}, look_at: {look}, fov: {vfov}),
     materials: [
         {(","+chr(10)+"        ").join(mats)},
@@ -116,7 +116,7 @@ def animation(out):
 // balls rolling for 24 frames (one second at 24 fps), shutter closed as in POV-Ray 3.7.
 Scene(
     version: 1,
-    render: (width: 640, height: 480, samples: 1, max_depth: 5, min_weight: 0.0, fps: 24.0, frames: (start: 0, end: 24), background: (0.5, 0.6, 0.8), ambient: (0.05, 0.05, 0.05)),
+    render: (width: 640, height: 480, samples: 1, max_depth: 5, min_weight: 0.0039216, fps: 24.0, frames: (start: 0, end: 24), background: (0.5, 0.6, 0.8), ambient: (0.05, 0.05, 0.05)),
     camera: (position: {cam}, look_at: {look}, fov: {vfov}, shutter: (open: 0.0, close: 0.0)),
     materials: [
         (name: "floor", diffuse: Checker(even: (0.85, 0.85, 0.85), odd: (0.1, 0.1, 0.1), size: 1.0)),

@@ -15,8 +15,10 @@ use crate::accel::{NO_PRIM, Occluder, SceneHit};
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
+use crate::sampling::lanes::Points4;
 use crate::sampling::warp::ggx_normal;
 use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
+use glam::Vec4;
 
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
@@ -169,7 +171,7 @@ fn shade(
                 scratch.shadow_cache[i] = Occluder::NONE;
             }
             let mut sum = Vec3A::ZERO;
-            let mut us = [Vec2::ZERO; 4];
+            let mut us = Points4::ZERO;
             for j in 0..n {
                 // Sample points four at a time (their scrambles run side by side).
                 if let Some(set) = &set
@@ -178,10 +180,15 @@ fn shade(
                     us = if n - j >= 4 {
                         set.points4(j)
                     } else {
-                        std::array::from_fn(|k| set.point((j + k as u32).min(n - 1)))
+                        let p: [Vec2; 4] =
+                            std::array::from_fn(|k| set.point((j + k as u32).min(n - 1)));
+                        Points4 {
+                            x: Vec4::from_array(p.map(|p| p.x)),
+                            y: Vec4::from_array(p.map(|p| p.y)),
+                        }
                     };
                 }
-                let u = us[(j % 4) as usize];
+                let u = us.get((j % 4) as usize);
                 let ls = light.sample(p_out, u);
                 let cos = n_s.dot(ls.wi);
                 // The geometric test keeps shading normals from leaking light through surfaces.

@@ -15,11 +15,16 @@ use crate::film::Film;
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A};
 use crate::sampling::Sampler;
-use crate::sampling::sampler::Dimension;
+use crate::sampling::lanes::Points4;
+use crate::sampling::sampler::{Dimension, Dimension4};
+use glam::Vec4;
 pub use stats::RayStats;
 
 /// Side of a square tile in pixels.
 pub const TILE: u32 = 16;
+
+/// Camera samples whose rays are made together before any is traced.
+const BATCH: usize = 16;
 
 /// A rendered frame.
 #[derive(Debug)]
@@ -106,6 +111,7 @@ fn render_tile(
     let has_lens = snap.camera.base.aperture > 0.0;
     let shutter = snap.time_close - snap.time_open;
     let still = (!snap.camera.is_moving()).then_some(snap.camera.base);
+    let mut batch = [[Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0); 4]; BATCH];
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
             return None;
@@ -122,42 +128,59 @@ fn render_tile(
             // the last pixel and are not shaded.
             let px: [u32; 4] = std::array::from_fn(|k| x0 + (k.min(lanes - 1)) as u32);
             let keys = px.map(|x| Sampler::pixel_key(s.seed, snap.frame, x, y));
-            let film_dim = keys.map(|key| Dimension::new(key, 0));
-            let lens_dim = has_lens.then(|| keys.map(|key| Dimension::new(key, 1)));
-            let time_dim = (shutter > 0.0).then(|| keys.map(|key| Dimension::new(key, 2)));
+            let film_dim = Dimension4::new(keys.map(|key| Dimension::new(key, 0)));
+            let lens_dim =
+                has_lens.then(|| Dimension4::new(keys.map(|key| Dimension::new(key, 1))));
+            let time_dim =
+                (shutter > 0.0).then(|| Dimension4::new(keys.map(|key| Dimension::new(key, 2))));
+            let x_px = Vec4::from_array(px.map(|x| x as f32));
+            let y_px = Vec4::splat(y as f32);
             let mut sum = [Vec3A::ZERO; 4];
             let mut finite = [0u32; 4];
-            for i in 0..s.spp {
-                let film_u = Dimension::points4(&film_dim, i);
-                let lens_u = lens_dim.map_or([Vec2::ZERO; 4], |d| Dimension::points4(&d, i));
-                let time_u = time_dim.map(|d| Dimension::points4(&d, i));
-                let rays: [Ray; 4] = std::array::from_fn(|k| {
-                    let film = (Vec2::new(px[k] as f32, y as f32) + film_u[k]) * inv;
-                    let lens = lens_u[k];
+            for first in (0..s.spp).step_by(BATCH) {
+                let count = (s.spp - first).min(BATCH as u32) as usize;
+                // A batch of samples' camera rays made in one loop, then traced: the
+                // scrambles are long dependency chains, which overlap only when several
+                // samples' chains are in flight together.
+                for (b, rays) in batch[..count].iter_mut().enumerate() {
+                    let i = first + b as u32;
+                    let film_u = film_dim.points(i);
+                    let lens_u = lens_dim.map_or(Points4::ZERO, |d| d.points(i));
+                    let time_u = time_dim.map(|d| d.points(i));
                     let time = match &time_u {
-                        Some(u) => snap.time_open + shutter * u[k].x,
-                        None => snap.time_open,
+                        Some(u) => Vec4::splat(snap.time_open) + Vec4::splat(shutter) * u.x,
+                        None => Vec4::splat(snap.time_open),
                     };
-                    match &still {
-                        Some(c) => c.generate_ray(film, lens, time),
-                        None => snap.camera.at(time).generate_ray(film, lens, time),
-                    }
-                });
-                let hits = snap.geometry.intersect4(&rays);
-                for k in 0..lanes {
-                    let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
-                    let l = integrator::shade_camera_ray(
-                        snap,
-                        &rays[k],
-                        hits[k],
-                        &mut sampler,
-                        &mut scratch,
-                    );
-                    if l.is_finite() {
-                        sum[k] += l.max(Vec3A::ZERO);
-                        finite[k] += 1;
-                    } else {
-                        scratch.stats.non_finite += 1;
+                    let film_x = (x_px + film_u.x) * Vec4::splat(inv.x);
+                    let film_y = (y_px + film_u.y) * Vec4::splat(inv.y);
+                    *rays = match &still {
+                        Some(c) => c.generate_rays4(film_x, film_y, lens_u, time),
+                        None => std::array::from_fn(|k| {
+                            let film = Vec2::new(film_x[k], film_y[k]);
+                            snap.camera
+                                .at(time[k])
+                                .generate_ray(film, lens_u.get(k), time[k])
+                        }),
+                    };
+                }
+                for (b, rays) in batch[..count].iter().enumerate() {
+                    let i = first + b as u32;
+                    let hits = snap.geometry.intersect4(rays);
+                    for k in 0..lanes {
+                        let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
+                        let l = integrator::shade_camera_ray(
+                            snap,
+                            &rays[k],
+                            hits[k],
+                            &mut sampler,
+                            &mut scratch,
+                        );
+                        if l.is_finite() {
+                            sum[k] += l.max(Vec3A::ZERO);
+                            finite[k] += 1;
+                        } else {
+                            scratch.stats.non_finite += 1;
+                        }
                     }
                 }
             }

@@ -8,6 +8,7 @@
 //! different pairs and different pixels are decorrelated. Nothing depends on threads or
 //! tile order: a sample is a pure function of its key.
 
+use super::lanes::{Points4, U32x4};
 use crate::math::Vec2;
 
 /// Per-camera-sample random number source; consumes dimensions in call order.
@@ -46,6 +47,7 @@ fn sobol0(i: u32) -> u32 {
 }
 
 /// The second Sobol dimension of a single index bit pattern, bit by bit (reference).
+#[cfg(test)]
 const fn sobol1_slow(mut i: u32) -> u32 {
     let mut v: u32 = 1 << 31;
     let mut r = 0;
@@ -59,30 +61,17 @@ const fn sobol1_slow(mut i: u32) -> u32 {
     r
 }
 
-/// `SOBOL1[k][b]` is the second Sobol dimension of byte `b` placed at byte `k` of the
-/// index, bit-reversed (the form the scramble takes it in): the generator matrix is linear
-/// over GF(2), so four lookups replace a 32-step loop.
-static SOBOL1: [[u32; 256]; 4] = {
-    let mut t = [[0u32; 256]; 4];
-    let mut k = 0;
-    while k < 4 {
-        let mut b = 0;
-        while b < 256 {
-            t[k][b] = sobol1_slow((b as u32) << (8 * k)).reverse_bits();
-            b += 1;
-        }
-        k += 1;
-    }
-    t
-};
-
-/// The second Sobol dimension of index `i`, bit-reversed.
+/// The second Sobol dimension of index `i`, bit-reversed (the form the scramble takes it
+/// in). Its generator matrix is Pascal's triangle mod 2: by Lucas's theorem, bit `m` of the
+/// reversed value is the parity of the index bits `j ⊇ m` (as 5-bit positions), a superset
+/// transform done in five shift-mask-xor steps (and in SIMD lanes the same way).
 #[inline]
-fn sobol1_rev(i: u32) -> u32 {
-    SOBOL1[0][(i & 0xff) as usize]
-        ^ SOBOL1[1][((i >> 8) & 0xff) as usize]
-        ^ SOBOL1[2][((i >> 16) & 0xff) as usize]
-        ^ SOBOL1[3][(i >> 24) as usize]
+pub(crate) fn sobol1_rev(i: u32) -> u32 {
+    let x = i ^ ((i >> 1) & 0x5555_5555);
+    let x = x ^ ((x >> 2) & 0x3333_3333);
+    let x = x ^ ((x >> 4) & 0x0f0f_0f0f);
+    let x = x ^ ((x >> 8) & 0x00ff_00ff);
+    x ^ (x >> 16)
 }
 
 #[cfg(test)]
@@ -108,7 +97,7 @@ fn sobol_point(i: u32, seed_x: u32, seed_y: u32) -> Vec2 {
 #[cfg(test)]
 mod tests {
     #[test]
-    fn table_matches_the_bitwise_definition() {
+    fn superset_transform_matches_the_bitwise_definition() {
         let mut x = 1u32;
         for _ in 0..100_000 {
             x = super::hash(x);
@@ -116,24 +105,29 @@ mod tests {
         }
     }
 
-    /// Four points at a time are the points one at a time, bit for bit.
+    /// Four points at a time (in SIMD lanes) are the points one at a time, bit for bit.
     #[test]
     fn points4_equal_point() {
-        use super::Dimension;
-        let dims: [Dimension; 4] =
-            std::array::from_fn(|k| Dimension::new(super::hash(k as u32), 1));
-        for index in [0u32, 1, 7, 100] {
-            let four = Dimension::points4(&dims, index);
-            for (d, p) in dims.iter().zip(four) {
-                assert_eq!(p.to_array(), d.point(index).to_array());
+        use super::{Dimension, Dimension4};
+        for seed in 0..50u32 {
+            let dims: [Dimension; 4] =
+                std::array::from_fn(|k| Dimension::new(super::hash(seed * 4 + k as u32), 1));
+            let four = Dimension4::new(dims);
+            for index in [0u32, 1, 7, 100, 65_535, u32::MAX] {
+                let p = four.points(index);
+                for (k, d) in dims.iter().enumerate() {
+                    assert_eq!(p.get(k).to_array(), d.point(index).to_array());
+                }
             }
         }
-        for count in [4u32, 12, 64, 9] {
-            let set = Dimension::new(super::hash(count), 5).set(3, count);
-            for j in (0..count.saturating_sub(3)).step_by(4) {
-                let four = set.points4(j);
-                for (k, p) in four.iter().enumerate() {
-                    assert_eq!(p.to_array(), set.point(j + k as u32).to_array());
+        for count in [4u32, 12, 64, 9, 7] {
+            for index in [0u32, 3, 1000] {
+                let set = Dimension::new(super::hash(count), 5).set(index, count);
+                for j in (0..count.saturating_sub(3)).step_by(4) {
+                    let four = set.points4(j);
+                    for k in 0..4 {
+                        assert_eq!(four.get(k).to_array(), set.point(j + k as u32).to_array());
+                    }
                 }
             }
         }
@@ -181,15 +175,12 @@ const LK_MULTIPLIERS: [u32; 4] = [0x6c50_b47c, 0xb82f_1e52, 0xc7af_e638, 0x8d22_
 
 /// [`laine_karras`] on four lanes.
 #[inline(always)]
-fn lk4(x: &mut [u32; 4], seed: [u32; 4]) {
-    for k in 0..4 {
-        x[k] = x[k].wrapping_add(seed[k]);
-    }
+fn lk4(x: U32x4, seed: U32x4) -> U32x4 {
+    let mut x = x.wrapping_add(seed);
     for c in LK_MULTIPLIERS {
-        for v in x.iter_mut() {
-            *v ^= v.wrapping_mul(c);
-        }
+        x = x.xor(x.mul_lo(c));
     }
+    x
 }
 
 #[inline]
@@ -305,31 +296,42 @@ impl Dimension {
         }
     }
 
-    /// The points of sample `index` in four pairs (four pixels' film dimension, say),
-    /// the same values as [`Dimension::point`], computed side by side.
-    #[inline]
-    pub fn points4(dims: &[Dimension; 4], index: u32) -> [Vec2; 4] {
-        // Lane loops over plain arrays, so the compiler can keep the four scrambles in
-        // vector registers; only the table lookups go lane by lane.
-        let ps = dims.map(|d| d.pair_seed);
-        let sx = dims.map(|d| d.seed_x);
-        let sy = dims.map(|d| d.seed_y);
-        let mut i = [index.reverse_bits(); 4];
-        lk4(&mut i, ps);
-        let i = i.map(u32::reverse_bits);
-        let mut x = i;
-        let mut y = i.map(sobol1_rev);
-        lk4(&mut x, sx);
-        lk4(&mut y, sy);
-        std::array::from_fn(|k| {
-            Vec2::new(to_unit(x[k].reverse_bits()), to_unit(y[k].reverse_bits()))
-        })
-    }
-
     /// The point of sample `index` in this pair (what [`Sampler::next_2d`] returns).
     #[inline]
     pub fn point(self, index: u32) -> Vec2 {
         self.set(index, 1).point(0)
+    }
+}
+
+/// The same pair of dimensions of four pixels (the camera's film or lens dimension of
+/// four neighbouring pixels), lanes as pixels: their points are scrambled side by side.
+#[derive(Clone, Copy, Debug)]
+pub struct Dimension4 {
+    pair_seed: U32x4,
+    seed_x: U32x4,
+    seed_y: U32x4,
+}
+
+impl Dimension4 {
+    /// The four pixels' pairs.
+    #[inline]
+    pub fn new(dims: [Dimension; 4]) -> Dimension4 {
+        Dimension4 {
+            pair_seed: U32x4::new(dims.map(|d| d.pair_seed)),
+            seed_x: U32x4::new(dims.map(|d| d.seed_x)),
+            seed_y: U32x4::new(dims.map(|d| d.seed_y)),
+        }
+    }
+
+    /// The point of sample `index` in each pixel's pair: the same values as
+    /// [`Dimension::point`].
+    #[inline]
+    pub fn points(&self, index: u32) -> Points4 {
+        let i = lk4(U32x4::splat(index.reverse_bits()), self.pair_seed).reverse_bits();
+        Points4 {
+            x: lk4(i, self.seed_x).reverse_bits().to_unit(),
+            y: lk4(i.sobol1_rev(), self.seed_y).reverse_bits().to_unit(),
+        }
     }
 }
 
@@ -361,24 +363,19 @@ impl SampleSet {
     }
 
     /// Points `j..j + 4` of the set, the same values as [`SampleSet::point`], computed
-    /// together so the four scrambles run side by side (in SIMD lanes where the compiler
-    /// can).
+    /// together in SIMD lanes.
     #[inline]
-    pub fn points4(&self, j: u32) -> [Vec2; 4] {
-        let idx: [u32; 4] = std::array::from_fn(|k| {
-            let i = self.first.wrapping_add(j + k as u32);
-            if self.block {
-                i
-            } else {
-                nested_uniform_scramble(i, self.pair_seed)
-            }
-        });
-        let mut x = idx;
-        let mut y = idx.map(sobol1_rev);
-        lk4(&mut x, [self.seed_x; 4]);
-        lk4(&mut y, [self.seed_y; 4]);
-        std::array::from_fn(|k| {
-            Vec2::new(to_unit(x[k].reverse_bits()), to_unit(y[k].reverse_bits()))
-        })
+    pub fn points4(&self, j: u32) -> Points4 {
+        let first = self.first.wrapping_add(j);
+        let mut i = U32x4::splat(first).wrapping_add(U32x4::new([0, 1, 2, 3]));
+        if !self.block {
+            i = lk4(i.reverse_bits(), U32x4::splat(self.pair_seed)).reverse_bits();
+        }
+        Points4 {
+            x: lk4(i, U32x4::splat(self.seed_x)).reverse_bits().to_unit(),
+            y: lk4(i.sobol1_rev(), U32x4::splat(self.seed_y))
+                .reverse_bits()
+                .to_unit(),
+        }
     }
 }

@@ -1,6 +1,8 @@
 //! Warps from the unit square to other domains.
 
-use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos, sin_cos_quarter};
+use super::lanes::Points4;
+use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos, sin_cos_quarter, sin_cos_quarter4};
+use glam::Vec4;
 use std::f32::consts::{FRAC_PI_4, TAU};
 
 /// Maps `[0,1)²` to the unit disk preserving stratification (Shirley and Chiu's concentric
@@ -19,6 +21,24 @@ pub fn concentric_disk(u: Vec2) -> Vec2 {
         return Vec2::ZERO;
     }
     Vec2::new(r * a, r * b)
+}
+
+/// [`concentric_disk`] of four points (lanes as points), the same values bit for bit.
+#[inline]
+pub fn concentric_disk4(u: Points4) -> Points4 {
+    let ox = Vec4::splat(2.0) * u.x - Vec4::ONE;
+    let oy = Vec4::splat(2.0) * u.y - Vec4::ONE;
+    let x_major = ox.abs().cmpgt(oy.abs());
+    let r = Vec4::select(x_major, ox, oy);
+    let other = Vec4::select(x_major, oy, ox);
+    let (s, c) = sin_cos_quarter4(Vec4::splat(FRAC_PI_4) * (other / r));
+    let a = Vec4::select(x_major, c, s);
+    let b = Vec4::select(x_major, s, c);
+    let zero = r.cmpeq(Vec4::ZERO);
+    Points4 {
+        x: Vec4::select(zero, Vec4::ZERO, r * a),
+        y: Vec4::select(zero, Vec4::ZERO, r * b),
+    }
 }
 
 /// A microfacet normal around the unit normal `n`, distributed as the GGX (Trowbridge–

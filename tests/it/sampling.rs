@@ -70,3 +70,55 @@ fn concentric_disk_stays_in_the_disk_and_preserves_area() {
     let frac = inner as f32 / (n * n) as f32;
     assert!((frac - 0.25).abs() < 0.01, "{frac}");
 }
+
+/// The renderer makes camera rays four at a time in SIMD lanes; they must be the rays one
+/// at a time, bit for bit (pinhole and thin lens, any film, lens and time sample).
+#[test]
+fn four_lane_camera_rays_equal_single_rays() {
+    use glam::Vec4;
+    use kinescope::camera::Camera;
+    use kinescope::math::Vec3A;
+    use kinescope::sampling::lanes::Points4;
+    use kinescope::sampling::sampler::hash;
+    use kinescope::sampling::warp::concentric_disk4;
+
+    let mut seed = 7u32;
+    let mut unit = || {
+        seed = hash(seed);
+        (seed >> 8) as f32 / (1u32 << 24) as f32
+    };
+    let mut pinhole = Camera::look_at(
+        Vec3A::new(0.3, 2.2, 7.5),
+        Vec3A::new(-0.1, 0.8, 0.0),
+        Vec3A::Y,
+        55.0,
+        4.0 / 3.0,
+    );
+    let mut lens = pinhole;
+    lens.aperture = 0.15;
+    lens.focus_distance = 6.74;
+    pinhole.aperture = 0.0;
+    for cam in [pinhole, lens] {
+        for _ in 0..5000 {
+            let mut four = || Vec4::new(unit(), unit(), unit(), unit());
+            let (fx, fy, t) = (four(), four(), four());
+            // Corners of the lens square and its centre (the disk's r = 0 case) as well.
+            let lens_u = Points4 {
+                x: Vec4::new(0.5, 0.0, unit(), unit()),
+                y: Vec4::new(0.5, 0.0, unit(), 1.0 - f32::EPSILON / 2.0),
+            };
+            let disk = concentric_disk4(lens_u);
+            let rays = cam.generate_rays4(fx, fy, lens_u, t);
+            for k in 0..4 {
+                assert_eq!(
+                    disk.get(k).to_array(),
+                    concentric_disk(lens_u.get(k)).to_array()
+                );
+                let one = cam.generate_ray(Vec2::new(fx[k], fy[k]), lens_u.get(k), t[k]);
+                assert_eq!(rays[k].origin.to_array(), one.origin.to_array());
+                assert_eq!(rays[k].dir.to_array(), one.dir.to_array());
+                assert_eq!(rays[k].time, one.time);
+            }
+        }
+    }
+}

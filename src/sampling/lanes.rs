@@ -1,0 +1,249 @@
+//! Four 32-bit integer lanes for the sampler's scrambles: SSE2 registers on x86-64 (the
+//! baseline, so no runtime dispatch), plain arrays elsewhere. The compiler does not
+//! vectorise these hashes on its own (SSE2 has no 32-bit multiply-low, and its cost model
+//! prefers four scalar multiplies), but the bit reversals around them are four times
+//! cheaper in lanes, and they dominate. Every operation is exact integer arithmetic, so
+//! both forms give the same bits.
+
+use glam::Vec4;
+
+#[cfg(target_arch = "x86_64")]
+mod imp {
+    use glam::Vec4;
+    use safe_arch::*;
+
+    /// Four `u32` lanes.
+    #[derive(Clone, Copy, Debug)]
+    pub struct U32x4(m128i);
+
+    impl U32x4 {
+        /// Lanes `v[0]..v[3]`.
+        #[inline(always)]
+        pub fn new(v: [u32; 4]) -> U32x4 {
+            U32x4(m128i::from(v))
+        }
+
+        /// `v` in every lane.
+        #[inline(always)]
+        pub fn splat(v: u32) -> U32x4 {
+            U32x4(set_splat_i32_m128i(v as i32))
+        }
+
+        /// The lanes.
+        #[inline(always)]
+        pub fn to_array(self) -> [u32; 4] {
+            self.0.into()
+        }
+
+        /// Wrapping addition per lane.
+        #[inline(always)]
+        pub fn wrapping_add(self, o: U32x4) -> U32x4 {
+            U32x4(add_i32_m128i(self.0, o.0))
+        }
+
+        /// Bitwise xor per lane.
+        #[inline(always)]
+        pub fn xor(self, o: U32x4) -> U32x4 {
+            U32x4(bitxor_m128i(self.0, o.0))
+        }
+
+        #[inline(always)]
+        fn and(self, m: u32) -> U32x4 {
+            U32x4(bitand_m128i(self.0, set_splat_i32_m128i(m as i32)))
+        }
+
+        #[inline(always)]
+        fn or(self, o: U32x4) -> U32x4 {
+            U32x4(bitor_m128i(self.0, o.0))
+        }
+
+        #[inline(always)]
+        fn shl<const N: i32>(self) -> U32x4 {
+            U32x4(shl_imm_u32_m128i::<N>(self.0))
+        }
+
+        #[inline(always)]
+        fn shr<const N: i32>(self) -> U32x4 {
+            U32x4(shr_imm_u32_m128i::<N>(self.0))
+        }
+
+        /// `self * c` modulo 2³² per lane: SSE2 has no 32-bit multiply-low, so lanes 0, 2
+        /// and 1, 3 are multiplied 32x32→64 and their low halves interleaved back.
+        #[inline(always)]
+        pub fn mul_lo(self, c: u32) -> U32x4 {
+            let c = set_splat_i32_m128i(c as i32);
+            let even = mul_widen_u32_odd_m128i(self.0, c);
+            let odd = mul_widen_u32_odd_m128i(shr_imm_u64_m128i::<32>(self.0), c);
+            let even = shuffle_ai_f32_all_m128i::<0b00_00_10_00>(even);
+            let odd = shuffle_ai_f32_all_m128i::<0b00_00_10_00>(odd);
+            U32x4(unpack_low_i32_m128i(even, odd))
+        }
+
+        /// `u32::reverse_bits` per lane.
+        #[inline(always)]
+        pub fn reverse_bits(self) -> U32x4 {
+            // Halves, bytes, nibbles, pairs and bits swapped in place.
+            let x = self.shl::<16>().or(self.shr::<16>());
+            let x = U32x4(bitor_m128i(
+                shl_imm_u16_m128i::<8>(x.0),
+                shr_imm_u16_m128i::<8>(x.0),
+            ));
+            let x = x
+                .and(0x0f0f_0f0f)
+                .shl::<4>()
+                .or(x.shr::<4>().and(0x0f0f_0f0f));
+            let x = x
+                .and(0x3333_3333)
+                .shl::<2>()
+                .or(x.shr::<2>().and(0x3333_3333));
+            x.and(0x5555_5555)
+                .shl::<1>()
+                .or(x.shr::<1>().and(0x5555_5555))
+        }
+
+        /// [`sobol1_rev`](super::super::sampler::sobol1_rev) per lane.
+        #[inline(always)]
+        pub fn sobol1_rev(self) -> U32x4 {
+            let x = self.xor(self.shr::<1>().and(0x5555_5555));
+            let x = x.xor(x.shr::<2>().and(0x3333_3333));
+            let x = x.xor(x.shr::<4>().and(0x0f0f_0f0f));
+            let x = x.xor(x.shr::<8>().and(0x00ff_00ff));
+            x.xor(x.shr::<16>())
+        }
+
+        /// The top 24 bits of each lane as a float in `[0, 1)` (exact).
+        #[inline(always)]
+        pub fn to_unit(self) -> Vec4 {
+            let f = convert_to_m128_from_i32_m128i(shr_imm_u32_m128i::<8>(self.0));
+            Vec4::from(mul_m128(f, set_splat_m128(1.0 / (1u32 << 24) as f32)).0)
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod imp {
+    use glam::Vec4;
+
+    /// Four `u32` lanes.
+    #[derive(Clone, Copy, Debug)]
+    pub struct U32x4([u32; 4]);
+
+    impl U32x4 {
+        /// Lanes `v[0]..v[3]`.
+        #[inline(always)]
+        pub fn new(v: [u32; 4]) -> U32x4 {
+            U32x4(v)
+        }
+
+        /// `v` in every lane.
+        #[inline(always)]
+        pub fn splat(v: u32) -> U32x4 {
+            U32x4([v; 4])
+        }
+
+        /// The lanes.
+        #[inline(always)]
+        pub fn to_array(self) -> [u32; 4] {
+            self.0
+        }
+
+        /// Wrapping addition per lane.
+        #[inline(always)]
+        pub fn wrapping_add(self, o: U32x4) -> U32x4 {
+            U32x4(std::array::from_fn(|k| self.0[k].wrapping_add(o.0[k])))
+        }
+
+        /// Bitwise xor per lane.
+        #[inline(always)]
+        pub fn xor(self, o: U32x4) -> U32x4 {
+            U32x4(std::array::from_fn(|k| self.0[k] ^ o.0[k]))
+        }
+
+        /// `self * c` modulo 2³² per lane.
+        #[inline(always)]
+        pub fn mul_lo(self, c: u32) -> U32x4 {
+            U32x4(self.0.map(|v| v.wrapping_mul(c)))
+        }
+
+        /// `u32::reverse_bits` per lane.
+        #[inline(always)]
+        pub fn reverse_bits(self) -> U32x4 {
+            U32x4(self.0.map(u32::reverse_bits))
+        }
+
+        /// [`sobol1_rev`](super::super::sampler::sobol1_rev) per lane.
+        #[inline(always)]
+        pub fn sobol1_rev(self) -> U32x4 {
+            U32x4(self.0.map(super::super::sampler::sobol1_rev))
+        }
+
+        /// The top 24 bits of each lane as a float in `[0, 1)` (exact).
+        #[inline(always)]
+        pub fn to_unit(self) -> Vec4 {
+            Vec4::from_array(
+                self.0
+                    .map(|v| (v >> 8) as f32 * (1.0 / (1u32 << 24) as f32)),
+            )
+        }
+    }
+}
+
+pub use imp::U32x4;
+
+/// Four points in `[0, 1)²`, lanes as points: `x[k], y[k]` is point `k`.
+#[derive(Clone, Copy, Debug)]
+pub struct Points4 {
+    /// First coordinates.
+    pub x: Vec4,
+    /// Second coordinates.
+    pub y: Vec4,
+}
+
+impl Points4 {
+    /// Point `k`.
+    #[inline(always)]
+    pub fn get(&self, k: usize) -> glam::Vec2 {
+        glam::Vec2::new(self.x[k], self.y[k])
+    }
+
+    /// All four points at zero.
+    pub const ZERO: Points4 = Points4 {
+        x: Vec4::ZERO,
+        y: Vec4::ZERO,
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::U32x4;
+
+    #[test]
+    fn lanes_match_scalar_arithmetic() {
+        let mut s = 0x1234_5678u32;
+        for _ in 0..20_000 {
+            let v: [u32; 4] = std::array::from_fn(|_| {
+                s = crate::sampling::sampler::hash(s);
+                s
+            });
+            let x = U32x4::new(v);
+            assert_eq!(x.to_array(), v);
+            assert_eq!(x.reverse_bits().to_array(), v.map(u32::reverse_bits));
+            assert_eq!(
+                x.mul_lo(0xb82f_1e52).to_array(),
+                v.map(|a| a.wrapping_mul(0xb82f_1e52))
+            );
+            assert_eq!(
+                x.wrapping_add(U32x4::splat(s)).to_array(),
+                v.map(|a| a.wrapping_add(s))
+            );
+            assert_eq!(
+                x.sobol1_rev().to_array(),
+                v.map(crate::sampling::sampler::sobol1_rev)
+            );
+            let f = x.to_unit().to_array();
+            for k in 0..4 {
+                assert_eq!(f[k], (v[k] >> 8) as f32 / (1u32 << 24) as f32);
+            }
+        }
+    }
+}
