@@ -21,6 +21,7 @@ use crate::geometry::packet::{Ray4, traverse4};
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Mat3A, Ray, Vec2, Vec3A};
 use beam::{Beam, Candidates};
+use glam::Vec4;
 
 /// A shape placed in the world with a material.
 #[derive(Clone, Debug)]
@@ -589,6 +590,26 @@ impl Geometry {
                         });
                     }
                 }
+            } else if leaf.kind() == Kind::Sphere
+                && let Placement::Static {
+                    object_from_world, ..
+                } = &self.spheres[leaf.index()].placement
+            {
+                // A sphere that does not move: the four rays at once, in SIMD lanes.
+                let (o, d) = w.transformed(object_from_world);
+                let (t, hit) = sphere::intersect4(o, d, self.spheres[leaf.index()].shape, w.t);
+                for k in 0..4 {
+                    if hit & lanes & (1 << k) != 0 {
+                        w.t[k] = t[k];
+                        best[k] = Some(SceneHit {
+                            prim: slot,
+                            local: LocalHit {
+                                t: t[k],
+                                ..Default::default()
+                            },
+                        });
+                    }
+                }
             } else {
                 for (k, r) in rays.iter().enumerate() {
                     if lanes & (1 << k) != 0
@@ -604,16 +625,10 @@ impl Geometry {
             }
         };
         if self.leaves.len() <= FLAT {
-            let grow: [Vec3A; 4] =
-                std::array::from_fn(|k| Vec3A::splat(1e-5 * rays[k].origin.abs().max_element()));
-            let inv = rays.map(|r| r.dir.recip());
+            let [ox, oy, oz] = world.o;
+            let grow = Vec4::splat(1e-5) * ox.abs().max(oy.abs()).max(oz.abs());
             for (slot, b) in self.flat.iter().enumerate() {
-                let mut lanes = 0;
-                for (k, r) in rays.iter().enumerate() {
-                    if may_hit(b, r.origin, inv[k], world.t[k], grow[k]) {
-                        lanes |= 1 << k;
-                    }
-                }
+                let lanes = world.may_hit(b, grow);
                 if lanes != 0 {
                     visit(slot as u32, &mut world, lanes);
                 }

@@ -13,7 +13,7 @@ use glam::{BVec4A, Vec4};
 use obvhs::cwbvh::CwBvh;
 
 use super::Mesh;
-use crate::math::Vec3A;
+use crate::math::{Aabb, Affine3A, Vec3A};
 
 /// Four rays in SoA form (lanes are rays).
 #[derive(Clone, Copy, Debug)]
@@ -49,6 +49,45 @@ impl Ray4 {
     }
 }
 
+impl Ray4 {
+    /// Lanes (bit k for ray k) whose segment `(0, t)` may touch the box `b` grown by
+    /// `grow` per lane: the test of the single-ray small-frame path, lane by lane.
+    #[inline(always)]
+    pub fn may_hit(&self, b: &Aabb, grow: Vec4) -> u32 {
+        let t = |lo: f32, hi: f32, axis: usize| {
+            let t0 = (Vec4::splat(lo) - grow - self.o[axis]) * self.inv[axis];
+            let t1 = (Vec4::splat(hi) + grow - self.o[axis]) * self.inv[axis];
+            (t0.min(t1), t0.max(t1))
+        };
+        let (n0, f0) = t(b.min.x, b.max.x, 0);
+        let (n1, f1) = t(b.min.y, b.max.y, 1);
+        let (n2, f2) = t(b.min.z, b.max.z, 2);
+        let near = n0.max(n1).max(n2);
+        let far = f0.min(f1).min(f2);
+        let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(self.t);
+        !miss.bitmask() & 0xf
+    }
+
+    /// The four rays in the space `m` maps to (origins and directions), with the
+    /// operations of glam's `transform_point3a` and `transform_vector3a` per lane.
+    #[inline(always)]
+    pub fn transformed(&self, m: &Affine3A) -> ([Vec4; 3], [Vec4; 3]) {
+        let [x, y, z] = [m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis];
+        let apply = |v: &[Vec4; 3], c: usize| {
+            Vec4::splat(x[c]) * v[0] + Vec4::splat(y[c]) * v[1] + Vec4::splat(z[c]) * v[2]
+        };
+        let t = m.translation;
+        (
+            [
+                apply(&self.o, 0) + Vec4::splat(t.x),
+                apply(&self.o, 1) + Vec4::splat(t.y),
+                apply(&self.o, 2) + Vec4::splat(t.z),
+            ],
+            [apply(&self.d, 0), apply(&self.d, 1), apply(&self.d, 2)],
+        )
+    }
+}
+
 #[inline(always)]
 fn cross(a: [Vec4; 3], b: [Vec4; 3]) -> [Vec4; 3] {
     [
@@ -59,7 +98,7 @@ fn cross(a: [Vec4; 3], b: [Vec4; 3]) -> [Vec4; 3] {
 }
 
 #[inline(always)]
-fn dot(a: [Vec4; 3], b: [Vec4; 3]) -> Vec4 {
+pub(crate) fn dot(a: [Vec4; 3], b: [Vec4; 3]) -> Vec4 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 

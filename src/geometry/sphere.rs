@@ -1,7 +1,9 @@
 //! Sphere of radius `r` centred on the object-space origin: `x·x - r² = 0`.
 
+use super::packet::dot;
 use super::{LocalHit, LocalSurface};
 use crate::math::{Vec2, Vec3A};
+use glam::Vec4;
 use std::f32::consts::{PI, TAU};
 
 /// Nearest hit in `(0, t_max)` of the ray `o + t d` with the sphere, if any.
@@ -36,6 +38,27 @@ pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit
         t,
         ..Default::default()
     })
+}
+
+/// [`intersect`] for four rays in SoA form (lanes as rays), the same operations per lane:
+/// the hit distances and the lanes (bit k for ray k) that hit in `(0, t_max)`.
+#[inline(always)]
+pub fn intersect4(o: [Vec4; 3], d: [Vec4; 3], radius: f32, t_max: Vec4) -> (Vec4, u32) {
+    let a = dot(d, d);
+    let b_half = dot(o, d);
+    let r2 = Vec4::splat(radius * radius);
+    let c = dot(o, o) - r2;
+    let k = b_half / a;
+    let perp = [o[0] - d[0] * k, o[1] - d[1] * k, o[2] - d[2] * k];
+    let disc = a * (r2 - dot(perp, perp));
+    let root = disc.sqrt();
+    let q = Vec4::select(b_half.cmplt(Vec4::ZERO), -b_half + root, -b_half - root);
+    let (t0, t1) = (q / a, c / q);
+    let swap = t0.cmpgt(t1);
+    let (lo, hi) = (Vec4::select(swap, t1, t0), Vec4::select(swap, t0, t1));
+    let t = Vec4::select(lo.cmpgt(Vec4::ZERO), lo, hi);
+    let hit = !disc.cmplt(Vec4::ZERO) & t.cmpgt(Vec4::ZERO) & t.cmplt(t_max);
+    (t, hit.bitmask())
 }
 
 /// Surface at a hit: the point is projected back onto the sphere, the normal points

@@ -70,6 +70,14 @@ mod imp {
         /// `self * c` modulo 2³² per lane: SSE2 has no 32-bit multiply-low, so lanes 0, 2
         /// and 1, 3 are multiplied 32x32→64 and their low halves interleaved back.
         #[inline(always)]
+        #[cfg(target_feature = "sse4.1")]
+        pub fn mul_lo(self, c: u32) -> U32x4 {
+            U32x4(mul_32_m128i(self.0, set_splat_i32_m128i(c as i32)))
+        }
+
+        /// `self * c` modulo 2³² per lane.
+        #[inline(always)]
+        #[cfg(not(target_feature = "sse4.1"))]
         pub fn mul_lo(self, c: u32) -> U32x4 {
             let c = set_splat_i32_m128i(c as i32);
             let even = mul_widen_u32_odd_m128i(self.0, c);
@@ -81,6 +89,24 @@ mod imp {
 
         /// `u32::reverse_bits` per lane.
         #[inline(always)]
+        #[cfg(target_feature = "ssse3")]
+        pub fn reverse_bits(self) -> U32x4 {
+            let rev_nibble = m128i::from([
+                0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xfu8,
+            ]);
+            let lo = self.and(0x0f0f_0f0f).0;
+            let hi = self.shr::<4>().and(0x0f0f_0f0f).0;
+            let bytes = bitor_m128i(
+                shl_imm_u16_m128i::<4>(shuffle_av_i8z_all_m128i(rev_nibble, lo)),
+                shuffle_av_i8z_all_m128i(rev_nibble, hi),
+            );
+            let order = m128i::from([3u8, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12]);
+            U32x4(shuffle_av_i8z_all_m128i(bytes, order))
+        }
+
+        /// `u32::reverse_bits` per lane.
+        #[inline(always)]
+        #[cfg(not(target_feature = "ssse3"))]
         pub fn reverse_bits(self) -> U32x4 {
             // Halves, bytes, nibbles, pairs and bits swapped in place.
             let x = self.shl::<16>().or(self.shr::<16>());
