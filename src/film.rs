@@ -13,7 +13,8 @@ pub struct Film {
     pub pixels: Vec<Vec3A>,
 }
 
-/// The sRGB transfer function (IEC 61966-2-1) of a linear value in `[0, 1]`.
+/// The sRGB transfer function (IEC 61966-2-1) of a linear value in `[0, 1]` (the
+/// reference for [`encode_srgb8`]).
 #[inline]
 pub fn linear_to_srgb(c: f32) -> f32 {
     if c <= 0.003_130_8 {
@@ -38,19 +39,55 @@ impl Film {
         self.pixels[(y * self.width + x) as usize]
     }
 
-    /// 8-bit sRGB bytes (RGB, row-major): values clamped to `[0, 1]`, encoded, rounded.
+    /// 8-bit sRGB bytes (RGB, row-major): values clamped to `[0, 1]` (non-finite ones
+    /// to 0), encoded and rounded to the nearest level ([`encode_srgb8`]); rows in
+    /// parallel.
     pub fn to_srgb8(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(self.pixels.len() * 3);
-        for p in &self.pixels {
-            for c in p.to_array() {
-                let c = if c.is_finite() {
-                    c.clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                out.push((linear_to_srgb(c) * 255.0 + 0.5) as u8);
-            }
-        }
+        use rayon::prelude::*;
+        let mut out = vec![0u8; self.pixels.len() * 3];
+        let row = self.width.max(1) as usize;
+        out.par_chunks_mut(row * 3)
+            .zip(self.pixels.par_chunks(row))
+            .for_each(|(bytes, pixels)| {
+                for (b, p) in bytes.chunks_exact_mut(3).zip(pixels) {
+                    for (b, c) in b.iter_mut().zip(p.to_array()) {
+                        *b = encode_srgb8(c);
+                    }
+                }
+            });
         out
     }
+}
+
+/// `SRGB_LEVELS[k - 1]` is the smallest `f32` whose sRGB encoding rounds to level `k` or
+/// above (`k` in 1..=255): the inverse transfer function of the level's lower edge
+/// `(k - 1/2) / 255`, in `f64` and rounded up.
+static SRGB_LEVELS: std::sync::LazyLock<[f32; 255]> = std::sync::LazyLock::new(|| {
+    std::array::from_fn(|i| {
+        let v = (i as f64 + 0.5) / 255.0;
+        let c = if v <= 0.040_45 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        };
+        let t = c as f32;
+        if (t as f64) < c { t.next_up() } else { t }
+    })
+});
+
+/// The 8-bit sRGB level of a linear value: clamped to `[0, 1]` (non-finite values give
+/// 0), encoded and rounded to nearest, by a branch-free binary search over the level
+/// edges. Exact (the edges are computed in double precision), and the same on every
+/// machine, unlike a single-precision `powf`, which also costs several times more.
+#[inline]
+pub fn encode_srgb8(c: f32) -> u8 {
+    let levels = &*SRGB_LEVELS;
+    let c = if c.is_finite() { c } else { 0.0 };
+    let mut i = 0;
+    for step in [128, 64, 32, 16, 8, 4, 2, 1] {
+        if c >= levels[i + step - 1] {
+            i += step;
+        }
+    }
+    i as u8
 }

@@ -16,7 +16,7 @@ use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::Points4;
-use crate::sampling::sampler::{Dimension, Dimension4};
+use crate::sampling::sampler::Dimension4;
 use glam::Vec4;
 pub use stats::RayStats;
 
@@ -127,12 +127,11 @@ fn render_tile(
             // of the sample does not depend on them. Missing lanes (a tile edge) repeat
             // the last pixel and are not shaded.
             let px: [u32; 4] = std::array::from_fn(|k| x0 + (k.min(lanes - 1)) as u32);
-            let keys = px.map(|x| Sampler::pixel_key(s.seed, snap.frame, x, y));
-            let film_dim = Dimension4::new(keys.map(|key| Dimension::new(key, 0)));
-            let lens_dim =
-                has_lens.then(|| Dimension4::new(keys.map(|key| Dimension::new(key, 1))));
-            let time_dim =
-                (shutter > 0.0).then(|| Dimension4::new(keys.map(|key| Dimension::new(key, 2))));
+            let key4 = Sampler::pixel_keys4(s.seed, snap.frame, px, y);
+            let keys = key4.to_array();
+            let film_dim = Dimension4::of_pixels(key4, 0);
+            let lens_dim = has_lens.then(|| Dimension4::of_pixels(key4, 1));
+            let time_dim = (shutter > 0.0).then(|| Dimension4::of_pixels(key4, 2));
             let x_px = Vec4::from_array(px.map(|x| x as f32));
             let y_px = Vec4::splat(y as f32);
             let mut sum = [Vec3A::ZERO; 4];

@@ -57,13 +57,15 @@ mod imp {
             U32x4(bitor_m128i(self.0, o.0))
         }
 
+        /// Shift left by `N` per lane.
         #[inline(always)]
-        fn shl<const N: i32>(self) -> U32x4 {
+        pub fn shl<const N: i32>(self) -> U32x4 {
             U32x4(shl_imm_u32_m128i::<N>(self.0))
         }
 
+        /// Logical shift right by `N` per lane.
         #[inline(always)]
-        fn shr<const N: i32>(self) -> U32x4 {
+        pub fn shr<const N: i32>(self) -> U32x4 {
             U32x4(shr_imm_u32_m128i::<N>(self.0))
         }
 
@@ -183,6 +185,18 @@ mod imp {
         #[inline(always)]
         pub fn xor(self, o: U32x4) -> U32x4 {
             U32x4(std::array::from_fn(|k| self.0[k] ^ o.0[k]))
+        }
+
+        /// Shift left by `N` per lane.
+        #[inline(always)]
+        pub fn shl<const N: i32>(self) -> U32x4 {
+            U32x4(self.0.map(|v| v << N))
+        }
+
+        /// Logical shift right by `N` per lane.
+        #[inline(always)]
+        pub fn shr<const N: i32>(self) -> U32x4 {
+            U32x4(self.0.map(|v| v >> N))
         }
 
         /// `self * c` modulo 2³² per lane.

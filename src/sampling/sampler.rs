@@ -41,6 +41,24 @@ pub fn hash_combine(seed: u32, v: u32) -> u32 {
     )
 }
 
+/// [`hash`] on four lanes.
+#[inline(always)]
+fn hash4(x: U32x4) -> U32x4 {
+    let x = x.xor(x.shr::<16>()).mul_lo(0x7feb_352d);
+    let x = x.xor(x.shr::<15>()).mul_lo(0x846c_a68b);
+    x.xor(x.shr::<16>())
+}
+
+/// [`hash_combine`] on four lanes.
+#[inline(always)]
+fn hash_combine4(seed: U32x4, v: U32x4) -> U32x4 {
+    let mixed = v
+        .wrapping_add(U32x4::splat(0x9e37_79b9))
+        .wrapping_add(seed.shl::<6>())
+        .wrapping_add(seed.shr::<2>());
+    hash4(seed.xor(mixed))
+}
+
 #[cfg(test)]
 fn sobol0(i: u32) -> u32 {
     i.reverse_bits()
@@ -113,6 +131,19 @@ mod tests {
             let dims: [Dimension; 4] =
                 std::array::from_fn(|k| Dimension::new(super::hash(seed * 4 + k as u32), 1));
             let four = Dimension4::new(dims);
+            let keys =
+                super::Sampler::pixel_keys4(u64::from(seed) << 29 | 5, seed, [0, 1, 7, 99], 3);
+            let from_keys = Dimension4::of_pixels(keys, 1);
+            for k in 0..4 {
+                let key =
+                    super::Sampler::pixel_key(u64::from(seed) << 29 | 5, seed, [0, 1, 7, 99][k], 3);
+                assert_eq!(keys.to_array()[k], key);
+                let want = Dimension::new(key, 1).point(seed * 7);
+                assert_eq!(
+                    from_keys.points(seed * 7).get(k).to_array(),
+                    want.to_array()
+                );
+            }
             for index in [0u32, 1, 7, 100, 65_535, u32::MAX] {
                 let p = four.points(index);
                 for (k, d) in dims.iter().enumerate() {
@@ -208,6 +239,14 @@ impl Sampler {
         let s = hash_combine(s, frame);
         let s = hash_combine(s, x);
         hash_combine(s, y)
+    }
+
+    /// [`Sampler::pixel_key`] of four pixels of row `y`, in lanes.
+    #[inline]
+    pub fn pixel_keys4(seed: u64, frame: u32, x: [u32; 4], y: u32) -> U32x4 {
+        let s = hash_combine(hash(seed as u32), (seed >> 32) as u32);
+        let s = U32x4::splat(hash_combine(s, frame));
+        hash_combine4(hash_combine4(s, U32x4::new(x)), U32x4::splat(y))
     }
 
     /// The sampler for sample `sample` of the pixel with key `pixel` (see
@@ -320,6 +359,18 @@ impl Dimension4 {
             pair_seed: U32x4::new(dims.map(|d| d.pair_seed)),
             seed_x: U32x4::new(dims.map(|d| d.seed_x)),
             seed_y: U32x4::new(dims.map(|d| d.seed_y)),
+        }
+    }
+
+    /// Pair `dimension` of the four pixels with keys `pixels` (see
+    /// [`Sampler::pixel_keys4`]): the same as [`Dimension::new`] per lane.
+    #[inline]
+    pub fn of_pixels(pixels: U32x4, dimension: u32) -> Dimension4 {
+        let pair_seed = hash_combine4(pixels, U32x4::splat(dimension));
+        Dimension4 {
+            pair_seed,
+            seed_x: hash_combine4(pair_seed, U32x4::splat(0x5851_f42d)),
+            seed_y: hash_combine4(pair_seed, U32x4::splat(0x1405_7b7e)),
         }
     }
 

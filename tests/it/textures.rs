@@ -407,3 +407,75 @@ fn obj_errors_name_the_file_and_line() {
         "{e}"
     );
 }
+
+/// Film bytes are the exact nearest sRGB level: every level edge (computed in double
+/// precision) is where the byte steps up, and single-precision `powf` agrees everywhere
+/// except within rounding of a half level.
+#[test]
+fn srgb_encoding_rounds_to_the_nearest_level() {
+    use kinescope::film::{encode_srgb8, linear_to_srgb};
+    let exact = |c: f32| {
+        let c = c as f64;
+        let v = if c <= 0.003_130_8 {
+            12.92 * c
+        } else {
+            1.055 * c.powf(1.0 / 2.4) - 0.055
+        };
+        v * 255.0
+    };
+    // The byte steps exactly at each level's lower edge.
+    let mut edges = 0;
+    let mut c = 0.0f32;
+    for k in 1..=255u32 {
+        // Bisect for the edge of level k over the bit patterns of [0, 1].
+        let (mut lo, mut hi) = (c.to_bits(), 1.0f32.to_bits());
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if u32::from(encode_srgb8(f32::from_bits(mid))) >= k {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let (below, at) = (f32::from_bits(lo), f32::from_bits(hi));
+        assert_eq!(u32::from(encode_srgb8(at)), k, "level {k}");
+        assert_eq!(u32::from(encode_srgb8(below)), k - 1, "level {k}");
+        assert!(
+            exact(at) >= k as f64 - 0.5 && exact(below) < k as f64 - 0.5,
+            "level {k}"
+        );
+        edges += 1;
+        c = at;
+    }
+    assert_eq!(edges, 255);
+    // Against the single-precision formula on a million values spread over [0, 1].
+    let mut near_ties = 0;
+    for i in 0..1_000_000u32 {
+        let c = f32::from_bits((i as u64 * 0x3f80_0000 / 1_000_000) as u32);
+        let reference = (linear_to_srgb(c) * 255.0 + 0.5) as u8;
+        let got = encode_srgb8(c);
+        if got != reference {
+            let e = exact(c);
+            assert!(
+                got.abs_diff(reference) == 1 && (e - e.floor() - 0.5).abs() < 1e-4,
+                "{c}: {got} vs {reference}"
+            );
+            near_ties += 1;
+        }
+    }
+    assert!(near_ties < 100, "{near_ties}");
+    // Clamping and non-finite values.
+    assert_eq!(
+        [
+            -1.0,
+            0.0,
+            1.0,
+            2.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY
+        ]
+        .map(encode_srgb8),
+        [0, 0, 255, 255, 0, 0, 0]
+    );
+}
