@@ -17,6 +17,7 @@ use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::Points4;
 use crate::sampling::warp::ggx_normal;
+use crate::shading::light::LightSample;
 use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
 use glam::Vec4;
 
@@ -149,10 +150,46 @@ fn shade(
             None => m.specular,
         };
         let spec_norm = ks * (m.shininess + 8.0) * (0.125 * FRAC_1_PI);
+        // The cosine of a light sample's direction if it lights the front of the surface
+        // (the geometric test keeps shading normals from leaking light through surfaces).
+        let facing = |ls: &LightSample| {
+            let cos = n_s.dot(ls.wi);
+            let lit = cos > 0.0 && n_g.dot(ls.wi) > 0.0 && ls.irradiance.max_element() > 0.0;
+            lit.then_some(cos)
+        };
+        // Its shadow ray, which stops short of the sampled point (it may lie on the
+        // light's own surface).
+        let shadow_ray = |ls: &LightSample| Ray {
+            origin: p_out,
+            dir: ls.wi,
+            time: ray.time,
+            t_max: ls.distance * (1.0 - 1e-4),
+        };
+        // What it reflects towards the viewer when unblocked.
+        let reflected = |ls: &LightSample, cos: f32| {
+            // powf is costly: skip the highlight where there is none.
+            let spec = if spec_norm > 0.0 {
+                let h = (ls.wi + wo).normalize();
+                spec_norm * n_s.dot(h).max(0.0).powf(m.shininess)
+            } else {
+                0.0
+            };
+            ls.irradiance * ((diffuse + Vec3A::splat(spec)) * cos)
+        };
         for (i, light) in snap.lights.iter().enumerate() {
+            if !light.is_area() {
+                // Point and directional lights: one exact shadow ray, no random numbers.
+                let ls = light.sample(p_out, Vec2::ZERO);
+                if let Some(cos) = facing(&ls) {
+                    scratch.stats.shadow += 1;
+                    if !geom.occluded(&shadow_ray(&ls), &mut scratch.shadow_cache[i]) {
+                        l += reflected(&ls, cos);
+                    }
+                }
+                continue;
+            }
             let n = light.samples();
-            // Only area lights draw random numbers (point and directional lights are exact).
-            let set = light.is_area().then(|| sampler.next_2d_set(n));
+            let set = sampler.next_2d_set(n);
             // The light's own visible surface (it never blocks its own shadow rays).
             let own = |material: u32| snap.materials[material as usize].light == Some(i as u32);
             // Many rays to one light: gather their possible blockers once (a beam query).
@@ -174,9 +211,7 @@ fn shade(
             let mut us = Points4::ZERO;
             for j in 0..n {
                 // Sample points four at a time (their scrambles run side by side).
-                if let Some(set) = &set
-                    && j % 4 == 0
-                {
+                if j % 4 == 0 {
                     us = if n - j >= 4 {
                         set.points4(j)
                     } else {
@@ -188,37 +223,20 @@ fn shade(
                         }
                     };
                 }
-                let u = us.get((j % 4) as usize);
-                let ls = light.sample(p_out, u);
-                let cos = n_s.dot(ls.wi);
-                // The geometric test keeps shading normals from leaking light through surfaces.
-                if cos <= 0.0 || n_g.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0 {
+                let ls = light.sample(p_out, us.get((j % 4) as usize));
+                let Some(cos) = facing(&ls) else {
                     continue;
-                }
-                scratch.stats.shadow += 1;
-                let shadow = Ray {
-                    origin: p_out,
-                    dir: ls.wi,
-                    time: ray.time,
-                    // Stop short of the sampled point, which may lie on the light's own surface.
-                    t_max: ls.distance * (1.0 - 1e-4),
                 };
+                scratch.stats.shadow += 1;
+                let shadow = shadow_ray(&ls);
                 let cache = &mut scratch.shadow_cache[i];
                 let blocked = match &candidates {
                     Some(c) => geom.occluded_among(&shadow, c, cache),
                     None => geom.occluded(&shadow, cache),
                 };
-                if blocked {
-                    continue;
+                if !blocked {
+                    sum += reflected(&ls, cos);
                 }
-                // powf is costly: skip the highlight where there is none.
-                let spec = if spec_norm > 0.0 {
-                    let h = (ls.wi + wo).normalize();
-                    spec_norm * n_s.dot(h).max(0.0).powf(m.shininess)
-                } else {
-                    0.0
-                };
-                sum += ls.irradiance * ((diffuse + Vec3A::splat(spec)) * cos);
             }
             l += sum / n as f32;
         }
