@@ -165,6 +165,9 @@ pub struct Geometry {
     pub meshes: Vec<Placed<Arc<Mesh>>>,
     /// Infinite planes (unit normal), outside the BVH.
     pub planes: Vec<Placed<Vec3A>>,
+    /// Per plane, its world equation if it does not move (see
+    /// [`plane::world_equation`]): such planes are tested without a transform.
+    pub plane_eqs: Vec<Option<Vec4>>,
     /// BVH leaf slot to primitive.
     pub leaves: Vec<Leaf>,
     /// World bounds (swept over the shutter) per leaf slot.
@@ -172,8 +175,54 @@ pub struct Geometry {
     /// For frames of at most [`FLAT`] leaves, which rays test without the BVH: the
     /// bounds padded against rounding (empty otherwise).
     pub flat: Vec<Aabb>,
+    /// The same padded bounds in SIMD lanes (lanes as boxes), for single rays.
+    pub flat4: FlatBounds,
     /// Top-level BVH over the leaves (None when there are none).
     pub top: Option<CwBvh>,
+}
+
+/// Up to [`FLAT`] boxes in SoA form, so that one ray slab-tests all of them at once.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FlatBounds {
+    min: [Vec4; 3],
+    max: [Vec4; 3],
+    /// Bit k set for the boxes that exist.
+    lanes: u32,
+}
+
+impl FlatBounds {
+    fn new(boxes: &[Aabb]) -> FlatBounds {
+        assert!(boxes.len() <= 4);
+        let axis = |f: &dyn Fn(&Aabb) -> f32| {
+            Vec4::from_array(std::array::from_fn(|k| boxes.get(k).map_or(0.0, f)))
+        };
+        FlatBounds {
+            min: [axis(&|b| b.min.x), axis(&|b| b.min.y), axis(&|b| b.min.z)],
+            max: [axis(&|b| b.max.x), axis(&|b| b.max.y), axis(&|b| b.max.z)],
+            lanes: (1 << boxes.len()) - 1,
+        }
+    }
+
+    /// Which boxes the segment `(0, t_max)` of the ray from `o` with inverse direction
+    /// `inv` may touch (bit k for box k), each box grown further by `grow` (1e-5 of the
+    /// origin's largest coordinate: far origins round more), and the distance at which it
+    /// enters each; all boxes at once, in SIMD lanes.
+    #[inline(always)]
+    fn may_hit(&self, o: Vec3A, inv: Vec3A, t_max: f32, grow: f32) -> (u32, Vec4) {
+        let g = Vec4::splat(grow);
+        let slab = |axis: usize, o: f32, inv: f32| {
+            let t0 = (self.min[axis] - g - Vec4::splat(o)) * Vec4::splat(inv);
+            let t1 = (self.max[axis] + g - Vec4::splat(o)) * Vec4::splat(inv);
+            (t0.min(t1), t0.max(t1))
+        };
+        let (n0, f0) = slab(0, o.x, inv.x);
+        let (n1, f1) = slab(1, o.y, inv.y);
+        let (n2, f2) = slab(2, o.z, inv.z);
+        let near = n0.max(n1).max(n2);
+        let far = f0.min(f1).min(f2);
+        let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(Vec4::splat(t_max));
+        (!miss.bitmask() & self.lanes, near)
+    }
 }
 
 /// Frames with at most this many bounded primitives skip the top-level BVH: each ray
@@ -181,23 +230,11 @@ pub struct Geometry {
 pub const FLAT: usize = 4;
 
 /// `b` grown on every axis by 1e-5 of its size plus its largest coordinate (the slab
-/// test of [`may_hit`] on it cannot drop a hit by rounding, even for flat boxes).
+/// test of [`FlatBounds::may_hit`] on it cannot drop a hit by rounding, even for flat boxes).
 fn padded(b: &Aabb) -> Aabb {
     let scale = (b.max - b.min).max_element() + b.min.abs().max(b.max.abs()).max_element();
     let pad = Vec3A::splat(scale * 1e-5);
     Aabb::new(b.min - pad, b.max + pad)
-}
-
-/// True if the segment `(0, t_max)` of the ray from `o` with inverse direction `inv` may
-/// touch the padded box `b`, grown further by `grow` (1e-5 of the origin's largest
-/// coordinate: far origins round more).
-#[inline(always)]
-fn may_hit(b: &Aabb, o: Vec3A, inv: Vec3A, t_max: f32, grow: Vec3A) -> bool {
-    let t0 = (b.min - grow - o) * inv;
-    let t1 = (b.max + grow - o) * inv;
-    let near = t0.min(t1).max_element();
-    let far = t0.max(t1).min_element();
-    !(near > far || far <= 0.0 || near >= t_max)
 }
 
 /// `(0..n).map(f)` collected, in parallel when `n` is large enough to repay rayon's
@@ -267,6 +304,16 @@ impl Geometry {
                 .collect(),
             ..Geometry::default()
         };
+        g.plane_eqs = g
+            .planes
+            .iter()
+            .map(|p| match &p.placement {
+                Placement::Static {
+                    object_from_world, ..
+                } => Some(plane::world_equation(object_from_world, p.shape)),
+                Placement::Moving { .. } => None,
+            })
+            .collect();
         if bounds.is_empty() {
             return g;
         }
@@ -301,6 +348,7 @@ impl Geometry {
         g.bounds = tabulate(order.len(), |slot| bounds[order[slot] as usize]);
         if g.bounds.len() <= FLAT {
             g.flat = g.bounds.iter().map(padded).collect();
+            g.flat4 = FlatBounds::new(&g.flat);
         }
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<'a, S: Send>(
@@ -451,6 +499,9 @@ impl Geometry {
     /// Nearest hit of `r` in `(0, t_max)` with plane `i`.
     #[inline(always)]
     fn hit_plane(&self, i: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        if let Some(eq) = self.plane_eqs[i] {
+            return plane::intersect_world(eq, r.origin, r.dir, t_max);
+        }
         let p = &self.planes[i];
         let (o, d) = to_object(&p.placement, r);
         plane::intersect(o, d, p.shape, t_max)
@@ -510,10 +561,12 @@ impl Geometry {
             }
         }
         if self.leaves.len() <= FLAT {
-            let inv = r.dir.recip();
-            let grow = Vec3A::splat(1e-5 * r.origin.abs().max_element());
-            for (i, b) in self.flat.iter().enumerate() {
-                if may_hit(b, r.origin, inv, t_max, grow)
+            let grow = 1e-5 * r.origin.abs().max_element();
+            let (mut boxes, near) = self.flat4.may_hit(r.origin, r.dir.recip(), t_max, grow);
+            while boxes != 0 {
+                let i = boxes.trailing_zeros() as usize;
+                boxes &= boxes - 1;
+                if near[i] < t_max
                     && let Some(h) = self.hit_leaf(i, r, t_max)
                 {
                     t_max = h.t;
@@ -550,23 +603,41 @@ impl Geometry {
     /// [`geometry::packet`]: crate::geometry::packet
     pub fn intersect4(&self, rays: &[Ray; 4]) -> [Option<SceneHit>; 4] {
         let mut best: [Option<SceneHit>; 4] = [None; 4];
-        let mut t = rays.map(|r| r.t_max);
+        let mut world = Ray4::new(std::array::from_fn(|k| {
+            (rays[k].origin, rays[k].dir, rays[k].t_max)
+        }));
         let n = self.leaves.len() as u32;
-        for (k, r) in rays.iter().enumerate() {
-            for i in 0..self.planes.len() {
-                if let Some(h) = self.hit_plane(i, r, t[k]) {
-                    t[k] = h.t;
-                    best[k] = Some(SceneHit {
-                        prim: n + i as u32,
-                        local: h,
-                    });
+        for (i, eq) in self.plane_eqs.iter().enumerate() {
+            let prim = n + i as u32;
+            match eq {
+                Some(eq) => {
+                    let (t, hit) = plane::intersect_world4(*eq, world.o, world.d, world.t);
+                    for k in 0..4 {
+                        if hit & (1 << k) != 0 {
+                            world.t[k] = t[k];
+                            best[k] = Some(SceneHit {
+                                prim,
+                                local: LocalHit {
+                                    t: t[k],
+                                    ..Default::default()
+                                },
+                            });
+                        }
+                    }
+                }
+                None => {
+                    for (k, r) in rays.iter().enumerate() {
+                        if let Some(h) = self.hit_plane(i, r, world.t[k]) {
+                            world.t[k] = h.t;
+                            best[k] = Some(SceneHit { prim, local: h });
+                        }
+                    }
                 }
             }
         }
         if self.leaves.is_empty() {
             return best;
         }
-        let mut world = Ray4::new(std::array::from_fn(|k| (rays[k].origin, rays[k].dir, t[k])));
         let mut visit = |slot: u32, w: &mut Ray4, lanes: u32| {
             let leaf = self.leaves[slot as usize];
             if leaf.kind() == Kind::Mesh {
@@ -672,12 +743,12 @@ impl Geometry {
             }
         }
         if self.leaves.len() <= FLAT {
-            let inv = r.dir.recip();
-            let grow = Vec3A::splat(1e-5 * r.origin.abs().max_element());
-            for (i, b) in self.flat.iter().enumerate() {
-                if may_hit(b, r.origin, inv, r.t_max, grow)
-                    && let Some(sub) = self.occluder(i as u32, r, r.t_max)
-                {
+            let grow = 1e-5 * r.origin.abs().max_element();
+            let (mut boxes, _) = self.flat4.may_hit(r.origin, r.dir.recip(), r.t_max, grow);
+            while boxes != 0 {
+                let i = boxes.trailing_zeros() as usize;
+                boxes &= boxes - 1;
+                if let Some(sub) = self.occluder(i as u32, r, r.t_max) {
                     *cache = Occluder {
                         prim: i as u32,
                         sub,
