@@ -257,3 +257,57 @@ fn frame_ranges_parse_and_reject_overflow() {
             .contains("invalid frame number")
     );
 }
+
+/// An unmoving plane is tested in world space, from its world equation: the same
+/// distances as in object space, for a tilted, scaled and moved plane, in single rays and
+/// packets alike.
+#[test]
+fn placed_planes_hit_where_their_transform_puts_them() {
+    // The plane y = 0 tilted 30° about z, squashed, and lifted to pass through (0, 2, 0):
+    // its world normal is (-sin 30°, cos 30°, 0).
+    let t = Transform {
+        translation: Vec3::new(0., 2., 0.),
+        rotation: Quat::from_rotation_z(30f32.to_radians()),
+        scale: Vec3::new(3.0, 0.5, 2.0),
+    };
+    let geom = kinescope::accel::Geometry::build(
+        vec![],
+        &[],
+        vec![instance(
+            Shape::Plane {
+                normal: v(0., 1., 0.),
+            },
+            t,
+        )],
+    );
+    let n = v(-0.5, 3f32.sqrt() / 2.0, 0.0);
+    let rays = [
+        Ray::new(v(0., 10., 0.), v(0., -1., 0.), 0.0),
+        Ray::new(v(4., 7., 1.), v(-0.3, -1., 0.2), 0.0),
+        Ray::new(v(-5., -3., 2.), v(0.1, 1., -0.4), 0.0),
+        // Parallel to the plane: no hit.
+        Ray::new(v(0., 5., 0.), v(n.y, -n.x, 0.), 0.0),
+    ];
+    let packet = geom.intersect4(&rays);
+    for (r, p) in rays.iter().zip(packet) {
+        let expect = (n.dot(v(0., 2., 0.)) - n.dot(r.origin)) / n.dot(r.dir);
+        let single = geom.intersect(r).map(|h| h.local.t);
+        assert_eq!(single, p.map(|h| h.local.t), "{r:?}");
+        match single {
+            Some(t) => assert!((t - expect).abs() < 1e-5 * expect.abs(), "{t} vs {expect}"),
+            None => assert!(!expect.is_finite() || expect <= 0.0, "{r:?}: {expect}"),
+        }
+        // The object-space test agrees.
+        let object = plane::intersect(
+            t.object_from_world().transform_point3a(r.origin),
+            t.object_from_world().transform_vector3a(r.dir),
+            v(0., 1., 0.),
+            INF,
+        );
+        assert_eq!(object.is_some(), single.is_some());
+        if let (Some(a), Some(b)) = (object, single) {
+            assert!((a.t - b).abs() < 1e-5 * b, "{} vs {b}", a.t);
+        }
+    }
+    assert!(packet[..3].iter().all(|h| h.is_some()) && packet[3].is_none());
+}
