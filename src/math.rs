@@ -133,7 +133,7 @@ pub fn floor(x: f32) -> f32 {
 
 /// `(sin x, cos x)` from polynomials (Cephes' single-precision minimax coefficients)
 /// after a three-part reduction by π/2: within 3e-7 of the true values for |x| ≤ 100
-/// (samplers pass angles in [-π, 2π]).
+/// (samplers pass angles in [-π, 2π]; within 1e-6 out to ±10⁴, for textures).
 ///
 /// The samplers call this per sample instead of libm's `sinf`/`cosf`: it is several
 /// times faster, and it is plain arithmetic, so results do not depend on which variant
@@ -227,5 +227,13 @@ mod sin_cos_tests {
             worst = worst.max((s as f64 - es).abs()).max((c as f64 - ec).abs());
         }
         assert!(worst < 3e-7, "worst error {worst}");
+        // Texture arguments reach further: still within 1e-6 out to ±10⁴.
+        let mut worst = 0.0f64;
+        for i in -100_000..=100_000 {
+            let x = i as f32 * 0.1 + 0.03;
+            let es = (x as f64).sin();
+            worst = worst.max((super::sin_cos(x).0 as f64 - es).abs());
+        }
+        assert!(worst < 1e-6, "worst error {worst}");
     }
 }

@@ -114,8 +114,8 @@ impl Texture {
                 octaves,
             } => {
                 let q = p * *scale;
-                let t = 0.5 + 0.5 * (q.x + *k * turbulence(q, *octaves)).sin();
-                a.lerp(*b, t.powf(3.0))
+                let t = 0.5 + 0.5 * crate::math::sin_cos(q.x + *k * turbulence(q, *octaves)).0;
+                a.lerp(*b, t * t * t)
             }
             Texture::Wood {
                 a,
@@ -126,7 +126,10 @@ impl Texture {
                 let q = p * *scale;
                 let r = (q.x * q.x + q.z * q.z).sqrt() + *k * fbm(q, 3);
                 let t = r.fract();
-                a.lerp(*b, (t * t * (3.0 - 2.0 * t)).powf(4.0))
+                {
+                    let s = t * t * (3.0 - 2.0 * t);
+                    a.lerp(*b, (s * s) * (s * s))
+                }
             }
         }
     }
