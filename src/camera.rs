@@ -60,13 +60,13 @@ impl Camera {
         let sy = (1.0 - 2.0 * film.y) * self.tan_half_fov;
         let dir = self.forward + sx * self.right + sy * self.up;
         if self.aperture <= 0.0 {
-            return Ray::new(self.position, dir.normalize(), time);
+            return Ray::new(self.position, unit(dir), time);
         }
         // Thin lens: every ray through the lens meets the pinhole ray on the focus plane.
         let focus = self.position + dir * self.focus_distance;
         let d = concentric_disk(lens) * self.aperture;
         let origin = self.position + d.x * self.right + d.y * self.up;
-        Ray::new(origin, (focus - origin).normalize(), time)
+        Ray::new(origin, unit(focus - origin), time)
     }
 
     /// The rays of [`Camera::generate_ray`] for four film points (`film_x`, `film_y`), lens
@@ -106,7 +106,7 @@ impl Camera {
             ];
             d = [focus[0] - o[0], focus[1] - o[1], focus[2] - o[2]];
         }
-        // glam's normalize: the length from ((x² + y²) + z²), then a division.
+        // As `unit`: the length from ((x² + y²) + z²), then a division.
         let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         let d = [d[0] / len, d[1] / len, d[2] / len];
         std::array::from_fn(|k| {
@@ -117,6 +117,13 @@ impl Camera {
             )
         })
     }
+}
+
+/// `v / |v|`, written out (glam's `normalize` multiplies by the reciprocal on some
+/// backends), so the four-lane rays are the single rays on every target.
+#[inline(always)]
+fn unit(v: Vec3A) -> Vec3A {
+    v / v.dot(v).sqrt()
 }
 
 /// The components of `v`, each in all four lanes.

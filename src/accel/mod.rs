@@ -165,9 +165,9 @@ pub struct Geometry {
     pub meshes: Vec<Placed<Arc<Mesh>>>,
     /// Infinite planes (unit normal), outside the BVH.
     pub planes: Vec<Placed<Vec3A>>,
-    /// Per plane, its world equation if it does not move (see
-    /// [`plane::world_equation`]): such planes are tested without a transform.
-    pub plane_eqs: Vec<Option<Vec4>>,
+    /// Per plane (the same length as `planes`), its world equation if it does not move
+    /// (see [`plane::world_equation`]): such planes are tested without a transform.
+    plane_eqs: Vec<Option<Vec4>>,
     /// BVH leaf slot to primitive.
     pub leaves: Vec<Leaf>,
     /// World bounds (swept over the shutter) per leaf slot.
@@ -192,7 +192,7 @@ pub struct FlatBounds {
 
 impl FlatBounds {
     fn new(boxes: &[Aabb]) -> FlatBounds {
-        assert!(boxes.len() <= 4);
+        const { assert!(FLAT <= 4) };
         let axis = |f: &dyn Fn(&Aabb) -> f32| {
             Vec4::from_array(std::array::from_fn(|k| boxes.get(k).map_or(0.0, f)))
         };
@@ -226,7 +226,8 @@ impl FlatBounds {
 }
 
 /// Frames with at most this many bounded primitives skip the top-level BVH: each ray
-/// tests their bounds in a loop, which costs less than setting up a traversal.
+/// slab-tests their bounds (all at once, in SIMD lanes), which costs less than setting up
+/// a traversal.
 pub const FLAT: usize = 4;
 
 /// `b` grown on every axis by 1e-5 of its size plus its largest coordinate (the slab
@@ -787,12 +788,11 @@ impl Geometry {
     pub fn beam_candidates(&self, beam: &Beam, skip: impl Fn(u32) -> bool) -> Option<Candidates> {
         let mut out = Candidates::EMPTY;
         let n = self.leaves.len() as u32;
-        for (i, p) in self.planes.iter().enumerate() {
-            let maybe = match &p.placement {
-                Placement::Static {
-                    object_from_world, ..
-                } => beam.crosses(|v| p.shape.dot(object_from_world.transform_point3a(v))),
-                _ => true,
+        for (i, eq) in self.plane_eqs.iter().enumerate() {
+            // The side of an unmoving plane as its ray test computes it (`w·x + k`).
+            let maybe = match eq {
+                Some(eq) => beam.crosses(|v| Vec3A::from_vec4(*eq).dot(v) + eq.w),
+                None => true,
             };
             if maybe && !out.push(n + i as u32) {
                 return None;
@@ -826,6 +826,79 @@ impl Geometry {
             }
         }
         false
+    }
+
+    /// [`Geometry::occluded_among`] for up to four rays of one beam at once (`lanes`: bit
+    /// k for ray k): the lanes whose rays are blocked. Unmoving spheres and planes among
+    /// the candidates are tested against the four rays in SIMD lanes; the answers are
+    /// those of the rays one at a time.
+    pub fn occluded_among4(
+        &self,
+        rays: &[Ray; 4],
+        lanes: u32,
+        candidates: &Candidates,
+        cache: &mut Occluder,
+    ) -> u32 {
+        let ids = candidates.ids();
+        if ids.is_empty() || lanes == 0 {
+            return 0;
+        }
+        let mut pending = lanes;
+        if cache.prim != NO_PRIM {
+            for (k, r) in rays.iter().enumerate() {
+                if pending & (1 << k) != 0 && self.hits_cached(*cache, r) {
+                    pending &= !(1 << k);
+                }
+            }
+        }
+        let packet = Ray4::new(std::array::from_fn(|k| {
+            (rays[k].origin, rays[k].dir, rays[k].t_max)
+        }));
+        let n = self.leaves.len();
+        for &prim in ids {
+            if pending == 0 {
+                break;
+            }
+            let i = prim as usize;
+            // The lanes this candidate blocks, four at once where its kind allows.
+            let simd = match self.leaves.get(i) {
+                Some(leaf) if leaf.kind() == Kind::Sphere => {
+                    let p = &self.spheres[leaf.index()];
+                    match &p.placement {
+                        Placement::Static {
+                            object_from_world, ..
+                        } => {
+                            let (o, d) = packet.transformed(object_from_world);
+                            Some(sphere::intersect4(o, d, p.shape, packet.t).1)
+                        }
+                        Placement::Moving { .. } => None,
+                    }
+                }
+                None => self.plane_eqs[i - n]
+                    .map(|eq| plane::intersect_world4(eq, packet.o, packet.d, packet.t).1),
+                _ => None,
+            };
+            let mut blocked = 0;
+            let mut sub = 0;
+            match simd {
+                Some(hit) => blocked = hit & pending,
+                None => {
+                    for (k, r) in rays.iter().enumerate() {
+                        if pending & (1 << k) != 0
+                            && let Some(s) = self.occluder(prim, r, r.t_max)
+                        {
+                            blocked |= 1 << k;
+                            sub = s;
+                        }
+                    }
+                }
+            }
+            if blocked != 0 {
+                *cache = Occluder { prim, sub };
+                pending &= !blocked;
+            }
+        }
+        lanes & !pending
     }
 
     /// The world-space surface at a hit of `r`.

@@ -6,8 +6,9 @@
 //! this traces camera rays about 1.8x as fast as one at a time.
 //!
 //! The triangle test is [`triangle::intersect_t`](super::triangle::intersect_t) lane by
-//! lane with the same operations in the same order, so a packet finds the same distances
-//! as single rays.
+//! lane with the same operations in the same order, as are the lane forms of the sphere
+//! and world-space plane tests (`sphere::intersect4`, `plane::intersect_world4`), so a
+//! packet finds the same distances as single rays.
 
 use glam::{BVec4A, Vec4};
 use obvhs::cwbvh::CwBvh;

@@ -154,8 +154,10 @@ fn shade(
         // (the geometric test keeps shading normals from leaking light through surfaces).
         let facing = |ls: &LightSample| {
             let cos = n_s.dot(ls.wi);
-            let lit = cos > 0.0 && n_g.dot(ls.wi) > 0.0 && ls.irradiance.max_element() > 0.0;
-            lit.then_some(cos)
+            // Written so that a NaN sample is traced (and its pixel sample then dropped
+            // and counted as non-finite) rather than silently skipped.
+            let unlit = cos <= 0.0 || n_g.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0;
+            (!unlit).then_some(cos)
         };
         // Its shadow ray, which stops short of the sampled point (it may lie on the
         // light's own surface).
@@ -208,34 +210,49 @@ fn shade(
                 scratch.shadow_cache[i] = Occluder::NONE;
             }
             let mut sum = Vec3A::ZERO;
-            let mut us = Points4::ZERO;
-            for j in 0..n {
-                // Sample points four at a time (their scrambles run side by side).
-                if j % 4 == 0 {
-                    us = if n - j >= 4 {
-                        set.points4(j)
-                    } else {
-                        let p: [Vec2; 4] =
-                            std::array::from_fn(|k| set.point((j + k as u32).min(n - 1)));
-                        Points4 {
-                            x: Vec4::from_array(p.map(|p| p.x)),
-                            y: Vec4::from_array(p.map(|p| p.y)),
-                        }
-                    };
-                }
-                let ls = light.sample(p_out, us.get((j % 4) as usize));
-                let Some(cos) = facing(&ls) else {
-                    continue;
+            // Four samples at a time: their points are scrambled side by side and, inside
+            // a beam, their shadow rays tested together.
+            for j in (0..n).step_by(4) {
+                let count = (n - j).min(4) as usize;
+                let us = if count == 4 {
+                    set.points4(j)
+                } else {
+                    let p: [Vec2; 4] =
+                        std::array::from_fn(|k| set.point((j + k as u32).min(n - 1)));
+                    Points4 {
+                        x: Vec4::from_array(p.map(|p| p.x)),
+                        y: Vec4::from_array(p.map(|p| p.y)),
+                    }
                 };
-                scratch.stats.shadow += 1;
-                let shadow = shadow_ray(&ls);
+                let samples: [LightSample; 4] =
+                    std::array::from_fn(|k| light.sample(p_out, us.get(k)));
+                let mut cos = [0.0f32; 4];
+                let mut lanes = 0u32;
+                for k in 0..count {
+                    if let Some(c) = facing(&samples[k]) {
+                        cos[k] = c;
+                        lanes |= 1 << k;
+                    }
+                }
+                scratch.stats.shadow += u64::from(lanes.count_ones());
+                let rays = samples.each_ref().map(&shadow_ray);
                 let cache = &mut scratch.shadow_cache[i];
                 let blocked = match &candidates {
-                    Some(c) => geom.occluded_among(&shadow, c, cache),
-                    None => geom.occluded(&shadow, cache),
+                    Some(c) => geom.occluded_among4(&rays, lanes, c, cache),
+                    None => {
+                        let mut blocked = 0;
+                        for (k, r) in rays.iter().enumerate() {
+                            if lanes & (1 << k) != 0 && geom.occluded(r, cache) {
+                                blocked |= 1 << k;
+                            }
+                        }
+                        blocked
+                    }
                 };
-                if !blocked {
-                    sum += reflected(&ls, cos);
+                for k in 0..count {
+                    if lanes & !blocked & (1 << k) != 0 {
+                        sum += reflected(&samples[k], cos[k]);
+                    }
                 }
             }
             l += sum / n as f32;

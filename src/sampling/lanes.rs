@@ -69,15 +69,15 @@ mod imp {
             U32x4(shr_imm_u32_m128i::<N>(self.0))
         }
 
-        /// `self * c` modulo 2³² per lane: SSE2 has no 32-bit multiply-low, so lanes 0, 2
-        /// and 1, 3 are multiplied 32x32→64 and their low halves interleaved back.
+        /// `self * c` modulo 2³² per lane (SSE4.1's multiply-low).
         #[inline(always)]
         #[cfg(target_feature = "sse4.1")]
         pub fn mul_lo(self, c: u32) -> U32x4 {
             U32x4(mul_32_m128i(self.0, set_splat_i32_m128i(c as i32)))
         }
 
-        /// `self * c` modulo 2³² per lane.
+        /// `self * c` modulo 2³² per lane: SSE2 has no 32-bit multiply-low, so lanes 0, 2
+        /// and 1, 3 are multiplied 32x32→64 and their low halves interleaved back.
         #[inline(always)]
         #[cfg(not(target_feature = "sse4.1"))]
         pub fn mul_lo(self, c: u32) -> U32x4 {
@@ -148,8 +148,10 @@ mod imp {
     }
 }
 
-#[cfg(not(target_arch = "x86_64"))]
-mod imp {
+/// The plain-array form: what other targets use, and the reference the SIMD form is
+/// tested against on x86-64.
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+mod portable {
     use glam::Vec4;
 
     /// Four `u32` lanes.
@@ -228,7 +230,10 @@ mod imp {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
 pub use imp::U32x4;
+#[cfg(not(target_arch = "x86_64"))]
+pub use portable::U32x4;
 
 /// Four points in `[0, 1)²`, lanes as points: `x[k], y[k]` is point `k`.
 #[derive(Clone, Copy, Debug)]
@@ -259,31 +264,46 @@ mod tests {
 
     #[test]
     fn lanes_match_scalar_arithmetic() {
+        // The lanes in use (SIMD on x86-64, in whichever instruction-set form the build
+        // enables) and the portable form, against plain u32 arithmetic.
+        use super::portable::U32x4 as Portable;
         let mut s = 0x1234_5678u32;
-        for _ in 0..20_000 {
-            let v: [u32; 4] = std::array::from_fn(|_| {
+        for i in 0..100_000u32 {
+            let v: [u32; 4] = std::array::from_fn(|k| {
                 s = crate::sampling::sampler::hash(s);
-                s
+                // Include edge patterns: 0, all ones, single bits.
+                match (i % 16, k) {
+                    (0, 0) => 0,
+                    (0, 1) => u32::MAX,
+                    (1, _) => 1 << ((i / 16 + k as u32) % 32),
+                    _ => s,
+                }
             });
-            let x = U32x4::new(v);
+            let (x, p) = (U32x4::new(v), Portable::new(v));
             assert_eq!(x.to_array(), v);
-            assert_eq!(x.reverse_bits().to_array(), v.map(u32::reverse_bits));
-            assert_eq!(
-                x.mul_lo(0xb82f_1e52).to_array(),
-                v.map(|a| a.wrapping_mul(0xb82f_1e52))
-            );
-            assert_eq!(
-                x.wrapping_add(U32x4::splat(s)).to_array(),
-                v.map(|a| a.wrapping_add(s))
-            );
-            assert_eq!(
-                x.sobol1_rev().to_array(),
-                v.map(crate::sampling::sampler::sobol1_rev)
-            );
-            let f = x.to_unit().to_array();
-            for k in 0..4 {
-                assert_eq!(f[k], (v[k] >> 8) as f32 / (1u32 << 24) as f32);
-            }
+            assert_eq!(p.to_array(), v);
+            let rev = v.map(u32::reverse_bits);
+            assert_eq!(x.reverse_bits().to_array(), rev);
+            assert_eq!(p.reverse_bits().to_array(), rev);
+            let mul = v.map(|a| a.wrapping_mul(s | 1));
+            assert_eq!(x.mul_lo(s | 1).to_array(), mul);
+            assert_eq!(p.mul_lo(s | 1).to_array(), mul);
+            let add = v.map(|a| a.wrapping_add(s));
+            assert_eq!(x.wrapping_add(U32x4::splat(s)).to_array(), add);
+            assert_eq!(p.wrapping_add(Portable::splat(s)).to_array(), add);
+            let xor = v.map(|a| a ^ s);
+            assert_eq!(x.xor(U32x4::splat(s)).to_array(), xor);
+            assert_eq!(p.xor(Portable::splat(s)).to_array(), xor);
+            assert_eq!(x.shl::<6>().to_array(), v.map(|a| a << 6));
+            assert_eq!(p.shl::<6>().to_array(), v.map(|a| a << 6));
+            assert_eq!(x.shr::<15>().to_array(), v.map(|a| a >> 15));
+            assert_eq!(p.shr::<15>().to_array(), v.map(|a| a >> 15));
+            let sobol = v.map(crate::sampling::sampler::sobol1_rev);
+            assert_eq!(x.sobol1_rev().to_array(), sobol);
+            assert_eq!(p.sobol1_rev().to_array(), sobol);
+            let unit = v.map(|a| (a >> 8) as f32 / (1u32 << 24) as f32);
+            assert_eq!(x.to_unit().to_array(), unit);
+            assert_eq!(p.to_unit().to_array(), unit);
         }
     }
 }

@@ -364,7 +364,14 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
     let mut r = Rng::new(9);
     let (mut empty, mut some, mut rays, mut blocked) = (0, 0, 0, 0);
     for k in 0..600 {
-        let apex = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
+        let mut apex = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
+        if k % 3 == 0 {
+            // On the tilted ground plane (0.1 x + y + 9 = 0), lifted off it as shading
+            // points are: the beam must judge the plane exactly as its rays do.
+            let n = Vec3A::new(0.1, 1.0, 0.0).normalize();
+            apex.y = -9.0 - 0.1 * apex.x;
+            apex = kinescope::math::offset_ray_origin(apex, n);
+        }
         let centre = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
         let light = if k % 2 == 0 {
             let edge_u = Vec3A::new(r.range(-2., 2.), r.range(-2., 2.), r.range(-2., 2.));
@@ -405,7 +412,9 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
             some += 1;
         }
         let time = r.range(snap.time_open, snap.time_close);
-        let (mut beam_cache, mut ray_cache) = (Occluder::NONE, Occluder::NONE);
+        let (mut beam_cache, mut ray_cache, mut four_cache) =
+            (Occluder::NONE, Occluder::NONE, Occluder::NONE);
+        let mut answers = Vec::new();
         for _ in 0..16 {
             let ls = light.sample(apex, Vec2::new(r.next_f32(), r.next_f32()));
             if ls.irradiance.max_element() <= 0.0 {
@@ -417,8 +426,21 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
             let b = geom.occluded(&ray, &mut ray_cache);
             assert_eq!(a, b, "{light:?} {ray:?} {:?}", candidates.ids());
             assert_eq!(a, geom.intersect_brute_force(&ray).is_some(), "{ray:?}");
+            answers.push((ray, a));
             rays += 1;
             blocked += a as u32;
+        }
+        // Four rays at a time (the renderer's path, SIMD for unmoving spheres and planes),
+        // with partly filled groups: the same answers.
+        for group in answers.chunks(4) {
+            let four: [Ray; 4] = std::array::from_fn(|k| group[k.min(group.len() - 1)].0);
+            let lanes = (1u32 << group.len()) - 1;
+            let mask = geom.occluded_among4(&four, lanes, &candidates, &mut four_cache);
+            let want = group
+                .iter()
+                .enumerate()
+                .fold(0, |m, (k, (_, b))| m | (u32::from(*b) << k));
+            assert_eq!(mask, want, "{light:?} {:?}", candidates.ids());
         }
     }
     // Both paths were exercised: beams with nothing to test and beams with blockers.
