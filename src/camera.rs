@@ -1,5 +1,6 @@
 //! The camera: pinhole or thin lens, and the shutter that spreads samples over time.
 
+use crate::geometry::packet::Ray4;
 use crate::math::{Ray, Vec2, Vec3, Vec3A};
 use crate::motion::Track;
 use crate::sampling::lanes::Points4;
@@ -71,7 +72,8 @@ impl Camera {
 
     /// The rays of [`Camera::generate_ray`] for four film points (`film_x`, `film_y`), lens
     /// samples and times at once, lanes as rays: the same operations in the same order,
-    /// so the same rays bit for bit, in a quarter of the instructions.
+    /// so the same rays bit for bit, in a quarter of the instructions. Also returns them
+    /// as a packet for [`Geometry::intersect4_packet`](crate::accel::Geometry::intersect4_packet).
     #[inline]
     pub fn generate_rays4(
         &self,
@@ -79,7 +81,7 @@ impl Camera {
         film_y: Vec4,
         lens: Points4,
         time: Vec4,
-    ) -> [Ray; 4] {
+    ) -> ([Ray; 4], Ray4) {
         let [fx, fy, fz] = lanes(self.forward);
         let [rx, ry, rz] = lanes(self.right);
         let [ux, uy, uz] = lanes(self.up);
@@ -109,13 +111,14 @@ impl Camera {
         // As `unit`: the length from ((x² + y²) + z²), then a division.
         let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
         let d = [d[0] / len, d[1] / len, d[2] / len];
-        std::array::from_fn(|k| {
+        let rays = std::array::from_fn(|k| {
             Ray::new(
                 Vec3A::new(o[0][k], o[1][k], o[2][k]),
                 Vec3A::new(d[0][k], d[1][k], d[2][k]),
                 time[k],
             )
-        })
+        });
+        (rays, Ray4::from_lanes(o, d, Vec4::INFINITY))
     }
 }
 

@@ -603,10 +603,16 @@ impl Geometry {
     ///
     /// [`geometry::packet`]: crate::geometry::packet
     pub fn intersect4(&self, rays: &[Ray; 4]) -> [Option<SceneHit>; 4] {
-        let mut best: [Option<SceneHit>; 4] = [None; 4];
-        let mut world = Ray4::new(std::array::from_fn(|k| {
+        let packet = Ray4::new(std::array::from_fn(|k| {
             (rays[k].origin, rays[k].dir, rays[k].t_max)
         }));
+        self.intersect4_packet(rays, packet)
+    }
+
+    /// [`Geometry::intersect4`] of `rays` given also as the packet `world` (the camera
+    /// makes its rays in that form).
+    pub fn intersect4_packet(&self, rays: &[Ray; 4], mut world: Ray4) -> [Option<SceneHit>; 4] {
+        let mut best: [Option<SceneHit>; 4] = [None; 4];
         let n = self.leaves.len() as u32;
         for (i, eq) in self.plane_eqs.iter().enumerate() {
             let prim = n + i as u32;

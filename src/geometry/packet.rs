@@ -51,6 +51,19 @@ impl Ray4 {
 }
 
 impl Ray4 {
+    /// Four rays already in SoA form (origins and directions per axis, `t_max` per lane):
+    /// the same packet as [`Ray4::new`] on the rays one by one.
+    #[inline(always)]
+    pub fn from_lanes(o: [Vec4; 3], d: [Vec4; 3], t: Vec4) -> Ray4 {
+        let d = d.map(|a| a + Vec4::ZERO);
+        Ray4 {
+            o,
+            d,
+            inv: [d[0].recip(), d[1].recip(), d[2].recip()],
+            t,
+        }
+    }
+
     /// Lanes (bit k for ray k) whose segment `(0, t)` may touch the box `b` grown by
     /// `grow` per lane: the test of the single-ray small-frame path, lane by lane.
     #[inline(always)]

@@ -13,6 +13,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::frame::FrameSnapshot;
+use crate::geometry::packet::Ray4;
 use crate::math::{Ray, Vec2, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::Points4;
@@ -111,7 +112,8 @@ fn render_tile(
     let has_lens = snap.camera.base.aperture > 0.0;
     let shutter = snap.time_close - snap.time_open;
     let still = (!snap.camera.is_moving()).then_some(snap.camera.base);
-    let mut batch = [[Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0); 4]; BATCH];
+    let blank = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0);
+    let mut batch = [([blank; 4], Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4])); BATCH];
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
             return None;
@@ -141,7 +143,7 @@ fn render_tile(
                 // A batch of samples' camera rays made in one loop, then traced: the
                 // scrambles are long dependency chains, which overlap only when several
                 // samples' chains are in flight together.
-                for (b, rays) in batch[..count].iter_mut().enumerate() {
+                for (b, made) in batch[..count].iter_mut().enumerate() {
                     let i = first + b as u32;
                     let film_u = film_dim.points(i);
                     let lens_u = lens_dim.map_or(Points4::ZERO, |d| d.points(i));
@@ -152,19 +154,22 @@ fn render_tile(
                     };
                     let film_x = (x_px + film_u.x) * Vec4::splat(inv.x);
                     let film_y = (y_px + film_u.y) * Vec4::splat(inv.y);
-                    *rays = match &still {
+                    *made = match &still {
                         Some(c) => c.generate_rays4(film_x, film_y, lens_u, time),
-                        None => std::array::from_fn(|k| {
-                            let film = Vec2::new(film_x[k], film_y[k]);
-                            snap.camera
-                                .at(time[k])
-                                .generate_ray(film, lens_u.get(k), time[k])
-                        }),
+                        None => {
+                            let rays: [Ray; 4] = std::array::from_fn(|k| {
+                                let film = Vec2::new(film_x[k], film_y[k]);
+                                snap.camera
+                                    .at(time[k])
+                                    .generate_ray(film, lens_u.get(k), time[k])
+                            });
+                            (rays, Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max))))
+                        }
                     };
                 }
-                for (b, rays) in batch[..count].iter().enumerate() {
+                for (b, (rays, packet)) in batch[..count].iter().enumerate() {
                     let i = first + b as u32;
-                    let hits = snap.geometry.intersect4(rays);
+                    let hits = snap.geometry.intersect4_packet(rays, *packet);
                     for k in 0..lanes {
                         let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
                         let l = integrator::shade_camera_ray(

@@ -108,7 +108,15 @@ fn four_lane_camera_rays_equal_single_rays() {
                 y: Vec4::new(0.5, 0.0, unit(), 1.0 - f32::EPSILON / 2.0),
             };
             let disk = concentric_disk4(lens_u);
-            let rays = cam.generate_rays4(fx, fy, lens_u, t);
+            let (rays, packet) = cam.generate_rays4(fx, fy, lens_u, t);
+            // The packet is the rays' own packet.
+            let own =
+                kinescope::geometry::packet::Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max)));
+            for axis in 0..3 {
+                assert_eq!(packet.o[axis].to_array(), own.o[axis].to_array());
+                assert_eq!(packet.d[axis].to_array(), own.d[axis].to_array());
+            }
+            assert_eq!(packet.t.to_array(), own.t.to_array());
             for k in 0..4 {
                 assert_eq!(
                     disk.get(k).to_array(),
