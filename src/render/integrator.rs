@@ -19,7 +19,6 @@ use crate::sampling::lanes::Points4;
 use crate::sampling::warp::ggx_normal;
 use crate::shading::light::LightSample;
 use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
-use glam::Vec4;
 
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
@@ -217,12 +216,9 @@ fn shade(
                 let us = if count == 4 {
                     set.points4(j)
                 } else {
-                    let p: [Vec2; 4] =
-                        std::array::from_fn(|k| set.point((j + k as u32).min(n - 1)));
-                    Points4 {
-                        x: Vec4::from_array(p.map(|p| p.x)),
-                        y: Vec4::from_array(p.map(|p| p.y)),
-                    }
+                    Points4::from_points(std::array::from_fn(|k| {
+                        set.point((j + k as u32).min(n - 1))
+                    }))
                 };
                 let samples: [LightSample; 4] =
                     std::array::from_fn(|k| light.sample(p_out, us.get(k)));

@@ -251,6 +251,15 @@ impl Points4 {
         glam::Vec2::new(self.x[k], self.y[k])
     }
 
+    /// Four points given one by one.
+    #[inline(always)]
+    pub fn from_points(p: [glam::Vec2; 4]) -> Points4 {
+        Points4 {
+            x: Vec4::from_array(p.map(|p| p.x)),
+            y: Vec4::from_array(p.map(|p| p.y)),
+        }
+    }
+
     /// All four points at zero.
     pub const ZERO: Points4 = Points4 {
         x: Vec4::ZERO,
