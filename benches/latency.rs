@@ -9,7 +9,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use kinescope::pipeline::Overrides;
+use kinescope::Job;
 use kinescope::watch::{WatchEvent, WatchOptions, run};
 
 fn bench_scene(c: &mut Criterion, name: &str, text: &str) {
@@ -20,10 +20,7 @@ fn bench_scene(c: &mut Criterion, name: &str, text: &str) {
     let stop = Arc::new(AtomicBool::new(false));
     let opts = WatchOptions {
         scene: scene.clone(),
-        overrides: Overrides {
-            frame: Some(0),
-            ..Overrides::default()
-        },
+        job: Job::new().frame(0).unwrap(),
         out_dir: dir.path().join("out"),
         poll: false,
         exit_after: None,

@@ -2,40 +2,47 @@
 //! snapshot (criterion reports the throughput in rays/s: "elem/s").
 
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
+use std::time::Duration;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use kinescope::ecs::run_frame;
-use kinescope::render::render_frame;
+use kinescope::pipeline::{Discard, Hooks, render_sequence};
+use kinescope::{Job, Stage};
 
-fn showcase(width: u32, height: u32, spp: u32) -> kinescope::Scene {
-    let mut s = kinescope::load_str(kinescope::scene::SHOWCASE, Path::new("showcase.ron")).unwrap();
-    s.settings.width = width;
-    s.settings.height = height;
-    s.settings.spp = spp;
-    s
+/// Render time of `iters` renders of the job's frame through the frame loop.
+fn render_time(stage: &mut Stage, job: &Job, iters: u64) -> Duration {
+    (0..iters)
+        .map(|_| render_sequence(stage, job, &mut Discard, Hooks::default()).unwrap()[0].render)
+        .sum()
+}
+
+/// Rays of one render of the job's frame.
+fn rays(stage: &mut Stage, job: &Job) -> u64 {
+    render_sequence(stage, job, &mut Discard, Hooks::default()).unwrap()[0]
+        .stats
+        .total()
 }
 
 fn bench_showcase(c: &mut Criterion) {
-    let cancel = AtomicBool::new(false);
-    let mut scene = showcase(320, 180, 4);
-    let (snap, _) = run_frame(&mut scene, 1);
-    let rays = render_frame(&snap, &cancel, &|| {}).unwrap().stats.total();
+    let mut stage =
+        kinescope::load_str(kinescope::scene::SHOWCASE, Path::new("showcase.ron")).unwrap();
+    let job = Job::new().size(320, 180).spp(4).frame(1).unwrap();
+    let settings = job.settings(&stage).unwrap();
+    let rays = rays(&mut stage, &job);
 
     let mut g = c.benchmark_group("showcase");
     g.sample_size(10);
     g.bench_function("systems (animate, bounds, extract, accel)", |b| {
-        b.iter(|| run_frame(&mut scene, 1))
+        b.iter(|| stage.run_frame(1, &settings))
     });
     g.throughput(Throughput::Elements(rays));
     g.bench_function("render 320x180x4 (rays)", |b| {
-        b.iter(|| render_frame(&snap, &cancel, &|| {}).unwrap())
+        b.iter_custom(|iters| render_time(&mut stage, &job, iters))
     });
     g.finish();
 }
 
 /// A field of `n` spheres of which one in a hundred moves, with the given shutter.
-fn mostly_static(n: usize, shutter: &str) -> kinescope::Scene {
+fn mostly_static(n: usize, shutter: &str) -> kinescope::Stage {
     let mut e = String::from("(name: \"floor\", shape: Plane()),");
     let side = (n as f32).sqrt().ceil() as usize;
     for i in 0..n {
@@ -59,19 +66,17 @@ fn mostly_static(n: usize, shutter: &str) -> kinescope::Scene {
 fn bench_motion_overhead(c: &mut Criterion) {
     // Static entities must not pay for motion: the same frame with the shutter open
     // (1 % of the spheres blur) and closed (everything static).
-    let cancel = AtomicBool::new(false);
     let mut g = c.benchmark_group("motion overhead (10k spheres, 1% moving)");
+    let job = Job::new().frame(1).unwrap();
     g.sample_size(10);
     for (name, shutter) in [
         ("shutter closed", "(open: 0, close: 0)"),
         ("shutter open", "(open: 0, close: 0.5)"),
     ] {
         let mut scene = mostly_static(10_000, shutter);
-        let (snap, _) = run_frame(&mut scene, 1);
-        let rays = render_frame(&snap, &cancel, &|| {}).unwrap().stats.total();
-        g.throughput(Throughput::Elements(rays));
+        g.throughput(Throughput::Elements(rays(&mut scene, &job)));
         g.bench_function(name, |b| {
-            b.iter(|| render_frame(&snap, &cancel, &|| {}).unwrap())
+            b.iter_custom(|iters| render_time(&mut scene, &job, iters))
         });
     }
     g.finish();

@@ -1,14 +1,16 @@
 //! One bench per system, parameterised by entity count, so `cargo bench` shows how cost
 //! grows with work: animate, bounds, extract, top-level BVH build, primary-ray render and
-//! a full Whitted + distribution frame, on fields of moving spheres.
+//! a full Whitted + distribution frame, on fields of moving spheres. Renders go through
+//! the frame loop that ships (`render_sequence`) and are timed by its frame reports.
 
-use std::sync::atomic::AtomicBool;
+use std::path::Path;
+use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use kinescope::ecs::extract::{ExtractQuery, rows};
-use kinescope::ecs::{animate::animate, bounds::compute_bounds, run_frame};
-use kinescope::render::render_frame;
-use kinescope::scene::procedural::moving_spheres;
+use kinescope::pipeline::{Discard, Hooks, render_sequence};
+use kinescope::scene::load_desc;
+use kinescope::scene::procedural::{moving_spheres, moving_spheres_desc};
+use kinescope::{Job, Stage};
 
 const COUNTS: [usize; 3] = [1_000, 10_000, 100_000];
 
@@ -16,47 +18,50 @@ fn systems(c: &mut Criterion) {
     let mut g = c.benchmark_group("systems");
     g.sample_size(10);
     for n in COUNTS {
-        let mut s = moving_spheres(n, 160, 90, 1);
-        animate(&mut s.world, 0.0, 0.02);
-        compute_bounds(&mut s.world, 0.0, 0.02);
+        let mut s = moving_spheres(n, 160, 90, 1).unwrap();
+        let (t0, t1) = s.shutter_interval(0, s.settings().fps);
+        s.animate(t0, t1);
+        s.compute_bounds(t0, t1);
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("animate", n), &n, |b, _| {
-            b.iter(|| animate(&mut s.world, 0.0, 0.02))
+            b.iter(|| s.animate(t0, t1))
         });
         g.bench_with_input(BenchmarkId::new("bounds", n), &n, |b, _| {
-            b.iter(|| compute_bounds(&mut s.world, 0.0, 0.02))
+            b.iter(|| s.compute_bounds(t0, t1))
         });
         g.bench_with_input(BenchmarkId::new("extract", n), &n, |b, _| {
-            b.iter(|| {
-                let mut q = s.world.query::<ExtractQuery>();
-                rows(&mut q).bounds.len()
-            })
+            b.iter(|| s.extract(|rows| rows.bounds.len()))
         });
         g.bench_with_input(BenchmarkId::new("bvh build (top level)", n), &n, |b, _| {
-            let mut q = s.world.query::<ExtractQuery>();
-            let r = rows(&mut q);
-            b.iter(|| r.build())
+            s.extract(|rows| b.iter(|| rows.build()))
         });
     }
     g.finish();
 }
 
+/// Render time of `iters` renders of frame 0 through the frame loop.
+fn render_time(stage: &mut Stage, job: &Job, iters: u64) -> Duration {
+    (0..iters)
+        .map(|_| render_sequence(stage, job, &mut Discard, Hooks::default()).unwrap()[0].render)
+        .sum()
+}
+
 fn render(c: &mut Criterion) {
-    let cancel = AtomicBool::new(false);
     let mut g = c.benchmark_group("render");
     g.sample_size(10);
+    let job = Job::new().frame(0).unwrap();
     for n in COUNTS {
         for (name, depth, spp) in [("primary rays", 0, 1), ("full frame", 3, 4)] {
-            let mut s = moving_spheres(n, 320, 180, spp);
-            s.settings.max_depth = depth;
+            let mut desc = moving_spheres_desc(n, 320, 180, spp);
+            desc.render.max_depth = depth;
             if depth == 0 {
-                s.lights.clear();
+                desc.lights.clear();
             }
-            let (snap, _) = run_frame(&mut s, 0);
-            let rays = render_frame(&snap, &cancel, &|| {}).unwrap().stats.total();
-            g.throughput(Throughput::Elements(rays));
+            let mut s = load_desc(desc, Path::new("spheres.ron")).unwrap();
+            let reports = render_sequence(&mut s, &job, &mut Discard, Hooks::default()).unwrap();
+            g.throughput(Throughput::Elements(reports[0].stats.total()));
             g.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
-                b.iter(|| render_frame(&snap, &cancel, &|| {}).unwrap())
+                b.iter_custom(|iters| render_time(&mut s, &job, iters))
             });
         }
     }

@@ -1,10 +1,10 @@
 //! `kinescope bench`: a standard suite on scenes generated in code (deterministic), timing
-//! every system per frame through the same `run_frame` / `render_frame` that ship, plus
-//! ray passes by kind (camera, shadow, bounce) on one thread, next to raw obvhs tracing
-//! the very same rays over the same triangles.
+//! every system per frame through the frame loop that ships (`render_sequence`, with a
+//! discarding sink), plus ray passes by kind (camera, shadow, bounce) on one thread, next
+//! to raw obvhs tracing the very same rays over the same triangles.
 
+use std::num::NonZeroUsize;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use obvhs::BvhBuildParams;
@@ -13,13 +13,13 @@ use obvhs::triangle::Triangle;
 use serde::Serialize;
 
 use crate::accel::{Geometry, Occluder};
-use crate::ecs::run_frame;
+use crate::ecs::Stage;
 use crate::error::{Error, Result};
 use crate::frame::FrameSnapshot;
+use crate::job::{Job, thread_pool};
 use crate::math::{Ray, Vec2, Vec3A, bvh_ray, offset_ray_origin, orthonormal_basis};
-use crate::render::render_frame;
+use crate::pipeline::{Discard, FrameReport, Hooks, render_sequence};
 use crate::sampling::sampler::hash;
-use crate::scene::Scene;
 use crate::scene::procedural::{icosphere_field, moving_spheres};
 
 /// Options of `kinescope bench`.
@@ -30,7 +30,7 @@ pub struct BenchOptions {
     /// Write machine-readable results here.
     pub json: Option<PathBuf>,
     /// Worker threads for the frame renders (default: all cores).
-    pub threads: Option<usize>,
+    pub threads: Option<NonZeroUsize>,
 }
 
 /// Per-frame averages for one scene.
@@ -90,7 +90,7 @@ pub struct PassResult {
 /// Everything `kinescope bench` measured.
 #[derive(Clone, Debug, Serialize)]
 pub struct BenchReport {
-    /// `git rev-parse HEAD` where available.
+    /// The commit the kinescope binary was built from.
     pub commit: String,
     /// CPU model.
     pub cpu: String,
@@ -137,79 +137,51 @@ fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-fn git_commit() -> String {
-    std::process::Command::new("git")
-        .args(["rev-parse", "HEAD"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(|| "unknown".into())
-}
-
-/// Runs `frames` frames of `scene` and averages the systems' times.
-pub fn run_case(name: &str, mut scene: Scene, build: Duration, frames: u32) -> Result<CaseResult> {
-    let cancel = AtomicBool::new(false);
-    let s = scene.settings.clone();
-    let mut r = CaseResult {
-        scene: name.into(),
-        entities: scene.summary.entities,
-        triangles: scene.summary.triangles,
-        resolution: format!("{}x{} {} spp", s.width, s.height, s.spp),
-        build_ms: ms(build),
-        animate_ms: 0.0,
-        bounds_ms: 0.0,
-        extract_ms: 0.0,
-        tlas_ms: 0.0,
-        render_ms: 0.0,
-        camera_rays: 0,
-        shadow_rays: 0,
-        reflection_rays: 0,
-        refraction_rays: 0,
-        mrays_per_s: 0.0,
-        fps: 0.0,
-        peak_mib: 0.0,
-    };
+/// Renders `frames` frames of `stage` through the frame loop (results discarded) and
+/// averages what the frame reports hold.
+pub fn run_case(
+    name: &str,
+    mut stage: Stage,
+    build: Duration,
+    job: &Job,
+    frames: u32,
+) -> Result<CaseResult> {
+    let mut job = job.clone();
+    job.frames = Some(0..frames);
+    let settings = job.settings(&stage)?;
     let start = Instant::now();
-    let mut rays = 0u64;
-    for f in 0..frames {
-        let (snap, t) = run_frame(&mut scene, f);
-        let t0 = Instant::now();
-        let out = render_frame(&snap, &cancel, &|| {})?;
-        let render = t0.elapsed();
-        r.animate_ms += ms(t.animate);
-        r.bounds_ms += ms(t.bounds);
-        r.extract_ms += ms(t.extract);
-        r.tlas_ms += ms(t.accel);
-        r.render_ms += ms(render);
-        r.camera_rays += out.stats.camera;
-        r.shadow_rays += out.stats.shadow;
-        r.reflection_rays += out.stats.reflection;
-        r.refraction_rays += out.stats.refraction;
-        rays += out.stats.total();
-    }
-    let n = frames as f64;
-    r.fps = n / start.elapsed().as_secs_f64();
-    r.mrays_per_s = rays as f64 / (r.render_ms / 1e3) / 1e6;
-    for v in [
-        &mut r.animate_ms,
-        &mut r.bounds_ms,
-        &mut r.extract_ms,
-        &mut r.tlas_ms,
-        &mut r.render_ms,
-    ] {
-        *v /= n;
-    }
-    for v in [
-        &mut r.camera_rays,
-        &mut r.shadow_rays,
-        &mut r.reflection_rays,
-        &mut r.refraction_rays,
-    ] {
-        *v /= frames as u64;
-    }
-    r.peak_mib = peak_memory_mib();
-    Ok(r)
+    let reports = render_sequence(&mut stage, &job, &mut Discard, Hooks::default())?;
+    let elapsed = start.elapsed();
+    let n = reports.len().max(1);
+    let mean = |f: &dyn Fn(&FrameReport) -> Duration| {
+        ms(reports.iter().map(f).sum::<Duration>()) / n as f64
+    };
+    let rays = |f: &dyn Fn(&FrameReport) -> u64| reports.iter().map(f).sum::<u64>() / n as u64;
+    let render_ms = mean(&|r| r.render);
+    let total_rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
+    let summary = stage.summary();
+    Ok(CaseResult {
+        scene: name.into(),
+        entities: summary.entities,
+        triangles: summary.triangles,
+        resolution: format!(
+            "{}x{} {} spp",
+            settings.width, settings.height, settings.spp
+        ),
+        build_ms: ms(build),
+        animate_ms: mean(&|r| r.systems.animate),
+        bounds_ms: mean(&|r| r.systems.bounds),
+        extract_ms: mean(&|r| r.systems.extract),
+        tlas_ms: mean(&|r| r.systems.accel),
+        render_ms,
+        camera_rays: rays(&|r| r.stats.camera),
+        shadow_rays: rays(&|r| r.stats.shadow),
+        reflection_rays: rays(&|r| r.stats.reflection),
+        refraction_rays: rays(&|r| r.stats.refraction),
+        mrays_per_s: total_rays as f64 / (render_ms * n as f64 / 1e3) / 1e6,
+        fps: reports.len() as f64 / elapsed.as_secs_f64(),
+        peak_mib: peak_memory_mib(),
+    })
 }
 
 /// Camera rays through pixel centres (pinhole), and the shadow and cosine-bounce rays
@@ -402,7 +374,7 @@ fn world_triangles(snap: &FrameSnapshot) -> Vec<Triangle> {
 }
 
 /// A trivially parallel loop: its speed-up tells how much of the second core is there.
-fn probe(threads: usize) -> f64 {
+fn probe(threads: usize) -> Result<f64> {
     use rayon::prelude::*;
     let work = |pool: &rayon::ThreadPool| {
         let start = Instant::now();
@@ -415,48 +387,41 @@ fn probe(threads: usize) -> f64 {
         std::hint::black_box(s);
         start.elapsed().as_secs_f64()
     };
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .expect("pool");
-    let all = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("pool");
-    work(&one) / work(&all)
+    let one = thread_pool(Some(NonZeroUsize::MIN))?;
+    let all = thread_pool(NonZeroUsize::new(threads))?;
+    Ok(work(&one) / work(&all))
+}
+
+/// The showcase (small in quick mode), as `kinescope` renders it.
+fn showcase(quick: bool) -> Result<(Stage, Job)> {
+    let stage =
+        crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
+    let job = if quick {
+        Job::new().size(160, 90).spp(4)
+    } else {
+        Job::new()
+    };
+    Ok((stage, job))
 }
 
 fn showcase_speedup(threads: usize, quick: bool) -> Result<f64> {
     let time = |n: usize| -> Result<f64> {
-        let mut s =
-            crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
-        if quick {
-            s.settings.width = 160;
-            s.settings.height = 90;
-            s.settings.spp = 4;
-        }
-        let (snap, _) = run_frame(&mut s, 0);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| Error::Usage(e.to_string()))?;
-        let start = Instant::now();
-        pool.install(|| render_frame(&snap, &AtomicBool::new(false), &|| {}))?;
-        Ok(start.elapsed().as_secs_f64())
+        let (mut stage, job) = showcase(quick)?;
+        let threads = NonZeroUsize::new(n).unwrap_or(NonZeroUsize::MIN);
+        let job = job.frame(0)?.threads(threads)?;
+        let reports = render_sequence(&mut stage, &job, &mut Discard, Hooks::default())?;
+        Ok(reports.iter().map(|r| r.render.as_secs_f64()).sum())
     };
     Ok(time(1)? / time(threads)?)
 }
 
 /// Runs the suite, printing progress to stderr; returns the report.
 pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
-    let mut threads = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = opts.threads {
-        threads = threads.num_threads(n);
-    }
-    let pool = threads
-        .build()
-        .map_err(|e| Error::Usage(format!("thread pool: {e}")))?;
-    let n_threads = pool.current_num_threads();
+    let job = Job {
+        pool: Some(std::sync::Arc::new(thread_pool(opts.threads)?)),
+        ..Job::new()
+    };
+    let n_threads = job.thread_count();
     let q = opts.quick;
     let (w, h) = if q { (160, 90) } else { (640, 360) };
     let frames = if q { 2 } else { 3 };
@@ -468,62 +433,61 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     let subdiv = if q { 3 } else { 5 };
     let mut cases = Vec::new();
     let mut passes = Vec::new();
-    pool.install(|| -> Result<()> {
-        for &n in sphere_counts {
-            eprintln!("bench: {n} moving spheres");
-            let start = Instant::now();
-            let scene = moving_spheres(n, w, h, 1);
-            cases.push(run_case(
-                &format!("spheres {n}"),
-                scene,
-                start.elapsed(),
-                frames,
-            )?);
-        }
-        for instanced in [true, false] {
-            let name = if instanced {
-                "icospheres (instanced)"
-            } else {
-                "icospheres (one mesh)"
-            };
-            eprintln!("bench: {name}");
-            let start = Instant::now();
-            let scene = icosphere_field(subdiv, instanced, w, h, 1);
-            let build = start.elapsed();
-            let mut probe_scene = icosphere_field(subdiv, instanced, w, h, 1);
-            cases.push(run_case(name, scene, build, frames)?);
-            let (snap, _) = run_frame(&mut probe_scene, 0);
-            let (pw, ph) = if q { (320, 180) } else { (1920, 1080) };
-            let sets = ray_sets(&snap, pw, ph);
-            let tris = world_triangles(&snap);
-            passes.extend(ray_passes(name, &snap.geometry, &sets, Some(&tris)));
-        }
-        eprintln!("bench: showcase");
+    for &n in sphere_counts {
+        eprintln!("bench: {n} moving spheres");
         let start = Instant::now();
-        let mut scene =
-            crate::scene::load_str(crate::scene::SHOWCASE, std::path::Path::new("showcase.ron"))?;
-        if q {
-            scene.settings.width = 160;
-            scene.settings.height = 90;
-            scene.settings.spp = 4;
-        }
-        cases.push(run_case("showcase", scene, start.elapsed(), frames)?);
-        Ok(())
-    })?;
+        let stage = job.install(|| moving_spheres(n, w, h, 1))?;
+        let name = format!("spheres {n}");
+        cases.push(run_case(&name, stage, start.elapsed(), &job, frames)?);
+    }
+    for instanced in [true, false] {
+        let name = if instanced {
+            "icospheres (instanced)"
+        } else {
+            "icospheres (one mesh)"
+        };
+        eprintln!("bench: {name}");
+        let start = Instant::now();
+        let stage = job.install(|| icosphere_field(subdiv, instanced, w, h, 1))?;
+        let build = start.elapsed();
+        cases.push(run_case(name, stage, build, &job, frames)?);
+        // The per-kind ray passes read a snapshot of the same scene, on one thread.
+        let mut probe = job.install(|| icosphere_field(subdiv, instanced, w, h, 1))?;
+        let settings = probe.settings().clone();
+        let (snap, _) = job.install(|| probe.run_frame(0, &settings));
+        let (pw, ph) = if q { (320, 180) } else { (1920, 1080) };
+        let sets = ray_sets(&snap, pw, ph);
+        let tris = world_triangles(&snap);
+        passes.extend(ray_passes(name, &snap.geometry, &sets, Some(&tris)));
+    }
+    eprintln!("bench: showcase");
+    let start = Instant::now();
+    let (stage, showcase_job) = showcase(q)?;
+    let showcase_job = Job {
+        pool: job.pool.clone(),
+        ..showcase_job
+    };
+    cases.push(run_case(
+        "showcase",
+        stage,
+        start.elapsed(),
+        &showcase_job,
+        frames,
+    )?);
     eprintln!("bench: scaling");
     let report = BenchReport {
-        commit: git_commit(),
+        commit: crate::COMMIT.to_string(),
         cpu: cpu_model(),
         threads: n_threads,
         quick: q,
         cases,
         passes,
-        probe_speedup: probe(n_threads),
+        probe_speedup: probe(n_threads)?,
         showcase_speedup: showcase_speedup(n_threads, q)?,
     };
     if let Some(path) = &opts.json {
         let text =
-            serde_json::to_string_pretty(&report).map_err(|e| Error::Usage(e.to_string()))?;
+            serde_json::to_string_pretty(&report).map_err(|e| Error::Report(e.to_string()))?;
         crate::output::write_atomic(path, text.as_bytes())?;
     }
     Ok(report)

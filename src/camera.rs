@@ -188,3 +188,49 @@ impl CameraRig {
         cam
     }
 }
+
+/// The validated camera parameters (the camera itself also needs the image aspect).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraSetup {
+    /// Lens centre.
+    pub position: Vec3A,
+    /// Point looked at.
+    pub look_at: Vec3A,
+    /// Up hint.
+    pub up: Vec3A,
+    /// Vertical field of view, degrees.
+    pub fov: f32,
+    /// Lens radius.
+    pub aperture: f32,
+    /// Distance to the focus plane; `None`: the distance to the look-at point.
+    pub focus_distance: Option<f32>,
+    /// Shutter open, fraction of the frame interval.
+    pub shutter_open: f32,
+    /// Shutter close, fraction of the frame interval.
+    pub shutter_close: f32,
+    /// Keyed position.
+    pub position_track: Option<Track<Vec3>>,
+    /// Keyed look-at point.
+    pub look_at_track: Option<Track<Vec3>>,
+}
+
+impl CameraSetup {
+    /// The camera for images of `width` x `height` pixels.
+    pub fn camera(&self, width: u32, height: u32) -> CameraRig {
+        let aspect = width as f32 / height as f32;
+        let mut base = Camera::look_at(self.position, self.look_at, self.up, self.fov, aspect);
+        base.aperture = self.aperture;
+        base.focus_distance = self
+            .focus_distance
+            .unwrap_or((self.look_at - self.position).length());
+        CameraRig {
+            base,
+            up: self.up,
+            fov: self.fov,
+            focus_distance: self.focus_distance,
+            position: self.position_track.clone(),
+            look_at: self.look_at_track.clone(),
+            look_at_point: self.look_at,
+        }
+    }
+}

@@ -1,22 +1,37 @@
-//! Command line: clap types, parsing of frame ranges, overrides merged into the scene's
-//! settings, and the commands. Errors are returned to `main`, which prints them once.
+//! Command line: the clap types (only this module names clap), parsing of frame ranges,
+//! the arguments turned into one validated [`Job`], and the commands. Errors are returned
+//! to `main`, which prints them once.
 
 use std::io::IsTerminal;
+use std::num::NonZeroUsize;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::pipeline::{Hooks, Overrides, render_sequence};
-use crate::scene::{self, Scene};
+use crate::ecs::Stage;
+use crate::error::Error;
+use crate::job::{Job, thread_pool};
+use crate::pipeline::{FrameReport, Hooks, PngFolder, render_sequence};
+use crate::scene;
+
+/// The version line: package version and the git commit the binary was built from.
+pub const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("KINESCOPE_COMMIT"),
+    ")"
+);
 
 /// Ray traces motion-blurred animation sequences from RON scenes.
 ///
 /// With no arguments, renders the built-in showcase into out/showcase/.
 #[derive(Debug, Parser)]
-#[command(name = "kinescope", version, about)]
+#[command(name = "kinescope", version = VERSION, about)]
 pub struct Cli {
     /// What to do (default: render the showcase).
     #[command(subcommand)]
@@ -40,7 +55,7 @@ pub enum Command {
         json: Option<PathBuf>,
         /// Worker threads for frame renders [default: all cores].
         #[arg(long)]
-        threads: Option<usize>,
+        threads: Option<NonZeroUsize>,
     },
     /// Validate a scene and print a summary.
     Check {
@@ -67,7 +82,8 @@ pub struct WatchArgs {
     /// Settings that override the file.
     #[command(flatten)]
     pub overrides: Overrides,
-    /// Poll files (mtime + size) instead of relying on file-system events.
+    /// Poll files (every 100 ms, comparing contents) instead of relying on file-system
+    /// events (network drives, containers).
     #[arg(long)]
     pub poll: bool,
     /// Stop after N completed renders (the first one included).
@@ -84,15 +100,14 @@ where
     let cli = Cli::parse_from(args);
     match cli.command {
         None => {
-            let path = Path::new("scenes/showcase.ron");
-            let scene =
-                scene::load_str(scene::SHOWCASE, path).context("the embedded showcase scene")?;
-            render(scene, &Overrides::default(), PathBuf::from("out/showcase"))
+            let (text, path, out) = default_scene();
+            let stage = scene::load_str(text, path).context("the embedded showcase scene")?;
+            render(stage, &Overrides::default(), out.to_path_buf())
         }
         Some(Command::Render(args)) => {
-            let scene = scene::load_file(&args.scene)?;
+            let stage = scene::load_file(&args.scene)?;
             let out = default_out(&args.scene);
-            render(scene, &args.overrides, out)
+            render(stage, &args.overrides, out)
         }
         Some(Command::Watch(args)) => {
             let stop = std::sync::Arc::new(AtomicBool::new(false));
@@ -105,8 +120,8 @@ where
                     .out
                     .clone()
                     .unwrap_or_else(|| default_out(&args.scene)),
+                job: args.overrides.job()?,
                 scene: args.scene,
-                overrides: args.overrides,
                 poll: args.poll,
                 exit_after: args.exit_after,
             };
@@ -135,11 +150,21 @@ where
             Ok(())
         }
         Some(Command::Check { scene }) => {
-            let s = scene::load_file(&scene)?;
-            println!("{}", check_summary(&s));
+            let stage = scene::load_file(&scene)?;
+            println!("{}", check_summary(&stage));
             Ok(())
         }
     }
+}
+
+/// What `kinescope` with no arguments renders: the embedded showcase's text, the path it
+/// is shipped at (for messages and its assets), and the output folder.
+pub fn default_scene() -> (&'static str, &'static Path, &'static Path) {
+    (
+        scene::SHOWCASE,
+        Path::new("scenes/showcase.ron"),
+        Path::new("out/showcase"),
+    )
 }
 
 /// `out/<scene file stem>`.
@@ -152,12 +177,13 @@ pub fn default_out(scene: &Path) -> PathBuf {
 }
 
 /// The text `kinescope check` prints.
-pub fn check_summary(s: &Scene) -> String {
-    let m = &s.summary;
-    let f = &s.settings.frames;
+pub fn check_summary(stage: &Stage) -> String {
+    let m = stage.summary();
+    let s = stage.settings();
+    let f = &s.frames;
     format!(
         "{}: ok\n  entities:  {} ({} moving)\n  triangles: {}\n  lights:    {}\n  materials: {}\n  frames:    {}..{} ({} at {} fps), {}x{} at {} spp",
-        s.path.display(),
+        stage.path().display(),
         m.entities,
         m.moving,
         m.triangles,
@@ -166,23 +192,19 @@ pub fn check_summary(s: &Scene) -> String {
         f.start,
         f.end,
         f.end - f.start,
-        s.settings.fps,
-        s.settings.width,
-        s.settings.height,
-        s.settings.spp
+        s.fps,
+        s.width,
+        s.height,
+        s.spp
     )
 }
 
-fn render(mut scene: Scene, o: &Overrides, default_out: PathBuf) -> Result<()> {
-    o.apply(&mut scene)?;
+fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
+    let job = o.job()?;
+    let settings = job.settings(&stage)?;
     let out = o.out.clone().unwrap_or(default_out);
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = o.threads {
-        pool = pool.num_threads(n);
-    }
-    let pool = pool.build().context("creating the thread pool")?;
     let tty = std::io::stderr().is_terminal();
-    let tiles = crate::render::tile_count(scene.settings.width, scene.settings.height);
+    let tiles = crate::render::tile_count(settings.width, settings.height);
     let bar = if tty {
         ProgressBar::new(tiles)
     } else {
@@ -197,29 +219,22 @@ fn render(mut scene: Scene, o: &Overrides, default_out: PathBuf) -> Result<()> {
     );
     let cancel = AtomicBool::new(false);
     let tile_done = || bar.inc(1);
-    let mut frame_start = |f: u32| {
-        bar.reset();
-        bar.set_prefix(format!("frame {f}"));
+    let hooks = Hooks {
+        cancel: &cancel,
+        tile_done: &tile_done,
+        frame_start: Box::new(|f: u32| {
+            bar.reset();
+            bar.set_prefix(format!("frame {f}"));
+        }),
+        frame_done: Box::new(|r: &FrameReport| {
+            if tty {
+                bar.println(r.summary());
+            } else {
+                println!("{}", r.summary());
+            }
+        }),
     };
-    let mut frame_done = |r: &crate::pipeline::FrameReport| {
-        if tty {
-            bar.println(r.summary());
-        } else {
-            println!("{}", r.summary());
-        }
-    };
-    let reports = pool.install(|| {
-        render_sequence(
-            &mut scene,
-            &out,
-            Hooks {
-                cancel: &cancel,
-                tile_done: &tile_done,
-                frame_start: &mut frame_start,
-                frame_done: &mut frame_done,
-            },
-        )
-    })?;
+    let reports = render_sequence(&mut stage, &job, &mut PngFolder(out.clone()), hooks)?;
     bar.finish_and_clear();
     let rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
     let secs: f64 = reports.iter().map(|r| r.render.as_secs_f64()).sum();
@@ -227,8 +242,81 @@ fn render(mut scene: Scene, o: &Overrides, default_out: PathBuf) -> Result<()> {
         "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s",
         reports.len(),
         out.display(),
-        pool.current_num_threads(),
+        job.thread_count(),
         rays as f64 / secs.max(1e-9) / 1e6
     );
     Ok(())
+}
+
+/// Settings that override the scene file.
+#[derive(Debug, Args, Default, Clone)]
+pub struct Overrides {
+    /// Output folder [default: out/<scene file stem>/].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Frames to render: A..B (half-open), A..=B (inclusive) or N.
+    #[arg(long, value_parser = parse_frames, conflicts_with = "frame")]
+    pub frames: Option<Range<u32>>,
+    /// A single frame.
+    #[arg(long)]
+    pub frame: Option<u32>,
+    /// Image width in pixels.
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height in pixels.
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Samples per pixel.
+    #[arg(long)]
+    pub spp: Option<u32>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    pub threads: Option<NonZeroUsize>,
+    /// Sampler seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+impl Overrides {
+    /// The job these arguments ask for (its thread pool built). Settings are validated
+    /// against each scene by [`Job::settings`].
+    pub fn job(&self) -> Result<Job, Error> {
+        let mut job = Job {
+            frames: self.frames.clone(),
+            width: self.width,
+            height: self.height,
+            spp: self.spp,
+            seed: self.seed,
+            pool: None,
+        };
+        if let Some(f) = self.frame {
+            job = job.frame(f)?;
+        }
+        if let Some(n) = self.threads {
+            job.pool = Some(Arc::new(thread_pool(Some(n))?));
+        }
+        Ok(job)
+    }
+}
+
+/// Parses `A..B`, `A..=B` or `N` into a half-open range.
+pub fn parse_frames(s: &str) -> std::result::Result<Range<u32>, String> {
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("invalid frame number {t:?} in {s:?} (expected A..B, A..=B or N)"))
+    };
+    let r = if let Some((a, b)) = s.split_once("..=") {
+        let (a, b) = (num(a)?, num(b)?);
+        a..b.checked_add(1).ok_or("frame number too large")?
+    } else if let Some((a, b)) = s.split_once("..") {
+        num(a)?..num(b)?
+    } else {
+        let n = num(s)?;
+        n..n.checked_add(1).ok_or("frame number too large")?
+    };
+    if r.start >= r.end {
+        return Err(format!("frame range {s:?} is empty"));
+    }
+    Ok(r)
 }

@@ -53,6 +53,18 @@ pub enum Error {
     /// A command-line value is not acceptable.
     #[error("{0}")]
     Usage(String),
+    /// The worker thread pool could not be created.
+    #[error("cannot create the thread pool: {0}")]
+    ThreadPool(String),
+    /// Files could not be watched (notify).
+    #[error("cannot watch files: {0}")]
+    Watch(String),
+    /// Serialising a report (JSON) failed.
+    #[error("cannot write the report: {0}")]
+    Report(String),
+    /// A bug: a panic caught where work must go on (the watcher's render thread).
+    #[error("internal error: {0}")]
+    Internal(String),
     /// The render was cancelled (a newer scene arrived, or Ctrl-C).
     #[error("render cancelled")]
     Cancelled,

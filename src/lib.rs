@@ -3,11 +3,12 @@
 //! Data flows one way, each stage reading only the one before it:
 //!
 //! ```text
-//! scene.ron -> scene::load -> hecs::World -> ecs::run_frame -> FrameSnapshot -> render -> Film -> output
+//! scene.ron -> scene::load -> ecs::Stage (World) -> Stage::run_frame -> FrameSnapshot -> render -> Film -> Sink
 //! ```
 //!
 //! The renderer sees only the immutable [`frame::FrameSnapshot`]; the World is private to
-//! the systems in [`ecs`]. [`pipeline::render_sequence`] holds the only frame loop.
+//! the [`ecs::Stage`]. A [`job::Job`] says what to render, and
+//! [`pipeline::render_sequence`] holds the only frame loop.
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
@@ -20,6 +21,7 @@ pub mod error;
 pub mod film;
 pub mod frame;
 pub mod geometry;
+pub mod job;
 pub mod math;
 pub mod motion;
 pub mod output;
@@ -31,6 +33,11 @@ pub mod shading;
 pub mod transform;
 pub mod watch;
 
+pub use ecs::Stage;
 pub use error::{Error, Result};
 pub use frame::FrameSnapshot;
-pub use scene::{Scene, load_file, load_str};
+pub use job::Job;
+pub use scene::{load_file, load_str};
+
+/// The git commit this library was built from (`unknown` outside a git checkout).
+pub const COMMIT: &str = env!("KINESCOPE_COMMIT");

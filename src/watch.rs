@@ -32,12 +32,11 @@ use notify_debouncer_full::{
     DebounceEventResult, Debouncer, NoCache, RecommendedCache, new_debouncer_opt,
 };
 
-use crate::ecs::run_frame;
+use crate::ecs::Stage;
 use crate::error::{Error, Result};
-use crate::output::write_png_atomic;
-use crate::pipeline::{Hooks, Overrides, render_sequence};
-use crate::render::render_frame;
-use crate::scene::{Loader, Scene};
+use crate::job::Job;
+use crate::pipeline::{Hooks, PngFile, PngFolder, render_sequence};
+use crate::scene::Loader;
 
 /// Debounce window: events closer together than this are merged.
 pub const DEBOUNCE: Duration = Duration::from_millis(30);
@@ -49,11 +48,11 @@ const REREAD_PATIENCE: Duration = Duration::from_millis(500);
 pub struct WatchOptions {
     /// The scene file.
     pub scene: PathBuf,
-    /// Command-line overrides applied to every loaded scene.
-    pub overrides: Overrides,
+    /// What to render of every loaded scene (overrides validated against each).
+    pub job: Job,
     /// Output folder.
     pub out_dir: PathBuf,
-    /// Poll (mtime + size) instead of relying on file-system events.
+    /// Poll (every 100 ms, comparing contents) instead of relying on file-system events.
     pub poll: bool,
     /// Stop after this many completed full renders (the first one included).
     pub exit_after: Option<u32>,
@@ -135,17 +134,19 @@ impl WatchEvent {
     }
 }
 
+/// What reaches the watcher's loop.
 enum Msg {
     /// Files changed (absolute paths).
     Fs(Vec<PathBuf>),
-    /// A render job ended.
+    /// The preview of a render is on disk.
+    Preview { generation: u32, latency: Duration },
+    /// A render ended: its frame count, or why not.
     Done {
         generation: u32,
         outcome: Result<usize>,
-        preview: Option<Duration>,
         total: Duration,
     },
-    /// The watcher reported an error.
+    /// The file watcher reported an error.
     WatchError(String),
 }
 
@@ -170,7 +171,7 @@ impl AnyDebouncer {
             let _ = tx.send(msg);
         };
         let config = notify_debouncer_full::Config::default().with_timeout(DEBOUNCE);
-        let err = |e: notify::Error| Error::Usage(format!("cannot watch files: {e}"));
+        let err = |e: notify::Error| Error::Watch(e.to_string());
         Ok(if poll {
             // Modification time plus content: a coarse mtime (1 s on some file systems)
             // must not hide a quick second edit.
@@ -278,78 +279,244 @@ impl Watches {
     }
 }
 
-struct Job {
+/// A render in progress on its own thread.
+struct Running {
     cancel: Arc<AtomicBool>,
     handle: JoinHandle<()>,
 }
 
-fn start_job(
-    mut scene: Scene,
-    out_dir: PathBuf,
-    generation: u32,
-    noticed: Instant,
-    pool: Arc<rayon::ThreadPool>,
-    tx: Sender<Msg>,
-) -> Job {
-    let cancel = Arc::new(AtomicBool::new(false));
-    let c = cancel.clone();
-    let handle = std::thread::spawn(move || {
-        let mut preview = None;
-        let work = std::panic::AssertUnwindSafe(|| {
-            pool.install(|| -> Result<usize> {
-                // Preview: quarter resolution, 1 sample per pixel, first frame.
-                let full = scene.settings.clone();
-                scene.settings.width = (full.width / 4).max(1);
-                scene.settings.height = (full.height / 4).max(1);
-                scene.settings.spp = 1;
-                let (snap, _) = run_frame(&mut scene, full.frames.start);
-                scene.settings = full;
-                let r = render_frame(&snap, &c, &|| {})?;
-                write_png_atomic(
-                    &out_dir.join("preview.png"),
-                    r.film.width,
-                    r.film.height,
-                    &r.film.to_srgb8(),
-                )?;
-                preview = Some(noticed.elapsed());
-                let _ = tx.send(Msg::Done {
+impl Running {
+    /// Renders the preview, then the full job, of `stage` on a thread of its own,
+    /// reporting both to `tx`.
+    fn start(
+        mut stage: Stage,
+        job: Job,
+        out_dir: PathBuf,
+        generation: u32,
+        noticed: Instant,
+        tx: Sender<Msg>,
+    ) -> Running {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let c = cancel.clone();
+        let handle = std::thread::spawn(move || {
+            let work = std::panic::AssertUnwindSafe(|| -> Result<usize> {
+                let preview = job.preview(&stage)?;
+                let mut sink = PngFile(out_dir.join("preview.png"));
+                render_sequence(&mut stage, &preview, &mut sink, Hooks::cancel_on(&c))?;
+                let latency = noticed.elapsed();
+                let _ = tx.send(Msg::Preview {
                     generation,
-                    outcome: Ok(0),
-                    preview,
-                    total: Duration::ZERO,
+                    latency,
                 });
-                let reports = render_sequence(
-                    &mut scene,
-                    &out_dir,
-                    Hooks {
-                        cancel: &c,
-                        tile_done: &|| {},
-                        frame_start: &mut |_| {},
-                        frame_done: &mut |_| {},
-                    },
-                )?;
+                let mut sink = PngFolder(out_dir);
+                let reports = render_sequence(&mut stage, &job, &mut sink, Hooks::cancel_on(&c))?;
                 Ok(reports.len())
-            })
+            });
+            // A bug must not silence the watcher: report a panic as a failed render.
+            let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {
+                let what = p
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_default();
+                Err(Error::Internal(format!("while rendering: {what}")))
+            });
+            let _ = tx.send(Msg::Done {
+                generation,
+                outcome,
+                total: noticed.elapsed(),
+            });
         });
-        // A bug must not silence the watcher: report a panic as a failed render.
-        let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {
-            let what = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
-            Err(Error::Usage(format!(
-                "internal error while rendering: {what}"
-            )))
+        Running { cancel, handle }
+    }
+
+    /// Cancels the render and waits for its thread (tiles check the flag, so this is
+    /// prompt, and no temp file is left behind).
+    fn stop(self) {
+        self.cancel.store(true, Ordering::Relaxed);
+        let _ = self.handle.join();
+    }
+}
+
+/// Whether the watcher goes on after a message.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Flow {
+    Continue,
+    Stop,
+}
+
+/// The watcher: reloads the scene when its files change and keeps one render running.
+pub struct Watcher<'a> {
+    opts: &'a WatchOptions,
+    report: &'a mut dyn FnMut(&WatchEvent),
+    scene_path: PathBuf,
+    tx: Sender<Msg>,
+    rx: Receiver<Msg>,
+    debouncer: AnyDebouncer,
+    watches: Watches,
+    loader: Loader,
+    /// The referenced files of the last load (absolute).
+    deps: Vec<PathBuf>,
+    /// The identity of the last scene state read ([`combine`]).
+    last_hash: Option<u64>,
+    running: Option<Running>,
+    generation: u32,
+    completed: u32,
+    /// A change noticed and not yet loaded: its cause and when it was noticed.
+    pending: Option<(String, Instant)>,
+}
+
+impl<'a> Watcher<'a> {
+    /// Starts watching `opts.scene` (its folder: the file need not exist yet); events
+    /// go to `report`. The first load happens in [`Watcher::run`].
+    pub fn new(opts: &'a WatchOptions, report: &'a mut dyn FnMut(&WatchEvent)) -> Result<Self> {
+        let (tx, rx) = mpsc::channel();
+        let debouncer = AnyDebouncer::new(opts.poll, tx.clone())?;
+        let mut w = Watcher {
+            opts,
+            report,
+            scene_path: absolute(&opts.scene),
+            tx,
+            rx,
+            debouncer,
+            watches: Watches::default(),
+            loader: Loader::default(),
+            deps: Vec::new(),
+            last_hash: None,
+            running: None,
+            generation: 0,
+            completed: 0,
+            pending: Some(("initial load".into(), Instant::now())),
+        };
+        let files = [w.scene_path.clone()];
+        w.watches.update(&files, &mut w.debouncer, w.report);
+        Ok(w)
+    }
+
+    /// Runs until `stop` is set (Ctrl-C) or `exit_after` renders completed. Bad scene
+    /// content is reported and watching goes on.
+    pub fn run(mut self, stop: &AtomicBool) -> Result<()> {
+        while !stop.load(Ordering::Relaxed) {
+            if let Some((cause, noticed)) = self.pending.take() {
+                self.reload(cause, noticed);
+            }
+            match self.rx.recv_timeout(Duration::from_millis(50)) {
+                Ok(msg) => {
+                    if self.on_msg(msg) == Flow::Stop {
+                        break;
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => break,
+            }
+        }
+        if let Some(r) = self.running.take() {
+            r.stop();
+        }
+        Ok(())
+    }
+
+    /// Re-reads the scene and, if it changed and loads, replaces the running render
+    /// with one of the new scene. A failed load changes nothing but the watched files.
+    pub fn reload(&mut self, cause: String, noticed: Instant) {
+        let text = match read_settled(&self.scene_path) {
+            Ok(text) => text,
+            Err(e) => {
+                self.last_hash = None;
+                return self.fail(e);
+            }
+        };
+        if self.last_hash == Some(content_hash(&text, &self.deps)) {
+            return (self.report)(&WatchEvent::Unchanged);
+        }
+        let loaded = self
+            .loader
+            .load_str(&text, &self.opts.scene)
+            .and_then(|stage| self.opts.job.settings(&stage).map(|_| stage));
+        // The files this load referenced, found or not, as the load read them: watch
+        // them, and remember exactly what was loaded (from the text and bytes used, never
+        // a fresh read that a newer save may have changed).
+        let deps = &self.loader.dependencies;
+        self.deps = deps.iter().map(|(p, _)| absolute(p)).collect();
+        self.last_hash = Some(combine(&text, deps.iter().map(|(_, h)| *h)));
+        let mut files = self.deps.clone();
+        files.push(self.scene_path.clone());
+        self.watches
+            .update(&files, &mut self.debouncer, self.report);
+        let stage = match loaded {
+            Ok(stage) => stage,
+            Err(e) => return self.fail(e),
+        };
+        if let Some(r) = self.running.take() {
+            r.stop();
+        }
+        self.generation += 1;
+        (self.report)(&WatchEvent::Started {
+            generation: self.generation,
+            cause,
+            meshes_reused: self.loader.meshes_reused,
         });
-        let _ = tx.send(Msg::Done {
-            generation,
-            outcome,
-            preview: None,
-            total: noticed.elapsed(),
+        self.running = Some(Running::start(
+            stage,
+            self.opts.job.clone(),
+            self.opts.out_dir.clone(),
+            self.generation,
+            noticed,
+            self.tx.clone(),
+        ));
+    }
+
+    /// Handles one message from the file watcher or the render thread.
+    fn on_msg(&mut self, msg: Msg) -> Flow {
+        match msg {
+            Msg::Fs(paths) => {
+                let hit = paths
+                    .iter()
+                    .find(|p| self.watches.files.contains(&absolute(p)));
+                if let Some(p) = hit {
+                    let name = p
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
+                    self.pending = Some((format!("{name} changed"), Instant::now()));
+                }
+            }
+            Msg::WatchError(message) => (self.report)(&WatchEvent::Failed { message }),
+            Msg::Preview {
+                generation,
+                latency,
+            } => (self.report)(&WatchEvent::Preview {
+                generation,
+                latency,
+            }),
+            Msg::Done {
+                generation,
+                outcome,
+                total,
+            } => match outcome {
+                Ok(frames) => {
+                    (self.report)(&WatchEvent::Finished {
+                        generation,
+                        frames,
+                        latency: total,
+                    });
+                    self.completed += 1;
+                    if self.opts.exit_after.is_some_and(|n| self.completed >= n) {
+                        return Flow::Stop;
+                    }
+                }
+                Err(Error::Cancelled) => (self.report)(&WatchEvent::Cancelled { generation }),
+                Err(e) => self.fail(e),
+            },
+        }
+        Flow::Continue
+    }
+
+    fn fail(&mut self, e: Error) {
+        (self.report)(&WatchEvent::Failed {
+            message: e.to_string(),
         });
-    });
-    Job { cancel, handle }
+    }
 }
 
 /// Runs the watcher until `stop` is set (Ctrl-C) or `exit_after` renders completed.
@@ -359,148 +526,5 @@ pub fn run(
     stop: &AtomicBool,
     report: &mut dyn FnMut(&WatchEvent),
 ) -> Result<()> {
-    if opts.overrides.threads == Some(0) {
-        return Err(Error::Usage("--threads must be at least 1".into()));
-    }
-    let scene_path = absolute(&opts.scene);
-    let mut threads = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = opts.overrides.threads {
-        threads = threads.num_threads(n);
-    }
-    let pool = Arc::new(
-        threads
-            .build()
-            .map_err(|e| Error::Usage(format!("thread pool: {e}")))?,
-    );
-    let (tx, rx): (Sender<Msg>, Receiver<Msg>) = mpsc::channel();
-    let mut debouncer = AnyDebouncer::new(opts.poll, tx.clone())?;
-
-    let mut loader = Loader::default();
-    let mut watches = Watches::default();
-    let mut deps: Vec<PathBuf> = Vec::new();
-    let mut last_hash: Option<u64> = None;
-    let mut job: Option<Job> = None;
-    let mut generation = 0u32;
-    let mut completed = 0u32;
-    watches.update(std::slice::from_ref(&scene_path), &mut debouncer, report);
-
-    let mut pending: Option<(String, Instant)> = Some(("initial load".into(), Instant::now()));
-    loop {
-        if stop.load(Ordering::Relaxed) {
-            break;
-        }
-        if let Some((cause, noticed)) = pending.take() {
-            match read_settled(&scene_path) {
-                Err(e) => {
-                    last_hash = None;
-                    report(&WatchEvent::Failed {
-                        message: e.to_string(),
-                    });
-                }
-                Ok(text) if last_hash == Some(content_hash(&text, &deps)) => {
-                    report(&WatchEvent::Unchanged)
-                }
-                Ok(text) => {
-                    let loaded = loader.load_str(&text, &opts.scene).and_then(|mut scene| {
-                        opts.overrides.apply(&mut scene)?;
-                        Ok(scene)
-                    });
-                    // The files this load referenced, found or not, as the load read them:
-                    // watch them, and remember exactly what was loaded (from the text and
-                    // bytes used, never a fresh read that a newer save may have changed).
-                    deps = loader
-                        .dependencies
-                        .iter()
-                        .map(|(p, _)| absolute(p))
-                        .collect();
-                    last_hash = Some(combine(&text, loader.dependencies.iter().map(|(_, h)| *h)));
-                    let mut files = deps.clone();
-                    files.push(scene_path.clone());
-                    watches.update(&files, &mut debouncer, report);
-                    match loaded {
-                        Err(e) => report(&WatchEvent::Failed {
-                            message: e.to_string(),
-                        }),
-                        Ok(scene) => {
-                            if let Some(j) = job.take() {
-                                j.cancel.store(true, Ordering::Relaxed);
-                                let _ = j.handle.join();
-                            }
-                            generation += 1;
-                            report(&WatchEvent::Started {
-                                generation,
-                                cause,
-                                meshes_reused: loader.meshes_reused,
-                            });
-                            job = Some(start_job(
-                                scene,
-                                opts.out_dir.clone(),
-                                generation,
-                                noticed,
-                                pool.clone(),
-                                tx.clone(),
-                            ));
-                        }
-                    }
-                }
-            }
-        }
-        let msg = match rx.recv_timeout(Duration::from_millis(50)) {
-            Ok(m) => m,
-            Err(RecvTimeoutError::Timeout) => continue,
-            Err(RecvTimeoutError::Disconnected) => break,
-        };
-        match msg {
-            Msg::Fs(paths) => {
-                let hits: Vec<&PathBuf> = paths
-                    .iter()
-                    .filter(|p| watches.files.contains(&absolute(p)))
-                    .collect();
-                if let Some(p) = hits.first() {
-                    let name = p
-                        .file_name()
-                        .map(|n| n.to_string_lossy().into_owned())
-                        .unwrap_or_default();
-                    pending = Some((format!("{name} changed"), Instant::now()));
-                }
-            }
-            Msg::WatchError(e) => report(&WatchEvent::Failed { message: e }),
-            Msg::Done {
-                generation: g,
-                outcome,
-                preview,
-                total,
-            } => {
-                if let Some(latency) = preview {
-                    report(&WatchEvent::Preview {
-                        generation: g,
-                        latency,
-                    });
-                    continue;
-                }
-                match outcome {
-                    Ok(frames) => {
-                        report(&WatchEvent::Finished {
-                            generation: g,
-                            frames,
-                            latency: total,
-                        });
-                        completed += 1;
-                        if opts.exit_after.is_some_and(|n| completed >= n) {
-                            break;
-                        }
-                    }
-                    Err(Error::Cancelled) => report(&WatchEvent::Cancelled { generation: g }),
-                    Err(e) => report(&WatchEvent::Failed {
-                        message: e.to_string(),
-                    }),
-                }
-            }
-        }
-    }
-    if let Some(j) = job.take() {
-        j.cancel.store(true, Ordering::Relaxed);
-        let _ = j.handle.join();
-    }
-    Ok(())
+    Watcher::new(opts, report)?.run(stop)
 }

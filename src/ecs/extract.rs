@@ -76,17 +76,11 @@ pub fn rows<'w>(query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>) -> Rows<
         if matches!(shape, Shape::Plane { .. }) {
             out.planes.push(row);
         } else {
-            // The bounds system runs first in `run_frame`; without it, stay correct.
+            // The bounds system runs first in `Stage::run_frame`; without it, stay correct.
             debug_assert!(bounds.0.is_some(), "extract before compute_bounds");
             out.bounded.push(row);
             out.bounds.push(bounds.0.unwrap_or(Aabb::LARGEST));
         }
     }
     out
-}
-
-/// Extract and build in one call (for tests and benches that do not time them apart).
-pub fn extract(world: &hecs::World) -> Geometry {
-    let mut q = world.query::<ExtractQuery>();
-    rows(&mut q).build()
 }

@@ -1,14 +1,17 @@
 //! Loading: RON text → [`SceneFile`] (syntax errors with file:line:column) → validation
-//! (errors name the entity, material or section and the field) → a [`Scene`] with its
-//! World. A failed load returns an error and builds nothing.
+//! (errors name the entity, material or section and the field) → an [`ecs::Stage`] with
+//! its World.
+//!
+//! [`ecs::Stage`]: crate::ecs::Stage A failed load returns an error and builds nothing.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::format::*;
-use super::{CameraSetup, Scene, SceneSummary};
+use crate::camera::CameraSetup;
 use crate::ecs::components::{Motion, Shape, Transform};
+use crate::ecs::{EntitySpec, Stage, StageSetup, Summary};
 use crate::error::{Error, Result};
 use crate::frame::RenderSettings;
 use crate::geometry::Mesh;
@@ -27,7 +30,7 @@ pub const MAX_SPP: u32 = 65536;
 pub const MAX_DEPTH: u32 = 64;
 
 /// Reads and loads the scene file at `path`.
-pub fn load_file(path: &Path) -> Result<Scene> {
+pub fn load_file(path: &Path) -> Result<Stage> {
     Loader::default().load_file(path)
 }
 
@@ -54,16 +57,23 @@ pub struct Loader {
 
 impl Loader {
     /// Reads and loads the scene file at `path`.
-    pub fn load_file(&mut self, path: &Path) -> Result<Scene> {
+    pub fn load_file(&mut self, path: &Path) -> Result<Stage> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         self.load_str(&text, path)
     }
 
     /// Loads a scene from RON text; `path` is used in messages, output naming and to
     /// resolve the files the scene references.
-    pub fn load_str(&mut self, text: &str, path: &Path) -> Result<Scene> {
+    pub fn load_str(&mut self, text: &str, path: &Path) -> Result<Stage> {
         self.dependencies.clear();
         let file = parse(text, path)?;
+        self.load_desc(file, path)
+    }
+
+    /// Loads a scene from format values (parsed, or generated in code); `path` is used
+    /// in messages, output naming and to resolve the files the scene references.
+    pub fn load_desc(&mut self, file: SceneFile, path: &Path) -> Result<Stage> {
+        self.dependencies.clear();
         let mut res = Resources {
             base: path.parent().map(Path::to_path_buf).unwrap_or_default(),
             meshes: Cache::new(&self.meshes),
@@ -79,7 +89,7 @@ impl Loader {
         } = res;
         // Recorded on failure too: a watcher must notice a missing file appear.
         self.dependencies = deps;
-        let mut scene = built?;
+        let stage = built?;
         let counts = (meshes.built, meshes.reused, images.built, images.reused);
         let (mesh_map, image_map) = (meshes.used, images.used);
         (
@@ -90,8 +100,7 @@ impl Loader {
         ) = counts;
         self.meshes = mesh_map;
         self.images = image_map;
-        scene.dependencies = self.dependencies.iter().map(|(p, _)| p.clone()).collect();
-        Ok(scene)
+        Ok(stage)
     }
 }
 
@@ -222,8 +231,13 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneFile> {
 }
 
 /// Loads a scene from RON text; `path` is used in messages and output naming.
-pub fn load_str(text: &str, path: &Path) -> Result<Scene> {
+pub fn load_str(text: &str, path: &Path) -> Result<Stage> {
     Loader::default().load_str(text, path)
+}
+
+/// Loads a scene from format values (see [`Loader::load_desc`]).
+pub fn load_desc(file: SceneFile, path: &Path) -> Result<Stage> {
+    Loader::default().load_desc(file, path)
 }
 
 /// Validation context: which item is being checked.
@@ -883,7 +897,7 @@ fn transform(c: &Ctx, d: &TransformDesc) -> Result<Transform> {
     })
 }
 
-fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Scene> {
+fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
     if file.version != VERSION {
         return Err(Error::Invalid {
             path: path.to_path_buf(),
@@ -924,9 +938,9 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Scene> {
         .map(|(i, d)| light(i, d, path))
         .collect::<Result<Vec<_>>>()?;
 
-    let mut world = hecs::World::new();
-    let mut names = HashMap::new();
-    let mut summary = SceneSummary {
+    let mut entities = Vec::with_capacity(file.entities.len() + lights.len());
+    let mut names = HashMap::with_capacity(file.entities.len());
+    let mut summary = Summary {
         lights: lights.len(),
         materials: file.materials.len(),
         ..Default::default()
@@ -959,47 +973,41 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Scene> {
         if motion.as_ref().is_some_and(|m| !m.is_static()) {
             summary.moving += 1;
         }
-        crate::ecs::spawn(
-            &mut world,
-            i as u32,
-            e.name.clone(),
+        entities.push(EntitySpec {
+            name: e.name.clone(),
             shape,
             transform,
             material,
             motion,
-        );
+        });
     }
 
     // Area lights are visible: each gets an emissive entity after the authored ones.
     for (i, l) in lights.iter().enumerate() {
         if let Some((shape, transform, material)) = light_geometry(i as u32, l) {
-            let order = (file.entities.len() + i) as u32;
             materials.push(material);
             material_names.push(format!("(light {i})"));
-            let id = materials.len() as u32 - 1;
-            crate::ecs::spawn(
-                &mut world,
-                order,
-                format!("light {i}"),
+            entities.push(EntitySpec {
+                name: format!("light {i}"),
                 shape,
                 transform,
-                id,
-                None,
-            );
+                material: materials.len() as u32 - 1,
+                motion: None,
+            });
         }
     }
 
-    Ok(Scene {
+    let setup = StageSetup {
         path: path.to_path_buf(),
         settings,
         camera,
         materials,
         material_names,
         lights,
-        world,
         summary,
-        dependencies: Vec::new(),
-    })
+        dependencies: res.deps.iter().map(|(p, _)| p.clone()).collect(),
+    };
+    Ok(Stage::new(setup, entities))
 }
 
 fn list(materials: &[MaterialDesc]) -> String {

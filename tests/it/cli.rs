@@ -208,14 +208,48 @@ fn check_prints_a_summary() {
 #[test]
 fn a_failed_write_leaves_the_previous_frame_untouched() {
     let tmp = tempfile::tempdir().unwrap();
-    let path = tmp.path().join("frame_0000.png");
-    kinescope::output::write_png_atomic(&path, 1, 1, &[1, 2, 3]).unwrap();
-    let before = std::fs::read(&path).unwrap();
-    // Too few bytes for the size: the encoder fails; the old file must survive and no
-    // temp file may be left behind.
-    assert!(kinescope::output::write_png_atomic(&path, 4, 4, &[0; 3]).is_err());
-    assert_eq!(std::fs::read(&path).unwrap(), before);
-    assert_eq!(pngs(tmp.path()), ["frame_0000.png"]);
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    let args = [
+        "render", "s.ron", "--frame", "0", "--out", "o", "--width", "64", "--height", "48",
+    ];
+    let first = kinescope(tmp.path(), &args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let frame = tmp.path().join("o/frame_0000.png");
+    let before = std::fs::read(&frame).unwrap();
+    assert!(
+        before.len() > 1024,
+        "the frame must outgrow the limit below"
+    );
+    // The same frame with another seed, where no file may grow past 1 KiB (as on a full
+    // disk or over a quota): the temp file is created, then writing it fails part way.
+    let out = Command::new("bash")
+        .args(["-c", "trap '' XFSZ; ulimit -f 1; exec \"$0\" \"$@\""])
+        .arg(env!("CARGO_BIN_EXE_kinescope"))
+        .args(args)
+        .args(["--seed", "7"])
+        .current_dir(tmp.path())
+        .output()
+        .expect("run kinescope under a file-size limit");
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.starts_with("error: o/.frame_0000.png.") && stderr.contains(".tmp: File too large"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(&frame).unwrap(),
+        before,
+        "previous frame changed"
+    );
+    assert_eq!(
+        pngs(&tmp.path().join("o")),
+        ["frame_0000.png"],
+        "temp file left behind"
+    );
 }
 
 #[test]

@@ -1,20 +1,28 @@
 //! Same scene and seed, same bits: whatever the thread count or process split.
 
-use crate::util::{render, render_threads, scene};
+use kinescope::Job;
+use kinescope::pipeline::{Films, Hooks, render_sequence};
 
-fn small_showcase() -> kinescope::Scene {
-    let mut s = scene(kinescope::scene::SHOWCASE);
-    s.settings.width = 64;
-    s.settings.height = 36;
-    s.settings.spp = 4;
-    s
+use crate::util::{render_job, scene};
+
+fn small_showcase() -> kinescope::Stage {
+    scene(kinescope::scene::SHOWCASE)
+}
+
+fn small() -> Job {
+    Job::new().size(64, 36).spp(4)
 }
 
 #[test]
 fn one_and_two_threads_give_bit_identical_frames() {
-    let (a, sa) = render_threads(&mut small_showcase(), 1, 1);
-    let (b, sb) = render_threads(&mut small_showcase(), 1, 2);
-    let (c, _) = render_threads(&mut small_showcase(), 1, 3);
+    let threads = |n| {
+        small()
+            .threads(std::num::NonZeroUsize::new(n).unwrap())
+            .unwrap()
+    };
+    let (a, sa) = render_job(&mut small_showcase(), &threads(1), 1);
+    let (b, sb) = render_job(&mut small_showcase(), &threads(2), 1);
+    let (c, _) = render_job(&mut small_showcase(), &threads(3), 1);
     assert_eq!(a.to_srgb8(), b.to_srgb8());
     assert!(a == b && b == c, "linear films differ");
     assert_eq!(sa, sb, "ray counts differ");
@@ -22,21 +30,29 @@ fn one_and_two_threads_give_bit_identical_frames() {
 
 #[test]
 fn a_frame_alone_equals_the_same_frame_in_a_sequence() {
-    let mut seq = small_showcase();
-    let _ = render(&mut seq, 0);
-    let _ = render(&mut seq, 1);
-    let (in_sequence, _) = render(&mut seq, 2);
-    let (alone, _) = render(&mut small_showcase(), 2);
-    assert!(in_sequence == alone);
+    let mut films = Films::default();
+    let job = Job {
+        frames: Some(0..3),
+        ..small()
+    };
+    render_sequence(&mut small_showcase(), &job, &mut films, Hooks::default()).unwrap();
+    let frames: Vec<u32> = films.0.iter().map(|(f, _)| *f).collect();
+    assert_eq!(frames, [0, 1, 2]);
+    let (alone, _) = render_job(&mut small_showcase(), &small(), 2);
+    assert!(films.0[2].1 == alone);
+    assert!(films.0[1].1 != alone, "frames of a moving scene differ");
 }
 
 #[test]
 fn the_seed_changes_the_noise_but_not_the_picture() {
     let mut a = small_showcase();
-    let mut b = small_showcase();
-    b.settings.seed += 1;
-    let (fa, _) = render(&mut a, 0);
-    let (fb, _) = render(&mut b, 0);
+    let seed = a.settings().seed;
+    let (fa, _) = render_job(&mut a, &small(), 0);
+    let reseeded = Job {
+        seed: Some(seed + 1),
+        ..small()
+    };
+    let (fb, _) = render_job(&mut small_showcase(), &reseeded, 0);
     assert!(fa != fb, "a different seed must give different samples");
     let mean = |f: &kinescope::film::Film| {
         f.pixels.iter().map(|p| p.x + p.y + p.z).sum::<f32>() / f.pixels.len() as f32
@@ -48,14 +64,23 @@ fn the_seed_changes_the_noise_but_not_the_picture() {
 fn a_cancelled_render_stops_and_says_so() {
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let mut s = small_showcase();
-    let (snap, _) = kinescope::ecs::run_frame(&mut s, 0);
     let cancel = AtomicBool::new(false);
     let done = AtomicUsize::new(0);
-    let r = kinescope::render::render_frame(&snap, &cancel, &|| {
+    let tile_done = || {
         if done.fetch_add(1, Ordering::Relaxed) == 1 {
             cancel.store(true, Ordering::Relaxed);
         }
-    });
+    };
+    let hooks = Hooks {
+        tile_done: &tile_done,
+        ..Hooks::cancel_on(&cancel)
+    };
+    let r = render_sequence(
+        &mut s,
+        &small().frame(0).unwrap(),
+        &mut Films::default(),
+        hooks,
+    );
     assert!(matches!(r, Err(kinescope::Error::Cancelled)), "{r:?}");
     assert!(done.load(Ordering::Relaxed) < kinescope::render::tile_count(64, 36) as usize);
 }

@@ -62,7 +62,7 @@ fn units_per_pixel() -> f32 {
     2.0 * 20.0 * 3f32.to_radians().tan() / 32.0
 }
 
-fn moving_ball(shutter: &str) -> kinescope::Scene {
+fn moving_ball(shutter: &str) -> kinescope::Stage {
     scene(&make(
         "width: 128, height: 32, samples: 256, fps: 1",
         &format!("{FAR_CAMERA}, shutter: {shutter}"),
@@ -183,7 +183,7 @@ fn moment_diameter(film: &Film) -> f32 {
     ((8.0 * (m2 / w - 1.0 / 6.0)).max(0.0)).sqrt() as f32
 }
 
-fn dof_scene(depth: f32) -> kinescope::Scene {
+fn dof_scene(depth: f32) -> kinescope::Stage {
     // Thin lens of radius 0.25 focused at 10 units; a tiny emitter at `depth`.
     scene(&make(
         "width: 64, height: 64, samples: 256",
@@ -223,7 +223,7 @@ fn depth_of_field_circle_of_confusion_matches_the_thin_lens() {
 
 /// Ground seen straight down from 1 unit above by a 120° camera: ground x maps linearly
 /// to pixel columns. A plate at height 2 covers x < 0; the light is at height 4.
-fn shadow_scene(light: &str, plate: bool) -> kinescope::Scene {
+fn shadow_scene(light: &str, plate: bool) -> kinescope::Stage {
     let plate = if plate {
         r#"(name: "plate", shape: Box(min: (-20, 2, -20), max: (0, 2.05, 20)))"#
     } else {
@@ -294,7 +294,7 @@ fn a_point_light_gives_a_hard_shadow_edge() {
     assert!(partial.len() <= 2, "{partial:?}");
 }
 
-fn glossy_scene(roughness: Option<f32>) -> kinescope::Scene {
+fn glossy_scene(roughness: Option<f32>) -> kinescope::Stage {
     let r = roughness.map_or(String::new(), |r| format!(", roughness: {r}"));
     // The camera looks at a mirror wall; behind the camera an emitter covers x < 0.
     scene(&make(

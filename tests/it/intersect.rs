@@ -244,7 +244,7 @@ fn box_ray_in_a_face_plane_gives_no_nan() {
 
 #[test]
 fn frame_ranges_parse_and_reject_overflow() {
-    use kinescope::pipeline::parse_frames;
+    use kinescope::cli::parse_frames;
     assert_eq!(parse_frames("3..7"), Ok(3..7));
     assert_eq!(parse_frames("3..=7"), Ok(3..8));
     assert_eq!(parse_frames("9"), Ok(9..10));

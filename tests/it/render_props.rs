@@ -32,7 +32,10 @@ fn lit_sphere_centre_matches_lambert_and_corner_is_background() {
     assert_eq!(stats.non_finite, 0);
     // Off-centre the radiance follows cos / d²: check a pixel against the analytic value
     // at its centre ray.
-    let cam = s.camera.camera(&s.settings).base;
+    let cam = s
+        .camera()
+        .camera(s.settings().width, s.settings().height)
+        .base;
     let ray = cam.generate_ray(
         kinescope::math::Vec2::new(24.5 / 33.0, 16.5 / 33.0),
         Default::default(),
@@ -52,7 +55,7 @@ fn lit_sphere_centre_matches_lambert_and_corner_is_background() {
     );
 }
 
-fn shadow_scene(light: &str) -> kinescope::Scene {
+fn shadow_scene(light: &str) -> kinescope::Stage {
     scene(&make(
         "width: 64, height: 48, samples: 4, ambient: (0.1, 0.1, 0.1)",
         "position: (0, 3, 6), look_at: (0, 0, 0), fov: 50",

@@ -1,6 +1,8 @@
 //! Every file in scenes/ loads and renders, so the examples never drift from the format.
 
-use crate::util::render;
+use kinescope::Job;
+
+use crate::util::render_job;
 
 #[test]
 fn every_scene_file_loads_and_renders() {
@@ -16,11 +18,8 @@ fn every_scene_file_loads_and_renders() {
             continue;
         }
         let mut s = kinescope::load_file(&path).unwrap_or_else(|e| panic!("{e}"));
-        s.settings.width = 40;
-        s.settings.height = 24;
-        s.settings.spp = 1;
-        let first = s.settings.frames.start;
-        let (film, stats) = render(&mut s, first);
+        let first = s.settings().frames.start;
+        let (film, stats) = render_job(&mut s, &Job::new().size(40, 24).spp(1), first);
         assert_eq!(stats.non_finite, 0, "{}", path.display());
         let first_px = film.pixels[0];
         assert!(
@@ -34,8 +33,17 @@ fn every_scene_file_loads_and_renders() {
 }
 
 #[test]
-fn the_embedded_showcase_is_the_shipped_file() {
-    let file = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/showcase.ron"))
+fn the_default_command_renders_the_shipped_showcase() {
+    // What `kinescope` with no arguments renders, and under which name, against the file
+    // shipped at that path today.
+    let (text, path, out) = kinescope::cli::default_scene();
+    assert_eq!(path, std::path::Path::new("scenes/showcase.ron"));
+    assert_eq!(out, std::path::Path::new("out/showcase"));
+    let file = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path))
         .unwrap();
-    assert_eq!(file, kinescope::scene::SHOWCASE);
+    assert!(
+        file == text,
+        "the embedded scene differs from {}",
+        path.display()
+    );
 }

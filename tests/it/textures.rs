@@ -183,7 +183,7 @@ fn an_image_texture_colours_a_plane_in_the_scene() {
     let path = dir.path().join("s.ron");
     std::fs::write(&path, &text).unwrap();
     let mut s = kinescope::load_file(&path).unwrap();
-    assert_eq!(s.dependencies, vec![dir.path().join("tex.png")]);
+    assert_eq!(s.dependencies(), vec![dir.path().join("tex.png")]);
     let (film, _) = render(&mut s, 0);
     // Image top-left (red) appears at the top-left of the frame (far -z = up).
     let tl = film.get(4, 4);
@@ -333,7 +333,7 @@ f 1 5 8 4
 f 2 3 7 6
 ";
 
-fn obj_scene(dir: &std::path::Path, obj: &str, entities: &str) -> Result<kinescope::Scene, String> {
+fn obj_scene(dir: &std::path::Path, obj: &str, entities: &str) -> Result<kinescope::Stage, String> {
     std::fs::write(dir.join("cube.obj"), obj).unwrap();
     let text = make("width: 16, height: 16, samples: 1", "", "", "", entities);
     let path = dir.join("s.ron");
@@ -350,8 +350,8 @@ fn obj_meshes_load_with_counts_bounds_and_hits_and_instances_share_one_bvh() {
         r#"(name: "a", shape: Obj(path: "cube.obj")), (name: "b", shape: Obj(path: "cube.obj"), transform: (translate: (5, 0, 0)))"#,
     )
     .unwrap();
-    assert_eq!(s.summary.triangles, 24, "two instances of 12 triangles");
-    let (snap, _) = kinescope::ecs::run_frame(&mut s, 0);
+    assert_eq!(s.summary().triangles, 24, "two instances of 12 triangles");
+    let snap = s.snapshot(0);
     let meshes: Vec<&std::sync::Arc<kinescope::geometry::Mesh>> =
         snap.geometry.meshes.iter().map(|i| &i.shape).collect();
     assert_eq!(meshes.len(), 2);

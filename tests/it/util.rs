@@ -1,15 +1,15 @@
 //! Helpers shared by the integration tests.
 
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
 
-use kinescope::Scene;
 use kinescope::film::Film;
 use kinescope::math::Vec3A;
+use kinescope::pipeline::render_film;
 use kinescope::render::RayStats;
+use kinescope::{Job, Stage};
 
 /// Loads a scene from text (panics with the error: tests want valid scenes here).
-pub fn scene(text: &str) -> Scene {
+pub fn scene(text: &str) -> Stage {
     match kinescope::load_str(text, Path::new("test.ron")) {
         Ok(s) => s,
         Err(e) => panic!("scene failed to load: {e}\n{text}"),
@@ -24,18 +24,16 @@ pub fn load_error(text: &str) -> String {
     }
 }
 
-/// Renders `frame` of a scene to a film on the current thread pool.
-pub fn render(scene: &mut Scene, frame: u32) -> (Film, RayStats) {
-    kinescope::pipeline::render_to_film(scene, frame, &AtomicBool::new(false)).expect("render")
+/// Renders `frame` of a scene at its own settings to a film, on the current thread pool
+/// (through the frame loop that ships, with an in-memory sink).
+pub fn render(stage: &mut Stage, frame: u32) -> (Film, RayStats) {
+    render_job(stage, &Job::new(), frame)
 }
 
-/// Renders on a dedicated pool of `threads` threads.
-pub fn render_threads(scene: &mut Scene, frame: u32, threads: usize) -> (Film, RayStats) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| render(scene, frame))
+/// Renders `frame` of a scene as `job` says.
+pub fn render_job(stage: &mut Stage, job: &Job, frame: u32) -> (Film, RayStats) {
+    let (film, report) = render_film(stage, job, frame).expect("render");
+    (film, report.stats)
 }
 
 /// Mean of the film over a rectangle of pixels.
@@ -62,9 +60,9 @@ pub fn make(render: &str, camera: &str, materials: &str, lights: &str, entities:
 }
 
 /// The pixel containing the projection of world point `p` for a scene's camera.
-pub fn project(scene: &Scene, p: Vec3A) -> (u32, u32) {
-    let s = &scene.settings;
-    let cam = scene.camera.camera(s).at(0.0);
+pub fn project(stage: &Stage, p: Vec3A) -> (u32, u32) {
+    let s = stage.settings();
+    let cam = stage.camera().camera(s.width, s.height).at(0.0);
     let d = p - cam.position;
     let z = d.dot(cam.forward);
     let x = d.dot(cam.right) / z / (cam.tan_half_fov * cam.aspect);

@@ -1,6 +1,8 @@
 //! The watcher, run as a thread through the library API: edits re-render, broken edits
 //! keep the last good frame, editor save styles are picked up, bursts collapse.
-//! Deadlines are generous and states are polled, for loaded CI machines.
+//! Deadlines are generous and states are polled, for loaded CI machines; negative checks
+//! wait for an event that proves the watcher has handled everything before it (an error
+//! report, or the "unchanged" report of an identical save), never for a fixed time.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -8,7 +10,8 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use kinescope::pipeline::Overrides;
+use kinescope::Job;
+use kinescope::pipeline::{Hooks, PngFolder, render_sequence};
 use kinescope::watch::{WatchEvent, WatchOptions, run};
 
 const DEADLINE: Duration = Duration::from_secs(60);
@@ -45,10 +48,9 @@ impl Watcher {
         let stop = Arc::new(AtomicBool::new(false));
         let opts = WatchOptions {
             scene: dir.path().join("scene.ron"),
-            overrides: Overrides {
-                threads: Some(2),
-                ..Overrides::default()
-            },
+            job: Job::new()
+                .threads(std::num::NonZeroUsize::new(2).unwrap())
+                .unwrap(),
             out_dir: dir.path().join("out"),
             poll,
             exit_after: None,
@@ -134,18 +136,8 @@ impl Drop for Watcher {
 fn fresh_render(text: &str) -> Vec<u8> {
     let dir = tempfile::tempdir().unwrap();
     let mut s = kinescope::load_str(text, Path::new("scene.ron")).unwrap();
-    let cancel = AtomicBool::new(false);
-    kinescope::pipeline::render_sequence(
-        &mut s,
-        dir.path(),
-        kinescope::pipeline::Hooks {
-            cancel: &cancel,
-            tile_done: &|| {},
-            frame_start: &mut |_| {},
-            frame_done: &mut |_| {},
-        },
-    )
-    .unwrap();
+    let mut sink = PngFolder(dir.path().to_path_buf());
+    render_sequence(&mut s, &Job::new(), &mut sink, Hooks::default()).unwrap();
     std::fs::read(dir.path().join("frame_0000.png")).unwrap()
 }
 
@@ -173,9 +165,10 @@ fn edits_rerender_broken_edits_keep_the_last_frame_and_fixes_resume() {
     w.wait("the error", |w| !w.errors().is_empty());
     let err = &w.errors()[0];
     assert!(err.contains("scene.ron:9:"), "{err}");
-    std::thread::sleep(Duration::from_millis(300));
+    // The error is reported by the load, and a failed load starts nothing: from here on
+    // nothing more happens for this save.
     assert_eq!(w.frame().unwrap(), blue, "last good frame untouched");
-    assert_eq!(w.finished(), 2);
+    assert_eq!((w.started(), w.finished()), (2, 2));
 
     // Fixing the file resumes rendering.
     std::fs::write(w.path("scene.ron"), scene_text("0.1, 0.8, 0.1", "0.5")).unwrap();
@@ -234,21 +227,33 @@ fn editor_style_saves_are_picked_up() {
 fn a_burst_of_edits_renders_only_the_last_state() {
     let w = Watcher::start(&scene_text("0.8, 0.1, 0.1", "0.5"), false);
     w.wait_idle(1);
-    let before = w.started();
+    let last = scene_text("0.9, 0.5, 0.5", "0.5");
+    let expected = fresh_render(&last);
+    // Ten saves well inside one debounce window (30 ms).
     for i in 0..10 {
         let c = format!("0.{i}, 0.5, 0.5");
         std::fs::write(w.path("scene.ron"), scene_text(&c, "0.5")).unwrap();
-        std::thread::sleep(Duration::from_millis(5));
     }
-    let last = scene_text("0.9, 0.5, 0.5", "0.5");
-    let expected = fresh_render(&last);
-    w.wait("the last state on disk", |w| {
-        w.frame().as_ref() == Some(&expected)
-    });
-    std::thread::sleep(Duration::from_millis(300));
+    w.wait_idle(2);
+    // An identical save: its "unchanged" report comes after every event of the burst
+    // has been handled, so the counts below are final.
+    let unchanged = |w: &Watcher| {
+        let events = w.events.lock().unwrap();
+        events
+            .iter()
+            .filter(|e| **e == WatchEvent::Unchanged)
+            .count()
+    };
+    let before = unchanged(&w);
+    std::fs::write(w.path("scene.ron"), &last).unwrap();
+    w.wait("the unchanged report", |w| unchanged(w) > before);
     assert_eq!(w.frame().unwrap(), expected);
-    let renders = w.started() - before;
-    assert!((1..10).contains(&renders), "{renders} renders for 10 edits");
+    assert_eq!(
+        (w.started(), w.finished()),
+        (2, 2),
+        "one render for the burst: {:?}",
+        w.events.lock().unwrap()
+    );
 }
 
 #[test]

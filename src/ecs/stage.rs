@@ -1,0 +1,249 @@
+//! The stage: a scene's entities in a private `hecs::World`, with what the systems and
+//! the renderer need besides them (settings, camera, materials, lights). Nothing outside
+//! `ecs` can reach the World: it is built by [`Stage::new`] from validated values (the
+//! scene loader is the only caller) and read once per frame by [`Stage::run_frame`], whose
+//! result, a [`FrameSnapshot`], is all the renderer sees.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use super::components::{
+    MaterialId, Motion, Name, Pose, Shape, SpawnOrder, Transform, WorldBounds,
+};
+use super::extract::{ExtractQuery, Rows, rows};
+use super::{animate, bounds};
+use crate::camera::CameraSetup;
+use crate::frame::Placement;
+use crate::frame::{FrameSnapshot, RenderSettings};
+use crate::shading::{Light, Material};
+
+/// Wall time of each system for one frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SystemTimings {
+    /// `animate`: placements at the shutter interval.
+    pub animate: Duration,
+    /// `compute_bounds`: swept world bounds.
+    pub bounds: Duration,
+    /// `extract`: flat instance arrays.
+    pub extract: Duration,
+    /// Top-level BVH build.
+    pub accel: Duration,
+}
+
+impl SystemTimings {
+    /// All systems together.
+    pub fn total(&self) -> Duration {
+        self.animate + self.bounds + self.extract + self.accel
+    }
+}
+
+/// Counts for `kinescope check` and the bench tables.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Summary {
+    /// Authored entities.
+    pub entities: usize,
+    /// Authored entities with motion.
+    pub moving: usize,
+    /// Triangles over all authored entities (instances counted each time).
+    pub triangles: usize,
+    /// Lights.
+    pub lights: usize,
+    /// Authored materials.
+    pub materials: usize,
+}
+
+/// A validated entity, ready to spawn.
+#[derive(Clone, Debug)]
+pub struct EntitySpec {
+    /// Name (for messages).
+    pub name: String,
+    /// Object-space shape.
+    pub shape: Shape,
+    /// Authored placement (at time 0).
+    pub transform: Transform,
+    /// Index into the stage's materials.
+    pub material: u32,
+    /// Motion, if any.
+    pub motion: Option<Motion>,
+}
+
+/// Everything a stage holds besides its entities, validated.
+#[derive(Clone, Debug)]
+pub struct StageSetup {
+    /// The scene file it came from (for messages and output naming).
+    pub path: PathBuf,
+    /// The scene's render settings (a job may override some).
+    pub settings: RenderSettings,
+    /// Camera.
+    pub camera: CameraSetup,
+    /// Materials; entities refer to them by index.
+    pub materials: Vec<Material>,
+    /// Material names, parallel to `materials`.
+    pub material_names: Vec<String>,
+    /// Lights.
+    pub lights: Vec<Light>,
+    /// Counts.
+    pub summary: Summary,
+    /// Files the scene references (meshes, textures), for the watcher.
+    pub dependencies: Vec<PathBuf>,
+}
+
+/// A loaded scene: its entities in a private World, plus settings, camera, materials and
+/// lights. The systems run on it once per frame ([`Stage::run_frame`]).
+pub struct Stage {
+    world: hecs::World,
+    setup: StageSetup,
+}
+
+impl std::fmt::Debug for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Stage")
+            .field("path", &self.setup.path)
+            .field("settings", &self.setup.settings)
+            .field("summary", &self.setup.summary)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Stage {
+    /// A stage of `entities` (in scene order: extraction sorts by it, so snapshots do not
+    /// depend on the World's storage order) with their authored components and the
+    /// computed ones the systems write each frame.
+    pub fn new(setup: StageSetup, entities: impl IntoIterator<Item = EntitySpec>) -> Stage {
+        let mut world = hecs::World::new();
+        let mut b = hecs::EntityBuilder::new();
+        for (order, e) in entities.into_iter().enumerate() {
+            b.add(Name(e.name))
+                .add(SpawnOrder(order as u32))
+                .add(Pose(Placement::fixed(&e.transform)))
+                .add(e.shape)
+                .add(e.transform)
+                .add(MaterialId(e.material))
+                .add(WorldBounds(None));
+            if let Some(m) = e.motion {
+                b.add(Arc::new(m));
+            }
+            world.spawn(b.build());
+        }
+        Stage { world, setup }
+    }
+
+    /// The scene file the stage was loaded from.
+    pub fn path(&self) -> &Path {
+        &self.setup.path
+    }
+
+    /// The scene's own render settings.
+    pub fn settings(&self) -> &RenderSettings {
+        &self.setup.settings
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &CameraSetup {
+        &self.setup.camera
+    }
+
+    /// Materials (index 0 is the default material).
+    pub fn materials(&self) -> &[Material] {
+        &self.setup.materials
+    }
+
+    /// Material names, parallel to [`Stage::materials`].
+    pub fn material_names(&self) -> &[String] {
+        &self.setup.material_names
+    }
+
+    /// Lights.
+    pub fn lights(&self) -> &[Light] {
+        &self.setup.lights
+    }
+
+    /// Counts.
+    pub fn summary(&self) -> Summary {
+        self.setup.summary
+    }
+
+    /// Files the scene references (meshes, textures).
+    pub fn dependencies(&self) -> &[PathBuf] {
+        &self.setup.dependencies
+    }
+
+    /// Scene time (seconds) of the shutter interval of `frame` at `fps`.
+    pub fn shutter_interval(&self, frame: u32, fps: f32) -> (f32, f32) {
+        let dt = 1.0 / fps;
+        let start = frame as f32 * dt;
+        let cam = &self.setup.camera;
+        (
+            start + cam.shutter_open * dt,
+            start + cam.shutter_close * dt,
+        )
+    }
+
+    /// The animate system over the shutter interval `[t0, t1]`.
+    pub fn animate(&mut self, t0: f32, t1: f32) {
+        animate::animate(&mut self.world, t0, t1);
+    }
+
+    /// The bounds system over the shutter interval `[t0, t1]`.
+    pub fn compute_bounds(&mut self, t0: f32, t1: f32) {
+        bounds::compute_bounds(&mut self.world, t0, t1);
+    }
+
+    /// The extract system: `f` receives the renderable entities in scene order (borrowed
+    /// from the World, which stays locked while `f` runs).
+    pub fn extract<R>(&self, f: impl FnOnce(Rows<'_>) -> R) -> R {
+        let mut query = self.world.query::<ExtractQuery>();
+        f(rows(&mut query))
+    }
+
+    /// The snapshot of `frame` at the scene's own settings (for tools and tests that
+    /// query a frame's geometry; frames are rendered by `pipeline::render_sequence`).
+    pub fn snapshot(&mut self, frame: u32) -> FrameSnapshot {
+        let settings = self.setup.settings.clone();
+        self.run_frame(frame, &settings).0
+    }
+
+    /// Runs the systems for `frame` and returns its snapshot, rendered with `settings`
+    /// (the scene's own, or a job's with its overrides): animate → bounds → extract →
+    /// acceleration-structure build. After it returns, nothing reads the World until the
+    /// next frame.
+    pub fn run_frame(
+        &mut self,
+        frame: u32,
+        settings: &RenderSettings,
+    ) -> (FrameSnapshot, SystemTimings) {
+        let (t0, t1) = self.shutter_interval(frame, settings.fps);
+        let mut timings = SystemTimings::default();
+
+        let start = Instant::now();
+        self.animate(t0, t1);
+        timings.animate = start.elapsed();
+
+        let start = Instant::now();
+        self.compute_bounds(t0, t1);
+        timings.bounds = start.elapsed();
+
+        let start = Instant::now();
+        let geometry = self.extract(|rows| {
+            timings.extract = start.elapsed();
+            let start = Instant::now();
+            let geometry = rows.build();
+            timings.accel = start.elapsed();
+            geometry
+        });
+
+        let s = &self.setup;
+        let snapshot = FrameSnapshot {
+            frame,
+            time_open: t0,
+            time_close: t1,
+            settings: settings.clone(),
+            camera: s.camera.camera(settings.width, settings.height),
+            materials: s.materials.clone(),
+            lights: s.lights.clone(),
+            geometry,
+        };
+        (snapshot, timings)
+    }
+}

@@ -1,0 +1,124 @@
+//! A job: what to render of a stage, resolved and validated once, before any frame is
+//! rendered. The command line turns its arguments into a [`Job`] (as ripgrep turns flags
+//! into its high-level arguments); the watcher, `bench`, tests and benches build theirs
+//! in code. Only [`pipeline::render_sequence`](crate::pipeline::render_sequence) reads it.
+
+use std::num::NonZeroUsize;
+use std::ops::Range;
+use std::path::Path;
+use std::sync::Arc;
+
+use crate::ecs::Stage;
+use crate::error::{Error, Result};
+use crate::frame::RenderSettings;
+use crate::scene::load::validate_settings;
+
+/// What to render: frames and setting overrides (`None`: the scene's own), and the
+/// worker threads.
+#[derive(Clone, Debug, Default)]
+pub struct Job {
+    /// Frames to render (half-open, non-empty).
+    pub frames: Option<Range<u32>>,
+    /// Image width in pixels.
+    pub width: Option<u32>,
+    /// Image height in pixels.
+    pub height: Option<u32>,
+    /// Samples per pixel.
+    pub spp: Option<u32>,
+    /// Sampler seed.
+    pub seed: Option<u64>,
+    /// The pool the frames render on; `None`: the current rayon pool.
+    pub pool: Option<Arc<rayon::ThreadPool>>,
+}
+
+impl Job {
+    /// The scene's own settings, all frames, on the current pool.
+    pub fn new() -> Job {
+        Job::default()
+    }
+
+    /// This job rendering only `frame`.
+    pub fn frame(mut self, frame: u32) -> Result<Job> {
+        self.frames = Some(single_frame(frame)?);
+        Ok(self)
+    }
+
+    /// This job at `width` x `height` pixels.
+    pub fn size(mut self, width: u32, height: u32) -> Job {
+        self.width = Some(width);
+        self.height = Some(height);
+        self
+    }
+
+    /// This job at `spp` samples per pixel.
+    pub fn spp(mut self, spp: u32) -> Job {
+        self.spp = Some(spp);
+        self
+    }
+
+    /// This job on its own pool of `threads` worker threads.
+    pub fn threads(mut self, threads: NonZeroUsize) -> Result<Job> {
+        self.pool = Some(Arc::new(thread_pool(Some(threads))?));
+        Ok(self)
+    }
+
+    /// The settings the job renders `stage` with: the scene's, overridden and validated
+    /// (errors name the command line as their source).
+    pub fn settings(&self, stage: &Stage) -> Result<RenderSettings> {
+        let mut s = stage.settings().clone();
+        if let Some(f) = &self.frames {
+            s.frames = f.clone();
+        }
+        s.width = self.width.unwrap_or(s.width);
+        s.height = self.height.unwrap_or(s.height);
+        s.spp = self.spp.unwrap_or(s.spp);
+        s.seed = self.seed.unwrap_or(s.seed);
+        validate_settings(&s, Path::new("command line"))?;
+        Ok(s)
+    }
+
+    /// The quick preview of this job for `stage`: its first frame at a quarter of its
+    /// resolution and 1 sample per pixel, on the same pool.
+    pub fn preview(&self, stage: &Stage) -> Result<Job> {
+        let s = self.settings(stage)?;
+        Ok(Job {
+            frames: Some(single_frame(s.frames.start)?),
+            width: Some((s.width / 4).max(1)),
+            height: Some((s.height / 4).max(1)),
+            spp: Some(1),
+            seed: Some(s.seed),
+            pool: self.pool.clone(),
+        })
+    }
+
+    /// Runs `f` on the job's pool (or the current one).
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.pool {
+            Some(pool) => pool.install(f),
+            None => f(),
+        }
+    }
+
+    /// Worker threads the job's frames render on.
+    pub fn thread_count(&self) -> usize {
+        self.install(rayon::current_num_threads)
+    }
+}
+
+/// `frame..frame + 1`.
+fn single_frame(frame: u32) -> Result<Range<u32>> {
+    let end = frame
+        .checked_add(1)
+        .ok_or_else(|| Error::Usage(format!("frame number {frame} is too large")))?;
+    Ok(frame..end)
+}
+
+/// The one builder of worker thread pools (the CLI, the watcher and `bench` all use it):
+/// `threads` workers, or one per core.
+pub fn thread_pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n.get());
+    }
+    b.build().map_err(|e| Error::ThreadPool(e.to_string()))
+}
