@@ -1,10 +1,18 @@
-//! The scene file format. These serde types *are* the format: every field's default,
-//! unit and range is documented here, and unknown fields are errors.
+//! The scene file format. These serde types *are* the format, and unknown fields are
+//! errors. Every field's doc ends with one line giving its default, unit and range, in the
+//! form `Default: …; unit: …; range: …` (ranges quote the constants of
+//! [`limits`](super::limits), re-exported here). `docs/FORMAT.md` is generated from these
+//! docs, and a test (`tests/it/format_doc.rs`) checks each documented default by
+//! deserialising it and each numeric range by loading scenes at its bounds.
 //!
 //! Vectors and colours are RON tuples `(x, y, z)`; colours are linear RGB. Angles are in
-//! degrees. Kinds are RON enum variants: `Sphere(radius: 1.0)`, `Point(position: (0, 5, 0))`.
+//! degrees, times in seconds, and every number must be finite. Kinds are RON enum
+//! variants: `Sphere(radius: 1.0)`, `Point(position: (0, 5, 0))`. Optional values are
+//! written bare (`focus_distance: 4.5`).
 
 use serde::Deserialize;
+
+pub use super::limits::*;
 
 /// A 3-vector `(x, y, z)`.
 pub type V3 = [f32; 3];
@@ -14,54 +22,87 @@ pub type Rgb = [f32; 3];
 /// The current format version.
 pub const VERSION: u32 = 1;
 
-/// A whole scene file.
+/// A whole scene file: `Scene(version: 1, ...)`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 #[serde(rename = "Scene")]
 pub struct SceneFile {
-    /// Format version; must be 1.
+    /// Format version.
+    ///
+    /// Default: required; unit: —; range: = [`VERSION`].
     pub version: u32,
-    /// Render settings (all defaulted).
+    /// Render settings.
+    ///
+    /// Default: `()`; unit: —; range: —.
     #[serde(default)]
     pub render: RenderDesc,
-    /// The camera (all defaulted).
+    /// The camera.
+    ///
+    /// Default: `()`; unit: —; range: —.
     #[serde(default)]
     pub camera: CameraDesc,
     /// Named materials, referenced by entities.
+    ///
+    /// Default: `[]`; unit: —; range: names unique.
     #[serde(default)]
     pub materials: Vec<MaterialDesc>,
     /// Light sources.
+    ///
+    /// Default: `[]`; unit: —; range: —.
     #[serde(default)]
     pub lights: Vec<LightDesc>,
     /// The objects of the scene.
+    ///
+    /// Default: `[]`; unit: —; range: names unique.
     #[serde(default)]
     pub entities: Vec<EntityDesc>,
 }
 
-/// Render settings.
+/// Render settings. The command line's `--width`, `--height`, `--spp`, `--seed` and
+/// `--frames` override them (and are checked against the same ranges).
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RenderDesc {
-    /// Image width in pixels, 1..=16384. Default 640.
+    /// Image width.
+    ///
+    /// Default: `640`; unit: pixels; range: [`MIN_IMAGE_SIDE`]..=[`MAX_IMAGE_SIDE`].
     pub width: u32,
-    /// Image height in pixels, 1..=16384. Default 360.
+    /// Image height.
+    ///
+    /// Default: `360`; unit: pixels; range: [`MIN_IMAGE_SIDE`]..=[`MAX_IMAGE_SIDE`].
     pub height: u32,
-    /// Camera samples per pixel (stratified), 1..=65536. Default 16.
+    /// Camera samples per pixel (stratified).
+    ///
+    /// Default: `16`; unit: samples; range: [`MIN_SAMPLES`]..=[`MAX_SAMPLES`].
     pub samples: u32,
-    /// Deepest ray-tree level (0 = camera rays only, no reflection or refraction), 0..=64. Default 8.
+    /// Deepest ray-tree level: 0 is camera rays only, with no reflection or refraction.
+    ///
+    /// Default: `8`; unit: levels; range: [`MIN_DEPTH`]..=[`MAX_DEPTH`].
     pub max_depth: u32,
-    /// A reflection or refraction ray whose weight (product of the coefficients along its
-    /// path) is below this is not traced, 0..1. Default 0.002 (half an 8-bit step).
+    /// A reflection or refraction ray whose weight (the product of the coefficients along
+    /// its path) is below this is not traced; the default is half an 8-bit step.
+    ///
+    /// Default: `0.002`; unit: —; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
     pub min_weight: f32,
-    /// Frames per second, 0.001..=10000. Default 24.
+    /// Frames per second: frame `f` starts at time `f / fps`.
+    ///
+    /// Default: `24.0`; unit: frames/s; range: [`MIN_FPS`]..=[`MAX_FPS`].
     pub fps: f32,
-    /// Frames to render: `(start: 0, end: 24)` renders frames 0..23. Default `(start: 0, end: 1)`.
+    /// Frames to render, a half-open range: `(start: 0, end: 24)` renders frames 0 to 23.
+    ///
+    /// Default: `(start: 0, end: 1)`; unit: frames; range: —.
     pub frames: FrameRangeDesc,
-    /// Sampler seed: same seed, same image. Default 0.
+    /// Sampler seed: the same seed gives the same image.
+    ///
+    /// Default: `0`; unit: —; range: any.
     pub seed: u64,
-    /// Colour of rays that hit nothing. Default (0, 0, 0).
+    /// Colour of rays that hit nothing.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: radiance; range: >= 0 per component.
     pub background: Rgb,
-    /// Ambient light, scaled by each surface's diffuse colour. Default (0, 0, 0).
+    /// Ambient light, scaled by each surface's diffuse colour.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: radiance; range: >= 0 per component.
     pub ambient: Rgb,
 }
 
@@ -87,31 +128,50 @@ impl Default for RenderDesc {
 #[serde(deny_unknown_fields)]
 pub struct FrameRangeDesc {
     /// First frame.
+    ///
+    /// Default: required; unit: frames; range: < `end`.
     pub start: u32,
-    /// One past the last frame (> start).
+    /// One past the last frame.
+    ///
+    /// Default: required; unit: frames; range: > `start`.
     pub end: u32,
 }
 
-/// The camera.
+/// The camera: a pinhole, or a thin lens when `aperture > 0`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraDesc {
-    /// Lens centre. Default (0, 1, 5).
+    /// Lens centre.
+    ///
+    /// Default: `(0.0, 1.0, 5.0)`; unit: scene units; range: any.
     pub position: V3,
-    /// Point looked at. Default (0, 0, 0).
+    /// Point looked at.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: not `position`.
     pub look_at: V3,
-    /// Up direction (not parallel to the view). Default (0, 1, 0).
+    /// Up direction.
+    ///
+    /// Default: `(0.0, 1.0, 0.0)`; unit: —; range: not parallel to the view.
     pub up: V3,
-    /// Vertical field of view in degrees, 0 < fov < 180. Default 45.
+    /// Vertical field of view.
+    ///
+    /// Default: `45.0`; unit: degrees; range: > [`MIN_FOV`] and < [`MAX_FOV`].
     pub fov: f32,
-    /// Lens radius in scene units; 0 is a pinhole (everything sharp). Default 0.
+    /// Lens radius; 0 is a pinhole (everything sharp).
+    ///
+    /// Default: `0.0`; unit: scene units; range: >= 0.
     pub aperture: f32,
-    /// Distance to the plane in focus; default: the distance to `look_at`.
+    /// Distance to the plane in focus; none: the distance to `look_at`.
+    ///
+    /// Default: none; unit: scene units; range: > 0.
     pub focus_distance: Option<f32>,
-    /// When the shutter is open, as fractions of the frame interval. Default 0.0..0.5
-    /// (a 180° shutter).
+    /// When the shutter is open within each frame; the default is a 180° shutter.
+    ///
+    /// Default: `(open: 0.0, close: 0.5)`; unit: —; range: —.
     pub shutter: ShutterDesc,
-    /// Keyframed camera motion. Default: none.
+    /// Keyframed camera motion.
+    ///
+    /// Default: none; unit: —; range: —.
     pub motion: Option<CameraMotionDesc>,
 }
 
@@ -130,14 +190,18 @@ impl Default for CameraDesc {
     }
 }
 
-/// Shutter interval within a frame: `open <= close`, both in 0..=1. `open == close` gives
-/// a sharp frame; `(open: 0.0, close: 1.0)` exposes the whole frame interval.
+/// Shutter interval within a frame, as fractions of the frame interval. `open == close`
+/// gives a sharp frame; `(open: 0.0, close: 1.0)` exposes the whole frame interval.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShutterDesc {
-    /// Default 0.0.
+    /// Opening time; not after `close`.
+    ///
+    /// Default: `0.0`; unit: frame intervals; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
     pub open: f32,
-    /// Default 0.5.
+    /// Closing time; not before `open`.
+    ///
+    /// Default: `0.5`; unit: frame intervals; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
     pub close: f32,
 }
 
@@ -150,45 +214,70 @@ impl Default for ShutterDesc {
     }
 }
 
-/// A named material.
+/// A named material: a normalised Blinn–Phong surface with optional mirror reflection,
+/// refraction and emission.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialDesc {
-    /// Name entities refer to; unique.
+    /// Name entities refer to.
+    ///
+    /// Default: required; unit: —; range: unique.
     pub name: String,
-    /// Diffuse colour. Default `Rgb(0.8, 0.8, 0.8)`.
+    /// Diffuse colour (albedo).
+    ///
+    /// Default: `Rgb(0.8, 0.8, 0.8)`; unit: reflectance; range: —.
     #[serde(default = "default_diffuse")]
     pub diffuse: TextureDesc,
-    /// Blinn–Phong specular coefficient, >= 0. Default 0.
+    /// Blinn–Phong specular coefficient.
+    ///
+    /// Default: `0.0`; unit: —; range: >= 0.
     #[serde(default)]
     pub specular: f32,
-    /// Texture multiplying `specular` (its channel mean). Default: none.
+    /// Texture multiplying `specular` (its channel mean).
+    ///
+    /// Default: none; unit: —; range: —.
     #[serde(default)]
     pub specular_map: Option<TextureDesc>,
-    /// Texture multiplying `mirror`. Default: none.
+    /// Texture multiplying `mirror`.
+    ///
+    /// Default: none; unit: —; range: —.
     #[serde(default)]
     pub mirror_map: Option<TextureDesc>,
-    /// Bump or normal mapping. Default: none.
+    /// Bump or normal mapping.
+    ///
+    /// Default: none; unit: —; range: —.
     #[serde(default)]
     pub bump: Option<BumpDesc>,
-    /// Blinn–Phong exponent, > 0. Default 32.
+    /// Blinn–Phong exponent: larger is a smaller, sharper highlight.
+    ///
+    /// Default: `32.0`; unit: —; range: > 0.
     #[serde(default = "default_shininess")]
     pub shininess: f32,
-    /// Mirror reflectance per channel, 0..=1. Default (0, 0, 0).
+    /// Mirror reflectance per channel.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: reflectance; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`] per component.
     #[serde(default)]
     pub mirror: Rgb,
-    /// Fraction of light refracted through the surface (Fresnel-weighted), 0..=1. Default 0.
+    /// Fraction of light refracted through the surface (Fresnel-weighted).
+    ///
+    /// Default: `0.0`; unit: —; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
     #[serde(default)]
     pub transparency: f32,
-    /// Index of refraction of the inside, > 0. Default 1.5 (glass).
+    /// Index of refraction of the inside; 1.5 is glass.
+    ///
+    /// Default: `1.5`; unit: —; range: > 0.
     #[serde(default = "default_ior")]
     pub ior: f32,
-    /// Roughness of the mirror reflection and of the refraction, 0..=1: 0 is a perfect
-    /// mirror / clear glass, larger values blur reflections (GGX lobe, alpha = roughness²)
-    /// and frost glass. Default 0.
+    /// Roughness of the mirror reflection and of the refraction: 0 is a perfect mirror
+    /// and clear glass, larger values blur reflections (GGX lobe, alpha = roughness²) and
+    /// frost glass.
+    ///
+    /// Default: `0.0`; unit: —; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
     #[serde(default)]
     pub roughness: f32,
-    /// Emitted radiance, >= 0. Default (0, 0, 0).
+    /// Emitted radiance.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: radiance; range: >= 0 per component.
     #[serde(default)]
     pub emission: Rgb,
 }
@@ -209,7 +298,7 @@ fn default_white() -> Rgb {
     [1.0; 3]
 }
 
-/// A colour texture.
+/// A colour texture. Every colour in it must be >= 0 per component.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum TextureDesc {
@@ -219,67 +308,109 @@ pub enum TextureDesc {
     /// spheres: u around 0..1, v pole to pole 0..1).
     Checker {
         /// Colour of even squares.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         even: Rgb,
         /// Colour of odd squares.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         odd: Rgb,
-        /// Side of a square in uv units, > 0. Default 1.
+        /// Side of a square.
+        ///
+        /// Default: `1.0`; unit: uv units; range: > 0.
         #[serde(default = "default_one")]
         size: f32,
     },
     /// A PNG or JPEG image (sRGB, decoded to linear), bilinearly filtered, placed in uv
-    /// space: `u` left to right, `v` bottom to top. Path relative to the scene file.
+    /// space: `u` left to right, `v` bottom to top.
     Image {
-        /// Image file.
+        /// Image file, relative to the scene file.
+        ///
+        /// Default: required; unit: —; range: a PNG or JPEG file.
         path: String,
-        /// Repetitions per uv unit `(u, v)`. Default (1, 1).
+        /// Repetitions per uv unit `(u, v)`.
+        ///
+        /// Default: `(1.0, 1.0)`; unit: —; range: non-zero.
         #[serde(default = "default_scale2")]
         scale: (f32, f32),
-        /// Shift in uv units. Default (0, 0).
+        /// Shift.
+        ///
+        /// Default: `(0.0, 0.0)`; unit: uv units; range: any.
         #[serde(default)]
         offset: (f32, f32),
-        /// `Repeat` (default), `Clamp` or `Mirror`.
+        /// What lies outside `[0, 1)`.
+        ///
+        /// Default: `Repeat`; unit: —; range: —.
         #[serde(default)]
         wrap: WrapDesc,
     },
     /// fBm noise blending `a` to `b`; a solid texture of the object-space point.
     Noise {
         /// Low colour.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         a: Rgb,
         /// High colour.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         b: Rgb,
-        /// Features per object unit, > 0. Default 1.
+        /// Features per object unit.
+        ///
+        /// Default: `1.0`; unit: 1/object unit; range: > 0.
         #[serde(default = "default_one")]
         scale: f32,
-        /// Octaves, 1..=12. Default 4.
+        /// Octaves.
+        ///
+        /// Default: `4`; unit: —; range: [`MIN_OCTAVES`]..=[`MAX_OCTAVES`].
         #[serde(default = "default_octaves")]
         octaves: u32,
     },
-    /// Marble veins (sine of x plus turbulence) blending `a` (base) to `b` (veins).
+    /// Marble veins (sine of x plus turbulence) blending `a` (base) to `b` (veins); a solid
+    /// texture.
     Marble {
         /// Base colour.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         a: Rgb,
         /// Vein colour.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         b: Rgb,
-        /// Vein frequency per object unit, > 0. Default 1.
+        /// Vein frequency.
+        ///
+        /// Default: `1.0`; unit: 1/object unit; range: > 0.
         #[serde(default = "default_one")]
         scale: f32,
-        /// How much the veins wander, >= 0. Default 5.
+        /// How much the veins wander.
+        ///
+        /// Default: `5.0`; unit: —; range: >= 0.
         #[serde(default = "default_turbulence")]
         turbulence: f32,
-        /// Octaves of turbulence, 1..=12. Default 5.
+        /// Octaves of turbulence.
+        ///
+        /// Default: `5`; unit: —; range: [`MIN_OCTAVES`]..=[`MAX_OCTAVES`].
         #[serde(default = "default_marble_octaves")]
         octaves: u32,
     },
-    /// Wood rings about the object's Y axis blending `a` (early wood) to `b` (rings).
+    /// Wood rings about the object's Y axis blending `a` (early wood) to `b` (rings); a
+    /// solid texture.
     Wood {
         /// Early-wood colour.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         a: Rgb,
         /// Ring colour.
+        ///
+        /// Default: required; unit: —; range: >= 0 per component.
         b: Rgb,
-        /// Rings per object unit, > 0. Default 4.
+        /// Rings per object unit.
+        ///
+        /// Default: `4.0`; unit: 1/object unit; range: > 0.
         #[serde(default = "default_rings")]
         scale: f32,
-        /// Ring distortion, >= 0. Default 0.3.
+        /// Ring distortion.
+        ///
+        /// Default: `0.3`; unit: —; range: >= 0.
         #[serde(default = "default_wood_turbulence")]
         turbulence: f32,
     },
@@ -297,55 +428,81 @@ pub enum WrapDesc {
     Mirror,
 }
 
-/// A perturbation of the shading normal; silhouettes stay as they are.
+/// A perturbation of the shading normal; silhouettes stay as they are, and a shading
+/// normal never lets light or a reflection through the geometric surface.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum BumpDesc {
     /// Bumps from fBm noise of the object-space point (height `fbm(p · scale) / scale`,
     /// so `strength` is the slope whatever the bump size).
     Noise {
-        /// Bumps per object unit, > 0. Default 4.
+        /// Bumps per object unit.
+        ///
+        /// Default: `4.0`; unit: 1/object unit; range: > 0.
         #[serde(default = "default_rings")]
         scale: f32,
-        /// Octaves, 1..=12. Default 4.
+        /// Octaves.
+        ///
+        /// Default: `4`; unit: —; range: [`MIN_OCTAVES`]..=[`MAX_OCTAVES`].
         #[serde(default = "default_octaves")]
         octaves: u32,
-        /// Slope multiplier, >= 0. Default 0.5.
+        /// Slope multiplier.
+        ///
+        /// Default: `0.5`; unit: —; range: >= 0.
         #[serde(default = "default_half")]
         strength: f32,
     },
     /// A height map: an image whose brightness is height (read as linear data).
     Height {
         /// Image file, relative to the scene file.
+        ///
+        /// Default: required; unit: —; range: a PNG or JPEG file.
         path: String,
-        /// Repetitions per uv unit. Default (1, 1).
+        /// Repetitions per uv unit `(u, v)`.
+        ///
+        /// Default: `(1.0, 1.0)`; unit: —; range: non-zero.
         #[serde(default = "default_scale2")]
         scale: (f32, f32),
-        /// Shift in uv units. Default (0, 0).
+        /// Shift.
+        ///
+        /// Default: `(0.0, 0.0)`; unit: uv units; range: any.
         #[serde(default)]
         offset: (f32, f32),
-        /// Wrap mode. Default `Repeat`.
+        /// What lies outside `[0, 1)`.
+        ///
+        /// Default: `Repeat`; unit: —; range: —.
         #[serde(default)]
         wrap: WrapDesc,
-        /// Height change per uv unit that tilts the normal by 45° at strength 1, >= 0.
-        /// Default 0.05.
+        /// Height change per uv unit that tilts the normal by 45° at strength 1.
+        ///
+        /// Default: `0.05`; unit: —; range: >= 0.
         #[serde(default = "default_height_strength")]
         strength: f32,
     },
     /// A tangent-space normal map (RGB = xyz * 0.5 + 0.5; read as linear data).
     Normal {
         /// Image file, relative to the scene file.
+        ///
+        /// Default: required; unit: —; range: a PNG or JPEG file.
         path: String,
-        /// Repetitions per uv unit. Default (1, 1).
+        /// Repetitions per uv unit `(u, v)`.
+        ///
+        /// Default: `(1.0, 1.0)`; unit: —; range: non-zero.
         #[serde(default = "default_scale2")]
         scale: (f32, f32),
-        /// Shift in uv units. Default (0, 0).
+        /// Shift.
+        ///
+        /// Default: `(0.0, 0.0)`; unit: uv units; range: any.
         #[serde(default)]
         offset: (f32, f32),
-        /// Wrap mode. Default `Repeat`.
+        /// What lies outside `[0, 1)`.
+        ///
+        /// Default: `Repeat`; unit: —; range: —.
         #[serde(default)]
         wrap: WrapDesc,
-        /// Scales the tangential part, >= 0. Default 1.
+        /// Scales the tangential part of the mapped normal.
+        ///
+        /// Default: `1.0`; unit: —; range: >= 0.
         #[serde(default = "default_one")]
         strength: f32,
     },
@@ -382,62 +539,96 @@ fn default_height_strength() -> f32 {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum LightDesc {
-    /// A point light of radiant intensity `color * intensity` (W/sr); irradiance falls
-    /// off as `intensity / distance²`.
+    /// A point light of radiant intensity `color * intensity`; irradiance falls off as
+    /// `intensity / distance²`.
     Point {
         /// Position.
+        ///
+        /// Default: required; unit: scene units; range: any.
         position: V3,
-        /// Colour. Default (1, 1, 1).
+        /// Colour.
+        ///
+        /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: >= 0 per component.
         #[serde(default = "default_white")]
         color: Rgb,
-        /// Multiplier of `color`, >= 0. Default 1.
+        /// Multiplier of `color`.
+        ///
+        /// Default: `1.0`; unit: radiant intensity; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
     },
     /// A distant light (the sun): irradiance `color * intensity` on a facing surface.
     Directional {
-        /// Direction the light travels in (towards the scene); non-zero.
+        /// Direction the light travels in (towards the scene).
+        ///
+        /// Default: required; unit: —; range: non-zero.
         direction: V3,
-        /// Colour. Default (1, 1, 1).
+        /// Colour.
+        ///
+        /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: >= 0 per component.
         #[serde(default = "default_white")]
         color: Rgb,
-        /// Multiplier of `color`, >= 0. Default 1.
+        /// Multiplier of `color`.
+        ///
+        /// Default: `1.0`; unit: irradiance; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
     },
     /// A rectangle emitting radiance `color * intensity` from its front side.
     Rect {
         /// Centre.
+        ///
+        /// Default: required; unit: scene units; range: any.
         position: V3,
-        /// Direction the emitting side faces; non-zero. Default (0, -1, 0) (a ceiling light).
+        /// Direction the emitting side faces; the default is a ceiling light.
+        ///
+        /// Default: `(0.0, -1.0, 0.0)`; unit: —; range: non-zero.
         #[serde(default = "default_down")]
         normal: V3,
         /// Width and height. The width runs along `cross(Y, normal)` (along X when the
-        /// normal is vertical), the height along `cross(normal, width)`. Both > 0.
+        /// normal is vertical), the height along `cross(normal, width)`.
+        ///
+        /// Default: required; unit: scene units; range: > 0 each.
         size: (f32, f32),
-        /// Colour. Default (1, 1, 1).
+        /// Colour.
+        ///
+        /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: >= 0 per component.
         #[serde(default = "default_white")]
         color: Rgb,
-        /// Multiplier of `color` giving the emitted radiance, >= 0. Default 1.
+        /// Multiplier of `color` giving the emitted radiance.
+        ///
+        /// Default: `1.0`; unit: radiance; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
-        /// Shadow rays per shading point (stratified), 1..=1024. Default 16.
+        /// Shadow rays per shading point (stratified).
+        ///
+        /// Default: `16`; unit: rays; range: [`MIN_LIGHT_SAMPLES`]..=[`MAX_LIGHT_SAMPLES`].
         #[serde(default = "default_light_samples")]
         samples: u32,
     },
     /// A sphere emitting radiance `color * intensity` from its surface.
     Sphere {
         /// Centre.
+        ///
+        /// Default: required; unit: scene units; range: any.
         position: V3,
-        /// Radius, > 0.
+        /// Radius.
+        ///
+        /// Default: required; unit: scene units; range: > 0.
         radius: f32,
-        /// Colour. Default (1, 1, 1).
+        /// Colour.
+        ///
+        /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: >= 0 per component.
         #[serde(default = "default_white")]
         color: Rgb,
-        /// Multiplier of `color` giving the emitted radiance, >= 0. Default 1.
+        /// Multiplier of `color` giving the emitted radiance.
+        ///
+        /// Default: `1.0`; unit: radiance; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
-        /// Shadow rays per shading point (stratified), 1..=1024. Default 16.
+        /// Shadow rays per shading point (stratified).
+        ///
+        /// Default: `16`; unit: rays; range: [`MIN_LIGHT_SAMPLES`]..=[`MAX_LIGHT_SAMPLES`].
         #[serde(default = "default_light_samples")]
         samples: u32,
     },
@@ -454,17 +645,27 @@ fn default_light_samples() -> u32 {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EntityDesc {
-    /// Name used in messages; unique.
+    /// Name used in messages.
+    ///
+    /// Default: required; unit: —; range: unique.
     pub name: String,
     /// Geometry in object space.
+    ///
+    /// Default: required; unit: —; range: —.
     pub shape: ShapeDesc,
-    /// Name of a material; default: a light grey diffuse.
+    /// Name of a material; none: a light grey diffuse (`Rgb(0.8, 0.8, 0.8)`).
+    ///
+    /// Default: none; unit: —; range: a name in `materials`.
     #[serde(default)]
     pub material: Option<String>,
-    /// Placement. Default: identity.
+    /// Placement; the default is the identity.
+    ///
+    /// Default: `()`; unit: —; range: —.
     #[serde(default)]
     pub transform: TransformDesc,
-    /// Motion over time. Default: none (static).
+    /// Motion over time; none: static.
+    ///
+    /// Default: none; unit: —; range: —.
     #[serde(default)]
     pub motion: Option<MotionDesc>,
 }
@@ -475,51 +676,75 @@ pub struct EntityDesc {
 pub enum ShapeDesc {
     /// Sphere centred on the origin.
     Sphere {
-        /// Radius, > 0. Default 1.
+        /// Radius.
+        ///
+        /// Default: `1.0`; unit: object units; range: > 0.
         #[serde(default = "default_one")]
         radius: f32,
     },
-    /// Infinite plane through the origin.
+    /// Infinite plane through the origin (kept out of the BVH).
     Plane {
-        /// Normal (non-zero). Default (0, 1, 0).
+        /// Normal.
+        ///
+        /// Default: `(0.0, 1.0, 0.0)`; unit: —; range: non-zero.
         #[serde(default = "default_up")]
         normal: V3,
     },
-    /// One triangle (double-sided); corners counter-clockwise seen from the front.
+    /// One triangle (double-sided), corners counter-clockwise seen from the front; it
+    /// must not be degenerate (zero area).
     Triangle {
         /// First corner.
+        ///
+        /// Default: required; unit: object units; range: any.
         a: V3,
         /// Second corner.
+        ///
+        /// Default: required; unit: object units; range: any.
         b: V3,
         /// Third corner.
+        ///
+        /// Default: required; unit: object units; range: any.
         c: V3,
     },
     /// Axis-aligned box (in object space; rotate it with the transform).
     Box {
-        /// Lower corner. Default (-0.5, -0.5, -0.5).
+        /// Lower corner.
+        ///
+        /// Default: `(-0.5, -0.5, -0.5)`; unit: object units; range: any.
         #[serde(default = "default_box_min")]
         min: V3,
-        /// Upper corner, > min on every axis. Default (0.5, 0.5, 0.5).
+        /// Upper corner.
+        ///
+        /// Default: `(0.5, 0.5, 0.5)`; unit: object units; range: > `min` on every axis.
         #[serde(default = "default_box_max")]
         max: V3,
     },
-    /// A Wavefront OBJ file (path relative to the scene file): every object in it, with
-    /// its normals (smooth shading) and uvs when present. Entities naming the same file
-    /// share one mesh and one BVH.
+    /// A Wavefront OBJ file: every object in it, with its normals (smooth shading) and uvs
+    /// when present. Entities naming the same file share one mesh and one BVH.
     Obj {
-        /// The .obj file.
+        /// The .obj file, relative to the scene file.
+        ///
+        /// Default: required; unit: —; range: an OBJ file.
         path: String,
     },
-    /// An inline indexed triangle mesh.
+    /// An inline indexed triangle mesh; entities with identical meshes share one BVH.
     Mesh {
         /// Vertex positions.
+        ///
+        /// Default: required; unit: object units; range: —.
         positions: Vec<V3>,
-        /// Triangles as vertex index triples, counter-clockwise front.
+        /// Triangles as vertex index triples, counter-clockwise front; none degenerate.
+        ///
+        /// Default: required; unit: —; range: at least one; indices < `positions.len()`.
         triangles: Vec<[u32; 3]>,
-        /// Per-vertex normals for smooth shading; default none (flat).
+        /// Per-vertex normals for smooth shading; none: flat.
+        ///
+        /// Default: `[]`; unit: —; range: none or one per position, non-zero.
         #[serde(default)]
         normals: Vec<V3>,
-        /// Per-vertex texture coordinates; default none.
+        /// Per-vertex texture coordinates.
+        ///
+        /// Default: `[]`; unit: —; range: none or one per position.
         #[serde(default)]
         uvs: Vec<[f32; 2]>,
     },
@@ -539,11 +764,17 @@ fn default_box_max() -> V3 {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TransformDesc {
-    /// Translation. Default (0, 0, 0).
+    /// Translation.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: any.
     pub translate: V3,
-    /// Rotation as Euler angles in degrees, applied about X, then Y, then Z. Default (0, 0, 0).
+    /// Rotation as Euler angles, applied about X, then Y, then Z.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees; range: any.
     pub rotate: V3,
-    /// Scale per axis, each non-zero. Default (1, 1, 1).
+    /// Scale per axis (non-uniform allowed).
+    ///
+    /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: non-zero per component.
     pub scale: V3,
 }
 
@@ -563,29 +794,44 @@ impl Default for TransformDesc {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionDesc {
-    /// Velocity in scene units per second. Default (0, 0, 0).
+    /// Velocity.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units/s; range: any.
     pub velocity: V3,
-    /// Angular velocity in degrees per second about each world axis through the entity's
-    /// origin (the vector's direction is the axis). Default (0, 0, 0).
+    /// Angular velocity as a rotation vector: the entity turns about the axis along this
+    /// vector through its own origin, at the vector's length in degrees per second.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees/s; range: any.
     pub angular_velocity: V3,
-    /// Keyed translation. Default: none.
+    /// Keyed translation.
+    ///
+    /// Default: none; unit: scene units; range: —.
     pub translate: Option<TrackDesc>,
-    /// Keyed rotation as Euler angles in degrees (X, then Y, then Z), interpolated as
-    /// quaternions (slerp). Turns of any size between `Linear` keys are followed (they are
-    /// split into sub-keys at most 90° apart); `Smooth` keys must be less than 180° apart.
-    /// Default: none.
+    /// Keyed rotation as Euler angles (X, then Y, then Z), interpolated as quaternions
+    /// (slerp). Turns of any size between `Linear` keys are followed (they are split into
+    /// sub-keys at most 90° apart); `Smooth` keys must turn less than
+    /// [`MAX_SMOOTH_TURN`] degrees from one to the next.
+    ///
+    /// Default: none; unit: degrees; range: —.
     pub rotate: Option<TrackDesc>,
-    /// Keyed scale (components non-zero). Default: none.
+    /// Keyed scale.
+    ///
+    /// Default: none; unit: —; range: non-zero per component.
     pub scale: Option<TrackDesc>,
 }
 
 /// A keyframe track: `(keys: [(time: 0.0, value: (0, 0, 0)), (time: 1.0, value: (2, 0, 0))])`.
+/// Values hold outside the keyed range.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackDesc {
-    /// Keys with strictly increasing times; at least one. Values hold outside the range.
+    /// The keys.
+    ///
+    /// Default: required; unit: —; range: at least one; times strictly increasing.
     pub keys: Vec<KeyDesc>,
-    /// `Linear` (default) or `Smooth` (Catmull-Rom through the keys; eased slerp for rotations).
+    /// How values are interpolated between keys.
+    ///
+    /// Default: `Linear`; unit: —; range: —.
     #[serde(default)]
     pub interpolation: InterpolationDesc,
 }
@@ -594,9 +840,13 @@ pub struct TrackDesc {
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct KeyDesc {
-    /// Time in seconds.
+    /// Time.
+    ///
+    /// Default: required; unit: seconds; range: any.
     pub time: f32,
     /// Value at that time.
+    ///
+    /// Default: required; unit: the track's; range: any.
     pub value: V3,
 }
 
@@ -606,7 +856,7 @@ pub enum InterpolationDesc {
     /// Piecewise linear (slerp for rotations).
     #[default]
     Linear,
-    /// Smooth through the keys.
+    /// Smooth through the keys (Catmull-Rom; eased slerp for rotations).
     Smooth,
 }
 
@@ -615,7 +865,11 @@ pub enum InterpolationDesc {
 #[serde(deny_unknown_fields, default)]
 pub struct CameraMotionDesc {
     /// Keyed lens position; replaces `position`.
+    ///
+    /// Default: none; unit: scene units; range: —.
     pub position: Option<TrackDesc>,
     /// Keyed look-at point; replaces `look_at`.
+    ///
+    /// Default: none; unit: scene units; range: —.
     pub look_at: Option<TrackDesc>,
 }

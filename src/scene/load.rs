@@ -20,11 +20,11 @@ use crate::shading::texture::ImageMap;
 use crate::shading::{Bump, Light, Material, Texture};
 
 /// Largest accepted image side.
-pub const MAX_SIDE: u32 = 16384;
+pub const MAX_SIDE: u32 = MAX_IMAGE_SIDE;
 /// Largest accepted samples per pixel.
-pub const MAX_SPP: u32 = 65536;
+pub const MAX_SPP: u32 = MAX_SAMPLES;
 /// Largest accepted ray depth.
-pub const MAX_DEPTH: u32 = 64;
+pub const MAX_DEPTH: u32 = super::limits::MAX_DEPTH;
 
 /// Reads and loads the scene file at `path`.
 pub fn load_file(path: &Path) -> Result<Scene> {
@@ -309,10 +309,10 @@ pub fn validate_settings(s: &RenderSettings, path: &Path) -> Result<()> {
         path,
         context: "render".into(),
     };
-    c.int_range("width", s.width, 1, MAX_SIDE)?;
-    c.int_range("height", s.height, 1, MAX_SIDE)?;
-    c.int_range("samples", s.spp, 1, MAX_SPP)?;
-    c.int_range("max_depth", s.max_depth, 0, MAX_DEPTH)?;
+    c.int_range("width", s.width, MIN_IMAGE_SIDE, MAX_SIDE)?;
+    c.int_range("height", s.height, MIN_IMAGE_SIDE, MAX_SIDE)?;
+    c.int_range("samples", s.spp, MIN_SAMPLES, MAX_SPP)?;
+    c.int_range("max_depth", s.max_depth, MIN_DEPTH, MAX_DEPTH)?;
     if s.frames.start >= s.frames.end {
         return Err(c.err(
             "frames",
@@ -332,8 +332,8 @@ fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
         height: r.height,
         spp: r.samples,
         max_depth: r.max_depth,
-        min_weight: c.range("min_weight", r.min_weight, 0.0, 1.0)?,
-        fps: c.range("fps", r.fps, 0.001, 10_000.0)?,
+        min_weight: c.range("min_weight", r.min_weight, MIN_FRACTION, MAX_FRACTION)?,
+        fps: c.range("fps", r.fps, MIN_FPS, MAX_FPS)?,
         frames: r.frames.start..r.frames.end,
         seed: r.seed,
         background: c.color("background", r.background)?,
@@ -358,10 +358,10 @@ fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         return Err(c.err("up", "must not be parallel to the view direction"));
     }
     let fov = c.finite("fov", d.fov)?;
-    if !(fov > 0.0 && fov < 180.0) {
+    if !(fov > MIN_FOV && fov < MAX_FOV) {
         return Err(c.err(
             "fov",
-            format!("must be between 0 and 180 degrees, got {fov}"),
+            format!("must be between {MIN_FOV} and {MAX_FOV} degrees, got {fov}"),
         ));
     }
     let aperture = c.finite("aperture", d.aperture)?;
@@ -383,8 +383,8 @@ fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         .as_ref()
         .map(|t| vec_track(&c, "motion.look_at", t, false))
         .transpose()?;
-    let open = c.range("shutter.open", d.shutter.open, 0.0, 1.0)?;
-    let close = c.range("shutter.close", d.shutter.close, 0.0, 1.0)?;
+    let open = c.range("shutter.open", d.shutter.open, MIN_FRACTION, MAX_FRACTION)?;
+    let close = c.range("shutter.close", d.shutter.close, MIN_FRACTION, MAX_FRACTION)?;
     if close < open {
         return Err(c.err(
             "shutter",
@@ -465,10 +465,12 @@ fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
             for (i, &(time, e)) in authored.iter().enumerate() {
                 if let Some(&(t0, e0)) = keys.last() {
                     let turn = (e - e0).abs().max_element();
-                    if matches!(t.interpolation, InterpolationDesc::Smooth) && turn >= 180.0 {
+                    if matches!(t.interpolation, InterpolationDesc::Smooth)
+                        && turn >= MAX_SMOOTH_TURN
+                    {
                         return Err(c.err(
                             &format!("motion.rotate.keys[{i}].value"),
-                            format!("turns {turn}° from the previous key: keys of a Smooth rotation must be less than 180° apart (add keys, or use Linear)"),
+                            format!("turns {turn}° from the previous key: keys of a Smooth rotation must be less than {MAX_SMOOTH_TURN}° apart (add keys, or use Linear)"),
                         ));
                     }
                     let steps = (turn / 90.0).ceil().max(1.0) as u32;
@@ -555,7 +557,7 @@ fn image_map(
 }
 
 fn octaves(c: &Ctx, field: &str, n: u32) -> Result<u32> {
-    c.int_range(field, n, 1, 12)
+    c.int_range(field, n, MIN_OCTAVES, MAX_OCTAVES)
 }
 
 fn texture(c: &Ctx, field: &str, t: &TextureDesc, res: &mut Resources) -> Result<Texture> {
@@ -653,10 +655,10 @@ fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Result<Materi
         context: format!("material {:?}", d.name),
     };
     let mirror = c.color("mirror", d.mirror)?;
-    if mirror.max_element() > 1.0 {
+    if mirror.max_element() > MAX_FRACTION {
         return Err(c.err(
             "mirror",
-            format!("components must be <= 1, got {:?}", d.mirror),
+            format!("components must be <= {MAX_FRACTION}, got {:?}", d.mirror),
         ));
     }
     Ok(Material {
@@ -675,9 +677,9 @@ fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Result<Materi
         specular: c.range("specular", d.specular, 0.0, f32::MAX)?,
         shininess: c.positive("shininess", d.shininess)?,
         mirror,
-        transparency: c.range("transparency", d.transparency, 0.0, 1.0)?,
+        transparency: c.range("transparency", d.transparency, MIN_FRACTION, MAX_FRACTION)?,
         ior: c.positive("ior", d.ior)?,
-        roughness: c.range("roughness", d.roughness, 0.0, 1.0)?,
+        roughness: c.range("roughness", d.roughness, MIN_FRACTION, MAX_FRACTION)?,
         emission: c.color("emission", d.emission)?,
         emit_back: true,
         light: None,
@@ -736,7 +738,7 @@ fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
                 normal,
                 radiance_area: radiance * (w * h),
                 radiance,
-                samples: c.int_range("samples", *samples, 1, 1024)?,
+                samples: c.int_range("samples", *samples, MIN_LIGHT_SAMPLES, MAX_LIGHT_SAMPLES)?,
             }
         }
         LightDesc::Sphere {
@@ -750,7 +752,7 @@ fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             radius: c.positive("radius", *radius)?,
             radiance: c.color("color", *color)?
                 * c.range("intensity", *intensity, 0.0, f32::MAX)?,
-            samples: c.int_range("samples", *samples, 1, 1024)?,
+            samples: c.int_range("samples", *samples, MIN_LIGHT_SAMPLES, MAX_LIGHT_SAMPLES)?,
         },
     })
 }

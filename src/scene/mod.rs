@@ -2,6 +2,7 @@
 //! showcase embedded in the binary. A loaded [`Scene`] owns the hecs World.
 
 pub mod format;
+pub mod limits;
 pub mod load;
 pub mod obj;
 pub mod procedural;

@@ -1,0 +1,53 @@
+//! The ranges the loader validates, named once.
+//!
+//! [`load`](super::load) checks scene values (and command-line overrides) against these
+//! constants, the field docs in [`format`](super::format) quote them by name, and
+//! `docs/FORMAT.md` shows their values (a test regenerates it from the field docs and
+//! probes the loader at each bound). Ranges that are only a sign (`> 0`, `>= 0`) or a
+//! relation between fields (`close >= open`) are stated in the field docs and need no
+//! constant.
+
+/// Smallest image width or height, in pixels.
+pub const MIN_IMAGE_SIDE: u32 = 1;
+/// Largest image width or height, in pixels.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
+/// Fewest camera samples per pixel.
+pub const MIN_SAMPLES: u32 = 1;
+/// Most camera samples per pixel.
+pub const MAX_SAMPLES: u32 = 65536;
+
+/// Shallowest ray tree: camera rays only.
+pub const MIN_DEPTH: u32 = 0;
+/// Deepest ray tree (reflection and refraction levels below the camera ray).
+pub const MAX_DEPTH: u32 = 64;
+
+/// Smallest frame rate, frames per second.
+pub const MIN_FPS: f32 = 0.001;
+/// Largest frame rate, frames per second.
+pub const MAX_FPS: f32 = 10_000.0;
+
+/// The vertical field of view must be greater than this, in degrees.
+pub const MIN_FOV: f32 = 0.0;
+/// The vertical field of view must be less than this, in degrees.
+pub const MAX_FOV: f32 = 180.0;
+
+/// Lower bound of a fraction (`min_weight`, shutter times, `transparency`, `roughness`,
+/// `mirror` components).
+pub const MIN_FRACTION: f32 = 0.0;
+/// Upper bound of a fraction.
+pub const MAX_FRACTION: f32 = 1.0;
+
+/// Fewest shadow rays per shading point of an area light.
+pub const MIN_LIGHT_SAMPLES: u32 = 1;
+/// Most shadow rays per shading point of an area light.
+pub const MAX_LIGHT_SAMPLES: u32 = 1024;
+
+/// Fewest octaves of a noise (fBm, marble turbulence, noise bumps).
+pub const MIN_OCTAVES: u32 = 1;
+/// Most octaves of a noise.
+pub const MAX_OCTAVES: u32 = 12;
+
+/// Keys of a `Smooth` rotation track must turn less than this from one to the next, in
+/// degrees (per Euler angle).
+pub const MAX_SMOOTH_TURN: f32 = 180.0;
