@@ -5,6 +5,7 @@ mod assets;
 mod cli;
 mod determinism;
 mod distribution;
+mod format_doc;
 mod intersect;
 mod render_props;
 mod sampling;
