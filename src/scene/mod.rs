@@ -6,6 +6,7 @@
 //! [`ecs::Stage`]: crate::ecs::Stage
 
 pub mod format;
+pub mod limits;
 pub mod load;
 pub mod obj;
 pub mod procedural;
