@@ -22,20 +22,13 @@ use crate::shading::image::{Image, Wrap};
 use crate::shading::texture::ImageMap;
 use crate::shading::{Bump, Light, Material, Texture};
 
-/// Largest accepted image side.
-pub const MAX_SIDE: u32 = MAX_IMAGE_SIDE;
-/// Largest accepted samples per pixel.
-pub const MAX_SPP: u32 = MAX_SAMPLES;
-/// Largest accepted ray depth.
-pub const MAX_DEPTH: u32 = super::limits::MAX_DEPTH;
-
 /// Reads and loads the scene file at `path`.
 pub fn load_file(path: &Path) -> Result<Stage> {
     Loader::default().load_file(path)
 }
 
-/// Loads scenes and keeps their expensive products — mesh BVHs (inline meshes keyed by
-/// content, OBJ files by path, size and modification time) and decoded images — across
+/// Loads scenes and keeps their expensive products — mesh BVHs and decoded images, keyed
+/// by content (inline meshes by their data, files by their bytes) — across
 /// loads, so reloading an edited scene rebuilds only what changed. A failed load leaves
 /// the caches as they were.
 #[derive(Default)]
@@ -323,9 +316,9 @@ pub fn validate_settings(s: &RenderSettings, path: &Path) -> Result<()> {
         path,
         context: "render".into(),
     };
-    c.int_range("width", s.width, MIN_IMAGE_SIDE, MAX_SIDE)?;
-    c.int_range("height", s.height, MIN_IMAGE_SIDE, MAX_SIDE)?;
-    c.int_range("samples", s.spp, MIN_SAMPLES, MAX_SPP)?;
+    c.int_range("width", s.width, MIN_IMAGE_SIDE, MAX_IMAGE_SIDE)?;
+    c.int_range("height", s.height, MIN_IMAGE_SIDE, MAX_IMAGE_SIDE)?;
+    c.int_range("samples", s.spp, MIN_SAMPLES, MAX_SAMPLES)?;
     c.int_range("max_depth", s.max_depth, MIN_DEPTH, MAX_DEPTH)?;
     if s.frames.start >= s.frames.end {
         return Err(c.err(
@@ -474,7 +467,7 @@ fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
             // Slerp takes the short arc, so a turn of 180° or more between two keys would
             // be lost (0° -> 360° is no motion at all). Linear tracks get sub-keys at most
             // 90° apart, interpolated in Euler angles as authored; smooth tracks, whose
-            // easing is per segment, must be keyed at most 180° apart.
+            // easing is per segment, must be keyed less than 180° apart.
             let mut keys: Vec<(f32, Vec3)> = Vec::with_capacity(authored.len());
             for (i, &(time, e)) in authored.iter().enumerate() {
                 if let Some(&(t0, e0)) = keys.last() {

@@ -7,6 +7,7 @@ mod determinism;
 mod distribution;
 mod format_doc;
 mod intersect;
+mod layers;
 mod render_props;
 mod sampling;
 mod scene_errors;
