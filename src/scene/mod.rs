@@ -5,11 +5,15 @@
 //!
 //! [`ecs::Stage`]: crate::ecs::Stage
 
+mod convert;
 pub mod format;
 pub mod limits;
 pub mod load;
+mod materials;
 pub mod obj;
 pub mod procedural;
+mod resources;
+mod validate;
 
 pub use load::{Loader, load_desc, load_file, load_str};
 

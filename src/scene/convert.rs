@@ -1,0 +1,415 @@
+//! Conversion of the render, camera, light, entity (shape, transform, motion) sections
+//! from format values to the engine's types, validated field by field: errors name the
+//! section or entity and the field.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use super::format::*;
+use super::resources::{Resources, mesh_key};
+use super::validate::{Ctx, validate_settings};
+use crate::camera::CameraSetup;
+use crate::ecs::components::{Motion, Shape, Transform};
+use crate::error::Result;
+use crate::frame::RenderSettings;
+use crate::geometry::Mesh;
+use crate::geometry::triangle;
+use crate::math::{Quat, Vec2, Vec3, Vec3A};
+use crate::motion::{Interpolation, Track};
+use crate::shading::{Light, Material, Texture};
+
+pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
+    let c = Ctx {
+        path,
+        context: "render".into(),
+    };
+    let s = RenderSettings {
+        width: r.width,
+        height: r.height,
+        spp: r.samples,
+        max_depth: r.max_depth,
+        min_weight: c.range("min_weight", r.min_weight, MIN_FRACTION, MAX_FRACTION)?,
+        fps: c.range("fps", r.fps, MIN_FPS, MAX_FPS)?,
+        frames: r.frames.start..r.frames.end,
+        seed: r.seed,
+        background: c.color("background", r.background)?,
+        ambient: c.color("ambient", r.ambient)?,
+    };
+    validate_settings(&s, path)?;
+    Ok(s)
+}
+
+pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
+    let c = Ctx {
+        path,
+        context: "camera".into(),
+    };
+    let position = c.vec3("position", d.position)?;
+    let look_at = c.vec3("look_at", d.look_at)?;
+    let forward = c
+        .direction("look_at", (look_at - position).to_array())
+        .map_err(|_| c.err("look_at", "must differ from position"))?;
+    let up = c.direction("up", d.up)?;
+    if forward.cross(up).length() < 1e-6 {
+        return Err(c.err("up", "must not be parallel to the view direction"));
+    }
+    let fov = c.finite("fov", d.fov)?;
+    if !(fov > MIN_FOV && fov < MAX_FOV) {
+        return Err(c.err(
+            "fov",
+            format!("must be between {MIN_FOV} and {MAX_FOV} degrees, got {fov}"),
+        ));
+    }
+    let aperture = c.finite("aperture", d.aperture)?;
+    if aperture < 0.0 {
+        return Err(c.err("aperture", format!("must be >= 0, got {aperture}")));
+    }
+    let focus_distance = match d.focus_distance {
+        Some(f) => Some(c.positive("focus_distance", f)?),
+        None => None,
+    };
+    let motion = d.motion.clone().unwrap_or_default();
+    let position_track = motion
+        .position
+        .as_ref()
+        .map(|t| vec_track(&c, "motion.position", t, false))
+        .transpose()?;
+    let look_at_track = motion
+        .look_at
+        .as_ref()
+        .map(|t| vec_track(&c, "motion.look_at", t, false))
+        .transpose()?;
+    let open = c.range("shutter.open", d.shutter.open, MIN_FRACTION, MAX_FRACTION)?;
+    let close = c.range("shutter.close", d.shutter.close, MIN_FRACTION, MAX_FRACTION)?;
+    if close < open {
+        return Err(c.err(
+            "shutter",
+            format!("close ({close}) must not be before open ({open})"),
+        ));
+    }
+    Ok(CameraSetup {
+        position,
+        look_at,
+        up,
+        fov,
+        aperture,
+        focus_distance,
+        shutter_open: open,
+        shutter_close: close,
+        position_track,
+        look_at_track,
+    })
+}
+
+/// Validates a track: keys present, finite, strictly increasing in time; `nonzero` for scale.
+fn track_keys(c: &Ctx, field: &str, t: &TrackDesc, nonzero: bool) -> Result<Vec<(f32, Vec3)>> {
+    if t.keys.is_empty() {
+        return Err(c.err(field, "a track needs at least one key"));
+    }
+    let mut keys = Vec::with_capacity(t.keys.len());
+    for (i, k) in t.keys.iter().enumerate() {
+        let time = c.finite(&format!("{field}.keys[{i}].time"), k.time)?;
+        let value = Vec3::from(c.vec3(&format!("{field}.keys[{i}].value"), k.value)?);
+        if nonzero && value.abs().min_element() == 0.0 {
+            return Err(c.err(
+                &format!("{field}.keys[{i}].value"),
+                "scale components must be non-zero",
+            ));
+        }
+        if let Some(&(prev, _)) = keys.last()
+            && time <= prev
+        {
+            return Err(c.err(
+                &format!("{field}.keys[{i}].time"),
+                format!("key times must increase, got {time} after {prev}"),
+            ));
+        }
+        keys.push((time, value));
+    }
+    Ok(keys)
+}
+
+fn interpolation(i: InterpolationDesc) -> Interpolation {
+    match i {
+        InterpolationDesc::Linear => Interpolation::Linear,
+        InterpolationDesc::Smooth => Interpolation::Smooth,
+    }
+}
+
+fn vec_track(c: &Ctx, field: &str, t: &TrackDesc, nonzero: bool) -> Result<Track<Vec3>> {
+    Ok(Track {
+        keys: track_keys(c, field, t, nonzero)?,
+        interpolation: interpolation(t.interpolation),
+    })
+}
+
+fn euler_degrees(r: Vec3) -> Quat {
+    Quat::from_rotation_z(r.z.to_radians())
+        * Quat::from_rotation_y(r.y.to_radians())
+        * Quat::from_rotation_x(r.x.to_radians())
+}
+
+pub(super) fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
+    let rotation = match &m.rotate {
+        Some(t) => {
+            let authored = track_keys(c, "motion.rotate", t, false)?;
+            // Slerp takes the short arc, so a turn of 180° or more between two keys would
+            // be lost (0° -> 360° is no motion at all). Linear tracks get sub-keys at most
+            // 90° apart, interpolated in Euler angles as authored; smooth tracks, whose
+            // easing is per segment, must be keyed less than 180° apart.
+            let mut keys: Vec<(f32, Vec3)> = Vec::with_capacity(authored.len());
+            for (i, &(time, e)) in authored.iter().enumerate() {
+                if let Some(&(t0, e0)) = keys.last() {
+                    let turn = (e - e0).abs().max_element();
+                    if matches!(t.interpolation, InterpolationDesc::Smooth)
+                        && turn >= MAX_SMOOTH_TURN
+                    {
+                        return Err(c.err(
+                            &format!("motion.rotate.keys[{i}].value"),
+                            format!("turns {turn}° from the previous key: keys of a Smooth rotation must be less than {MAX_SMOOTH_TURN}° apart (add keys, or use Linear)"),
+                        ));
+                    }
+                    let steps = (turn / 90.0).ceil().max(1.0) as u32;
+                    for s in 1..steps {
+                        let f = s as f32 / steps as f32;
+                        keys.push((t0 + (time - t0) * f, e0.lerp(e, f)));
+                    }
+                }
+                keys.push((time, e));
+            }
+            // Keep consecutive keys in the same hemisphere so slerp takes the short arc.
+            let mut quats: Vec<(f32, Quat)> = Vec::with_capacity(keys.len());
+            for (time, e) in keys {
+                let mut q = euler_degrees(e);
+                if let Some(&(_, prev)) = quats.last()
+                    && prev.dot(q) < 0.0
+                {
+                    q = -q;
+                }
+                quats.push((time, q));
+            }
+            Some(Track {
+                keys: quats,
+                interpolation: interpolation(t.interpolation),
+            })
+        }
+        None => None,
+    };
+    Ok(Motion {
+        velocity: Vec3::from(c.vec3("motion.velocity", m.velocity)?),
+        angular_velocity: Vec3::from(c.vec3("motion.angular_velocity", m.angular_velocity)?)
+            .to_array()
+            .map(f32::to_radians)
+            .into(),
+        translation: m
+            .translate
+            .as_ref()
+            .map(|t| vec_track(c, "motion.translate", t, false))
+            .transpose()?,
+        rotation,
+        scale: m
+            .scale
+            .as_ref()
+            .map(|t| vec_track(c, "motion.scale", t, true))
+            .transpose()?,
+    })
+}
+
+pub(super) fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
+    let c = Ctx {
+        path,
+        context: format!("light {i}"),
+    };
+    Ok(match d {
+        LightDesc::Point {
+            position,
+            color,
+            intensity,
+        } => Light::Point {
+            position: c.vec3("position", *position)?,
+            intensity: c.color("color", *color)?
+                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+        },
+        LightDesc::Directional {
+            direction,
+            color,
+            intensity,
+        } => Light::Directional {
+            direction: c.direction("direction", *direction)?,
+            irradiance: c.color("color", *color)?
+                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+        },
+        LightDesc::Rect {
+            position,
+            normal,
+            size,
+            color,
+            intensity,
+            samples,
+        } => {
+            let center = c.vec3("position", *position)?;
+            let normal = c.direction("normal", *normal)?;
+            let w = c.positive("size", size.0)?;
+            let h = c.positive("size", size.1)?;
+            let hint = if normal.cross(Vec3A::Y).length() < 1e-3 {
+                Vec3A::Z
+            } else {
+                Vec3A::Y
+            };
+            let du = hint.cross(normal).normalize() * w;
+            let dv = normal.cross(du).normalize() * h;
+            let radiance =
+                c.color("color", *color)? * c.range("intensity", *intensity, 0.0, f32::MAX)?;
+            Light::Rect {
+                corner: center - 0.5 * (du + dv),
+                edge_u: du,
+                edge_v: dv,
+                normal,
+                radiance_area: radiance * (w * h),
+                radiance,
+                samples: c.int_range("samples", *samples, MIN_LIGHT_SAMPLES, MAX_LIGHT_SAMPLES)?,
+            }
+        }
+        LightDesc::Sphere {
+            position,
+            radius,
+            color,
+            intensity,
+            samples,
+        } => Light::Sphere {
+            center: c.vec3("position", *position)?,
+            radius: c.positive("radius", *radius)?,
+            radiance: c.color("color", *color)?
+                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+            samples: c.int_range("samples", *samples, MIN_LIGHT_SAMPLES, MAX_LIGHT_SAMPLES)?,
+        },
+    })
+}
+
+/// The visible surface of an area light: its shape, transform and emissive material.
+pub(super) fn light_geometry(index: u32, light: &Light) -> Option<(Shape, Transform, Material)> {
+    let emitter = |radiance: Vec3A, emit_back: bool| Material {
+        diffuse: Texture::Constant(Vec3A::ZERO),
+        emission: radiance,
+        emit_back,
+        light: Some(index),
+        ..Material::default()
+    };
+    match *light {
+        Light::Rect {
+            corner,
+            edge_u,
+            edge_v,
+            radiance,
+            ..
+        } => {
+            // Counter-clockwise seen from the emitting side (u x v points along the normal).
+            let positions = vec![
+                corner,
+                corner + edge_u,
+                corner + edge_u + edge_v,
+                corner + edge_v,
+            ];
+            let mesh = Mesh::new(positions, vec![], vec![], vec![[0, 1, 2], [0, 2, 3]]).ok()?;
+            Some((
+                Shape::Mesh(Arc::new(mesh)),
+                Transform::IDENTITY,
+                emitter(radiance, false),
+            ))
+        }
+        Light::Sphere {
+            center,
+            radius,
+            radiance,
+            ..
+        } => Some((
+            Shape::Sphere { radius },
+            Transform {
+                translation: center.into(),
+                ..Transform::IDENTITY
+            },
+            emitter(radiance, true),
+        )),
+        _ => None,
+    }
+}
+
+pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape> {
+    Ok(match d {
+        ShapeDesc::Obj { path } => {
+            let (file, bytes, key) = res.file(c, "shape.path", path, 0)?;
+            let mesh = res
+                .meshes
+                .get_or_build(key, || {
+                    super::obj::parse(&file, &String::from_utf8_lossy(&bytes))
+                })
+                .map_err(|e| c.err("shape.path", e))?;
+            Shape::Mesh(mesh)
+        }
+        ShapeDesc::Sphere { radius } => Shape::Sphere {
+            radius: c.positive("shape.radius", *radius)?,
+        },
+        ShapeDesc::Plane { normal } => Shape::Plane {
+            normal: c.direction("shape.normal", *normal)?,
+        },
+        ShapeDesc::Triangle { a, b, c: cc } => {
+            let v = [
+                c.vec3("shape.a", *a)?,
+                c.vec3("shape.b", *b)?,
+                c.vec3("shape.c", *cc)?,
+            ];
+            if triangle::normal(v[0], v[1], v[2]).is_none() {
+                return Err(c.err("shape", "triangle is degenerate (zero area)"));
+            }
+            Shape::Triangle { v }
+        }
+        ShapeDesc::Box { min, max } => {
+            let (lo, hi) = (c.vec3("shape.min", *min)?, c.vec3("shape.max", *max)?);
+            if lo.cmpge(hi).any() {
+                return Err(c.err(
+                    "shape",
+                    format!("box max {max:?} must exceed min {min:?} on every axis"),
+                ));
+            }
+            Shape::Cuboid { min: lo, max: hi }
+        }
+        ShapeDesc::Mesh {
+            positions,
+            triangles,
+            normals,
+            uvs,
+        } => {
+            let key = mesh_key(positions, triangles, normals, uvs);
+            let mesh = res
+                .meshes
+                .get_or_build(key, || {
+                    Mesh::new(
+                        positions.iter().map(|p| Vec3A::from_array(*p)).collect(),
+                        normals.iter().map(|p| Vec3A::from_array(*p)).collect(),
+                        uvs.iter().map(|p| Vec2::from_array(*p)).collect(),
+                        triangles.clone(),
+                    )
+                })
+                .map_err(|e| c.err("shape", e.to_string()))?;
+            Shape::Mesh(mesh)
+        }
+    })
+}
+
+pub(super) fn transform(c: &Ctx, d: &TransformDesc) -> Result<Transform> {
+    let translation = Vec3::from(c.vec3("transform.translate", d.translate)?);
+    let r = Vec3::from(c.vec3("transform.rotate", d.rotate)?);
+    let scale = Vec3::from(c.vec3("transform.scale", d.scale)?);
+    if scale.abs().min_element() == 0.0 {
+        return Err(c.err(
+            "transform.scale",
+            format!("components must be non-zero, got {:?}", d.scale),
+        ));
+    }
+    let rotation = euler_degrees(r);
+    Ok(Transform {
+        translation,
+        rotation,
+        scale,
+    })
+}

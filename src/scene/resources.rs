@@ -1,0 +1,137 @@
+//! Resources of a load: the files a scene references (resolved against its folder,
+//! recorded as dependencies with a hash of their content, found or not), and the caches
+//! of mesh BVHs and decoded images keyed by content, so a reload rebuilds only what
+//! changed.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use super::format::V3;
+use super::validate::Ctx;
+use crate::error::Result;
+use crate::geometry::Mesh;
+use crate::shading::image::Image;
+
+/// A cache during one load: hits come from `old`, everything used goes to `used` (so
+/// entries no longer referenced are dropped after a successful load).
+pub(super) struct Cache<'a, T> {
+    pub(super) old: &'a HashMap<u64, Arc<T>>,
+    pub(super) used: HashMap<u64, Arc<T>>,
+    pub(super) built: usize,
+    pub(super) reused: usize,
+}
+
+impl<'a, T> Cache<'a, T> {
+    pub(super) fn new(old: &'a HashMap<u64, Arc<T>>) -> Self {
+        Cache {
+            old,
+            used: HashMap::new(),
+            built: 0,
+            reused: 0,
+        }
+    }
+
+    pub(super) fn get_or_build<E>(
+        &mut self,
+        key: u64,
+        build: impl FnOnce() -> std::result::Result<T, E>,
+    ) -> std::result::Result<Arc<T>, E> {
+        if let Some(m) = self.used.get(&key).or_else(|| self.old.get(&key)) {
+            self.reused += 1;
+            let m = m.clone();
+            self.used.insert(key, m.clone());
+            return Ok(m);
+        }
+        let m = Arc::new(build()?);
+        self.built += 1;
+        self.used.insert(key, m.clone());
+        Ok(m)
+    }
+}
+
+/// Files and caches available while building one scene.
+pub(super) struct Resources<'a> {
+    /// Folder of the scene file: referenced paths are relative to it.
+    pub(super) base: PathBuf,
+    pub(super) meshes: Cache<'a, Mesh>,
+    pub(super) images: Cache<'a, Image>,
+    /// Every file referenced, with a hash of its content as read (None: missing).
+    pub(super) deps: Vec<(PathBuf, Option<u64>)>,
+}
+
+/// Hash of a file's bytes (the same function the watcher uses to detect changes).
+pub fn bytes_hash(bytes: &[u8]) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    bytes.hash(&mut h);
+    h.finish()
+}
+
+/// Hash of the file at `path` now (None if it cannot be read).
+pub fn file_hash(path: &Path) -> Option<u64> {
+    std::fs::read(path).ok().map(|b| bytes_hash(&b))
+}
+
+impl Resources<'_> {
+    /// Resolves `rel` against the scene's folder, records it as a dependency (also when
+    /// it is missing, so a watcher notices it appear), reads it, and returns its path,
+    /// bytes and a cache key from its content (so an edit that keeps size and
+    /// modification time is still seen) and `salt`.
+    pub(super) fn file(
+        &mut self,
+        c: &Ctx,
+        field: &str,
+        rel: &str,
+        salt: u64,
+    ) -> Result<(PathBuf, Vec<u8>, u64)> {
+        use std::hash::{Hash, Hasher};
+        let path = self.base.join(rel);
+        let read = std::fs::read(&path);
+        let content = read.as_ref().ok().map(|b| bytes_hash(b));
+        if !self.deps.iter().any(|(p, _)| *p == path) {
+            self.deps.push((path.clone(), content));
+        }
+        let bytes = read.map_err(|e| c.err(field, format!("{}: {e}", path.display())))?;
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        content.hash(&mut h);
+        salt.hash(&mut h);
+        Ok((path, bytes, h.finish()))
+    }
+
+    pub(super) fn image(
+        &mut self,
+        c: &Ctx,
+        field: &str,
+        rel: &str,
+        srgb: bool,
+    ) -> Result<Arc<Image>> {
+        let (path, bytes, key) = self.file(c, field, rel, srgb as u64)?;
+        self.images
+            .get_or_build(key, || Image::decode(&path, &bytes, srgb))
+            .map_err(|e| c.err(field, e.to_string()))
+    }
+}
+
+pub(super) fn mesh_key(
+    positions: &[V3],
+    triangles: &[[u32; 3]],
+    normals: &[V3],
+    uvs: &[[f32; 2]],
+) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let bits = |v: &[f32], h: &mut std::collections::hash_map::DefaultHasher| {
+        for x in v {
+            x.to_bits().hash(h);
+        }
+    };
+    positions.len().hash(&mut h);
+    bits(positions.as_flattened(), &mut h);
+    triangles.hash(&mut h);
+    normals.len().hash(&mut h);
+    bits(normals.as_flattened(), &mut h);
+    uvs.len().hash(&mut h);
+    bits(uvs.as_flattened(), &mut h);
+    h.finish()
+}
