@@ -254,6 +254,9 @@ fn a_failed_write_leaves_the_previous_frame_untouched() {
 
 #[test]
 fn watch_renders_then_rerenders_on_save_and_exits_after_n() {
+    use std::io::BufRead;
+    use std::sync::mpsc;
+    use std::time::{Duration, Instant};
     let tmp = tempfile::tempdir().unwrap();
     std::fs::write(tmp.path().join("w.ron"), SCENE).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
@@ -262,32 +265,53 @@ fn watch_renders_then_rerenders_on_save_and_exits_after_n() {
         .stdout(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    // The watcher's lines as they are printed; `None` once it closes its output (exits).
+    let (tx, rx) = mpsc::channel();
+    let stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    std::thread::spawn(move || {
+        for line in stdout.lines() {
+            let _ = tx.send(line.ok());
+        }
+        let _ = tx.send(None);
+    });
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut out = String::new();
+    let mut until = |done: &dyn Fn(&Option<String>) -> bool, what: &str| loop {
+        let left = deadline.saturating_duration_since(Instant::now());
+        match rx.recv_timeout(left) {
+            Ok(line) => {
+                if let Some(l) = &line {
+                    out += l;
+                    out.push('\n');
+                }
+                if done(&line) {
+                    return out.clone();
+                }
+            }
+            Err(_) => {
+                let _ = child.kill();
+                panic!("timed out waiting for {what}; output so far:\n{out}");
+            }
+        }
+    };
+    until(
+        &|l| {
+            l.as_deref()
+                .is_some_and(|l| l.starts_with("[1] 1 frame(s) done"))
+        },
+        "the first render",
+    );
     let frame = tmp.path().join("out/w/frame_0000.png");
-    let start = std::time::Instant::now();
-    while !frame.exists() {
-        assert!(start.elapsed().as_secs() < 60, "no first frame");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
     let first = std::fs::read(&frame).unwrap();
     std::fs::write(
         tmp.path().join("w.ron"),
         SCENE.replace("0.8, 0.1, 0.1", "0.1, 0.1, 0.8"),
     )
     .unwrap();
-    loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            assert!(status.success());
-            break;
-        }
-        assert!(
-            start.elapsed().as_secs() < 60,
-            "watch did not exit after 2 renders"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let out = until(&|l| l.is_none(), "the watcher to exit after 2 renders");
+    assert!(child.wait().unwrap().success());
     assert_ne!(std::fs::read(&frame).unwrap(), first);
-    let mut out = String::new();
-    std::io::Read::read_to_string(&mut child.stdout.take().unwrap(), &mut out).unwrap();
     assert!(out.contains("[2] w.ron changed: rendering"), "{out}");
     assert!(out.contains("[2] preview in"), "{out}");
+    assert!(out.contains("[2] 1 frame(s) done"), "{out}");
 }

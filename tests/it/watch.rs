@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -33,9 +33,16 @@ fn scene_text(color: &str, radius: &str) -> String {
     )
 }
 
+/// The watcher's reports, and a signal for each new one.
+#[derive(Default)]
+struct Events {
+    list: Mutex<Vec<WatchEvent>>,
+    arrived: Condvar,
+}
+
 struct Watcher {
     dir: tempfile::TempDir,
-    events: Arc<Mutex<Vec<WatchEvent>>>,
+    events: Arc<Events>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
@@ -44,7 +51,7 @@ impl Watcher {
     fn start(initial: &str, poll: bool) -> Watcher {
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("scene.ron"), initial).unwrap();
-        let events = Arc::new(Mutex::new(Vec::new()));
+        let events = Arc::new(Events::default());
         let stop = Arc::new(AtomicBool::new(false));
         let opts = WatchOptions {
             scene: dir.path().join("scene.ron"),
@@ -57,7 +64,11 @@ impl Watcher {
         };
         let (e, s) = (events.clone(), stop.clone());
         let thread = std::thread::spawn(move || {
-            run(&opts, &s, &mut |ev| e.lock().unwrap().push(ev.clone())).unwrap();
+            run(&opts, &s, &mut |ev| {
+                e.list.lock().unwrap().push(ev.clone());
+                e.arrived.notify_all();
+            })
+            .unwrap();
         });
         Watcher {
             dir,
@@ -76,25 +87,16 @@ impl Watcher {
     }
 
     fn finished(&self) -> usize {
-        self.events
-            .lock()
-            .unwrap()
-            .iter()
-            .filter(|e| matches!(e, WatchEvent::Finished { .. }))
-            .count()
+        self.count(|e| matches!(e, WatchEvent::Finished { .. }))
     }
 
     fn started(&self) -> usize {
-        self.events
-            .lock()
-            .unwrap()
-            .iter()
-            .filter(|e| matches!(e, WatchEvent::Started { .. }))
-            .count()
+        self.count(|e| matches!(e, WatchEvent::Started { .. }))
     }
 
     fn errors(&self) -> Vec<String> {
         self.events
+            .list
             .lock()
             .unwrap()
             .iter()
@@ -105,16 +107,37 @@ impl Watcher {
             .collect()
     }
 
-    /// Waits until `f` holds (panics after the deadline).
+    fn count(&self, f: impl Fn(&WatchEvent) -> bool) -> usize {
+        self.events
+            .list
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|e| f(e))
+            .count()
+    }
+
+    /// Waits until `f` holds, checking it again on each event the watcher reports (files
+    /// are on disk before the event that reports them); panics after the deadline.
     fn wait(&self, what: &str, f: impl Fn(&Watcher) -> bool) {
-        let start = Instant::now();
-        while !f(self) {
+        let deadline = Instant::now() + DEADLINE;
+        loop {
+            let seen = self.events.list.lock().unwrap().len();
+            if f(self) {
+                return;
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            let list = self.events.list.lock().unwrap();
+            let (list, timeout) = self
+                .events
+                .arrived
+                .wait_timeout_while(list, left, |l| l.len() == seen)
+                .unwrap();
             assert!(
-                start.elapsed() < DEADLINE,
+                !timeout.timed_out(),
                 "timed out waiting for {what}; events: {:?}",
-                self.events.lock().unwrap()
+                *list
             );
-            std::thread::sleep(Duration::from_millis(20));
         }
     }
 
@@ -217,7 +240,7 @@ fn editor_style_saves_are_picked_up() {
     // Touching the file without changing it renders nothing new.
     std::fs::write(w.path("scene.ron"), scene_text("0.2, 0.8, 0.8", "0.3")).unwrap();
     w.wait("the unchanged report", |w| {
-        w.events.lock().unwrap().contains(&WatchEvent::Unchanged)
+        w.count(|e| *e == WatchEvent::Unchanged) > 0
     });
     assert_eq!(w.started(), 4);
     assert!(w.errors().is_empty(), "{:?}", w.errors());
@@ -237,13 +260,7 @@ fn a_burst_of_edits_renders_only_the_last_state() {
     w.wait_idle(2);
     // An identical save: its "unchanged" report comes after every event of the burst
     // has been handled, so the counts below are final.
-    let unchanged = |w: &Watcher| {
-        let events = w.events.lock().unwrap();
-        events
-            .iter()
-            .filter(|e| **e == WatchEvent::Unchanged)
-            .count()
-    };
+    let unchanged = |w: &Watcher| w.count(|e| *e == WatchEvent::Unchanged);
     let before = unchanged(&w);
     std::fs::write(w.path("scene.ron"), &last).unwrap();
     w.wait("the unchanged report", |w| unchanged(w) > before);
@@ -252,7 +269,7 @@ fn a_burst_of_edits_renders_only_the_last_state() {
         (w.started(), w.finished()),
         (2, 2),
         "one render for the burst: {:?}",
-        w.events.lock().unwrap()
+        w.events.list.lock().unwrap()
     );
 }
 
