@@ -4,13 +4,13 @@
 //! to raw obvhs tracing the very same rays over the same triangles.
 
 use std::num::NonZeroUsize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use obvhs::BvhBuildParams;
 use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::triangle::Triangle;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::accel::{Geometry, Occluder};
 use crate::ecs::Stage;
@@ -34,7 +34,7 @@ pub struct BenchOptions {
 }
 
 /// Per-frame averages for one scene.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CaseResult {
     /// Scene name.
     pub scene: String,
@@ -73,7 +73,7 @@ pub struct CaseResult {
 }
 
 /// One ray kind traced alone, on one thread.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PassResult {
     /// Scene name.
     pub scene: String,
@@ -88,7 +88,7 @@ pub struct PassResult {
 }
 
 /// Everything `kinescope bench` measured.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BenchReport {
     /// The commit the kinescope binary was built from.
     pub commit: String,
@@ -486,11 +486,50 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         showcase_speedup: showcase_speedup(n_threads, q)?,
     };
     if let Some(path) = &opts.json {
-        let text =
-            serde_json::to_string_pretty(&report).map_err(|e| Error::Report(e.to_string()))?;
-        crate::output::write_atomic(path, text.as_bytes())?;
+        write_json(&report, path)?;
     }
     Ok(report)
+}
+
+/// Writes `report` as JSON at `path`, atomically.
+pub fn write_json(report: &BenchReport, path: &Path) -> Result<()> {
+    let text = serde_json::to_string_pretty(report).map_err(|e| Error::Report(e.to_string()))?;
+    crate::output::write_atomic(path, text.as_bytes())
+}
+
+/// Reads a report written by [`write_json`] (`kinescope bench --json`).
+pub fn read_json(path: &Path) -> Result<BenchReport> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::Report(format!("{}: {e}", path.display())))
+}
+
+/// The marker lines around the figures in a Markdown document.
+pub const MARKERS: [&str; 2] = ["<!-- bench:begin -->", "<!-- bench:end -->"];
+
+/// `doc` with the text between its bench markers replaced by `report`'s table (the
+/// markers stay); an error if the markers are missing or out of order.
+pub fn update_markdown(doc: &str, report: &BenchReport) -> std::result::Result<String, String> {
+    let [begin, end] = MARKERS;
+    let (Some(b), Some(e)) = (doc.find(begin), doc.find(end)) else {
+        return Err(format!("no {begin} ... {end} block"));
+    };
+    if e < b {
+        return Err(format!("{end} comes before {begin}"));
+    }
+    let head = &doc[..b + begin.len()];
+    Ok(format!(
+        "{head}\n```text\n{}```\n{}",
+        table(report),
+        &doc[e..]
+    ))
+}
+
+/// Rewrites the bench block of the Markdown file at `path` with `report`, atomically.
+pub fn write_markdown(report: &BenchReport, path: &Path) -> Result<()> {
+    let doc = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let text = update_markdown(&doc, report)
+        .map_err(|msg| Error::Report(format!("{}: {msg}", path.display())))?;
+    crate::output::write_atomic(path, text.as_bytes())
 }
 
 /// The report as a readable table.

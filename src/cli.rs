@@ -53,6 +53,13 @@ pub enum Command {
         /// Also write the results as JSON (with commit, CPU and thread count).
         #[arg(long, value_name = "FILE")]
         json: Option<PathBuf>,
+        /// Rewrite the table between the `<!-- bench:begin -->` and `<!-- bench:end -->`
+        /// lines of this Markdown file (docs/PERFORMANCE.md).
+        #[arg(long, value_name = "FILE")]
+        markdown: Option<PathBuf>,
+        /// Take the results from a JSON file written by `--json` instead of measuring.
+        #[arg(long, value_name = "FILE", conflicts_with_all = ["quick", "threads", "json"])]
+        from: Option<PathBuf>,
         /// Worker threads for frame renders [default: all cores].
         #[arg(long)]
         threads: Option<NonZeroUsize>,
@@ -139,13 +146,21 @@ where
         Some(Command::Bench {
             quick,
             json,
+            markdown,
+            from,
             threads,
         }) => {
-            let report = crate::bench::run(&crate::bench::BenchOptions {
-                quick,
-                json,
-                threads,
-            })?;
+            let report = match from {
+                Some(path) => crate::bench::read_json(&path)?,
+                None => crate::bench::run(&crate::bench::BenchOptions {
+                    quick,
+                    json,
+                    threads,
+                })?,
+            };
+            if let Some(path) = markdown {
+                crate::bench::write_markdown(&report, &path)?;
+            }
             print!("{}", crate::bench::table(&report));
             Ok(())
         }

@@ -315,3 +315,117 @@ fn watch_renders_then_rerenders_on_save_and_exits_after_n() {
     assert!(out.contains("[2] preview in"), "{out}");
     assert!(out.contains("[2] 1 frame(s) done"), "{out}");
 }
+
+fn sample_report() -> kinescope::bench::BenchReport {
+    use kinescope::bench::{BenchReport, CaseResult, PassResult};
+    BenchReport {
+        commit: "0123456789abcdef0123456789abcdef01234567".into(),
+        cpu: "Test CPU".into(),
+        threads: 2,
+        quick: true,
+        cases: vec![CaseResult {
+            scene: "spheres 1000".into(),
+            entities: 1001,
+            triangles: 0,
+            resolution: "160x90 1 spp".into(),
+            build_ms: 1.5,
+            animate_ms: 0.02,
+            bounds_ms: 0.06,
+            extract_ms: 0.03,
+            tlas_ms: 0.4,
+            render_ms: 12.5,
+            camera_rays: 14400,
+            shadow_rays: 20000,
+            reflection_rays: 3000,
+            refraction_rays: 0,
+            mrays_per_s: 2.99,
+            fps: 60.0,
+            peak_mib: 12.0,
+        }],
+        passes: vec![PassResult {
+            scene: "icospheres (instanced)".into(),
+            kind: "camera".into(),
+            rays: 57600,
+            kinescope_mrays: 3.1,
+            obvhs_mrays: Some(3.2),
+        }],
+        probe_speedup: 1.9,
+        showcase_speedup: 1.95,
+    }
+}
+
+#[test]
+fn bench_rewrites_the_figures_of_a_markdown_file_from_its_json() {
+    let tmp = tempfile::tempdir().unwrap();
+    let report = sample_report();
+    kinescope::bench::write_json(&report, &tmp.path().join("r.json")).unwrap();
+    assert_eq!(
+        kinescope::bench::read_json(&tmp.path().join("r.json")).unwrap(),
+        report
+    );
+    let doc = "# Figures\n\nintro\n<!-- bench:begin -->\nold table\n<!-- bench:end -->\n\noutro\n";
+    std::fs::write(tmp.path().join("doc.md"), doc).unwrap();
+    let out = kinescope(
+        tmp.path(),
+        &["bench", "--from", "r.json", "--markdown", "doc.md"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = kinescope::bench::table(&report);
+    assert_eq!(String::from_utf8_lossy(&out.stdout), table);
+    assert!(
+        table.contains("commit 0123456789ab  cpu Test CPU  threads 2  (quick)"),
+        "{table}"
+    );
+    assert!(table.contains("spheres 1000"), "{table}");
+    let expected = format!(
+        "# Figures\n\nintro\n<!-- bench:begin -->\n```text\n{table}```\n<!-- bench:end -->\n\noutro\n"
+    );
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("doc.md")).unwrap(),
+        expected
+    );
+
+    // Without the markers: an error naming the file, and the file as it was.
+    std::fs::write(tmp.path().join("plain.md"), "no markers\n").unwrap();
+    let out = kinescope(
+        tmp.path(),
+        &["bench", "--from", "r.json", "--markdown", "plain.md"],
+    );
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr),
+        "error: cannot write the report: plain.md: no <!-- bench:begin --> ... <!-- bench:end --> block\n"
+    );
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("plain.md")).unwrap(),
+        "no markers\n"
+    );
+}
+
+#[test]
+fn version_names_the_commit_the_binary_was_built_from() {
+    let out = kinescope(Path::new("."), &["--version"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let expected = format!(
+        "kinescope {} ({})\n",
+        env!("CARGO_PKG_VERSION"),
+        kinescope::COMMIT
+    );
+    assert_eq!(text, expected);
+    // Built in a git checkout: a full commit hash (CI builds from a clone).
+    let head = Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output();
+    if let Some(head) = head.ok().filter(|o| o.status.success()) {
+        assert_eq!(
+            kinescope::COMMIT,
+            String::from_utf8_lossy(&head.stdout).trim()
+        );
+    }
+}
