@@ -109,8 +109,9 @@ impl std::fmt::Debug for Stage {
 impl Stage {
     /// A stage of `entities` (in scene order: extraction sorts by it, so snapshots do not
     /// depend on the World's storage order) with their authored components and the
-    /// computed ones the systems write each frame.
-    pub fn new(setup: StageSetup, entities: impl IntoIterator<Item = EntitySpec>) -> Stage {
+    /// computed ones the systems write each frame. Only the scene loader calls it, on
+    /// validated values: every stage, parsed or generated, passes the same validation.
+    pub(crate) fn new(setup: StageSetup, entities: impl IntoIterator<Item = EntitySpec>) -> Stage {
         let mut world = hecs::World::new();
         let mut b = hecs::EntityBuilder::new();
         for (order, e) in entities.into_iter().enumerate() {
