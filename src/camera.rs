@@ -4,7 +4,8 @@ use crate::geometry::packet::Ray4;
 use crate::math::{Ray, Vec2, Vec3, Vec3A};
 use crate::motion::Track;
 use crate::sampling::lanes::Points4;
-use crate::sampling::warp::{concentric_disk, concentric_disk4};
+use crate::sampling::warp::concentric_disk_lanes;
+use crate::simd::F32Lanes;
 use glam::Vec4;
 
 /// A camera ready to generate rays: an orthonormal frame plus lens parameters.
@@ -57,23 +58,14 @@ impl Camera {
     /// `lens` (`[0,1)²`), at scene time `time`.
     #[inline]
     pub fn generate_ray(&self, film: Vec2, lens: Vec2, time: f32) -> Ray {
-        let sx = (2.0 * film.x - 1.0) * self.tan_half_fov * self.aspect;
-        let sy = (1.0 - 2.0 * film.y) * self.tan_half_fov;
-        let dir = self.forward + sx * self.right + sy * self.up;
-        if self.aperture <= 0.0 {
-            return Ray::new(self.position, unit(dir), time);
-        }
-        // Thin lens: every ray through the lens meets the pinhole ray on the focus plane.
-        let focus = self.position + dir * self.focus_distance;
-        let d = concentric_disk(lens) * self.aperture;
-        let origin = self.position + d.x * self.right + d.y * self.up;
-        Ray::new(origin, unit(focus - origin), time)
+        let (o, d) = self.ray_lanes(film.x, film.y, lens.x, lens.y);
+        Ray::new(Vec3A::from(o), Vec3A::from(d), time)
     }
 
     /// The rays of [`Camera::generate_ray`] for four film points (`film_x`, `film_y`), lens
-    /// samples and times at once, lanes as rays: the same operations in the same order,
-    /// so the same rays bit for bit, in a quarter of the instructions. Also returns them
-    /// as a packet for [`Geometry::intersect4_packet`](crate::accel::Geometry::intersect4_packet).
+    /// samples and times at once, lanes as rays: the same kernel at four lanes, so the
+    /// same rays bit for bit, in a quarter of the instructions. Also returns them as a
+    /// packet for [`Geometry::intersect4_packet`](crate::accel::Geometry::intersect4_packet).
     #[inline]
     pub fn generate_rays4(
         &self,
@@ -82,35 +74,7 @@ impl Camera {
         lens: Points4,
         time: Vec4,
     ) -> ([Ray; 4], Ray4) {
-        let [fx, fy, fz] = lanes(self.forward);
-        let [rx, ry, rz] = lanes(self.right);
-        let [ux, uy, uz] = lanes(self.up);
-        let [px, py, pz] = lanes(self.position);
-        let t = Vec4::splat(self.tan_half_fov);
-        let sx = (Vec4::splat(2.0) * film_x - Vec4::ONE) * t * Vec4::splat(self.aspect);
-        let sy = (Vec4::ONE - Vec4::splat(2.0) * film_y) * t;
-        let mut d = [
-            fx + sx * rx + sy * ux,
-            fy + sx * ry + sy * uy,
-            fz + sx * rz + sy * uz,
-        ];
-        let mut o = [px, py, pz];
-        if self.aperture > 0.0 {
-            let fd = Vec4::splat(self.focus_distance);
-            let focus = [px + d[0] * fd, py + d[1] * fd, pz + d[2] * fd];
-            let disk = concentric_disk4(lens);
-            let a = Vec4::splat(self.aperture);
-            let (dx, dy) = (disk.x * a, disk.y * a);
-            o = [
-                px + dx * rx + dy * ux,
-                py + dx * ry + dy * uy,
-                pz + dx * rz + dy * uz,
-            ];
-            d = [focus[0] - o[0], focus[1] - o[1], focus[2] - o[2]];
-        }
-        // As `unit`: the length from ((x² + y²) + z²), then a division.
-        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let d = [d[0] / len, d[1] / len, d[2] / len];
+        let (o, d) = self.ray_lanes(film_x, film_y, lens.x, lens.y);
         let rays = std::array::from_fn(|k| {
             Ray::new(
                 Vec3A::new(o[0][k], o[1][k], o[2][k]),
@@ -120,19 +84,57 @@ impl Camera {
         });
         (rays, Ray4::from_lanes(o, d, Vec4::INFINITY))
     }
+
+    /// The kernel of [`Camera::generate_ray`], per lane: ray origins and unit directions
+    /// (per axis) through film points `(film_x, film_y)` and lens samples
+    /// `(lens_x, lens_y)`.
+    #[inline(always)]
+    fn ray_lanes<F: F32Lanes>(
+        &self,
+        film_x: F,
+        film_y: F,
+        lens_x: F,
+        lens_y: F,
+    ) -> ([F; 3], [F; 3]) {
+        let [fx, fy, fz] = splat3::<F>(self.forward);
+        let [rx, ry, rz] = splat3::<F>(self.right);
+        let [ux, uy, uz] = splat3::<F>(self.up);
+        let [px, py, pz] = splat3::<F>(self.position);
+        let (one, two) = (F::splat(1.0), F::splat(2.0));
+        let t = F::splat(self.tan_half_fov);
+        let sx = (two * film_x - one) * t * F::splat(self.aspect);
+        let sy = (one - two * film_y) * t;
+        let mut d = [
+            fx + sx * rx + sy * ux,
+            fy + sx * ry + sy * uy,
+            fz + sx * rz + sy * uz,
+        ];
+        let mut o = [px, py, pz];
+        if self.aperture > 0.0 {
+            // Thin lens: every ray through the lens meets the pinhole ray on the focus plane.
+            let fd = F::splat(self.focus_distance);
+            let focus = [px + d[0] * fd, py + d[1] * fd, pz + d[2] * fd];
+            let (dx, dy) = concentric_disk_lanes(lens_x, lens_y);
+            let a = F::splat(self.aperture);
+            let (dx, dy) = (dx * a, dy * a);
+            o = [
+                px + dx * rx + dy * ux,
+                py + dx * ry + dy * uy,
+                pz + dx * rz + dy * uz,
+            ];
+            d = [focus[0] - o[0], focus[1] - o[1], focus[2] - o[2]];
+        }
+        // `d / |d|` written out, the length from ((x² + y²) + z²), then a division (glam's
+        // `normalize` multiplies by the reciprocal on some backends).
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        (o, [d[0] / len, d[1] / len, d[2] / len])
+    }
 }
 
-/// `v / |v|`, written out (glam's `normalize` multiplies by the reciprocal on some
-/// backends), so the four-lane rays are the single rays on every target.
+/// The components of `v`, each in all lanes.
 #[inline(always)]
-fn unit(v: Vec3A) -> Vec3A {
-    v / v.dot(v).sqrt()
-}
-
-/// The components of `v`, each in all four lanes.
-#[inline(always)]
-fn lanes(v: Vec3A) -> [Vec4; 3] {
-    [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)]
+fn splat3<F: F32Lanes>(v: Vec3A) -> [F; 3] {
+    [F::splat(v.x), F::splat(v.y), F::splat(v.z)]
 }
 
 /// A camera that may move: keyed position and look-at point, evaluated per camera sample

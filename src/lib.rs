@@ -30,6 +30,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod shading;
+pub mod simd;
 pub mod transform;
 pub mod watch;
 

@@ -5,6 +5,8 @@
 pub use glam::{Affine3A, Mat3A, Quat, Vec2, Vec3, Vec3A};
 pub use obvhs::aabb::Aabb;
 
+use crate::simd::F32Lanes;
+
 /// A ray `origin + t * dir` for `t` in `(0, t_max)`, at scene time `time` (seconds).
 ///
 /// `dir` is not necessarily unit length: rays taken into object space keep the same `t`
@@ -159,31 +161,16 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
     (f32::from_bits(s1 ^ flip), f32::from_bits(c1 ^ flip))
 }
 
-/// `(sin y, cos y)` for |y| ≤ π/4 (a little beyond is fine): the polynomials alone.
-#[inline]
-pub fn sin_cos_quarter(y: f32) -> (f32, f32) {
+/// `(sin y, cos y)` for |y| ≤ π/4 (a little beyond is fine): the polynomials alone, per
+/// lane.
+#[inline(always)]
+pub fn sin_cos_quarter<F: F32Lanes>(y: F) -> (F, F) {
+    let k = F::splat;
     let z = y * y;
-    let s = ((-1.951_529_6e-4 * z + 8.332_161e-3) * z - 1.666_665_5e-1) * z * y + y;
-    let c = ((2.443_315_7e-5 * z - 1.388_731_6e-3) * z + 4.166_664_6e-2) * z * z - 0.5 * z + 1.0;
-    (s, c)
-}
-
-/// [`sin_cos_quarter`] on four lanes (the same operations, so the same bits).
-#[inline]
-pub fn sin_cos_quarter4(y: glam::Vec4) -> (glam::Vec4, glam::Vec4) {
-    use glam::Vec4;
-    let z = y * y;
-    let s = ((Vec4::splat(-1.951_529_6e-4) * z + Vec4::splat(8.332_161e-3)) * z
-        - Vec4::splat(1.666_665_5e-1))
-        * z
-        * y
-        + y;
-    let c = ((Vec4::splat(2.443_315_7e-5) * z - Vec4::splat(1.388_731_6e-3)) * z
-        + Vec4::splat(4.166_664_6e-2))
-        * z
-        * z
-        - Vec4::splat(0.5) * z
-        + Vec4::ONE;
+    let s = ((k(-1.951_529_6e-4) * z + k(8.332_161e-3)) * z - k(1.666_665_5e-1)) * z * y + y;
+    let c = ((k(2.443_315_7e-5) * z - k(1.388_731_6e-3)) * z + k(4.166_664_6e-2)) * z * z
+        - k(0.5) * z
+        + k(1.0);
     (s, c)
 }
 
@@ -235,5 +222,38 @@ mod sin_cos_tests {
             worst = worst.max((super::sin_cos(x).0 as f64 - es).abs());
         }
         assert!(worst < 1e-6, "worst error {worst}");
+    }
+
+    /// The quarter-circle polynomials at four lanes equal them at width 1.
+    #[test]
+    fn sin_cos_lanes_equal_width_1() {
+        use super::sin_cos_quarter;
+        use glam::Vec4;
+        use std::f32::consts::FRAC_PI_4;
+        let mut s = 7u32;
+        let mut ys = vec![
+            0.0,
+            -0.0,
+            FRAC_PI_4,
+            -FRAC_PI_4,
+            1e-30,
+            f32::EPSILON,
+            0.9,
+            -0.9,
+        ];
+        ys.extend((0..40_000).map(|_| {
+            s = crate::sampling::sampler::hash(s);
+            (s >> 8) as f32 / (1u32 << 24) as f32 * 1.8 - 0.9
+        }));
+        for y in ys.chunks_exact(4) {
+            let (s4, c4) = sin_cos_quarter(Vec4::from_slice(y));
+            for (k, &y) in y.iter().enumerate() {
+                let (s1, c1) = sin_cos_quarter(y);
+                assert_eq!(
+                    [s4[k].to_bits(), c4[k].to_bits()],
+                    [s1.to_bits(), c1.to_bits()]
+                );
+            }
+        }
     }
 }

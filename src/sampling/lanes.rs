@@ -4,17 +4,43 @@
 //! prefers four scalar multiplies), but the bit reversals around them are four times
 //! cheaper in lanes, and they dominate. Every operation is exact integer arithmetic, so
 //! both forms give the same bits.
+//!
+//! [`U32x4`] supplies only the primitive operations of
+//! [`U32Lanes`](crate::simd::U32Lanes); the kernels built
+//! from them (hashes, scrambles, the Sobol dimension) are written once, over the trait,
+//! in [`sampler`](super::sampler).
 
 use glam::Vec4;
 
+/// The bitwise operators of a lane type `$ty` (a wrapper of one register or array),
+/// each through `$op` on the wrapped values.
+macro_rules! bit_ops {
+    ($ty:ident, $($trait:ident $method:ident $op:expr;)*) => {$(
+        impl std::ops::$trait for $ty {
+            type Output = $ty;
+            #[inline(always)]
+            fn $method(self, o: $ty) -> $ty {
+                $ty($op(self.0, o.0))
+            }
+        }
+    )*};
+}
+
 #[cfg(target_arch = "x86_64")]
 mod imp {
+    use crate::simd::U32Lanes;
     use glam::Vec4;
     use safe_arch::*;
 
     /// Four `u32` lanes.
     #[derive(Clone, Copy, Debug)]
     pub struct U32x4(m128i);
+
+    bit_ops!(U32x4,
+        BitXor bitxor bitxor_m128i;
+        BitAnd bitand bitand_m128i;
+        BitOr bitor bitor_m128i;
+    );
 
     impl U32x4 {
         /// Lanes `v[0]..v[3]`.
@@ -23,64 +49,38 @@ mod imp {
             U32x4(m128i::from(v))
         }
 
-        /// `v` in every lane.
-        #[inline(always)]
-        pub fn splat(v: u32) -> U32x4 {
-            U32x4(set_splat_i32_m128i(v as i32))
-        }
-
         /// The lanes.
         #[inline(always)]
         pub fn to_array(self) -> [u32; 4] {
             self.0.into()
         }
+    }
 
-        /// Wrapping addition per lane.
+    impl U32Lanes for U32x4 {
+        type Float = Vec4;
+
         #[inline(always)]
-        pub fn wrapping_add(self, o: U32x4) -> U32x4 {
+        fn splat(v: u32) -> U32x4 {
+            U32x4(set_splat_i32_m128i(v as i32))
+        }
+
+        #[inline(always)]
+        fn wrapping_add(self, o: U32x4) -> U32x4 {
             U32x4(add_i32_m128i(self.0, o.0))
         }
 
-        /// Bitwise xor per lane.
-        #[inline(always)]
-        pub fn xor(self, o: U32x4) -> U32x4 {
-            U32x4(bitxor_m128i(self.0, o.0))
-        }
-
-        #[inline(always)]
-        fn and(self, m: u32) -> U32x4 {
-            U32x4(bitand_m128i(self.0, set_splat_i32_m128i(m as i32)))
-        }
-
-        #[inline(always)]
-        fn or(self, o: U32x4) -> U32x4 {
-            U32x4(bitor_m128i(self.0, o.0))
-        }
-
-        /// Shift left by `N` per lane.
-        #[inline(always)]
-        pub fn shl<const N: i32>(self) -> U32x4 {
-            U32x4(shl_imm_u32_m128i::<N>(self.0))
-        }
-
-        /// Logical shift right by `N` per lane.
-        #[inline(always)]
-        pub fn shr<const N: i32>(self) -> U32x4 {
-            U32x4(shr_imm_u32_m128i::<N>(self.0))
-        }
-
-        /// `self * c` modulo 2³² per lane (SSE4.1's multiply-low).
+        /// SSE4.1's multiply-low.
         #[inline(always)]
         #[cfg(target_feature = "sse4.1")]
-        pub fn mul_lo(self, c: u32) -> U32x4 {
+        fn mul_lo(self, c: u32) -> U32x4 {
             U32x4(mul_32_m128i(self.0, set_splat_i32_m128i(c as i32)))
         }
 
-        /// `self * c` modulo 2³² per lane: SSE2 has no 32-bit multiply-low, so lanes 0, 2
-        /// and 1, 3 are multiplied 32x32→64 and their low halves interleaved back.
+        /// SSE2 has no 32-bit multiply-low, so lanes 0, 2 and 1, 3 are multiplied
+        /// 32x32→64 and their low halves interleaved back.
         #[inline(always)]
         #[cfg(not(target_feature = "sse4.1"))]
-        pub fn mul_lo(self, c: u32) -> U32x4 {
+        fn mul_lo(self, c: u32) -> U32x4 {
             let c = set_splat_i32_m128i(c as i32);
             let even = mul_widen_u32_odd_m128i(self.0, c);
             let odd = mul_widen_u32_odd_m128i(shr_imm_u64_m128i::<32>(self.0), c);
@@ -89,15 +89,26 @@ mod imp {
             U32x4(unpack_low_i32_m128i(even, odd))
         }
 
-        /// `u32::reverse_bits` per lane.
+        #[inline(always)]
+        fn shl<const N: i32>(self) -> U32x4 {
+            U32x4(shl_imm_u32_m128i::<N>(self.0))
+        }
+
+        #[inline(always)]
+        fn shr<const N: i32>(self) -> U32x4 {
+            U32x4(shr_imm_u32_m128i::<N>(self.0))
+        }
+
+        /// Nibbles reversed by an SSSE3 byte-shuffle lookup, then bytes reordered.
         #[inline(always)]
         #[cfg(target_feature = "ssse3")]
-        pub fn reverse_bits(self) -> U32x4 {
+        fn reverse_bits(self) -> U32x4 {
             let rev_nibble = m128i::from([
                 0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xfu8,
             ]);
-            let lo = self.and(0x0f0f_0f0f).0;
-            let hi = self.shr::<4>().and(0x0f0f_0f0f).0;
+            let nibbles = U32x4::splat(0x0f0f_0f0f);
+            let lo = (self & nibbles).0;
+            let hi = (self.shr::<4>() & nibbles).0;
             let bytes = bitor_m128i(
                 shl_imm_u16_m128i::<4>(shuffle_av_i8z_all_m128i(rev_nibble, lo)),
                 shuffle_av_i8z_all_m128i(rev_nibble, hi),
@@ -106,44 +117,27 @@ mod imp {
             U32x4(shuffle_av_i8z_all_m128i(bytes, order))
         }
 
-        /// `u32::reverse_bits` per lane.
+        /// Halves, bytes, nibbles, pairs and bits swapped in place.
         #[inline(always)]
         #[cfg(not(target_feature = "ssse3"))]
-        pub fn reverse_bits(self) -> U32x4 {
-            // Halves, bytes, nibbles, pairs and bits swapped in place.
-            let x = self.shl::<16>().or(self.shr::<16>());
+        fn reverse_bits(self) -> U32x4 {
+            let x = self.shl::<16>() | self.shr::<16>();
             let x = U32x4(bitor_m128i(
                 shl_imm_u16_m128i::<8>(x.0),
                 shr_imm_u16_m128i::<8>(x.0),
             ));
-            let x = x
-                .and(0x0f0f_0f0f)
-                .shl::<4>()
-                .or(x.shr::<4>().and(0x0f0f_0f0f));
-            let x = x
-                .and(0x3333_3333)
-                .shl::<2>()
-                .or(x.shr::<2>().and(0x3333_3333));
-            x.and(0x5555_5555)
-                .shl::<1>()
-                .or(x.shr::<1>().and(0x5555_5555))
+            let m = U32x4::splat(0x0f0f_0f0f);
+            let x = (x & m).shl::<4>() | (x.shr::<4>() & m);
+            let m = U32x4::splat(0x3333_3333);
+            let x = (x & m).shl::<2>() | (x.shr::<2>() & m);
+            let m = U32x4::splat(0x5555_5555);
+            (x & m).shl::<1>() | (x.shr::<1>() & m)
         }
 
-        /// [`sobol1_rev`](super::super::sampler::sobol1_rev) per lane.
+        /// Signed conversion (SSE2 has no unsigned one): exact below 2²⁴.
         #[inline(always)]
-        pub fn sobol1_rev(self) -> U32x4 {
-            let x = self.xor(self.shr::<1>().and(0x5555_5555));
-            let x = x.xor(x.shr::<2>().and(0x3333_3333));
-            let x = x.xor(x.shr::<4>().and(0x0f0f_0f0f));
-            let x = x.xor(x.shr::<8>().and(0x00ff_00ff));
-            x.xor(x.shr::<16>())
-        }
-
-        /// The top 24 bits of each lane as a float in `[0, 1)` (exact).
-        #[inline(always)]
-        pub fn to_unit(self) -> Vec4 {
-            let f = convert_to_m128_from_i32_m128i(shr_imm_u32_m128i::<8>(self.0));
-            Vec4::from(mul_m128(f, set_splat_m128(1.0 / (1u32 << 24) as f32)).0)
+        fn to_f32_exact(self) -> Vec4 {
+            Vec4::from(convert_to_m128_from_i32_m128i(self.0).0)
         }
     }
 }
@@ -151,12 +145,19 @@ mod imp {
 /// The plain-array form: what other targets use, and the reference the SIMD form is
 /// tested against on x86-64.
 #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
-mod portable {
+pub(super) mod portable {
+    use crate::simd::U32Lanes;
     use glam::Vec4;
 
     /// Four `u32` lanes.
     #[derive(Clone, Copy, Debug)]
     pub struct U32x4([u32; 4]);
+
+    bit_ops!(U32x4,
+        BitXor bitxor |a: [u32; 4], b: [u32; 4]| std::array::from_fn(|k| a[k] ^ b[k]);
+        BitAnd bitand |a: [u32; 4], b: [u32; 4]| std::array::from_fn(|k| a[k] & b[k]);
+        BitOr bitor |a: [u32; 4], b: [u32; 4]| std::array::from_fn(|k| a[k] | b[k]);
+    );
 
     impl U32x4 {
         /// Lanes `v[0]..v[3]`.
@@ -165,67 +166,49 @@ mod portable {
             U32x4(v)
         }
 
-        /// `v` in every lane.
-        #[inline(always)]
-        pub fn splat(v: u32) -> U32x4 {
-            U32x4([v; 4])
-        }
-
         /// The lanes.
         #[inline(always)]
         pub fn to_array(self) -> [u32; 4] {
             self.0
         }
+    }
 
-        /// Wrapping addition per lane.
+    impl U32Lanes for U32x4 {
+        type Float = Vec4;
+
         #[inline(always)]
-        pub fn wrapping_add(self, o: U32x4) -> U32x4 {
+        fn splat(v: u32) -> U32x4 {
+            U32x4([v; 4])
+        }
+
+        #[inline(always)]
+        fn wrapping_add(self, o: U32x4) -> U32x4 {
             U32x4(std::array::from_fn(|k| self.0[k].wrapping_add(o.0[k])))
         }
 
-        /// Bitwise xor per lane.
         #[inline(always)]
-        pub fn xor(self, o: U32x4) -> U32x4 {
-            U32x4(std::array::from_fn(|k| self.0[k] ^ o.0[k]))
-        }
-
-        /// Shift left by `N` per lane.
-        #[inline(always)]
-        pub fn shl<const N: i32>(self) -> U32x4 {
-            U32x4(self.0.map(|v| v << N))
-        }
-
-        /// Logical shift right by `N` per lane.
-        #[inline(always)]
-        pub fn shr<const N: i32>(self) -> U32x4 {
-            U32x4(self.0.map(|v| v >> N))
-        }
-
-        /// `self * c` modulo 2³² per lane.
-        #[inline(always)]
-        pub fn mul_lo(self, c: u32) -> U32x4 {
+        fn mul_lo(self, c: u32) -> U32x4 {
             U32x4(self.0.map(|v| v.wrapping_mul(c)))
         }
 
-        /// `u32::reverse_bits` per lane.
         #[inline(always)]
-        pub fn reverse_bits(self) -> U32x4 {
+        fn shl<const N: i32>(self) -> U32x4 {
+            U32x4(self.0.map(|v| v << N))
+        }
+
+        #[inline(always)]
+        fn shr<const N: i32>(self) -> U32x4 {
+            U32x4(self.0.map(|v| v >> N))
+        }
+
+        #[inline(always)]
+        fn reverse_bits(self) -> U32x4 {
             U32x4(self.0.map(u32::reverse_bits))
         }
 
-        /// [`sobol1_rev`](super::super::sampler::sobol1_rev) per lane.
         #[inline(always)]
-        pub fn sobol1_rev(self) -> U32x4 {
-            U32x4(self.0.map(super::super::sampler::sobol1_rev))
-        }
-
-        /// The top 24 bits of each lane as a float in `[0, 1)` (exact).
-        #[inline(always)]
-        pub fn to_unit(self) -> Vec4 {
-            Vec4::from_array(
-                self.0
-                    .map(|v| (v >> 8) as f32 * (1.0 / (1u32 << 24) as f32)),
-            )
+        fn to_f32_exact(self) -> Vec4 {
+            Vec4::from_array(self.0.map(|v| v as f32))
         }
     }
 }
@@ -269,50 +252,45 @@ impl Points4 {
 
 #[cfg(test)]
 mod tests {
-    use super::U32x4;
+    use crate::simd::U32Lanes;
+
+    /// Every primitive of `L` on lanes `v` (and scalar operand `s`) against the same
+    /// primitive at width 1, lane by lane.
+    fn primitives_match<L: U32Lanes<Float = glam::Vec4>>(
+        v: [u32; 4],
+        s: u32,
+        new: fn([u32; 4]) -> L,
+        lanes: fn(L) -> [u32; 4],
+    ) {
+        let x = new(v);
+        let each = |f: &dyn Fn(u32) -> u32| v.map(f);
+        assert_eq!(lanes(x), v);
+        assert_eq!(lanes(L::splat(s)), [s; 4]);
+        assert_eq!(lanes(x.reverse_bits()), each(&|a| a.reverse_bits()));
+        assert_eq!(lanes(x.mul_lo(s | 1)), each(&|a| a.mul_lo(s | 1)));
+        assert_eq!(
+            lanes(x.wrapping_add(L::splat(s))),
+            each(&|a| a.wrapping_add(s))
+        );
+        assert_eq!(lanes(x ^ L::splat(s)), each(&|a| a ^ s));
+        assert_eq!(lanes(x & L::splat(s)), each(&|a| a & s));
+        assert_eq!(lanes(x | L::splat(s)), each(&|a| a | s));
+        assert_eq!(lanes(x.shl::<6>()), each(&|a| a.shl::<6>()));
+        assert_eq!(lanes(x.shr::<15>()), each(&|a| a.shr::<15>()));
+        let small = x.shr::<8>();
+        let want = each(&|a| a.shr::<8>().to_f32_exact().to_bits());
+        assert_eq!(small.to_f32_exact().to_array().map(f32::to_bits), want);
+    }
 
     #[test]
-    fn lanes_match_scalar_arithmetic() {
+    fn primitives_match_scalar_arithmetic() {
         // The lanes in use (SIMD on x86-64, in whichever instruction-set form the build
         // enables) and the portable form, against plain u32 arithmetic.
+        use super::U32x4;
         use super::portable::U32x4 as Portable;
-        let mut s = 0x1234_5678u32;
-        for i in 0..100_000u32 {
-            let v: [u32; 4] = std::array::from_fn(|k| {
-                s = crate::sampling::sampler::hash(s);
-                // Include edge patterns: 0, all ones, single bits.
-                match (i % 16, k) {
-                    (0, 0) => 0,
-                    (0, 1) => u32::MAX,
-                    (1, _) => 1 << ((i / 16 + k as u32) % 32),
-                    _ => s,
-                }
-            });
-            let (x, p) = (U32x4::new(v), Portable::new(v));
-            assert_eq!(x.to_array(), v);
-            assert_eq!(p.to_array(), v);
-            let rev = v.map(u32::reverse_bits);
-            assert_eq!(x.reverse_bits().to_array(), rev);
-            assert_eq!(p.reverse_bits().to_array(), rev);
-            let mul = v.map(|a| a.wrapping_mul(s | 1));
-            assert_eq!(x.mul_lo(s | 1).to_array(), mul);
-            assert_eq!(p.mul_lo(s | 1).to_array(), mul);
-            let add = v.map(|a| a.wrapping_add(s));
-            assert_eq!(x.wrapping_add(U32x4::splat(s)).to_array(), add);
-            assert_eq!(p.wrapping_add(Portable::splat(s)).to_array(), add);
-            let xor = v.map(|a| a ^ s);
-            assert_eq!(x.xor(U32x4::splat(s)).to_array(), xor);
-            assert_eq!(p.xor(Portable::splat(s)).to_array(), xor);
-            assert_eq!(x.shl::<6>().to_array(), v.map(|a| a << 6));
-            assert_eq!(p.shl::<6>().to_array(), v.map(|a| a << 6));
-            assert_eq!(x.shr::<15>().to_array(), v.map(|a| a >> 15));
-            assert_eq!(p.shr::<15>().to_array(), v.map(|a| a >> 15));
-            let sobol = v.map(crate::sampling::sampler::sobol1_rev);
-            assert_eq!(x.sobol1_rev().to_array(), sobol);
-            assert_eq!(p.sobol1_rev().to_array(), sobol);
-            let unit = v.map(|a| (a >> 8) as f32 / (1u32 << 24) as f32);
-            assert_eq!(x.to_unit().to_array(), unit);
-            assert_eq!(p.to_unit().to_array(), unit);
+        for (v, s) in crate::sampling::sampler::tests::lane_patterns(100_000) {
+            primitives_match(v, s, U32x4::new, U32x4::to_array);
+            primitives_match(v, s, Portable::new, Portable::to_array);
         }
     }
 }

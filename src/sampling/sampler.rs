@@ -7,9 +7,14 @@
 //! are stratified (a (0,2)-sequence: any power-of-two prefix is perfectly stratified);
 //! different pairs and different pixels are decorrelated. Nothing depends on threads or
 //! tile order: a sample is a pure function of its key.
+//!
+//! The hashes and scrambles are written once, over [`U32Lanes`]: the sampler uses them
+//! at width 1 (`u32`), the camera's four pixels and a light's four shadow samples at
+//! [`U32x4`], with the same bits per lane.
 
 use super::lanes::{Points4, U32x4};
 use crate::math::Vec2;
+use crate::simd::{F32Lanes, U32Lanes};
 
 /// Per-camera-sample random number source; consumes dimensions in call order.
 #[derive(Clone, Copy, Debug)]
@@ -19,44 +24,22 @@ pub struct Sampler {
     dimension: u32,
 }
 
-/// A 32-bit integer hash with good avalanche (Wellons' "lowbias32").
-#[inline]
-pub fn hash(mut x: u32) -> u32 {
-    x ^= x >> 16;
-    x = x.wrapping_mul(0x7feb_352d);
-    x ^= x >> 15;
-    x = x.wrapping_mul(0x846c_a68b);
-    x ^= x >> 16;
-    x
-}
-
-/// Combines a seed with a value.
-#[inline]
-pub fn hash_combine(seed: u32, v: u32) -> u32 {
-    hash(
-        seed ^ v
-            .wrapping_add(0x9e37_79b9)
-            .wrapping_add(seed << 6)
-            .wrapping_add(seed >> 2),
-    )
-}
-
-/// [`hash`] on four lanes.
+/// A 32-bit integer hash with good avalanche (Wellons' "lowbias32"), per lane.
 #[inline(always)]
-fn hash4(x: U32x4) -> U32x4 {
-    let x = x.xor(x.shr::<16>()).mul_lo(0x7feb_352d);
-    let x = x.xor(x.shr::<15>()).mul_lo(0x846c_a68b);
-    x.xor(x.shr::<16>())
+pub fn hash<L: U32Lanes>(x: L) -> L {
+    let x = (x ^ x.shr::<16>()).mul_lo(0x7feb_352d);
+    let x = (x ^ x.shr::<15>()).mul_lo(0x846c_a68b);
+    x ^ x.shr::<16>()
 }
 
-/// [`hash_combine`] on four lanes.
+/// Combines a seed with a value, per lane.
 #[inline(always)]
-fn hash_combine4(seed: U32x4, v: U32x4) -> U32x4 {
+pub fn hash_combine<L: U32Lanes>(seed: L, v: L) -> L {
     let mixed = v
-        .wrapping_add(U32x4::splat(0x9e37_79b9))
+        .wrapping_add(L::splat(0x9e37_79b9))
         .wrapping_add(seed.shl::<6>())
         .wrapping_add(seed.shr::<2>());
-    hash4(seed.xor(mixed))
+    hash(seed ^ mixed)
 }
 
 #[cfg(test)]
@@ -82,14 +65,14 @@ const fn sobol1_slow(mut i: u32) -> u32 {
 /// The second Sobol dimension of index `i`, bit-reversed (the form the scramble takes it
 /// in). Its generator matrix is Pascal's triangle mod 2: by Lucas's theorem, bit `m` of the
 /// reversed value is the parity of the index bits `j ⊇ m` (as 5-bit positions), a superset
-/// transform done in five shift-mask-xor steps (and in SIMD lanes the same way).
-#[inline]
-pub(crate) fn sobol1_rev(i: u32) -> u32 {
-    let x = i ^ ((i >> 1) & 0x5555_5555);
-    let x = x ^ ((x >> 2) & 0x3333_3333);
-    let x = x ^ ((x >> 4) & 0x0f0f_0f0f);
-    let x = x ^ ((x >> 8) & 0x00ff_00ff);
-    x ^ (x >> 16)
+/// transform done in five shift-mask-xor steps, per lane.
+#[inline(always)]
+pub(crate) fn sobol1_rev<L: U32Lanes>(i: L) -> L {
+    let x = i ^ (i.shr::<1>() & L::splat(0x5555_5555));
+    let x = x ^ (x.shr::<2>() & L::splat(0x3333_3333));
+    let x = x ^ (x.shr::<4>() & L::splat(0x0f0f_0f0f));
+    let x = x ^ (x.shr::<8>() & L::splat(0x00ff_00ff));
+    x ^ x.shr::<16>()
 }
 
 #[cfg(test)]
@@ -100,20 +83,104 @@ fn sobol1(i: u32) -> u32 {
 /// [`nested_uniform_scramble`] of the value whose bit reversal is `x_rev` (Sobol
 /// coordinates come bit-reversed for free: the first dimension of `i` is `i` reversed).
 #[inline(always)]
-fn scramble_reversed(x_rev: u32, seed: u32) -> u32 {
+fn scramble_reversed<L: U32Lanes>(x_rev: L, seed: L) -> L {
     laine_karras(x_rev, seed).reverse_bits()
 }
 
-/// Point `i` (an already shuffled index) of the 2D Sobol sequence, scrambled.
+/// Point `i` (an already shuffled index) of the 2D Sobol sequence, scrambled, per lane.
 #[inline(always)]
-fn sobol_point(i: u32, seed_x: u32, seed_y: u32) -> Vec2 {
+fn sobol_point<L: U32Lanes>(i: L, seed_x: L, seed_y: L) -> (L::Float, L::Float) {
     let x = scramble_reversed(i, seed_x);
     let y = scramble_reversed(sobol1_rev(i), seed_y);
-    Vec2::new(to_unit(x), to_unit(y))
+    (to_unit(x), to_unit(y))
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
+    use super::{U32x4, hash, hash_combine, laine_karras, nested_uniform_scramble, sobol1_rev};
+    use crate::simd::U32Lanes;
+
+    /// `n` sets of four lanes and a scalar operand: random bits, with edge patterns mixed
+    /// in (zero, all ones, single bits, the top of the range).
+    pub(crate) fn lane_patterns(n: u32) -> impl Iterator<Item = ([u32; 4], u32)> {
+        let mut s = 0x1234_5678u32;
+        (0..n).map(move |i| {
+            let v: [u32; 4] = std::array::from_fn(|k| {
+                s = hash(s);
+                match (i % 16, k) {
+                    (0, 0) => 0,
+                    (0, 1) => u32::MAX,
+                    (0, 2) => 1 << 31,
+                    (0, 3) => (1 << 24) - 1,
+                    (1, _) => 1 << ((i / 16 + k as u32) % 32),
+                    (2, _) => !(1 << ((i / 16 + k as u32) % 32)),
+                    _ => s,
+                }
+            });
+            s = hash(s);
+            let scalar = match i % 7 {
+                0 => 0,
+                1 => u32::MAX,
+                _ => s,
+            };
+            (v, scalar)
+        })
+    }
+
+    /// Kernel `$f` (a generic fn of two lane values) at [`U32x4`], in the form in use (SIMD
+    /// on x86-64) and the portable one, equals `$f` at `u32` lane by lane: one kernel,
+    /// tested against itself at width 1.
+    macro_rules! assert_lanes_eq {
+        ($f:expr) => {{
+            use crate::sampling::lanes::portable::U32x4 as Portable;
+            for (v, s) in lane_patterns(20_000) {
+                let want = v.map(|a| $f(a, s));
+                let got = $f(U32x4::new(v), U32x4::splat(s)).to_array();
+                assert_eq!(got, want, "{v:x?} {s:x}");
+                let got = $f(Portable::new(v), Portable::splat(s)).to_array();
+                assert_eq!(got, want, "portable: {v:x?} {s:x}");
+                // Lanes against lanes too (different operands per lane).
+                let w = v.map(hash);
+                let want: [u32; 4] = std::array::from_fn(|k| $f(v[k], w[k]));
+                assert_eq!($f(U32x4::new(v), U32x4::new(w)).to_array(), want);
+                assert_eq!($f(Portable::new(v), Portable::new(w)).to_array(), want);
+            }
+        }};
+    }
+
+    #[test]
+    fn hash_lanes_equal_width_1() {
+        fn h<L: U32Lanes>(x: L, _: L) -> L {
+            hash(x)
+        }
+        assert_lanes_eq!(h);
+        assert_lanes_eq!(hash_combine);
+    }
+
+    #[test]
+    fn scramble_lanes_equal_width_1() {
+        assert_lanes_eq!(laine_karras);
+        assert_lanes_eq!(nested_uniform_scramble);
+    }
+
+    #[test]
+    fn sobol_lanes_equal_width_1() {
+        fn sobol<L: U32Lanes>(x: L, _: L) -> L {
+            sobol1_rev(x)
+        }
+        assert_lanes_eq!(sobol);
+        use crate::sampling::lanes::portable::U32x4 as Portable;
+        for (v, _) in lane_patterns(20_000) {
+            let want = v.map(|a| super::to_unit(a).to_bits());
+            let got = super::to_unit(U32x4::new(v)).to_array().map(f32::to_bits);
+            assert_eq!(got, want, "{v:x?}");
+            let got = super::to_unit(Portable::new(v))
+                .to_array()
+                .map(f32::to_bits);
+            assert_eq!(got, want, "portable: {v:x?}");
+        }
+    }
+
     #[test]
     fn superset_transform_matches_the_bitwise_definition() {
         let mut x = 1u32;
@@ -130,7 +197,12 @@ mod tests {
         for seed in 0..50u32 {
             let dims: [Dimension; 4] =
                 std::array::from_fn(|k| Dimension::new(super::hash(seed * 4 + k as u32), 1));
-            let four = Dimension4::new(dims);
+            let lanes = |f: fn(&Dimension) -> u32| U32x4::new(dims.map(|d| f(&d)));
+            let four = Dimension4 {
+                pair_seed: lanes(|d| d.pair_seed),
+                seed_x: lanes(|d| d.seed_x),
+                seed_y: lanes(|d| d.seed_y),
+            };
             let keys =
                 super::Sampler::pixel_keys4(u64::from(seed) << 29 | 5, seed, [0, 1, 7, 99], 3);
             let from_keys = Dimension4::of_pixels(keys, 1);
@@ -191,11 +263,13 @@ mod tests {
     }
 }
 
-#[inline]
-fn laine_karras(mut x: u32, seed: u32) -> u32 {
-    x = x.wrapping_add(seed);
+/// The Laine–Karras hash of `x` under `seed`, per lane: an Owen scramble of the
+/// bit-reversed value (Burley 2020, with his improved multipliers).
+#[inline(always)]
+fn laine_karras<L: U32Lanes>(x: L, seed: L) -> L {
+    let mut x = x.wrapping_add(seed);
     for c in LK_MULTIPLIERS {
-        x ^= x.wrapping_mul(c);
+        x = x ^ x.mul_lo(c);
     }
     x
 }
@@ -204,25 +278,17 @@ fn laine_karras(mut x: u32, seed: u32) -> u32 {
 /// bits up to k: the nested uniform scramble's structure).
 const LK_MULTIPLIERS: [u32; 4] = [0x6c50_b47c, 0xb82f_1e52, 0xc7af_e638, 0x8d22_f6e6];
 
-/// [`laine_karras`] on four lanes.
+/// Owen scrambling of `x` under `seed` (all bits, nested uniformly), per lane.
 #[inline(always)]
-fn lk4(x: U32x4, seed: U32x4) -> U32x4 {
-    let mut x = x.wrapping_add(seed);
-    for c in LK_MULTIPLIERS {
-        x = x.xor(x.mul_lo(c));
-    }
-    x
-}
-
-#[inline]
-fn nested_uniform_scramble(x: u32, seed: u32) -> u32 {
+fn nested_uniform_scramble<L: U32Lanes>(x: L, seed: L) -> L {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
-#[inline]
-fn to_unit(x: u32) -> f32 {
-    // 24 bits: exactly representable, strictly below 1.
-    (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+/// The top 24 bits as a float in `[0, 1)`, per lane (exactly representable, strictly
+/// below 1).
+#[inline(always)]
+fn to_unit<L: U32Lanes>(x: L) -> L::Float {
+    x.shr::<8>().to_f32_exact() * L::Float::splat(1.0 / (1u32 << 24) as f32)
 }
 
 impl Sampler {
@@ -235,18 +301,13 @@ impl Sampler {
     /// The part of the key shared by all samples of a pixel (computed once per pixel).
     #[inline]
     pub fn pixel_key(seed: u64, frame: u32, x: u32, y: u32) -> u32 {
-        let s = hash_combine(hash(seed as u32), (seed >> 32) as u32);
-        let s = hash_combine(s, frame);
-        let s = hash_combine(s, x);
-        hash_combine(s, y)
+        pixel_keys(seed, frame, x, y)
     }
 
     /// [`Sampler::pixel_key`] of four pixels of row `y`, in lanes.
     #[inline]
     pub fn pixel_keys4(seed: u64, frame: u32, x: [u32; 4], y: u32) -> U32x4 {
-        let s = hash_combine(hash(seed as u32), (seed >> 32) as u32);
-        let s = U32x4::splat(hash_combine(s, frame));
-        hash_combine4(hash_combine4(s, U32x4::new(x)), U32x4::splat(y))
+        pixel_keys(seed, frame, U32x4::new(x), y)
     }
 
     /// The sampler for sample `sample` of the pixel with key `pixel` (see
@@ -291,25 +352,54 @@ impl Sampler {
     }
 }
 
-/// The scrambling seeds of one pair of dimensions of a pixel: the same for all of the
-/// pixel's samples, so the renderer computes those of the camera dimensions once per pixel.
+/// [`Sampler::pixel_key`] of the pixels in columns `x` (lanes) of row `y`.
+#[inline(always)]
+fn pixel_keys<L: U32Lanes>(seed: u64, frame: u32, x: L, y: u32) -> L {
+    let s = hash_combine(hash(seed as u32), (seed >> 32) as u32);
+    let s = L::splat(hash_combine(s, frame));
+    hash_combine(hash_combine(s, x), L::splat(y))
+}
+
+/// The scrambling seeds of one pair of dimensions of a pixel (or, lanes as pixels, of
+/// several): the same for all of the pixel's samples, so the renderer computes those of
+/// the camera dimensions once per pixel.
 #[derive(Clone, Copy, Debug)]
-pub struct Dimension {
-    pair_seed: u32,
-    seed_x: u32,
-    seed_y: u32,
+pub struct Dimension<L = u32> {
+    pair_seed: L,
+    seed_x: L,
+    seed_y: L,
+}
+
+/// The same pair of dimensions of four pixels (the camera's film or lens dimension of
+/// four neighbouring pixels), lanes as pixels: their points are scrambled side by side.
+pub type Dimension4 = Dimension<U32x4>;
+
+impl<L: U32Lanes> Dimension<L> {
+    /// Pair `dimension` of the pixels with keys `pixel` (see [`Sampler::pixel_key`]).
+    #[inline(always)]
+    fn of_lanes(pixel: L, dimension: u32) -> Dimension<L> {
+        let pair_seed = hash_combine(pixel, L::splat(dimension));
+        Dimension {
+            pair_seed,
+            seed_x: hash_combine(pair_seed, L::splat(0x5851_f42d)),
+            seed_y: hash_combine(pair_seed, L::splat(0x1405_7b7e)),
+        }
+    }
+
+    /// The point of sample `index` in each lane's pair, as `(x, y)` lanes.
+    #[inline(always)]
+    fn point_lanes(&self, index: u32) -> (L::Float, L::Float) {
+        // The index shuffle, with the bit reversal of the (shared) index done once.
+        let i = laine_karras(L::splat(index.reverse_bits()), self.pair_seed).reverse_bits();
+        sobol_point(i, self.seed_x, self.seed_y)
+    }
 }
 
 impl Dimension {
     /// Pair `dimension` of the pixel with key `pixel` (see [`Sampler::pixel_key`]).
     #[inline]
     pub fn new(pixel: u32, dimension: u32) -> Dimension {
-        let pair_seed = hash_combine(pixel, dimension);
-        Dimension {
-            pair_seed,
-            seed_x: hash_combine(pair_seed, 0x5851_f42d),
-            seed_y: hash_combine(pair_seed, 0x1405_7b7e),
-        }
+        Dimension::of_lanes(pixel, dimension)
     }
 
     /// The set of `count` points of sample `index` in this pair.
@@ -335,54 +425,28 @@ impl Dimension {
         }
     }
 
-    /// The point of sample `index` in this pair (what [`Sampler::next_2d`] returns).
+    /// The point of sample `index` in this pair (what [`Sampler::next_2d`] returns:
+    /// `self.set(index, 1).point(0)`).
     #[inline]
     pub fn point(self, index: u32) -> Vec2 {
-        self.set(index, 1).point(0)
+        self.point_lanes(index).into()
     }
-}
-
-/// The same pair of dimensions of four pixels (the camera's film or lens dimension of
-/// four neighbouring pixels), lanes as pixels: their points are scrambled side by side.
-#[derive(Clone, Copy, Debug)]
-pub struct Dimension4 {
-    pair_seed: U32x4,
-    seed_x: U32x4,
-    seed_y: U32x4,
 }
 
 impl Dimension4 {
-    /// The four pixels' pairs.
-    #[inline]
-    pub fn new(dims: [Dimension; 4]) -> Dimension4 {
-        Dimension4 {
-            pair_seed: U32x4::new(dims.map(|d| d.pair_seed)),
-            seed_x: U32x4::new(dims.map(|d| d.seed_x)),
-            seed_y: U32x4::new(dims.map(|d| d.seed_y)),
-        }
-    }
-
     /// Pair `dimension` of the four pixels with keys `pixels` (see
     /// [`Sampler::pixel_keys4`]): the same as [`Dimension::new`] per lane.
     #[inline]
     pub fn of_pixels(pixels: U32x4, dimension: u32) -> Dimension4 {
-        let pair_seed = hash_combine4(pixels, U32x4::splat(dimension));
-        Dimension4 {
-            pair_seed,
-            seed_x: hash_combine4(pair_seed, U32x4::splat(0x5851_f42d)),
-            seed_y: hash_combine4(pair_seed, U32x4::splat(0x1405_7b7e)),
-        }
+        Dimension::of_lanes(pixels, dimension)
     }
 
     /// The point of sample `index` in each pixel's pair: the same values as
     /// [`Dimension::point`].
     #[inline]
     pub fn points(&self, index: u32) -> Points4 {
-        let i = lk4(U32x4::splat(index.reverse_bits()), self.pair_seed).reverse_bits();
-        Points4 {
-            x: lk4(i, self.seed_x).reverse_bits().to_unit(),
-            y: lk4(i.sobol1_rev(), self.seed_y).reverse_bits().to_unit(),
-        }
+        let (x, y) = self.point_lanes(index);
+        Points4 { x, y }
     }
 }
 
@@ -401,32 +465,31 @@ pub struct SampleSet {
 }
 
 impl SampleSet {
+    /// Points `j` (lanes) of the set, as `(x, y)` lanes.
+    #[inline(always)]
+    fn point_lanes<L: U32Lanes>(&self, j: L) -> (L::Float, L::Float) {
+        // Point `first + j` of the shuffled, Owen-scrambled 2D Sobol sequence.
+        let i = L::splat(self.first).wrapping_add(j);
+        let i = if self.block {
+            i
+        } else {
+            nested_uniform_scramble(i, L::splat(self.pair_seed))
+        };
+        sobol_point(i, L::splat(self.seed_x), L::splat(self.seed_y))
+    }
+
     /// Point `j` of the set, in `[0, 1)²`.
     #[inline]
     pub fn point(&self, j: u32) -> Vec2 {
-        // Point `first + j` of the shuffled, Owen-scrambled 2D Sobol sequence.
-        let i = if self.block {
-            self.first.wrapping_add(j)
-        } else {
-            nested_uniform_scramble(self.first.wrapping_add(j), self.pair_seed)
-        };
-        sobol_point(i, self.seed_x, self.seed_y)
+        self.point_lanes(j).into()
     }
 
     /// Points `j..j + 4` of the set, the same values as [`SampleSet::point`], computed
     /// together in SIMD lanes.
     #[inline]
     pub fn points4(&self, j: u32) -> Points4 {
-        let first = self.first.wrapping_add(j);
-        let mut i = U32x4::splat(first).wrapping_add(U32x4::new([0, 1, 2, 3]));
-        if !self.block {
-            i = lk4(i.reverse_bits(), U32x4::splat(self.pair_seed)).reverse_bits();
-        }
-        Points4 {
-            x: lk4(i, U32x4::splat(self.seed_x)).reverse_bits().to_unit(),
-            y: lk4(i.sobol1_rev(), U32x4::splat(self.seed_y))
-                .reverse_bits()
-                .to_unit(),
-        }
+        let j = U32x4::splat(j).wrapping_add(U32x4::new([0, 1, 2, 3]));
+        let (x, y) = self.point_lanes(j);
+        Points4 { x, y }
     }
 }

@@ -1,44 +1,34 @@
 //! Warps from the unit square to other domains.
 
-use super::lanes::Points4;
-use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos, sin_cos_quarter, sin_cos_quarter4};
-use glam::Vec4;
+use crate::math::{Vec2, Vec3A, orthonormal_basis, sin_cos, sin_cos_quarter};
+use crate::simd::F32Lanes;
 use std::f32::consts::{FRAC_PI_4, TAU};
 
 /// Maps `[0,1)²` to the unit disk preserving stratification (Shirley and Chiu's concentric
 /// mapping, 1997).
 #[inline]
 pub fn concentric_disk(u: Vec2) -> Vec2 {
-    let o = 2.0 * u - Vec2::ONE;
+    concentric_disk_lanes(u.x, u.y).into()
+}
+
+/// [`concentric_disk`] of the points `(x, y)`, per lane.
+#[inline(always)]
+pub fn concentric_disk_lanes<F: F32Lanes>(x: F, y: F) -> (F, F) {
+    let (one, zero) = (F::splat(1.0), F::splat(0.0));
+    let (ox, oy) = (F::splat(2.0) * x - one, F::splat(2.0) * y - one);
     // Wedge |y| ≤ |x|: θ = π/4 · y/x; otherwise θ = π/2 − φ with φ = π/4 · x/y, and
     // (cos θ, sin θ) = (sin φ, cos φ). Written as selects: the wedge is a coin flip per
     // sample, which a branch would mispredict half the time.
-    let x_major = o.x.abs() > o.y.abs();
-    let (r, other) = if x_major { (o.x, o.y) } else { (o.y, o.x) };
-    let (s, c) = sin_cos_quarter(FRAC_PI_4 * (other / r));
-    let (a, b) = if x_major { (c, s) } else { (s, c) };
-    if r == 0.0 {
-        return Vec2::ZERO;
-    }
-    Vec2::new(r * a, r * b)
-}
-
-/// [`concentric_disk`] of four points (lanes as points), the same values bit for bit.
-#[inline]
-pub fn concentric_disk4(u: Points4) -> Points4 {
-    let ox = Vec4::splat(2.0) * u.x - Vec4::ONE;
-    let oy = Vec4::splat(2.0) * u.y - Vec4::ONE;
-    let x_major = ox.abs().cmpgt(oy.abs());
-    let r = Vec4::select(x_major, ox, oy);
-    let other = Vec4::select(x_major, oy, ox);
-    let (s, c) = sin_cos_quarter4(Vec4::splat(FRAC_PI_4) * (other / r));
-    let a = Vec4::select(x_major, c, s);
-    let b = Vec4::select(x_major, s, c);
-    let zero = r.cmpeq(Vec4::ZERO);
-    Points4 {
-        x: Vec4::select(zero, Vec4::ZERO, r * a),
-        y: Vec4::select(zero, Vec4::ZERO, r * b),
-    }
+    let x_major = ox.abs().gt(oy.abs());
+    let r = F::select(x_major, ox, oy);
+    let other = F::select(x_major, oy, ox);
+    let (s, c) = sin_cos_quarter(F::splat(FRAC_PI_4) * (other / r));
+    let (a, b) = (F::select(x_major, c, s), F::select(x_major, s, c));
+    let centre = r.eq(zero);
+    (
+        F::select(centre, zero, r * a),
+        F::select(centre, zero, r * b),
+    )
 }
 
 /// A microfacet normal around the unit normal `n`, distributed as the GGX (Trowbridge–
@@ -53,4 +43,47 @@ pub fn ggx_normal(n: Vec3A, alpha: f32, u: Vec2) -> Vec3A {
     let (t, b) = orthonormal_basis(n);
     let (sin_p, cos_p) = sin_cos(phi);
     (t * (sin_t * cos_p) + b * (sin_t * sin_p) + n * cos_t).normalize()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::concentric_disk_lanes;
+    use glam::Vec4;
+
+    /// The disk at four lanes equals the disk at width 1, lane by lane: the centre (r = 0),
+    /// the square's corners and edges, the wedge diagonals, and random points.
+    #[test]
+    fn disk_lanes_equal_width_1() {
+        let edges = [
+            0.0f32,
+            0.25,
+            0.5,
+            0.75,
+            1.0 - f32::EPSILON / 2.0,
+            0.5 + f32::EPSILON,
+        ];
+        let mut points: Vec<(f32, f32)> = edges
+            .iter()
+            .flat_map(|&x| edges.iter().map(move |&y| (x, y)))
+            .collect();
+        let mut s = 1u32;
+        points.extend((0..40_000).map(|_| {
+            s = crate::sampling::sampler::hash(s);
+            let x = (s >> 8) as f32 / (1u32 << 24) as f32;
+            s = crate::sampling::sampler::hash(s);
+            (x, (s >> 8) as f32 / (1u32 << 24) as f32)
+        }));
+        for p in points.chunks_exact(4) {
+            let x = Vec4::from_array(std::array::from_fn(|k| p[k].0));
+            let y = Vec4::from_array(std::array::from_fn(|k| p[k].1));
+            let (dx, dy) = concentric_disk_lanes(x, y);
+            for (k, &(px, py)) in p.iter().enumerate() {
+                let (ex, ey) = concentric_disk_lanes(px, py);
+                assert_eq!(
+                    [dx[k].to_bits(), dy[k].to_bits()],
+                    [ex.to_bits(), ey.to_bits()]
+                );
+            }
+        }
+    }
 }

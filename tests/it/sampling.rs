@@ -80,7 +80,7 @@ fn four_lane_camera_rays_equal_single_rays() {
     use kinescope::math::Vec3A;
     use kinescope::sampling::lanes::Points4;
     use kinescope::sampling::sampler::hash;
-    use kinescope::sampling::warp::concentric_disk4;
+    use kinescope::sampling::warp::concentric_disk_lanes;
 
     let mut seed = 7u32;
     let mut unit = || {
@@ -99,15 +99,20 @@ fn four_lane_camera_rays_equal_single_rays() {
     lens.focus_distance = 6.74;
     pinhole.aperture = 0.0;
     for cam in [pinhole, lens] {
-        for _ in 0..5000 {
+        for i in 0..5000 {
             let mut four = || Vec4::new(unit(), unit(), unit(), unit());
-            let (fx, fy, t) = (four(), four(), four());
+            let (mut fx, mut fy, t) = (four(), four(), four());
+            if i % 4 == 0 {
+                // The film's corners, edges and centre.
+                let edges = Vec4::new(0.0, 0.5, 1.0 - f32::EPSILON / 2.0, 0.25);
+                (fx, fy) = (edges, Vec4::new(edges.w, edges.z, edges.y, edges.x));
+            }
             // Corners of the lens square and its centre (the disk's r = 0 case) as well.
             let lens_u = Points4 {
                 x: Vec4::new(0.5, 0.0, unit(), unit()),
                 y: Vec4::new(0.5, 0.0, unit(), 1.0 - f32::EPSILON / 2.0),
             };
-            let disk = concentric_disk4(lens_u);
+            let disk = concentric_disk_lanes(lens_u.x, lens_u.y);
             let (rays, packet) = cam.generate_rays4(fx, fy, lens_u, t);
             // The packet is the rays' own packet.
             let own =
@@ -119,13 +124,14 @@ fn four_lane_camera_rays_equal_single_rays() {
             assert_eq!(packet.t.to_array(), own.t.to_array());
             for k in 0..4 {
                 assert_eq!(
-                    disk.get(k).to_array(),
-                    concentric_disk(lens_u.get(k)).to_array()
+                    [disk.0[k].to_bits(), disk.1[k].to_bits()],
+                    concentric_disk(lens_u.get(k)).to_array().map(f32::to_bits)
                 );
                 let one = cam.generate_ray(Vec2::new(fx[k], fy[k]), lens_u.get(k), t[k]);
-                assert_eq!(rays[k].origin.to_array(), one.origin.to_array());
-                assert_eq!(rays[k].dir.to_array(), one.dir.to_array());
-                assert_eq!(rays[k].time, one.time);
+                let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+                assert_eq!(bits(rays[k].origin), bits(one.origin));
+                assert_eq!(bits(rays[k].dir), bits(one.dir));
+                assert_eq!(rays[k].time.to_bits(), one.time.to_bits());
             }
         }
     }

@@ -1,0 +1,179 @@
+//! The lane traits that SIMD kernels are written over, once for every width (as Embree's
+//! `vuint4`/`vfloat4` overload operators so that each kernel is one template): a kernel
+//! is a generic function over [`U32Lanes`] or [`F32Lanes`], and the scalar and the
+//! four-lane code are its instantiations at `u32`/`f32` and at
+//! [`U32x4`](crate::sampling::lanes::U32x4)/[`Vec4`].
+//!
+//! Every operation is exact (integer arithmetic modulo 2³², or one IEEE float operation
+//! per lane, never fused), so an instantiation at four lanes gives, lane by lane, the bits
+//! of four calls at width 1: there is one operation order, the kernel's. Kernels are
+//! `#[inline(always)]`, so each instantiation compiles to the code a hand-written twin
+//! would. This module is below everything but the bare types: it names no other module.
+
+use glam::{BVec4A, Vec4};
+use std::ops::{Add, BitAnd, BitOr, BitXor, Div, Mul, Sub};
+
+/// One or more `u32` lanes: plain `u32` (width 1) or a SIMD type. Bitwise operators work
+/// per lane; arithmetic is modulo 2³² per lane.
+pub trait U32Lanes:
+    Copy + BitXor<Output = Self> + BitAnd<Output = Self> + BitOr<Output = Self>
+{
+    /// The float lanes of the same width.
+    type Float: F32Lanes;
+
+    /// `v` in every lane.
+    fn splat(v: u32) -> Self;
+
+    /// Addition modulo 2³² per lane.
+    fn wrapping_add(self, o: Self) -> Self;
+
+    /// `self * c` modulo 2³² per lane.
+    fn mul_lo(self, c: u32) -> Self;
+
+    /// Shift left by `N` (below 32) per lane.
+    fn shl<const N: i32>(self) -> Self;
+
+    /// Logical shift right by `N` (below 32) per lane.
+    fn shr<const N: i32>(self) -> Self;
+
+    /// `u32::reverse_bits` per lane.
+    fn reverse_bits(self) -> Self;
+
+    /// Each lane as a float, for lanes below 2²⁴ (exactly representable; larger lanes
+    /// convert differently per width).
+    fn to_f32_exact(self) -> Self::Float;
+}
+
+/// One or more `f32` lanes: plain `f32` (width 1) or [`Vec4`]. Arithmetic operators are
+/// one IEEE operation per lane.
+pub trait F32Lanes:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    /// A per-lane condition (`bool` at width 1).
+    type Mask: Copy;
+
+    /// `v` in every lane.
+    fn splat(v: f32) -> Self;
+
+    /// `|self|` per lane (the sign bit cleared).
+    fn abs(self) -> Self;
+
+    /// The correctly rounded square root per lane.
+    fn sqrt(self) -> Self;
+
+    /// `self > o` per lane.
+    fn gt(self, o: Self) -> Self::Mask;
+
+    /// `self == o` per lane.
+    fn eq(self, o: Self) -> Self::Mask;
+
+    /// Per lane: `a` where `m` holds, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+impl U32Lanes for u32 {
+    type Float = f32;
+
+    #[inline(always)]
+    fn splat(v: u32) -> u32 {
+        v
+    }
+
+    #[inline(always)]
+    fn wrapping_add(self, o: u32) -> u32 {
+        u32::wrapping_add(self, o)
+    }
+
+    #[inline(always)]
+    fn mul_lo(self, c: u32) -> u32 {
+        self.wrapping_mul(c)
+    }
+
+    #[inline(always)]
+    fn shl<const N: i32>(self) -> u32 {
+        self << N
+    }
+
+    #[inline(always)]
+    fn shr<const N: i32>(self) -> u32 {
+        self >> N
+    }
+
+    #[inline(always)]
+    fn reverse_bits(self) -> u32 {
+        u32::reverse_bits(self)
+    }
+
+    #[inline(always)]
+    fn to_f32_exact(self) -> f32 {
+        self as f32
+    }
+}
+
+impl F32Lanes for f32 {
+    type Mask = bool;
+
+    #[inline(always)]
+    fn splat(v: f32) -> f32 {
+        v
+    }
+
+    #[inline(always)]
+    fn abs(self) -> f32 {
+        f32::abs(self)
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> f32 {
+        f32::sqrt(self)
+    }
+
+    #[inline(always)]
+    fn gt(self, o: f32) -> bool {
+        self > o
+    }
+
+    #[inline(always)]
+    fn eq(self, o: f32) -> bool {
+        self == o
+    }
+
+    #[inline(always)]
+    fn select(m: bool, a: f32, b: f32) -> f32 {
+        if m { a } else { b }
+    }
+}
+
+impl F32Lanes for Vec4 {
+    type Mask = BVec4A;
+
+    #[inline(always)]
+    fn splat(v: f32) -> Vec4 {
+        Vec4::splat(v)
+    }
+
+    #[inline(always)]
+    fn abs(self) -> Vec4 {
+        Vec4::abs(self)
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> Vec4 {
+        Vec4::sqrt(self)
+    }
+
+    #[inline(always)]
+    fn gt(self, o: Vec4) -> BVec4A {
+        self.cmpgt(o)
+    }
+
+    #[inline(always)]
+    fn eq(self, o: Vec4) -> BVec4A {
+        self.cmpeq(o)
+    }
+
+    #[inline(always)]
+    fn select(m: BVec4A, a: Vec4, b: Vec4) -> Vec4 {
+        Vec4::select(m, a, b)
+    }
+}
