@@ -465,11 +465,11 @@ pub struct SampleSet {
 }
 
 impl SampleSet {
-    /// Points `j` (lanes) of the set, as `(x, y)` lanes.
+    /// Points `j + offsets` (lanes) of the set, as `(x, y)` lanes.
     #[inline(always)]
-    fn point_lanes<L: U32Lanes>(&self, j: L) -> (L::Float, L::Float) {
+    fn point_lanes<L: U32Lanes>(&self, j: u32, offsets: L) -> (L::Float, L::Float) {
         // Point `first + j` of the shuffled, Owen-scrambled 2D Sobol sequence.
-        let i = L::splat(self.first).wrapping_add(j);
+        let i = L::splat(self.first.wrapping_add(j)).wrapping_add(offsets);
         let i = if self.block {
             i
         } else {
@@ -481,15 +481,14 @@ impl SampleSet {
     /// Point `j` of the set, in `[0, 1)²`.
     #[inline]
     pub fn point(&self, j: u32) -> Vec2 {
-        self.point_lanes(j).into()
+        self.point_lanes(j, 0).into()
     }
 
     /// Points `j..j + 4` of the set, the same values as [`SampleSet::point`], computed
     /// together in SIMD lanes.
     #[inline]
     pub fn points4(&self, j: u32) -> Points4 {
-        let j = U32x4::splat(j).wrapping_add(U32x4::new([0, 1, 2, 3]));
-        let (x, y) = self.point_lanes(j);
+        let (x, y) = self.point_lanes(j, U32x4::new([0, 1, 2, 3]));
         Points4 { x, y }
     }
 }
