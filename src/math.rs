@@ -5,8 +5,6 @@
 pub use glam::{Affine3A, Mat3A, Quat, Vec2, Vec3, Vec3A};
 pub use obvhs::aabb::Aabb;
 
-use crate::simd::F32Lanes;
-
 /// A ray `origin + t * dir` for `t` in `(0, t_max)`, at scene time `time` (seconds).
 ///
 /// `dir` is not necessarily unit length: rays taken into object space keep the same `t`
@@ -164,7 +162,7 @@ pub fn sin_cos(x: f32) -> (f32, f32) {
 /// `(sin y, cos y)` for |y| ≤ π/4 (a little beyond is fine): the polynomials alone, per
 /// lane.
 #[inline(always)]
-pub fn sin_cos_quarter<F: F32Lanes>(y: F) -> (F, F) {
+pub fn sin_cos_quarter<F: crate::simd::F32Lanes>(y: F) -> (F, F) {
     let k = F::splat;
     let z = y * y;
     let s = ((k(-1.951_529_6e-4) * z + k(8.332_161e-3)) * z - k(1.666_665_5e-1)) * z * y + y;
