@@ -3,10 +3,8 @@
 
 use crate::accel::Geometry;
 use crate::camera::CameraRig;
-use crate::math::{Affine3A, Vec3A};
-use crate::motion::{SharedMotion, transform_at};
+use crate::math::Vec3A;
 use crate::shading::{Light, Material};
-use crate::transform::Transform;
 
 /// Render parameters that apply to the whole frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,63 +29,6 @@ pub struct RenderSettings {
     pub background: Vec3A,
     /// Ambient light, multiplied by the diffuse colour.
     pub ambient: Vec3A,
-}
-
-/// Where an instance is at a given time.
-#[derive(Clone, Debug)]
-pub enum Placement {
-    /// Does not move during the frame's shutter: matrices precomputed.
-    Static {
-        /// World → object.
-        object_from_world: Affine3A,
-        /// Object → world.
-        world_from_object: Affine3A,
-    },
-    /// Moves during the shutter: evaluated per ray with [`transform_at`].
-    Moving {
-        /// Authored transform (at time 0).
-        base: Transform,
-        /// Velocities and keyframes.
-        motion: SharedMotion,
-    },
-}
-
-impl Placement {
-    /// A placement that does not move.
-    pub fn fixed(t: &Transform) -> Placement {
-        Placement::Static {
-            object_from_world: t.object_from_world(),
-            world_from_object: t.world_from_object(),
-        }
-    }
-
-    /// World → object at `time`.
-    #[inline(always)]
-    pub fn object_from_world(&self, time: f32) -> Affine3A {
-        match self {
-            Placement::Static {
-                object_from_world, ..
-            } => *object_from_world,
-            Placement::Moving { base, motion } => {
-                transform_at(base, motion, time).object_from_world()
-            }
-        }
-    }
-
-    /// (world → object, object → world) at `time`.
-    #[inline]
-    pub fn matrices(&self, time: f32) -> (Affine3A, Affine3A) {
-        match self {
-            Placement::Static {
-                object_from_world,
-                world_from_object,
-            } => (*object_from_world, *world_from_object),
-            Placement::Moving { base, motion } => {
-                let t = transform_at(base, motion, time);
-                (t.object_from_world(), t.world_from_object())
-            }
-        }
-    }
 }
 
 /// One frame, ready to render.

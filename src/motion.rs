@@ -24,7 +24,7 @@
 
 use std::sync::Arc;
 
-use crate::math::{Aabb, Quat, Vec3, Vec3A, aabb_corners, transform_aabb};
+use crate::math::{Aabb, Affine3A, Quat, Vec3, Vec3A, aabb_corners, transform_aabb};
 use crate::transform::Transform;
 
 /// How a track interpolates between keys.
@@ -232,4 +232,61 @@ pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1
     let step = angle / steps as f32;
     let pad = radius * (1.0 - (0.5 * step).cos()) * 1.001 + 1e-6 * radius;
     Aabb::new(b.min - pad, b.max + pad)
+}
+
+/// Where an instance is at a given time.
+#[derive(Clone, Debug)]
+pub enum Placement {
+    /// Does not move during the frame's shutter: matrices precomputed.
+    Static {
+        /// World → object.
+        object_from_world: Affine3A,
+        /// Object → world.
+        world_from_object: Affine3A,
+    },
+    /// Moves during the shutter: evaluated per ray with [`transform_at`].
+    Moving {
+        /// Authored transform (at time 0).
+        base: Transform,
+        /// Velocities and keyframes.
+        motion: SharedMotion,
+    },
+}
+
+impl Placement {
+    /// A placement that does not move.
+    pub fn fixed(t: &Transform) -> Placement {
+        Placement::Static {
+            object_from_world: t.object_from_world(),
+            world_from_object: t.world_from_object(),
+        }
+    }
+
+    /// World → object at `time`.
+    #[inline(always)]
+    pub fn object_from_world(&self, time: f32) -> Affine3A {
+        match self {
+            Placement::Static {
+                object_from_world, ..
+            } => *object_from_world,
+            Placement::Moving { base, motion } => {
+                transform_at(base, motion, time).object_from_world()
+            }
+        }
+    }
+
+    /// (world → object, object → world) at `time`.
+    #[inline]
+    pub fn matrices(&self, time: f32) -> (Affine3A, Affine3A) {
+        match self {
+            Placement::Static {
+                object_from_world,
+                world_from_object,
+            } => (*object_from_world, *world_from_object),
+            Placement::Moving { base, motion } => {
+                let t = transform_at(base, motion, time);
+                (t.object_from_world(), t.world_from_object())
+            }
+        }
+    }
 }

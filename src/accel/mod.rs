@@ -16,10 +16,10 @@ use std::time::Duration;
 
 use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
 
-use crate::frame::Placement;
 use crate::geometry::packet::{Ray4, traverse4};
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Mat3A, Ray, Vec2, Vec3A};
+use crate::motion::Placement;
 use beam::{Beam, Candidates};
 use glam::Vec4;
 

@@ -1,7 +1,7 @@
 //! The animate system: each entity's placement over the shutter interval `[t0, t1]`.
 
 use super::components::{Pose, SharedMotion, Transform};
-use crate::frame::Placement;
+use crate::motion::Placement;
 use crate::motion::transform_at;
 
 /// Writes [`Pose`] for every entity. An entity that does not move during the shutter

@@ -1,8 +1,8 @@
 //! The bounds system: world-space bounds of each entity swept over the shutter.
 
 use super::components::{Pose, Shape, WorldBounds};
-use crate::frame::Placement;
 use crate::math::transform_aabb;
+use crate::motion::Placement;
 use crate::motion::swept_bounds;
 
 /// Writes [`WorldBounds`] from each entity's shape and [`Pose`]: tight for static

@@ -4,8 +4,8 @@
 //! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape`, [`MaterialId`],
 //! `SharedMotion` (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
 
-use crate::frame::Placement;
 use crate::math::Aabb;
+use crate::motion::Placement;
 
 pub use crate::geometry::Shape;
 pub use crate::motion::{Motion, SharedMotion};

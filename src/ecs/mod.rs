@@ -44,7 +44,7 @@ pub fn spawn(
         .add(shape)
         .add(transform)
         .add(MaterialId(material))
-        .add(Pose(crate::frame::Placement::fixed(&transform)))
+        .add(Pose(crate::motion::Placement::fixed(&transform)))
         .add(WorldBounds(None));
     if let Some(m) = motion {
         b.add(std::sync::Arc::new(m));

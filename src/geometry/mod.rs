@@ -1,6 +1,7 @@
 //! Shapes in object space: intersection, bounds, surface frames and UVs, one file per
 //! shape. Everything here is generic (a unit of work on one shape in its own coordinate
-//! system); placing shapes in the world is the instance's job (see `frame.rs`).
+//! system); placing shapes in the world is the instance's job (see `accel` and
+//! `motion::Placement`).
 
 pub mod aabox;
 pub mod generate;

@@ -201,7 +201,7 @@ fn static_entities_get_tight_bounds_and_static_placements() {
     assert_eq!(top.total_aabb.max, Vec3A::new(3., 4., 5.));
     assert!(matches!(
         snap.geometry.placement(0),
-        kinescope::frame::Placement::Static { .. }
+        kinescope::motion::Placement::Static { .. }
     ));
 }
 
@@ -331,7 +331,7 @@ fn a_full_turn_between_two_keys_is_followed() {
         "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [(name: \"bar\", shape: Box(), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 360))])))])",
     );
     let (snap, _) = run_frame(&mut s, 0);
-    let kinescope::frame::Placement::Moving { base, motion } = snap.geometry.placement(0) else {
+    let kinescope::motion::Placement::Moving { base, motion } = snap.geometry.placement(0) else {
         panic!("a keyed rotation moves");
     };
     // Half-way through, the bar has turned 180° about Z: +X maps to -X.

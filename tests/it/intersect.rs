@@ -1,9 +1,9 @@
 //! Ray–shape intersections against analytic values.
 
 use kinescope::accel::{Instance, intersect_instance};
-use kinescope::frame::Placement;
 use kinescope::geometry::{Shape, aabox, plane, sphere, triangle};
 use kinescope::math::{Quat, Ray, Vec3, Vec3A};
+use kinescope::motion::Placement;
 use kinescope::transform::Transform;
 
 const INF: f32 = f32::INFINITY;

@@ -2,9 +2,9 @@
 //! textures, bump and normal mapping, and OBJ meshes.
 
 use kinescope::accel::{Geometry, Instance};
-use kinescope::frame::Placement;
 use kinescope::geometry::Shape;
 use kinescope::math::{Aabb, Ray, Vec2, Vec3A};
+use kinescope::motion::Placement;
 use kinescope::shading::image::{Image, Wrap, srgb_to_linear};
 use kinescope::transform::Transform;
 
