@@ -1,6 +1,6 @@
 //! The camera: pinhole or thin lens, and the shutter that spreads samples over time.
 
-use crate::geometry::packet::Ray4;
+use crate::math::Ray4;
 use crate::math::{Ray, Vec2, Vec3, Vec3A};
 use crate::motion::Track;
 use crate::sampling::lanes::Points4;

@@ -1,8 +1,10 @@
-//! Small math vocabulary shared by every stage: the ray, axis-aligned boxes, orthonormal
+//! Small math vocabulary shared by every stage: the ray and the packet of four rays
+//! ([`Ray4`], lanes as rays: the camera makes them, the shapes' lane kernels and the
+//! packet traversal read them), axis-aligned boxes, orthonormal
 //! frames and the robust offset of ray origins that keeps secondary rays from hitting the
 //! surface they leave.
 
-pub use glam::{Affine3A, Mat3A, Quat, Vec2, Vec3, Vec3A};
+pub use glam::{Affine3A, Mat3A, Quat, Vec2, Vec3, Vec3A, Vec4};
 pub use obvhs::aabb::Aabb;
 
 /// A ray `origin + t * dir` for `t` in `(0, t_max)`, at scene time `time` (seconds).
@@ -37,6 +39,79 @@ impl Ray {
     pub fn at(&self, t: f32) -> Vec3A {
         self.origin + self.dir * t
     }
+}
+
+/// Four rays in SoA form (lanes are rays).
+#[derive(Clone, Copy, Debug)]
+pub struct Ray4 {
+    /// Origins per axis.
+    pub o: [Vec4; 3],
+    /// Directions per axis.
+    pub d: [Vec4; 3],
+    /// Inverse directions per axis.
+    pub(crate) inv: [Vec4; 3],
+    /// Nearest hit so far per lane (initially the rays' `t_max`).
+    pub t: Vec4,
+}
+
+impl Ray4 {
+    /// Packs four rays (origin, direction, t_max).
+    pub fn new(rays: [(Vec3A, Vec3A, f32); 4]) -> Ray4 {
+        let lane = |f: &dyn Fn(&(Vec3A, Vec3A, f32)) -> f32| {
+            Vec4::new(f(&rays[0]), f(&rays[1]), f(&rays[2]), f(&rays[3]))
+        };
+        let o = [lane(&|r| r.0.x), lane(&|r| r.0.y), lane(&|r| r.0.z)];
+        // +0.0 for -0.0, as for single rays (see `math::bvh_ray`).
+        let d = [
+            lane(&|r| r.1.x + 0.0),
+            lane(&|r| r.1.y + 0.0),
+            lane(&|r| r.1.z + 0.0),
+        ];
+        Ray4 {
+            o,
+            d,
+            inv: [d[0].recip(), d[1].recip(), d[2].recip()],
+            t: lane(&|r| r.2),
+        }
+    }
+
+    /// Four rays already in SoA form (origins and directions per axis, `t_max` per lane):
+    /// the same packet as [`Ray4::new`] on the rays one by one.
+    #[inline(always)]
+    pub fn from_lanes(o: [Vec4; 3], d: [Vec4; 3], t: Vec4) -> Ray4 {
+        let d = d.map(|a| a + Vec4::ZERO);
+        Ray4 {
+            o,
+            d,
+            inv: [d[0].recip(), d[1].recip(), d[2].recip()],
+            t,
+        }
+    }
+
+    /// The four rays in the space `m` maps to (origins and directions), with the
+    /// operations of glam's `transform_point3a` and `transform_vector3a` per lane.
+    #[inline(always)]
+    pub fn transformed(&self, m: &Affine3A) -> ([Vec4; 3], [Vec4; 3]) {
+        let [x, y, z] = [m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis];
+        let apply = |v: &[Vec4; 3], c: usize| {
+            Vec4::splat(x[c]) * v[0] + Vec4::splat(y[c]) * v[1] + Vec4::splat(z[c]) * v[2]
+        };
+        let t = m.translation;
+        (
+            [
+                apply(&self.o, 0) + Vec4::splat(t.x),
+                apply(&self.o, 1) + Vec4::splat(t.y),
+                apply(&self.o, 2) + Vec4::splat(t.z),
+            ],
+            [apply(&self.d, 0), apply(&self.d, 1), apply(&self.d, 2)],
+        )
+    }
+}
+
+/// `a·b` lane by lane for three-component vectors in SoA form (lanes as rays).
+#[inline(always)]
+pub(crate) fn dot4(a: [Vec4; 3], b: [Vec4; 3]) -> Vec4 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// An obvhs ray (which precomputes the inverse direction) for BVH traversal.

@@ -1,5 +1,7 @@
 //! Acceleration: the per-frame top-level BVH (obvhs CWBVH) over instance bounds swept
-//! over the shutter, and ray queries against it.
+//! over the shutter, and the ray queries against it. The only module that names obvhs
+//! traversal; the renderer asks it questions (nearest hit, is this light visible, the
+//! surface here) and does not know how they are answered.
 //!
 //! obvhs's built-in TLAS/BLAS traversal does not move rays into instance space, so the
 //! top-level closure here does: it takes the ray into the instance's object space at the
@@ -8,20 +10,38 @@
 //! `geometry::mesh`). Object-space directions are not renormalised, so `t` is the same
 //! parameter in both spaces and hits of different instances compare directly.
 //! Infinite planes stay outside the BVH and are tested by every ray.
+//!
+//! One file per query, over one shared skeleton:
+//! - this file: the frame's primitives in flat arrays by kind, the build, the leaf table
+//!   and the one dispatch over leaf kinds ([`LeafShape`] per kind, `Geometry::on_prim`);
+//! - `walk.rs`: the one walk over the bounded primitives, for single rays and for packets
+//!   (small frames slab-test their few bounds at once, others traverse the BVH);
+//! - `closest.rs`: nearest hits; `shadow.rs`: occlusion, the shadow cache and
+//!   [`Visibility`] (beams, see `beam.rs`, and SIMD lanes behind one call);
+//! - `packet.rs`: four rays through a CWBVH; `surface.rs`: the world-space surface at a hit.
+//!
+//! Depends on `geometry` (the shapes' kernels), `motion` (placements) and `math`; nothing
+//! here reads the frame snapshot, materials or lights.
 
 pub mod beam;
+mod closest;
+mod packet;
+mod shadow;
+mod surface;
+mod walk;
 
 use std::sync::Arc;
 use std::time::Duration;
 
 use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
 
-use crate::geometry::packet::{Ray4, traverse4};
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
-use crate::math::{Aabb, Mat3A, Ray, Vec2, Vec3A};
+use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4};
 use crate::motion::Placement;
-use beam::{Beam, Candidates};
-use glam::Vec4;
+pub use shadow::Visibility;
+pub use surface::Surface;
+pub use walk::FLAT;
+use walk::FlatBounds;
 
 /// A shape placed in the world with a material.
 #[derive(Clone, Debug)]
@@ -66,29 +86,6 @@ pub struct SceneHit {
     pub prim: PrimId,
     /// Shape-level hit data.
     pub local: LocalHit,
-}
-
-/// The surface at a hit, in world space.
-#[derive(Clone, Copy, Debug)]
-pub struct Surface {
-    /// Hit point.
-    pub p: Vec3A,
-    /// Unit geometric normal (outward / front).
-    pub n_geom: Vec3A,
-    /// Unit shading normal.
-    pub n_shading: Vec3A,
-    /// Texture coordinates.
-    pub uv: Vec2,
-    /// Hit point in object space (for solid textures).
-    pub p_object: Vec3A,
-    /// World-space derivative of the point along `u`.
-    pub dpdu: Vec3A,
-    /// World-space derivative of the point along `v`.
-    pub dpdv: Vec3A,
-    /// Takes object-space normals and gradients to world space (inverse transpose).
-    pub normal_to_world: Mat3A,
-    /// Material index.
-    pub material: u32,
 }
 
 /// A shape of one kind placed in the world with a material: the element type of the
@@ -172,70 +169,11 @@ pub struct Geometry {
     pub leaves: Vec<Leaf>,
     /// World bounds (swept over the shutter) per leaf slot.
     pub bounds: Vec<Aabb>,
-    /// For frames of at most [`FLAT`] leaves, which rays test without the BVH: the
+    /// For frames of at most [`FLAT`] leaves, which rays test without the BVH: their
     /// bounds padded against rounding (empty otherwise).
-    pub flat: Vec<Aabb>,
-    /// The same padded bounds in SIMD lanes (lanes as boxes), for single rays.
-    pub flat4: FlatBounds,
+    flat: FlatBounds,
     /// Top-level BVH over the leaves (None when there are none).
     pub top: Option<CwBvh>,
-}
-
-/// Up to [`FLAT`] boxes in SoA form, so that one ray slab-tests all of them at once.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct FlatBounds {
-    min: [Vec4; 3],
-    max: [Vec4; 3],
-    /// Bit k set for the boxes that exist.
-    lanes: u32,
-}
-
-impl FlatBounds {
-    fn new(boxes: &[Aabb]) -> FlatBounds {
-        const { assert!(FLAT <= 4) };
-        let axis = |f: &dyn Fn(&Aabb) -> f32| {
-            Vec4::from_array(std::array::from_fn(|k| boxes.get(k).map_or(0.0, f)))
-        };
-        FlatBounds {
-            min: [axis(&|b| b.min.x), axis(&|b| b.min.y), axis(&|b| b.min.z)],
-            max: [axis(&|b| b.max.x), axis(&|b| b.max.y), axis(&|b| b.max.z)],
-            lanes: (1 << boxes.len()) - 1,
-        }
-    }
-
-    /// Which boxes the segment `(0, t_max)` of the ray from `o` with inverse direction
-    /// `inv` may touch (bit k for box k), each box grown further by `grow` (1e-5 of the
-    /// origin's largest coordinate: far origins round more), and the distance at which it
-    /// enters each; all boxes at once, in SIMD lanes.
-    #[inline(always)]
-    fn may_hit(&self, o: Vec3A, inv: Vec3A, t_max: f32, grow: f32) -> (u32, Vec4) {
-        let g = Vec4::splat(grow);
-        let slab = |axis: usize, o: f32, inv: f32| {
-            let t0 = (self.min[axis] - g - Vec4::splat(o)) * Vec4::splat(inv);
-            let t1 = (self.max[axis] + g - Vec4::splat(o)) * Vec4::splat(inv);
-            (t0.min(t1), t0.max(t1))
-        };
-        let (n0, f0) = slab(0, o.x, inv.x);
-        let (n1, f1) = slab(1, o.y, inv.y);
-        let (n2, f2) = slab(2, o.z, inv.z);
-        let near = n0.max(n1).max(n2);
-        let far = f0.min(f1).min(f2);
-        let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(Vec4::splat(t_max));
-        (!miss.bitmask() & self.lanes, near)
-    }
-}
-
-/// Frames with at most this many bounded primitives skip the top-level BVH: each ray
-/// slab-tests their bounds (all at once, in SIMD lanes), which costs less than setting up
-/// a traversal.
-pub const FLAT: usize = 4;
-
-/// `b` grown on every axis by 1e-5 of its size plus its largest coordinate (the slab
-/// test of [`FlatBounds::may_hit`] on it cannot drop a hit by rounding, even for flat boxes).
-fn padded(b: &Aabb) -> Aabb {
-    let scale = (b.max - b.min).max_element() + b.min.abs().max(b.max.abs()).max_element();
-    let pad = Vec3A::splat(scale * 1e-5);
-    Aabb::new(b.min - pad, b.max + pad)
 }
 
 /// `(0..n).map(f)` collected, in parallel when `n` is large enough to repay rayon's
@@ -254,19 +192,6 @@ fn tabulate<U: Send>(n: usize, f: impl Fn(usize) -> U + Sync + Send) -> Vec<U> {
 fn to_object(placement: &Placement, r: &Ray) -> (Vec3A, Vec3A) {
     let m = placement.object_from_world(r.time);
     (m.transform_point3a(r.origin), m.transform_vector3a(r.dir))
-}
-
-/// Nearest hit of `r` with one instance in `(0, t_max)`.
-#[inline]
-pub fn intersect_instance(inst: &Instance, r: &Ray, t_max: f32) -> Option<LocalHit> {
-    let (o, d) = to_object(&inst.placement, r);
-    match &inst.shape {
-        Shape::Sphere { radius } => sphere::intersect(o, d, *radius, t_max),
-        Shape::Plane { normal } => plane::intersect(o, d, *normal, t_max),
-        Shape::Triangle { v } => triangle::intersect(o, d, v[0], v[1], v[2], t_max),
-        Shape::Cuboid { min, max } => aabox::intersect(o, d, *min, *max, t_max),
-        Shape::Mesh(m) => m.intersect(o, d, t_max),
-    }
 }
 
 impl Geometry {
@@ -348,8 +273,7 @@ impl Geometry {
             .collect();
         g.bounds = tabulate(order.len(), |slot| bounds[order[slot] as usize]);
         if g.bounds.len() <= FLAT {
-            g.flat = g.bounds.iter().map(padded).collect();
-            g.flat4 = FlatBounds::new(&g.flat);
+            g.flat = FlatBounds::new(&g.bounds);
         }
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<'a, S: Send>(
@@ -413,549 +337,272 @@ impl Geometry {
         self.len() == 0
     }
 
-    /// Placement and material of primitive `prim`.
-    #[inline]
-    fn parts(&self, prim: PrimId) -> (&Placement, u32) {
+    /// Runs `query` on primitive `prim` as its own kind: the one place where a primitive
+    /// id is looked up in the leaf table and the kinds' arrays.
+    #[inline(always)]
+    fn on_prim<'g, Q: PrimQuery<'g>>(&'g self, prim: PrimId, query: Q) -> Q::Out {
         let i = prim as usize;
         let Some(&leaf) = self.leaves.get(i) else {
-            let p = &self.planes[i - self.leaves.len()];
-            return (&p.placement, p.material);
+            return query.run(&self.planes[i - self.leaves.len()]);
         };
         let k = leaf.index();
         match leaf.kind() {
-            Kind::Sphere => (&self.spheres[k].placement, self.spheres[k].material),
-            Kind::Cuboid => (&self.cuboids[k].placement, self.cuboids[k].material),
-            Kind::Triangle => (&self.triangles[k].placement, self.triangles[k].material),
-            Kind::Mesh => (&self.meshes[k].placement, self.meshes[k].material),
+            Kind::Sphere => query.run(&self.spheres[k]),
+            Kind::Cuboid => query.run(&self.cuboids[k]),
+            Kind::Triangle => query.run(&self.triangles[k]),
+            Kind::Mesh => query.run(&self.meshes[k]),
         }
     }
 
     /// Material index of primitive `prim`.
     #[inline]
     pub fn material(&self, prim: PrimId) -> u32 {
-        self.parts(prim).1
-    }
-
-    /// Placement of primitive `prim`.
-    pub fn placement(&self, prim: PrimId) -> &Placement {
-        self.parts(prim).0
-    }
-
-    /// The object-space shape of primitive `prim` (for tools and tests; meshes share
-    /// their `Arc`).
-    pub fn shape(&self, prim: PrimId) -> Shape {
-        let i = prim as usize;
-        let Some(&leaf) = self.leaves.get(i) else {
-            return Shape::Plane {
-                normal: self.planes[i - self.leaves.len()].shape,
-            };
-        };
-        let k = leaf.index();
-        match leaf.kind() {
-            Kind::Sphere => Shape::Sphere {
-                radius: self.spheres[k].shape,
-            },
-            Kind::Cuboid => Shape::Cuboid {
-                min: self.cuboids[k].shape[0],
-                max: self.cuboids[k].shape[1],
-            },
-            Kind::Triangle => Shape::Triangle {
-                v: self.triangles[k].shape,
-            },
-            Kind::Mesh => Shape::Mesh(self.meshes[k].shape.clone()),
-        }
-    }
-
-    /// Nearest hit of `r` in `(0, t_max)` with the primitive in leaf slot `slot`. Not
-    /// inlined: folded into the traversal closures it slowed camera rays by 6–8 %.
-    #[inline(never)]
-    fn hit_leaf(&self, slot: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
-        let leaf = self.leaves[slot];
-        let k = leaf.index();
-        match leaf.kind() {
-            Kind::Sphere => {
-                let p = &self.spheres[k];
-                let (o, d) = to_object(&p.placement, r);
-                sphere::intersect(o, d, p.shape, t_max)
-            }
-            Kind::Cuboid => {
-                let p = &self.cuboids[k];
-                let (o, d) = to_object(&p.placement, r);
-                aabox::intersect(o, d, p.shape[0], p.shape[1], t_max)
-            }
-            Kind::Triangle => {
-                let p = &self.triangles[k];
-                let (o, d) = to_object(&p.placement, r);
-                let [a, b, c] = p.shape;
-                triangle::intersect(o, d, a, b, c, t_max)
-            }
-            Kind::Mesh => {
-                let p = &self.meshes[k];
-                let (o, d) = to_object(&p.placement, r);
-                p.shape.intersect(o, d, t_max)
+        struct Material;
+        impl PrimQuery<'_> for Material {
+            type Out = u32;
+            #[inline(always)]
+            fn run<S: LeafShape>(self, p: &Placed<S>) -> u32 {
+                p.material
             }
         }
+        self.on_prim(prim, Material)
     }
+}
 
-    /// Nearest hit of `r` in `(0, t_max)` with plane `i`.
+/// A question about one placed primitive, asked of it as its own kind (`run` is generic
+/// over the shape, which a closure cannot be); [`Geometry::on_prim`] dispatches it.
+trait PrimQuery<'g> {
+    /// The answer.
+    type Out;
+    /// Answers for primitive `p`.
+    fn run<S: LeafShape>(self, p: &'g Placed<S>) -> Self::Out;
+}
+
+/// The object-space kernels of one kind of primitive (implemented by its shape data, the
+/// element type of its array in [`Geometry`]): the one place per kind that says how it is
+/// hit, how it blocks shadow rays and what its surface is. The defaults hold for every
+/// shape without a cheaper way.
+pub(crate) trait LeafShape: Sized {
+    /// Nearest hit of the object-space ray `(o, d)` in `(0, t_max)`.
+    fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit>;
+
+    /// If `(o, d)` is blocked in `(0, t_max)`, the blocking sub-primitive (any, not the
+    /// nearest).
     #[inline(always)]
-    fn hit_plane(&self, i: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
-        if let Some(eq) = self.plane_eqs[i] {
-            return plane::intersect_world(eq, r.origin, r.dir, t_max);
-        }
-        let p = &self.planes[i];
-        let (o, d) = to_object(&p.placement, r);
-        plane::intersect(o, d, p.shape, t_max)
+    fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
+        self.hit(o, d, t_max).map(|_| 0)
     }
 
-    /// Nearest hit of `r` in `(0, t_max)` with primitive `prim`.
-    #[inline]
-    pub fn hit_prim(&self, prim: PrimId, r: &Ray, t_max: f32) -> Option<LocalHit> {
-        let i = prim as usize;
-        if i < self.leaves.len() {
-            self.hit_leaf(i, r, t_max)
-        } else {
-            self.hit_plane(i - self.leaves.len(), r, t_max)
-        }
+    /// True if sub-primitive `sub` (a cached occluder) blocks `(o, d)` in `(0, t_max)`.
+    #[inline(always)]
+    fn blocks_again(&self, _sub: u32, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
+        self.hit(o, d, t_max).is_some()
     }
 
-    /// If `r` hits primitive `prim` in `(0, t_max)`, the blocking sub-primitive (the
-    /// triangle of a mesh, 0 otherwise).
-    #[inline]
-    fn occluder(&self, prim: PrimId, r: &Ray, t_max: f32) -> Option<u32> {
-        if let Some(&leaf) = self.leaves.get(prim as usize)
-            && leaf.kind() == Kind::Mesh
-        {
-            let p = &self.meshes[leaf.index()];
-            let (o, d) = to_object(&p.placement, r);
-            return p.shape.occluder(o, d, t_max);
-        }
-        self.hit_prim(prim, r, t_max).map(|_| 0)
-    }
+    /// The object-space surface at a hit of `(o, d)`; without `detail`, uv and its
+    /// derivatives may be left at zero where they cost extra.
+    fn surface(&self, o: Vec3A, d: Vec3A, hit: &LocalHit, detail: bool) -> LocalSurface;
 
-    /// True if `r` hits the cached occluder (for meshes: just the cached triangle).
-    #[inline]
-    fn hits_cached(&self, cache: Occluder, r: &Ray) -> bool {
-        if let Some(&leaf) = self.leaves.get(cache.prim as usize)
-            && leaf.kind() == Kind::Mesh
-        {
-            let p = &self.meshes[leaf.index()];
-            let (o, d) = to_object(&p.placement, r);
-            return p.shape.triangle_hit(cache.sub, o, d, r.t_max);
-        }
-        self.hit_prim(cache.prim, r, r.t_max).is_some()
-    }
-
-    /// The nearest hit of `r` in `(0, r.t_max)`, through the BVH.
-    #[inline]
-    pub fn intersect(&self, r: &Ray) -> Option<SceneHit> {
-        let mut best: Option<SceneHit> = None;
-        let mut t_max = r.t_max;
-        let n = self.leaves.len() as u32;
-        for i in 0..self.planes.len() {
-            if let Some(h) = self.hit_plane(i, r, t_max) {
-                t_max = h.t;
-                best = Some(SceneHit {
-                    prim: n + i as u32,
-                    local: h,
-                });
-            }
-        }
-        if self.leaves.len() <= FLAT {
-            let grow = 1e-5 * r.origin.abs().max_element();
-            let (mut boxes, near) = self.flat4.may_hit(r.origin, r.dir.recip(), t_max, grow);
-            while boxes != 0 {
-                let i = boxes.trailing_zeros() as usize;
-                boxes &= boxes - 1;
-                if near[i] < t_max
-                    && let Some(h) = self.hit_leaf(i, r, t_max)
-                {
-                    t_max = h.t;
-                    best = Some(SceneHit {
-                        prim: i as u32,
-                        local: h,
-                    });
-                }
-            }
-            return best;
-        }
-        if let Some(top) = &self.top {
-            let bray = crate::math::bvh_ray(r.origin, r.dir, t_max);
-            let mut hit = obvhs::ray::RayHit::none();
-            top.ray_traverse(bray, &mut hit, |br, i| match self.hit_leaf(i, r, br.tmax) {
-                Some(h) if h.t < br.tmax => {
-                    best = Some(SceneHit {
-                        prim: i as u32,
-                        local: h,
-                    });
-                    h.t
-                }
-                _ => f32::INFINITY,
-            });
-        }
-        best
-    }
-
-    /// The nearest hits of four rays, traced as a packet (see [`geometry::packet`]): the
-    /// same hits as [`Geometry::intersect`] on each ray (up to which of two triangles at
-    /// exactly the same distance wins), faster when the rays are coherent (camera rays of
-    /// neighbouring pixels).
-    ///
-    /// [`geometry::packet`]: crate::geometry::packet
-    pub fn intersect4(&self, rays: &[Ray; 4]) -> [Option<SceneHit>; 4] {
-        let packet = Ray4::new(std::array::from_fn(|k| {
-            (rays[k].origin, rays[k].dir, rays[k].t_max)
-        }));
-        self.intersect4_packet(rays, packet)
-    }
-
-    /// [`Geometry::intersect4`] of `rays` given also as the packet `world` (the camera
-    /// makes its rays in that form).
-    pub fn intersect4_packet(&self, rays: &[Ray; 4], mut world: Ray4) -> [Option<SceneHit>; 4] {
-        let mut best: [Option<SceneHit>; 4] = [None; 4];
-        let n = self.leaves.len() as u32;
-        for (i, eq) in self.plane_eqs.iter().enumerate() {
-            let prim = n + i as u32;
-            match eq {
-                Some(eq) => {
-                    let (t, hit) = plane::intersect_world4(*eq, world.o, world.d, world.t);
-                    for k in 0..4 {
-                        if hit & (1 << k) != 0 {
-                            world.t[k] = t[k];
-                            best[k] = Some(SceneHit {
-                                prim,
-                                local: LocalHit {
-                                    t: t[k],
-                                    ..Default::default()
-                                },
-                            });
-                        }
-                    }
-                }
-                None => {
-                    for (k, r) in rays.iter().enumerate() {
-                        if let Some(h) = self.hit_plane(i, r, world.t[k]) {
-                            world.t[k] = h.t;
-                            best[k] = Some(SceneHit { prim, local: h });
-                        }
-                    }
-                }
-            }
-        }
-        if self.leaves.is_empty() {
-            return best;
-        }
-        let mut visit = |slot: u32, w: &mut Ray4, lanes: u32| {
-            let leaf = self.leaves[slot as usize];
-            if leaf.kind() == Kind::Mesh {
-                // The lanes into the mesh's object space (each at its own time); lanes
-                // that do not reach this leaf sit out with a negative range.
-                let p = &self.meshes[leaf.index()];
-                let obj: [(Vec3A, Vec3A); 4] =
-                    std::array::from_fn(|k| to_object(&p.placement, &rays[k]));
-                let mut local = Ray4::new(std::array::from_fn(|k| {
-                    let t = if lanes & (1 << k) != 0 { w.t[k] } else { -1.0 };
-                    (obj[k].0, obj[k].1, t)
-                }));
-                let tri = p.shape.intersect4(&mut local);
-                for k in 0..4 {
-                    if tri[k] != u32::MAX {
-                        let (o, d) = obj[k];
-                        w.t[k] = local.t[k];
-                        best[k] = Some(SceneHit {
-                            prim: slot,
-                            local: p.shape.hit_record(tri[k], o, d, local.t[k]),
-                        });
-                    }
-                }
-            } else if leaf.kind() == Kind::Sphere
-                && let Placement::Static {
-                    object_from_world, ..
-                } = &self.spheres[leaf.index()].placement
-            {
-                // A sphere that does not move: the four rays at once, in SIMD lanes.
-                let (o, d) = w.transformed(object_from_world);
-                let (t, hit) = sphere::intersect4(o, d, self.spheres[leaf.index()].shape, w.t);
-                for k in 0..4 {
-                    if hit & lanes & (1 << k) != 0 {
-                        w.t[k] = t[k];
-                        best[k] = Some(SceneHit {
-                            prim: slot,
-                            local: LocalHit {
-                                t: t[k],
-                                ..Default::default()
-                            },
-                        });
-                    }
-                }
-            } else {
-                for (k, r) in rays.iter().enumerate() {
-                    if lanes & (1 << k) != 0
-                        && let Some(h) = self.hit_leaf(slot as usize, r, w.t[k])
-                    {
-                        w.t[k] = h.t;
-                        best[k] = Some(SceneHit {
-                            prim: slot,
-                            local: h,
-                        });
-                    }
-                }
-            }
-        };
-        if self.leaves.len() <= FLAT {
-            let [ox, oy, oz] = world.o;
-            let grow = Vec4::splat(1e-5) * ox.abs().max(oy.abs()).max(oz.abs());
-            for (slot, b) in self.flat.iter().enumerate() {
-                let lanes = world.may_hit(b, grow);
-                if lanes != 0 {
-                    visit(slot as u32, &mut world, lanes);
-                }
-            }
-        } else if let Some(top) = &self.top {
-            traverse4(top, &mut world, visit);
-        }
-        best
-    }
-
-    /// The nearest hit by testing every primitive (reference for tests).
-    pub fn intersect_brute_force(&self, r: &Ray) -> Option<SceneHit> {
-        let mut best: Option<SceneHit> = None;
-        let mut t_max = r.t_max;
-        for prim in 0..self.len() as u32 {
-            if let Some(h) = self.hit_prim(prim, r, t_max) {
-                t_max = h.t;
-                best = Some(SceneHit { prim, local: h });
-            }
-        }
-        best
-    }
-
-    /// True if anything blocks `r` in `(0, r.t_max)`. Tests the cached occluder first
-    /// (one primitive, or one triangle of a mesh) and stores the blocker found, so coherent
-    /// shadow rays to one light usually need a single test. The answer does not depend on
-    /// the cache.
-    #[inline]
-    pub fn occluded(&self, r: &Ray, cache: &mut Occluder) -> bool {
-        if cache.prim != NO_PRIM && self.hits_cached(*cache, r) {
-            return true;
-        }
-        let n = self.leaves.len() as u32;
-        for i in 0..self.planes.len() {
-            if self.hit_plane(i, r, r.t_max).is_some() {
-                *cache = Occluder {
-                    prim: n + i as u32,
-                    sub: 0,
-                };
-                return true;
-            }
-        }
-        if self.leaves.len() <= FLAT {
-            let grow = 1e-5 * r.origin.abs().max_element();
-            let (mut boxes, _) = self.flat4.may_hit(r.origin, r.dir.recip(), r.t_max, grow);
-            while boxes != 0 {
-                let i = boxes.trailing_zeros() as usize;
-                boxes &= boxes - 1;
-                if let Some(sub) = self.occluder(i as u32, r, r.t_max) {
-                    *cache = Occluder {
-                        prim: i as u32,
-                        sub,
-                    };
-                    return true;
-                }
-            }
-            return false;
-        }
-        if let Some(top) = &self.top {
-            let bray = crate::math::bvh_ray(r.origin, r.dir, r.t_max);
-            let mut found = Occluder::NONE;
-            let miss =
-                top.ray_traverse_miss(bray, |_, i| match self.occluder(i as u32, r, r.t_max) {
-                    Some(sub) => {
-                        found = Occluder {
-                            prim: i as u32,
-                            sub,
-                        };
-                        0.0
-                    }
-                    None => f32::INFINITY,
-                });
-            if !miss {
-                *cache = found;
-                return true;
-            }
-        }
-        false
-    }
-
-    /// The primitives that could block some ray inside `beam` (see [`beam`]), leaving
-    /// out those whose material `skip` names (a light's own surface); `None` when there
-    /// are too many to be worth testing one by one, in which case each ray should use
-    /// [`Geometry::occluded`].
-    pub fn beam_candidates(&self, beam: &Beam, skip: impl Fn(u32) -> bool) -> Option<Candidates> {
-        let mut out = Candidates::EMPTY;
-        let n = self.leaves.len() as u32;
-        for (i, eq) in self.plane_eqs.iter().enumerate() {
-            // The side of an unmoving plane as its ray test computes it (`w·x + k`).
-            let maybe = match eq {
-                Some(eq) => beam.crosses(|v| Vec3A::from_vec4(*eq).dot(v) + eq.w),
-                None => true,
-            };
-            if maybe && !out.push(n + i as u32) {
-                return None;
-            }
-        }
-        if let Some(top) = &self.top
-            && !beam::gather(top, beam, &mut out, |id| {
-                !skip(self.material(id as u32)) && beam.overlaps(&self.bounds[id])
-            })
-        {
-            return None;
-        }
-        Some(out)
-    }
-
-    /// [`Geometry::occluded`] for a ray inside the beam that gave `candidates`: tests the
-    /// cached occluder, then only the candidates. Same answer, far fewer tests.
-    #[inline]
-    pub fn occluded_among(&self, r: &Ray, candidates: &Candidates, cache: &mut Occluder) -> bool {
-        let ids = candidates.ids();
-        if ids.is_empty() {
-            return false;
-        }
-        if cache.prim != NO_PRIM && self.hits_cached(*cache, r) {
-            return true;
-        }
-        for &prim in ids {
-            if let Some(sub) = self.occluder(prim, r, r.t_max) {
-                *cache = Occluder { prim, sub };
-                return true;
-            }
-        }
-        false
-    }
-
-    /// [`Geometry::occluded_among`] for up to four rays of one beam at once (`lanes`: bit
-    /// k for ray k): the lanes whose rays are blocked. Unmoving spheres and planes among
-    /// the candidates are tested against the four rays in SIMD lanes; the answers are
-    /// those of the rays one at a time.
-    pub fn occluded_among4(
-        &self,
+    /// Nearest hits of the rays of `lanes` (bit k for ray k, `w` the rays as a packet)
+    /// before `w.t`: shortens `w.t`, writes the hits into `out` and returns their lanes.
+    /// The default takes the rays one at a time.
+    #[inline(always)]
+    fn hit4(
+        p: &Placed<Self>,
         rays: &[Ray; 4],
+        w: &mut Ray4,
         lanes: u32,
-        candidates: &Candidates,
-        cache: &mut Occluder,
+        out: &mut [LocalHit; 4],
     ) -> u32 {
-        let ids = candidates.ids();
-        if ids.is_empty() || lanes == 0 {
-            return 0;
-        }
-        let mut pending = lanes;
-        if cache.prim != NO_PRIM {
-            for (k, r) in rays.iter().enumerate() {
-                if pending & (1 << k) != 0 && self.hits_cached(*cache, r) {
-                    pending &= !(1 << k);
-                }
-            }
-        }
-        let packet = Ray4::new(std::array::from_fn(|k| {
-            (rays[k].origin, rays[k].dir, rays[k].t_max)
-        }));
-        let n = self.leaves.len();
-        for &prim in ids {
-            if pending == 0 {
-                break;
-            }
-            let i = prim as usize;
-            // The lanes this candidate blocks, four at once where its kind allows.
-            let simd = match self.leaves.get(i) {
-                Some(leaf) if leaf.kind() == Kind::Sphere => {
-                    let p = &self.spheres[leaf.index()];
-                    match &p.placement {
-                        Placement::Static {
-                            object_from_world, ..
-                        } => {
-                            let (o, d) = packet.transformed(object_from_world);
-                            Some(sphere::intersect4(o, d, p.shape, packet.t).1)
-                        }
-                        Placement::Moving { .. } => None,
-                    }
-                }
-                None => self.plane_eqs[i - n]
-                    .map(|eq| plane::intersect_world4(eq, packet.o, packet.d, packet.t).1),
-                _ => None,
-            };
-            let mut blocked = 0;
-            let mut sub = 0;
-            match simd {
-                Some(hit) => blocked = hit & pending,
-                None => {
-                    for (k, r) in rays.iter().enumerate() {
-                        if pending & (1 << k) != 0
-                            && let Some(s) = self.occluder(prim, r, r.t_max)
-                        {
-                            blocked |= 1 << k;
-                            sub = s;
-                        }
-                    }
-                }
-            }
-            if blocked != 0 {
-                *cache = Occluder { prim, sub };
-                pending &= !blocked;
-            }
-        }
-        lanes & !pending
+        hit4_by_ray(p, rays, w, lanes, out)
     }
 
-    /// The world-space surface at a hit of `r`.
-    #[inline]
-    pub fn surface(&self, r: &Ray, hit: &SceneHit) -> Surface {
-        self.surface_for(r, hit, true)
+    /// The rays of `pending` (bit k for ray k, `w` the rays as a packet) that `p` blocks,
+    /// and the sub-primitive of the last one blocked. The default takes the rays one at
+    /// a time.
+    #[inline(always)]
+    fn blocks4(p: &Placed<Self>, rays: &[Ray; 4], _w: &Ray4, pending: u32) -> (u32, u32) {
+        blocks4_by_ray(p, rays, pending)
+    }
+}
+
+/// [`LeafShape::hit4`] one ray at a time.
+#[inline(always)]
+fn hit4_by_ray<S: LeafShape>(
+    p: &Placed<S>,
+    rays: &[Ray; 4],
+    w: &mut Ray4,
+    lanes: u32,
+    out: &mut [LocalHit; 4],
+) -> u32 {
+    let mut hit = 0;
+    for (k, r) in rays.iter().enumerate() {
+        if lanes & (1 << k) != 0
+            && let Some(h) = hit_one(p, r, w.t[k])
+        {
+            w.t[k] = h.t;
+            out[k] = h;
+            hit |= 1 << k;
+        }
+    }
+    hit
+}
+
+/// [`LeafShape::blocks4`] one ray at a time.
+#[inline(always)]
+fn blocks4_by_ray<S: LeafShape>(p: &Placed<S>, rays: &[Ray; 4], pending: u32) -> (u32, u32) {
+    let (mut blocked, mut sub) = (0, 0);
+    for (k, r) in rays.iter().enumerate() {
+        if pending & (1 << k) != 0 {
+            let (o, d) = to_object(&p.placement, r);
+            if let Some(s) = p.shape.occluder(o, d, r.t_max) {
+                blocked |= 1 << k;
+                sub = s;
+            }
+        }
+    }
+    (blocked, sub)
+}
+
+/// Nearest hit of `r` in `(0, t_max)` with `p`. Not inlined: folded into the traversal
+/// closures it slowed camera rays by 6–8 %.
+#[inline(never)]
+fn hit_one<S: LeafShape>(p: &Placed<S>, r: &Ray, t_max: f32) -> Option<LocalHit> {
+    let (o, d) = to_object(&p.placement, r);
+    p.shape.hit(o, d, t_max)
+}
+
+/// The lanes of `w` (among `lanes`) that hit the unmoving sphere `p` in SIMD lanes, with
+/// their distances: the single-ray test lane by lane. `None` if the sphere moves.
+#[inline(always)]
+fn sphere4(p: &Placed<f32>, w: &Ray4) -> Option<(Vec4, u32)> {
+    match &p.placement {
+        Placement::Static {
+            object_from_world, ..
+        } => {
+            let (o, d) = w.transformed(object_from_world);
+            Some(sphere::intersect4(o, d, p.shape, w.t))
+        }
+        Placement::Moving { .. } => None,
+    }
+}
+
+impl LeafShape for f32 {
+    #[inline(always)]
+    fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+        sphere::intersect(o, d, *self, t_max)
     }
 
-    /// The world-space surface at a hit of `r`; without `detail`, texture coordinates and
-    /// their derivatives may be left at zero where they cost extra (for materials that
-    /// read neither, see [`Material::reads_uv`](crate::shading::Material::reads_uv)).
-    #[inline]
-    pub fn surface_for(&self, r: &Ray, hit: &SceneHit, detail: bool) -> Surface {
-        let (placement, material) = self.parts(hit.prim);
-        let (object_from_world, world_from_object) = placement.matrices(r.time);
-        let o = object_from_world.transform_point3a(r.origin);
-        let d = object_from_world.transform_vector3a(r.dir);
-        let i = hit.prim as usize;
-        let s: LocalSurface = match self.leaves.get(i) {
-            None => plane::surface(o, d, self.planes[i - self.leaves.len()].shape, &hit.local),
-            Some(leaf) => {
-                let k = leaf.index();
-                match leaf.kind() {
-                    Kind::Sphere => {
-                        sphere::surface(o, d, self.spheres[k].shape, &hit.local, detail)
-                    }
-                    Kind::Cuboid => {
-                        let [min, max] = self.cuboids[k].shape;
-                        aabox::surface(o, d, min, max, &hit.local)
-                    }
-                    Kind::Triangle => triangle::surface(&self.triangles[k].shape, &hit.local),
-                    Kind::Mesh => self.meshes[k].shape.surface(&hit.local),
-                }
-            }
+    #[inline(always)]
+    fn surface(&self, o: Vec3A, d: Vec3A, hit: &LocalHit, detail: bool) -> LocalSurface {
+        sphere::surface(o, d, *self, hit, detail)
+    }
+
+    /// An unmoving sphere: the four rays at once, in SIMD lanes.
+    #[inline(always)]
+    fn hit4(
+        p: &Placed<f32>,
+        rays: &[Ray; 4],
+        w: &mut Ray4,
+        lanes: u32,
+        out: &mut [LocalHit; 4],
+    ) -> u32 {
+        let Some((t, hit)) = sphere4(p, w) else {
+            return hit4_by_ray(p, rays, w, lanes, out);
         };
-        let normal_matrix = object_from_world.matrix3.transpose();
-        let n_geom = (normal_matrix * s.n_geom).normalize();
-        Surface {
-            p: world_from_object.transform_point3a(s.p),
-            n_geom,
-            n_shading: if s.n_shading == s.n_geom {
-                n_geom
-            } else {
-                (normal_matrix * s.n_shading).normalize()
-            },
-            uv: s.uv,
-            p_object: s.p,
-            dpdu: world_from_object.transform_vector3a(s.dpdu),
-            dpdv: world_from_object.transform_vector3a(s.dpdv),
-            normal_to_world: normal_matrix,
-            material,
+        let hit = hit & lanes;
+        for k in 0..4 {
+            if hit & (1 << k) != 0 {
+                w.t[k] = t[k];
+                out[k] = LocalHit {
+                    t: t[k],
+                    ..Default::default()
+                };
+            }
         }
+        hit
+    }
+
+    #[inline(always)]
+    fn blocks4(p: &Placed<f32>, rays: &[Ray; 4], w: &Ray4, pending: u32) -> (u32, u32) {
+        match sphere4(p, w) {
+            Some((_, hit)) => (hit & pending, 0),
+            None => blocks4_by_ray(p, rays, pending),
+        }
+    }
+}
+
+impl LeafShape for [Vec3A; 2] {
+    #[inline(always)]
+    fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+        aabox::intersect(o, d, self[0], self[1], t_max)
+    }
+
+    #[inline(always)]
+    fn surface(&self, o: Vec3A, d: Vec3A, hit: &LocalHit, _detail: bool) -> LocalSurface {
+        aabox::surface(o, d, self[0], self[1], hit)
+    }
+}
+
+impl LeafShape for [Vec3A; 3] {
+    #[inline(always)]
+    fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+        let [a, b, c] = *self;
+        triangle::intersect(o, d, a, b, c, t_max)
+    }
+
+    #[inline(always)]
+    fn surface(&self, _o: Vec3A, _d: Vec3A, hit: &LocalHit, _detail: bool) -> LocalSurface {
+        triangle::surface(self, hit)
+    }
+}
+
+impl LeafShape for Arc<Mesh> {
+    #[inline(always)]
+    fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+        self.intersect(o, d, t_max)
+    }
+
+    /// The mesh's own any-hit traversal.
+    #[inline(always)]
+    fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
+        Mesh::occluder(self, o, d, t_max)
+    }
+
+    /// Just the cached triangle.
+    #[inline(always)]
+    fn blocks_again(&self, sub: u32, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
+        self.triangle_hit(sub, o, d, t_max)
+    }
+
+    #[inline(always)]
+    fn surface(&self, _o: Vec3A, _d: Vec3A, hit: &LocalHit, _detail: bool) -> LocalSurface {
+        Mesh::surface(self, hit)
+    }
+
+    /// The four rays through the mesh's BVH as a packet (see `packet.rs`).
+    #[inline(always)]
+    fn hit4(
+        p: &Placed<Self>,
+        rays: &[Ray; 4],
+        w: &mut Ray4,
+        lanes: u32,
+        out: &mut [LocalHit; 4],
+    ) -> u32 {
+        packet::mesh_hit4(p, rays, w, lanes, out)
+    }
+}
+
+/// Planes (unit normal) in object space; the queries test unmoving planes by their world
+/// equation instead (see `Geometry::hit_plane`).
+impl LeafShape for Vec3A {
+    #[inline(always)]
+    fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+        plane::intersect(o, d, *self, t_max)
+    }
+
+    #[inline(always)]
+    fn surface(&self, o: Vec3A, d: Vec3A, hit: &LocalHit, _detail: bool) -> LocalSurface {
+        plane::surface(o, d, *self, hit)
     }
 }

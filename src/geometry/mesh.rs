@@ -7,7 +7,8 @@ use std::time::Duration;
 use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
 
 use super::{LocalHit, LocalSurface, triangle};
-use crate::math::{Aabb, Vec2, Vec3A};
+use crate::math::{Aabb, Ray4, Vec2, Vec3A, Vec4, dot4};
+use glam::BVec4A;
 
 /// An indexed triangle mesh in object space.
 #[derive(Clone, Debug)]
@@ -248,4 +249,56 @@ impl Mesh {
         }
         s
     }
+
+    /// Triangle `i` against the four rays in SIMD lanes: the single-ray test
+    /// ([`triangle::intersect_t`]) with the same operations in the same order per lane, so
+    /// a packet finds the same distances. Shortens `rays.t` and records `i` in `prim` for
+    /// the lanes it hits.
+    #[inline(always)]
+    pub(crate) fn triangle4(&self, i: u32, rays: &mut Ray4, prim: &mut [u32; 4]) {
+        let [a, b, c] = self.corners(i as usize);
+        let e1 = splat(a - b);
+        let e2 = splat(c - a);
+        let n = cross(e1, e2);
+        let cv = [
+            Vec4::splat(a.x) - rays.o[0],
+            Vec4::splat(a.y) - rays.o[1],
+            Vec4::splat(a.z) - rays.o[2],
+        ];
+        let r = cross(rays.d, cv);
+        let inv_det = Vec4::ONE / dot4(n, rays.d);
+        let u = dot4(r, e2) * inv_det;
+        let v = dot4(r, e1) * inv_det;
+        let w = Vec4::ONE - u - v;
+        let t = dot4(n, cv) * inv_det;
+        // As in the single-ray test: all three sign bits clear (so -0 is outside).
+        let inside = !(u.is_negative_bitmask() | v.is_negative_bitmask() | w.is_negative_bitmask());
+        let hit = (t.cmpgt(Vec4::ZERO) & t.cmplt(rays.t) & inv_det.is_finite_mask()).bitmask()
+            & inside
+            & 0xf;
+        if hit == 0 {
+            return;
+        }
+        let mask = BVec4A::new(hit & 1 != 0, hit & 2 != 0, hit & 4 != 0, hit & 8 != 0);
+        rays.t = Vec4::select(mask, t, rays.t);
+        for (lane, p) in prim.iter_mut().enumerate() {
+            if hit & (1 << lane) != 0 {
+                *p = i;
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn cross(a: [Vec4; 3], b: [Vec4; 3]) -> [Vec4; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline(always)]
+fn splat(v: Vec3A) -> [Vec4; 3] {
+    [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)]
 }

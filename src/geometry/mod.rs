@@ -6,7 +6,6 @@
 pub mod aabox;
 pub mod generate;
 pub mod mesh;
-pub mod packet;
 pub mod plane;
 pub mod sphere;
 pub mod triangle;

@@ -1,7 +1,7 @@
 //! Infinite plane `n·x = 0` through the object-space origin.
 
-use super::packet::dot;
 use super::{LocalHit, LocalSurface};
+use crate::math::dot4;
 use crate::math::{Affine3A, Vec2, Vec3A, orthonormal_basis};
 use glam::Vec4;
 
@@ -41,8 +41,8 @@ pub fn intersect_world(eq: Vec4, o: Vec3A, d: Vec3A, t_max: f32) -> Option<Local
 #[inline(always)]
 pub fn intersect_world4(eq: Vec4, o: [Vec4; 3], d: [Vec4; 3], t_max: Vec4) -> (Vec4, u32) {
     let w = [Vec4::splat(eq.x), Vec4::splat(eq.y), Vec4::splat(eq.z)];
-    let denom = dot(w, d);
-    let t = -(dot(w, o) + Vec4::splat(eq.w)) / denom;
+    let denom = dot4(w, d);
+    let t = -(dot4(w, o) + Vec4::splat(eq.w)) / denom;
     let hit = denom.cmpne(Vec4::ZERO) & t.cmpgt(Vec4::ZERO) & t.cmplt(t_max);
     (t, hit.bitmask())
 }

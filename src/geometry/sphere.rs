@@ -1,7 +1,7 @@
 //! Sphere of radius `r` centred on the object-space origin: `x·x - r² = 0`.
 
-use super::packet::dot;
 use super::{LocalHit, LocalSurface};
+use crate::math::dot4;
 use crate::math::{Vec2, Vec3A};
 use glam::Vec4;
 use std::f32::consts::{PI, TAU};
@@ -44,13 +44,13 @@ pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit
 /// the hit distances and the lanes (bit k for ray k) that hit in `(0, t_max)`.
 #[inline(always)]
 pub fn intersect4(o: [Vec4; 3], d: [Vec4; 3], radius: f32, t_max: Vec4) -> (Vec4, u32) {
-    let a = dot(d, d);
-    let b_half = dot(o, d);
+    let a = dot4(d, d);
+    let b_half = dot4(o, d);
     let r2 = Vec4::splat(radius * radius);
-    let c = dot(o, o) - r2;
+    let c = dot4(o, o) - r2;
     let k = b_half / a;
     let perp = [o[0] - d[0] * k, o[1] - d[1] * k, o[2] - d[2] * k];
-    let disc = a * (r2 - dot(perp, perp));
+    let disc = a * (r2 - dot4(perp, perp));
     let root = disc.sqrt();
     let q = Vec4::select(b_half.cmplt(Vec4::ZERO), -b_half + root, -b_half - root);
     let (t0, t1) = (q / a, c / q);

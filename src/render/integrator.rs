@@ -10,8 +10,7 @@
 use std::f32::consts::FRAC_1_PI;
 
 use super::RayStats;
-use crate::accel::beam::Beam;
-use crate::accel::{NO_PRIM, Occluder, SceneHit};
+use crate::accel::{Occluder, SceneHit};
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
@@ -38,23 +37,11 @@ impl Scratch {
     }
 }
 
-/// Which kind of ray is being traced (for the counters).
+/// Which kind of secondary ray is being traced (for the counters).
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Kind {
-    Camera,
     Reflection,
     Refraction,
-}
-
-/// Radiance along a camera ray.
-#[inline]
-pub fn trace_camera_ray(
-    snap: &FrameSnapshot,
-    ray: &Ray,
-    sampler: &mut Sampler,
-    scratch: &mut Scratch,
-) -> Vec3A {
-    radiance(snap, ray, 0, 1.0, Kind::Camera, sampler, scratch)
 }
 
 /// Radiance along a camera ray whose nearest hit `hit` is already known (traced in a
@@ -81,7 +68,6 @@ fn radiance(
     scratch: &mut Scratch,
 ) -> Vec3A {
     match kind {
-        Kind::Camera => scratch.stats.camera += 1,
         Kind::Reflection => scratch.stats.reflection += 1,
         Kind::Refraction => scratch.stats.refraction += 1,
     }
@@ -193,24 +179,18 @@ fn shade(
             let set = sampler.next_2d_set(n);
             // The light's own visible surface (it never blocks its own shadow rays).
             let own = |material: u32| snap.materials[material as usize].light == Some(i as u32);
-            // Many rays to one light: gather their possible blockers once (a beam query).
-            let candidates = if n > 1 {
-                light
-                    .beam_base(p_out)
-                    .and_then(|base| Beam::new(p_out, base))
-                    .and_then(|beam| geom.beam_candidates(&beam, own))
-            } else {
-                None
-            };
-            // A light's own surface never blocks its beam; the cache may still hold it from
-            // a rounding-level self-hit of a ray traced alone.
-            let cached = scratch.shadow_cache[i].prim;
-            if candidates.is_some() && cached != NO_PRIM && own(geom.material(cached)) {
-                scratch.shadow_cache[i] = Occluder::NONE;
-            }
+            // The light's rays from this point are answered together (beams, the shadow
+            // cache and SIMD lanes are accel's business).
+            let mut visibility = geom.visibility(
+                p_out,
+                n,
+                || light.beam_base(p_out),
+                own,
+                &mut scratch.shadow_cache[i],
+            );
             let mut sum = Vec3A::ZERO;
             // Four samples at a time: their points are scrambled side by side and, inside
-            // a beam, their shadow rays tested together.
+            // a beam, their shadow rays asked together.
             for j in (0..n).step_by(4) {
                 let count = (n - j).min(4) as usize;
                 let us = if count == 4 {
@@ -232,21 +212,9 @@ fn shade(
                 }
                 scratch.stats.shadow += u64::from(lanes.count_ones());
                 let rays = samples.each_ref().map(&shadow_ray);
-                let cache = &mut scratch.shadow_cache[i];
-                let blocked = match &candidates {
-                    Some(c) => geom.occluded_among4(&rays, lanes, c, cache),
-                    None => {
-                        let mut blocked = 0;
-                        for (k, r) in rays.iter().enumerate() {
-                            if lanes & (1 << k) != 0 && geom.occluded(r, cache) {
-                                blocked |= 1 << k;
-                            }
-                        }
-                        blocked
-                    }
-                };
+                let lit = visibility.unoccluded4(&rays, lanes);
                 for k in 0..count {
-                    if lanes & !blocked & (1 << k) != 0 {
+                    if lit & (1 << k) != 0 {
                         sum += reflected(&samples[k], cos[k]);
                     }
                 }

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::frame::FrameSnapshot;
-use crate::geometry::packet::Ray4;
+use crate::math::Ray4;
 use crate::math::{Ray, Vec2, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::Points4;

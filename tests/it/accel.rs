@@ -1,8 +1,11 @@
 //! The BVH path agrees with a brute-force loop over all primitives, including moving
 //! instances whose bounds are swept over the shutter.
 
+use kinescope::accel::{Geometry, Kind, SceneHit};
 use kinescope::ecs::run_frame;
+use kinescope::geometry::{LocalHit, aabox, plane, sphere, triangle};
 use kinescope::math::{Ray, Vec3A};
+use kinescope::motion::Placement;
 
 use crate::util::scene;
 
@@ -22,6 +25,67 @@ impl Rng {
     pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
         lo + (hi - lo) * self.next_f32()
     }
+}
+
+/// The nearest hit of `r` found by testing every primitive with its shape's own kernel
+/// (the reference every accelerated path must match exactly): bounded primitives in leaf
+/// order, then planes, unmoving ones by their world equation as the renderer tests them.
+pub fn brute_force(geom: &Geometry, r: &Ray) -> Option<SceneHit> {
+    let to_object = |p: &Placement| {
+        let m = p.object_from_world(r.time);
+        (m.transform_point3a(r.origin), m.transform_vector3a(r.dir))
+    };
+    let mut best: Option<SceneHit> = None;
+    let mut t_max = r.t_max;
+    let mut keep = |prim: usize, hit: Option<LocalHit>, t_max: &mut f32| {
+        if let Some(h) = hit {
+            *t_max = h.t;
+            best = Some(SceneHit {
+                prim: prim as u32,
+                local: h,
+            });
+        }
+    };
+    for (slot, leaf) in geom.leaves.iter().enumerate() {
+        let k = leaf.index();
+        let hit = match leaf.kind() {
+            Kind::Sphere => {
+                let (o, d) = to_object(&geom.spheres[k].placement);
+                sphere::intersect(o, d, geom.spheres[k].shape, t_max)
+            }
+            Kind::Cuboid => {
+                let (o, d) = to_object(&geom.cuboids[k].placement);
+                let [lo, hi] = geom.cuboids[k].shape;
+                aabox::intersect(o, d, lo, hi, t_max)
+            }
+            Kind::Triangle => {
+                let (o, d) = to_object(&geom.triangles[k].placement);
+                let [a, b, c] = geom.triangles[k].shape;
+                triangle::intersect(o, d, a, b, c, t_max)
+            }
+            Kind::Mesh => {
+                let (o, d) = to_object(&geom.meshes[k].placement);
+                geom.meshes[k].shape.intersect(o, d, t_max)
+            }
+        };
+        keep(slot, hit, &mut t_max);
+    }
+    for (i, p) in geom.planes.iter().enumerate() {
+        let hit = match &p.placement {
+            Placement::Static {
+                object_from_world, ..
+            } => {
+                let eq = plane::world_equation(object_from_world, p.shape);
+                plane::intersect_world(eq, r.origin, r.dir, t_max)
+            }
+            Placement::Moving { .. } => {
+                let (o, d) = to_object(&p.placement);
+                plane::intersect(o, d, p.shape, t_max)
+            }
+        };
+        keep(geom.leaves.len() + i, hit, &mut t_max);
+    }
+    best
 }
 
 /// A random scene of `n` entities of every bounded kind, some moving and spinning.
@@ -99,7 +163,7 @@ fn bvh_matches_brute_force_on_a_random_moving_scene() {
         let time = r.range(snap.time_open, snap.time_close);
         let mut ray = Ray::new(origin, dir, time);
         let a = geom.intersect(&ray);
-        let b = geom.intersect_brute_force(&ray);
+        let b = brute_force(geom, &ray);
         match (a, b) {
             (Some(a), Some(b)) => {
                 assert_eq!(a.prim, b.prim, "ray {ray:?}");
@@ -113,11 +177,7 @@ fn bvh_matches_brute_force_on_a_random_moving_scene() {
         ray.t_max = r.range(0.5, 10.0);
         let mut cache = kinescope::accel::Occluder::NONE;
         let blocked = geom.occluded(&ray, &mut cache);
-        assert_eq!(
-            blocked,
-            geom.intersect_brute_force(&ray).is_some(),
-            "{ray:?}"
-        );
+        assert_eq!(blocked, brute_force(geom, &ray).is_some(), "{ray:?}");
         if blocked {
             occluded += 1;
             // The cache now holds a blocker; asking again gives the same answer.
@@ -137,11 +197,7 @@ fn bvh_matches_brute_force_on_a_random_moving_scene() {
         d[axis] = if i % 2 == 0 { 1.0 } else { -1.0 };
         let ray = Ray::new(origin, Vec3A::from_array(d), snap.time_open);
         let a = geom.intersect(&ray).map(|h| h.prim);
-        assert_eq!(
-            a,
-            geom.intersect_brute_force(&ray).map(|h| h.prim),
-            "{ray:?}"
-        );
+        assert_eq!(a, brute_force(geom, &ray).map(|h| h.prim), "{ray:?}");
         let mut cache = kinescope::accel::Occluder::NONE;
         assert_eq!(geom.occluded(&ray, &mut cache), a.is_some());
     }
@@ -200,8 +256,8 @@ fn static_entities_get_tight_bounds_and_static_placements() {
     assert_eq!(top.total_aabb.min, Vec3A::new(-1., 0., 1.));
     assert_eq!(top.total_aabb.max, Vec3A::new(3., 4., 5.));
     assert!(matches!(
-        snap.geometry.placement(0),
-        kinescope::motion::Placement::Static { .. }
+        snap.geometry.spheres[0].placement,
+        Placement::Static { .. }
     ));
 }
 
@@ -315,9 +371,7 @@ fn bvh_matches_brute_force_with_keyframed_entities() {
         let a = snap.geometry.intersect(&ray).map(|h| (h.prim, h.local.t));
         assert_eq!(
             a,
-            snap.geometry
-                .intersect_brute_force(&ray)
-                .map(|h| (h.prim, h.local.t))
+            brute_force(&snap.geometry, &ray).map(|h| (h.prim, h.local.t))
         );
         hits += a.is_some() as u32;
     }
@@ -331,7 +385,7 @@ fn a_full_turn_between_two_keys_is_followed() {
         "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [(name: \"bar\", shape: Box(), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 360))])))])",
     );
     let (snap, _) = run_frame(&mut s, 0);
-    let kinescope::motion::Placement::Moving { base, motion } = snap.geometry.placement(0) else {
+    let Placement::Moving { base, motion } = &snap.geometry.cuboids[0].placement else {
         panic!("a keyed rotation moves");
     };
     // Half-way through, the bar has turned 180° about Z: +X maps to -X.
@@ -349,13 +403,12 @@ fn a_full_turn_between_two_keys_is_followed() {
     assert!(e.starts_with("test.ron: entity \"bar\": motion.rotate.keys[1].value: turns 270° from the previous key"), "{e}");
 }
 
-/// Beam queries (one BVH traversal for all shadow rays of an area light from a point)
-/// give every ray exactly the answer of its own traversal, and of brute force, on a
-/// random moving scene, for rect and sphere lights.
+/// Visibility queries (one beam traversal for all shadow rays of an area light from a
+/// point, then SIMD lanes) give every ray exactly the answer of its own traversal, and of
+/// brute force, on a random moving scene, for rect and sphere lights.
 #[test]
 fn shadow_beams_agree_with_per_ray_occlusion() {
     use kinescope::accel::Occluder;
-    use kinescope::accel::beam::Beam;
     use kinescope::math::Vec2;
     use kinescope::shading::Light;
     let mut s = scene(&random_scene(60, 7));
@@ -400,20 +453,24 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
                 samples: 16,
             }
         };
-        let Some(beam) = light.beam_base(apex).and_then(|b| Beam::new(apex, b)) else {
+        let time = r.range(snap.time_open, snap.time_close);
+        let (mut ray_cache, mut four_cache) = (Occluder::NONE, Occluder::NONE);
+        // The renderer's path: one visibility query for the light's rays from the apex.
+        let mut visibility = geom.visibility(
+            apex,
+            16,
+            || light.beam_base(apex),
+            |_| false,
+            &mut four_cache,
+        );
+        let Some(candidates) = visibility.beam_candidates() else {
             continue;
         };
-        let Some(candidates) = geom.beam_candidates(&beam, |_| false) else {
-            continue;
-        };
-        if candidates.ids().is_empty() {
+        if candidates == 0 {
             empty += 1;
         } else {
             some += 1;
         }
-        let time = r.range(snap.time_open, snap.time_close);
-        let (mut beam_cache, mut ray_cache, mut four_cache) =
-            (Occluder::NONE, Occluder::NONE, Occluder::NONE);
         let mut answers = Vec::new();
         for _ in 0..16 {
             let ls = light.sample(apex, Vec2::new(r.next_f32(), r.next_f32()));
@@ -422,25 +479,23 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
             }
             let mut ray = Ray::new(apex, ls.wi, time);
             ray.t_max = ls.distance * (1.0 - 1e-4);
-            let a = geom.occluded_among(&ray, &candidates, &mut beam_cache);
-            let b = geom.occluded(&ray, &mut ray_cache);
-            assert_eq!(a, b, "{light:?} {ray:?} {:?}", candidates.ids());
-            assert_eq!(a, geom.intersect_brute_force(&ray).is_some(), "{ray:?}");
+            let a = geom.occluded(&ray, &mut ray_cache);
+            assert_eq!(a, brute_force(geom, &ray).is_some(), "{ray:?}");
             answers.push((ray, a));
             rays += 1;
             blocked += a as u32;
         }
-        // Four rays at a time (the renderer's path, SIMD for unmoving spheres and planes),
-        // with partly filled groups: the same answers.
+        // Four rays at a time (SIMD for unmoving spheres and planes), with partly filled
+        // groups: the answers of the rays one by one.
         for group in answers.chunks(4) {
             let four: [Ray; 4] = std::array::from_fn(|k| group[k.min(group.len() - 1)].0);
             let lanes = (1u32 << group.len()) - 1;
-            let mask = geom.occluded_among4(&four, lanes, &candidates, &mut four_cache);
+            let lit = visibility.unoccluded4(&four, lanes);
             let want = group
                 .iter()
                 .enumerate()
-                .fold(0, |m, (k, (_, b))| m | (u32::from(*b) << k));
-            assert_eq!(mask, want, "{light:?} {:?}", candidates.ids());
+                .fold(0, |m, (k, (_, b))| m | (u32::from(!*b) << k));
+            assert_eq!(lit, want, "{light:?} {candidates}");
         }
     }
     // Both paths were exercised: beams with nothing to test and beams with blockers.
@@ -455,7 +510,6 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
 /// candidate, and the light's own emitter is there only if not skipped.
 #[test]
 fn beams_skip_the_lights_own_surface() {
-    use kinescope::accel::beam::Beam;
     let text = |ball: &str| {
         format!(
             "Scene(version: 1, lights: [Rect(position: (0, 4, 0), size: (2, 2), intensity: 1, samples: 16)], \
@@ -474,12 +528,14 @@ fn beams_skip_the_lights_own_surface() {
         let geom = &snap.geometry;
         let light = &snap.lights[0];
         let apex = Vec3A::new(0.2, 1e-3, -0.1);
-        let beam = Beam::new(apex, light.beam_base(apex).unwrap()).unwrap();
         let own = |material: u32| snap.materials[material as usize].light == Some(0);
-        let skipping = geom.beam_candidates(&beam, own).unwrap();
-        assert_eq!(skipping.ids().len(), expected, "{ball}");
-        let all = geom.beam_candidates(&beam, |_| false).unwrap();
-        assert_eq!(all.ids().len(), expected + 1, "{ball}");
+        let count = |skip: &dyn Fn(u32) -> bool| {
+            let mut cache = kinescope::accel::Occluder::NONE;
+            geom.visibility(apex, 16, || light.beam_base(apex), skip, &mut cache)
+                .beam_candidates()
+        };
+        assert_eq!(count(&own), Some(expected), "{ball}");
+        assert_eq!(count(&|_| false), Some(expected + 1), "{ball}");
     }
 }
 
@@ -509,15 +565,13 @@ fn small_frames_without_a_top_level_bvh_match_brute_force() {
             let time = r.range(snap.time_open, snap.time_close);
             let mut ray = Ray::new(origin, target - origin, time);
             let a = geom.intersect(&ray).map(|h| (h.prim, h.local.t));
-            let e = geom
-                .intersect_brute_force(&ray)
-                .map(|h| (h.prim, h.local.t));
+            let e = brute_force(geom, &ray).map(|h| (h.prim, h.local.t));
             assert_eq!(a, e, "{ray:?}");
             hits += a.is_some() as u32;
             ray.t_max = r.range(0.3, 1.2);
             let mut cache = kinescope::accel::Occluder::NONE;
             let o = geom.occluded(&ray, &mut cache);
-            assert_eq!(o, geom.intersect_brute_force(&ray).is_some(), "{ray:?}");
+            assert_eq!(o, brute_force(geom, &ray).is_some(), "{ray:?}");
             blocked += o as u32;
         }
     }

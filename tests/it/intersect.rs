@@ -1,6 +1,6 @@
 //! Ray–shape intersections against analytic values.
 
-use kinescope::accel::{Instance, intersect_instance};
+use kinescope::accel::{Geometry, Instance};
 use kinescope::geometry::{Shape, aabox, plane, sphere, triangle};
 use kinescope::math::{Quat, Ray, Vec3, Vec3A};
 use kinescope::motion::Placement;
@@ -111,6 +111,25 @@ fn instance(shape: Shape, t: Transform) -> Instance {
     }
 }
 
+/// A frame of the one bounded instance `inst`, with bounds that contain it at every time
+/// (`reach`: how far from the origin it goes), as the renderer gets it.
+fn frame_of(inst: Instance, reach: f32) -> Geometry {
+    let bounds = kinescope::math::Aabb::new(Vec3A::splat(-reach), Vec3A::splat(reach));
+    Geometry::build(vec![inst], &[bounds], vec![])
+}
+
+/// The nearest hit of `r` with the frame's one instance, through the production path:
+/// single rays, packets (the ray in every lane) and shadow rays agree.
+fn hit_t(geom: &Geometry, r: &Ray) -> Option<f32> {
+    let single = geom.intersect(r).map(|h| h.local.t);
+    for packet in geom.intersect4(&[*r; 4]) {
+        assert_eq!(packet.map(|h| h.local.t), single, "{r:?}");
+    }
+    let mut cache = kinescope::accel::Occluder::NONE;
+    assert_eq!(geom.occluded(r, &mut cache), single.is_some(), "{r:?}");
+    single
+}
+
 #[test]
 fn transformed_sphere_takes_rays_into_object_space() {
     let inst = instance(
@@ -122,13 +141,13 @@ fn transformed_sphere_takes_rays_into_object_space() {
         },
     );
     let r = Ray::new(Vec3A::ZERO, v(0., 0., 1.), 0.0);
-    let h = intersect_instance(&inst, &r, INF).unwrap();
-    assert!(close(h.t, 8.0), "{}", h.t);
     let geom = kinescope::accel::Geometry::build(
         vec![inst],
         &[kinescope::math::Aabb::new(v(-2., -2., 8.), v(2., 2., 12.))],
         vec![],
     );
+    let t = hit_t(&geom, &r).unwrap();
+    assert!(close(t, 8.0), "{t}");
     let hit = geom.intersect(&r).unwrap();
     let s = geom.surface(&r, &hit);
     assert!((s.p - v(0., 0., 8.)).length() < 1e-5, "{:?}", s.p);
@@ -175,8 +194,9 @@ fn rotated_box_presents_its_edge() {
             ..Transform::IDENTITY
         },
     );
-    let h = intersect_instance(&inst, &Ray::new(v(0., 0., -5.), v(0., 0., 1.), 0.0), INF).unwrap();
-    assert!(close(h.t, 5.0 - 0.5f32.sqrt()), "{}", h.t);
+    let geom = frame_of(inst, 1.0);
+    let t = hit_t(&geom, &Ray::new(v(0., 0., -5.), v(0., 0., 1.), 0.0)).unwrap();
+    assert!(close(t, 5.0 - 0.5f32.sqrt()), "{t}");
 }
 
 #[test]
@@ -193,12 +213,12 @@ fn moving_instance_is_where_motion_puts_it_at_ray_time() {
         },
         material: 0,
     };
+    // Bounds swept over times 0 to 2 (the centre goes from x = 0 to x = 4).
+    let geom = frame_of(inst, 5.0);
     // At time 1.5 the centre is at x = 3: a ray down z at x = 3 hits at t = 4.
-    let h = intersect_instance(&inst, &Ray::new(v(3., 0., -5.), v(0., 0., 1.), 1.5), INF).unwrap();
-    assert!(close(h.t, 4.0));
-    assert!(
-        intersect_instance(&inst, &Ray::new(v(3., 0., -5.), v(0., 0., 1.), 0.0), INF).is_none()
-    );
+    let t = hit_t(&geom, &Ray::new(v(3., 0., -5.), v(0., 0., 1.), 1.5)).unwrap();
+    assert!(close(t, 4.0));
+    assert!(hit_t(&geom, &Ray::new(v(3., 0., -5.), v(0., 0., 1.), 0.0)).is_none());
 }
 
 #[test]

@@ -110,8 +110,7 @@ fn four_lane_camera_rays_equal_single_rays() {
             let disk = concentric_disk4(lens_u);
             let (rays, packet) = cam.generate_rays4(fx, fy, lens_u, t);
             // The packet is the rays' own packet.
-            let own =
-                kinescope::geometry::packet::Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max)));
+            let own = kinescope::math::Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max)));
             for axis in 0..3 {
                 assert_eq!(packet.o[axis].to_array(), own.o[axis].to_array());
                 assert_eq!(packet.d[axis].to_array(), own.d[axis].to_array());

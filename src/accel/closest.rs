@@ -1,0 +1,155 @@
+//! Nearest hits: of one ray ([`Geometry::intersect`]) and of four rays traced as a packet
+//! ([`Geometry::intersect4`]), which find the same distances. Planes first (every ray
+//! tests them), then the walk over the bounded primitives.
+
+use super::{Geometry, LeafShape, Placed, PrimId, PrimQuery, SceneHit, hit_one, plane, to_object};
+use crate::geometry::LocalHit;
+use crate::math::{Ray, Ray4};
+
+impl Geometry {
+    /// Nearest hit of `r` in `(0, t_max)` with the primitive in leaf slot `slot`.
+    #[inline(always)]
+    fn hit_leaf(&self, slot: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        struct Hit<'r>(&'r Ray, f32);
+        impl PrimQuery<'_> for Hit<'_> {
+            type Out = Option<LocalHit>;
+            #[inline(always)]
+            fn run<S: LeafShape>(self, p: &Placed<S>) -> Option<LocalHit> {
+                hit_one(p, self.0, self.1)
+            }
+        }
+        self.on_prim(slot as PrimId, Hit(r, t_max))
+    }
+
+    /// Nearest hit of `r` in `(0, t_max)` with plane `i`: unmoving planes by their world
+    /// equation (no transform), moving ones in object space.
+    #[inline(always)]
+    pub(super) fn hit_plane(&self, i: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        if let Some(eq) = self.plane_eqs[i] {
+            return plane::intersect_world(eq, r.origin, r.dir, t_max);
+        }
+        let p = &self.planes[i];
+        let (o, d) = to_object(&p.placement, r);
+        plane::intersect(o, d, p.shape, t_max)
+    }
+
+    /// Nearest hit of `r` in `(0, t_max)` with primitive `prim`.
+    #[inline]
+    pub(super) fn hit_prim(&self, prim: PrimId, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        let i = prim as usize;
+        if i < self.leaves.len() {
+            self.hit_leaf(i, r, t_max)
+        } else {
+            self.hit_plane(i - self.leaves.len(), r, t_max)
+        }
+    }
+
+    /// The nearest hit of `r` in `(0, r.t_max)`.
+    #[inline]
+    pub fn intersect(&self, r: &Ray) -> Option<SceneHit> {
+        let mut best: Option<SceneHit> = None;
+        let mut t_max = r.t_max;
+        let n = self.leaves.len() as u32;
+        for i in 0..self.planes.len() {
+            if let Some(h) = self.hit_plane(i, r, t_max) {
+                t_max = h.t;
+                best = Some(SceneHit {
+                    prim: n + i as u32,
+                    local: h,
+                });
+            }
+        }
+        self.walk::<false>(r, t_max, |slot, t| match self.hit_leaf(slot, r, t) {
+            Some(h) if h.t < t => {
+                best = Some(SceneHit {
+                    prim: slot as u32,
+                    local: h,
+                });
+                h.t
+            }
+            _ => f32::INFINITY,
+        });
+        best
+    }
+
+    /// The nearest hits of four rays, traced as a packet: the same hits as
+    /// [`Geometry::intersect`] on each ray (up to which of two triangles at exactly the
+    /// same distance wins), faster when the rays are coherent (camera rays of
+    /// neighbouring pixels).
+    pub fn intersect4(&self, rays: &[Ray; 4]) -> [Option<SceneHit>; 4] {
+        let packet = Ray4::new(std::array::from_fn(|k| {
+            (rays[k].origin, rays[k].dir, rays[k].t_max)
+        }));
+        self.intersect4_packet(rays, packet)
+    }
+
+    /// [`Geometry::intersect4`] of `rays` given also as the packet `world` (the camera
+    /// makes its rays in that form).
+    pub fn intersect4_packet(&self, rays: &[Ray; 4], mut world: Ray4) -> [Option<SceneHit>; 4] {
+        let mut best: [Option<SceneHit>; 4] = [None; 4];
+        let n = self.leaves.len() as u32;
+        for (i, eq) in self.plane_eqs.iter().enumerate() {
+            let prim = n + i as u32;
+            match eq {
+                Some(eq) => {
+                    let (t, hit) = plane::intersect_world4(*eq, world.o, world.d, world.t);
+                    for k in 0..4 {
+                        if hit & (1 << k) != 0 {
+                            world.t[k] = t[k];
+                            best[k] = Some(SceneHit {
+                                prim,
+                                local: LocalHit {
+                                    t: t[k],
+                                    ..Default::default()
+                                },
+                            });
+                        }
+                    }
+                }
+                None => {
+                    for (k, r) in rays.iter().enumerate() {
+                        if let Some(h) = self.hit_plane(i, r, world.t[k]) {
+                            world.t[k] = h.t;
+                            best[k] = Some(SceneHit { prim, local: h });
+                        }
+                    }
+                }
+            }
+        }
+        /// The leaf's hits of the packet's lanes, as its kind tests four rays.
+        struct Hit4<'a> {
+            rays: &'a [Ray; 4],
+            w: &'a mut Ray4,
+            lanes: u32,
+            out: &'a mut [LocalHit; 4],
+        }
+        impl PrimQuery<'_> for Hit4<'_> {
+            type Out = u32;
+            #[inline(always)]
+            fn run<S: LeafShape>(self, p: &Placed<S>) -> u32 {
+                S::hit4(p, self.rays, self.w, self.lanes, self.out)
+            }
+        }
+        self.walk4(&mut world, |slot, w, lanes| {
+            let mut out = [LocalHit::default(); 4];
+            let hit = self.on_prim(
+                slot,
+                Hit4 {
+                    rays,
+                    w,
+                    lanes,
+                    out: &mut out,
+                },
+            );
+            for k in 0..4 {
+                if hit & (1 << k) != 0 {
+                    best[k] = Some(SceneHit {
+                        prim: slot,
+                        local: out[k],
+                    });
+                }
+            }
+        });
+        best
+    }
+}

@@ -1,0 +1,157 @@
+//! The one walk over a frame's bounded primitives, which every query runs with its own
+//! leaf test (obvhs's `traverse_macro` idea: one skeleton, the leaf block a parameter):
+//! frames of at most [`FLAT`] leaves slab-test their few padded bounds at once, larger
+//! ones traverse the top-level BVH. Written once for single rays ([`Geometry::walk`]) and
+//! once for packets of four ([`Geometry::walk4`]); the two small-frame tests put boxes
+//! and rays in SIMD lanes respectively.
+
+use super::Geometry;
+use super::packet::traverse4;
+use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4, bvh_ray};
+
+/// Frames with at most this many bounded primitives skip the top-level BVH: each ray
+/// slab-tests their bounds (all at once, in SIMD lanes), which costs less than setting up
+/// a traversal.
+pub const FLAT: usize = 4;
+
+/// The padded bounds of a small frame's (at most [`FLAT`]) leaves, as boxes for packets
+/// and in SoA form (lanes as boxes) so that one ray slab-tests all of them at once.
+#[derive(Clone, Debug, Default)]
+pub(super) struct FlatBounds {
+    boxes: Vec<Aabb>,
+    min: [Vec4; 3],
+    max: [Vec4; 3],
+    /// Bit k set for the boxes that exist.
+    lanes: u32,
+}
+
+/// `b` grown on every axis by 1e-5 of its size plus its largest coordinate (the slab
+/// tests below cannot drop a hit by rounding, even for flat boxes).
+fn padded(b: &Aabb) -> Aabb {
+    let scale = (b.max - b.min).max_element() + b.min.abs().max(b.max.abs()).max_element();
+    let pad = Vec3A::splat(scale * 1e-5);
+    Aabb::new(b.min - pad, b.max + pad)
+}
+
+impl FlatBounds {
+    /// The padded form of `bounds` (at most [`FLAT`] boxes).
+    pub(super) fn new(bounds: &[Aabb]) -> FlatBounds {
+        const { assert!(FLAT <= 4) };
+        let boxes: Vec<Aabb> = bounds.iter().map(padded).collect();
+        let axis = |f: &dyn Fn(&Aabb) -> f32| {
+            Vec4::from_array(std::array::from_fn(|k| boxes.get(k).map_or(0.0, f)))
+        };
+        FlatBounds {
+            min: [axis(&|b| b.min.x), axis(&|b| b.min.y), axis(&|b| b.min.z)],
+            max: [axis(&|b| b.max.x), axis(&|b| b.max.y), axis(&|b| b.max.z)],
+            lanes: (1 << boxes.len()) - 1,
+            boxes,
+        }
+    }
+
+    /// Which boxes the segment `(0, t_max)` of the ray from `o` with inverse direction
+    /// `inv` may touch (bit k for box k), each box grown further by `grow` (1e-5 of the
+    /// origin's largest coordinate: far origins round more), and the distance at which it
+    /// enters each; all boxes at once, in SIMD lanes.
+    #[inline(always)]
+    fn may_hit(&self, o: Vec3A, inv: Vec3A, t_max: f32, grow: f32) -> (u32, Vec4) {
+        let g = Vec4::splat(grow);
+        let slab = |axis: usize, o: f32, inv: f32| {
+            let t0 = (self.min[axis] - g - Vec4::splat(o)) * Vec4::splat(inv);
+            let t1 = (self.max[axis] + g - Vec4::splat(o)) * Vec4::splat(inv);
+            (t0.min(t1), t0.max(t1))
+        };
+        let (n0, f0) = slab(0, o.x, inv.x);
+        let (n1, f1) = slab(1, o.y, inv.y);
+        let (n2, f2) = slab(2, o.z, inv.z);
+        let near = n0.max(n1).max(n2);
+        let far = f0.min(f1).min(f2);
+        let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(Vec4::splat(t_max));
+        (!miss.bitmask() & self.lanes, near)
+    }
+}
+
+/// Lanes (bit k for ray k) of `rays` whose segment `(0, t)` may touch the box `b` grown
+/// by `grow` per lane: the test of [`FlatBounds::may_hit`], lane by lane.
+#[inline(always)]
+fn may_hit4(rays: &Ray4, b: &Aabb, grow: Vec4) -> u32 {
+    let t = |lo: f32, hi: f32, axis: usize| {
+        let t0 = (Vec4::splat(lo) - grow - rays.o[axis]) * rays.inv[axis];
+        let t1 = (Vec4::splat(hi) + grow - rays.o[axis]) * rays.inv[axis];
+        (t0.min(t1), t0.max(t1))
+    };
+    let (n0, f0) = t(b.min.x, b.max.x, 0);
+    let (n1, f1) = t(b.min.y, b.max.y, 1);
+    let (n2, f2) = t(b.min.z, b.max.z, 2);
+    let near = n0.max(n1).max(n2);
+    let far = f0.min(f1).min(f2);
+    let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(rays.t);
+    !miss.bitmask() & 0xf
+}
+
+impl Geometry {
+    /// Walks the bounded primitives that `r` may reach in `(0, t_max)`, calling
+    /// `leaf(slot, t)` for each: it tests the primitive in leaf slot `slot` up to `t` and
+    /// returns the distance of a hit it accepts (infinity for none). For the nearest hit
+    /// (`ANY = false`) every accepted hit shortens the walk; for any hit (`ANY = true`,
+    /// shadow rays) the first one ends it. True if a hit was accepted.
+    #[inline(always)]
+    pub(super) fn walk<const ANY: bool>(
+        &self,
+        r: &Ray,
+        t_max: f32,
+        mut leaf: impl FnMut(usize, f32) -> f32,
+    ) -> bool {
+        if self.leaves.len() <= FLAT {
+            let grow = 1e-5 * r.origin.abs().max_element();
+            let (mut boxes, near) = self.flat.may_hit(r.origin, r.dir.recip(), t_max, grow);
+            let mut t = t_max;
+            let mut found = false;
+            while boxes != 0 {
+                let i = boxes.trailing_zeros() as usize;
+                boxes &= boxes - 1;
+                if ANY {
+                    if leaf(i, t_max) < f32::INFINITY {
+                        return true;
+                    }
+                } else if near[i] < t {
+                    let h = leaf(i, t);
+                    if h < t {
+                        t = h;
+                        found = true;
+                    }
+                }
+            }
+            return found;
+        }
+        let Some(top) = &self.top else {
+            return false;
+        };
+        let bray = bvh_ray(r.origin, r.dir, t_max);
+        if ANY {
+            !top.ray_traverse_miss(bray, |_, i| leaf(i, t_max))
+        } else {
+            let mut hit = obvhs::ray::RayHit::none();
+            top.ray_traverse(bray, &mut hit, |br, i| leaf(i, br.tmax))
+        }
+    }
+
+    /// [`Geometry::walk`] for the nearest hits of four rays as a packet: calls
+    /// `leaf(slot, rays, lanes)` for the leaves that the rays of `lanes` (bit k for ray k)
+    /// may reach before their current `rays.t`, which `leaf` may shorten.
+    #[inline(always)]
+    pub(super) fn walk4(&self, rays: &mut Ray4, mut leaf: impl FnMut(u32, &mut Ray4, u32)) {
+        if self.leaves.len() <= FLAT {
+            let [ox, oy, oz] = rays.o;
+            let grow = Vec4::splat(1e-5) * ox.abs().max(oy.abs()).max(oz.abs());
+            for (slot, b) in self.flat.boxes.iter().enumerate() {
+                let lanes = may_hit4(rays, b, grow);
+                if lanes != 0 {
+                    leaf(slot as u32, rays, lanes);
+                }
+            }
+        } else if let Some(top) = &self.top {
+            traverse4(top, rays, leaf);
+        }
+    }
+}
