@@ -18,7 +18,7 @@ impl Geometry {
                 hit_one(p, self.0, self.1)
             }
         }
-        self.on_prim(slot as PrimId, Hit(r, t_max))
+        self.on_leaf(slot, Hit(r, t_max))
     }
 
     /// Nearest hit of `r` in `(0, t_max)` with plane `i`: unmoving planes by their world
@@ -132,8 +132,8 @@ impl Geometry {
         }
         self.walk4(&mut world, |slot, w, lanes| {
             let mut out = [LocalHit::default(); 4];
-            let hit = self.on_prim(
-                slot,
+            let hit = self.on_leaf(
+                slot as usize,
                 Hit4 {
                     rays,
                     w,

@@ -13,7 +13,7 @@
 //!
 //! One file per query, over one shared skeleton:
 //! - this file: the frame's primitives in flat arrays by kind, the build, the leaf table
-//!   and the one dispatch over leaf kinds ([`LeafShape`] per kind, `Geometry::on_prim`);
+//!   and the one dispatch over leaf kinds (`LeafShape` per kind, `Geometry::on_leaf`);
 //! - `walk.rs`: the one walk over the bounded primitives, for single rays and for packets
 //!   (small frames slab-test their few bounds at once, others traverse the BVH);
 //! - `closest.rs`: nearest hits; `shadow.rs`: occlusion, the shadow cache and
@@ -337,14 +337,22 @@ impl Geometry {
         self.len() == 0
     }
 
-    /// Runs `query` on primitive `prim` as its own kind: the one place where a primitive
-    /// id is looked up in the leaf table and the kinds' arrays.
+    /// Runs `query` on primitive `prim` as its own kind: planes here, bounded
+    /// primitives by [`Geometry::on_leaf`].
     #[inline(always)]
     fn on_prim<'g, Q: PrimQuery<'g>>(&'g self, prim: PrimId, query: Q) -> Q::Out {
         let i = prim as usize;
-        let Some(&leaf) = self.leaves.get(i) else {
-            return query.run(&self.planes[i - self.leaves.len()]);
-        };
+        match i.checked_sub(self.leaves.len()) {
+            Some(plane) => query.run(&self.planes[plane]),
+            None => self.on_leaf(i, query),
+        }
+    }
+
+    /// Runs `query` on the primitive in leaf slot `slot` as its own kind: the one place
+    /// where a slot is looked up in the leaf table and its kind's array.
+    #[inline(always)]
+    fn on_leaf<'g, Q: PrimQuery<'g>>(&'g self, slot: usize, query: Q) -> Q::Out {
+        let leaf = self.leaves[slot];
         let k = leaf.index();
         match leaf.kind() {
             Kind::Sphere => query.run(&self.spheres[k]),
@@ -382,7 +390,7 @@ trait PrimQuery<'g> {
 /// element type of its array in [`Geometry`]): the one place per kind that says how it is
 /// hit, how it blocks shadow rays and what its surface is. The defaults hold for every
 /// shape without a cheaper way.
-pub(crate) trait LeafShape: Sized {
+trait LeafShape: Sized {
     /// Nearest hit of the object-space ray `(o, d)` in `(0, t_max)`.
     fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit>;
 
@@ -391,6 +399,13 @@ pub(crate) trait LeafShape: Sized {
     #[inline(always)]
     fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
         self.hit(o, d, t_max).map(|_| 0)
+    }
+
+    /// [`LeafShape::occluder`] for the world ray `r` and the placed `p`; by default out
+    /// of line (see [`hit_one`]).
+    #[inline(always)]
+    fn occluder_of(p: &Placed<Self>, r: &Ray, t_max: f32) -> Option<u32> {
+        occluder_one(p, r, t_max)
     }
 
     /// True if sub-primitive `sub` (a cached occluder) blocks `(o, d)` in `(0, t_max)`.
@@ -426,8 +441,8 @@ pub(crate) trait LeafShape: Sized {
     }
 }
 
-/// [`LeafShape::hit4`] one ray at a time.
-#[inline(always)]
+/// [`LeafShape::hit4`] one ray at a time (out of line, as [`hit_one`]).
+#[inline(never)]
 fn hit4_by_ray<S: LeafShape>(
     p: &Placed<S>,
     rays: &[Ray; 4],
@@ -453,12 +468,11 @@ fn hit4_by_ray<S: LeafShape>(
 fn blocks4_by_ray<S: LeafShape>(p: &Placed<S>, rays: &[Ray; 4], pending: u32) -> (u32, u32) {
     let (mut blocked, mut sub) = (0, 0);
     for (k, r) in rays.iter().enumerate() {
-        if pending & (1 << k) != 0 {
-            let (o, d) = to_object(&p.placement, r);
-            if let Some(s) = p.shape.occluder(o, d, r.t_max) {
-                blocked |= 1 << k;
-                sub = s;
-            }
+        if pending & (1 << k) != 0
+            && let Some(s) = S::occluder_of(p, r, r.t_max)
+        {
+            blocked |= 1 << k;
+            sub = s;
         }
     }
     (blocked, sub)
@@ -470,6 +484,14 @@ fn blocks4_by_ray<S: LeafShape>(p: &Placed<S>, rays: &[Ray; 4], pending: u32) ->
 fn hit_one<S: LeafShape>(p: &Placed<S>, r: &Ray, t_max: f32) -> Option<LocalHit> {
     let (o, d) = to_object(&p.placement, r);
     p.shape.hit(o, d, t_max)
+}
+
+/// [`LeafShape::occluder`] of `r` in `(0, t_max)` with `p`, kept out of the traversal
+/// closures as [`hit_one`] is.
+#[inline(never)]
+fn occluder_one<S: LeafShape>(p: &Placed<S>, r: &Ray, t_max: f32) -> Option<u32> {
+    let (o, d) = to_object(&p.placement, r);
+    p.shape.occluder(o, d, t_max)
 }
 
 /// The lanes of `w` (among `lanes`) that hit the unmoving sphere `p` in SIMD lanes, with
@@ -567,6 +589,13 @@ impl LeafShape for Arc<Mesh> {
     #[inline(always)]
     fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
         Mesh::occluder(self, o, d, t_max)
+    }
+
+    /// Inline: the mesh's traversal is the work, not the call.
+    #[inline(always)]
+    fn occluder_of(p: &Placed<Self>, r: &Ray, t_max: f32) -> Option<u32> {
+        let (o, d) = to_object(&p.placement, r);
+        p.shape.occluder(o, d, t_max)
     }
 
     /// Just the cached triangle.

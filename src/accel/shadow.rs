@@ -61,11 +61,10 @@ impl Geometry {
             type Out = Option<u32>;
             #[inline(always)]
             fn run<S: LeafShape>(self, p: &Placed<S>) -> Option<u32> {
-                let (o, d) = to_object(&p.placement, self.0);
-                p.shape.occluder(o, d, self.1)
+                S::occluder_of(p, self.0, self.1)
             }
         }
-        self.on_prim(prim, Blocker(r, t_max))
+        self.on_leaf(prim as usize, Blocker(r, t_max))
     }
 
     /// True if `r` hits the cached occluder (for meshes: just the cached triangle).
@@ -83,7 +82,7 @@ impl Geometry {
                 p.shape.blocks_again(self.1, o, d, self.0.t_max)
             }
         }
-        self.on_prim(cache.prim, Again(r, cache.sub))
+        self.on_leaf(cache.prim as usize, Again(r, cache.sub))
     }
 
     /// The shadow rays from `apex` to one light (`rays` of them; `base`: the quad around
@@ -187,7 +186,7 @@ impl Geometry {
             }
             let i = prim as usize;
             let (blocked, sub) = if i < n {
-                self.on_prim(prim, Blocks4(rays, &packet, pending))
+                self.on_leaf(i, Blocks4(rays, &packet, pending))
             } else if let Some(eq) = self.plane_eqs[i - n] {
                 let hit = plane::intersect_world4(eq, packet.o, packet.d, packet.t).1;
                 (hit & pending, 0)
