@@ -3,9 +3,16 @@
 //! area light, for soft shadows), recursive mirror reflection, and refraction by Snell's
 //! law with Fresnel weighting and total internal reflection; rough surfaces spread their
 //! reflection and refraction rays over a GGX lobe. Every random decision draws from the
-//! camera sample's [`Sampler`], and secondary rays inherit the sample's time. The ray tree ends at the maximum depth
-//! or when a ray's weight (the product of the coefficients along its path) is too small
-//! to notice.
+//! camera sample's [`Sampler`], and secondary rays inherit the sample's time. The ray
+//! tree ends at the maximum depth or when a ray's weight (the product of the
+//! coefficients along its path) is too small to notice.
+//!
+//! In small steps, as tray_rust's integrator: `shade` finds the shading point, then
+//! adds direct light from point and directional lights (`direct_point`) and from area
+//! lights (`direct_area`), then traces the rays of specular reflection and
+//! transmission (`specular_reflection`, `specular_transmission` make them). Visibility is one call into
+//! `accel` per light (`occluded`, or a [`Visibility`](crate::accel::Visibility) for an
+//! area light's sample set); how it is accelerated is not this module's business.
 
 use std::f32::consts::FRAC_1_PI;
 
@@ -18,6 +25,7 @@ use crate::sampling::lanes::Points4;
 use crate::sampling::warp::ggx_normal;
 use crate::shading::light::LightSample;
 use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
+use crate::shading::{Light, Material};
 
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
@@ -58,6 +66,7 @@ pub fn shade_camera_ray(
     shade(snap, ray, hit, 0, 1.0, sampler, scratch)
 }
 
+/// Radiance along a secondary ray.
 fn radiance(
     snap: &FrameSnapshot,
     ray: &Ray,
@@ -75,7 +84,124 @@ fn radiance(
     shade(snap, ray, hit, depth, weight, sampler, scratch)
 }
 
-/// Radiance leaving the nearest hit `hit` of `ray` (the background if none).
+/// Where a ray met a surface, ready to shade: the material, and the point with its normals
+/// oriented towards the viewer.
+struct ShadingPoint<'a> {
+    /// The material.
+    m: &'a Material,
+    /// Hit point.
+    p: Vec3A,
+    /// Shadow and reflection rays start here (the point lifted off the surface).
+    p_out: Vec3A,
+    /// Texture coordinates and object-space point (for textures).
+    uv: Vec2,
+    p_object: Vec3A,
+    /// Geometric and shading normals, on the viewer's side.
+    n_g: Vec3A,
+    n_s: Vec3A,
+    /// Unit direction towards the viewer.
+    wo: Vec3A,
+    /// Whether the ray came from the outside (the geometric normal's side).
+    outside: bool,
+    /// The ray's time, inherited by every secondary ray.
+    time: f32,
+}
+
+impl<'a> ShadingPoint<'a> {
+    /// The shading point of `ray` at its hit `hit`, bump mapped, normals turned towards
+    /// the viewer.
+    fn new(snap: &'a FrameSnapshot, ray: &Ray, hit: &SceneHit) -> ShadingPoint<'a> {
+        let geom = &snap.geometry;
+        let m = &snap.materials[geom.material(hit.prim) as usize];
+        let mut s = geom.surface_for(ray, hit, m.reads_uv());
+        if let Some(bump) = &m.bump {
+            // Perturb the outward shading normal (before orienting it to the viewer).
+            s.n_shading = bump.apply(&BumpFrame {
+                n: s.n_shading,
+                dpdu: s.dpdu,
+                dpdv: s.dpdv,
+                uv: s.uv,
+                p_object: s.p_object,
+                normal_to_world: s.normal_to_world,
+            });
+        }
+        let wo = -ray.dir.normalize();
+        // Orient both normals towards the incoming ray; remember which side it came from.
+        let outside = s.n_geom.dot(wo) >= 0.0;
+        let (n_g, mut n_s) = if outside {
+            (s.n_geom, s.n_shading)
+        } else {
+            (-s.n_geom, -s.n_shading)
+        };
+        if n_s.dot(wo) <= 0.0 {
+            // Interpolated normals can face away from the viewer near silhouettes.
+            n_s = n_g;
+        }
+        ShadingPoint {
+            m,
+            p: s.p,
+            p_out: offset_ray_origin(s.p, n_g),
+            uv: s.uv,
+            p_object: s.p_object,
+            n_g,
+            n_s,
+            wo,
+            outside,
+            time: ray.time,
+        }
+    }
+
+    /// The cosine of a light sample's direction if it lights the front of the surface
+    /// (the geometric test keeps shading normals from leaking light through surfaces).
+    #[inline]
+    fn facing(&self, ls: &LightSample) -> Option<f32> {
+        let cos = self.n_s.dot(ls.wi);
+        // Written so that a NaN sample is traced (and its pixel sample then dropped and
+        // counted as non-finite) rather than silently skipped.
+        let unlit = cos <= 0.0 || self.n_g.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0;
+        (!unlit).then_some(cos)
+    }
+
+    /// A light sample's shadow ray, which stops short of the sampled point (it may lie on
+    /// the light's own surface).
+    #[inline]
+    fn shadow_ray(&self, ls: &LightSample) -> Ray {
+        Ray {
+            origin: self.p_out,
+            dir: ls.wi,
+            time: self.time,
+            t_max: ls.distance * (1.0 - 1e-4),
+        }
+    }
+}
+
+/// The local reflection model at a shading point: Lambert plus normalised Blinn–Phong.
+struct Lobes {
+    /// Diffuse reflectance over π.
+    diffuse: Vec3A,
+    /// Normalised specular coefficient (0: no highlight).
+    spec_norm: f32,
+    shininess: f32,
+}
+
+impl Lobes {
+    /// What a light sample, unblocked, arriving at cosine `cos`, reflects towards the
+    /// viewer at `sp`.
+    #[inline]
+    fn reflected(&self, sp: &ShadingPoint, ls: &LightSample, cos: f32) -> Vec3A {
+        // powf is costly: skip the highlight where there is none.
+        let spec = if self.spec_norm > 0.0 {
+            let h = (ls.wi + sp.wo).normalize();
+            self.spec_norm * sp.n_s.dot(h).max(0.0).powf(self.shininess)
+        } else {
+            0.0
+        };
+        ls.irradiance * ((self.diffuse + Vec3A::splat(spec)) * cos)
+    }
+}
+
+/// Radiance leaving the nearest hit `hit` of `ray` (the background if none): emission,
+/// ambient, direct light from every light, then the specular ray tree.
 fn shade(
     snap: &FrameSnapshot,
     ray: &Ray,
@@ -85,39 +211,13 @@ fn shade(
     sampler: &mut Sampler,
     scratch: &mut Scratch,
 ) -> Vec3A {
-    let geom = &snap.geometry;
     let settings = &snap.settings;
     let Some(hit) = hit else {
         return settings.background;
     };
-    let m = &snap.materials[geom.material(hit.prim) as usize];
-    let mut s = geom.surface_for(ray, &hit, m.reads_uv());
-    if let Some(bump) = &m.bump {
-        // Perturb the outward shading normal (before orienting it to the viewer).
-        s.n_shading = bump.apply(&BumpFrame {
-            n: s.n_shading,
-            dpdu: s.dpdu,
-            dpdv: s.dpdv,
-            uv: s.uv,
-            p_object: s.p_object,
-            normal_to_world: s.normal_to_world,
-        });
-    }
-    let wo = -ray.dir.normalize();
-
-    // Orient both normals towards the incoming ray; remember which side it came from.
-    let outside = s.n_geom.dot(wo) >= 0.0;
-    let (n_g, mut n_s) = if outside {
-        (s.n_geom, s.n_shading)
-    } else {
-        (-s.n_geom, -s.n_shading)
-    };
-    if n_s.dot(wo) <= 0.0 {
-        // Interpolated normals can face away from the viewer near silhouettes.
-        n_s = n_g;
-    }
-
-    let mut l = if outside || m.emit_back {
+    let sp = ShadingPoint::new(snap, ray, &hit);
+    let m = sp.m;
+    let mut l = if sp.outside || m.emit_back {
         m.emission
     } else {
         Vec3A::ZERO
@@ -125,153 +225,200 @@ fn shade(
 
     // Local illumination: ambient + per light Lambert and normalised Blinn–Phong, with
     // `samples` stratified shadow rays per area light (umbra and penumbra).
-    let kd = m.diffuse.eval(s.uv, s.p_object) * (1.0 - m.transparency);
+    let kd = m.diffuse.eval(sp.uv, sp.p_object) * (1.0 - m.transparency);
     l += settings.ambient * kd;
-    let p_out = offset_ray_origin(s.p, n_g);
     if kd.max_element() > 0.0 || m.specular > 0.0 {
-        let diffuse = kd * FRAC_1_PI;
         let ks = match &m.specular_map {
-            Some(t) => m.specular * t.eval(s.uv, s.p_object).dot(Vec3A::splat(1.0 / 3.0)),
+            Some(t) => m.specular * t.eval(sp.uv, sp.p_object).dot(Vec3A::splat(1.0 / 3.0)),
             None => m.specular,
         };
-        let spec_norm = ks * (m.shininess + 8.0) * (0.125 * FRAC_1_PI);
-        // The cosine of a light sample's direction if it lights the front of the surface
-        // (the geometric test keeps shading normals from leaking light through surfaces).
-        let facing = |ls: &LightSample| {
-            let cos = n_s.dot(ls.wi);
-            // Written so that a NaN sample is traced (and its pixel sample then dropped
-            // and counted as non-finite) rather than silently skipped.
-            let unlit = cos <= 0.0 || n_g.dot(ls.wi) <= 0.0 || ls.irradiance.max_element() <= 0.0;
-            (!unlit).then_some(cos)
-        };
-        // Its shadow ray, which stops short of the sampled point (it may lie on the
-        // light's own surface).
-        let shadow_ray = |ls: &LightSample| Ray {
-            origin: p_out,
-            dir: ls.wi,
-            time: ray.time,
-            t_max: ls.distance * (1.0 - 1e-4),
-        };
-        // What it reflects towards the viewer when unblocked.
-        let reflected = |ls: &LightSample, cos: f32| {
-            // powf is costly: skip the highlight where there is none.
-            let spec = if spec_norm > 0.0 {
-                let h = (ls.wi + wo).normalize();
-                spec_norm * n_s.dot(h).max(0.0).powf(m.shininess)
-            } else {
-                0.0
-            };
-            ls.irradiance * ((diffuse + Vec3A::splat(spec)) * cos)
+        let lobes = Lobes {
+            diffuse: kd * FRAC_1_PI,
+            spec_norm: ks * (m.shininess + 8.0) * (0.125 * FRAC_1_PI),
+            shininess: m.shininess,
         };
         for (i, light) in snap.lights.iter().enumerate() {
             if !light.is_area() {
-                // Point and directional lights: one exact shadow ray, no random numbers.
-                let ls = light.sample(p_out, Vec2::ZERO);
-                if let Some(cos) = facing(&ls) {
-                    scratch.stats.shadow += 1;
-                    if !geom.occluded(&shadow_ray(&ls), &mut scratch.shadow_cache[i]) {
-                        l += reflected(&ls, cos);
-                    }
+                if let Some(c) = direct_point(snap, &sp, &lobes, light, i, scratch) {
+                    l += c;
                 }
-                continue;
+            } else {
+                l += direct_area(snap, &sp, &lobes, light, i, sampler, scratch);
             }
-            let n = light.samples();
-            let set = sampler.next_2d_set(n);
-            // The light's own visible surface (it never blocks its own shadow rays).
-            let own = |material: u32| snap.materials[material as usize].light == Some(i as u32);
-            // The light's rays from this point are answered together (beams, the shadow
-            // cache and SIMD lanes are accel's business).
-            let mut visibility = geom.visibility(
-                p_out,
-                n,
-                || light.beam_base(p_out),
-                own,
-                &mut scratch.shadow_cache[i],
-            );
-            let mut sum = Vec3A::ZERO;
-            // Four samples at a time: their points are scrambled side by side and, inside
-            // a beam, their shadow rays asked together.
-            for j in (0..n).step_by(4) {
-                let count = (n - j).min(4) as usize;
-                let us = if count == 4 {
-                    set.points4(j)
-                } else {
-                    Points4::from_points(std::array::from_fn(|k| {
-                        set.point((j + k as u32).min(n - 1))
-                    }))
-                };
-                let samples: [LightSample; 4] =
-                    std::array::from_fn(|k| light.sample(p_out, us.get(k)));
-                let mut cos = [0.0f32; 4];
-                let mut lanes = 0u32;
-                for k in 0..count {
-                    if let Some(c) = facing(&samples[k]) {
-                        cos[k] = c;
-                        lanes |= 1 << k;
-                    }
-                }
-                scratch.stats.shadow += u64::from(lanes.count_ones());
-                let rays = samples.each_ref().map(&shadow_ray);
-                let lit = visibility.unoccluded4(&rays, lanes);
-                for k in 0..count {
-                    if lit & (1 << k) != 0 {
-                        sum += reflected(&samples[k], cos[k]);
-                    }
-                }
-            }
-            l += sum / n as f32;
         }
     }
 
     if depth >= settings.max_depth {
         return l;
     }
-
-    // The mirror shares the light left by transparency, so mirror + Fresnel never
-    // reflect more than arrives.
-    let mut kr = match &m.mirror_map {
-        Some(t) => m.mirror * t.eval(s.uv, s.p_object),
-        None => m.mirror,
-    } * (1.0 - m.transparency);
-    // Rough surfaces reflect and refract about a microfacet normal drawn from GGX
-    // (distribution ray tracing of glossy reflection); smooth ones about the normal.
-    let m_n = if m.roughness > 0.0 && (kr.max_element() > 0.0 || m.transparency > 0.0) {
-        let mf = ggx_normal(n_s, m.roughness * m.roughness, sampler.next_2d());
-        if mf.dot(wo) > 0.0 { mf } else { n_s }
-    } else {
-        n_s
-    };
-
-    // Reflection and refraction weights (Fresnel for transparent materials).
-    let mut kt = 0.0;
-    let mut refracted = None;
-    if m.transparency > 0.0 {
-        let eta = if outside { m.ior } else { 1.0 / m.ior };
-        let cos_i = wo.dot(m_n);
-        let f = fresnel_dielectric(cos_i, eta);
-        kr += Vec3A::splat(m.transparency * f);
-        kt = m.transparency * (1.0 - f);
-        if kt > 0.0 {
-            refracted = refract(wo, m_n, eta).filter(|t| t.dot(n_g) < 0.0);
-        }
+    let spec = Specular::at(&sp, sampler);
+    let min = settings.min_weight;
+    if let Some((r, w)) = specular_reflection(&sp, &spec, weight, min) {
+        l += spec.kr * radiance(snap, &r, depth + 1, w, Kind::Reflection, sampler, scratch);
     }
-
-    let wr = weight * kr.max_element();
-    if wr >= settings.min_weight && wr > 0.0 {
-        let mut dir = reflect(wo, m_n);
-        if dir.dot(n_g) <= 0.0 {
-            // Below the surface (grazing lobe or bent normal): mirror it back above.
-            dir -= 2.0 * dir.dot(n_g) * n_g;
-        }
-        let r = Ray::new(p_out, dir, ray.time);
-        l += kr * radiance(snap, &r, depth + 1, wr, Kind::Reflection, sampler, scratch);
-    }
-    if let Some(dir) = refracted {
-        let wt = weight * kt;
-        if wt >= settings.min_weight {
-            let r = Ray::new(offset_ray_origin(s.p, -n_g), dir, ray.time);
-            l += kt * radiance(snap, &r, depth + 1, wt, Kind::Refraction, sampler, scratch);
-        }
+    if let Some((r, w)) = specular_transmission(&sp, &spec, weight, min) {
+        l += spec.kt * radiance(snap, &r, depth + 1, w, Kind::Refraction, sampler, scratch);
     }
     l
+}
+
+/// Light reflected from point or directional light `light` (number `i`): one exact
+/// shadow ray, no random numbers. `None` when it is unlit or blocked.
+fn direct_point(
+    snap: &FrameSnapshot,
+    sp: &ShadingPoint,
+    lobes: &Lobes,
+    light: &Light,
+    i: usize,
+    scratch: &mut Scratch,
+) -> Option<Vec3A> {
+    let ls = light.sample(sp.p_out, Vec2::ZERO);
+    let cos = sp.facing(&ls)?;
+    scratch.stats.shadow += 1;
+    let blocked = snap
+        .geometry
+        .occluded(&sp.shadow_ray(&ls), &mut scratch.shadow_cache[i]);
+    (!blocked).then(|| lobes.reflected(sp, &ls, cos))
+}
+
+/// Light reflected from area light `light` (number `i`): the mean over its stratified
+/// sample set, whose shadow rays are answered together by one
+/// [`Visibility`](crate::accel::Visibility).
+fn direct_area(
+    snap: &FrameSnapshot,
+    sp: &ShadingPoint,
+    lobes: &Lobes,
+    light: &Light,
+    i: usize,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> Vec3A {
+    let n = light.samples();
+    let set = sampler.next_2d_set(n);
+    // The light's own visible surface (it never blocks its own shadow rays).
+    let own = |material: u32| snap.materials[material as usize].light == Some(i as u32);
+    let mut visibility = snap.geometry.visibility(
+        sp.p_out,
+        n,
+        || light.beam_base(sp.p_out),
+        own,
+        &mut scratch.shadow_cache[i],
+    );
+    let mut sum = Vec3A::ZERO;
+    // Four samples at a time: their points are scrambled side by side and their shadow
+    // rays asked together.
+    for j in (0..n).step_by(4) {
+        let count = (n - j).min(4) as usize;
+        let us = if count == 4 {
+            set.points4(j)
+        } else {
+            Points4::from_points(std::array::from_fn(|k| {
+                set.point((j + k as u32).min(n - 1))
+            }))
+        };
+        let samples: [LightSample; 4] = std::array::from_fn(|k| light.sample(sp.p_out, us.get(k)));
+        let mut cos = [0.0f32; 4];
+        let mut lanes = 0u32;
+        for k in 0..count {
+            if let Some(c) = sp.facing(&samples[k]) {
+                cos[k] = c;
+                lanes |= 1 << k;
+            }
+        }
+        scratch.stats.shadow += u64::from(lanes.count_ones());
+        let rays = samples.each_ref().map(|ls| sp.shadow_ray(ls));
+        let lit = visibility.unoccluded4(&rays, lanes);
+        for k in 0..count {
+            if lit & (1 << k) != 0 {
+                sum += lobes.reflected(sp, &samples[k], cos[k]);
+            }
+        }
+    }
+    sum / n as f32
+}
+
+/// The specular part of a shading point: the weights of its reflected and refracted rays
+/// and the directions they leave about.
+struct Specular {
+    /// Reflection weight (mirror plus Fresnel).
+    kr: Vec3A,
+    /// Refraction weight.
+    kt: f32,
+    /// The normal rays reflect about: a GGX microfacet normal on rough surfaces.
+    m_n: Vec3A,
+    /// The refracted direction (none under total internal reflection).
+    refracted: Option<Vec3A>,
+}
+
+impl Specular {
+    /// The reflection and refraction weights at `sp` (Fresnel for transparent
+    /// materials), drawing the microfacet normal of a rough surface from `sampler`.
+    fn at(sp: &ShadingPoint, sampler: &mut Sampler) -> Specular {
+        let m = sp.m;
+        // The mirror shares the light left by transparency, so mirror + Fresnel never
+        // reflect more than arrives.
+        let mut kr = match &m.mirror_map {
+            Some(t) => m.mirror * t.eval(sp.uv, sp.p_object),
+            None => m.mirror,
+        } * (1.0 - m.transparency);
+        // Rough surfaces reflect and refract about a microfacet normal drawn from GGX
+        // (distribution ray tracing of glossy reflection); smooth ones about the normal.
+        let m_n = if m.roughness > 0.0 && (kr.max_element() > 0.0 || m.transparency > 0.0) {
+            let mf = ggx_normal(sp.n_s, m.roughness * m.roughness, sampler.next_2d());
+            if mf.dot(sp.wo) > 0.0 { mf } else { sp.n_s }
+        } else {
+            sp.n_s
+        };
+        let mut kt = 0.0;
+        let mut refracted = None;
+        if m.transparency > 0.0 {
+            let eta = if sp.outside { m.ior } else { 1.0 / m.ior };
+            let cos_i = sp.wo.dot(m_n);
+            let f = fresnel_dielectric(cos_i, eta);
+            kr += Vec3A::splat(m.transparency * f);
+            kt = m.transparency * (1.0 - f);
+            if kt > 0.0 {
+                refracted = refract(sp.wo, m_n, eta).filter(|t| t.dot(sp.n_g) < 0.0);
+            }
+        }
+        Specular {
+            kr,
+            kt,
+            m_n,
+            refracted,
+        }
+    }
+}
+
+/// The reflected ray and its weight along the path; `None` if that is too small to
+/// notice.
+fn specular_reflection(
+    sp: &ShadingPoint,
+    spec: &Specular,
+    weight: f32,
+    min: f32,
+) -> Option<(Ray, f32)> {
+    let wr = weight * spec.kr.max_element();
+    if !(wr >= min && wr > 0.0) {
+        return None;
+    }
+    let mut dir = reflect(sp.wo, spec.m_n);
+    if dir.dot(sp.n_g) <= 0.0 {
+        // Below the surface (grazing lobe or bent normal): mirror it back above.
+        dir -= 2.0 * dir.dot(sp.n_g) * sp.n_g;
+    }
+    Some((Ray::new(sp.p_out, dir, sp.time), wr))
+}
+
+/// The refracted ray and its weight along the path; `None` under total internal
+/// reflection or if the weight is too small to notice.
+fn specular_transmission(
+    sp: &ShadingPoint,
+    spec: &Specular,
+    weight: f32,
+    min: f32,
+) -> Option<(Ray, f32)> {
+    let dir = spec.refracted?;
+    let wt = weight * spec.kt;
+    (wt >= min).then(|| (Ray::new(offset_ray_origin(sp.p, -sp.n_g), dir, sp.time), wt))
 }

@@ -2,6 +2,11 @@
 //! Tiles are rendered in parallel with rayon; every pixel is a pure function of
 //! (seed, frame, pixel, sample), so the image is bit-identical whatever the thread count
 //! or tile order.
+//!
+//! In steps, as pbrt-v4's `ImageTileIntegrator::Render` → `EvaluatePixelSample` → `Li`:
+//! [`render_frame`] splits the image into tiles, `render_tile` walks a tile four
+//! pixels at a time, `pixel_samples` makes those pixels' camera rays, traces them as
+//! packets and hands each hit to the integrator ([`integrator`]) for its radiance.
 
 pub mod integrator;
 pub mod stats;
@@ -10,6 +15,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
+use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::frame::FrameSnapshot;
@@ -97,106 +103,157 @@ pub fn render_frame(
     Ok(Rendered { film, stats })
 }
 
-/// Renders one tile; `None` if `cancel` was set (checked per row, so a tile of many
-/// samples still stops promptly).
+/// What every camera ray of the frame shares: the film's pixel size, the shutter and,
+/// when the camera does not move, the camera itself.
+struct CameraSetup {
+    /// One over the image size in pixels.
+    inv: Vec2,
+    has_lens: bool,
+    time_open: f32,
+    shutter: f32,
+    /// The camera, when it is the same at every time.
+    still: Option<Camera>,
+}
+
+impl CameraSetup {
+    fn new(snap: &FrameSnapshot) -> CameraSetup {
+        let s = &snap.settings;
+        CameraSetup {
+            inv: Vec2::new(1.0 / s.width as f32, 1.0 / s.height as f32),
+            has_lens: snap.camera.base.aperture > 0.0,
+            time_open: snap.time_open,
+            shutter: snap.time_close - snap.time_open,
+            still: (!snap.camera.is_moving()).then_some(snap.camera.base),
+        }
+    }
+}
+
+/// Camera rays of one sample index for four pixels, as rays and as a packet.
+type CameraRays = ([Ray; 4], Ray4);
+
+/// Renders one tile, four neighbouring pixels at a time (see [`pixel_samples`]); `None`
+/// if `cancel` was set (checked per row, so a tile of many samples still stops promptly).
 fn render_tile(
     snap: &FrameSnapshot,
     tile: Tile,
     cancel: &AtomicBool,
 ) -> Option<(Tile, Vec<Vec3A>, RayStats)> {
-    let s = &snap.settings;
+    let setup = CameraSetup::new(snap);
     let mut scratch = integrator::Scratch::new(snap.lights.len());
     let mut pixels = Vec::with_capacity(((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize);
-    let inv = Vec2::new(1.0 / s.width as f32, 1.0 / s.height as f32);
-    let inv_spp = 1.0 / s.spp as f32;
-    let has_lens = snap.camera.base.aperture > 0.0;
-    let shutter = snap.time_close - snap.time_open;
-    let still = (!snap.camera.is_moving()).then_some(snap.camera.base);
     let blank = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0);
-    let mut batch = [([blank; 4], Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4])); BATCH];
+    let mut batch: [CameraRays; BATCH] =
+        [([blank; 4], Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4])); BATCH];
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
             return None;
         }
-        // Four neighbouring pixels at a time: their camera rays for each sample index are
-        // made together (independent arithmetic chains overlap) and traced as one packet
-        // (coherent rays share the BVH traversal); each is then shaded on its own.
         for x0 in (tile.x0..tile.x1).step_by(4) {
             let lanes = (tile.x1 - x0).min(4) as usize;
-            // The camera's dimensions (film, lens, time) are scrambled alike for all of a
-            // pixel's samples: their seeds are computed once per pixel. Lens and time keep
-            // their dimensions even when unused (a pinhole, a closed shutter), so the rest
-            // of the sample does not depend on them. Missing lanes (a tile edge) repeat
-            // the last pixel and are not shaded.
-            let px: [u32; 4] = std::array::from_fn(|k| x0 + (k.min(lanes - 1)) as u32);
-            let key4 = Sampler::pixel_keys4(s.seed, snap.frame, px, y);
-            let keys = key4.to_array();
-            let film_dim = Dimension4::of_pixels(key4, 0);
-            let lens_dim = has_lens.then(|| Dimension4::of_pixels(key4, 1));
-            let time_dim = (shutter > 0.0).then(|| Dimension4::of_pixels(key4, 2));
-            let x_px = Vec4::from_array(px.map(|x| x as f32));
-            let y_px = Vec4::splat(y as f32);
-            let mut sum = [Vec3A::ZERO; 4];
-            let mut finite = [0u32; 4];
-            for first in (0..s.spp).step_by(BATCH) {
-                let count = (s.spp - first).min(BATCH as u32) as usize;
-                // A batch of samples' camera rays made in one loop, then traced: the
-                // scrambles are long dependency chains, which overlap only when several
-                // samples' chains are in flight together.
-                for (b, made) in batch[..count].iter_mut().enumerate() {
-                    let i = first + b as u32;
-                    let film_u = film_dim.points(i);
-                    let lens_u = lens_dim.map_or(Points4::ZERO, |d| d.points(i));
-                    let time_u = time_dim.map(|d| d.points(i));
-                    let time = match &time_u {
-                        Some(u) => Vec4::splat(snap.time_open) + Vec4::splat(shutter) * u.x,
-                        None => Vec4::splat(snap.time_open),
-                    };
-                    let film_x = (x_px + film_u.x) * Vec4::splat(inv.x);
-                    let film_y = (y_px + film_u.y) * Vec4::splat(inv.y);
-                    *made = match &still {
-                        Some(c) => c.generate_rays4(film_x, film_y, lens_u, time),
-                        None => {
-                            let rays: [Ray; 4] = std::array::from_fn(|k| {
-                                let film = Vec2::new(film_x[k], film_y[k]);
-                                snap.camera
-                                    .at(time[k])
-                                    .generate_ray(film, lens_u.get(k), time[k])
-                            });
-                            (rays, Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max))))
-                        }
-                    };
-                }
-                for (b, (rays, packet)) in batch[..count].iter().enumerate() {
-                    let i = first + b as u32;
-                    let hits = snap.geometry.intersect4_packet(rays, *packet);
-                    for k in 0..lanes {
-                        let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
-                        let l = integrator::shade_camera_ray(
-                            snap,
-                            &rays[k],
-                            hits[k],
-                            &mut sampler,
-                            &mut scratch,
-                        );
-                        if l.is_finite() {
-                            sum[k] += l.max(Vec3A::ZERO);
-                            finite[k] += 1;
-                        } else {
-                            scratch.stats.non_finite += 1;
-                        }
-                    }
-                }
-            }
-            // Box reconstruction filter over the pixel's area (over the finite samples).
-            for k in 0..lanes {
-                pixels.push(if finite[k] == s.spp {
-                    sum[k] * inv_spp
-                } else {
-                    sum[k] / finite[k].max(1) as f32
-                });
-            }
+            let quad = pixel_samples(snap, &setup, x0, y, lanes, &mut batch, &mut scratch);
+            pixels.extend_from_slice(&quad[..lanes]);
         }
     }
     Some((tile, pixels, scratch.stats))
+}
+
+/// The values of the `lanes` (1 to 4) pixels from `(x0, y)` rightwards, over all their
+/// samples: their camera rays for each sample index are made together (independent
+/// arithmetic chains overlap) and traced as one packet (coherent rays share the BVH
+/// traversal); each is then shaded on its own. `batch` is the tile's scratch for camera
+/// rays.
+fn pixel_samples(
+    snap: &FrameSnapshot,
+    setup: &CameraSetup,
+    x0: u32,
+    y: u32,
+    lanes: usize,
+    batch: &mut [CameraRays; BATCH],
+    scratch: &mut integrator::Scratch,
+) -> [Vec3A; 4] {
+    let s = &snap.settings;
+    // The camera's dimensions (film, lens, time) are scrambled alike for all of a pixel's
+    // samples: their seeds are computed once per pixel. Lens and time keep their
+    // dimensions even when unused (a pinhole, a closed shutter), so the rest of the sample
+    // does not depend on them. Missing lanes (a tile edge) repeat the last pixel and are
+    // not shaded.
+    let px: [u32; 4] = std::array::from_fn(|k| x0 + (k.min(lanes - 1)) as u32);
+    let key4 = Sampler::pixel_keys4(s.seed, snap.frame, px, y);
+    let keys = key4.to_array();
+    let dims = CameraDims {
+        film: Dimension4::of_pixels(key4, 0),
+        lens: setup.has_lens.then(|| Dimension4::of_pixels(key4, 1)),
+        time: (setup.shutter > 0.0).then(|| Dimension4::of_pixels(key4, 2)),
+        x_px: Vec4::from_array(px.map(|x| x as f32)),
+        y_px: Vec4::splat(y as f32),
+    };
+    let mut sum = [Vec3A::ZERO; 4];
+    let mut finite = [0u32; 4];
+    for first in (0..s.spp).step_by(BATCH) {
+        let count = (s.spp - first).min(BATCH as u32) as usize;
+        // A batch of samples' camera rays made in one loop, then traced: the scrambles
+        // are long dependency chains, which overlap only when several samples' chains are
+        // in flight together.
+        for (b, made) in batch[..count].iter_mut().enumerate() {
+            *made = camera_rays(snap, setup, &dims, first + b as u32);
+        }
+        for (b, (rays, packet)) in batch[..count].iter().enumerate() {
+            let i = first + b as u32;
+            let hits = snap.geometry.intersect4_packet(rays, *packet);
+            for k in 0..lanes {
+                let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
+                let l =
+                    integrator::shade_camera_ray(snap, &rays[k], hits[k], &mut sampler, scratch);
+                if l.is_finite() {
+                    sum[k] += l.max(Vec3A::ZERO);
+                    finite[k] += 1;
+                } else {
+                    scratch.stats.non_finite += 1;
+                }
+            }
+        }
+    }
+    // Box reconstruction filter over the pixel's area (over the finite samples).
+    let inv_spp = 1.0 / s.spp as f32;
+    std::array::from_fn(|k| {
+        if finite[k] == s.spp {
+            sum[k] * inv_spp
+        } else {
+            sum[k] / finite[k].max(1) as f32
+        }
+    })
+}
+
+/// The camera's sample dimensions of four pixels, and the pixels' coordinates.
+struct CameraDims {
+    film: Dimension4,
+    lens: Option<Dimension4>,
+    time: Option<Dimension4>,
+    x_px: Vec4,
+    y_px: Vec4,
+}
+
+/// The camera rays of sample `i` of the four pixels of `dims`.
+#[inline(always)]
+fn camera_rays(snap: &FrameSnapshot, setup: &CameraSetup, dims: &CameraDims, i: u32) -> CameraRays {
+    let film_u = dims.film.points(i);
+    let lens_u = dims.lens.map_or(Points4::ZERO, |d| d.points(i));
+    let time = match dims.time.map(|d| d.points(i)) {
+        Some(u) => Vec4::splat(setup.time_open) + Vec4::splat(setup.shutter) * u.x,
+        None => Vec4::splat(setup.time_open),
+    };
+    let film_x = (dims.x_px + film_u.x) * Vec4::splat(setup.inv.x);
+    let film_y = (dims.y_px + film_u.y) * Vec4::splat(setup.inv.y);
+    match &setup.still {
+        Some(c) => c.generate_rays4(film_x, film_y, lens_u, time),
+        None => {
+            let rays: [Ray; 4] = std::array::from_fn(|k| {
+                let film = Vec2::new(film_x[k], film_y[k]);
+                snap.camera
+                    .at(time[k])
+                    .generate_ray(film, lens_u.get(k), time[k])
+            });
+            (rays, Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max))))
+        }
+    }
 }
