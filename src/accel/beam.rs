@@ -144,11 +144,11 @@ impl Beam {
 
 /// At most this many candidate blockers per beam; beyond it rays traverse the BVH alone
 /// (testing a long list per ray would cost more than the traversal).
-pub const MAX_CANDIDATES: usize = 16;
+pub(crate) const MAX_CANDIDATES: usize = 16;
 
 /// The primitives that may block some ray of a beam.
 #[derive(Clone, Copy, Debug)]
-pub struct Candidates {
+pub(crate) struct Candidates {
     len: usize,
     ids: [u32; MAX_CANDIDATES],
 }
@@ -181,7 +181,7 @@ impl Candidates {
 /// Collects into `out` the primitives of `bvh` in leaves whose (quantised, conservative)
 /// bounds overlap `beam` and that pass `keep` (leaves hold up to three primitives, so
 /// `keep` tests each one's own bounds); false if there are more than fit (or the stack overflows).
-pub fn gather(
+pub(crate) fn gather(
     bvh: &CwBvh,
     beam: &Beam,
     out: &mut Candidates,
