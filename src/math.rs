@@ -56,6 +56,7 @@ pub struct Ray4 {
 
 impl Ray4 {
     /// Packs four rays (origin, direction, t_max).
+    #[inline]
     pub fn new(rays: [(Vec3A, Vec3A, f32); 4]) -> Ray4 {
         let lane = |f: &dyn Fn(&(Vec3A, Vec3A, f32)) -> f32| {
             Vec4::new(f(&rays[0]), f(&rays[1]), f(&rays[2]), f(&rays[3]))

@@ -2,7 +2,9 @@
 //! ([`Geometry::intersect4`]), which find the same distances. Planes first (every ray
 //! tests them), then the walk over the bounded primitives.
 
-use super::{Geometry, LeafShape, Placed, PrimId, PrimQuery, SceneHit, hit_one, plane, to_object};
+use super::{
+    Best4, Geometry, LeafShape, Placed, PrimId, PrimQuery, SceneHit, hit_one, plane, to_object,
+};
 use crate::geometry::LocalHit;
 use crate::math::{Ray, Ray4};
 
@@ -121,34 +123,29 @@ impl Geometry {
             rays: &'a [Ray; 4],
             w: &'a mut Ray4,
             lanes: u32,
-            out: &'a mut [LocalHit; 4],
+            out: Best4<'a>,
         }
         impl PrimQuery<'_> for Hit4<'_> {
-            type Out = u32;
+            type Out = ();
             #[inline(always)]
-            fn run<S: LeafShape>(self, p: &Placed<S>) -> u32 {
-                S::hit4(p, self.rays, self.w, self.lanes, self.out)
+            fn run<S: LeafShape>(mut self, p: &Placed<S>) {
+                S::hit4(p, self.rays, self.w, self.lanes, &mut self.out)
             }
         }
         self.walk4(&mut world, |slot, w, lanes| {
-            let mut out = [LocalHit::default(); 4];
-            let hit = self.on_leaf(
+            let out = Best4 {
+                prim: slot,
+                best: &mut best,
+            };
+            self.on_leaf(
                 slot as usize,
                 Hit4 {
                     rays,
                     w,
                     lanes,
-                    out: &mut out,
+                    out,
                 },
             );
-            for k in 0..4 {
-                if hit & (1 << k) != 0 {
-                    best[k] = Some(SceneHit {
-                        prim: slot,
-                        local: out[k],
-                    });
-                }
-            }
         });
         best
     }

@@ -419,16 +419,10 @@ trait LeafShape: Sized {
     fn surface(&self, o: Vec3A, d: Vec3A, hit: &LocalHit, detail: bool) -> LocalSurface;
 
     /// Nearest hits of the rays of `lanes` (bit k for ray k, `w` the rays as a packet)
-    /// before `w.t`: shortens `w.t`, writes the hits into `out` and returns their lanes.
-    /// The default takes the rays one at a time.
+    /// before `w.t`: shortens `w.t` and records the hits in `out`. The default takes the
+    /// rays one at a time.
     #[inline(always)]
-    fn hit4(
-        p: &Placed<Self>,
-        rays: &[Ray; 4],
-        w: &mut Ray4,
-        lanes: u32,
-        out: &mut [LocalHit; 4],
-    ) -> u32 {
+    fn hit4(p: &Placed<Self>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best4) {
         hit4_by_ray(p, rays, w, lanes, out)
     }
 
@@ -441,6 +435,26 @@ trait LeafShape: Sized {
     }
 }
 
+/// The nearest hits of a packet so far, and the leaf being tested, into which
+/// [`LeafShape::hit4`] records what it finds.
+pub(super) struct Best4<'a> {
+    /// The leaf slot being tested.
+    pub(super) prim: PrimId,
+    /// Per lane, the nearest hit so far.
+    pub(super) best: &'a mut [Option<SceneHit>; 4],
+}
+
+impl Best4<'_> {
+    /// Lane `k` hits the leaf, nearer than before, at `local`.
+    #[inline(always)]
+    fn set(&mut self, k: usize, local: LocalHit) {
+        self.best[k] = Some(SceneHit {
+            prim: self.prim,
+            local,
+        });
+    }
+}
+
 /// [`LeafShape::hit4`] one ray at a time (out of line, as [`hit_one`]).
 #[inline(never)]
 fn hit4_by_ray<S: LeafShape>(
@@ -448,19 +462,16 @@ fn hit4_by_ray<S: LeafShape>(
     rays: &[Ray; 4],
     w: &mut Ray4,
     lanes: u32,
-    out: &mut [LocalHit; 4],
-) -> u32 {
-    let mut hit = 0;
+    out: &mut Best4,
+) {
     for (k, r) in rays.iter().enumerate() {
         if lanes & (1 << k) != 0
             && let Some(h) = hit_one(p, r, w.t[k])
         {
             w.t[k] = h.t;
-            out[k] = h;
-            hit |= 1 << k;
+            out.set(k, h);
         }
     }
-    hit
 }
 
 /// [`LeafShape::blocks4`] one ray at a time.
@@ -522,27 +533,22 @@ impl LeafShape for f32 {
 
     /// An unmoving sphere: the four rays at once, in SIMD lanes.
     #[inline(always)]
-    fn hit4(
-        p: &Placed<f32>,
-        rays: &[Ray; 4],
-        w: &mut Ray4,
-        lanes: u32,
-        out: &mut [LocalHit; 4],
-    ) -> u32 {
+    fn hit4(p: &Placed<f32>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best4) {
         let Some((t, hit)) = sphere4(p, w) else {
             return hit4_by_ray(p, rays, w, lanes, out);
         };
-        let hit = hit & lanes;
         for k in 0..4 {
-            if hit & (1 << k) != 0 {
+            if hit & lanes & (1 << k) != 0 {
                 w.t[k] = t[k];
-                out[k] = LocalHit {
-                    t: t[k],
-                    ..Default::default()
-                };
+                out.set(
+                    k,
+                    LocalHit {
+                        t: t[k],
+                        ..Default::default()
+                    },
+                );
             }
         }
-        hit
     }
 
     #[inline(always)]
@@ -611,13 +617,7 @@ impl LeafShape for Arc<Mesh> {
 
     /// The four rays through the mesh's BVH as a packet (see `packet.rs`).
     #[inline(always)]
-    fn hit4(
-        p: &Placed<Self>,
-        rays: &[Ray; 4],
-        w: &mut Ray4,
-        lanes: u32,
-        out: &mut [LocalHit; 4],
-    ) -> u32 {
+    fn hit4(p: &Placed<Self>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best4) {
         packet::mesh_hit4(p, rays, w, lanes, out)
     }
 }

@@ -11,8 +11,8 @@
 use glam::{BVec4A, Vec4};
 use obvhs::cwbvh::CwBvh;
 
-use super::{Placed, to_object};
-use crate::geometry::{LocalHit, Mesh};
+use super::{Best4, Placed, to_object};
+use crate::geometry::Mesh;
 use crate::math::{Ray, Ray4, Vec3A};
 
 /// Entries of the fixed traversal stack. A CWBVH is shallow: 64 entries hold 9 levels of
@@ -105,7 +105,8 @@ fn traverse4_with<const N: usize>(
         let inner = &mut inner[..n_inner];
         inner.sort_unstable_by(|a, b| b.0.total_cmp(&a.0));
         for &(_, child) in inner.iter() {
-            if sp == N {
+            // `>=`, not `==`: then the store below needs no bounds check.
+            if sp >= N {
                 #[cfg(test)]
                 tests::SPILLS.with(|n| n.set(n.get() + 1));
                 spill.extend_from_slice(&stack);
@@ -127,8 +128,8 @@ pub(super) fn mesh_hit4(
     rays: &[Ray; 4],
     w: &mut Ray4,
     lanes: u32,
-    out: &mut [LocalHit; 4],
-) -> u32 {
+    out: &mut Best4,
+) {
     let obj: [(Vec3A, Vec3A); 4] = std::array::from_fn(|k| to_object(&p.placement, &rays[k]));
     let mut local = Ray4::new(std::array::from_fn(|k| {
         let t = if lanes & (1 << k) != 0 { w.t[k] } else { -1.0 };
@@ -136,16 +137,13 @@ pub(super) fn mesh_hit4(
     }));
     let mesh = &p.shape;
     let tri = mesh_intersect4(mesh, &mut local);
-    let mut hit = 0;
     for k in 0..4 {
         if tri[k] != u32::MAX {
             let (o, d) = obj[k];
             w.t[k] = local.t[k];
-            out[k] = mesh.hit_record(tri[k], o, d, local.t[k]);
-            hit |= 1 << k;
+            out.set(k, mesh.hit_record(tri[k], o, d, local.t[k]));
         }
     }
-    hit
 }
 
 /// Nearest hits of four object-space rays with `mesh`: shortens `rays.t` and returns the

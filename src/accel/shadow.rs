@@ -90,6 +90,9 @@ impl Geometry {
     /// [`Light::beam_base`](crate::shading::Light::beam_base)), to be asked four at a
     /// time with [`Visibility::unoccluded4`]. `own` names the materials of the light's
     /// own surface, which never block its rays; `cache` is the light's shadow cache.
+    /// Out of line: once per point and light, and the beam's traversal would otherwise
+    /// crowd the integrator's loop over samples.
+    #[inline(never)]
     pub fn visibility<'g>(
         &'g self,
         apex: Vec3A,
