@@ -14,8 +14,8 @@ use super::components::{
 use super::extract::{ExtractQuery, Rows, rows};
 use super::{animate, bounds};
 use crate::camera::CameraSetup;
-use crate::frame::Placement;
 use crate::frame::{FrameSnapshot, RenderSettings};
+use crate::motion::Placement;
 use crate::shading::{Light, Material};
 
 /// Wall time of each system for one frame.

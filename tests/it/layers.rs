@@ -91,6 +91,49 @@ fn dependencies_point_one_way() {
             "render",
             &[&upper[..], &["crate::scene", "crate::ecs"]].concat(),
         ),
+        // The snapshot holds accel's structures: accel, the shapes and motion below it
+        // never name the frame or the renderer.
+        (
+            "accel",
+            &[
+                &upper[..],
+                &[
+                    "crate::scene",
+                    "crate::ecs",
+                    "crate::frame",
+                    "crate::render",
+                ],
+            ]
+            .concat(),
+        ),
+        (
+            "geometry",
+            &[
+                &upper[..],
+                &[
+                    "crate::scene",
+                    "crate::ecs",
+                    "crate::frame",
+                    "crate::render",
+                    "crate::accel",
+                ],
+            ]
+            .concat(),
+        ),
+        (
+            "motion",
+            &[
+                &upper[..],
+                &[
+                    "crate::scene",
+                    "crate::ecs",
+                    "crate::frame",
+                    "crate::render",
+                    "crate::accel",
+                ],
+            ]
+            .concat(),
+        ),
         ("job", &["crate::cli", "crate::watch", "crate::bench"]),
         ("pipeline", &["crate::cli", "crate::watch", "crate::bench"]),
     ];
