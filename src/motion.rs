@@ -8,7 +8,7 @@
 //! disagree, and objects blur along their real path (arcs for rotation), not a smear
 //! between two poses.
 //!
-//! Swept bounds (limits documented here and in the README):
+//! Swept bounds (limits documented here and in docs/ARCHITECTURE.md):
 //! - translation only, at constant velocity: the union of the world bounds at shutter
 //!   open and close. Exact, since every intermediate box is a translate between the two.
 //! - constant angular velocity, sweeping at most [`MAX_STEP_ANGLE`] × [`MAX_STEPS`]: the
