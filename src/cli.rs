@@ -266,7 +266,7 @@ fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
 /// Settings that override the scene file.
 #[derive(Debug, Args, Default, Clone)]
 pub struct Overrides {
-    /// Output folder [default: out/<scene file stem>/].
+    /// Output folder (default: out/ and the scene file name without .ron).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Frames to render: A..B (half-open), A..=B (inclusive) or N.

@@ -1,6 +1,6 @@
 //! The stage: a scene's entities in a private `hecs::World`, with what the systems and
 //! the renderer need besides them (settings, camera, materials, lights). Nothing outside
-//! `ecs` can reach the World: it is built by [`Stage::new`] from validated values (the
+//! `ecs` can reach the World: it is built by `Stage::new` from validated values (the
 //! scene loader is the only caller) and read once per frame by [`Stage::run_frame`], whose
 //! result, a [`FrameSnapshot`], is all the renderer sees.
 

@@ -1,7 +1,7 @@
 //! Loading: RON text → [`SceneFile`] (syntax errors with file:line:column) → per-section
-//! conversion and validation ([`convert`](super::convert), [`materials`](super::materials);
+//! conversion and validation (`convert`, `materials`;
 //! errors name the entity, material or section and the field), with the referenced files
-//! from [`resources`](super::resources) → the entities, and the [`Stage`] built from them.
+//! from `resources` → the entities, and the [`Stage`] built from them.
 //! A failed load returns an error and builds nothing.
 
 use std::collections::HashMap;

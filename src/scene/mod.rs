@@ -1,4 +1,4 @@
-//! Scenes: the RON format ([`format`]), loading and validation ([`load`]), scenes
+//! Scenes: the RON format ([`format`](mod@format)), loading and validation ([`load`]), scenes
 //! generated in code ([`procedural`], through the same format values and validation),
 //! and the showcase embedded in the binary. Loading ends in an [`ecs::Stage`], which
 //! owns the World.
