@@ -214,7 +214,9 @@ pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1
     // Radius of the object about its pivot (the entity origin), in world units.
     let radius = aabb_corners(local)
         .iter()
-        .map(|c| (*c * Vec3A::from(base.scale)).length())
+        // In three lanes (see `Transform::object_from_world`: a widened `scale` may carry
+        // memory garbage in its fourth lane, whose square can be denormal and slow).
+        .map(|c| (Vec3::from(*c) * base.scale).length())
         .fold(0.0f32, f32::max);
     let steps = (angle / MAX_STEP_ANGLE).ceil() as u32;
     if steps > MAX_STEPS {

@@ -40,7 +40,10 @@ impl Transform {
     #[inline]
     pub fn object_from_world(&self) -> Affine3A {
         let r_t = Mat3A::from_quat(self.rotation).transpose();
-        let inv_s = Vec3A::from(self.scale).recip();
+        // The reciprocal in three lanes, then widened: `Vec3A::from(scale).recip()` may
+        // divide whatever follows `scale` in memory in its unused fourth lane, and a
+        // denormal there costs a microcode assist on every use of the matrix.
+        let inv_s = Vec3A::from(self.scale.recip());
         // diag(1/s) * R^T: scale the rows of R^T.
         let m = Mat3A::from_cols(r_t.x_axis * inv_s, r_t.y_axis * inv_s, r_t.z_axis * inv_s);
         let translation = -(m * Vec3A::from(self.translation));
