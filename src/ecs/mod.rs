@@ -13,4 +13,4 @@ pub mod components;
 pub mod extract;
 pub mod stage;
 
-pub use stage::{EntitySpec, Stage, StageSetup, Summary, SystemTimings};
+pub use stage::{Capacity, EntitySpec, Stage, StageSetup, Summary, SystemTimings};

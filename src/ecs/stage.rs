@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::components::{
-    MaterialId, Motion, Name, Pose, Shape, SpawnOrder, Transform, WorldBounds,
+    MaterialId, Motion, Name, Pose, Shape, SharedMotion, SpawnOrder, Transform, WorldBounds,
 };
 use super::extract::{ExtractQuery, Rows, rows};
 use super::{animate, bounds};
@@ -68,6 +68,38 @@ pub struct EntitySpec {
     pub motion: Option<Motion>,
 }
 
+/// The components of an entity without motion.
+type Fixed = (
+    Name,
+    SpawnOrder,
+    Pose,
+    Shape,
+    Transform,
+    MaterialId,
+    WorldBounds,
+);
+/// The components of an entity with motion.
+type Moving = (
+    Name,
+    SpawnOrder,
+    Pose,
+    Shape,
+    Transform,
+    MaterialId,
+    WorldBounds,
+    SharedMotion,
+);
+
+/// How many entities a stage is about to receive, with and without motion (room is made
+/// for them up front; a wrong guess costs only time).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Capacity {
+    /// Entities without motion.
+    pub fixed: usize,
+    /// Entities with motion.
+    pub moving: usize,
+}
+
 /// Everything a stage holds besides its entities, validated.
 #[derive(Clone, Debug)]
 pub struct StageSetup {
@@ -111,23 +143,42 @@ impl Stage {
     /// depend on the World's storage order) with their authored components and the
     /// computed ones the systems write each frame. Only the scene loader calls it, on
     /// validated values: every stage, parsed or generated, passes the same validation.
-    pub(crate) fn new(setup: StageSetup, entities: impl IntoIterator<Item = EntitySpec>) -> Stage {
+    pub(crate) fn new(
+        setup: StageSetup,
+        entities: impl IntoIterator<Item = EntitySpec>,
+        expected: Capacity,
+    ) -> Stage {
         let mut world = hecs::World::new();
-        let mut b = hecs::EntityBuilder::new();
+        // Room for every entity up front: the archetypes' columns never grow (and copy)
+        // while a large scene is spawned.
+        world.reserve::<Fixed>(expected.fixed as u32);
+        world.reserve::<Moving>(expected.moving as u32);
         for (order, e) in entities.into_iter().enumerate() {
-            b.add(Name(e.name))
-                .add(SpawnOrder(order as u32))
-                .add(Pose(Placement::fixed(&e.transform)))
-                .add(e.shape)
-                .add(e.transform)
-                .add(MaterialId(e.material))
-                .add(WorldBounds(None));
-            if let Some(m) = e.motion {
-                b.add(Arc::new(m));
-            }
-            world.spawn(b.build());
+            let fixed: Fixed = (
+                Name(e.name),
+                SpawnOrder(order as u32),
+                Pose(Placement::fixed(&e.transform)),
+                e.shape,
+                e.transform,
+                MaterialId(e.material),
+                WorldBounds(None),
+            );
+            match e.motion {
+                None => world.spawn(fixed),
+                Some(m) => {
+                    let (a, b, c, d, e, f, g) = fixed;
+                    world.spawn((a, b, c, d, e, f, g, Arc::new(m)))
+                }
+            };
         }
         Stage { world, setup }
+    }
+
+    /// The stage with its counts and referenced files, known once every entity is in.
+    pub(crate) fn with_summary(mut self, summary: Summary, dependencies: Vec<PathBuf>) -> Stage {
+        self.setup.summary = summary;
+        self.setup.dependencies = dependencies;
+        self
     }
 
     /// The scene file the stage was loaded from.

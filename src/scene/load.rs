@@ -13,7 +13,7 @@ use super::format::*;
 use super::materials::material;
 use super::resources::{Cache, Resources};
 use super::validate::Ctx;
-use crate::ecs::{EntitySpec, Stage, StageSetup, Summary};
+use crate::ecs::{Capacity, EntitySpec, Stage, StageSetup, Summary};
 use crate::error::{Error, Result};
 use crate::geometry::Mesh;
 use crate::shading::Material;
@@ -162,19 +162,58 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
         .map(|(i, d)| light(i, d, path))
         .collect::<Result<Vec<_>>>()?;
 
-    let mut entities = Vec::with_capacity(file.entities.len() + lights.len());
-    let mut names = HashMap::with_capacity(file.entities.len());
+    // Area lights are visible: each gets an emissive entity after the authored ones.
+    let mut emitters = Vec::new();
+    for (i, l) in lights.iter().enumerate() {
+        if let Some((shape, transform, material)) = light_geometry(i as u32, l) {
+            materials.push(material);
+            material_names.push(format!("(light {i})"));
+            emitters.push(EntitySpec {
+                name: format!("light {i}"),
+                shape,
+                transform,
+                material: materials.len() as u32 - 1,
+                motion: None,
+            });
+        }
+    }
+
+    let SceneFile {
+        entities: descs,
+        materials: material_descs,
+        ..
+    } = file;
+    let duplicate = first_duplicate(&descs);
+    let moving = descs.iter().filter(|e| e.motion.is_some()).count();
+    let capacity = Capacity {
+        fixed: descs.len() - moving + emitters.len(),
+        moving,
+    };
     let mut summary = Summary {
         lights: lights.len(),
-        materials: file.materials.len(),
+        materials: material_descs.len(),
         ..Default::default()
     };
-    for (i, e) in file.entities.iter().enumerate() {
+    let setup = StageSetup {
+        path: path.to_path_buf(),
+        settings,
+        camera,
+        materials,
+        material_names,
+        lights,
+        summary,
+        dependencies: Vec::new(),
+    };
+    // Entities are converted as they are spawned, each description consumed (its name
+    // moves into the World): a large scene is never held twice. The first error stops
+    // the conversion, and the half-built stage is dropped.
+    let mut failed = None;
+    let mut entity = |i: usize, e: EntityDesc| -> Result<EntitySpec> {
         let c = Ctx {
             path,
             context: format!("entity {:?}", e.name),
         };
-        if names.insert(e.name.clone(), i).is_some() {
+        if duplicate == Some(i) {
             return Err(c.err("name", "defined twice"));
         }
         let material = match &e.material {
@@ -184,7 +223,7 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
                     "material",
                     format!(
                         "no material named {m:?} (defined: {})",
-                        list(&file.materials)
+                        list(&material_descs)
                     ),
                 )
             })?,
@@ -197,41 +236,33 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
         if motion.as_ref().is_some_and(|m| !m.is_static()) {
             summary.moving += 1;
         }
-        entities.push(EntitySpec {
-            name: e.name.clone(),
+        Ok(EntitySpec {
+            name: e.name,
             shape,
             transform,
             material,
             motion,
-        });
-    }
-
-    // Area lights are visible: each gets an emissive entity after the authored ones.
-    for (i, l) in lights.iter().enumerate() {
-        if let Some((shape, transform, material)) = light_geometry(i as u32, l) {
-            materials.push(material);
-            material_names.push(format!("(light {i})"));
-            entities.push(EntitySpec {
-                name: format!("light {i}"),
-                shape,
-                transform,
-                material: materials.len() as u32 - 1,
-                motion: None,
-            });
-        }
-    }
-
-    let setup = StageSetup {
-        path: path.to_path_buf(),
-        settings,
-        camera,
-        materials,
-        material_names,
-        lights,
-        summary,
-        dependencies: res.deps.iter().map(|(p, _)| p.clone()).collect(),
+        })
     };
-    Ok(Stage::new(setup, entities))
+    let authored = descs
+        .into_iter()
+        .enumerate()
+        .map_while(|(i, e)| entity(i, e).map_err(|e| failed = Some(e)).ok());
+    let stage = Stage::new(setup, authored.chain(emitters), capacity);
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    let dependencies = res.deps.iter().map(|(p, _)| p.clone()).collect();
+    Ok(stage.with_summary(summary, dependencies))
+}
+
+/// The index of the first entity whose name an earlier one already has.
+fn first_duplicate(entities: &[EntityDesc]) -> Option<usize> {
+    let mut seen = HashMap::with_capacity(entities.len());
+    entities
+        .iter()
+        .enumerate()
+        .find_map(|(i, e)| seen.insert(e.name.as_str(), ()).map(|_| i))
 }
 
 fn list(materials: &[MaterialDesc]) -> String {
