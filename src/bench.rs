@@ -506,12 +506,24 @@ pub fn read_json(path: &Path) -> Result<BenchReport> {
 /// The marker lines around the figures in a Markdown document.
 pub const MARKERS: [&str; 2] = ["<!-- bench:begin -->", "<!-- bench:end -->"];
 
-/// `doc` with the text between its bench markers replaced by `report`'s table (the
-/// markers stay); an error if the markers are missing or out of order.
+/// `doc` with the text between its bench marker lines (each marker alone on its line)
+/// replaced by `report`'s table, the markers kept; an error if they are missing or out of
+/// order.
 pub fn update_markdown(doc: &str, report: &BenchReport) -> std::result::Result<String, String> {
     let [begin, end] = MARKERS;
-    let (Some(b), Some(e)) = (doc.find(begin), doc.find(end)) else {
-        return Err(format!("no {begin} ... {end} block"));
+    // Byte offset of the start of the first line that is exactly `marker`.
+    let line = |marker: &str| {
+        let mut at = 0;
+        doc.split_inclusive('\n').find_map(|l| {
+            let start = at;
+            at += l.len();
+            (l.trim_end() == marker).then_some(start)
+        })
+    };
+    let (Some(b), Some(e)) = (line(begin), line(end)) else {
+        return Err(format!(
+            "no {begin} ... {end} block (each marker alone on a line)"
+        ));
     };
     if e < b {
         return Err(format!("{end} comes before {begin}"));

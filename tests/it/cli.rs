@@ -363,7 +363,7 @@ fn bench_rewrites_the_figures_of_a_markdown_file_from_its_json() {
         kinescope::bench::read_json(&tmp.path().join("r.json")).unwrap(),
         report
     );
-    let doc = "# Figures\n\nintro\n<!-- bench:begin -->\nold table\n<!-- bench:end -->\n\noutro\n";
+    let doc = "# Figures\n\nintro: the `<!-- bench:begin -->` line starts it\n<!-- bench:begin -->\nold table\n<!-- bench:end -->\n\noutro\n";
     std::fs::write(tmp.path().join("doc.md"), doc).unwrap();
     let out = kinescope(
         tmp.path(),
@@ -382,7 +382,7 @@ fn bench_rewrites_the_figures_of_a_markdown_file_from_its_json() {
     );
     assert!(table.contains("spheres 1000"), "{table}");
     let expected = format!(
-        "# Figures\n\nintro\n<!-- bench:begin -->\n```text\n{table}```\n<!-- bench:end -->\n\noutro\n"
+        "# Figures\n\nintro: the `<!-- bench:begin -->` line starts it\n<!-- bench:begin -->\n```text\n{table}```\n<!-- bench:end -->\n\noutro\n"
     );
     assert_eq!(
         std::fs::read_to_string(tmp.path().join("doc.md")).unwrap(),
@@ -398,7 +398,7 @@ fn bench_rewrites_the_figures_of_a_markdown_file_from_its_json() {
     assert_eq!(out.status.code(), Some(1));
     assert_eq!(
         String::from_utf8_lossy(&out.stderr),
-        "error: cannot write the report: plain.md: no <!-- bench:begin --> ... <!-- bench:end --> block\n"
+        "error: cannot write the report: plain.md: no <!-- bench:begin --> ... <!-- bench:end --> block (each marker alone on a line)\n"
     );
     assert_eq!(
         std::fs::read_to_string(tmp.path().join("plain.md")).unwrap(),
