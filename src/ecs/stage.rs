@@ -196,21 +196,6 @@ impl Stage {
         &self.setup.camera
     }
 
-    /// Materials (index 0 is the default material).
-    pub fn materials(&self) -> &[Material] {
-        &self.setup.materials
-    }
-
-    /// Material names, parallel to [`Stage::materials`].
-    pub fn material_names(&self) -> &[String] {
-        &self.setup.material_names
-    }
-
-    /// Lights.
-    pub fn lights(&self) -> &[Light] {
-        &self.setup.lights
-    }
-
     /// Counts.
     pub fn summary(&self) -> Summary {
         self.setup.summary

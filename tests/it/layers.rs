@@ -70,75 +70,33 @@ fn the_renderer_cannot_name_the_ecs() {
 
 #[test]
 fn dependencies_point_one_way() {
-    let upper = [
-        "crate::cli",
-        "crate::watch",
-        "crate::pipeline",
-        "crate::job",
-        "crate::bench",
-    ];
-    let rules: &[(&str, &[&str])] = &[
-        ("scene", &upper),
-        (
-            "ecs",
-            &[&upper[..], &["crate::scene", "crate::render"]].concat(),
-        ),
-        (
-            "frame",
-            &[&upper[..], &["crate::scene", "crate::ecs", "crate::render"]].concat(),
-        ),
-        (
-            "render",
-            &[&upper[..], &["crate::scene", "crate::ecs"]].concat(),
-        ),
+    let upper = ["cli", "watch", "pipeline", "job", "bench"];
+    // Each layer, and the layers below the front end it must not name either.
+    let lower: &[(&str, &[&str])] = &[
+        ("scene", &[]),
+        ("ecs", &["scene", "render"]),
+        ("frame", &["scene", "ecs", "render"]),
+        ("render", &["scene", "ecs"]),
         // The snapshot holds accel's structures: accel, the shapes and motion below it
         // never name the frame or the renderer.
-        (
-            "accel",
-            &[
-                &upper[..],
-                &[
-                    "crate::scene",
-                    "crate::ecs",
-                    "crate::frame",
-                    "crate::render",
-                ],
-            ]
-            .concat(),
-        ),
-        (
-            "geometry",
-            &[
-                &upper[..],
-                &[
-                    "crate::scene",
-                    "crate::ecs",
-                    "crate::frame",
-                    "crate::render",
-                    "crate::accel",
-                ],
-            ]
-            .concat(),
-        ),
-        (
-            "motion",
-            &[
-                &upper[..],
-                &[
-                    "crate::scene",
-                    "crate::ecs",
-                    "crate::frame",
-                    "crate::render",
-                    "crate::accel",
-                ],
-            ]
-            .concat(),
-        ),
-        ("job", &["crate::cli", "crate::watch", "crate::bench"]),
-        ("pipeline", &["crate::cli", "crate::watch", "crate::bench"]),
+        ("accel", &["scene", "ecs", "frame", "render"]),
+        ("geometry", &["scene", "ecs", "frame", "render", "accel"]),
+        ("motion", &["scene", "ecs", "frame", "render", "accel"]),
     ];
-    for (layer, forbidden) in rules {
-        let v = violations(layer, forbidden);
+    let mut rules: Vec<(&str, Vec<String>)> = lower
+        .iter()
+        .map(|(layer, names)| {
+            let modules = upper.iter().copied().chain(names.iter().copied());
+            (*layer, modules.map(|m| format!("crate::{m}")).collect())
+        })
+        .collect();
+    for layer in ["job", "pipeline"] {
+        let modules = ["cli", "watch", "bench"];
+        rules.push((layer, modules.map(|m| format!("crate::{m}")).to_vec()));
+    }
+    for (layer, forbidden) in &rules {
+        let forbidden: Vec<&str> = forbidden.iter().map(String::as_str).collect();
+        let v = violations(layer, &forbidden);
         assert!(v.is_empty(), "{v:#?}");
     }
 }
