@@ -32,7 +32,7 @@ fn bench_showcase(c: &mut Criterion) {
     let mut g = c.benchmark_group("showcase");
     g.sample_size(10);
     g.bench_function("systems (animate, bounds, extract, accel)", |b| {
-        b.iter(|| stage.run_frame(1, &settings))
+        b.iter(|| stage.run_frame(1, &settings).unwrap())
     });
     g.throughput(Throughput::Elements(rays));
     g.bench_function("render 320x180x4 (rays)", |b| {

@@ -21,13 +21,13 @@ fn systems(c: &mut Criterion) {
         let mut s = moving_spheres(n, 160, 90, 1).unwrap();
         let (t0, t1) = s.shutter_interval(0, s.settings().fps);
         s.animate(t0, t1);
-        s.compute_bounds(t0, t1);
+        s.compute_bounds(t0, t1).unwrap();
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("animate", n), &n, |b, _| {
             b.iter(|| s.animate(t0, t1))
         });
         g.bench_with_input(BenchmarkId::new("bounds", n), &n, |b, _| {
-            b.iter(|| s.compute_bounds(t0, t1))
+            b.iter(|| s.compute_bounds(t0, t1).unwrap())
         });
         g.bench_with_input(BenchmarkId::new("extract", n), &n, |b, _| {
             b.iter(|| s.extract(|rows| rows.bounds.len()))

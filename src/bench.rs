@@ -454,7 +454,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         // The per-kind ray passes read a snapshot of the same scene, on one thread.
         let mut probe = job.install(|| icosphere_field(subdiv, instanced, w, h, 1))?;
         let settings = probe.settings().clone();
-        let (snap, _) = job.install(|| probe.run_frame(0, &settings));
+        let (snap, _) = job.install(|| probe.run_frame(0, &settings))?;
         let (pw, ph) = if q { (320, 180) } else { (1920, 1080) };
         let sets = ray_sets(&snap, pw, ph);
         let tris = world_triangles(&snap);

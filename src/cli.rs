@@ -112,7 +112,7 @@ where
             render(stage, &Overrides::default(), out.to_path_buf())
         }
         Some(Command::Render(args)) => {
-            let stage = scene::load_file(&args.scene)?;
+            let stage = load_scene(&args.scene)?;
             let out = default_out(&args.scene);
             render(stage, &args.overrides, out)
         }
@@ -131,6 +131,8 @@ where
                 scene: args.scene,
                 poll: args.poll,
                 exit_after: args.exit_after,
+                limits: scene::limits::ResourceLimits::from_env()?,
+                load_hook: None,
             };
             println!("watching {} (Ctrl-C to stop)", opts.scene.display());
             crate::watch::run(&opts, &stop, &mut |e| {
@@ -165,11 +167,41 @@ where
             Ok(())
         }
         Some(Command::Check { scene }) => {
-            let stage = scene::load_file(&scene)?;
+            let mut stage = load_scene(&scene)?;
+            // Fail where a render of the scene's frames would: the bounds of every
+            // entity over (up to 1000 of) its frames stay in the working range.
+            let s = stage.settings().clone();
+            stage.check_frames(s.frames.clone(), s.fps, 1000)?;
             println!("{}", check_summary(&stage));
             Ok(())
         }
     }
+}
+
+/// Loads a scene file with the resource limits of the environment, printing the
+/// loader's warnings.
+fn load_scene(path: &Path) -> Result<Stage> {
+    let mut loader = scene::Loader::with_limits(scene::limits::ResourceLimits::from_env()?);
+    let stage = loader.load_file(path)?;
+    for w in &loader.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(stage)
+}
+
+/// A warning when `frames` reach outside the scene's own `scene` frames.
+pub fn frames_warning(frames: &Range<u32>, scene: &Range<u32>) -> Option<String> {
+    if frames.start >= scene.start && frames.end <= scene.end {
+        return None;
+    }
+    Some(format!(
+        "frames {}..{} reach outside the scene's own frames {}..{}: {} frame(s) will be rendered",
+        frames.start,
+        frames.end,
+        scene.start,
+        scene.end,
+        frames.end - frames.start
+    ))
 }
 
 /// What `kinescope` with no arguments renders: the embedded showcase's text, the path it
@@ -217,6 +249,9 @@ pub fn check_summary(stage: &Stage) -> String {
 fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
     let job = o.job()?;
     let settings = job.settings(&stage)?;
+    if let Some(w) = frames_warning(&settings.frames, &stage.settings().frames) {
+        eprintln!("warning: {w}");
+    }
     let out = o.out.clone().unwrap_or(default_out);
     let tty = std::io::stderr().is_terminal();
     let tiles = crate::render::tile_count(settings.width, settings.height);
@@ -232,10 +267,20 @@ fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
         .expect("valid template")
         .progress_chars("=> "),
     );
-    let cancel = AtomicBool::new(false);
+    // Ctrl-C stops the frame being rendered between tiles (a frame being written is
+    // finished or removed: no temp file is left); a second Ctrl-C exits at once, removing
+    // any temp file being written.
+    static CANCEL: AtomicBool = AtomicBool::new(false);
+    let _ = ctrlc::set_handler(|| {
+        if CANCEL.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            crate::output::remove_temps_in_flight();
+            std::process::exit(130);
+        }
+    });
+    let cancel = &CANCEL;
     let tile_done = || bar.inc(1);
     let hooks = Hooks {
-        cancel: &cancel,
+        cancel,
         tile_done: &tile_done,
         frame_start: Box::new(|f: u32| {
             bar.reset();

@@ -79,3 +79,23 @@ impl Error {
         }
     }
 }
+
+/// The most characters of user text (a name, a token, a value) a message repeats.
+pub const MAX_ECHO: usize = 48;
+
+/// `s`, cut to its first `max` characters (and an ellipsis) if longer.
+pub fn clip(s: &str, max: usize) -> String {
+    match s.char_indices().nth(max) {
+        None => s.to_string(),
+        Some((end, _)) => format!("{}…", &s[..end]),
+    }
+}
+
+/// `s` quoted for a message, cut to [`MAX_ECHO`] characters: `"ball"`, or
+/// `"aaaa…"… (100000000 bytes)` for a long one.
+pub fn quoted(s: &str) -> String {
+    match s.char_indices().nth(MAX_ECHO) {
+        None => format!("{s:?}"),
+        Some((end, _)) => format!("{:?}… ({} bytes)", &s[..end], s.len()),
+    }
+}

@@ -113,12 +113,79 @@ fn single_frame(frame: u32) -> Result<Range<u32>> {
     Ok(frame..end)
 }
 
+/// Most worker threads per core a job may ask for (more only add memory and switching).
+pub const MAX_THREADS_PER_CORE: usize = 16;
+
 /// The one builder of worker thread pools (the CLI, the watcher and `bench` all use it):
-/// `threads` workers, or one per core.
+/// `threads` workers (at most [`MAX_THREADS_PER_CORE`] per core), or one per core.
 pub fn thread_pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
+        let cores = std::thread::available_parallelism().map_or(1, NonZeroUsize::get);
+        let max = MAX_THREADS_PER_CORE * cores;
+        if n.get() > max {
+            return Err(Error::Usage(format!(
+                "--threads {n} is more than {MAX_THREADS_PER_CORE} per core ({cores} core(s) here: at most {max})"
+            )));
+        }
         b = b.num_threads(n.get());
     }
     b.build().map_err(|e| Error::ThreadPool(e.to_string()))
+}
+
+/// Bytes a frame needs per pixel while it is rendered and written: the linear film
+/// (16), its 8-bit encoding (3) and the PNG being compressed (at most about 3), rounded
+/// up.
+pub const FILM_BYTES_PER_PIXEL: u64 = 24;
+
+/// Refuses, before any work, a frame whose film would not fit: the estimate of
+/// [`FILM_BYTES_PER_PIXEL`] against `KINESCOPE_MAX_FILM_BYTES` when set, else against
+/// the memory available to this process (free memory, and its address-space limit).
+pub fn check_film_memory(width: u32, height: u32) -> Result<()> {
+    use crate::scene::limits::{ENV_MAX_FILM_BYTES, ResourceLimits, human_bytes};
+    let need = u64::from(width) * u64::from(height) * FILM_BYTES_PER_PIXEL;
+    let (limit, what) = match ResourceLimits::from_env()?.film_bytes {
+        Some(l) => (l, format!("the limit {ENV_MAX_FILM_BYTES} sets")),
+        None => match memory_available() {
+            Some(a) => (a, "the memory available".to_string()),
+            None => return Ok(()),
+        },
+    };
+    if need > limit {
+        return Err(Error::Usage(format!(
+            "a {width}x{height} frame needs about {} of memory, more than {what} ({}): render it smaller, free memory, or set {ENV_MAX_FILM_BYTES}=<bytes>",
+            human_bytes(need),
+            human_bytes(limit)
+        )));
+    }
+    Ok(())
+}
+
+/// Memory this process can still take: the smaller of the system's available memory and
+/// the room left under its address-space limit (`ulimit -v`, `prlimit --as`). `None`
+/// where neither is known (not Linux).
+pub fn memory_available() -> Option<u64> {
+    let field = |text: &str, key: &str| -> Option<u64> {
+        let line = text.lines().find(|l| l.starts_with(key))?;
+        let kib: u64 = line[key.len()..].split_whitespace().next()?.parse().ok()?;
+        Some(kib * 1024)
+    };
+    let free = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| field(&t, "MemAvailable:"));
+    let room = (|| {
+        let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+        let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+        let soft: u64 = line["Max address space".len()..]
+            .split_whitespace()
+            .next()?
+            .parse()
+            .ok()?;
+        let status = std::fs::read_to_string("/proc/self/status").ok()?;
+        Some(soft.saturating_sub(field(&status, "VmSize:")?))
+    })();
+    match (free, room) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
 }

@@ -7,7 +7,12 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            // Interrupted by Ctrl-C: the shell's convention for SIGINT.
+            if matches!(e.downcast_ref(), Some(kinescope::Error::Cancelled)) {
+                ExitCode::from(130)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

@@ -115,6 +115,15 @@ pub(crate) fn dot4(a: [Vec4; 3], b: [Vec4; 3]) -> Vec4 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// The working range of world space: every entity's bounds over every shutter interval
+/// must stay within `|x| <= MAX_WORLD` on each axis, or the frame fails naming the
+/// entity. Squared extents of world boxes (the BVH builder's surface areas, the
+/// intersection tests' dot products) then stay far below `f32::MAX` (3.4e38): 1e12
+/// squared is 1e24, and even a million such areas summed stay below 1e31. Precision is
+/// the practical bound long before that: at 1e6 units from the origin an f32 resolves
+/// 0.06 units, so keep detail near the origin.
+pub const MAX_WORLD: f32 = 1.0e12;
+
 /// An obvhs ray (which precomputes the inverse direction) for BVH traversal.
 ///
 /// Negative zeros in `dir` are turned into positive ones: obvhs picks the traversal octant

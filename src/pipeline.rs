@@ -60,6 +60,11 @@ impl FrameReport {
 
 /// Where finished frames go.
 pub trait Sink {
+    /// Called once before the first frame (a folder sink tidies its folder here).
+    fn start(&mut self) -> Result<()> {
+        Ok(())
+    }
+
     /// Takes the film of `frame`; returns the file it wrote, if any.
     fn frame(&mut self, frame: u32, film: Film) -> Result<Option<PathBuf>>;
 }
@@ -69,6 +74,12 @@ pub trait Sink {
 pub struct PngFolder(pub PathBuf);
 
 impl Sink for PngFolder {
+    /// Removes temp files left in the folder by an earlier run that was killed.
+    fn start(&mut self) -> Result<()> {
+        crate::output::remove_stale_temps(&self.0, std::time::SystemTime::now());
+        Ok(())
+    }
+
     fn frame(&mut self, frame: u32, film: Film) -> Result<Option<PathBuf>> {
         let path = frame_path(&self.0, frame);
         write_png(&path, &film)?;
@@ -156,10 +167,12 @@ pub fn render_sequence(
     mut hooks: Hooks<'_>,
 ) -> Result<Vec<FrameReport>> {
     let settings = job.settings(stage)?;
+    crate::job::check_film_memory(settings.width, settings.height)?;
     let mut reports = Vec::with_capacity(settings.frames.len());
+    sink.start()?;
     for frame in settings.frames.clone() {
         (hooks.frame_start)(frame);
-        let (snap, systems) = job.install(|| stage.run_frame(frame, &settings));
+        let (snap, systems) = job.install(|| stage.run_frame(frame, &settings))?;
         let start = Instant::now();
         let rendered = job.install(|| render_frame(&snap, hooks.cancel, hooks.tile_done))?;
         let render = start.elapsed();

@@ -37,6 +37,8 @@ use crate::error::{Error, Result};
 use crate::job::Job;
 use crate::pipeline::{Hooks, PngFile, PngFolder, render_sequence};
 use crate::scene::Loader;
+use crate::scene::limits::ResourceLimits;
+use crate::scene::load::read_bounded;
 
 /// Debounce window: events closer together than this are merged.
 pub const DEBOUNCE: Duration = Duration::from_millis(30);
@@ -56,6 +58,12 @@ pub struct WatchOptions {
     pub poll: bool,
     /// Stop after this many completed full renders (the first one included).
     pub exit_after: Option<u32>,
+    /// Size limits on the files and images a scene references.
+    pub limits: ResourceLimits,
+    /// Called with the scene text before each load, on the load thread (fault injection
+    /// for tests: a hook that panics stands for a bug in the loader).
+    #[doc(hidden)]
+    pub load_hook: Option<fn(&str)>,
 }
 
 /// What the watcher did, for the CLI to print and tests to observe.
@@ -148,6 +156,36 @@ enum Msg {
     },
     /// The file watcher reported an error.
     WatchError(String),
+    /// A load on the load thread ended.
+    Loaded(Box<Loaded>),
+}
+
+/// A load's result, with the loader (and its caches) handed back.
+struct Loaded {
+    loader: Loader,
+    outcome: LoadOutcome,
+    cause: String,
+    noticed: Instant,
+}
+
+/// What a load found.
+enum LoadOutcome {
+    /// The scene's files hold what was loaded last.
+    Unchanged,
+    /// The scene file could not be read (the watched files stay as they are).
+    Unreadable(Error),
+    /// The scene was read and loaded, or failed to: either way its referenced files (to
+    /// watch) and the identity of the state read.
+    Read {
+        result: Result<Stage>,
+        deps: Vec<PathBuf>,
+        hash: u64,
+    },
+}
+
+/// A load running on its own thread.
+struct Loading {
+    cancel: Arc<AtomicBool>,
 }
 
 enum AnyDebouncer {
@@ -216,17 +254,79 @@ fn absolute(p: &Path) -> PathBuf {
     }
 }
 
-/// Reads the whole file, retrying briefly while it is missing or empty.
-fn read_settled(path: &Path) -> Result<String> {
+/// Reads the whole file (a regular file within `max` bytes), retrying briefly while it
+/// is missing or empty.
+fn read_settled(path: &Path, max: u64) -> Result<Vec<u8>> {
     let start = Instant::now();
     loop {
-        match std::fs::read_to_string(path) {
-            Ok(text) if !text.trim().is_empty() => return Ok(text),
-            Ok(text) if start.elapsed() > REREAD_PATIENCE => return Ok(text),
-            Err(e) if start.elapsed() > REREAD_PATIENCE => return Err(Error::io(path, e)),
+        match read_bounded(path, max) {
+            Ok(bytes) if !bytes.trim_ascii().is_empty() => return Ok(bytes),
+            Ok(bytes) if start.elapsed() > REREAD_PATIENCE => return Ok(bytes),
+            Err(e) if start.elapsed() > REREAD_PATIENCE || e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(Error::io(path, e));
+            }
             _ => std::thread::sleep(Duration::from_millis(20)),
         }
     }
+}
+
+/// The text of a panic payload.
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_default()
+}
+
+/// One load, on the load thread: read the scene, skip it if nothing changed, load it and
+/// validate the job's settings against it.
+fn load(
+    loader: &mut Loader,
+    scene_path: &Path,
+    scene: &Path,
+    job: &Job,
+    previous: (Option<u64>, &[PathBuf]),
+    hook: Option<fn(&str)>,
+) -> LoadOutcome {
+    let bytes = match read_settled(scene_path, loader.limits.file_bytes) {
+        Ok(bytes) => bytes,
+        Err(e) => return LoadOutcome::Unreadable(e),
+    };
+    let text = match crate::scene::load::scene_text(&bytes, scene) {
+        Ok(text) => text,
+        Err(e) => {
+            return LoadOutcome::Read {
+                result: Err(e),
+                deps: previous.1.to_vec(),
+                hash: combine_bytes(&bytes, previous.1),
+            };
+        }
+    };
+    if previous.0 == Some(content_hash(text, previous.1)) {
+        return LoadOutcome::Unchanged;
+    }
+    if let Some(hook) = hook {
+        hook(text);
+    }
+    let result = loader
+        .load_str(text, scene)
+        .and_then(|stage| job.settings(&stage).map(|_| stage));
+    // The files this load referenced, found or not, as the load read them: watch them,
+    // and remember exactly what was loaded (from the text and bytes used, never a fresh
+    // read that a newer save may have changed).
+    let deps = &loader.dependencies;
+    LoadOutcome::Read {
+        result,
+        deps: deps.iter().map(|(p, _)| absolute(p)).collect(),
+        hash: combine(text, deps.iter().map(|(_, h)| *h)),
+    }
+}
+
+/// The identity of a scene file that is not text, with its dependencies as they are.
+fn combine_bytes(bytes: &[u8], deps: &[PathBuf]) -> u64 {
+    let mut h = DefaultHasher::new();
+    bytes.hash(&mut h);
+    combine("", deps.iter().map(|d| crate::scene::load::file_hash(d))) ^ h.finish()
 }
 
 /// Identity of a scene state: its text and the contents of the files it references.
@@ -250,6 +350,8 @@ fn content_hash(text: &str, deps: &[PathBuf]) -> u64 {
 struct Watches {
     dirs: BTreeSet<PathBuf>,
     files: HashSet<PathBuf>,
+    /// Folders that could not be watched (they do not exist yet): retried.
+    missing: BTreeSet<PathBuf>,
 }
 
 impl Watches {
@@ -266,16 +368,36 @@ impl Watches {
             .filter_map(|f| f.parent().map(Path::to_path_buf))
             .collect();
         for d in self.dirs.difference(&dirs) {
-            debouncer.unwatch(d);
+            if !self.missing.remove(d) {
+                debouncer.unwatch(d);
+            }
         }
         for d in dirs.difference(&self.dirs) {
-            if let Err(e) = debouncer.watch(d) {
+            if !d.is_dir() {
+                // Watching starts when it appears (see `retry`).
+                report(&WatchEvent::Failed {
+                    message: format!("{}: no such folder yet; waiting for it to appear", d.display()),
+                });
+                self.missing.insert(d.clone());
+            } else if let Err(e) = debouncer.watch(d) {
                 report(&WatchEvent::Failed {
                     message: format!("{}: cannot watch: {e}", d.display()),
                 });
             }
         }
         self.dirs = dirs;
+    }
+
+    /// Starts watching the missing folders that exist now; true if any did (their files
+    /// may have appeared with them, before the watch began).
+    fn retry(&mut self, debouncer: &mut AnyDebouncer) -> bool {
+        let appeared: Vec<PathBuf> = self.missing.iter().filter(|d| d.is_dir()).cloned().collect();
+        for d in &appeared {
+            if debouncer.watch(d).is_ok() {
+                self.missing.remove(d);
+            }
+        }
+        !appeared.is_empty()
     }
 }
 
@@ -314,12 +436,7 @@ impl Running {
             });
             // A bug must not silence the watcher: report a panic as a failed render.
             let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {
-                let what = p
-                    .downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| p.downcast_ref::<String>().cloned())
-                    .unwrap_or_default();
-                Err(Error::Internal(format!("while rendering: {what}")))
+                Err(Error::Internal(format!("while rendering: {}", panic_text(&*p))))
             });
             let _ = tx.send(Msg::Done {
                 generation,
@@ -336,6 +453,21 @@ impl Running {
         self.cancel.store(true, Ordering::Relaxed);
         let _ = self.handle.join();
     }
+
+    /// Cancels the render and waits at most `patience` for its thread to end; true if it
+    /// did (a very slow tile is left to finish on its own while the process exits).
+    fn stop_within(self, patience: Duration) -> bool {
+        self.cancel.store(true, Ordering::Relaxed);
+        let start = Instant::now();
+        while !self.handle.is_finished() {
+            if start.elapsed() > patience {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        let _ = self.handle.join();
+        true
+    }
 }
 
 /// Whether the watcher goes on after a message.
@@ -345,7 +477,14 @@ enum Flow {
     Stop,
 }
 
+/// How long Ctrl-C waits for the render thread to stop before the watcher returns anyway.
+const STOP_PATIENCE: Duration = Duration::from_millis(100);
+/// How often folders that did not exist are looked for again.
+const RETRY_EVERY: Duration = Duration::from_millis(200);
+
 /// The watcher: reloads the scene when its files change and keeps one render running.
+/// Loads run on a thread of their own (a slow or stuck load never makes the watcher
+/// deaf, and a newer save cancels it); renders on another.
 pub struct Watcher<'a> {
     opts: &'a WatchOptions,
     report: &'a mut dyn FnMut(&WatchEvent),
@@ -354,7 +493,9 @@ pub struct Watcher<'a> {
     rx: Receiver<Msg>,
     debouncer: AnyDebouncer,
     watches: Watches,
-    loader: Loader,
+    /// The loader and its caches, here between loads, on the load thread during one.
+    loader: Option<Loader>,
+    loading: Option<Loading>,
     /// The referenced files of the last load (absolute).
     deps: Vec<PathBuf>,
     /// The identity of the last scene state read ([`combine`]).
@@ -367,8 +508,8 @@ pub struct Watcher<'a> {
 }
 
 impl<'a> Watcher<'a> {
-    /// Starts watching `opts.scene` (its folder: the file need not exist yet); events
-    /// go to `report`. The first load happens in [`Watcher::run`].
+    /// Starts watching `opts.scene` (its folder: the file need not exist yet, nor the
+    /// folder); events go to `report`. The first load happens in [`Watcher::run`].
     pub fn new(opts: &'a WatchOptions, report: &'a mut dyn FnMut(&WatchEvent)) -> Result<Self> {
         let (tx, rx) = mpsc::channel();
         let debouncer = AnyDebouncer::new(opts.poll, tx.clone())?;
@@ -380,7 +521,8 @@ impl<'a> Watcher<'a> {
             rx,
             debouncer,
             watches: Watches::default(),
-            loader: Loader::default(),
+            loader: Some(Loader::with_limits(opts.limits)),
+            loading: None,
             deps: Vec::new(),
             last_hash: None,
             running: None,
@@ -393,14 +535,18 @@ impl<'a> Watcher<'a> {
         Ok(w)
     }
 
-    /// Runs until `stop` is set (Ctrl-C) or `exit_after` renders completed. Bad scene
+    /// Runs until `stop` is set (Ctrl-C) or `exit_after` renders completed; returns
+    /// within about 150 ms of `stop` whatever is loading or rendering. Bad scene
     /// content is reported and watching goes on.
     pub fn run(mut self, stop: &AtomicBool) -> Result<()> {
+        let mut retried = Instant::now();
         while !stop.load(Ordering::Relaxed) {
-            if let Some((cause, noticed)) = self.pending.take() {
+            if self.loading.is_none()
+                && let Some((cause, noticed)) = self.pending.take()
+            {
                 self.reload(cause, noticed);
             }
-            match self.rx.recv_timeout(Duration::from_millis(50)) {
+            match self.rx.recv_timeout(Duration::from_millis(40)) {
                 Ok(msg) => {
                     if self.on_msg(msg) == Flow::Stop {
                         break;
@@ -409,43 +555,106 @@ impl<'a> Watcher<'a> {
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => break,
             }
+            if retried.elapsed() >= RETRY_EVERY {
+                retried = Instant::now();
+                if self.watches.retry(&mut self.debouncer) && self.pending.is_none() {
+                    self.pending = Some(("folder appeared".into(), Instant::now()));
+                }
+            }
         }
-        if let Some(r) = self.running.take() {
-            r.stop();
+        if let Some(l) = self.loading.take() {
+            l.cancel.store(true, Ordering::Relaxed);
+        }
+        if let Some(r) = self.running.take()
+            && !r.stop_within(STOP_PATIENCE)
+        {
+            crate::output::remove_temps_in_flight();
         }
         Ok(())
     }
 
-    /// Re-reads the scene and, if it changed and loads, replaces the running render
-    /// with one of the new scene. A failed load changes nothing but the watched files.
+    /// Starts loading the scene on the load thread (the result arrives as a message);
+    /// if a load is already running, cancels it and loads again once it has ended.
     pub fn reload(&mut self, cause: String, noticed: Instant) {
-        let text = match read_settled(&self.scene_path) {
-            Ok(text) => text,
-            Err(e) => {
+        let Some(mut loader) = self.loader.take() else {
+            if let Some(l) = &self.loading {
+                l.cancel.store(true, Ordering::Relaxed);
+            }
+            self.pending = Some((cause, noticed));
+            return;
+        };
+        let cancel = Arc::new(AtomicBool::new(false));
+        loader.cancel = Some(cancel.clone());
+        self.loading = Some(Loading {
+            cancel: cancel.clone(),
+        });
+        let (scene_path, scene) = (self.scene_path.clone(), self.opts.scene.clone());
+        let (job, hook, tx) = (self.opts.job.clone(), self.opts.load_hook, self.tx.clone());
+        let (last_hash, deps) = (self.last_hash, self.deps.clone());
+        std::thread::spawn(move || {
+            let work = std::panic::AssertUnwindSafe(|| {
+                load(&mut loader, &scene_path, &scene, &job, (last_hash, &deps), hook)
+            });
+            // A bug must not silence the watcher: a panic is reported like a broken
+            // save, and the loader starts afresh (its caches may be half updated).
+            let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {
+                loader = Loader::with_limits(loader.limits);
+                LoadOutcome::Read {
+                    result: Err(Error::Internal(format!(
+                        "while loading {}: {}",
+                        scene.display(),
+                        panic_text(&*p)
+                    ))),
+                    deps,
+                    hash: 0,
+                }
+            });
+            let _ = tx.send(Msg::Loaded(Box::new(Loaded {
+                loader,
+                outcome,
+                cause,
+                noticed,
+            })));
+        });
+    }
+
+    /// A load ended: start rendering what it loaded, or report why not.
+    fn loaded(&mut self, l: Loaded) {
+        let Loaded {
+            mut loader,
+            outcome,
+            cause,
+            noticed,
+        } = l;
+        loader.cancel = None;
+        let meshes_reused = loader.meshes_reused;
+        self.loader = Some(loader);
+        let superseded = self
+            .loading
+            .take()
+            .is_some_and(|l| l.cancel.load(Ordering::Relaxed));
+        if superseded {
+            // A newer change is pending; its load starts next.
+            return;
+        }
+        let stage = match outcome {
+            LoadOutcome::Unchanged => return (self.report)(&WatchEvent::Unchanged),
+            LoadOutcome::Unreadable(e) => {
                 self.last_hash = None;
                 return self.fail(e);
             }
-        };
-        if self.last_hash == Some(content_hash(&text, &self.deps)) {
-            return (self.report)(&WatchEvent::Unchanged);
-        }
-        let loaded = self
-            .loader
-            .load_str(&text, &self.opts.scene)
-            .and_then(|stage| self.opts.job.settings(&stage).map(|_| stage));
-        // The files this load referenced, found or not, as the load read them: watch
-        // them, and remember exactly what was loaded (from the text and bytes used, never
-        // a fresh read that a newer save may have changed).
-        let deps = &self.loader.dependencies;
-        self.deps = deps.iter().map(|(p, _)| absolute(p)).collect();
-        self.last_hash = Some(combine(&text, deps.iter().map(|(_, h)| *h)));
-        let mut files = self.deps.clone();
-        files.push(self.scene_path.clone());
-        self.watches
-            .update(&files, &mut self.debouncer, self.report);
-        let stage = match loaded {
-            Ok(stage) => stage,
-            Err(e) => return self.fail(e),
+            LoadOutcome::Read { result, deps, hash } => {
+                self.deps = deps;
+                self.last_hash = Some(hash);
+                let mut files = self.deps.clone();
+                files.push(self.scene_path.clone());
+                self.watches
+                    .update(&files, &mut self.debouncer, self.report);
+                match result {
+                    Ok(stage) => stage,
+                    Err(e) => return self.fail(e),
+                }
+            }
         };
         if let Some(r) = self.running.take() {
             r.stop();
@@ -454,7 +663,7 @@ impl<'a> Watcher<'a> {
         (self.report)(&WatchEvent::Started {
             generation: self.generation,
             cause,
-            meshes_reused: self.loader.meshes_reused,
+            meshes_reused,
         });
         self.running = Some(Running::start(
             stage,
@@ -466,7 +675,7 @@ impl<'a> Watcher<'a> {
         ));
     }
 
-    /// Handles one message from the file watcher or the render thread.
+    /// Handles one message from the file watcher, the load thread or the render thread.
     fn on_msg(&mut self, msg: Msg) -> Flow {
         match msg {
             Msg::Fs(paths) => {
@@ -479,8 +688,13 @@ impl<'a> Watcher<'a> {
                         .map(|n| n.to_string_lossy().into_owned())
                         .unwrap_or_default();
                     self.pending = Some((format!("{name} changed"), Instant::now()));
+                    // A load of an older state is wasted work: stop it.
+                    if let Some(l) = &self.loading {
+                        l.cancel.store(true, Ordering::Relaxed);
+                    }
                 }
             }
+            Msg::Loaded(l) => self.loaded(*l),
             Msg::WatchError(message) => (self.report)(&WatchEvent::Failed { message }),
             Msg::Preview {
                 generation,

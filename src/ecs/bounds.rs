@@ -1,13 +1,15 @@
 //! The bounds system: world-space bounds of each entity swept over the shutter.
 
 use super::components::{Pose, Shape, WorldBounds};
-use crate::math::transform_aabb;
+use crate::math::{Aabb, MAX_WORLD, Vec3A, transform_aabb};
 use crate::motion::Placement;
 use crate::motion::swept_bounds;
 
 /// Writes [`WorldBounds`] from each entity's shape and [`Pose`]: tight for static
-/// entities, swept (see `motion`) for moving ones.
-pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) {
+/// entities, swept (see `motion`) for moving ones. Returns the first entity whose
+/// bounds leave the working range (`|x| <= MAX_WORLD`, NaN included), if any.
+pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs::Entity> {
+    let mut outside = false;
     for (shape, pose, bounds) in world.query_mut::<(&Shape, &Pose, &mut WorldBounds)>() {
         bounds.0 = shape.local_bounds().map(|local| match &pose.0 {
             Placement::Static {
@@ -15,5 +17,26 @@ pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) {
             } => transform_aabb(world_from_object, &local),
             Placement::Moving { base, motion } => swept_bounds(&local, base, motion, t0, t1),
         });
+        if let Some(b) = &bounds.0 {
+            outside |= !in_range(b);
+        }
     }
+    if !outside {
+        return None;
+    }
+    // Rare: a second pass finds which (in entity order, so the message is stable).
+    let mut found: Vec<_> = world
+        .query_mut::<(hecs::Entity, &WorldBounds)>()
+        .into_iter()
+        .filter(|(_, b)| b.0.as_ref().is_some_and(|b| !in_range(b)))
+        .map(|(e, _)| e)
+        .collect();
+    found.sort_by_key(|e| e.id());
+    found.first().copied()
+}
+
+/// Whether a box lies within the working range (false for NaN).
+fn in_range(b: &Aabb) -> bool {
+    let lim = Vec3A::splat(MAX_WORLD);
+    b.min.cmpge(-lim).all() && b.max.cmple(lim).all()
 }

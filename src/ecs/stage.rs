@@ -4,6 +4,7 @@
 //! scene loader is the only caller) and read once per frame by [`Stage::run_frame`], whose
 //! result, a [`FrameSnapshot`], is all the renderer sees.
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -14,6 +15,8 @@ use super::components::{
 use super::extract::{ExtractQuery, Rows, rows};
 use super::{animate, bounds};
 use crate::camera::CameraSetup;
+use crate::error::{Error, Result};
+use crate::math::MAX_WORLD;
 use crate::frame::{FrameSnapshot, RenderSettings};
 use crate::motion::Placement;
 use crate::shading::{Light, Material};
@@ -222,9 +225,54 @@ impl Stage {
         animate::animate(&mut self.world, t0, t1);
     }
 
-    /// The bounds system over the shutter interval `[t0, t1]`.
-    pub fn compute_bounds(&mut self, t0: f32, t1: f32) {
-        bounds::compute_bounds(&mut self.world, t0, t1);
+    /// The bounds system over the shutter interval `[t0, t1]`. Fails, naming the entity,
+    /// if an entity's bounds leave the working range (`|x| <= MAX_WORLD`): the BVH
+    /// arithmetic downstream assumes they do not.
+    pub fn compute_bounds(&mut self, t0: f32, t1: f32) -> Result<()> {
+        let Some(e) = bounds::compute_bounds(&mut self.world, t0, t1) else {
+            return Ok(());
+        };
+        let name = self
+            .world
+            .get::<&Name>(e)
+            .map(|n| crate::error::quoted(&n.0))
+            .unwrap_or_default();
+        let reach = self
+            .world
+            .get::<&WorldBounds>(e)
+            .ok()
+            .and_then(|b| b.0.as_ref().map(|b| b.min.abs().max(b.max.abs()).max_element()))
+            .unwrap_or(f32::NAN);
+        Err(Error::Invalid {
+            path: self.setup.path.clone(),
+            context: format!("entity {name}"),
+            field: "transform".into(),
+            msg: format!(
+                "between scene times {t0} s and {t1} s its bounds reach {reach:e}, outside the working range ±{MAX_WORLD:e} (move or scale it less)"
+            ),
+        })
+    }
+
+    /// Runs the animate and bounds systems over the shutter intervals of `frames` at
+    /// `fps` (at most `samples` of them, evenly spaced, first and last included): the
+    /// check `kinescope check` makes, failing where a render of those frames would.
+    pub fn check_frames(&mut self, frames: Range<u32>, fps: f32, samples: u32) -> Result<()> {
+        let n = frames.end.saturating_sub(frames.start);
+        if n == 0 {
+            return Ok(());
+        }
+        let count = n.min(samples.max(2));
+        for k in 0..count {
+            let offset = if count == 1 {
+                0
+            } else {
+                (u64::from(k) * u64::from(n - 1) / u64::from(count - 1)) as u32
+            };
+            let (t0, t1) = self.shutter_interval(frames.start + offset, fps);
+            self.animate(t0, t1);
+            self.compute_bounds(t0, t1)?;
+        }
+        Ok(())
     }
 
     /// The extract system: `f` receives the renderable entities in scene order (borrowed
@@ -236,9 +284,9 @@ impl Stage {
 
     /// The snapshot of `frame` at the scene's own settings (for tools and tests that
     /// query a frame's geometry; frames are rendered by `pipeline::render_sequence`).
-    pub fn snapshot(&mut self, frame: u32) -> FrameSnapshot {
+    pub fn snapshot(&mut self, frame: u32) -> Result<FrameSnapshot> {
         let settings = self.setup.settings.clone();
-        self.run_frame(frame, &settings).0
+        Ok(self.run_frame(frame, &settings)?.0)
     }
 
     /// Runs the systems for `frame` and returns its snapshot, rendered with `settings`
@@ -249,7 +297,7 @@ impl Stage {
         &mut self,
         frame: u32,
         settings: &RenderSettings,
-    ) -> (FrameSnapshot, SystemTimings) {
+    ) -> Result<(FrameSnapshot, SystemTimings)> {
         let (t0, t1) = self.shutter_interval(frame, settings.fps);
         let mut timings = SystemTimings::default();
 
@@ -258,7 +306,7 @@ impl Stage {
         timings.animate = start.elapsed();
 
         let start = Instant::now();
-        self.compute_bounds(t0, t1);
+        self.compute_bounds(t0, t1)?;
         timings.bounds = start.elapsed();
 
         let start = Instant::now();
@@ -281,6 +329,6 @@ impl Stage {
             lights: s.lights.clone(),
             geometry,
         };
-        (snapshot, timings)
+        Ok((snapshot, timings))
     }
 }

@@ -44,8 +44,8 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         path,
         context: "camera".into(),
     };
-    let position = c.vec3("position", d.position)?;
-    let look_at = c.vec3("look_at", d.look_at)?;
+    let position = c.coord("position", d.position)?;
+    let look_at = c.coord("look_at", d.look_at)?;
     let forward = c
         .direction("look_at", (look_at - position).to_array())
         .map_err(|_| c.err("look_at", "must differ from position"))?;
@@ -60,24 +60,21 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
             format!("must be between {MIN_FOV} and {MAX_FOV} degrees, got {fov}"),
         ));
     }
-    let aperture = c.finite("aperture", d.aperture)?;
-    if aperture < 0.0 {
-        return Err(c.err("aperture", format!("must be >= 0, got {aperture}")));
-    }
+    let aperture = c.range("aperture", d.aperture, 0.0, MAX_COORD)?;
     let focus_distance = match d.focus_distance {
-        Some(f) => Some(c.positive("focus_distance", f)?),
+        Some(f) => Some(c.length("focus_distance", f)?),
         None => None,
     };
     let motion = d.motion.clone().unwrap_or_default();
     let position_track = motion
         .position
         .as_ref()
-        .map(|t| vec_track(&c, "motion.position", t, false))
+        .map(|t| vec_track(&c, "motion.position", t, Key::Coord))
         .transpose()?;
     let look_at_track = motion
         .look_at
         .as_ref()
-        .map(|t| vec_track(&c, "motion.look_at", t, false))
+        .map(|t| vec_track(&c, "motion.look_at", t, Key::Coord))
         .transpose()?;
     let open = c.range("shutter.open", d.shutter.open, MIN_FRACTION, MAX_FRACTION)?;
     let close = c.range("shutter.close", d.shutter.close, MIN_FRACTION, MAX_FRACTION)?;
@@ -101,21 +98,29 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
     })
 }
 
-/// Validates a track: keys present, finite, strictly increasing in time; `nonzero` for scale.
-fn track_keys(c: &Ctx, field: &str, t: &TrackDesc, nonzero: bool) -> Result<Vec<(f32, Vec3)>> {
+/// What a track's key values are, for their range check.
+#[derive(Clone, Copy)]
+enum Key {
+    Coord,
+    Angle,
+    Scale,
+}
+
+/// Validates a track: keys present, finite, strictly increasing in time, values in the
+/// working range of their kind.
+fn track_keys(c: &Ctx, field: &str, t: &TrackDesc, kind: Key) -> Result<Vec<(f32, Vec3)>> {
     if t.keys.is_empty() {
         return Err(c.err(field, "a track needs at least one key"));
     }
     let mut keys = Vec::with_capacity(t.keys.len());
     for (i, k) in t.keys.iter().enumerate() {
         let time = c.finite(&format!("{field}.keys[{i}].time"), k.time)?;
-        let value = Vec3::from(c.vec3(&format!("{field}.keys[{i}].value"), k.value)?);
-        if nonzero && value.abs().min_element() == 0.0 {
-            return Err(c.err(
-                &format!("{field}.keys[{i}].value"),
-                "scale components must be non-zero",
-            ));
-        }
+        let vf = format!("{field}.keys[{i}].value");
+        let value = Vec3::from(match kind {
+            Key::Coord => c.coord(&vf, k.value)?,
+            Key::Angle => c.angles(&vf, k.value)?,
+            Key::Scale => c.scale(&vf, k.value)?,
+        });
         if let Some(&(prev, _)) = keys.last()
             && time <= prev
         {
@@ -136,9 +141,9 @@ fn interpolation(i: InterpolationDesc) -> Interpolation {
     }
 }
 
-fn vec_track(c: &Ctx, field: &str, t: &TrackDesc, nonzero: bool) -> Result<Track<Vec3>> {
+fn vec_track(c: &Ctx, field: &str, t: &TrackDesc, kind: Key) -> Result<Track<Vec3>> {
     Ok(Track {
-        keys: track_keys(c, field, t, nonzero)?,
+        keys: track_keys(c, field, t, kind)?,
         interpolation: interpolation(t.interpolation),
     })
 }
@@ -152,7 +157,7 @@ fn euler_degrees(r: Vec3) -> Quat {
 pub(super) fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
     let rotation = match &m.rotate {
         Some(t) => {
-            let authored = track_keys(c, "motion.rotate", t, false)?;
+            let authored = track_keys(c, "motion.rotate", t, Key::Angle)?;
             // Slerp takes the short arc, so a turn of 180° or more between two keys would
             // be lost (0° -> 360° is no motion at all). Linear tracks get sub-keys at most
             // 90° apart, interpolated in Euler angles as authored; smooth tracks, whose
@@ -169,7 +174,13 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
                             format!("turns {turn}° from the previous key: keys of a Smooth rotation must be less than {MAX_SMOOTH_TURN}° apart (add keys, or use Linear)"),
                         ));
                     }
-                    let steps = (turn / 90.0).ceil().max(1.0) as u32;
+                    let steps = (turn / 90.0).ceil().max(1.0) as usize;
+                    if keys.len() + steps > MAX_ROTATION_KEYS {
+                        return Err(c.err(
+                            &format!("motion.rotate.keys[{i}].value"),
+                            format!("the track turns too far: split into steps of at most 90° it needs more than {MAX_ROTATION_KEYS} keys (use angular_velocity for a steady spin)"),
+                        ));
+                    }
                     for s in 1..steps {
                         let f = s as f32 / steps as f32;
                         keys.push((t0 + (time - t0) * f, e0.lerp(e, f)));
@@ -196,21 +207,21 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
         None => None,
     };
     Ok(Motion {
-        velocity: Vec3::from(c.vec3("motion.velocity", m.velocity)?),
-        angular_velocity: Vec3::from(c.vec3("motion.angular_velocity", m.angular_velocity)?)
+        velocity: Vec3::from(c.coord("motion.velocity", m.velocity)?),
+        angular_velocity: Vec3::from(c.angles("motion.angular_velocity", m.angular_velocity)?)
             .to_array()
             .map(f32::to_radians)
             .into(),
         translation: m
             .translate
             .as_ref()
-            .map(|t| vec_track(c, "motion.translate", t, false))
+            .map(|t| vec_track(c, "motion.translate", t, Key::Coord))
             .transpose()?,
         rotation,
         scale: m
             .scale
             .as_ref()
-            .map(|t| vec_track(c, "motion.scale", t, true))
+            .map(|t| vec_track(c, "motion.scale", t, Key::Scale))
             .transpose()?,
     })
 }
@@ -226,9 +237,8 @@ pub(super) fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             color,
             intensity,
         } => Light::Point {
-            position: c.vec3("position", *position)?,
-            intensity: c.color("color", *color)?
-                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+            position: c.coord("position", *position)?,
+            intensity: c.radiance(*color, *intensity)?,
         },
         LightDesc::Directional {
             direction,
@@ -236,8 +246,7 @@ pub(super) fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             intensity,
         } => Light::Directional {
             direction: c.direction("direction", *direction)?,
-            irradiance: c.color("color", *color)?
-                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+            irradiance: c.radiance(*color, *intensity)?,
         },
         LightDesc::Rect {
             position,
@@ -247,10 +256,10 @@ pub(super) fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             intensity,
             samples,
         } => {
-            let center = c.vec3("position", *position)?;
+            let center = c.coord("position", *position)?;
             let normal = c.direction("normal", *normal)?;
-            let w = c.positive("size", size.0)?;
-            let h = c.positive("size", size.1)?;
+            let w = c.length("size", size.0)?;
+            let h = c.length("size", size.1)?;
             let hint = if normal.cross(Vec3A::Y).length() < 1e-3 {
                 Vec3A::Z
             } else {
@@ -258,8 +267,10 @@ pub(super) fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             };
             let du = hint.cross(normal).normalize() * w;
             let dv = normal.cross(du).normalize() * h;
-            let radiance =
-                c.color("color", *color)? * c.range("intensity", *intensity, 0.0, f32::MAX)?;
+            let radiance = c.radiance(*color, *intensity)?;
+            if !(radiance * (w * h)).is_finite() {
+                return Err(c.err("intensity", "the light's power (radiance × area) overflows"));
+            }
             Light::Rect {
                 corner: center - 0.5 * (du + dv),
                 edge_u: du,
@@ -277,10 +288,9 @@ pub(super) fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
             intensity,
             samples,
         } => Light::Sphere {
-            center: c.vec3("position", *position)?,
-            radius: c.positive("radius", *radius)?,
-            radiance: c.color("color", *color)?
-                * c.range("intensity", *intensity, 0.0, f32::MAX)?,
+            center: c.coord("position", *position)?,
+            radius: c.length("radius", *radius)?,
+            radiance: c.radiance(*color, *intensity)?,
             samples: c.int_range("samples", *samples, MIN_LIGHT_SAMPLES, MAX_LIGHT_SAMPLES)?,
         },
     })
@@ -347,16 +357,16 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
             Shape::Mesh(mesh)
         }
         ShapeDesc::Sphere { radius } => Shape::Sphere {
-            radius: c.positive("shape.radius", *radius)?,
+            radius: c.length("shape.radius", *radius)?,
         },
         ShapeDesc::Plane { normal } => Shape::Plane {
             normal: c.direction("shape.normal", *normal)?,
         },
         ShapeDesc::Triangle { a, b, c: cc } => {
             let v = [
-                c.vec3("shape.a", *a)?,
-                c.vec3("shape.b", *b)?,
-                c.vec3("shape.c", *cc)?,
+                c.coord("shape.a", *a)?,
+                c.coord("shape.b", *b)?,
+                c.coord("shape.c", *cc)?,
             ];
             if triangle::normal(v[0], v[1], v[2]).is_none() {
                 return Err(c.err("shape", "triangle is degenerate (zero area)"));
@@ -364,7 +374,7 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
             Shape::Triangle { v }
         }
         ShapeDesc::Box { min, max } => {
-            let (lo, hi) = (c.vec3("shape.min", *min)?, c.vec3("shape.max", *max)?);
+            let (lo, hi) = (c.coord("shape.min", *min)?, c.coord("shape.max", *max)?);
             if lo.cmpge(hi).any() {
                 return Err(c.err(
                     "shape",
@@ -379,6 +389,15 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
             normals,
             uvs,
         } => {
+            for (i, p) in positions.iter().enumerate() {
+                c.coord(&format!("shape.positions[{i}]"), *p)?;
+            }
+            for (i, n) in normals.iter().enumerate() {
+                c.direction(&format!("shape.normals[{i}]"), *n)?;
+            }
+            for (i, uv) in uvs.iter().enumerate() {
+                c.coord(&format!("shape.uvs[{i}]"), [uv[0], uv[1], 0.0])?;
+            }
             let key = mesh_key(positions, triangles, normals, uvs);
             let mesh = res
                 .meshes
@@ -397,15 +416,9 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
 }
 
 pub(super) fn transform(c: &Ctx, d: &TransformDesc) -> Result<Transform> {
-    let translation = Vec3::from(c.vec3("transform.translate", d.translate)?);
-    let r = Vec3::from(c.vec3("transform.rotate", d.rotate)?);
-    let scale = Vec3::from(c.vec3("transform.scale", d.scale)?);
-    if scale.abs().min_element() == 0.0 {
-        return Err(c.err(
-            "transform.scale",
-            format!("components must be non-zero, got {:?}", d.scale),
-        ));
-    }
+    let translation = Vec3::from(c.coord("transform.translate", d.translate)?);
+    let r = Vec3::from(c.angles("transform.rotate", d.rotate)?);
+    let scale = Vec3::from(c.scale("transform.scale", d.scale)?);
     let rotation = euler_degrees(r);
     Ok(Transform {
         translation,

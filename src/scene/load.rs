@@ -7,19 +7,21 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::convert::{camera, light, light_geometry, motion, settings, shape, transform};
 use super::format::*;
 use super::materials::material;
+use super::limits::ResourceLimits;
 use super::resources::{Cache, Resources};
 use super::validate::Ctx;
 use crate::ecs::{Capacity, EntitySpec, Stage, StageSetup, Summary};
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, quoted};
 use crate::geometry::Mesh;
 use crate::shading::Material;
 use crate::shading::image::Image;
 
-pub use super::resources::{bytes_hash, file_hash};
+pub use super::resources::{bytes_hash, file_hash, read_bounded};
 pub use super::validate::validate_settings;
 
 /// Reads and loads the scene file at `path`.
@@ -46,20 +48,60 @@ pub struct Loader {
     /// Files the last load referenced (even if it failed), with the hash of the content
     /// it read (None: missing).
     pub dependencies: Vec<(PathBuf, Option<u64>)>,
+    /// Size limits on the files and images a scene references.
+    pub limits: ResourceLimits,
+    /// Set to stop a load early (with `Error::Cancelled`): checked between entities.
+    pub cancel: Option<Arc<AtomicBool>>,
+    /// Notes on the last load that are not errors (a byte-order mark skipped).
+    pub warnings: Vec<String>,
 }
 
 impl Loader {
+    /// A loader with no caches yet and these limits.
+    pub fn with_limits(limits: ResourceLimits) -> Loader {
+        Loader {
+            limits,
+            ..Loader::default()
+        }
+    }
+
     /// Reads and loads the scene file at `path`.
     pub fn load_file(&mut self, path: &Path) -> Result<Stage> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        self.load_str(&text, path)
+        let bytes = read_bounded(path, self.limits.file_bytes).map_err(|e| Error::io(path, e))?;
+        let text = scene_text(&bytes, path)?;
+        self.load_str(text, path)
     }
 
     /// Loads a scene from RON text; `path` is used in messages, output naming and to
     /// resolve the files the scene references.
     pub fn load_str(&mut self, text: &str, path: &Path) -> Result<Stage> {
         self.dependencies.clear();
-        let file = parse(text, path)?;
+        self.warnings.clear();
+        let (text, bom) = match text.strip_prefix('\u{feff}') {
+            Some(rest) => (rest, true),
+            None => (text, false),
+        };
+        if bom {
+            self.warnings.push(format!(
+                "{}: starts with a UTF-8 byte-order mark (U+FEFF); skipped",
+                path.display()
+            ));
+        }
+        let file = parse(text, path).map_err(|e| match e {
+            // Columns of the first line count from the file's first character.
+            Error::Syntax {
+                path,
+                line: 1,
+                col,
+                msg,
+            } if bom => Error::Syntax {
+                path,
+                line: 1,
+                col: col + 1,
+                msg,
+            },
+            e => e,
+        })?;
         self.load_desc(file, path)
     }
 
@@ -72,8 +114,9 @@ impl Loader {
             meshes: Cache::new(&self.meshes),
             images: Cache::new(&self.images),
             deps: Vec::new(),
+            limits: self.limits,
         };
-        let built = build(file, path, &mut res);
+        let built = build(file, path, &mut res, self.cancel.as_deref());
         let Resources {
             meshes,
             images,
@@ -95,6 +138,27 @@ impl Loader {
         self.images = image_map;
         Ok(stage)
     }
+}
+
+/// The text of a scene file: UTF-8, or a syntax error at the line and column of the
+/// first byte that is not.
+pub fn scene_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str> {
+    std::str::from_utf8(bytes).map_err(|e| {
+        let good = &bytes[..e.valid_up_to()];
+        // Valid up to here, so this cannot fail; lines and columns count characters.
+        let before = std::str::from_utf8(good).unwrap_or_default();
+        let line = before.matches('\n').count() + 1;
+        let col = before.rsplit('\n').next().unwrap_or("").chars().count() + 1;
+        Error::Syntax {
+            path: path.to_path_buf(),
+            line,
+            col,
+            msg: format!(
+                "not valid UTF-8 (byte 0x{:02X}); scene files are UTF-8 text",
+                bytes[e.valid_up_to()]
+            ),
+        }
+    })
 }
 
 /// Parses RON text into the format types; `path` is used in messages.
@@ -121,7 +185,12 @@ pub fn load_desc(file: SceneFile, path: &Path) -> Result<Stage> {
     Loader::default().load_desc(file, path)
 }
 
-fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
+fn build(
+    file: SceneFile,
+    path: &Path,
+    res: &mut Resources,
+    cancel: Option<&AtomicBool>,
+) -> Result<Stage> {
     if file.version != VERSION {
         return Err(Error::Invalid {
             path: path.to_path_buf(),
@@ -146,7 +215,7 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
         {
             return Err(Error::Invalid {
                 path: path.to_path_buf(),
-                context: format!("material {:?}", d.name),
+                context: format!("material {}", quoted(&d.name)),
                 field: "name".into(),
                 msg: "defined twice".into(),
             });
@@ -209,9 +278,12 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
     // the conversion, and the half-built stage is dropped.
     let mut failed = None;
     let mut entity = |i: usize, e: EntityDesc| -> Result<EntitySpec> {
+        if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            return Err(Error::Cancelled);
+        }
         let c = Ctx {
             path,
-            context: format!("entity {:?}", e.name),
+            context: format!("entity {}", quoted(&e.name)),
         };
         if duplicate == Some(i) {
             return Err(c.err("name", "defined twice"));
@@ -222,7 +294,8 @@ fn build(file: SceneFile, path: &Path, res: &mut Resources) -> Result<Stage> {
                 c.err(
                     "material",
                     format!(
-                        "no material named {m:?} (defined: {})",
+                        "no material named {} (defined: {})",
+                        quoted(m),
                         list(&material_descs)
                     ),
                 )
@@ -269,9 +342,11 @@ fn list(materials: &[MaterialDesc]) -> String {
     if materials.is_empty() {
         return "none".into();
     }
-    materials
-        .iter()
-        .map(|m| format!("{:?}", m.name))
-        .collect::<Vec<_>>()
-        .join(", ")
+    // A few names, not thousands.
+    const SHOWN: usize = 8;
+    let mut names: Vec<String> = materials.iter().take(SHOWN).map(|m| quoted(&m.name)).collect();
+    if materials.len() > SHOWN {
+        names.push(format!("and {} more", materials.len() - SHOWN));
+    }
+    names.join(", ")
 }

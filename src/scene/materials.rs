@@ -165,7 +165,7 @@ fn bump(c: &Ctx, d: &BumpDesc, res: &mut Resources) -> Result<Bump> {
 pub(super) fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Result<Material> {
     let c = Ctx {
         path,
-        context: format!("material {:?}", d.name),
+        context: format!("material {}", crate::error::quoted(&d.name)),
     };
     let mirror = c.color("mirror", d.mirror)?;
     if mirror.max_element() > MAX_FRACTION {

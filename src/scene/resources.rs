@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::format::V3;
+use super::limits::{DEFAULT_MAX_FILE_BYTES, ENV_MAX_FILE_BYTES, ENV_MAX_TEXELS, ResourceLimits, human_bytes};
 use super::validate::Ctx;
 use crate::error::Result;
 use crate::geometry::Mesh;
@@ -58,6 +59,8 @@ pub(super) struct Resources<'a> {
     pub(super) images: Cache<'a, Image>,
     /// Every file referenced, with a hash of its content as read (None: missing).
     pub(super) deps: Vec<(PathBuf, Option<u64>)>,
+    /// Size limits on files and images.
+    pub(super) limits: ResourceLimits,
 }
 
 /// Hash of a file's bytes (the same function the watcher uses to detect changes).
@@ -68,9 +71,77 @@ pub fn bytes_hash(bytes: &[u8]) -> u64 {
     h.finish()
 }
 
-/// Hash of the file at `path` now (None if it cannot be read).
+/// Hash of the file at `path` now (None if it cannot be read, or is not a regular file
+/// within the default size limit).
 pub fn file_hash(path: &Path) -> Option<u64> {
-    std::fs::read(path).ok().map(|b| bytes_hash(&b))
+    read_bounded(path, DEFAULT_MAX_FILE_BYTES)
+        .ok()
+        .map(|b| bytes_hash(&b))
+}
+
+/// Reads the file at `path` whole, if it is a regular file of at most `max` bytes.
+/// The type is checked before the file is opened, so a FIFO (which would block), a
+/// device (`/dev/zero` never ends) or a folder is refused with a message saying what it
+/// is; the size is checked from its metadata and again while reading (a file that
+/// grows).
+pub fn read_bounded(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::{Error, ErrorKind, Read};
+    let meta = std::fs::metadata(path)?;
+    let kind = file_kind(&meta);
+    if let Some(kind) = kind {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("is {kind}, not a regular file"),
+        ));
+    }
+    let too_big = |size: u64| {
+        Error::new(
+            ErrorKind::FileTooLarge,
+            format!(
+                "is {}; the limit for a referenced file is {} (raise it with {ENV_MAX_FILE_BYTES}=<bytes>)",
+                human_bytes(size),
+                human_bytes(max)
+            ),
+        )
+    };
+    if meta.len() > max {
+        return Err(too_big(meta.len()));
+    }
+    let file = std::fs::File::open(path)?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(max.saturating_add(1)).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(too_big(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
+
+/// What a non-regular file is (`None` for a regular file).
+fn file_kind(meta: &std::fs::Metadata) -> Option<&'static str> {
+    let t = meta.file_type();
+    if t.is_file() {
+        return None;
+    }
+    if t.is_dir() {
+        return Some("a folder");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return Some("a FIFO (named pipe)");
+        }
+        if t.is_char_device() {
+            return Some("a character device");
+        }
+        if t.is_block_device() {
+            return Some("a block device");
+        }
+        if t.is_socket() {
+            return Some("a socket");
+        }
+    }
+    Some("not a regular file")
 }
 
 impl Resources<'_> {
@@ -87,7 +158,7 @@ impl Resources<'_> {
     ) -> Result<(PathBuf, Vec<u8>, u64)> {
         use std::hash::{Hash, Hasher};
         let path = self.base.join(rel);
-        let read = std::fs::read(&path);
+        let read = read_bounded(&path, self.limits.file_bytes);
         let content = read.as_ref().ok().map(|b| bytes_hash(b));
         if !self.deps.iter().any(|(p, _)| *p == path) {
             self.deps.push((path.clone(), content));
@@ -107,8 +178,22 @@ impl Resources<'_> {
         srgb: bool,
     ) -> Result<Arc<Image>> {
         let (path, bytes, key) = self.file(c, field, rel, srgb as u64)?;
+        let max = self.limits.texels;
+        let (w, h) = Image::dimensions(&path, &bytes).map_err(|e| c.err(field, e.to_string()))?;
+        if w as u64 * h as u64 > max {
+            return Err(c.err(
+                field,
+                format!(
+                    "{}: {w}x{h} is {} texels; the limit is {max} (raise it with {ENV_MAX_TEXELS}=<texels>)",
+                    path.display(),
+                    w as u64 * h as u64
+                ),
+            ));
+        }
         self.images
-            .get_or_build(key, || Image::decode(&path, &bytes, srgb))
+            .get_or_build(key, || {
+                Image::decode(&path, &bytes, srgb, self.limits.texels)
+            })
             .map_err(|e| c.err(field, e.to_string()))
     }
 }

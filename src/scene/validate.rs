@@ -46,11 +46,78 @@ impl Ctx<'_> {
 
     pub(super) fn direction(&self, field: &str, v: V3) -> Result<Vec3A> {
         let d = self.vec3(field, v)?;
-        let len = d.length();
-        if len == 0.0 || !len.is_finite() {
+        // Scaled first, so huge components do not overflow the length.
+        let big = d.abs().max_element();
+        if big == 0.0 {
             return Err(self.err(field, "must be a non-zero direction"));
         }
-        Ok(d / len)
+        let d = d / big;
+        Ok(d / d.length())
+    }
+
+    /// A point or offset: finite, each component within `±MAX_COORD`.
+    pub(super) fn coord(&self, field: &str, v: V3) -> Result<Vec3A> {
+        let p = self.vec3(field, v)?;
+        if p.abs().max_element() > MAX_COORD {
+            return Err(self.err(
+                field,
+                format!("{v:?} is outside the working range: components must be within ±{MAX_COORD:e}"),
+            ));
+        }
+        Ok(p)
+    }
+
+    /// A length (radius, size, distance): positive and at most `MAX_COORD`.
+    pub(super) fn length(&self, field: &str, v: f32) -> Result<f32> {
+        let v = self.positive(field, v)?;
+        if v > MAX_COORD {
+            return Err(self.err(
+                field,
+                format!("{v:e} is outside the working range: at most {MAX_COORD:e}"),
+            ));
+        }
+        Ok(v)
+    }
+
+    /// Angles in degrees (or degrees per second): each within `±MAX_ANGLE`.
+    pub(super) fn angles(&self, field: &str, v: V3) -> Result<Vec3A> {
+        let a = self.vec3(field, v)?;
+        if a.abs().max_element() > MAX_ANGLE {
+            return Err(self.err(
+                field,
+                format!("{v:?} is outside the working range: angles must be within ±{MAX_ANGLE:e}°"),
+            ));
+        }
+        Ok(a)
+    }
+
+    /// A scale: each component's magnitude within `MIN_SCALE..=MAX_SCALE`.
+    pub(super) fn scale(&self, field: &str, v: V3) -> Result<Vec3A> {
+        let s = self.vec3(field, v)?;
+        if s.abs().min_element() == 0.0 {
+            return Err(self.err(field, format!("components must be non-zero, got {v:?}")));
+        }
+        if s.abs().min_element() < MIN_SCALE || s.abs().max_element() > MAX_SCALE {
+            return Err(self.err(
+                field,
+                format!("{v:?} is outside the working range: magnitudes must be within {MIN_SCALE:e}..={MAX_SCALE:e}"),
+            ));
+        }
+        Ok(s)
+    }
+
+    /// A light's colour times its intensity: both valid and the product finite.
+    pub(super) fn radiance(&self, color: Rgb, intensity: f32) -> Result<Vec3A> {
+        let c = self.color("color", color)?;
+        let i = self.range("intensity", intensity, 0.0, f32::MAX)?;
+        let r = c * i;
+        if !r.is_finite() {
+            return Err(self.err(
+                "intensity",
+                format!("{i:e} times the colour {color:?} overflows"),
+            ));
+        }
+        Ok(r)
     }
 
     pub(super) fn positive(&self, field: &str, v: f32) -> Result<f32> {

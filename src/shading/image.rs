@@ -40,20 +40,44 @@ pub fn srgb_to_linear(c: f32) -> f32 {
 }
 
 impl Image {
-    /// Decodes a PNG or JPEG file. `srgb`: the file stores sRGB-encoded colour (true for
-    /// colour images; false for height and normal maps, which store linear data).
-    pub fn load(path: &Path, srgb: bool) -> Result<Image> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        Self::decode(path, &bytes, srgb)
+    /// The width and height in the header of PNG or JPEG `bytes`, read without decoding.
+    pub fn dimensions(path: &Path, bytes: &[u8]) -> Result<(u32, u32)> {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .and_then(|r| r.into_dimensions().map_err(std::io::Error::other))
+            .map_err(|e| Error::Image {
+                path: path.to_path_buf(),
+                msg: e.to_string(),
+            })
     }
 
-    /// Decodes PNG or JPEG `bytes` (read from `path`, named in errors). Data images
-    /// (`srgb == false`) keep their full precision (16-bit height maps stay smooth).
-    pub fn decode(path: &Path, bytes: &[u8], srgb: bool) -> Result<Image> {
-        let img = image::load_from_memory(bytes).map_err(|e| Error::Image {
+    /// Decodes PNG or JPEG `bytes` (read from `path`, named in errors). `srgb`: the file
+    /// stores sRGB-encoded colour (true for colour images; false for height and normal
+    /// maps, which store linear data, and keep their full precision: 16-bit height maps
+    /// stay smooth). The size in the header is checked against `max_texels` before
+    /// anything is decoded, and the decoder's own allocations are bounded too.
+    pub fn decode(path: &Path, bytes: &[u8], srgb: bool, max_texels: u64) -> Result<Image> {
+        let (w, h) = Self::dimensions(path, bytes)?;
+        let err = |msg: String| Error::Image {
             path: path.to_path_buf(),
-            msg: e.to_string(),
-        })?;
+            msg,
+        };
+        let texels = w as u64 * h as u64;
+        if texels > max_texels {
+            return Err(err(format!(
+                "{w}x{h} is {texels} texels; the limit is {max_texels}"
+            )));
+        }
+        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| err(e.to_string()))?;
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(w);
+        limits.max_image_height = Some(h);
+        // The decoded image at up to 16 bytes a texel (16-bit RGBA), and some slack.
+        limits.max_alloc = Some(texels.saturating_mul(16).saturating_add(1 << 20));
+        reader.limits(limits);
+        let img = reader.decode().map_err(|e| err(e.to_string()))?;
         if !srgb {
             let f = img.to_rgb32f();
             return Ok(Image {

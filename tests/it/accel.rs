@@ -136,7 +136,7 @@ pub fn random_scene(n: usize, seed: u64) -> String {
 #[test]
 fn bvh_matches_brute_force_on_a_random_moving_scene() {
     let mut s = scene(&random_scene(400, 1));
-    let snap = s.snapshot(3);
+    let snap = s.snapshot(3).unwrap();
     let geom = &snap.geometry;
     assert_eq!(geom.bounded_len(), 400);
     assert_eq!(geom.planes.len(), 1);
@@ -250,7 +250,7 @@ fn static_entities_get_tight_bounds_and_static_placements() {
     let mut s = scene(
         "Scene(version: 1, entities: [(name: \"s\", shape: Sphere(radius: 2), transform: (translate: (1, 2, 3)))])",
     );
-    let snap = s.snapshot(5);
+    let snap = s.snapshot(5).unwrap();
     let top = snap.geometry.top.as_ref().unwrap();
     assert_eq!(top.total_aabb.min, Vec3A::new(-1., 0., 1.));
     assert_eq!(top.total_aabb.max, Vec3A::new(3., 4., 5.));
@@ -361,7 +361,7 @@ fn bvh_matches_brute_force_with_keyframed_entities() {
     let mut s = scene(&format!(
         "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [{e}])"
     ));
-    let snap = s.snapshot(0);
+    let snap = s.snapshot(0).unwrap();
     let mut hits = 0;
     for _ in 0..4000 {
         let origin = Vec3A::new(r.range(-8., 8.), r.range(-8., 8.), r.range(-8., 8.));
@@ -383,7 +383,7 @@ fn a_full_turn_between_two_keys_is_followed() {
     let mut s = scene(
         "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [(name: \"bar\", shape: Box(), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 360))])))])",
     );
-    let snap = s.snapshot(0);
+    let snap = s.snapshot(0).unwrap();
     let Placement::Moving { base, motion } = &snap.geometry.cuboids[0].placement else {
         panic!("a keyed rotation moves");
     };
@@ -411,7 +411,7 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
     use kinescope::math::Vec2;
     use kinescope::shading::Light;
     let mut s = scene(&random_scene(60, 7));
-    let snap = s.snapshot(2);
+    let snap = s.snapshot(2).unwrap();
     let geom = &snap.geometry;
     let mut r = Rng::new(9);
     let (mut empty, mut some, mut rays, mut blocked) = (0, 0, 0, 0);
@@ -523,7 +523,7 @@ fn beams_skip_the_lights_own_surface() {
         ),
     ] {
         let mut s = scene(&text(ball));
-        let snap = s.snapshot(0);
+        let snap = s.snapshot(0).unwrap();
         let geom = &snap.geometry;
         let light = &snap.lights[0];
         let apex = Vec3A::new(0.2, 1e-3, -0.1);
@@ -547,7 +547,7 @@ fn small_frames_without_a_top_level_bvh_match_brute_force() {
     let (mut hits, mut blocked) = (0, 0);
     for n in 1..=kinescope::accel::FLAT {
         let mut s = scene(&random_scene(n, 20 + n as u64));
-        let snap = s.snapshot(1);
+        let snap = s.snapshot(1).unwrap();
         let geom = &snap.geometry;
         assert_eq!(geom.bounded_len(), n);
         for k in 0..3000 {
@@ -640,7 +640,7 @@ fn packets_of_four_match_single_rays() {
     let (mut rays_hit, mut prim_ties) = (0u32, 0u32);
     for text in [random_scene(400, 3), random_scene(3, 4), mesh] {
         let mut s = scene(&text);
-        let snap = s.snapshot(1);
+        let snap = s.snapshot(1).unwrap();
         let geom = &snap.geometry;
         for k in 0..3000 {
             let origin = Vec3A::new(r.range(-14., 14.), r.range(-14., 14.), r.range(-14., 14.));

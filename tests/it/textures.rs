@@ -351,7 +351,7 @@ fn obj_meshes_load_with_counts_bounds_and_hits_and_instances_share_one_bvh() {
     )
     .unwrap();
     assert_eq!(s.summary().triangles, 24, "two instances of 12 triangles");
-    let snap = s.snapshot(0);
+    let snap = s.snapshot(0).unwrap();
     let meshes: Vec<&std::sync::Arc<kinescope::geometry::Mesh>> =
         snap.geometry.meshes.iter().map(|i| &i.shape).collect();
     assert_eq!(meshes.len(), 2);
