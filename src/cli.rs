@@ -131,7 +131,7 @@ where
                 scene: args.scene,
                 poll: args.poll,
                 exit_after: args.exit_after,
-                limits: scene::limits::ResourceLimits::from_env()?,
+                limits: scene::ResourceLimits::from_env()?,
                 load_hook: None,
             };
             println!("watching {} (Ctrl-C to stop)", opts.scene.display());
@@ -181,7 +181,7 @@ where
 /// Loads a scene file with the resource limits of the environment, printing the
 /// loader's warnings.
 fn load_scene(path: &Path) -> Result<Stage> {
-    let mut loader = scene::Loader::with_limits(scene::limits::ResourceLimits::from_env()?);
+    let mut loader = scene::Loader::with_limits(scene::ResourceLimits::from_env()?);
     let stage = loader.load_file(path)?;
     for w in &loader.warnings {
         eprintln!("warning: {w}");

@@ -142,7 +142,7 @@ pub const FILM_BYTES_PER_PIXEL: u64 = 24;
 /// [`FILM_BYTES_PER_PIXEL`] against `KINESCOPE_MAX_FILM_BYTES` when set, else against
 /// the memory available to this process (free memory, and its address-space limit).
 pub fn check_film_memory(width: u32, height: u32) -> Result<()> {
-    use crate::scene::limits::{ENV_MAX_FILM_BYTES, ResourceLimits, human_bytes};
+    use crate::scene::{ENV_MAX_FILM_BYTES, ResourceLimits, human_bytes};
     let need = u64::from(width) * u64::from(height) * FILM_BYTES_PER_PIXEL;
     let (limit, what) = match ResourceLimits::from_env()?.film_bytes {
         Some(l) => (l, format!("the limit {ENV_MAX_FILM_BYTES} sets")),
@@ -175,7 +175,9 @@ pub fn memory_available() -> Option<u64> {
         .and_then(|t| field(&t, "MemAvailable:"));
     let room = (|| {
         let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
-        let line = limits.lines().find(|l| l.starts_with("Max address space"))?;
+        let line = limits
+            .lines()
+            .find(|l| l.starts_with("Max address space"))?;
         let soft: u64 = line["Max address space".len()..]
             .split_whitespace()
             .next()?

@@ -58,8 +58,11 @@ pub fn is_our_temp(name: &str) -> bool {
         return false;
     };
     let mut parts = rest.rsplitn(3, '.');
-    let digits = |s: Option<&str>| s.is_some_and(|s| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()));
-    digits(parts.next()) && digits(parts.next()) && parts.next().is_some_and(|s| s.ends_with(".png"))
+    let digits =
+        |s: Option<&str>| s.is_some_and(|s| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()));
+    digits(parts.next())
+        && digits(parts.next())
+        && parts.next().is_some_and(|s| s.ends_with(".png"))
 }
 
 /// Removes temp files of ours in `dir` last modified more than [`STALE_TEMP_AGE`]
@@ -110,10 +113,16 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .suffix(TEMP_SUFFIX)
         .tempfile_in(dir)
         .map_err(|e| Error::io(dir, e))?;
-    let tmp = file.path().to_path_buf();
+    // Named as the folder was given (tempfile makes the path absolute).
+    let tmp = match file.path().file_name() {
+        Some(n) => dir.join(n),
+        None => file.path().to_path_buf(),
+    };
     in_flight().push(tmp.clone());
     let result = (|| {
-        file.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
+        file.as_file_mut()
+            .write_all(bytes)
+            .map_err(|e| Error::io(&tmp, e))?;
         // Data on disk before the rename makes it visible (no empty file after a crash).
         file.as_file().sync_all().map_err(|e| Error::io(&tmp, e))?;
         // On failure the returned temp file is dropped, which removes it.

@@ -37,7 +37,7 @@ use crate::error::{Error, Result};
 use crate::job::Job;
 use crate::pipeline::{Hooks, PngFile, PngFolder, render_sequence};
 use crate::scene::Loader;
-use crate::scene::limits::ResourceLimits;
+use crate::scene::ResourceLimits;
 use crate::scene::load::read_bounded;
 
 /// Debounce window: events closer together than this are merged.
@@ -262,7 +262,10 @@ fn read_settled(path: &Path, max: u64) -> Result<Vec<u8>> {
         match read_bounded(path, max) {
             Ok(bytes) if !bytes.trim_ascii().is_empty() => return Ok(bytes),
             Ok(bytes) if start.elapsed() > REREAD_PATIENCE => return Ok(bytes),
-            Err(e) if start.elapsed() > REREAD_PATIENCE || e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e)
+                if start.elapsed() > REREAD_PATIENCE
+                    || e.kind() != std::io::ErrorKind::NotFound =>
+            {
                 return Err(Error::io(path, e));
             }
             _ => std::thread::sleep(Duration::from_millis(20)),
@@ -376,7 +379,10 @@ impl Watches {
             if !d.is_dir() {
                 // Watching starts when it appears (see `retry`).
                 report(&WatchEvent::Failed {
-                    message: format!("{}: no such folder yet; waiting for it to appear", d.display()),
+                    message: format!(
+                        "{}: no such folder yet; waiting for it to appear",
+                        d.display()
+                    ),
                 });
                 self.missing.insert(d.clone());
             } else if let Err(e) = debouncer.watch(d) {
@@ -391,7 +397,12 @@ impl Watches {
     /// Starts watching the missing folders that exist now; true if any did (their files
     /// may have appeared with them, before the watch began).
     fn retry(&mut self, debouncer: &mut AnyDebouncer) -> bool {
-        let appeared: Vec<PathBuf> = self.missing.iter().filter(|d| d.is_dir()).cloned().collect();
+        let appeared: Vec<PathBuf> = self
+            .missing
+            .iter()
+            .filter(|d| d.is_dir())
+            .cloned()
+            .collect();
         for d in &appeared {
             if debouncer.watch(d).is_ok() {
                 self.missing.remove(d);
@@ -436,7 +447,10 @@ impl Running {
             });
             // A bug must not silence the watcher: report a panic as a failed render.
             let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {
-                Err(Error::Internal(format!("while rendering: {}", panic_text(&*p))))
+                Err(Error::Internal(format!(
+                    "while rendering: {}",
+                    panic_text(&*p)
+                )))
             });
             let _ = tx.send(Msg::Done {
                 generation,
@@ -593,7 +607,14 @@ impl<'a> Watcher<'a> {
         let (last_hash, deps) = (self.last_hash, self.deps.clone());
         std::thread::spawn(move || {
             let work = std::panic::AssertUnwindSafe(|| {
-                load(&mut loader, &scene_path, &scene, &job, (last_hash, &deps), hook)
+                load(
+                    &mut loader,
+                    &scene_path,
+                    &scene,
+                    &job,
+                    (last_hash, &deps),
+                    hook,
+                )
             });
             // A bug must not silence the watcher: a panic is reported like a broken
             // save, and the loader starts afresh (its caches may be half updated).

@@ -16,8 +16,8 @@ use super::extract::{ExtractQuery, Rows, rows};
 use super::{animate, bounds};
 use crate::camera::CameraSetup;
 use crate::error::{Error, Result};
-use crate::math::MAX_WORLD;
 use crate::frame::{FrameSnapshot, RenderSettings};
+use crate::math::MAX_WORLD;
 use crate::motion::Placement;
 use crate::shading::{Light, Material};
 
@@ -241,7 +241,10 @@ impl Stage {
             .world
             .get::<&WorldBounds>(e)
             .ok()
-            .and_then(|b| b.0.as_ref().map(|b| b.min.abs().max(b.max.abs()).max_element()))
+            .and_then(|b| {
+                b.0.as_ref()
+                    .map(|b| b.min.abs().max(b.max.abs()).max_element())
+            })
             .unwrap_or(f32::NAN);
         Err(Error::Invalid {
             path: self.setup.path.clone(),

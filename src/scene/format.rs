@@ -143,11 +143,11 @@ pub struct FrameRangeDesc {
 pub struct CameraDesc {
     /// Lens centre.
     ///
-    /// Default: `(0.0, 1.0, 5.0)`; unit: scene units; range: any.
+    /// Default: `(0.0, 1.0, 5.0)`; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
     pub position: V3,
     /// Point looked at.
     ///
-    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: not `position`.
+    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: not `position`, components within ±[`MAX_COORD`].
     pub look_at: V3,
     /// Up direction.
     ///
@@ -159,11 +159,11 @@ pub struct CameraDesc {
     pub fov: f32,
     /// Lens radius; 0 is a pinhole (everything sharp).
     ///
-    /// Default: `0.0`; unit: scene units; range: >= 0.
+    /// Default: `0.0`; unit: scene units; range: 0..=[`MAX_COORD`].
     pub aperture: f32,
     /// Distance to the plane in focus; none: the distance to `look_at`.
     ///
-    /// Default: none; unit: scene units; range: > 0.
+    /// Default: none; unit: scene units; range: > 0 and <= [`MAX_COORD`].
     pub focus_distance: Option<f32>,
     /// When the shutter is open within each frame; the default is a 180° shutter.
     ///
@@ -544,7 +544,7 @@ pub enum LightDesc {
     Point {
         /// Position.
         ///
-        /// Default: required; unit: scene units; range: any.
+        /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
         position: V3,
         /// Colour.
         ///
@@ -578,7 +578,7 @@ pub enum LightDesc {
     Rect {
         /// Centre.
         ///
-        /// Default: required; unit: scene units; range: any.
+        /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
         position: V3,
         /// Direction the emitting side faces; the default is a ceiling light.
         ///
@@ -588,7 +588,7 @@ pub enum LightDesc {
         /// Width and height. The width runs along `cross(Y, normal)` (along X when the
         /// normal is vertical), the height along `cross(normal, width)`.
         ///
-        /// Default: required; unit: scene units; range: > 0 each.
+        /// Default: required; unit: scene units; range: > 0 and <= [`MAX_COORD`] each.
         size: (f32, f32),
         /// Colour.
         ///
@@ -610,11 +610,11 @@ pub enum LightDesc {
     Sphere {
         /// Centre.
         ///
-        /// Default: required; unit: scene units; range: any.
+        /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
         position: V3,
         /// Radius.
         ///
-        /// Default: required; unit: scene units; range: > 0.
+        /// Default: required; unit: scene units; range: > 0 and <= [`MAX_COORD`].
         radius: f32,
         /// Colour.
         ///
@@ -678,7 +678,7 @@ pub enum ShapeDesc {
     Sphere {
         /// Radius.
         ///
-        /// Default: `1.0`; unit: object units; range: > 0.
+        /// Default: `1.0`; unit: object units; range: > 0 and <= [`MAX_COORD`].
         #[serde(default = "default_one")]
         radius: f32,
     },
@@ -695,27 +695,27 @@ pub enum ShapeDesc {
     Triangle {
         /// First corner.
         ///
-        /// Default: required; unit: object units; range: any.
+        /// Default: required; unit: object units; range: components within ±[`MAX_COORD`].
         a: V3,
         /// Second corner.
         ///
-        /// Default: required; unit: object units; range: any.
+        /// Default: required; unit: object units; range: components within ±[`MAX_COORD`].
         b: V3,
         /// Third corner.
         ///
-        /// Default: required; unit: object units; range: any.
+        /// Default: required; unit: object units; range: components within ±[`MAX_COORD`].
         c: V3,
     },
     /// Axis-aligned box (in object space; rotate it with the transform).
     Box {
         /// Lower corner.
         ///
-        /// Default: `(-0.5, -0.5, -0.5)`; unit: object units; range: any.
+        /// Default: `(-0.5, -0.5, -0.5)`; unit: object units; range: components within ±[`MAX_COORD`].
         #[serde(default = "default_box_min")]
         min: V3,
         /// Upper corner.
         ///
-        /// Default: `(0.5, 0.5, 0.5)`; unit: object units; range: > `min` on every axis.
+        /// Default: `(0.5, 0.5, 0.5)`; unit: object units; range: > `min` on every axis, components within ±[`MAX_COORD`].
         #[serde(default = "default_box_max")]
         max: V3,
     },
@@ -731,7 +731,7 @@ pub enum ShapeDesc {
     Mesh {
         /// Vertex positions.
         ///
-        /// Default: required; unit: object units; range: —.
+        /// Default: required; unit: object units; range: components within ±[`MAX_COORD`].
         positions: Vec<V3>,
         /// Triangles as vertex index triples, counter-clockwise front; none degenerate.
         ///
@@ -766,15 +766,15 @@ fn default_box_max() -> V3 {
 pub struct TransformDesc {
     /// Translation.
     ///
-    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: any.
+    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
     pub translate: V3,
     /// Rotation as Euler angles, applied about X, then Y, then Z.
     ///
-    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees; range: any.
+    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees; range: -[`MAX_ANGLE`]..=[`MAX_ANGLE`] per component.
     pub rotate: V3,
     /// Scale per axis (non-uniform allowed).
     ///
-    /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: non-zero per component.
+    /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: magnitudes [`MIN_SCALE`]..=[`MAX_SCALE`] per component.
     pub scale: V3,
 }
 
@@ -796,27 +796,27 @@ impl Default for TransformDesc {
 pub struct MotionDesc {
     /// Velocity.
     ///
-    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units/s; range: any.
+    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units/s; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
     pub velocity: V3,
     /// Angular velocity as a rotation vector: the entity turns about the axis along this
     /// vector through its own origin, at the vector's length in degrees per second.
     ///
-    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees/s; range: any.
+    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees/s; range: -[`MAX_ANGLE`]..=[`MAX_ANGLE`] per component.
     pub angular_velocity: V3,
     /// Keyed translation.
     ///
-    /// Default: none; unit: scene units; range: —.
+    /// Default: none; unit: scene units; range: keys' components within ±[`MAX_COORD`].
     pub translate: Option<TrackDesc>,
     /// Keyed rotation as Euler angles (X, then Y, then Z), interpolated as quaternions
     /// (slerp). Turns of any size between `Linear` keys are followed (they are split into
     /// sub-keys at most 90° apart); `Smooth` keys must turn less than
     /// [`MAX_SMOOTH_TURN`] degrees from one to the next.
     ///
-    /// Default: none; unit: degrees; range: —.
+    /// Default: none; unit: degrees; range: keys within ±[`MAX_ANGLE`]; at most [`MAX_ROTATION_KEYS`] keys once split into steps of 90°.
     pub rotate: Option<TrackDesc>,
     /// Keyed scale.
     ///
-    /// Default: none; unit: —; range: non-zero per component.
+    /// Default: none; unit: —; range: keys non-zero, magnitudes [`MIN_SCALE`]..=[`MAX_SCALE`] per component.
     pub scale: Option<TrackDesc>,
 }
 
@@ -866,10 +866,10 @@ pub enum InterpolationDesc {
 pub struct CameraMotionDesc {
     /// Keyed lens position; replaces `position`.
     ///
-    /// Default: none; unit: scene units; range: —.
+    /// Default: none; unit: scene units; range: keys' components within ±[`MAX_COORD`].
     pub position: Option<TrackDesc>,
     /// Keyed look-at point; replaces `look_at`.
     ///
-    /// Default: none; unit: scene units; range: —.
+    /// Default: none; unit: scene units; range: keys' components within ±[`MAX_COORD`].
     pub look_at: Option<TrackDesc>,
 }

@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::convert::{camera, light, light_geometry, motion, settings, shape, transform};
 use super::format::*;
 use super::materials::material;
-use super::limits::ResourceLimits;
+use super::resources::ResourceLimits;
 use super::resources::{Cache, Resources};
 use super::validate::Ctx;
 use crate::ecs::{Capacity, EntitySpec, Stage, StageSetup, Summary};
@@ -344,7 +344,11 @@ fn list(materials: &[MaterialDesc]) -> String {
     }
     // A few names, not thousands.
     const SHOWN: usize = 8;
-    let mut names: Vec<String> = materials.iter().take(SHOWN).map(|m| quoted(&m.name)).collect();
+    let mut names: Vec<String> = materials
+        .iter()
+        .take(SHOWN)
+        .map(|m| quoted(&m.name))
+        .collect();
     if materials.len() > SHOWN {
         names.push(format!("and {} more", materials.len() - SHOWN));
     }

@@ -16,6 +16,10 @@ mod resources;
 mod validate;
 
 pub use load::{Loader, load_desc, load_file, load_str};
+pub use resources::{
+    DEFAULT_MAX_FILE_BYTES, DEFAULT_MAX_TEXELS, ENV_MAX_FILE_BYTES, ENV_MAX_FILM_BYTES,
+    ENV_MAX_TEXELS, ResourceLimits, human_bytes, parse_size,
+};
 
 /// The showcase scene rendered by `kinescope` with no arguments (also scenes/showcase.ron).
 pub const SHOWCASE: &str = include_str!("../../scenes/showcase.ron");

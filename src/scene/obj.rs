@@ -3,15 +3,10 @@
 
 use std::path::Path;
 
+use super::limits::MAX_COORD;
+use crate::error::clip;
 use crate::geometry::Mesh;
 use crate::math::{Vec2, Vec3A};
-
-/// Loads every object of an OBJ file into one mesh (triangulated, one index per vertex).
-/// Errors are complete sentences naming the line where one applies.
-pub fn load(path: &Path) -> Result<Mesh, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    parse(path, &text)
-}
 
 /// Parses OBJ `text` read from `path` (named in errors).
 pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
@@ -20,17 +15,15 @@ pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
         single_index: true,
         ..Default::default()
     };
+    // Our line checks first: they name the line, and tobj then only sees sound input.
+    if let Some((line, why)) = locate(text) {
+        return Err(format!("{}:{line}: {why}", path.display()));
+    }
     let (models, _) = tobj::load_obj_buf(&mut text.as_bytes(), &options, |_| {
         // Materials are the scene file's business: ignore .mtl libraries.
         Ok(Default::default())
     })
-    .map_err(|e| match locate(text) {
-        Some((line, why)) => format!("{}:{line}: {why} ({e})", path.display()),
-        None => format!("{}: {e}", path.display()),
-    })?;
-    if let Some((line, why)) = locate(text) {
-        return Err(format!("{}:{line}: {why}", path.display()));
-    }
+    .map_err(|e| format!("{}: {e}", path.display()))?;
     let (mut positions, mut normals, mut uvs, mut triangles) = (vec![], vec![], vec![], vec![]);
     // An attribute is used only if every vertex has it (tobj leaves it short when only
     // some faces give it): otherwise flat shading / barycentric uvs.
@@ -83,6 +76,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
     Mesh::new(positions, normals, uvs, triangles).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// The most characters of a file's token an error repeats: enough to find it, too few
+/// to copy a file's secrets into logs.
+const TOKEN: usize = 12;
+
 /// The first line that makes the file unusable, with the reason: unparsable numbers,
 /// non-finite coordinates, face indices out of range or zero.
 pub fn locate(text: &str) -> Option<(usize, String)> {
@@ -92,23 +89,38 @@ pub fn locate(text: &str) -> Option<(usize, String)> {
         let mut words = line.split_whitespace();
         let Some(key) = words.next() else { continue };
         let rest: Vec<&str> = words.collect();
-        let floats = |n: usize| -> Result<(), String> {
-            if rest.len() < n {
-                return Err(format!("expected {n} numbers after `{key}`"));
+        // Numbers after `key`: `counts` lists how many may follow (`v x y z`, `v x y z w`,
+        // `v x y z r g b`); the first `ranged` of them are coordinates in the working range.
+        let floats = |counts: &[usize], ranged: usize| -> Result<(), String> {
+            if !counts.contains(&rest.len()) {
+                let list: Vec<String> = counts.iter().map(|c| c.to_string()).collect();
+                return Err(format!(
+                    "expected {} numbers after `{key}`, got {}",
+                    list.join(" or "),
+                    rest.len()
+                ));
             }
-            for w in &rest[..n] {
+            for (i, w) in rest.iter().enumerate() {
                 match w.parse::<f32>() {
-                    Ok(x) if x.is_finite() => {}
-                    Ok(_) => return Err(format!("coordinate `{w}` is not finite")),
-                    Err(_) => return Err(format!("`{w}` is not a number")),
+                    Ok(x) if !x.is_finite() => {
+                        return Err(format!("coordinate `{}` is not finite", clip(w, TOKEN)));
+                    }
+                    Ok(x) if i < ranged && x.abs() > MAX_COORD => {
+                        return Err(format!(
+                            "coordinate `{}` is outside the working range ±{MAX_COORD:e}",
+                            clip(w, TOKEN)
+                        ));
+                    }
+                    Ok(_) => {}
+                    Err(_) => return Err(format!("`{}` is not a number", clip(w, TOKEN))),
                 }
             }
             Ok(())
         };
         let check = match key {
-            "v" => floats(3).map(|_| v += 1),
-            "vn" => floats(3).map(|_| vn += 1),
-            "vt" => floats(1).map(|_| vt += 1),
+            "v" => floats(&[3, 4, 6, 7], 3).map(|_| v += 1),
+            "vn" => floats(&[3], 3).map(|_| vn += 1),
+            "vt" => floats(&[1, 2, 3], 3).map(|_| vt += 1),
             "f" => {
                 if rest.len() < 3 {
                     Err("a face needs at least 3 vertices".to_string())
@@ -118,7 +130,7 @@ pub fn locate(text: &str) -> Option<(usize, String)> {
                             if part.is_empty() && k > 0 {
                                 continue;
                             }
-                            let idx: i64 = part.parse().map_err(|_| format!("`{corner}` is not a vertex reference"))?;
+                            let idx: i64 = part.parse().map_err(|_| format!("`{}` is not a vertex reference", clip(corner, TOKEN)))?;
                             let resolved = if idx < 0 { count + idx + 1 } else { idx };
                             if idx == 0 || resolved < 1 || resolved > count {
                                 let what = ["vertex", "texture coordinate", "normal"][k];

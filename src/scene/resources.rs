@@ -8,11 +8,107 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::format::V3;
-use super::limits::{DEFAULT_MAX_FILE_BYTES, ENV_MAX_FILE_BYTES, ENV_MAX_TEXELS, ResourceLimits, human_bytes};
 use super::validate::Ctx;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::geometry::Mesh;
 use crate::shading::image::Image;
+
+/// Default largest referenced file (mesh, image), in bytes: 1 GiB.
+pub const DEFAULT_MAX_FILE_BYTES: u64 = 1 << 30;
+/// Default most texels of a decoded image: 8192 × 8192 (1 GiB once decoded).
+pub const DEFAULT_MAX_TEXELS: u64 = 8192 * 8192;
+
+/// Limits on the resources a scene may claim, each with an environment variable to
+/// raise (or lower) it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ResourceLimits {
+    /// Largest referenced file, bytes (`KINESCOPE_MAX_FILE_BYTES`).
+    pub file_bytes: u64,
+    /// Most texels of one decoded image (`KINESCOPE_MAX_TEXELS`).
+    pub texels: u64,
+    /// Most memory a frame's film and its encoding may take, bytes
+    /// (`KINESCOPE_MAX_FILM_BYTES`); `None`: the memory available to the process.
+    pub film_bytes: Option<u64>,
+}
+
+impl Default for ResourceLimits {
+    fn default() -> Self {
+        ResourceLimits {
+            file_bytes: DEFAULT_MAX_FILE_BYTES,
+            texels: DEFAULT_MAX_TEXELS,
+            film_bytes: None,
+        }
+    }
+}
+
+/// The environment variable that sets [`ResourceLimits::file_bytes`].
+pub const ENV_MAX_FILE_BYTES: &str = "KINESCOPE_MAX_FILE_BYTES";
+/// The environment variable that sets [`ResourceLimits::texels`].
+pub const ENV_MAX_TEXELS: &str = "KINESCOPE_MAX_TEXELS";
+/// The environment variable that sets [`ResourceLimits::film_bytes`].
+pub const ENV_MAX_FILM_BYTES: &str = "KINESCOPE_MAX_FILM_BYTES";
+
+impl ResourceLimits {
+    /// The defaults, with any limit set in the environment. An unreadable value is an
+    /// error naming the variable.
+    pub fn from_env() -> Result<Self> {
+        let mut l = ResourceLimits::default();
+        if let Some(v) = env_size(ENV_MAX_FILE_BYTES)? {
+            l.file_bytes = v;
+        }
+        if let Some(v) = env_size(ENV_MAX_TEXELS)? {
+            l.texels = v;
+        }
+        l.film_bytes = env_size(ENV_MAX_FILM_BYTES)?;
+        Ok(l)
+    }
+}
+
+/// Parses a size: digits with an optional `K`, `M`, `G` or `T` suffix (powers of 1024).
+pub fn parse_size(s: &str) -> Option<u64> {
+    let s = s.trim();
+    let (digits, shift) = match s.as_bytes().last()?.to_ascii_uppercase() {
+        b'K' => (&s[..s.len() - 1], 10),
+        b'M' => (&s[..s.len() - 1], 20),
+        b'G' => (&s[..s.len() - 1], 30),
+        b'T' => (&s[..s.len() - 1], 40),
+        _ => (s, 0),
+    };
+    digits.parse::<u64>().ok()?.checked_mul(1u64 << shift)
+}
+
+fn env_size(var: &str) -> Result<Option<u64>> {
+    match std::env::var(var) {
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Ok(v) => parse_size(&v).map(Some).ok_or_else(|| {
+            Error::Usage(format!(
+                "{var}={}: expected a number of bytes, optionally with K, M, G or T",
+                crate::error::clip(&v, 40)
+            ))
+        }),
+        Err(std::env::VarError::NotUnicode(_)) => {
+            Err(Error::Usage(format!("{var}: not valid UTF-8")))
+        }
+    }
+}
+
+/// A size for messages: `1 GiB`, `512 MiB`, `1.5 KiB`, `17 bytes`.
+pub fn human_bytes(n: u64) -> String {
+    const UNITS: [&str; 5] = ["bytes", "KiB", "MiB", "GiB", "TiB"];
+    let mut v = n as f64;
+    let mut u = 0;
+    while v >= 1024.0 && u < UNITS.len() - 1 {
+        v /= 1024.0;
+        u += 1;
+    }
+    if u == 0 {
+        format!("{n} bytes")
+    } else if v.fract() == 0.0 {
+        format!("{v} {}", UNITS[u])
+    } else {
+        format!("{v:.1} {}", UNITS[u])
+    }
+}
 
 /// A cache during one load: hits come from `old`, everything used goes to `used` (so
 /// entries no longer referenced are dropped after a successful load).

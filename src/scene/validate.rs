@@ -61,7 +61,9 @@ impl Ctx<'_> {
         if p.abs().max_element() > MAX_COORD {
             return Err(self.err(
                 field,
-                format!("{v:?} is outside the working range: components must be within ±{MAX_COORD:e}"),
+                format!(
+                    "{v:?} is outside the working range: components must be within ±{MAX_COORD:e}"
+                ),
             ));
         }
         Ok(p)
@@ -85,7 +87,9 @@ impl Ctx<'_> {
         if a.abs().max_element() > MAX_ANGLE {
             return Err(self.err(
                 field,
-                format!("{v:?} is outside the working range: angles must be within ±{MAX_ANGLE:e}°"),
+                format!(
+                    "{v:?} is outside the working range: angles must be within ±{MAX_ANGLE:e}°"
+                ),
             ));
         }
         Ok(a)

@@ -237,7 +237,8 @@ fn a_failed_write_leaves_the_previous_frame_untouched() {
     assert_eq!(out.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.starts_with("error: o/.frame_0000.png.") && stderr.contains(".tmp: File too large"),
+        stderr.starts_with("error: o/.frame_0000.png.")
+            && stderr.contains(".kinescope.tmp: File too large"),
         "{stderr}"
     );
     assert_eq!(

@@ -330,6 +330,11 @@ fn constant(name: &str) -> Option<String> {
         "MIN_OCTAVES" => limits::MIN_OCTAVES.to_string(),
         "MAX_OCTAVES" => limits::MAX_OCTAVES.to_string(),
         "MAX_SMOOTH_TURN" => limits::MAX_SMOOTH_TURN.to_string(),
+        "MAX_COORD" => limits::MAX_COORD.to_string(),
+        "MIN_SCALE" => limits::MIN_SCALE.to_string(),
+        "MAX_SCALE" => limits::MAX_SCALE.to_string(),
+        "MAX_ANGLE" => limits::MAX_ANGLE.to_string(),
+        "MAX_ROTATION_KEYS" => limits::MAX_ROTATION_KEYS.to_string(),
         _ => return None,
     })
 }
@@ -841,6 +846,15 @@ fn documented_ranges_are_what_the_loader_accepts() {
         "LightDesc::Rect.samples",
         "TextureDesc::Noise.octaves",
         "SceneFile.version",
+        "CameraDesc.position",
+        "CameraDesc.aperture",
+        "CameraDesc.focus_distance",
+        "LightDesc::Sphere.radius",
+        "ShapeDesc::Sphere.radius",
+        "TransformDesc.translate",
+        "TransformDesc.rotate",
+        "MotionDesc.velocity",
+        "MotionDesc.angular_velocity",
     ] {
         assert!(probed.iter().any(|p| p == must), "{must} was not probed");
     }

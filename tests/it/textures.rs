@@ -126,7 +126,7 @@ fn checker_png(dir: &std::path::Path) -> std::path::PathBuf {
 #[test]
 fn image_lookups_at_texel_centres_between_them_and_across_the_edge() {
     let dir = tempfile::tempdir().unwrap();
-    let img = Image::load(&checker_png(dir.path()), true).unwrap();
+    let img = load_image(&checker_png(dir.path()), true).unwrap();
     let (red, green, blue, white) = (Vec3A::X, Vec3A::Y, Vec3A::Z, Vec3A::ONE);
     // Texel centres (v up: the top row is at v = 0.75).
     assert_eq!(img.sample(Vec2::new(0.25, 0.75), Wrap::Clamp), red);
@@ -154,14 +154,14 @@ fn srgb_images_are_decoded_to_linear() {
     image::RgbImage::from_pixel(1, 1, image::Rgb([128, 188, 255]))
         .save(&p)
         .unwrap();
-    let srgb = Image::load(&p, true).unwrap().texels[0];
+    let srgb = load_image(&p, true).unwrap().texels[0];
     // IEC 61966-2-1: 128 -> 0.21586, 188 -> 0.50289.
     assert!(
         (srgb.x - 0.215_86).abs() < 1e-5 && (srgb.y - 0.502_89).abs() < 1e-5 && srgb.z == 1.0,
         "{srgb:?}"
     );
     assert_eq!(srgb.x, srgb_to_linear(128.0 / 255.0));
-    let raw = Image::load(&p, false).unwrap().texels[0];
+    let raw = load_image(&p, false).unwrap().texels[0];
     assert!(
         (raw.x - 128.0 / 255.0).abs() < 1e-7,
         "data images stay linear"
@@ -478,4 +478,9 @@ fn srgb_encoding_rounds_to_the_nearest_level() {
         .map(encode_srgb8),
         [0, 0, 255, 255, 0, 0, 0]
     );
+}
+
+fn load_image(path: &std::path::Path, srgb: bool) -> kinescope::Result<Image> {
+    let bytes = std::fs::read(path).unwrap();
+    Image::decode(path, &bytes, srgb, kinescope::scene::DEFAULT_MAX_TEXELS)
 }

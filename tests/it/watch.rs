@@ -61,6 +61,8 @@ impl Watcher {
             out_dir: dir.path().join("out"),
             poll,
             exit_after: None,
+            limits: Default::default(),
+            load_hook: None,
         };
         let (e, s) = (events.clone(), stop.clone());
         let thread = std::thread::spawn(move || {
