@@ -182,11 +182,11 @@ where
 /// loader's warnings.
 fn load_scene(path: &Path) -> Result<Stage> {
     let mut loader = scene::Loader::with_limits(scene::ResourceLimits::from_env()?);
-    let stage = loader.load_file(path)?;
+    let stage = loader.load_file(path);
     for w in &loader.warnings {
         eprintln!("warning: {w}");
     }
-    Ok(stage)
+    Ok(stage?)
 }
 
 /// A warning when `frames` reach outside the scene's own `scene` frames.

@@ -78,7 +78,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
 
 /// The most characters of a file's token an error repeats: enough to find it, too few
 /// to copy a file's secrets into logs.
-const TOKEN: usize = 12;
+const TOKEN: usize = 8;
 
 /// The first line that makes the file unusable, with the reason: unparsable numbers,
 /// non-finite coordinates, face indices out of range or zero.

@@ -39,6 +39,10 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
+fn texels_len(w: u32, h: u32) -> usize {
+    w as usize * h as usize
+}
+
 impl Image {
     /// The width and height in the header of PNG or JPEG `bytes`, read without decoding.
     pub fn dimensions(path: &Path, bytes: &[u8]) -> Result<(u32, u32)> {
@@ -78,12 +82,24 @@ impl Image {
         limits.max_alloc = Some(texels.saturating_mul(16).saturating_add(1 << 20));
         reader.limits(limits);
         let img = reader.decode().map_err(|e| err(e.to_string()))?;
+        // The texels are the largest allocation: reserved first, so an image too big for
+        // memory is an error, not an abort.
+        let mut texels: Vec<Vec3A> = Vec::new();
+        texels.try_reserve_exact(texels_len(w, h)).map_err(|_| {
+            err(format!(
+                "{w}x{h}: not enough memory for its {} MiB of decoded texels",
+                texels_len(w, h) * std::mem::size_of::<Vec3A>() >> 20
+            ))
+        })?;
         if !srgb {
             let f = img.to_rgb32f();
             return Ok(Image {
                 width: f.width(),
                 height: f.height(),
-                texels: f.pixels().map(|p| Vec3A::new(p[0], p[1], p[2])).collect(),
+                texels: {
+                    texels.extend(f.pixels().map(|p| Vec3A::new(p[0], p[1], p[2])));
+                    texels
+                },
             });
         }
         let rgb = img.to_rgb8();
@@ -96,10 +112,12 @@ impl Image {
         Ok(Image {
             width: rgb.width(),
             height: rgb.height(),
-            texels: rgb
-                .pixels()
-                .map(|p| Vec3A::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize]))
-                .collect(),
+            texels: {
+                texels.extend(rgb.pixels().map(|p| {
+                    Vec3A::new(lut[p[0] as usize], lut[p[1] as usize], lut[p[2] as usize])
+                }));
+                texels
+            },
         })
     }
 

@@ -6,6 +6,7 @@ mod cli;
 mod determinism;
 mod distribution;
 mod format_doc;
+mod hostile;
 mod intersect;
 mod layers;
 mod render_props;
