@@ -146,12 +146,10 @@ impl Image {
         let (x0, y0) = (floor(x), floor(y));
         let (fx, fy) = (x - x0, y - y0);
         let (ix, iy) = (x0 as i64, y0 as i64);
-        let a = self
-            .texel(ix, iy, wrap)
-            .lerp(self.texel(ix + 1, iy, wrap), fx);
-        let b = self
-            .texel(ix, iy + 1, wrap)
-            .lerp(self.texel(ix + 1, iy + 1, wrap), fx);
+        // Saturating: coordinates far out (a huge uv scale) reach i64::MAX.
+        let (jx, jy) = (ix.saturating_add(1), iy.saturating_add(1));
+        let a = self.texel(ix, iy, wrap).lerp(self.texel(jx, iy, wrap), fx);
+        let b = self.texel(ix, jy, wrap).lerp(self.texel(jx, jy, wrap), fx);
         a.lerp(b, fy)
     }
 }

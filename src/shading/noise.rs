@@ -52,7 +52,9 @@ fn lerp(t: f32, a: f32, b: f32) -> f32 {
 /// Gradient noise at `p`, roughly in `[-1, 1]`, zero at integer lattice points.
 pub fn perlin(p: Vec3A) -> f32 {
     let f = p.floor();
-    let (xi, yi, zi) = (f.x as i32, f.y as i32, f.z as i32);
+    // The permutation reads indices mod 256, so the lattice coordinates can be too (the
+    // same table entries, and no overflow for points far out).
+    let (xi, yi, zi) = (f.x as i32 & 255, f.y as i32 & 255, f.z as i32 & 255);
     let (x, y, z) = (p.x - f.x, p.y - f.y, p.z - f.z);
     let (u, v, w) = (fade(x), fade(y), fade(z));
     let a = perm(xi) + yi;

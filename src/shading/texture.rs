@@ -90,7 +90,8 @@ impl Texture {
             Texture::Constant(c) => *c,
             Texture::Checker { even, odd, size } => {
                 let s = uv / *size;
-                if (floor(s.x) as i64 + floor(s.y) as i64) & 1 == 0 {
+                // The parity of the sum, without the sum (which could overflow far out).
+                if (floor(s.x) as i64 ^ floor(s.y) as i64) & 1 == 0 {
                     *even
                 } else {
                     *odd

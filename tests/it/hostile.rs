@@ -662,3 +662,31 @@ fn stale_temp_files_of_ours_are_removed_when_a_render_starts_and_others_kept() {
     );
     assert!(out.join("frame_0000.png").exists());
 }
+
+#[test]
+fn textures_far_out_in_uv_or_space_render_without_overflow() {
+    // Found by the fuzzer: an image map's scale of 1e29 sent texel indices to i64::MAX,
+    // and the bilinear neighbour overflowed. Checker parity and the noise lattice had
+    // the same sum.
+    let tmp = tempfile::tempdir().unwrap();
+    let png = tmp.path().join("t.png");
+    image::RgbImage::from_pixel(4, 4, image::Rgb([200, 100, 50]))
+        .save(&png)
+        .unwrap();
+    let text = format!(
+        "Scene(version: 1, render: (width: 8, height: 6, samples: 1),\n camera: (position: (0, 1, 5), look_at: (0, 0, 0)),\n materials: [\n  (name: \"img\", diffuse: Image(path: \"t.png\", scale: (1e29, -1e29))),\n  (name: \"check\", diffuse: Checker(even: (1, 1, 1), odd: (0, 0, 0), size: 1e-30)),\n  (name: \"marble\", diffuse: Marble(a: (1, 1, 1), b: (0, 0, 0), scale: 1e30)),\n ],\n lights: [Directional(direction: (0, -1, 0))],\n entities: [\n  (name: \"a\", shape: Sphere(radius: 1.0), material: \"img\", transform: (translate: (-1.5, 0, 0))),\n  (name: \"b\", shape: Sphere(radius: 1.0), material: \"check\"),\n  (name: \"c\", shape: Sphere(radius: 1.0), material: \"marble\", transform: (translate: (1.5, 0, 0))),\n ])\n"
+    );
+    std::fs::write(tmp.path().join("s.ron"), text).unwrap();
+    let mut stage = kinescope::load_file(&tmp.path().join("s.ron")).unwrap();
+    let (film, _) =
+        kinescope::pipeline::render_film(&mut stage, &kinescope::Job::new(), 0).unwrap();
+    assert!(film.pixels.iter().all(|p| p.is_finite()));
+    // Each sphere (left, middle, right third of the frame) is lit from above.
+    for (x0, x1) in [(0, 3), (3, 5), (5, 8)] {
+        let lit: f32 = (x0..x1)
+            .flat_map(|x| (0..6).map(move |y| (x, y)))
+            .map(|(x, y)| film.get(x, y).element_sum())
+            .sum();
+        assert!(lit > 0.0, "columns {x0}..{x1} are black");
+    }
+}

@@ -49,12 +49,25 @@ struct Watcher {
 
 impl Watcher {
     fn start(initial: &str, poll: bool) -> Watcher {
+        Watcher::start_with(Some(initial), "scene.ron", poll, None)
+    }
+
+    /// Watches `scene` (relative to a fresh folder; written first if `initial` is given),
+    /// with `hook` called before each load.
+    fn start_with(
+        initial: Option<&str>,
+        scene: &str,
+        poll: bool,
+        hook: Option<fn(&str)>,
+    ) -> Watcher {
         let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("scene.ron"), initial).unwrap();
+        if let Some(text) = initial {
+            std::fs::write(dir.path().join(scene), text).unwrap();
+        }
         let events = Arc::new(Events::default());
         let stop = Arc::new(AtomicBool::new(false));
         let opts = WatchOptions {
-            scene: dir.path().join("scene.ron"),
+            scene: dir.path().join(scene),
             job: Job::new()
                 .threads(std::num::NonZeroUsize::new(2).unwrap())
                 .unwrap(),
@@ -62,7 +75,7 @@ impl Watcher {
             poll,
             exit_after: None,
             limits: Default::default(),
-            load_hook: None,
+            load_hook: hook,
         };
         let (e, s) = (events.clone(), stop.clone());
         let thread = std::thread::spawn(move || {
@@ -314,4 +327,79 @@ fn a_missing_referenced_image_appearing_and_changing_rerenders() {
     w.wait("a re-render after the image changed", |w| {
         w.frame().is_some_and(|f| f != red)
     });
+}
+
+#[test]
+fn a_panicking_reload_is_reported_like_a_broken_save_and_watching_goes_on() {
+    fn hook(text: &str) {
+        if text.contains("INJECTED PANIC") {
+            panic!("injected loader bug");
+        }
+    }
+    let w = Watcher::start_with(
+        Some(&scene_text("0.8, 0.1, 0.1", "0.5")),
+        "scene.ron",
+        false,
+        Some(hook),
+    );
+    w.wait_idle(1);
+    let good = w.frame().unwrap();
+    let broken = format!("// INJECTED PANIC\n{}", scene_text("0.1, 0.8, 0.1", "0.5"));
+    std::fs::write(w.path("scene.ron"), broken).unwrap();
+    w.wait("the panic reported", |w| {
+        w.errors().iter().any(|e| {
+            e.contains("internal error: while loading") && e.contains("injected loader bug")
+        })
+    });
+    assert_eq!(w.frame().unwrap(), good, "the last good frame is kept");
+    // Fixed: the next save renders.
+    let fixed = scene_text("0.1, 0.1, 0.8", "0.5");
+    std::fs::write(w.path("scene.ron"), &fixed).unwrap();
+    w.wait_idle(2);
+    assert_eq!(w.frame().unwrap(), fresh_render(&fixed));
+}
+
+#[test]
+fn a_scene_whose_folder_appears_after_start_is_picked_up() {
+    let w = Watcher::start_with(None, "later/scene.ron", false, None);
+    w.wait("the missing folder reported", |w| {
+        w.errors()
+            .iter()
+            .any(|e| e.contains("no such folder yet; waiting for it to appear"))
+    });
+    std::fs::create_dir(w.path("later")).unwrap();
+    let text = scene_text("0.8, 0.8, 0.1", "0.5");
+    std::fs::write(w.path("later/scene.ron"), &text).unwrap();
+    w.wait_idle(1);
+    assert_eq!(w.frame().unwrap(), fresh_render(&text));
+    // And edits in it are seen from then on.
+    let text = scene_text("0.1, 0.8, 0.8", "0.5");
+    std::fs::write(w.path("later/scene.ron"), &text).unwrap();
+    w.wait_idle(2);
+    assert_eq!(w.frame().unwrap(), fresh_render(&text));
+}
+
+static STUCK: AtomicBool = AtomicBool::new(false);
+
+#[test]
+fn stop_returns_promptly_while_a_load_is_stuck() {
+    fn hook(text: &str) {
+        if text.contains("STUCK") {
+            STUCK.store(true, Ordering::SeqCst);
+            std::thread::sleep(Duration::from_secs(20));
+        }
+    }
+    let text = format!("// STUCK\n{}", scene_text("0.8, 0.1, 0.1", "0.5"));
+    let mut w = Watcher::start_with(Some(&text), "scene.ron", false, Some(hook));
+    let start = Instant::now();
+    while !STUCK.load(Ordering::SeqCst) {
+        assert!(start.elapsed() < DEADLINE, "the load never started");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let asked = Instant::now();
+    w.stop.store(true, Ordering::Relaxed);
+    w.thread.take().unwrap().join().unwrap();
+    let took = asked.elapsed();
+    // Ctrl-C's budget is 200 ms; the margin is for a loaded CI machine.
+    assert!(took < Duration::from_millis(400), "stop took {took:?}");
 }
