@@ -172,6 +172,7 @@ where
             // entity over (up to 1000 of) its frames stay in the working range.
             let s = stage.settings().clone();
             stage.check_frames(s.frames.clone(), s.fps, 1000)?;
+            crate::job::check_film_memory(s.width, s.height)?;
             println!("{}", check_summary(&stage));
             Ok(())
         }

@@ -400,6 +400,16 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
         "{msg}"
     );
     assert!(!tmp.path().join("o").exists(), "nothing is written");
+    // `check` says the same of a scene that asks for that size itself.
+    let big = scene("", "").replace("width: 16, height: 12", "width: 16384, height: 16384");
+    std::fs::write(tmp.path().join("big.ron"), big).unwrap();
+    let c = run(tmp.path(), &["check", "big.ron"], Some("2G"), &[], SECS);
+    assert_eq!(c.code, Some(1));
+    assert!(
+        c.stderr.starts_with("error: a 16384x16384 frame needs about 6 GiB of memory, more than the memory available ("),
+        "{}",
+        c.stderr
+    );
     let r = run(
         tmp.path(),
         &args,
