@@ -163,7 +163,7 @@ pub struct CameraDesc {
     pub aperture: f32,
     /// Distance to the plane in focus; none: the distance to `look_at`.
     ///
-    /// Default: none; unit: scene units; range: > 0 and <= [`MAX_COORD`].
+    /// Default: none; unit: scene units; range: [`MIN_LENGTH`]..=[`MAX_COORD`].
     pub focus_distance: Option<f32>,
     /// When the shutter is open within each frame; the default is a 180° shutter.
     ///
@@ -588,7 +588,7 @@ pub enum LightDesc {
         /// Width and height. The width runs along `cross(Y, normal)` (along X when the
         /// normal is vertical), the height along `cross(normal, width)`.
         ///
-        /// Default: required; unit: scene units; range: > 0 and <= [`MAX_COORD`] each.
+        /// Default: required; unit: scene units; range: [`MIN_LENGTH`]..=[`MAX_COORD`] each.
         size: (f32, f32),
         /// Colour.
         ///
@@ -614,7 +614,7 @@ pub enum LightDesc {
         position: V3,
         /// Radius.
         ///
-        /// Default: required; unit: scene units; range: > 0 and <= [`MAX_COORD`].
+        /// Default: required; unit: scene units; range: [`MIN_LENGTH`]..=[`MAX_COORD`].
         radius: f32,
         /// Colour.
         ///
@@ -678,7 +678,7 @@ pub enum ShapeDesc {
     Sphere {
         /// Radius.
         ///
-        /// Default: `1.0`; unit: object units; range: > 0 and <= [`MAX_COORD`].
+        /// Default: `1.0`; unit: object units; range: [`MIN_LENGTH`]..=[`MAX_COORD`].
         #[serde(default = "default_one")]
         radius: f32,
     },

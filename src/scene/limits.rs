@@ -56,6 +56,9 @@ pub const MAX_SMOOTH_TURN: f32 = 180.0;
 /// radii, box corners, mesh vertices, light positions and sizes, velocities per second,
 /// key values), in scene units. See [`MAX_WORLD`] for why.
 pub const MAX_COORD: f32 = 1.0e6;
+/// Smallest length (a radius, a light's size, a focus distance), in scene units: below it
+/// the normalisations that build frames and normals from it lose all precision.
+pub const MIN_LENGTH: f32 = 1.0e-6;
 /// Smallest magnitude of a scale component (its reciprocal is the largest).
 pub const MIN_SCALE: f32 = 1.0e-6;
 /// Largest magnitude of a scale component.

@@ -69,13 +69,13 @@ impl Ctx<'_> {
         Ok(p)
     }
 
-    /// A length (radius, size, distance): positive and at most `MAX_COORD`.
+    /// A length (radius, size, distance): positive, within `MIN_LENGTH..=MAX_COORD`.
     pub(super) fn length(&self, field: &str, v: f32) -> Result<f32> {
         let v = self.positive(field, v)?;
-        if v > MAX_COORD {
+        if !(MIN_LENGTH..=MAX_COORD).contains(&v) {
             return Err(self.err(
                 field,
-                format!("{v:e} is outside the working range: at most {MAX_COORD:e}"),
+                format!("{v:e} is outside the working range: lengths must be within {MIN_LENGTH:e}..={MAX_COORD:e}"),
             ));
         }
         Ok(v)

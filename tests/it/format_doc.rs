@@ -331,6 +331,7 @@ fn constant(name: &str) -> Option<String> {
         "MAX_OCTAVES" => limits::MAX_OCTAVES.to_string(),
         "MAX_SMOOTH_TURN" => limits::MAX_SMOOTH_TURN.to_string(),
         "MAX_COORD" => limits::MAX_COORD.to_string(),
+        "MIN_LENGTH" => limits::MIN_LENGTH.to_string(),
         "MIN_SCALE" => limits::MIN_SCALE.to_string(),
         "MAX_SCALE" => limits::MAX_SCALE.to_string(),
         "MAX_ANGLE" => limits::MAX_ANGLE.to_string(),

@@ -98,7 +98,7 @@ fn finite_but_huge_values_are_refused_by_check_and_render_alike() {
             "(name: \"big\", shape: Sphere(radius: 18446744073709551615))",
             "",
         ),
-        "s.ron: entity \"big\": shape.radius: 1.8446744e19 is outside the working range: at most 1e6",
+        "s.ron: entity \"big\": shape.radius: 1.8446744e19 is outside the working range: lengths must be within 1e-6..=1e6",
     );
     both_fail(
         &scene(
