@@ -99,3 +99,19 @@ pub fn quoted(s: &str) -> String {
         Some((end, _)) => format!("{:?}… ({} bytes)", &s[..end], s.len()),
     }
 }
+
+/// A parser's message with each `` `quoted` `` token cut to [`MAX_ECHO`] characters (a
+/// parser repeats the token it choked on, which may be a whole line of the file).
+pub fn clip_tokens(msg: &str) -> String {
+    msg.split('`')
+        .enumerate()
+        .map(|(i, part)| {
+            if i % 2 == 1 {
+                clip(part, MAX_ECHO)
+            } else {
+                part.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("`")
+}

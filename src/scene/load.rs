@@ -171,7 +171,7 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneFile> {
             path: path.to_path_buf(),
             line: e.span.start.line,
             col: e.span.start.col,
-            msg: e.code.to_string(),
+            msg: crate::error::clip_tokens(&e.code.to_string()),
         })
 }
 

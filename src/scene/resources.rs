@@ -259,7 +259,9 @@ impl Resources<'_> {
         if !self.deps.iter().any(|(p, _)| *p == path) {
             self.deps.push((path.clone(), content));
         }
-        let bytes = read.map_err(|e| c.err(field, format!("{}: {e}", path.display())))?;
+        // A path is repeated in full unless it is absurdly long.
+        let shown = crate::error::clip(&path.display().to_string(), 4 * crate::error::MAX_ECHO);
+        let bytes = read.map_err(|e| c.err(field, format!("{shown}: {e}")))?;
         let mut h = std::collections::hash_map::DefaultHasher::new();
         content.hash(&mut h);
         salt.hash(&mut h);

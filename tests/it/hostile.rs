@@ -523,6 +523,20 @@ fn text_errors_have_positions_and_short_echoes() {
             "n".repeat(48)
         )
     );
+    // Nor a 1 MB token the parser choked on.
+    w(
+        "field.ron",
+        format!("Scene(version: 1, {}: 3)", "x".repeat(1 << 20)).as_bytes(),
+    );
+    let e = err(&["check", "field.ron"]);
+    assert!(e.len() < 400, "{} bytes", e.len());
+    assert!(
+        e.starts_with(&format!(
+            "error: field.ron:1:19: Unexpected field named `{}…` in `Scene`",
+            "x".repeat(48)
+        )),
+        "{e}"
+    );
     // File contents: only the first few characters of the offending token.
     w(
         "m.obj",
