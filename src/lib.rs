@@ -14,6 +14,7 @@
 
 pub mod accel;
 pub mod bench;
+pub mod bvh;
 pub mod camera;
 pub mod cli;
 pub mod ecs;

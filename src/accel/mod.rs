@@ -31,9 +31,9 @@ mod surface;
 mod walk;
 
 use std::sync::Arc;
-use std::time::Duration;
 
-use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
+use crate::bvh::build_cwbvh;
+use obvhs::{BvhBuildParams, cwbvh::CwBvh};
 
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4};
@@ -244,11 +244,7 @@ impl Geometry {
             return g;
         }
         // Rebuilt every frame: favour build speed (PLOC, light reinsertion).
-        let top = build_cwbvh(
-            bounds,
-            BvhBuildParams::very_fast_build(),
-            &mut Duration::default(),
-        );
+        let top = build_cwbvh(bounds, BvhBuildParams::very_fast_build());
         let order = &top.primitive_indices;
         let kind = |shape: &Shape| match shape {
             Shape::Cuboid { .. } => Kind::Cuboid,

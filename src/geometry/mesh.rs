@@ -2,9 +2,8 @@
 //! is loaded and shared by every instance and every frame. Triangles are stored in BVH
 //! leaf order, so traversal indexes them directly with no indirection.
 
-use std::time::Duration;
-
-use obvhs::{BvhBuildParams, cwbvh::CwBvh, cwbvh::builder::build_cwbvh};
+use crate::bvh::build_cwbvh;
+use obvhs::{BvhBuildParams, cwbvh::CwBvh};
 
 use super::{LocalHit, LocalSurface, triangle};
 use crate::math::{Aabb, Ray4, Vec2, Vec3A, Vec4, dot4};
@@ -136,11 +135,7 @@ impl Mesh {
             }
             aabbs.push(Aabb::from_points(&[a, b, c]));
         }
-        let bvh = build_cwbvh(
-            &aabbs,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
+        let bvh = build_cwbvh(&aabbs, BvhBuildParams::medium_build());
         let triangles = bvh
             .primitive_indices
             .iter()

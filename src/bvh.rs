@@ -1,0 +1,647 @@
+//! BVH construction: obvhs 0.4's `build_cwbvh` pipeline (PLOC → parallel reinsertion →
+//! BVH2-to-CWBVH conversion), with a PLOC that always makes progress.
+//!
+//! obvhs's PLOC (`ploc/mod.rs`, `build_ploc_from_leaves`) merges two clusters only when
+//! each is the other's best neighbour, and breaks ties towards the later one
+//! (`find_best_node`, `cost <= best_cost`, ploc/mod.rs:540-557; the search-distance-1
+//! path, `if last_cost < cost { -1 } else { 1 }`, ploc/mod.rs:326 and :351). On equal
+//! boxes (coincident spheres, a repeated face) every cluster then points at its right
+//! neighbour and only the last pair agrees: one merge per pass (ploc/mod.rs:406-480), so
+//! n passes of O(n) work and a BVH2 that is a chain of depth n. The same happens along
+//! any run where the pair cost falls monotonically (nested boxes: the triangles of a fan,
+//! geometrically spaced primitives). The chain then overflows the thread stack in the
+//! recursive conversion (`calculate_cost_impl`, `convert_to_cwbvh_impl`, `get_children`,
+//! `count_primitives`, cwbvh/bvh2_to_cwbvh.rs:75-390) and in the debug `validate`
+//! (bvh2/mod.rs:913, cwbvh/mod.rs:911), and a CWBVH deeper than the 32-entry traversal
+//! stack (cwbvh/mod.rs:60, a `StackStack` whose `push` silently overwrites its top when
+//! full, faststack.rs:299-303) would lose nodes.
+//!
+//! [`build_cwbvh`] runs the same PLOC (same Morton sort, same costs, same tie rule), so
+//! on ordinary inputs it builds exactly obvhs's tree, but a pass that merges fewer than
+//! one in [`STALL`] clusters is followed by a pass that pairs the remaining clusters in
+//! Morton order, halving their number. Every two passes at least shrink the count by
+//! [`STALL`]'s fraction, so the build is O(n log n) with O(log n) passes, and the tree's
+//! depth is O(log n): the recursion in the conversion is bounded by it. As a last
+//! guarantee a CWBVH deeper than [`MAX_CWBVH_DEPTH`] is rebuilt by pairing alone (a
+//! balanced tree of depth ⌈log2 n⌉).
+
+use std::mem;
+
+use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::node::Bvh2Node;
+use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
+use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
+use obvhs::ploc::morton::morton_encode_u64_unorm;
+use obvhs::ploc::{PlocSearchDistance, SortPrecision};
+use rayon::prelude::*;
+
+/// A PLOC pass over at least `MIN_STALL_COUNT` clusters that merges fewer than one in
+/// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build is
+/// over budget (below), any pass that merges fewer than one in `DEGENERATE_STALL`. The passes of ordinary inputs merge one
+/// cluster in 20 at the least (the late passes of a tessellated sphere; usually a sixth
+/// to a third), those of equal boxes one pair, of a chain of nested boxes one in 60 to
+/// 100.
+pub const STALL: usize = 64;
+const MIN_STALL_COUNT: usize = 64;
+const DEGENERATE_STALL: usize = 4;
+
+/// The budget of an ordinary build, within which PLOC runs untouched: its passes visit
+/// `WORK_BUDGET` times the primitives in all, in at most `PASS_BUDGET` passes. Ordinary
+/// inputs stay well inside (their passes visit 2.7 to 4.3 times the primitives, in 40
+/// passes for 40,000 of them; the late passes of a tessellated sphere merge only one
+/// cluster in 20, so the budget, not the merge rate alone, tells them from a stall).
+const WORK_BUDGET: usize = 8;
+const PASS_BUDGET: usize = DEFAULT_MAX_STACK_DEPTH;
+
+/// The deepest BVH2 handed to obvhs's recursive conversion (one stack frame per level,
+/// a few hundred bytes each): deeper ones are rebuilt balanced.
+pub const MAX_BVH2_DEPTH: usize = 256;
+
+/// Levels of CWBVH nodes that obvhs's traversal can walk: its stack holds 32 entries
+/// (cwbvh/mod.rs:60), one per level above the current node, and `push` on a full stack
+/// overwrites the top. A deeper tree is rebuilt balanced.
+pub const MAX_CWBVH_DEPTH: usize = 30;
+
+/// obvhs's `build_cwbvh(primitives, params, ..)` (cwbvh/builder.rs:99) on `aabbs`, with a
+/// PLOC that cannot stall: the same tree on ordinary inputs, O(n log n) time and O(log n)
+/// depth on any input. `params.pre_split` is ignored, as in obvhs.
+pub fn build_cwbvh(aabbs: &[Aabb], params: BvhBuildParams) -> CwBvh {
+    build(aabbs, params).1
+}
+
+/// [`build_cwbvh`], with the BVH2 it converted.
+fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
+    let build = |pair_only: bool| {
+        let mut bvh2 = ploc_with(aabbs, &params, pair_only);
+        if !pair_only {
+            ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+            if bvh2_depth(&bvh2) > MAX_BVH2_DEPTH {
+                return None;
+            }
+        }
+        let cwbvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
+        (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh))
+    };
+    let (bvh2, cwbvh) = build(false)
+        .or_else(|| build(true))
+        .expect("pairing alone builds a balanced tree");
+    // obvhs's own checks, as its `build_cwbvh` runs them in debug builds (they walk every
+    // node into hash sets: skipped on large inputs to keep debug builds usable).
+    if cfg!(debug_assertions) && aabbs.len() <= 100_000 {
+        bvh2.validate(aabbs, false, false);
+        cwbvh.validate(aabbs, false);
+    }
+    (bvh2, cwbvh)
+}
+
+/// [`ploc`] with `params`' search distance.
+fn ploc_with(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> Bvh2 {
+    match params.ploc_search_distance {
+        PlocSearchDistance::Minimum => ploc::<1>(aabbs, params, pair_only),
+        PlocSearchDistance::VeryLow => ploc::<2>(aabbs, params, pair_only),
+        PlocSearchDistance::Low => ploc::<6>(aabbs, params, pair_only),
+        PlocSearchDistance::Medium => ploc::<14>(aabbs, params, pair_only),
+        PlocSearchDistance::High => ploc::<24>(aabbs, params, pair_only),
+        PlocSearchDistance::VeryHigh => ploc::<32>(aabbs, params, pair_only),
+    }
+}
+
+/// Levels of nodes in `bvh` (1 for a root with only leaves; 0 for an empty BVH), counted
+/// without recursion.
+pub fn cwbvh_depth(bvh: &CwBvh) -> usize {
+    if bvh.nodes.is_empty() {
+        return 0;
+    }
+    let mut deepest = 0;
+    let mut stack = vec![(0u32, 1usize)];
+    while let Some((n, depth)) = stack.pop() {
+        deepest = deepest.max(depth);
+        let node = &bvh.nodes[n as usize];
+        for child in 0..8 {
+            if !node.is_child_empty(child) && !node.is_leaf(child) {
+                stack.push((node.child_node_index(child), depth + 1));
+            }
+        }
+    }
+    deepest
+}
+
+/// Levels of nodes in `bvh` (1 for a single leaf), counted without recursion.
+pub fn bvh2_depth(bvh: &Bvh2) -> usize {
+    if bvh.nodes.is_empty() {
+        return 0;
+    }
+    let mut deepest = 0;
+    let mut stack = vec![(0u32, 1usize)];
+    while let Some((n, depth)) = stack.pop() {
+        deepest = deepest.max(depth);
+        let node = &bvh.nodes[n as usize];
+        if !node.is_leaf() {
+            stack.push((node.first_index, depth + 1));
+            stack.push((node.first_index + 1, depth + 1));
+        }
+    }
+    deepest
+}
+
+/// A primitive's Morton code and its position in the leaf list (obvhs's `Morton64`).
+#[derive(Clone, Copy, Default)]
+struct Morton {
+    code: u64,
+    index: u64,
+}
+
+/// obvhs's `PlocBuilder::build_ploc` and `build_ploc_from_leaves` (ploc/mod.rs:171-490)
+/// for `REBUILD = false`, with the pairing pass after a stalled one (`pair_only`: pairing
+/// passes only, a balanced tree in Morton order).
+fn ploc<const SEARCH_DISTANCE: usize>(
+    aabbs: &[Aabb],
+    params: &BvhBuildParams,
+    pair_only: bool,
+) -> Bvh2 {
+    let prim_count = aabbs.len();
+    let mut bvh = Bvh2::zeroed(prim_count);
+    bvh.reset_for_reuse(prim_count, Some((0..prim_count as u32).collect()));
+    if prim_count == 0 {
+        return bvh;
+    }
+    let mut total = Aabb::empty();
+    let mut current: Vec<Bvh2Node> = aabbs
+        .iter()
+        .enumerate()
+        .map(|(i, aabb)| {
+            total.extend(aabb.min);
+            total.extend(aabb.max);
+            Bvh2Node::new(*aabb, 1, i as u32)
+        })
+        .collect();
+
+    let nodes_count = 2 * prim_count - 1;
+    let mut insert_index = nodes_count;
+
+    // Sort by Morton code of the box centres (obvhs's `sort_nodes_by_morton`; the same
+    // parallel sort, so equal codes end in the same order).
+    let scale = 1.0 / total.diagonal().as_dvec3();
+    let offset = -total.min.as_dvec3() * scale;
+    let morton = |(index, node): (usize, &Bvh2Node)| {
+        let center = node.aabb().center().as_dvec3() * scale + offset;
+        let code = match params.sort_precision {
+            SortPrecision::U64 | SortPrecision::U128 => morton_encode_u64_unorm(center),
+        };
+        Morton {
+            code,
+            index: index as u64,
+        }
+    };
+    let mut mortons: Vec<Morton> = if prim_count > 100_000 {
+        current.par_iter().enumerate().map(morton).collect()
+    } else {
+        current.iter().enumerate().map(morton).collect()
+    };
+    mortons.par_sort_unstable_by_key(|m| m.code);
+    let mut next: Vec<Bvh2Node> = if prim_count > 100_000 {
+        mortons
+            .par_iter()
+            .map(|m| current[m.index as usize])
+            .collect()
+    } else {
+        mortons.iter().map(|m| current[m.index as usize]).collect()
+    };
+    drop(mortons);
+    mem::swap(&mut current, &mut next);
+
+    let threads = rayon::current_num_threads();
+    let mut merge = vec![0i8; prim_count];
+    let mut cache = if prim_count < 4000 {
+        vec![SearchCache::<SEARCH_DISTANCE>::default()]
+    } else {
+        vec![SearchCache::<SEARCH_DISTANCE>::default(); threads * 4]
+    };
+
+    let mut depth: usize = 0;
+    // Clusters visited by the natural passes so far, and whether the input has shown to
+    // be degenerate (a pass stalled, or the build went over budget).
+    let mut work = 0usize;
+    let mut degenerate = false;
+    let mut count = prim_count;
+    while count > 1 {
+        let stalled = if pair_only {
+            true
+        } else {
+            find_merges::<SEARCH_DISTANCE>(
+                &current[..count],
+                &mut merge[..count],
+                &mut cache,
+                threads,
+                depth < params.search_depth_threshold,
+            );
+            let before = count;
+            count = merge_pass::<SEARCH_DISTANCE>(
+                &current[..before],
+                &merge[..before],
+                &mut next,
+                &mut bvh.nodes,
+                &mut insert_index,
+            );
+            mem::swap(&mut current, &mut next);
+            depth += 1;
+            work += before;
+            let merged = before - count;
+            degenerate |= work > WORK_BUDGET * prim_count || depth >= PASS_BUDGET;
+            let stalled = (before >= MIN_STALL_COUNT && merged * STALL < before)
+                || (degenerate && merged * DEGENERATE_STALL < before);
+            degenerate |= stalled;
+            stalled
+        };
+        if stalled && count > 1 {
+            // Pair the clusters in Morton order: (0, 1), (2, 3), …
+            let mut k = 0;
+            for pair in current[..count].chunks(2) {
+                next[k] = match *pair {
+                    [left, right] => {
+                        insert_index -= 2;
+                        bvh.nodes[insert_index] = left;
+                        bvh.nodes[insert_index + 1] = right;
+                        Bvh2Node::new(left.aabb().union(right.aabb()), 0, insert_index as u32)
+                    }
+                    [single] => single,
+                    _ => unreachable!("chunks of at most two"),
+                };
+                k += 1;
+            }
+            count = k;
+            mem::swap(&mut current, &mut next);
+            depth += 1;
+        }
+    }
+    debug_assert_eq!(insert_index, 1);
+    bvh.nodes[0] = current[0];
+    bvh.max_depth = DEFAULT_MAX_STACK_DEPTH.max(depth + 1);
+    bvh.children_are_ordered_after_parents = true;
+    bvh
+}
+
+/// Each cluster's best neighbour as an offset (obvhs's two search paths: distance 1, or
+/// below `search_depth_threshold`, compares the pair costs on either side; otherwise the
+/// cached search over `SEARCH_DISTANCE` neighbours each way).
+fn find_merges<const SEARCH_DISTANCE: usize>(
+    nodes: &[Bvh2Node],
+    merge: &mut [i8],
+    cache: &mut Vec<SearchCache<SEARCH_DISTANCE>>,
+    threads: usize,
+    shallow: bool,
+) {
+    let count = nodes.len();
+    if SEARCH_DISTANCE == 1 || shallow {
+        let pair_cost = |i: usize| nodes[i].aabb().union(nodes[i + 1].aabb()).half_area();
+        let count_m1 = count - 1;
+        let merge_m1 = &mut merge[..count_m1];
+        if count < 300_000 {
+            let mut last_cost = f32::INFINITY;
+            for (i, merge_n) in merge_m1.iter_mut().enumerate() {
+                let cost = pair_cost(i);
+                *merge_n = if last_cost < cost { -1 } else { 1 };
+                last_cost = cost;
+            }
+        } else {
+            let chunk_size = merge_m1.len().div_ceil(threads);
+            merge_m1
+                .par_chunks_mut(chunk_size.max(1))
+                .enumerate()
+                .for_each(|(chunk_id, chunk)| {
+                    let start = chunk_id * chunk_size;
+                    let mut last_cost = if start == 0 {
+                        f32::INFINITY
+                    } else {
+                        pair_cost(start - 1)
+                    };
+                    for (local_n, merge_n) in chunk.iter_mut().enumerate() {
+                        let cost = pair_cost(local_n + start);
+                        *merge_n = if last_cost < cost { -1 } else { 1 };
+                        last_cost = cost;
+                    }
+                });
+        }
+        merge[count_m1] = -1;
+    } else if count < 4000 {
+        let cache = &mut cache[0];
+        for (index, best) in merge.iter_mut().enumerate() {
+            *best = cache.find_best_node(index, nodes);
+        }
+    } else {
+        let chunk_size = count.div_ceil(cache.len());
+        let chunks = merge.par_chunks_mut(chunk_size);
+        if chunks.len() > cache.len() {
+            cache.resize(chunks.len(), SearchCache::default());
+        }
+        chunks
+            .zip(cache.par_iter_mut())
+            .enumerate()
+            .for_each(|(chunk, (bests, cache))| {
+                for (i, best) in bests.iter_mut().enumerate() {
+                    let index = chunk * chunk_size + i;
+                    *best = cache.find_best_node_parallel(index, i, nodes);
+                }
+            });
+    }
+}
+
+/// Merges the clusters of `current` that agree on each other (parents into `next` in
+/// order, with the clusters kept; children stored downwards from `insert_index`).
+/// Returns the number of clusters in `next`.
+fn merge_pass<const SEARCH_DISTANCE: usize>(
+    current: &[Bvh2Node],
+    merge: &[i8],
+    next: &mut [Bvh2Node],
+    nodes: &mut [Bvh2Node],
+    insert_index: &mut usize,
+) -> usize {
+    let count = current.len();
+    let mut next_idx = 0;
+    let mut index = 0;
+    while index < count {
+        let index_offset = merge[index] as i64;
+        let best_index = (index as i64 + index_offset) as usize;
+        if best_index as i64 + merge[best_index] as i64 != index as i64 {
+            next[next_idx] = current[index];
+            next_idx += 1;
+            index += 1;
+            continue;
+        }
+        if best_index > index {
+            index += 1;
+            continue;
+        }
+        let left = current[index];
+        let right = current[best_index];
+        *insert_index -= 2;
+        nodes[*insert_index] = left;
+        nodes[*insert_index + 1] = right;
+        next[next_idx] = Bvh2Node::new(left.aabb().union(right.aabb()), 0, *insert_index as u32);
+        next_idx += 1;
+        if SEARCH_DISTANCE == 1 && index_offset == 1 {
+            index += 2;
+        } else {
+            index += 1;
+        }
+    }
+    next_idx
+}
+
+/// obvhs's `SearchCache` (ploc/mod.rs:560-650): pair costs computed looking forwards,
+/// read back when the later cluster looks backwards.
+#[derive(Clone, Copy)]
+struct SearchCache<const SEARCH_DISTANCE: usize>([[f32; SEARCH_DISTANCE]; SEARCH_DISTANCE]);
+
+impl<const SEARCH_DISTANCE: usize> Default for SearchCache<SEARCH_DISTANCE> {
+    fn default() -> Self {
+        SearchCache([[0.0; SEARCH_DISTANCE]; SEARCH_DISTANCE])
+    }
+}
+
+// The indices address the cache as well as the nodes: obvhs's loops, kept as written.
+#[allow(clippy::needless_range_loop)]
+impl<const SEARCH_DISTANCE: usize> SearchCache<SEARCH_DISTANCE> {
+    #[inline]
+    fn back(&self, index: usize, other: usize) -> f32 {
+        self.0[other % SEARCH_DISTANCE][index % SEARCH_DISTANCE]
+    }
+
+    #[inline]
+    fn front(&mut self, index: usize, other: usize) -> &mut f32 {
+        &mut self.0[index % SEARCH_DISTANCE][other % SEARCH_DISTANCE]
+    }
+
+    fn find_best_node_parallel(&mut self, index: usize, i: usize, nodes: &[Bvh2Node]) -> i8 {
+        let mut best_node = index;
+        let mut best_cost = f32::INFINITY;
+        let begin = index - SEARCH_DISTANCE.min(index);
+        let end = (index + SEARCH_DISTANCE + 1).min(nodes.len());
+        let our_aabb = nodes[index].aabb();
+        for other in begin..index {
+            // The first SEARCH_DISTANCE slots of a chunk's cache are not filled yet.
+            let area = if i <= SEARCH_DISTANCE {
+                our_aabb.union(nodes[other].aabb()).half_area()
+            } else {
+                self.back(index, other)
+            };
+            if area <= best_cost {
+                best_node = other;
+                best_cost = area;
+            }
+        }
+        for other in (index + 1)..end {
+            let cost = our_aabb.union(nodes[other].aabb()).half_area();
+            *self.front(index, other) = cost;
+            if cost <= best_cost {
+                best_node = other;
+                best_cost = cost;
+            }
+        }
+        (best_node as i64 - index as i64) as i8
+    }
+
+    fn find_best_node(&mut self, index: usize, nodes: &[Bvh2Node]) -> i8 {
+        let mut best_node = index;
+        let mut best_cost = f32::INFINITY;
+        let begin = index - SEARCH_DISTANCE.min(index);
+        let end = (index + SEARCH_DISTANCE + 1).min(nodes.len());
+        for other in begin..index {
+            let area = self.back(index, other);
+            if area <= best_cost {
+                best_node = other;
+                best_cost = area;
+            }
+        }
+        let our_aabb = nodes[index].aabb();
+        for other in (index + 1)..end {
+            let cost = our_aabb.union(nodes[other].aabb()).half_area();
+            *self.front(index, other) = cost;
+            if cost <= best_cost {
+                best_node = other;
+                best_cost = cost;
+            }
+        }
+        (best_node as i64 - index as i64) as i8
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3A;
+    use std::time::Instant;
+
+    /// A small xorshift generator: reproducible inputs without a dependency.
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f32 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 40) as f32 / (1u64 << 24) as f32
+        }
+        fn point(&mut self, scale: f32) -> Vec3A {
+            Vec3A::new(self.next(), self.next(), self.next()) * scale
+        }
+    }
+
+    fn triangle_box(a: Vec3A, b: Vec3A, c: Vec3A) -> Aabb {
+        Aabb::from_points(&[a, b, c])
+    }
+
+    /// Random small triangles in a cube, random boxes of mixed sizes, and a tessellated
+    /// sphere (shared edges, many equal-sized neighbours): the inputs obvhs is made for.
+    fn ordinary_inputs() -> Vec<Vec<Aabb>> {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut out = Vec::new();
+        for n in [2, 3, 17, 200, 3_000, 40_000] {
+            out.push(
+                (0..n)
+                    .map(|_| {
+                        let a = rng.point(10.0);
+                        triangle_box(a, a + rng.point(0.3), a + rng.point(0.3))
+                    })
+                    .collect(),
+            );
+        }
+        out.push(
+            (0..5_000)
+                .map(|_| {
+                    let a = rng.point(100.0);
+                    let size = rng.next().powi(4) * 20.0;
+                    Aabb::new(a, a + rng.point(size))
+                })
+                .collect(),
+        );
+        let (rings, segments) = (60, 120);
+        let at = |i: usize, j: usize| {
+            let (t, p) = (
+                std::f32::consts::PI * i as f32 / rings as f32,
+                std::f32::consts::TAU * j as f32 / segments as f32,
+            );
+            Vec3A::new(t.sin() * p.cos(), t.cos(), t.sin() * p.sin())
+        };
+        let mut sphere = Vec::new();
+        for i in 0..rings {
+            for j in 0..segments {
+                let (a, b, c, d) = (at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+                sphere.push(triangle_box(a, b, c));
+                sphere.push(triangle_box(a, c, d));
+            }
+        }
+        out.push(sphere);
+        out
+    }
+
+    /// On ordinary inputs the build is obvhs's, node for node: the pairing pass never
+    /// triggers and the PLOC is the same.
+    #[test]
+    fn ordinary_inputs_get_obvhs_s_tree() {
+        for aabbs in ordinary_inputs() {
+            for params in [
+                BvhBuildParams::very_fast_build(),
+                BvhBuildParams::medium_build(),
+            ] {
+                let ours = build_cwbvh(&aabbs, params);
+                let theirs = obvhs::cwbvh::builder::build_cwbvh(
+                    &aabbs,
+                    params,
+                    &mut std::time::Duration::default(),
+                );
+                assert!(
+                    ours.primitive_indices == theirs.primitive_indices,
+                    "{} boxes",
+                    aabbs.len()
+                );
+                assert!(ours.nodes == theirs.nodes, "{} boxes", aabbs.len());
+                assert_eq!(ours.total_aabb, theirs.total_aabb);
+            }
+        }
+    }
+
+    /// Builds over `aabbs` and checks the result: a build in `secs`, every primitive
+    /// once, a PLOC tree of depth within `2 log2 n + 16` (O(log n): once degenerate, a
+    /// pass that does not merge a quarter is followed by a pairing pass), a BVH2 after
+    /// reinsertion (which may deepen it where the SAH asks) that obvhs's recursive
+    /// conversion takes, and a CWBVH that obvhs's traversal stack holds.
+    fn check_build(aabbs: &[Aabb], params: BvhBuildParams, secs: f32) -> CwBvh {
+        let n = aabbs.len();
+        let start = Instant::now();
+        let (bvh2, cwbvh) = build(aabbs, params);
+        let took = start.elapsed();
+        assert!(took.as_secs_f32() < secs, "{n} boxes took {took:?}");
+        let mut seen = vec![false; n];
+        for &i in &cwbvh.primitive_indices {
+            assert!(!mem::replace(&mut seen[i as usize], true), "{i} twice");
+        }
+        assert!(seen.iter().all(|&s| s), "a primitive is missing");
+        let log2 = (n as f64).log2().ceil() as usize;
+        let depth = bvh2_depth(&ploc_with(aabbs, &params, false));
+        assert!(depth <= 2 * log2 + 16, "{n} boxes: PLOC depth {depth}");
+        let depth = bvh2_depth(&bvh2);
+        assert!(depth <= MAX_BVH2_DEPTH, "{n} boxes: BVH2 depth {depth}");
+        let depth = cwbvh_depth(&cwbvh);
+        assert!(depth <= MAX_CWBVH_DEPTH, "{n} boxes: CWBVH depth {depth}");
+        cwbvh
+    }
+
+    /// Identical boxes (coincident spheres, a repeated face): obvhs's PLOC merges one
+    /// pair per pass (quadratic, a chain of depth n); here O(log n) deep, quickly.
+    #[test]
+    fn coincident_boxes_build_a_shallow_tree_quickly() {
+        let b = Aabb::new(Vec3A::splat(-1.0), Vec3A::splat(1.0));
+        check_build(&vec![b; 100_000], BvhBuildParams::very_fast_build(), 2.0);
+        check_build(&vec![b; 300_000], BvhBuildParams::medium_build(), 4.0);
+    }
+
+    /// Runs where the pair cost falls monotonically, so each cluster's best neighbour is
+    /// on the same side and few agree: boxes nested around a common corner (the
+    /// triangles of a fan), and geometrically spaced boxes along a line.
+    #[test]
+    fn chains_of_nested_or_spaced_boxes_build_shallow_trees_quickly() {
+        let n = 50_000;
+        let fan: Vec<Aabb> = (0..n)
+            .map(|i| {
+                let angle = |k: usize| std::f32::consts::TAU * k as f32 / (n + 2) as f32;
+                let p = |k: usize| Vec3A::new(angle(k).cos(), angle(k).sin(), 0.0);
+                triangle_box(p(0), p(i + 1), p(i + 2))
+            })
+            .collect();
+        let spaced: Vec<Aabb> = (0..4_000)
+            .map(|i| {
+                let x = 1.02f32.powi(i - 2_000);
+                Aabb::new(Vec3A::new(x, 0.0, 0.0), Vec3A::new(x * 1.001, 1.0, 1.0))
+            })
+            .collect();
+        for aabbs in [fan, spaced] {
+            for params in [
+                BvhBuildParams::very_fast_build(),
+                BvhBuildParams::medium_build(),
+            ] {
+                check_build(&aabbs, params, 2.0);
+            }
+        }
+    }
+
+    /// The last resort: pairing alone gives a balanced binary tree over the Morton order.
+    #[test]
+    fn pairing_alone_is_balanced() {
+        let mut rng = Rng(7);
+        for n in [1, 2, 5, 1_000, 4_097] {
+            let aabbs: Vec<Aabb> = (0..n)
+                .map(|_| {
+                    let a = rng.point(1.0);
+                    Aabb::new(a, a + rng.point(0.1))
+                })
+                .collect();
+            let bvh = ploc::<14>(&aabbs, &BvhBuildParams::medium_build(), true);
+            let balanced = (n as f64).log2().ceil() as usize + 1;
+            assert_eq!(bvh2_depth(&bvh), balanced, "{n} boxes");
+            bvh.validate(&aabbs, false, false);
+        }
+    }
+}
