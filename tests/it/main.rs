@@ -3,6 +3,7 @@
 mod accel;
 mod assets;
 mod cli;
+mod degenerate;
 mod determinism;
 mod distribution;
 mod format_doc;
