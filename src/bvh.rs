@@ -1,29 +1,36 @@
 //! BVH construction: obvhs 0.4's `build_cwbvh` pipeline (PLOC → parallel reinsertion →
-//! BVH2-to-CWBVH conversion), with a PLOC that always makes progress.
+//! BVH2-to-CWBVH conversion, cwbvh/builder.rs:95-123), with a PLOC that cannot stall.
 //!
-//! obvhs's PLOC (`ploc/mod.rs`, `build_ploc_from_leaves`) merges two clusters only when
-//! each is the other's best neighbour, and breaks ties towards the later one
-//! (`find_best_node`, `cost <= best_cost`, ploc/mod.rs:540-557; the search-distance-1
-//! path, `if last_cost < cost { -1 } else { 1 }`, ploc/mod.rs:326 and :351). On equal
-//! boxes (coincident spheres, a repeated face) every cluster then points at its right
-//! neighbour and only the last pair agrees: one merge per pass (ploc/mod.rs:406-480), so
-//! n passes of O(n) work and a BVH2 that is a chain of depth n. The same happens along
-//! any run where the pair cost falls monotonically (nested boxes: the triangles of a fan,
-//! geometrically spaced primitives). The chain then overflows the thread stack in the
-//! recursive conversion (`calculate_cost_impl`, `convert_to_cwbvh_impl`, `get_children`,
-//! `count_primitives`, cwbvh/bvh2_to_cwbvh.rs:75-390) and in the debug `validate`
-//! (bvh2/mod.rs:913, cwbvh/mod.rs:911), and a CWBVH deeper than the 32-entry traversal
-//! stack (cwbvh/mod.rs:60, a `StackStack` whose `push` silently overwrites its top when
-//! full, faststack.rs:299-303) would lose nodes.
+//! **The cause, in obvhs 0.4.0.** PLOC merges two clusters only when each is the
+//! other's best neighbour (ploc/mod.rs:427), and it breaks ties towards the later
+//! neighbour: `cost <= best_cost` / `area <= best_cost` in `find_best_node` and
+//! `find_best_node_parallel` (ploc/mod.rs:606, 615, 633, 643), and
+//! `if last_cost < cost { -1 } else { 1 }` on the search-distance-1 path
+//! (ploc/mod.rs:336, 362; the last cluster looks left, :382). On equal boxes (coincident
+//! spheres, a repeated face) every cluster then points at its right neighbour and only
+//! the last pair agrees: one merge per pass of the loop at ploc/mod.rs:394-497, so n
+//! passes of O(n) work (quadratic) and a BVH2 that is a chain of depth n. Runs where the
+//! pair cost falls monotonically (boxes nested around a corner, as the triangles of a
+//! fan-triangulated polygon; geometrically spaced boxes) stall the same way. The chain
+//! then overflows the thread stack in the conversion, which recurses once per level:
+//! `calculate_cost_impl` (cwbvh/bvh2_to_cwbvh.rs:220), `convert_to_cwbvh_impl` (:75),
+//! `get_children` (:346), `count_primitives` (:197), and in the debug-build checks
+//! `Bvh2::validate_impl` (bvh2/mod.rs:913) and `CwBvh::validate_impl` /
+//! `calculate_max_depth` (cwbvh/mod.rs:796, 911). A CWBVH of more levels than the
+//! 32-entry traversal stack (cwbvh/mod.rs:60) would also lose nodes when traversed:
+//! `StackStack::push` on a full stack overwrites its top (faststack.rs:302).
 //!
-//! [`build_cwbvh`] runs the same PLOC (same Morton sort, same costs, same tie rule), so
-//! on ordinary inputs it builds exactly obvhs's tree, but a pass that merges fewer than
-//! one in [`STALL`] clusters is followed by a pass that pairs the remaining clusters in
-//! Morton order, halving their number. Every two passes at least shrink the count by
-//! [`STALL`]'s fraction, so the build is O(n log n) with O(log n) passes, and the tree's
-//! depth is O(log n): the recursion in the conversion is bounded by it. As a last
-//! guarantee a CWBVH deeper than [`MAX_CWBVH_DEPTH`] is rebuilt by pairing alone (a
-//! balanced tree of depth ⌈log2 n⌉).
+//! **The work-around.** [`build_cwbvh`] runs the same PLOC (same Morton sort, costs and
+//! tie rule), so ordinary inputs get obvhs's tree node for node (a test checks it), and
+//! follows a stalled pass with one that pairs the clusters in Morton order, halving
+//! their number. A pass stalls when it merges fewer than one cluster in [`STALL`]; once a
+//! pass has stalled, or the build has gone over an ordinary build's budget of work and
+//! passes, when it merges fewer than one in `DEGENERATE_STALL`. So the merging is
+//! O(n) work per budget and O(log n) passes deep, the whole build O(n log n). Reinsertion
+//! may deepen the tree where the SAH asks (it prefers chains for geometric spacing): a
+//! BVH2 deeper than [`MAX_BVH2_DEPTH`] (the recursion the conversion may do) or a CWBVH
+//! deeper than [`MAX_CWBVH_DEPTH`] is rebuilt by pairing alone, a balanced tree of depth
+//! ⌈log2 n⌉ + 1. Nothing here recurses.
 
 use std::mem;
 
@@ -39,20 +46,19 @@ use obvhs::ploc::{PlocSearchDistance, SortPrecision};
 use rayon::prelude::*;
 
 /// A PLOC pass over at least `MIN_STALL_COUNT` clusters that merges fewer than one in
-/// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build is
-/// over budget (below), any pass that merges fewer than one in `DEGENERATE_STALL`. The passes of ordinary inputs merge one
-/// cluster in 20 at the least (the late passes of a tessellated sphere; usually a sixth
-/// to a third), those of equal boxes one pair, of a chain of nested boxes one in 60 to
-/// 100.
+/// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build
+/// is over budget (below), so is any pass that merges fewer than one in
+/// `DEGENERATE_STALL`. The passes of ordinary inputs merge one cluster in 20 at the
+/// least (late passes of a tessellated sphere; usually a sixth to a third), those of
+/// equal boxes one pair, those of a chain of nested boxes one in 60 to 100.
 pub const STALL: usize = 64;
 const MIN_STALL_COUNT: usize = 64;
 const DEGENERATE_STALL: usize = 4;
 
-/// The budget of an ordinary build, within which PLOC runs untouched: its passes visit
-/// `WORK_BUDGET` times the primitives in all, in at most `PASS_BUDGET` passes. Ordinary
-/// inputs stay well inside (their passes visit 2.7 to 4.3 times the primitives, in 40
-/// passes for 40,000 of them; the late passes of a tessellated sphere merge only one
-/// cluster in 20, so the budget, not the merge rate alone, tells them from a stall).
+/// The budget of an ordinary build: its passes visit at most `WORK_BUDGET` times the
+/// primitives in all, in at most `PASS_BUDGET` passes. Ordinary inputs stay well inside
+/// (their passes visit 2.7 to 4.3 times the primitives, in 41 passes for 40,000 of
+/// them), so `DEGENERATE_STALL` never applies to them.
 const WORK_BUDGET: usize = 8;
 const PASS_BUDGET: usize = DEFAULT_MAX_STACK_DEPTH;
 
@@ -61,13 +67,15 @@ const PASS_BUDGET: usize = DEFAULT_MAX_STACK_DEPTH;
 pub const MAX_BVH2_DEPTH: usize = 256;
 
 /// Levels of CWBVH nodes that obvhs's traversal can walk: its stack holds 32 entries
-/// (cwbvh/mod.rs:60), one per level above the current node, and `push` on a full stack
-/// overwrites the top. A deeper tree is rebuilt balanced.
+/// (cwbvh/mod.rs:60), at most one per level above the current node, and `push` on a
+/// full stack overwrites the top (our packet and beam walks spill or give up instead).
+/// A deeper tree is rebuilt balanced.
 pub const MAX_CWBVH_DEPTH: usize = 30;
 
-/// obvhs's `build_cwbvh(primitives, params, ..)` (cwbvh/builder.rs:99) on `aabbs`, with a
-/// PLOC that cannot stall: the same tree on ordinary inputs, O(n log n) time and O(log n)
-/// depth on any input. `params.pre_split` is ignored, as in obvhs.
+/// obvhs's `build_cwbvh(primitives, params, ..)` (cwbvh/builder.rs:95) on `aabbs`, with a
+/// PLOC that cannot stall: the same tree on ordinary inputs, O(n log n) time and a
+/// bounded depth on any input. `params.pre_split` is ignored, as in obvhs; the Morton
+/// codes are 64-bit whatever `params.sort_precision` (Kinescope asks for 64).
 pub fn build_cwbvh(aabbs: &[Aabb], params: BvhBuildParams) -> CwBvh {
     build(aabbs, params).1
 }
@@ -109,24 +117,23 @@ fn ploc_with(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> Bvh2 {
     }
 }
 
-/// Levels of nodes in `bvh` (1 for a root with only leaves; 0 for an empty BVH), counted
-/// without recursion.
+/// Levels of nodes in `bvh` (1 for a root with only leaves; 0 for an empty BVH), in one
+/// pass without recursion: obvhs's conversion places a node's children after it.
 pub fn cwbvh_depth(bvh: &CwBvh) -> usize {
-    if bvh.nodes.is_empty() {
-        return 0;
-    }
+    let mut depth = vec![0u32; bvh.nodes.len()];
     let mut deepest = 0;
-    let mut stack = vec![(0u32, 1usize)];
-    while let Some((n, depth)) = stack.pop() {
-        deepest = deepest.max(depth);
-        let node = &bvh.nodes[n as usize];
+    for (n, node) in bvh.nodes.iter().enumerate() {
+        let d = depth[n].max(1);
+        deepest = deepest.max(d);
         for child in 0..8 {
             if !node.is_child_empty(child) && !node.is_leaf(child) {
-                stack.push((node.child_node_index(child), depth + 1));
+                let c = node.child_node_index(child) as usize;
+                assert!(c > n, "a CWBVH child before its parent");
+                depth[c] = d + 1;
             }
         }
     }
-    deepest
+    deepest as usize
 }
 
 /// Levels of nodes in `bvh` (1 for a single leaf), counted without recursion.
@@ -135,9 +142,10 @@ pub fn bvh2_depth(bvh: &Bvh2) -> usize {
         return 0;
     }
     let mut deepest = 0;
-    let mut stack = vec![(0u32, 1usize)];
+    let mut stack = Vec::with_capacity(2 * DEFAULT_MAX_STACK_DEPTH);
+    stack.push((0u32, 1u32));
     while let Some((n, depth)) = stack.pop() {
-        deepest = deepest.max(depth);
+        deepest = deepest.max(depth as usize);
         let node = &bvh.nodes[n as usize];
         if !node.is_leaf() {
             stack.push((node.first_index, depth + 1));
