@@ -604,6 +604,21 @@ mod tests {
         let b = Aabb::new(Vec3A::splat(-1.0), Vec3A::splat(1.0));
         check_build(&vec![b; 100_000], BvhBuildParams::very_fast_build(), 2.0);
         check_build(&vec![b; 300_000], BvhBuildParams::medium_build(), 4.0);
+        // An ordinary scene with a clump of coincident copies in it.
+        let mut rng = Rng(3);
+        let mut mixed: Vec<Aabb> = (0..50_000)
+            .map(|_| {
+                let a = rng.point(100.0);
+                Aabb::new(a, a + rng.point(1.0))
+            })
+            .collect();
+        mixed.extend(std::iter::repeat_n(b, 50_000));
+        for params in [
+            BvhBuildParams::very_fast_build(),
+            BvhBuildParams::medium_build(),
+        ] {
+            check_build(&mixed, params, 2.0);
+        }
     }
 
     /// Runs where the pair cost falls monotonically, so each cluster's best neighbour is
