@@ -24,6 +24,8 @@ fn bench_scene(c: &mut Criterion, name: &str, text: &str) {
         out_dir: dir.path().join("out"),
         poll: false,
         exit_after: None,
+        limits: Default::default(),
+        load_hook: None,
     };
     let s = stop.clone();
     let watcher = std::thread::spawn(move || {

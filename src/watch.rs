@@ -177,7 +177,7 @@ enum LoadOutcome {
     /// The scene was read and loaded, or failed to: either way its referenced files (to
     /// watch) and the identity of the state read.
     Read {
-        result: Result<Stage>,
+        result: Result<Box<Stage>>,
         deps: Vec<PathBuf>,
         hash: u64,
     },
@@ -313,7 +313,7 @@ fn load(
     }
     let result = loader
         .load_str(text, scene)
-        .and_then(|stage| job.settings(&stage).map(|_| stage));
+        .and_then(|stage| job.settings(&stage).map(|_| Box::new(stage)));
     // The files this load referenced, found or not, as the load read them: watch them,
     // and remember exactly what was loaded (from the text and bytes used, never a fresh
     // read that a newer save may have changed).
@@ -672,7 +672,7 @@ impl<'a> Watcher<'a> {
                 self.watches
                     .update(&files, &mut self.debouncer, self.report);
                 match result {
-                    Ok(stage) => stage,
+                    Ok(stage) => *stage,
                     Err(e) => return self.fail(e),
                 }
             }

@@ -88,7 +88,7 @@ impl Image {
         texels.try_reserve_exact(texels_len(w, h)).map_err(|_| {
             err(format!(
                 "{w}x{h}: not enough memory for its {} MiB of decoded texels",
-                texels_len(w, h) * std::mem::size_of::<Vec3A>() >> 20
+                (texels_len(w, h) * std::mem::size_of::<Vec3A>()) >> 20
             ))
         })?;
         if !srgb {

@@ -40,7 +40,7 @@ fn a_hundred_thousand_coincident_spheres_build_shallow_and_render() {
     );
     let mut stage = scene(&text);
     let start = Instant::now();
-    let snap = stage.snapshot(0);
+    let snap = stage.snapshot(0).unwrap();
     let built = start.elapsed();
     let geom = &snap.geometry;
     assert_eq!(geom.bounded_len(), n);

@@ -697,9 +697,7 @@ fn textures_far_out_in_uv_or_space_render_without_overflow() {
     image::RgbImage::from_pixel(4, 4, image::Rgb([200, 100, 50]))
         .save(&png)
         .unwrap();
-    let text = format!(
-        "Scene(version: 1, render: (width: 8, height: 6, samples: 1),\n camera: (position: (0, 1, 5), look_at: (0, 0, 0)),\n materials: [\n  (name: \"img\", diffuse: Image(path: \"t.png\", scale: (1e29, -1e29))),\n  (name: \"check\", diffuse: Checker(even: (1, 1, 1), odd: (0, 0, 0), size: 1e-30)),\n  (name: \"marble\", diffuse: Marble(a: (1, 1, 1), b: (0, 0, 0), scale: 1e30)),\n ],\n lights: [Directional(direction: (0, -1, 0))],\n entities: [\n  (name: \"a\", shape: Sphere(radius: 1.0), material: \"img\", transform: (translate: (-1.5, 0, 0))),\n  (name: \"b\", shape: Sphere(radius: 1.0), material: \"check\"),\n  (name: \"c\", shape: Sphere(radius: 1.0), material: \"marble\", transform: (translate: (1.5, 0, 0))),\n ])\n"
-    );
+    let text = "Scene(version: 1, render: (width: 8, height: 6, samples: 1),\n camera: (position: (0, 1, 5), look_at: (0, 0, 0)),\n materials: [\n  (name: \"img\", diffuse: Image(path: \"t.png\", scale: (1e29, -1e29))),\n  (name: \"check\", diffuse: Checker(even: (1, 1, 1), odd: (0, 0, 0), size: 1e-30)),\n  (name: \"marble\", diffuse: Marble(a: (1, 1, 1), b: (0, 0, 0), scale: 1e30)),\n ],\n lights: [Directional(direction: (0, -1, 0))],\n entities: [\n  (name: \"a\", shape: Sphere(radius: 1.0), material: \"img\", transform: (translate: (-1.5, 0, 0))),\n  (name: \"b\", shape: Sphere(radius: 1.0), material: \"check\"),\n  (name: \"c\", shape: Sphere(radius: 1.0), material: \"marble\", transform: (translate: (1.5, 0, 0))),\n ])\n";
     std::fs::write(tmp.path().join("s.ron"), text).unwrap();
     let mut stage = kinescope::load_file(&tmp.path().join("s.ron")).unwrap();
     let (film, _) =
