@@ -119,7 +119,17 @@ impl Mesh {
         {
             return Err(MeshError::NonFinite { vertex });
         }
-        let normals = normals.into_iter().map(|v| v.normalize()).collect();
+        // Huge normals are scaled down first (their squared length would overflow).
+        let normals = normals
+            .into_iter()
+            .map(|v| {
+                if v.length_squared().is_finite() {
+                    v.normalize()
+                } else {
+                    (v / v.abs().max_element()).normalize()
+                }
+            })
+            .collect();
         let mut aabbs = Vec::with_capacity(triangles.len());
         for (i, tri) in triangles.iter().enumerate() {
             if let Some(&index) = tri.iter().find(|&&k| k as usize >= n) {

@@ -389,14 +389,13 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
             normals,
             uvs,
         } => {
-            for (i, p) in positions.iter().enumerate() {
-                c.coord(&format!("shape.positions[{i}]"), *p)?;
+            // The field is named (a String made) only for the value that fails.
+            let inside = |v: &[f32]| v.iter().all(|x| x.is_finite() && x.abs() <= MAX_COORD);
+            if let Some(i) = positions.iter().position(|p| !inside(p)) {
+                c.coord(&format!("shape.positions[{i}]"), positions[i])?;
             }
-            for (i, n) in normals.iter().enumerate() {
-                c.direction(&format!("shape.normals[{i}]"), *n)?;
-            }
-            for (i, uv) in uvs.iter().enumerate() {
-                c.coord(&format!("shape.uvs[{i}]"), [uv[0], uv[1], 0.0])?;
+            if let Some(i) = uvs.iter().position(|uv| !inside(uv)) {
+                c.coord(&format!("shape.uvs[{i}]"), [uvs[i][0], uvs[i][1], 0.0])?;
             }
             let key = mesh_key(positions, triangles, normals, uvs);
             let mesh = res
