@@ -229,6 +229,11 @@ impl Stage {
     /// if an entity's bounds leave the working range (`|x| <= MAX_WORLD`): the BVH
     /// arithmetic downstream assumes they do not.
     pub fn compute_bounds(&mut self, t0: f32, t1: f32) -> Result<()> {
+        self.bounds_of(None, t0, t1)
+    }
+
+    /// The bounds system; an error names `frame` when given (else the scene times).
+    fn bounds_of(&mut self, frame: Option<u32>, t0: f32, t1: f32) -> Result<()> {
         let Some(e) = bounds::compute_bounds(&mut self.world, t0, t1) else {
             return Ok(());
         };
@@ -251,7 +256,11 @@ impl Stage {
             context: format!("entity {name}"),
             field: "transform".into(),
             msg: format!(
-                "between scene times {t0} s and {t1} s its bounds reach {reach:e}, outside the working range ±{MAX_WORLD:e} (move or scale it less)"
+                "{} its bounds reach {reach:e}, outside the working range ±{MAX_WORLD:e} (move or scale it less)",
+                match frame {
+                    Some(f) => format!("at frame {f}"),
+                    None => format!("between scene times {t0} s and {t1} s"),
+                }
             ),
         })
     }
@@ -273,7 +282,7 @@ impl Stage {
             };
             let (t0, t1) = self.shutter_interval(frames.start + offset, fps);
             self.animate(t0, t1);
-            self.compute_bounds(t0, t1)?;
+            self.bounds_of(Some(frames.start + offset), t0, t1)?;
         }
         Ok(())
     }
@@ -309,7 +318,7 @@ impl Stage {
         timings.animate = start.elapsed();
 
         let start = Instant::now();
-        self.compute_bounds(t0, t1)?;
+        self.bounds_of(Some(frame), t0, t1)?;
         timings.bounds = start.elapsed();
 
         let start = Instant::now();

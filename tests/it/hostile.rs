@@ -178,7 +178,7 @@ fn motion_past_the_working_range_fails_the_frame_naming_the_entity_and_check_see
     assert_eq!(r.code, Some(1), "{}", r.stderr);
     assert!(
         r.stderr.ends_with(
-            "error: s.ron: entity \"fast\": transform: between scene times 2000000 s and 2000000 s its bounds reach 2e12, outside the working range ±1e12 (move or scale it less)\n"
+            "error: s.ron: entity \"fast\": transform: at frame 48000000 its bounds reach 2e12, outside the working range ±1e12 (move or scale it less)\n"
         ),
         "{}",
         r.stderr
