@@ -31,7 +31,15 @@ pub const VERSION: &str = concat!(
 ///
 /// With no arguments, renders the built-in showcase into out/showcase/.
 #[derive(Debug, Parser)]
-#[command(name = "kinescope", version = VERSION, about)]
+#[command(
+    name = "kinescope",
+    version = VERSION,
+    about,
+    after_help = "Limits (environment; sizes take K, M, G or T):\n  \
+        KINESCOPE_MAX_FILE_BYTES  largest file a scene references [default: 1G]\n  \
+        KINESCOPE_MAX_TEXELS      most texels of a decoded image [default: 64M]\n  \
+        KINESCOPE_MAX_FILM_BYTES  memory for a frame's film [default: the memory available]"
+)]
 pub struct Cli {
     /// What to do (default: render the showcase).
     #[command(subcommand)]

@@ -73,6 +73,14 @@ fn run(dir: &Path, args: &[&str], cap: Option<&str>, env: &[(&str, &str)], limit
 
 const SECS: Duration = Duration::from_secs(30);
 
+/// Runs `args` in `dir` and asserts that it fails (exit 1) with exactly `message` after
+/// `error: ` on stderr.
+fn fails_with(dir: &Path, args: &[&str], cap: Option<&str>, env: &[(&str, &str)], message: &str) {
+    let r = run(dir, args, cap, env, SECS);
+    assert_eq!(r.code, Some(1), "{args:?}: {}", r.stderr);
+    assert_eq!(r.stderr.trim_end(), format!("error: {message}"), "{args:?}");
+}
+
 /// A scene with `entities` (after a unit sphere named "a") and `lights`.
 fn scene(entities: &str, lights: &str) -> String {
     format!(
@@ -154,11 +162,12 @@ fn an_obj_vertex_out_of_range_names_the_entity_file_and_line() {
     .unwrap();
     let text = scene("(name: \"mesh\", shape: Obj(path: \"m.obj\"))", "");
     std::fs::write(tmp.path().join("s.ron"), text).unwrap();
-    let r = run(tmp.path(), &["check", "s.ron"], None, &[], SECS);
-    assert_eq!(r.code, Some(1));
-    assert_eq!(
-        r.stderr.trim_end(),
-        "error: s.ron: entity \"mesh\": shape.path: m.obj:3: coordinate `-3e38` is outside the working range ±1e6"
+    fails_with(
+        tmp.path(),
+        &["check", "s.ron"],
+        None,
+        &[],
+        "s.ron: entity \"mesh\": shape.path: m.obj:3: coordinate `-3e38` is outside the working range ±1e6",
     );
 }
 
@@ -281,11 +290,12 @@ fn a_huge_image_is_refused_from_its_header_under_a_memory_cap() {
     )
     .replace(" lights:", &format!(" {materials}\n lights:"));
     std::fs::write(tmp.path().join("s.ron"), &text).unwrap();
-    let r = run(tmp.path(), &["check", "s.ron"], Some("1G"), &[], SECS);
-    assert_eq!(r.code, Some(1), "{}", r.stderr);
-    assert_eq!(
-        r.stderr.trim_end(),
-        "error: s.ron: material \"t\": diffuse.path: huge.png: 16384x16384 is 268435456 texels; the limit is 67108864 (raise it with KINESCOPE_MAX_TEXELS=<texels>)"
+    fails_with(
+        tmp.path(),
+        &["check", "s.ron"],
+        Some("1G"),
+        &[],
+        "s.ron: material \"t\": diffuse.path: huge.png: 16384x16384 is 268435456 texels; the limit is 67108864 (raise it with KINESCOPE_MAX_TEXELS=<texels>)",
     );
     // Raised past the image, the decoder's own allocation bound (the image's size)
     // still applies, and the cap shows whether decoding stays within it: the decoded
@@ -363,24 +373,22 @@ fn devices_fifos_and_folders_are_refused_by_type_without_reading() {
         );
     }
     // The scene file itself, and an oversized regular file.
-    let r = run(tmp.path(), &["check", "/dev/zero"], Some("1G"), &[], SECS);
-    assert_eq!(
-        r.stderr.trim_end(),
-        "error: /dev/zero: is a character device, not a regular file"
+    fails_with(
+        tmp.path(),
+        &["check", "/dev/zero"],
+        Some("1G"),
+        &[],
+        "/dev/zero: is a character device, not a regular file",
     );
     std::fs::write(tmp.path().join("big.obj"), vec![b'#'; 4096]).unwrap();
     let text = scene("(name: \"m\", shape: Obj(path: \"big.obj\"))", "");
     std::fs::write(tmp.path().join("s.ron"), text).unwrap();
-    let r = run(
+    fails_with(
         tmp.path(),
         &["check", "s.ron"],
         None,
         &[("KINESCOPE_MAX_FILE_BYTES", "1K")],
-        SECS,
-    );
-    assert_eq!(
-        r.stderr.trim_end(),
-        "error: s.ron: entity \"m\": shape.path: big.obj: is 4 KiB; the limit for a referenced file is 1 KiB (raise it with KINESCOPE_MAX_FILE_BYTES=<bytes>)"
+        "s.ron: entity \"m\": shape.path: big.obj: is 4 KiB; the limit for a referenced file is 1 KiB (raise it with KINESCOPE_MAX_FILE_BYTES=<bytes>)",
     );
 }
 
@@ -410,27 +418,19 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
         "{}",
         c.stderr
     );
-    let r = run(
+    fails_with(
         tmp.path(),
         &args,
         None,
         &[("KINESCOPE_MAX_FILM_BYTES", "1G")],
-        SECS,
+        "a 16384x16384 frame needs about 6 GiB of memory, more than the limit KINESCOPE_MAX_FILM_BYTES sets (1 GiB): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>",
     );
-    assert_eq!(
-        r.stderr.trim_end(),
-        "error: a 16384x16384 frame needs about 6 GiB of memory, more than the limit KINESCOPE_MAX_FILM_BYTES sets (1 GiB): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>"
-    );
-    let r = run(
+    fails_with(
         tmp.path(),
         &args,
         None,
         &[("KINESCOPE_MAX_FILM_BYTES", "lots")],
-        SECS,
-    );
-    assert_eq!(
-        r.stderr.trim_end(),
-        "error: KINESCOPE_MAX_FILM_BYTES=lots: expected a number of bytes, optionally with K, M, G or T"
+        "KINESCOPE_MAX_FILM_BYTES=lots: expected a number of bytes, optionally with K, M, G or T",
     );
 }
 
