@@ -499,7 +499,9 @@ pub fn write_json(report: &BenchReport, path: &Path) -> Result<()> {
 
 /// Reads a report written by [`write_json`] (`kinescope bench --json`).
 pub fn read_json(path: &Path) -> Result<BenchReport> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bytes = crate::scene::load::read_bounded(path, crate::scene::DEFAULT_MAX_FILE_BYTES)
+        .map_err(|e| Error::io(path, e))?;
+    let text = String::from_utf8_lossy(&bytes);
     serde_json::from_str(&text).map_err(|e| Error::Report(format!("{}: {e}", path.display())))
 }
 
@@ -538,7 +540,12 @@ pub fn update_markdown(doc: &str, report: &BenchReport) -> std::result::Result<S
 
 /// Rewrites the bench block of the Markdown file at `path` with `report`, atomically.
 pub fn write_markdown(report: &BenchReport, path: &Path) -> Result<()> {
-    let doc = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let doc = crate::scene::load::read_bounded(path, crate::scene::DEFAULT_MAX_FILE_BYTES)
+        .map_err(|e| Error::io(path, e))
+        .and_then(|b| {
+            String::from_utf8(b)
+                .map_err(|_| Error::Usage(format!("{}: not UTF-8 text", path.display())))
+        })?;
     let text = update_markdown(&doc, report)
         .map_err(|msg| Error::Report(format!("{}: {msg}", path.display())))?;
     crate::output::write_atomic(path, text.as_bytes())

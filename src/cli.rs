@@ -177,15 +177,25 @@ where
         Some(Command::Check { scene }) => {
             let mut stage = load_scene(&scene)?;
             // Fail where a render of the scene's frames would: the bounds of every
-            // entity over (up to 1000 of) its frames stay in the working range.
+            // entity over its frames stay in the working range. Every frame, up to a
+            // budget of entity-frames (then that many, evenly spaced, ends included).
             let s = stage.settings().clone();
-            stage.check_frames(s.frames.clone(), s.fps, 1000)?;
-            crate::job::check_film_memory(s.width, s.height)?;
+            let samples = CHECK_BUDGET / stage.summary().entities.max(1) as u64;
+            let samples = samples.clamp(2, CHECK_FRAMES) as u32;
+            stage.check_frames(s.frames.clone(), s.fps, samples)?;
+            crate::job::check_film_memory(s.width, s.height, Job::new().thread_count())?;
             println!("{}", check_summary(&stage));
             Ok(())
         }
     }
 }
+
+/// How many entity-frames `kinescope check` runs the animation and bounds systems over
+/// (well under a second's work), and at most how many frames: every frame of a scene of
+/// 50 entities up to 100,000 frames.
+pub const CHECK_BUDGET: u64 = 5_000_000;
+/// The most frames `kinescope check` runs the systems for.
+pub const CHECK_FRAMES: u64 = 100_000;
 
 /// Loads a scene file with the resource limits of the environment, printing the
 /// loader's warnings.

@@ -133,17 +133,22 @@ pub fn thread_pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
     b.build().map_err(|e| Error::ThreadPool(e.to_string()))
 }
 
-/// Bytes a frame needs per pixel while it is rendered and written: the linear film
-/// (16), its 8-bit encoding (3) and the PNG being compressed (at most about 3), rounded
-/// up.
-pub const FILM_BYTES_PER_PIXEL: u64 = 24;
+/// Bytes a frame needs per pixel while it is rendered and written: the tiles and the
+/// linear film they are gathered into (16 each), its 8-bit encoding (3) and the PNG
+/// being compressed (about 3), rounded up (36 measured at 4096 x 4096).
+pub const FILM_BYTES_PER_PIXEL: u64 = 40;
+
+/// Memory a render needs whatever its size: each worker's allocator arena (glibc
+/// reserves 64 MiB of address space per thread) and the process's own.
+pub const RENDER_BYTES_PER_THREAD: u64 = 64 << 20;
 
 /// Refuses, before any work, a frame whose film would not fit: the estimate of
 /// [`FILM_BYTES_PER_PIXEL`] against `KINESCOPE_MAX_FILM_BYTES` when set, else against
 /// the memory available to this process (free memory, and its address-space limit).
-pub fn check_film_memory(width: u32, height: u32) -> Result<()> {
+pub fn check_film_memory(width: u32, height: u32, threads: usize) -> Result<()> {
     use crate::scene::{ENV_MAX_FILM_BYTES, ResourceLimits, human_bytes};
-    let need = u64::from(width) * u64::from(height) * FILM_BYTES_PER_PIXEL;
+    let need = u64::from(width) * u64::from(height) * FILM_BYTES_PER_PIXEL
+        + (threads as u64 + 1) * RENDER_BYTES_PER_THREAD;
     let (limit, what) = match ResourceLimits::from_env()?.film_bytes {
         Some(l) => (l, format!("the limit {ENV_MAX_FILM_BYTES} sets")),
         None => match memory_available() {

@@ -108,7 +108,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .unwrap_or_default();
     // Random names (created exclusively): writers on several hosts sharing the folder
     // never share a temp file.
-    let mut file = tempfile::Builder::new()
+    let mut builder = tempfile::Builder::new();
+    // Frames are for sharing: the permissions of any new file (0666 less the umask),
+    // not tempfile's private 0600.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let mut file = builder
         .prefix(&format!(".{name}."))
         .suffix(TEMP_SUFFIX)
         .tempfile_in(dir)

@@ -167,8 +167,9 @@ pub fn render_sequence(
     mut hooks: Hooks<'_>,
 ) -> Result<Vec<FrameReport>> {
     let settings = job.settings(stage)?;
-    crate::job::check_film_memory(settings.width, settings.height)?;
-    let mut reports = Vec::with_capacity(settings.frames.len());
+    crate::job::check_film_memory(settings.width, settings.height, job.thread_count())?;
+    // Not `frames.len()`: a range of four billion frames must not reserve its reports.
+    let mut reports = Vec::with_capacity(settings.frames.len().min(1024));
     sink.start()?;
     for frame in settings.frames.clone() {
         (hooks.frame_start)(frame);

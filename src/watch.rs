@@ -394,9 +394,22 @@ impl Watches {
         self.dirs = dirs;
     }
 
-    /// Starts watching the missing folders that exist now; true if any did (their files
-    /// may have appeared with them, before the watch began).
-    fn retry(&mut self, debouncer: &mut AnyDebouncer) -> bool {
+    /// Starts watching the missing folders that exist now, and marks watched folders
+    /// that were removed (their watch went with them) as missing. Returns the cause of a
+    /// reload if either happened (files may have appeared before the watch began, or
+    /// gone without an event).
+    fn retry(&mut self, debouncer: &mut AnyDebouncer) -> Option<&'static str> {
+        let gone: Vec<PathBuf> = self
+            .dirs
+            .iter()
+            .filter(|d| !self.missing.contains(*d) && !d.is_dir())
+            .cloned()
+            .collect();
+        let removed = !gone.is_empty();
+        for d in gone {
+            debouncer.unwatch(&d);
+            self.missing.insert(d);
+        }
         let appeared: Vec<PathBuf> = self
             .missing
             .iter()
@@ -408,14 +421,29 @@ impl Watches {
                 self.missing.remove(d);
             }
         }
-        !appeared.is_empty()
+        if !appeared.is_empty() {
+            Some("folder appeared")
+        } else if removed {
+            Some("folder removed")
+        } else {
+            None
+        }
     }
 }
 
 /// A render in progress on its own thread.
 struct Running {
+    generation: u32,
     cancel: Arc<AtomicBool>,
     handle: JoinHandle<()>,
+}
+
+/// A loaded scene waiting for the cancelled render before it to end.
+struct Queued {
+    stage: Stage,
+    cause: String,
+    noticed: Instant,
+    meshes_reused: usize,
 }
 
 impl Running {
@@ -458,7 +486,11 @@ impl Running {
                 total: noticed.elapsed(),
             });
         });
-        Running { cancel, handle }
+        Running {
+            generation,
+            cancel,
+            handle,
+        }
     }
 
     /// Cancels the render and waits for its thread (tiles check the flag, so this is
@@ -515,6 +547,8 @@ pub struct Watcher<'a> {
     /// The identity of the last scene state read ([`combine`]).
     last_hash: Option<u64>,
     running: Option<Running>,
+    /// The next scene to render, once the cancelled `running` has ended.
+    queued: Option<Queued>,
     generation: u32,
     completed: u32,
     /// A change noticed and not yet loaded: its cause and when it was noticed.
@@ -540,6 +574,7 @@ impl<'a> Watcher<'a> {
             deps: Vec::new(),
             last_hash: None,
             running: None,
+            queued: None,
             generation: 0,
             completed: 0,
             pending: Some(("initial load".into(), Instant::now())),
@@ -571,8 +606,10 @@ impl<'a> Watcher<'a> {
             }
             if retried.elapsed() >= RETRY_EVERY {
                 retried = Instant::now();
-                if self.watches.retry(&mut self.debouncer) && self.pending.is_none() {
-                    self.pending = Some(("folder appeared".into(), Instant::now()));
+                if let Some(what) = self.watches.retry(&mut self.debouncer)
+                    && self.pending.is_none()
+                {
+                    self.pending = Some((what.into(), Instant::now()));
                 }
             }
         }
@@ -590,6 +627,9 @@ impl<'a> Watcher<'a> {
     /// Starts loading the scene on the load thread (the result arrives as a message);
     /// if a load is already running, cancels it and loads again once it has ended.
     pub fn reload(&mut self, cause: String, noticed: Instant) {
+        // Canonical once its folder exists (which may be a symlink made after start), as
+        // the paths of events are.
+        self.scene_path = absolute(&self.opts.scene);
         let Some(mut loader) = self.loader.take() else {
             if let Some(l) = &self.loading {
                 l.cancel.store(true, Ordering::Relaxed);
@@ -677,21 +717,37 @@ impl<'a> Watcher<'a> {
                 }
             }
         };
-        if let Some(r) = self.running.take() {
-            r.stop();
+        let queued = Queued {
+            stage,
+            cause,
+            noticed,
+            meshes_reused,
+        };
+        match &self.running {
+            // The stale render stops at its next tile; the new one starts when it has
+            // (two renders must not write the same frames). The watcher never waits.
+            Some(r) => {
+                r.cancel.store(true, Ordering::Relaxed);
+                self.queued = Some(queued);
+            }
+            None => self.start(queued),
         }
+    }
+
+    /// Starts rendering a loaded scene.
+    fn start(&mut self, q: Queued) {
         self.generation += 1;
         (self.report)(&WatchEvent::Started {
             generation: self.generation,
-            cause,
-            meshes_reused,
+            cause: q.cause,
+            meshes_reused: q.meshes_reused,
         });
         self.running = Some(Running::start(
-            stage,
+            q.stage,
             self.opts.job.clone(),
             self.opts.out_dir.clone(),
             self.generation,
-            noticed,
+            q.noticed,
             self.tx.clone(),
         ));
     }
@@ -728,21 +784,42 @@ impl<'a> Watcher<'a> {
                 generation,
                 outcome,
                 total,
-            } => match outcome {
-                Ok(frames) => {
-                    (self.report)(&WatchEvent::Finished {
-                        generation,
-                        frames,
-                        latency: total,
-                    });
-                    self.completed += 1;
-                    if self.opts.exit_after.is_some_and(|n| self.completed >= n) {
-                        return Flow::Stop;
+            } => {
+                if self
+                    .running
+                    .as_ref()
+                    .is_some_and(|r| r.generation == generation)
+                {
+                    // Its thread sends `Done` last: joining is immediate.
+                    if let Some(r) = self.running.take() {
+                        r.stop();
+                    }
+                    if let Some(q) = self.queued.take() {
+                        self.start(q);
                     }
                 }
-                Err(Error::Cancelled) => (self.report)(&WatchEvent::Cancelled { generation }),
-                Err(e) => self.fail(e),
-            },
+                return self.on_done(generation, outcome, total);
+            }
+        }
+        Flow::Continue
+    }
+
+    /// Reports the end of a render.
+    fn on_done(&mut self, generation: u32, outcome: Result<usize>, total: Duration) -> Flow {
+        match outcome {
+            Ok(frames) => {
+                (self.report)(&WatchEvent::Finished {
+                    generation,
+                    frames,
+                    latency: total,
+                });
+                self.completed += 1;
+                if self.opts.exit_after.is_some_and(|n| self.completed >= n) {
+                    return Flow::Stop;
+                }
+            }
+            Err(Error::Cancelled) => (self.report)(&WatchEvent::Cancelled { generation }),
+            Err(e) => self.fail(e),
         }
         Flow::Continue
     }

@@ -154,7 +154,9 @@ fn euler_degrees(r: Vec3) -> Quat {
         * Quat::from_rotation_x(r.x.to_radians())
 }
 
-pub(super) fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
+/// `rotation_keys`: how many rotation keys the scene may still add (the budget is for the
+/// whole scene, so many tracks cannot add up to an unbounded allocation).
+pub(super) fn motion(c: &Ctx, m: &MotionDesc, rotation_keys: &mut usize) -> Result<Motion> {
     let rotation = match &m.rotate {
         Some(t) => {
             let authored = track_keys(c, "motion.rotate", t, Key::Angle)?;
@@ -175,12 +177,13 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc) -> Result<Motion> {
                         ));
                     }
                     let steps = (turn / 90.0).ceil().max(1.0) as usize;
-                    if keys.len() + steps > MAX_ROTATION_KEYS {
+                    if steps > *rotation_keys {
                         return Err(c.err(
                             &format!("motion.rotate.keys[{i}].value"),
-                            format!("the track turns too far: split into steps of at most 90° it needs more than {MAX_ROTATION_KEYS} keys (use angular_velocity for a steady spin)"),
+                            format!("the scene's rotations turn too far: split into steps of at most 90° they need more than {MAX_ROTATION_KEYS} keys in all (use angular_velocity for a steady spin)"),
                         ));
                     }
+                    *rotation_keys -= steps;
                     for s in 1..steps {
                         let f = s as f32 / steps as f32;
                         keys.push((t0 + (time - t0) * f, e0.lerp(e, f)));

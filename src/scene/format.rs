@@ -812,7 +812,7 @@ pub struct MotionDesc {
     /// sub-keys at most 90° apart); `Smooth` keys must turn less than
     /// [`MAX_SMOOTH_TURN`] degrees from one to the next.
     ///
-    /// Default: none; unit: degrees; range: keys within ±[`MAX_ANGLE`]; at most [`MAX_ROTATION_KEYS`] keys once split into steps of 90°.
+    /// Default: none; unit: degrees; range: keys within ±[`MAX_ANGLE`]; the scene's rotate tracks at most [`MAX_ROTATION_KEYS`] keys in all once split into steps of 90°.
     pub rotate: Option<TrackDesc>,
     /// Keyed scale.
     ///

@@ -66,8 +66,9 @@ pub const MAX_SCALE: f32 = 1.0e6;
 /// Largest magnitude of an angle (rotations, rotate keys), in degrees, and of an angular
 /// velocity, in degrees per second.
 pub const MAX_ANGLE: f32 = 1.0e6;
-/// Most rotation keys of one track once its keys are split into steps of at most 90°
-/// (a linear rotate key may turn many times; each 90° of turn costs a key).
-pub const MAX_ROTATION_KEYS: usize = 1 << 20;
+/// Most rotation keys of a scene's tracks, all together, once their keys are split into
+/// steps of at most 90° (a linear rotate key may turn many times; each 90° of turn costs
+/// a key of 20 bytes, so this bounds them to 80 MiB).
+pub const MAX_ROTATION_KEYS: usize = 1 << 22;
 
 pub use crate::math::MAX_WORLD;

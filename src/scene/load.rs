@@ -277,6 +277,7 @@ fn build(
     // moves into the World): a large scene is never held twice. The first error stops
     // the conversion, and the half-built stage is dropped.
     let mut failed = None;
+    let mut rotation_keys = MAX_ROTATION_KEYS;
     let mut entity = |i: usize, e: EntityDesc| -> Result<EntitySpec> {
         if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             return Err(Error::Cancelled);
@@ -305,7 +306,11 @@ fn build(
         let transform = transform(&c, &e.transform)?;
         summary.entities += 1;
         summary.triangles += shape.triangle_count();
-        let motion = e.motion.as_ref().map(|m| motion(&c, m)).transpose()?;
+        let motion = e
+            .motion
+            .as_ref()
+            .map(|m| motion(&c, m, &mut rotation_keys))
+            .transpose()?;
         if motion.as_ref().is_some_and(|m| !m.is_static()) {
             summary.moving += 1;
         }

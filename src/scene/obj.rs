@@ -10,6 +10,8 @@ use crate::math::{Vec2, Vec3A};
 
 /// Parses OBJ `text` read from `path` (named in errors).
 pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
+    // A byte-order mark would hide the first line's keyword.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,

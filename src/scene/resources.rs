@@ -82,7 +82,7 @@ fn env_size(var: &str) -> Result<Option<u64>> {
         Err(std::env::VarError::NotPresent) => Ok(None),
         Ok(v) => parse_size(&v).map(Some).ok_or_else(|| {
             Error::Usage(format!(
-                "{var}={}: expected a number of bytes, optionally with K, M, G or T",
+                "{var}={}: expected a number, optionally with K, M, G or T (powers of 1024)",
                 crate::error::clip(&v, 40)
             ))
         }),
@@ -203,7 +203,23 @@ pub fn read_bounded(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
     if meta.len() > max {
         return Err(too_big(meta.len()));
     }
-    let file = std::fs::File::open(path)?;
+    // Non-blocking on Linux, so a path swapped for a FIFO after the check above cannot
+    // block the open; what was opened is checked again.
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        const O_NONBLOCK: i32 = 0o4000;
+        options.custom_flags(O_NONBLOCK);
+    }
+    let file = options.open(path)?;
+    if let Some(kind) = file_kind(&file.metadata()?) {
+        return Err(Error::new(
+            ErrorKind::InvalidInput,
+            format!("is {kind}, not a regular file"),
+        ));
+    }
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     file.take(max.saturating_add(1)).read_to_end(&mut bytes)?;
     if bytes.len() as u64 > max {

@@ -61,6 +61,18 @@ impl Image {
     /// stay smooth). The size in the header is checked against `max_texels` before
     /// anything is decoded, and the decoder's own allocations are bounded too.
     pub fn decode(path: &Path, bytes: &[u8], srgb: bool, max_texels: u64) -> Result<Image> {
+        // The image crate panics (rather than returning an error) when a conversion's
+        // buffer cannot be allocated: that is an error here too, not a crash.
+        std::panic::catch_unwind(|| Self::decode_within(path, bytes, srgb, max_texels))
+            .unwrap_or_else(|_| {
+                Err(Error::Image {
+                    path: path.to_path_buf(),
+                    msg: "not enough memory to decode it".into(),
+                })
+            })
+    }
+
+    fn decode_within(path: &Path, bytes: &[u8], srgb: bool, max_texels: u64) -> Result<Image> {
         let (w, h) = Self::dimensions(path, bytes)?;
         let err = |msg: String| Error::Image {
             path: path.to_path_buf(),

@@ -213,34 +213,51 @@ fn motion_past_the_working_range_fails_the_frame_naming_the_entity_and_check_see
 }
 
 #[test]
-fn a_rotation_too_long_to_split_is_refused_not_allocated() {
-    // 200 keys alternating 0° and 10⁶°: 11,112 steps of 90° each, 2.2 million in all.
-    let keys: Vec<String> = (0..200)
+fn rotations_too_long_to_split_are_refused_not_allocated() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Keys alternating 0° and 10⁶°, 0.01 s apart: 11,112 steps of 90° between two.
+    let track = |n: usize| {
+        let keys: Vec<String> = (0..n)
+            .map(|i| {
+                format!(
+                    "(time: {}, value: ({}, 0, 0))",
+                    i as f32 * 0.01,
+                    if i % 2 == 0 { 0 } else { 1_000_000 }
+                )
+            })
+            .collect();
+        format!("motion: (rotate: (keys: [{}]))", keys.join(", "))
+    };
+    let expect = "the scene's rotations turn too far: split into steps of at most 90° they need more than 4194304 keys in all (use angular_velocity for a steady spin)";
+    // One track of 400 keys: 4.4 million steps.
+    let one = format!(
+        "(name: \"wild\", shape: Sphere(radius: 1.0), {})",
+        track(400)
+    );
+    // 200 entities of 47 keys each, 511,152 steps each: the budget is the scene's.
+    let many: Vec<String> = (0..200)
         .map(|i| {
             format!(
-                "(time: {i}, value: ({}, 0, 0))",
-                if i % 2 == 0 { 0 } else { 1_000_000 }
+                "(name: \"e{i}\", shape: Sphere(radius: 1.0), {})",
+                track(47)
             )
         })
         .collect();
-    let text = scene(
-        &format!(
-            "(name: \"wild\", shape: Sphere(radius: 1.0), motion: (rotate: (keys: [{}])))",
-            keys.join(", ")
-        ),
-        "",
-    );
-    let tmp = tempfile::tempdir().unwrap();
-    std::fs::write(tmp.path().join("s.ron"), text).unwrap();
-    let r = run(tmp.path(), &["check", "s.ron"], Some("1G"), &[], SECS);
-    assert_eq!(r.code, Some(1), "{}", r.stderr);
-    assert!(
-        r.stderr.contains("entity \"wild\": motion.rotate.keys[")
-            && r.stderr
-                .contains("needs more than 1048576 keys (use angular_velocity for a steady spin)"),
-        "{}",
-        r.stderr
-    );
+    for (name, entities, who) in [
+        ("one.ron", one, "wild"),
+        ("many.ron", many.join(", "), "e8"),
+    ] {
+        std::fs::write(tmp.path().join(name), scene(&entities, "")).unwrap();
+        let r = run(tmp.path(), &["check", name], Some("1G"), &[], SECS);
+        assert_eq!(r.code, Some(1), "{name}: {}", r.stderr);
+        assert!(
+            r.stderr
+                .contains(&format!("entity \"{who}\": motion.rotate.keys["))
+                && r.stderr.trim_end().ends_with(expect),
+            "{name}: {}",
+            r.stderr
+        );
+    }
     // One key of 10⁶° is fine: 11,112 steps.
     let text = scene(
         "(name: \"spin\", shape: Sphere(radius: 1.0), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (1e6, 0, 0))])))",
@@ -249,6 +266,80 @@ fn a_rotation_too_long_to_split_is_refused_not_allocated() {
     std::fs::write(tmp.path().join("ok.ron"), text).unwrap();
     let r = run(tmp.path(), &["render", "ok.ron"], Some("1G"), &[], SECS);
     assert_eq!(r.code, Some(0), "{}", r.stderr);
+}
+
+#[test]
+fn a_frame_range_of_four_billion_renders_without_reserving_it() {
+    // Found in review: the loop reserved a report per frame up front (720 GB).
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), scene("", "")).unwrap();
+    let bin = env!("CARGO_BIN_EXE_kinescope");
+    let cap = kinescope::scene::parse_size("1G").unwrap();
+    let mut child = Command::new("prlimit")
+        .arg(format!("--as={cap}"))
+        .args([
+            bin,
+            "render",
+            "s.ron",
+            "--frames",
+            "0..4294967295",
+            "--out",
+            "o",
+        ])
+        .current_dir(tmp.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !tmp.path().join("o/frame_0002.png").exists() {
+        if let Some(status) = child.try_wait().unwrap() {
+            panic!("exited early: {status}");
+        }
+        assert!(start.elapsed() < SECS, "no frames");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let status = child.wait().unwrap();
+    let mut stderr = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut stderr)
+        .unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(
+        stderr
+            .starts_with("warning: frames 0..4294967295 reach outside the scene's own frames 0..1"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn frames_are_written_with_the_permissions_of_any_new_file() {
+    // Found in review: temp files are private (0600), and the rename kept that.
+    use std::os::unix::fs::PermissionsExt;
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), scene("", "")).unwrap();
+    let r = run(
+        tmp.path(),
+        &["render", "s.ron", "--out", "o"],
+        None,
+        &[],
+        SECS,
+    );
+    assert_eq!(r.code, Some(0), "{}", r.stderr);
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    std::fs::File::create(tmp.path().join("o/plain")).unwrap();
+    assert_eq!(
+        mode(&tmp.path().join("o/frame_0000.png")),
+        mode(&tmp.path().join("o/plain"))
+    );
 }
 
 /// A 16384 x 16384 grey PNG (about 1 MB on disk, 268 million texels).
@@ -403,7 +494,7 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
     assert_eq!(r.code, Some(1), "{}", r.stderr);
     let msg = r.stderr.trim_end();
     assert!(
-        msg.starts_with("error: a 16384x16384 frame needs about 6 GiB of memory, more than the memory available (")
+        msg.starts_with("error: a 16384x16384 frame needs about 10.2 GiB of memory, more than the memory available (")
             && msg.ends_with("): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>"),
         "{msg}"
     );
@@ -414,7 +505,7 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
     let c = run(tmp.path(), &["check", "big.ron"], Some("2G"), &[], SECS);
     assert_eq!(c.code, Some(1));
     assert!(
-        c.stderr.starts_with("error: a 16384x16384 frame needs about 6 GiB of memory, more than the memory available ("),
+        c.stderr.starts_with("error: a 16384x16384 frame needs about 10.2 GiB of memory, more than the memory available ("),
         "{}",
         c.stderr
     );
@@ -423,14 +514,14 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
         &args,
         None,
         &[("KINESCOPE_MAX_FILM_BYTES", "1G")],
-        "a 16384x16384 frame needs about 6 GiB of memory, more than the limit KINESCOPE_MAX_FILM_BYTES sets (1 GiB): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>",
+        "a 16384x16384 frame needs about 10.2 GiB of memory, more than the limit KINESCOPE_MAX_FILM_BYTES sets (1 GiB): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>",
     );
     fails_with(
         tmp.path(),
         &args,
         None,
         &[("KINESCOPE_MAX_FILM_BYTES", "lots")],
-        "KINESCOPE_MAX_FILM_BYTES=lots: expected a number of bytes, optionally with K, M, G or T",
+        "KINESCOPE_MAX_FILM_BYTES=lots: expected a number, optionally with K, M, G or T (powers of 1024)",
     );
 }
 

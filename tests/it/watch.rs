@@ -377,6 +377,19 @@ fn a_scene_whose_folder_appears_after_start_is_picked_up() {
     std::fs::write(w.path("later/scene.ron"), &text).unwrap();
     w.wait_idle(2);
     assert_eq!(w.frame().unwrap(), fresh_render(&text));
+    // The folder removed (its watch goes with it) and made again, as a checkout or a
+    // sync tool does: the watcher is not deaf to it.
+    std::fs::remove_dir_all(w.path("later")).unwrap();
+    w.wait("the removal reported", |w| {
+        w.errors()
+            .iter()
+            .any(|e| e.contains("scene.ron: No such file"))
+    });
+    std::fs::create_dir(w.path("later")).unwrap();
+    let text = scene_text("0.8, 0.1, 0.8", "0.5");
+    std::fs::write(w.path("later/scene.ron"), &text).unwrap();
+    w.wait_idle(3);
+    assert_eq!(w.frame().unwrap(), fresh_render(&text));
 }
 
 static STUCK: AtomicBool = AtomicBool::new(false);
@@ -401,5 +414,35 @@ fn stop_returns_promptly_while_a_load_is_stuck() {
     w.thread.take().unwrap().join().unwrap();
     let took = asked.elapsed();
     // Ctrl-C's budget is 200 ms; the margin is for a loaded CI machine.
+    assert!(took < Duration::from_millis(400), "stop took {took:?}");
+}
+
+static EDITED: AtomicBool = AtomicBool::new(false);
+
+#[test]
+fn an_edit_during_a_slow_render_never_blocks_the_watcher() {
+    // Found in review: replacing a render joined its thread, which finishes its tile
+    // first, so an edit during a slow tile left the watcher deaf to Ctrl-C.
+    fn hook(text: &str) {
+        if text.contains("EDITED") {
+            EDITED.store(true, Ordering::SeqCst);
+        }
+    }
+    // Tiles of 16 x 16 pixels at 65,536 samples each take many seconds.
+    let slow = scene_text("0.8, 0.1, 0.1", "0.5").replace("samples: 2", "samples: 65536");
+    let mut w = Watcher::start_with(Some(&slow), "scene.ron", false, Some(hook));
+    w.wait("the slow render started", |w| w.started() >= 1);
+    std::fs::write(w.path("scene.ron"), format!("// EDITED\n{slow}")).unwrap();
+    let start = Instant::now();
+    while !EDITED.load(Ordering::SeqCst) {
+        assert!(start.elapsed() < DEADLINE, "the edit was never loaded");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Let the load end and the watcher handle it (queue the new scene, cancel the old).
+    std::thread::sleep(Duration::from_millis(300));
+    let asked = Instant::now();
+    w.stop.store(true, Ordering::Relaxed);
+    w.thread.take().unwrap().join().unwrap();
+    let took = asked.elapsed();
     assert!(took < Duration::from_millis(400), "stop took {took:?}");
 }
