@@ -15,7 +15,8 @@ use crate::shading::image::Image;
 
 /// Default largest referenced file (mesh, image), in bytes: 1 GiB.
 pub const DEFAULT_MAX_FILE_BYTES: u64 = 1 << 30;
-/// Default most texels of a decoded image: 8192 × 8192 (1 GiB once decoded).
+/// Default most texels of a decoded image: 8192 × 8192 (1 GiB once decoded, up to about
+/// twice that while a 16-bit or data image is converted).
 pub const DEFAULT_MAX_TEXELS: u64 = 8192 * 8192;
 
 /// Limits on the resources a scene may claim, each with an environment variable to
