@@ -83,8 +83,12 @@ pub fn build_cwbvh(aabbs: &[Aabb], params: BvhBuildParams) -> CwBvh {
 /// [`build_cwbvh`], with the BVH2 it converted.
 fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
     let build = |pair_only: bool| {
-        let mut bvh2 = ploc_with(aabbs, &params, pair_only);
-        if !pair_only {
+        let (mut bvh2, degenerate) = ploc_with(aabbs, &params, pair_only);
+        // Reinsertion searches the tree from the root for each node it moves, pruning by
+        // area; on the overlapping boxes that make PLOC stall (nested around a corner)
+        // nothing prunes, and it turns quadratic (obvhs 0.4.0
+        // bvh2/reinsertion.rs `find_reinsertion`): such trees keep PLOC's shape.
+        if !pair_only && !degenerate {
             ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
             if bvh2_depth(&bvh2) > MAX_BVH2_DEPTH {
                 return None;
@@ -106,7 +110,7 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
 }
 
 /// [`ploc`] with `params`' search distance.
-fn ploc_with(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> Bvh2 {
+fn ploc_with(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> (Bvh2, bool) {
     match params.ploc_search_distance {
         PlocSearchDistance::Minimum => ploc::<1>(aabbs, params, pair_only),
         PlocSearchDistance::VeryLow => ploc::<2>(aabbs, params, pair_only),
@@ -169,12 +173,12 @@ fn ploc<const SEARCH_DISTANCE: usize>(
     aabbs: &[Aabb],
     params: &BvhBuildParams,
     pair_only: bool,
-) -> Bvh2 {
+) -> (Bvh2, bool) {
     let prim_count = aabbs.len();
     let mut bvh = Bvh2::zeroed(prim_count);
     bvh.reset_for_reuse(prim_count, Some((0..prim_count as u32).collect()));
     if prim_count == 0 {
-        return bvh;
+        return (bvh, false);
     }
     let mut total = Aabb::empty();
     let mut current: Vec<Bvh2Node> = aabbs
@@ -289,7 +293,7 @@ fn ploc<const SEARCH_DISTANCE: usize>(
     bvh.nodes[0] = current[0];
     bvh.max_depth = DEFAULT_MAX_STACK_DEPTH.max(depth + 1);
     bvh.children_are_ordered_after_parents = true;
-    bvh
+    (bvh, degenerate)
 }
 
 /// Each cluster's best neighbour as an offset (obvhs's two search paths: distance 1, or
@@ -588,7 +592,7 @@ mod tests {
         }
         assert!(seen.iter().all(|&s| s), "a primitive is missing");
         let log2 = (n as f64).log2().ceil() as usize;
-        let depth = bvh2_depth(&ploc_with(aabbs, &params, false));
+        let depth = bvh2_depth(&ploc_with(aabbs, &params, false).0);
         assert!(depth <= 2 * log2 + 16, "{n} boxes: PLOC depth {depth}");
         let depth = bvh2_depth(&bvh2);
         assert!(depth <= MAX_BVH2_DEPTH, "{n} boxes: BVH2 depth {depth}");
@@ -640,7 +644,20 @@ mod tests {
                 Aabb::new(Vec3A::new(x, 0.0, 0.0), Vec3A::new(x * 1.001, 1.0, 1.0))
             })
             .collect();
-        for aabbs in [fan, spaced] {
+        // Triangles sharing a corner, each 1.0001 times the last (sizes 1e-6 to 1e6):
+        // every box contains the ones before it, so reinsertion could not prune (found
+        // in review: 600,000 of them took 19 s).
+        let nested: Vec<Aabb> = (0..300_000)
+            .map(|i| {
+                let s = 1e-6 * 1e12f32.powf(i as f32 / 299_999.0);
+                triangle_box(
+                    Vec3A::ZERO,
+                    Vec3A::new(s, 0.0, 0.0),
+                    Vec3A::new(0.0, s, 0.0),
+                )
+            })
+            .collect();
+        for aabbs in [fan, spaced, nested] {
             for params in [
                 BvhBuildParams::very_fast_build(),
                 BvhBuildParams::medium_build(),
@@ -661,7 +678,7 @@ mod tests {
                     Aabb::new(a, a + rng.point(0.1))
                 })
                 .collect();
-            let bvh = ploc::<14>(&aabbs, &BvhBuildParams::medium_build(), true);
+            let (bvh, _) = ploc::<14>(&aabbs, &BvhBuildParams::medium_build(), true);
             let balanced = (n as f64).log2().ceil() as usize + 1;
             assert_eq!(bvh2_depth(&bvh), balanced, "{n} boxes");
             bvh.validate(&aabbs, false, false);
