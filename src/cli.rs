@@ -142,12 +142,15 @@ where
                 limits: scene::ResourceLimits::from_env()?,
                 load_hook: None,
             };
-            println!("watching {} (Ctrl-C to stop)", opts.scene.display());
+            say(format_args!(
+                "watching {} (Ctrl-C to stop)\n",
+                opts.scene.display()
+            ));
             crate::watch::run(&opts, &stop, &mut |e| {
                 use std::io::Write;
                 match e {
                     crate::watch::WatchEvent::Failed { .. } => eprintln!("{}", e.line()),
-                    _ => println!("{}", e.line()),
+                    _ => say(format_args!("{}\n", e.line())),
                 }
                 let _ = std::io::stdout().flush();
             })?;
@@ -171,7 +174,7 @@ where
             if let Some(path) = markdown {
                 crate::bench::write_markdown(&report, &path)?;
             }
-            print!("{}", crate::bench::table(&report));
+            say(format_args!("{}", crate::bench::table(&report)));
             Ok(())
         }
         Some(Command::Check { scene }) => {
@@ -184,9 +187,23 @@ where
             let samples = samples.clamp(2, CHECK_FRAMES) as u32;
             stage.check_frames(s.frames.clone(), s.fps, samples)?;
             crate::job::check_film_memory(s.width, s.height, Job::new().thread_count())?;
-            println!("{}", check_summary(&stage));
+            say(format_args!("{}\n", check_summary(&stage)));
             Ok(())
         }
+    }
+}
+
+/// Writes to stdout. A closed stdout (`kinescope render … | head -1`) ends the process
+/// quietly, as it does other command-line tools, instead of panicking as `println!`
+/// would; a frame being written is not left as a temp file.
+fn say(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    if let Err(e) = o.write_fmt(args).and_then(|()| o.flush())
+        && e.kind() == std::io::ErrorKind::BrokenPipe
+    {
+        crate::output::remove_temps_in_flight();
+        std::process::exit(0);
     }
 }
 
@@ -309,7 +326,7 @@ fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
             if tty {
                 bar.println(r.summary());
             } else {
-                println!("{}", r.summary());
+                say(format_args!("{}\n", r.summary()));
             }
         }),
     };
@@ -317,13 +334,13 @@ fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
     bar.finish_and_clear();
     let rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
     let secs: f64 = reports.iter().map(|r| r.render.as_secs_f64()).sum();
-    println!(
-        "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s",
+    say(format_args!(
+        "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s\n",
         reports.len(),
         out.display(),
         job.thread_count(),
         rays as f64 / secs.max(1e-9) / 1e6
-    );
+    ));
     Ok(())
 }
 

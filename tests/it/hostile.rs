@@ -803,3 +803,32 @@ fn textures_far_out_in_uv_or_space_render_without_overflow() {
         assert!(lit > 0.0, "columns {x0}..{x1} are black");
     }
 }
+
+#[test]
+fn a_closed_stdout_ends_the_run_quietly() {
+    // Found in review: `kinescope render … | head -1` panicked in `println!`.
+    let tmp = tempfile::tempdir().unwrap();
+    let text = scene("", "").replace("samples: 1)", "samples: 1, frames: (start: 0, end: 3))");
+    std::fs::write(tmp.path().join("s.ron"), text).unwrap();
+    for args in [&["render", "s.ron", "--out", "o"][..], &["check", "s.ron"]] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+            .args(args)
+            .current_dir(tmp.path())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // the reader is gone before anything is printed
+        let status = child.wait().unwrap();
+        let mut stderr = String::new();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut stderr)
+            .unwrap();
+        assert_eq!(status.code(), Some(0), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    assert_eq!(temps(&tmp.path().join("o")), Vec::<String>::new());
+}
