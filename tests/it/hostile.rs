@@ -73,6 +73,21 @@ fn run(dir: &Path, args: &[&str], cap: Option<&str>, env: &[(&str, &str)], limit
 
 const SECS: Duration = Duration::from_secs(30);
 
+/// Sends SIGINT (Ctrl-C) to `child` and waits for it: its exit code and stderr.
+fn interrupt(mut child: std::process::Child) -> (Option<i32>, String) {
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let status = child.wait().unwrap();
+    let mut stderr = String::new();
+    if let Some(mut e) = child.stderr.take() {
+        e.read_to_string(&mut stderr).unwrap();
+    }
+    (status.code(), stderr)
+}
+
 /// Runs `args` in `dir` and asserts that it fails (exit 1) with exactly `message` after
 /// `error: ` on stderr.
 fn fails_with(dir: &Path, args: &[&str], cap: Option<&str>, env: &[(&str, &str)], message: &str) {
@@ -299,20 +314,8 @@ fn a_frame_range_of_four_billion_renders_without_reserving_it() {
         assert!(start.elapsed() < SECS, "no frames");
         std::thread::sleep(Duration::from_millis(5));
     }
-    let sent = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    let status = child.wait().unwrap();
-    let mut stderr = String::new();
-    child
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut stderr)
-        .unwrap();
-    assert_eq!(status.code(), Some(130), "{stderr}");
+    let (code, stderr) = interrupt(child);
+    assert_eq!(code, Some(130), "{stderr}");
     assert!(
         stderr
             .starts_with("warning: frames 0..4294967295 reach outside the scene's own frames 0..1"),
@@ -696,7 +699,7 @@ fn ctrl_c_during_render_leaves_no_temp_file_and_exits_130() {
     let out = tmp.path().join("o");
     for round in 0..8u64 {
         let _ = std::fs::remove_dir_all(&out);
-        let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        let child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
             .args(["render", "s.ron", "--out", "o"])
             .current_dir(tmp.path())
             .stdout(Stdio::null())
@@ -710,20 +713,8 @@ fn ctrl_c_during_render_leaves_no_temp_file_and_exits_130() {
             std::thread::sleep(Duration::from_millis(2));
         }
         std::thread::sleep(Duration::from_millis(3 * round));
-        let sent = Command::new("kill")
-            .args(["-INT", &child.id().to_string()])
-            .status()
-            .unwrap();
-        assert!(sent.success());
-        let status = child.wait().unwrap();
-        let mut stderr = String::new();
-        child
-            .stderr
-            .take()
-            .unwrap()
-            .read_to_string(&mut stderr)
-            .unwrap();
-        assert_eq!(status.code(), Some(130), "round {round}: {stderr}");
+        let (code, stderr) = interrupt(child);
+        assert_eq!(code, Some(130), "round {round}: {stderr}");
         assert_eq!(
             stderr.trim_end(),
             "error: render cancelled",
