@@ -26,6 +26,7 @@ fn bench_scene(c: &mut Criterion, name: &str, text: &str) {
         exit_after: None,
         limits: Default::default(),
         load_hook: None,
+        live: None,
     };
     let s = stop.clone();
     let watcher = std::thread::spawn(move || {

@@ -104,6 +104,11 @@ pub struct WatchArgs {
     /// Stop after N completed renders (the first one included).
     #[arg(long, value_name = "N")]
     pub exit_after: Option<u32>,
+    /// Show every render in the browser as it refines, at http://ADDR/ (default
+    /// 127.0.0.1:8787; port 0 picks a free one). Loopback only unless ADDR names another
+    /// interface.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::http::DEFAULT_ADDR)]
+    pub serve: Option<String>,
 }
 
 /// Runs the command line `args` (including the program name).
@@ -141,6 +146,24 @@ where
                 exit_after: args.exit_after,
                 limits: scene::ResourceLimits::from_env()?,
                 load_hook: None,
+                live: None,
+            };
+            let mut opts = opts;
+            let _server = match &args.serve {
+                Some(addr) => {
+                    let live = crate::live::Live::new(&opts.scene, &opts.out_dir);
+                    let server = crate::live::http::Server::start(addr, live.clone())?;
+                    opts.live = Some(live);
+                    say(format_args!("live view at {}\n", server.url()));
+                    if !server.addr().ip().is_loopback() {
+                        eprintln!(
+                            "warning: serving on {}: anyone who can reach this machine can see the renders",
+                            server.addr()
+                        );
+                    }
+                    Some(server)
+                }
+                None => None,
             };
             say(format_args!(
                 "watching {} (Ctrl-C to stop)\n",
@@ -322,6 +345,7 @@ fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
             bar.reset();
             bar.set_prefix(format!("frame {f}"));
         }),
+        pass_start: Box::new(|_, _, _| {}),
         frame_done: Box::new(|r: &FrameReport| {
             if tty {
                 bar.println(r.summary());
@@ -384,6 +408,7 @@ impl Overrides {
             spp: self.spp,
             seed: self.seed,
             pool: None,
+            progressive: false,
         };
         if let Some(f) = self.frame {
             job = job.frame(f)?;

@@ -59,6 +59,14 @@ pub enum Error {
     /// Files could not be watched (notify).
     #[error("cannot watch files: {0}")]
     Watch(String),
+    /// The live view's server could not start.
+    #[error("cannot serve the live view on {addr}: {msg}")]
+    Serve {
+        /// The address asked for.
+        addr: String,
+        /// Why not.
+        msg: String,
+    },
     /// Serialising a report (JSON) failed.
     #[error("cannot write the report: {0}")]
     Report(String),

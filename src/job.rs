@@ -29,6 +29,10 @@ pub struct Job {
     pub seed: Option<u64>,
     /// The pool the frames render on; `None`: the current rayon pool.
     pub pool: Option<Arc<rayon::ThreadPool>>,
+    /// Render each frame in passes of growing sample counts (1, 4, 16, … samples per
+    /// pixel, then the frame's), each shown to the sink: the live view's progressive
+    /// refinement. The frame's film has the same bits either way.
+    pub progressive: bool,
 }
 
 impl Job {
@@ -54,6 +58,28 @@ impl Job {
     pub fn spp(mut self, spp: u32) -> Job {
         self.spp = Some(spp);
         self
+    }
+
+    /// This job rendering each frame in passes ([`Job::progressive`]).
+    pub fn progressive(mut self, on: bool) -> Job {
+        self.progressive = on;
+        self
+    }
+
+    /// The samples per pixel reached after each pass of a frame of `spp` samples: just
+    /// `[spp]`, or when progressive 1, 4, 16, … (each four times the last) below `spp`,
+    /// then `spp`.
+    pub fn passes(&self, spp: u32) -> Vec<u32> {
+        let mut v = Vec::new();
+        if self.progressive {
+            let mut n = 1u32;
+            while n < spp {
+                v.push(n);
+                n = n.saturating_mul(4);
+            }
+        }
+        v.push(spp);
+        v
     }
 
     /// This job on its own pool of `threads` worker threads.
@@ -88,6 +114,7 @@ impl Job {
             spp: Some(1),
             seed: Some(s.seed),
             pool: self.pool.clone(),
+            progressive: false,
         })
     }
 

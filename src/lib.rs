@@ -23,6 +23,7 @@ pub mod film;
 pub mod frame;
 pub mod geometry;
 pub mod job;
+pub mod live;
 pub mod math;
 pub mod motion;
 pub mod output;

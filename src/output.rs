@@ -155,6 +155,12 @@ fn sync_dir(dir: &Path) {
 
 /// Writes 8-bit RGB `pixels` as a PNG at `path`, atomically.
 pub fn write_png_atomic(path: &Path, width: u32, height: u32, pixels: &[u8]) -> Result<()> {
+    write_atomic(path, &encode_png(path, width, height, pixels)?)
+}
+
+/// 8-bit RGB `pixels` as PNG bytes (the one encoder of every PNG Kinescope writes or
+/// serves; `path` names the image in errors).
+pub fn encode_png(path: &Path, width: u32, height: u32, pixels: &[u8]) -> Result<Vec<u8>> {
     let expected = width as usize * height as usize * 3;
     if pixels.len() != expected {
         return Err(Error::Image {
@@ -172,5 +178,5 @@ pub fn write_png_atomic(path: &Path, width: u32, height: u32, pixels: &[u8]) -> 
             path: path.to_path_buf(),
             msg: e.to_string(),
         })?;
-    write_atomic(path, &png)
+    Ok(png)
 }

@@ -1,5 +1,6 @@
 //! The one frame loop: for each frame of a [`Job`], run the stage's systems, render the
-//! snapshot, hand the film to a [`Sink`]. The CLI, the watcher (preview and full
+//! snapshot (in one pass, or in passes of growing sample counts that add to one
+//! [`Accum`]), hand the film to a [`Sink`]. The CLI, the watcher (preview and full
 //! renders), `bench`, the tests and the benches all call [`render_sequence`], so what is
 //! measured is what ships.
 
@@ -12,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::film::Film;
 use crate::job::Job;
 use crate::output::{frame_path, write_png_atomic};
-use crate::render::{RayStats, render_frame};
+use crate::render::{Accum, RayStats, render_samples};
 
 /// What happened in one frame: the one record of its timings and rays.
 #[derive(Clone, Debug)]
@@ -58,10 +59,52 @@ impl FrameReport {
     }
 }
 
+/// One pass of a frame: samples `spp_from..spp` of every pixel were added.
+#[derive(Clone, Debug)]
+pub struct PassReport {
+    /// Absolute frame number.
+    pub frame: u32,
+    /// This pass, from 0.
+    pub index: usize,
+    /// The frame's passes.
+    pub count: usize,
+    /// Samples per pixel before this pass.
+    pub spp_from: u32,
+    /// Samples per pixel after it (the film's).
+    pub spp: u32,
+    /// Film size.
+    pub width: u32,
+    /// Film size.
+    pub height: u32,
+    /// Time rendering this pass.
+    pub render: Duration,
+    /// Rays this pass traced.
+    pub stats: RayStats,
+}
+
+impl PassReport {
+    /// Whether this is the frame's last pass (its film is the frame's).
+    pub fn is_last(&self) -> bool {
+        self.index + 1 == self.count
+    }
+
+    /// Millions of rays per second of render time.
+    pub fn mrays_per_s(&self) -> f64 {
+        self.stats.total() as f64 / self.render.as_secs_f64().max(1e-9) / 1e6
+    }
+}
+
 /// Where finished frames go.
 pub trait Sink {
     /// Called once before the first frame (a folder sink tidies its folder here).
     fn start(&mut self) -> Result<()> {
+        Ok(())
+    }
+
+    /// Sees the film after each pass of a frame, the last one included (then `frame`
+    /// follows with the same film). Most sinks take only finished frames.
+    fn pass(&mut self, report: &PassReport, film: &Film) -> Result<()> {
+        let _ = (report, film);
         Ok(())
     }
 
@@ -135,6 +178,8 @@ pub struct Hooks<'a> {
     pub tile_done: &'a (dyn Fn() + Sync),
     /// Called before a frame starts.
     pub frame_start: Box<dyn FnMut(u32) + 'a>,
+    /// Called before each pass of a frame: frame, pass index, tiles in the pass.
+    pub pass_start: Box<dyn FnMut(u32, usize, u64) + 'a>,
     /// Called after each frame is in the sink.
     pub frame_done: Box<dyn FnMut(&FrameReport) + 'a>,
 }
@@ -146,6 +191,7 @@ impl<'a> Hooks<'a> {
             cancel,
             tile_done: &ignore,
             frame_start: Box::new(|_| {}),
+            pass_start: Box::new(|_, _, _| {}),
             frame_done: Box::new(|_| {}),
         }
     }
@@ -171,22 +217,54 @@ pub fn render_sequence(
     // Not `frames.len()`: a range of four billion frames must not reserve its reports.
     let mut reports = Vec::with_capacity(settings.frames.len().min(1024));
     sink.start()?;
+    let passes = job.passes(settings.spp);
+    let tiles = crate::render::tile_count(settings.width, settings.height);
     for frame in settings.frames.clone() {
         (hooks.frame_start)(frame);
         let (snap, systems) = job.install(|| stage.run_frame(frame, &settings))?;
-        let start = Instant::now();
-        let rendered = job.install(|| render_frame(&snap, hooks.cancel, hooks.tile_done))?;
-        let render = start.elapsed();
+        let mut accum = Accum::new(settings.width, settings.height);
+        let mut render = Duration::ZERO;
+        let mut stats = RayStats::default();
+        let mut film = None;
+        for (index, &spp) in passes.iter().enumerate() {
+            (hooks.pass_start)(frame, index, tiles);
+            let spp_from = accum.spp();
+            let start = Instant::now();
+            let s = job.install(|| {
+                render_samples(&snap, &mut accum, spp, hooks.cancel, hooks.tile_done)
+            })?;
+            let report = PassReport {
+                frame,
+                index,
+                count: passes.len(),
+                spp_from,
+                spp,
+                width: settings.width,
+                height: settings.height,
+                render: start.elapsed(),
+                stats: s,
+            };
+            render += report.render;
+            stats += s;
+            if report.is_last() {
+                let f = std::mem::replace(&mut accum, Accum::new(0, 0)).into_film();
+                sink.pass(&report, &f)?;
+                film = Some(f);
+            } else {
+                sink.pass(&report, &accum.resolve())?;
+            }
+        }
         drop(snap);
+        let film = film.ok_or_else(|| Error::Internal("a frame of no passes".into()))?;
         let start = Instant::now();
-        let path = sink.frame(frame, rendered.film)?;
+        let path = sink.frame(frame, film)?;
         let report = FrameReport {
             frame,
             path,
             systems,
             render,
             write: start.elapsed(),
-            stats: rendered.stats,
+            stats,
         };
         (hooks.frame_done)(&report);
         reports.push(report);

@@ -35,6 +35,7 @@ use notify_debouncer_full::{
 use crate::ecs::Stage;
 use crate::error::{Error, Result};
 use crate::job::Job;
+use crate::live::{Live, LiveSink, Target};
 use crate::pipeline::{Hooks, PngFile, PngFolder, render_sequence};
 use crate::scene::Loader;
 use crate::scene::ResourceLimits;
@@ -60,6 +61,9 @@ pub struct WatchOptions {
     pub exit_after: Option<u32>,
     /// Size limits on the files and images a scene references.
     pub limits: ResourceLimits,
+    /// The live view to show renders in, pass by pass (`watch --serve`): each frame is
+    /// then rendered progressively ([`Job::progressive`]).
+    pub live: Option<Live>,
     /// Called with the scene text before each load, on the load thread (fault injection
     /// for tests: a hook that panics stands for a bug in the loader).
     #[doc(hidden)]
@@ -448,7 +452,7 @@ struct Queued {
 
 impl Running {
     /// Renders the preview, then the full job, of `stage` on a thread of its own,
-    /// reporting both to `tx`.
+    /// reporting both to `tx` (and every pass to `live`, if serving).
     fn start(
         mut stage: Stage,
         job: Job,
@@ -456,21 +460,55 @@ impl Running {
         generation: u32,
         noticed: Instant,
         tx: Sender<Msg>,
+        live: Option<Live>,
     ) -> Running {
         let cancel = Arc::new(AtomicBool::new(false));
         let c = cancel.clone();
         let handle = std::thread::spawn(move || {
             let work = std::panic::AssertUnwindSafe(|| -> Result<usize> {
                 let preview = job.preview(&stage)?;
-                let mut sink = PngFile(out_dir.join("preview.png"));
-                render_sequence(&mut stage, &preview, &mut sink, Hooks::cancel_on(&c))?;
+                let preview_file = out_dir.join("preview.png");
+                match &live {
+                    None => {
+                        let mut sink = PngFile(preview_file);
+                        render_sequence(&mut stage, &preview, &mut sink, Hooks::cancel_on(&c))?;
+                    }
+                    Some(live) => {
+                        live.begin(generation, &job.settings(&stage)?);
+                        let mut sink = LiveSink::new(
+                            live.clone(),
+                            generation,
+                            noticed,
+                            Target::Preview(preview_file),
+                        );
+                        let tick = || live.tile_done();
+                        let hooks = live_hooks(live, generation, &c, &tick, true);
+                        render_sequence(&mut stage, &preview, &mut sink, hooks)?;
+                    }
+                }
                 let latency = noticed.elapsed();
                 let _ = tx.send(Msg::Preview {
                     generation,
                     latency,
                 });
-                let mut sink = PngFolder(out_dir);
-                let reports = render_sequence(&mut stage, &job, &mut sink, Hooks::cancel_on(&c))?;
+                let reports = match &live {
+                    None => {
+                        let mut sink = PngFolder(out_dir);
+                        render_sequence(&mut stage, &job, &mut sink, Hooks::cancel_on(&c))?
+                    }
+                    Some(live) => {
+                        let job = job.progressive(true);
+                        let mut sink = LiveSink::new(
+                            live.clone(),
+                            generation,
+                            noticed,
+                            Target::Folder(out_dir),
+                        );
+                        let tick = || live.tile_done();
+                        let hooks = live_hooks(live, generation, &c, &tick, false);
+                        render_sequence(&mut stage, &job, &mut sink, hooks)?
+                    }
+                };
                 Ok(reports.len())
             });
             // A bug must not silence the watcher: report a panic as a failed render.
@@ -514,6 +552,23 @@ impl Running {
         let _ = self.handle.join();
         true
     }
+}
+
+/// The loop's hooks when serving: cancellation, and each pass's tiles to the live view.
+fn live_hooks<'a>(
+    live: &'a Live,
+    generation: u32,
+    cancel: &'a AtomicBool,
+    tile_done: &'a (dyn Fn() + Sync),
+    preview: bool,
+) -> Hooks<'a> {
+    let mut hooks = Hooks::cancel_on(cancel);
+    hooks.tile_done = tile_done;
+    // Numbered as the page numbers passes: 0 the preview, then the frame's from 1.
+    let first = if preview { 0 } else { 1 };
+    hooks.pass_start =
+        Box::new(move |frame, pass, tiles| live.pass_start(generation, frame, pass + first, tiles));
+    hooks
 }
 
 /// Whether the watcher goes on after a message.
@@ -749,6 +804,7 @@ impl<'a> Watcher<'a> {
             self.generation,
             q.noticed,
             self.tx.clone(),
+            self.opts.live.clone(),
         ));
     }
 
@@ -838,5 +894,14 @@ pub fn run(
     stop: &AtomicBool,
     report: &mut dyn FnMut(&WatchEvent),
 ) -> Result<()> {
-    Watcher::new(opts, report)?.run(stop)
+    match &opts.live {
+        Some(live) => {
+            let mut both = |e: &WatchEvent| {
+                live.event(e);
+                report(e)
+            };
+            Watcher::new(opts, &mut both)?.run(stop)
+        }
+        None => Watcher::new(opts, report)?.run(stop),
+    }
 }

@@ -70,6 +70,76 @@ pub fn tile_count(width: u32, height: u32) -> u64 {
     (width.div_ceil(TILE) as u64) * (height.div_ceil(TILE) as u64)
 }
 
+/// Per-pixel sums of samples: what a frame's passes add to, so a frame rendered in
+/// several passes (the live view's progressive refinement) ends with the same bits as
+/// one rendered in one go. Samples are added to each pixel in index order whatever the
+/// passes, and [`Accum::resolve`] divides as a one-pass render does.
+#[derive(Clone, Debug)]
+pub struct Accum {
+    width: u32,
+    height: u32,
+    /// Sum of each pixel's finite samples (negative parts clamped to 0).
+    sum: Vec<Vec3A>,
+    /// Each pixel's finite samples so far.
+    finite: Vec<u32>,
+    /// Samples per pixel taken so far (the passes so far cover `0..spp`).
+    spp: u32,
+}
+
+impl Accum {
+    /// No samples yet.
+    pub fn new(width: u32, height: u32) -> Accum {
+        let n = width as usize * height as usize;
+        Accum {
+            width,
+            height,
+            sum: vec![Vec3A::ZERO; n],
+            finite: vec![0; n],
+            spp: 0,
+        }
+    }
+
+    /// Samples per pixel taken so far.
+    pub fn spp(&self) -> u32 {
+        self.spp
+    }
+
+    /// The image of the samples so far: each pixel's mean over its finite samples (a box
+    /// filter over its area).
+    pub fn resolve(&self) -> Film {
+        let mut film = Film {
+            width: self.width,
+            height: self.height,
+            pixels: self.sum.clone(),
+        };
+        self.divide(&mut film.pixels);
+        film
+    }
+
+    /// [`Accum::resolve`], reusing the sums' memory.
+    pub fn into_film(mut self) -> Film {
+        let mut pixels = std::mem::take(&mut self.sum);
+        self.divide(&mut pixels);
+        Film {
+            width: self.width,
+            height: self.height,
+            pixels,
+        }
+    }
+
+    fn divide(&self, pixels: &mut [Vec3A]) {
+        let spp = self.spp;
+        let inv_spp = 1.0 / spp as f32;
+        for (p, &n) in pixels.iter_mut().zip(&self.finite) {
+            *p = if n == spp {
+                *p * inv_spp
+            } else {
+                *p / n.max(1) as f32
+            };
+        }
+    }
+}
+
 /// Renders one frame on the current rayon pool. `cancel` is checked before each tile;
 /// `progress` is called once per finished tile.
 pub fn render_frame(
@@ -77,30 +147,69 @@ pub fn render_frame(
     cancel: &AtomicBool,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Rendered> {
+    let s = &snap.settings;
+    let mut accum = Accum::new(s.width, s.height);
+    let stats = render_samples(snap, &mut accum, s.spp, cancel, progress)?;
+    Ok(Rendered {
+        film: accum.into_film(),
+        stats,
+    })
+}
+
+/// Adds samples `accum.spp()..spp` of every pixel to `accum` (one pass of a progressive
+/// render; `render_frame` is the one pass `0..spp`), on the current rayon pool. `cancel`
+/// is checked before each tile; `progress` is called once per finished tile. On
+/// cancellation `accum` is left as it was.
+pub fn render_samples(
+    snap: &FrameSnapshot,
+    accum: &mut Accum,
+    spp: u32,
+    cancel: &AtomicBool,
+    progress: &(dyn Fn() + Sync),
+) -> Result<RayStats> {
     let (w, h) = (snap.settings.width, snap.settings.height);
-    let results: Vec<Option<(Tile, Vec<Vec3A>, RayStats)>> = tiles(w, h)
+    if (accum.width, accum.height) != (w, h) || spp < accum.spp {
+        return Err(Error::Internal(format!(
+            "samples {}..{spp} of a {}x{} film asked of a {w}x{h} frame",
+            accum.spp, accum.width, accum.height
+        )));
+    }
+    let first = accum.spp;
+    let shared = &*accum;
+    let results: Vec<Option<(Tile, TileSums, RayStats)>> = tiles(w, h)
         .into_par_iter()
         .map(|tile| {
             if cancel.load(Ordering::Relaxed) {
                 return None;
             }
-            let r = render_tile(snap, tile, cancel)?;
+            let r = render_tile(snap, shared, tile, first..spp, cancel)?;
             progress();
             Some(r)
         })
         .collect();
-    let mut film = Film::new(w, h);
+    // All tiles first: a cancelled pass leaves `accum` untouched.
+    if results.iter().any(Option::is_none) {
+        return Err(Error::Cancelled);
+    }
     let mut stats = RayStats::default();
-    for r in results {
-        let (tile, pixels, s) = r.ok_or(Error::Cancelled)?;
+    for (tile, sums, s) in results.into_iter().flatten() {
         stats += s;
         let tw = (tile.x1 - tile.x0) as usize;
         for (row, y) in (tile.y0..tile.y1).enumerate() {
             let dst = (y * w + tile.x0) as usize;
-            film.pixels[dst..dst + tw].copy_from_slice(&pixels[row * tw..(row + 1) * tw]);
+            let src = row * tw..(row + 1) * tw;
+            accum.sum[dst..dst + tw].copy_from_slice(&sums.sum[src.clone()]);
+            accum.finite[dst..dst + tw].copy_from_slice(&sums.finite[src]);
         }
     }
-    Ok(Rendered { film, stats })
+    accum.spp = spp;
+    Ok(stats)
+}
+
+/// A tile's new per-pixel sums, row-major.
+struct TileSums {
+    sum: Vec<Vec3A>,
+    finite: Vec<u32>,
 }
 
 /// What every camera ray of the frame shares: the film's pixel size, the shutter and,
@@ -131,47 +240,80 @@ impl CameraSetup {
 /// Camera rays of one sample index for four pixels, as rays and as a packet.
 type CameraRays = ([Ray; 4], Ray4);
 
-/// Renders one tile, four neighbouring pixels at a time (see [`pixel_samples`]); `None`
-/// if `cancel` was set (checked per row, so a tile of many samples still stops promptly).
+/// Renders samples `samples` of one tile, four neighbouring pixels at a time (see
+/// [`pixel_samples`]), adding them to the tile's sums in `accum`; `None` if `cancel` was
+/// set (checked per row, so a tile of many samples still stops promptly).
 fn render_tile(
     snap: &FrameSnapshot,
+    accum: &Accum,
     tile: Tile,
+    samples: std::ops::Range<u32>,
     cancel: &AtomicBool,
-) -> Option<(Tile, Vec<Vec3A>, RayStats)> {
+) -> Option<(Tile, TileSums, RayStats)> {
     let setup = CameraSetup::new(snap);
     let mut scratch = integrator::Scratch::new(snap.lights.len());
-    let mut pixels = Vec::with_capacity(((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize);
+    let n = ((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize;
+    let mut sums = TileSums {
+        sum: Vec::with_capacity(n),
+        finite: Vec::with_capacity(n),
+    };
     let blank = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0);
     let mut batch: [CameraRays; BATCH] =
         [([blank; 4], Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4])); BATCH];
+    let w = accum.width as usize;
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
             return None;
         }
         for x0 in (tile.x0..tile.x1).step_by(4) {
             let lanes = (tile.x1 - x0).min(4) as usize;
-            let quad = pixel_samples(snap, &setup, x0, y, lanes, &mut batch, &mut scratch);
-            pixels.extend_from_slice(&quad[..lanes]);
+            let at = y as usize * w + x0 as usize;
+            let mut sum = [Vec3A::ZERO; 4];
+            let mut finite = [0u32; 4];
+            sum[..lanes].copy_from_slice(&accum.sum[at..at + lanes]);
+            finite[..lanes].copy_from_slice(&accum.finite[at..at + lanes]);
+            let quad = Quad { x0, y, lanes };
+            pixel_samples(
+                snap,
+                &setup,
+                quad,
+                samples.clone(),
+                (&mut sum, &mut finite),
+                &mut batch,
+                &mut scratch,
+            );
+            sums.sum.extend_from_slice(&sum[..lanes]);
+            sums.finite.extend_from_slice(&finite[..lanes]);
         }
     }
-    Some((tile, pixels, scratch.stats))
+    Some((tile, sums, scratch.stats))
 }
 
-/// The values of the `lanes` (1 to 4) pixels from `(x0, y)` rightwards, over all their
-/// samples: their camera rays for each sample index are made together (independent
+/// Up to four neighbouring pixels of a row: `lanes` (1 to 4) pixels from `(x0, y)`
+/// rightwards.
+#[derive(Clone, Copy)]
+struct Quad {
+    x0: u32,
+    y: u32,
+    lanes: usize,
+}
+
+/// Adds samples `samples` of the pixels of `quad` to their sums and finite-sample
+/// counts: their camera rays for each sample index are made together (independent
 /// arithmetic chains overlap) and traced as one packet (coherent rays share the BVH
 /// traversal); each is then shaded on its own. `batch` is the tile's scratch for camera
 /// rays.
 fn pixel_samples(
     snap: &FrameSnapshot,
     setup: &CameraSetup,
-    x0: u32,
-    y: u32,
-    lanes: usize,
+    quad: Quad,
+    samples: std::ops::Range<u32>,
+    (sum, finite): (&mut [Vec3A; 4], &mut [u32; 4]),
     batch: &mut [CameraRays; BATCH],
     scratch: &mut integrator::Scratch,
-) -> [Vec3A; 4] {
+) {
     let s = &snap.settings;
+    let Quad { x0, y, lanes } = quad;
     // The camera's dimensions (film, lens, time) are scrambled alike for all of a pixel's
     // samples: their seeds are computed once per pixel. Lens and time keep their
     // dimensions even when unused (a pinhole, a closed shutter), so the rest of the sample
@@ -187,10 +329,8 @@ fn pixel_samples(
         x_px: Vec4::from_array(px.map(|x| x as f32)),
         y_px: Vec4::splat(y as f32),
     };
-    let mut sum = [Vec3A::ZERO; 4];
-    let mut finite = [0u32; 4];
-    for first in (0..s.spp).step_by(BATCH) {
-        let count = (s.spp - first).min(BATCH as u32) as usize;
+    for first in samples.clone().step_by(BATCH) {
+        let count = (samples.end - first).min(BATCH as u32) as usize;
         // A batch of samples' camera rays made in one loop, then traced: the scrambles
         // are long dependency chains, which overlap only when several samples' chains are
         // in flight together.
@@ -213,15 +353,6 @@ fn pixel_samples(
             }
         }
     }
-    // Box reconstruction filter over the pixel's area (over the finite samples).
-    let inv_spp = 1.0 / s.spp as f32;
-    std::array::from_fn(|k| {
-        if finite[k] == s.spp {
-            sum[k] * inv_spp
-        } else {
-            sum[k] / finite[k].max(1) as f32
-        }
-    })
 }
 
 /// The camera's sample dimensions of four pixels, and the pixels' coordinates.

@@ -14,6 +14,7 @@ mod render_props;
 mod sampling;
 mod scene_errors;
 mod scenes;
+mod serve;
 mod textures;
 mod util;
 mod watch;

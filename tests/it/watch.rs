@@ -76,6 +76,7 @@ impl Watcher {
             exit_after: None,
             limits: Default::default(),
             load_hook: hook,
+            live: None,
         };
         let (e, s) = (events.clone(), stop.clone());
         let thread = std::thread::spawn(move || {
