@@ -16,7 +16,8 @@
 //! size, samples, frames and fps), `progress` (tiles of the running pass, at most ten a
 //! second), `pass` (a pass's image is ready: frame, pass, spp, size, times, Mrays/s and
 //! the image's URL), `frame` (a frame is final and on disk), `finished`, `cancelled`
-//! and `error` (a save that did not load, with its file:line:column).
+//! and `failed` (a save that did not load, with its file:line:column; not `error`,
+//! which is EventSource's own name for a lost connection).
 
 pub mod http;
 
@@ -89,6 +90,8 @@ struct State {
     image: Option<(Arc<Vec<u8>>, Value)>,
     /// The error of the last save, until a save loads.
     error: Option<String>,
+    /// The `finished` event of the current render, once it is done.
+    done: Option<Value>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -155,6 +158,7 @@ impl Live {
             "pass": state.image.as_ref().map(|(_, e)| e),
             "refining": state.pass.map(|p| p.1),
             "error": state.error,
+            "done": state.done,
         });
         tx.try_send(sse("hello", &hello)).ok()?;
         clients.push(tx);
@@ -178,6 +182,7 @@ impl Live {
         state.frames = settings.frames.clone();
         state.pass = None;
         state.error = None;
+        state.done = None;
         self.broadcast(sse("started", &started));
     }
 
@@ -263,16 +268,21 @@ impl Live {
         match e {
             WatchEvent::Failed { message } => {
                 lock(&self.inner.state).error = Some(message.clone());
-                self.broadcast(sse("error", &json!({ "message": message })));
+                self.broadcast(sse("failed", &json!({ "message": message })));
             }
             WatchEvent::Finished {
                 generation,
                 frames,
                 latency,
-            } => self.broadcast(sse(
-                "finished",
-                &json!({"generation": generation, "frames": frames, "since_save_ms": ms(*latency)}),
-            )),
+            } => {
+                let done = json!({"generation": generation, "frames": frames, "since_save_ms": ms(*latency)});
+                let mut state = lock(&self.inner.state);
+                if *generation == state.generation {
+                    state.pass = None;
+                    state.done = Some(done.clone());
+                }
+                self.broadcast(sse("finished", &done));
+            }
             WatchEvent::Cancelled { generation } => {
                 self.broadcast(sse("cancelled", &json!({ "generation": generation })))
             }

@@ -20,15 +20,29 @@ const st = {
 
 function setText(id, s) { $(id).textContent = s; }
 
-function showImage(url, low) {
+let wanted = 0; // the latest image asked for: an older one that loads late is not shown
+// Small renders are enlarged by a whole factor to fill the window; large ones shrink to
+// fit its width.
+function fitView() {
+  const s = st.started;
+  if (!s) return;
+  const room = Math.min((window.innerWidth - 32) / s.width, (window.innerHeight - 150) / s.height);
+  view.style.width = s.width * Math.max(1, Math.floor(room)) + "px";
+}
+window.addEventListener("resize", fitView);
+
+function showImage(url, low, isFinal) {
   // Swap only once the new image is decoded: no flash of an empty frame.
+  const ticket = ++wanted;
   const img = new Image();
   img.onload = () => {
+    if (ticket !== wanted) return;
     view.src = img.src;
     view.classList.toggle("low", !!low);
-    if (st.started) view.style.width = st.started.width + "px";
+    fitView();
     empty.hidden = true;
     view.dataset.url = url;
+    view.dataset.final = String(!!isFinal);
   };
   img.src = url;
 }
@@ -65,14 +79,9 @@ function showFrame(f) {
   st.shown = f;
   slider.value = f;
   if (f === st.refining && st.lastPass && st.lastPass.frame === f) {
-    showImage(st.lastPass.image, st.lastPass.pass === 0);
+    showImage(st.lastPass.image, st.lastPass.pass === 0, st.lastPass.final);
   } else {
-    const cached = st.cache.get(f);
-    if (cached && cached.complete && cached.naturalWidth) {
-      view.src = cached.src; view.classList.remove("low"); empty.hidden = true;
-    } else {
-      showImage(frameUrl(f), false);
-    }
+    showImage(frameUrl(f), false, st.finished.has(f));
   }
   setText("frame-label", frameLabel());
   renderTicks();
@@ -135,7 +144,7 @@ function onPass(p) {
     st.shown = p.frame;
     slider.value = p.frame;
   }
-  if (st.shown === p.frame) showImage(p.image, p.pass === 0);
+  if (st.shown === p.frame) showImage(p.image, p.pass === 0, p.final);
   setText("frame-label", frameLabel());
   renderTicks();
 }
@@ -160,6 +169,7 @@ const handlers = {
     st.refining = h.refining;
     setupFrames();
     if (h.pass) onPass(h.pass);
+    if (h.done) handlers.finished(h.done);
     showError(h.error);
   },
   started: onStarted,
@@ -175,7 +185,8 @@ const handlers = {
     renderTicks();
   },
   cancelled() { progress(0, 0); },
-  error(e) { showError(e.message); },
+  // Not `error`: that name is EventSource's own, for a lost connection.
+  failed(e) { showError(e.message); },
 };
 
 function connect() {

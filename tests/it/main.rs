@@ -2,6 +2,7 @@
 
 mod accel;
 mod assets;
+mod browser;
 mod cli;
 mod degenerate;
 mod determinism;

@@ -397,7 +397,7 @@ fn a_broken_save_shows_its_position_and_the_fix_clears_it() {
     stream.until("the first render", finished(1));
     let broken = text(0.8, 4, 1).replace("samples: 4,", "samples: 4,,");
     served.save(&broken);
-    let events = stream.until("the error", |n, _| n == "error");
+    let events = stream.until("the error", |n, _| n == "failed");
     let message = events.last().unwrap().1["message"]
         .as_str()
         .unwrap()
