@@ -160,10 +160,12 @@ pub fn thread_pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
     b.build().map_err(|e| Error::ThreadPool(e.to_string()))
 }
 
-/// Bytes a frame needs per pixel while it is rendered and written: the tiles and the
-/// linear film they are gathered into (16 each), its 8-bit encoding (3) and the PNG
-/// being compressed (about 3), rounded up (36 measured at 4096 x 4096).
-pub const FILM_BYTES_PER_PIXEL: u64 = 40;
+/// Bytes a frame needs per pixel while it is rendered and written: the per-pixel sums
+/// and sample counts the passes add to (20) and the tiles' new sums being gathered into
+/// them (20); then the film made from the sums in place (16), its 8-bit encoding (3) and
+/// the PNG being compressed (about 3); when progressive, the sums (20) stay beside each
+/// pass's film while it is encoded. Rounded up from those 42.
+pub const FILM_BYTES_PER_PIXEL: u64 = 44;
 
 /// Memory a render needs whatever its size: each worker's allocator arena (glibc
 /// reserves 64 MiB of address space per thread) and the process's own.

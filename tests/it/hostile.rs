@@ -497,7 +497,7 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
     assert_eq!(r.code, Some(1), "{}", r.stderr);
     let msg = r.stderr.trim_end();
     assert!(
-        msg.starts_with("error: a 16384x16384 frame needs about 10.2 GiB of memory, more than the memory available (")
+        msg.starts_with("error: a 16384x16384 frame needs about 11.2 GiB of memory, more than the memory available (")
             && msg.ends_with("): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>"),
         "{msg}"
     );
@@ -508,7 +508,7 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
     let c = run(tmp.path(), &["check", "big.ron"], Some("2G"), &[], SECS);
     assert_eq!(c.code, Some(1));
     assert!(
-        c.stderr.starts_with("error: a 16384x16384 frame needs about 10.2 GiB of memory, more than the memory available ("),
+        c.stderr.starts_with("error: a 16384x16384 frame needs about 11.2 GiB of memory, more than the memory available ("),
         "{}",
         c.stderr
     );
@@ -517,7 +517,7 @@ fn a_film_too_big_for_memory_is_refused_before_any_work() {
         &args,
         None,
         &[("KINESCOPE_MAX_FILM_BYTES", "1G")],
-        "a 16384x16384 frame needs about 10.2 GiB of memory, more than the limit KINESCOPE_MAX_FILM_BYTES sets (1 GiB): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>",
+        "a 16384x16384 frame needs about 11.2 GiB of memory, more than the limit KINESCOPE_MAX_FILM_BYTES sets (1 GiB): render it smaller, free memory, or set KINESCOPE_MAX_FILM_BYTES=<bytes>",
     );
     fails_with(
         tmp.path(),
