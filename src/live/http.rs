@@ -51,6 +51,8 @@ pub enum Route {
     LiveImage,
     /// `/frames/N.png`: frame N as last written.
     Frame(u32),
+    /// `/favicon.ico`, which browsers ask for: no content.
+    Icon,
 }
 
 /// A refused request: status and a short reason.
@@ -87,6 +89,7 @@ pub fn route(method: &str, target: &str) -> std::result::Result<Route, Refusal> 
         "/app.js" => Ok(Route::Script),
         "/events" => Ok(Route::Events),
         "/live.png" => Ok(Route::LiveImage),
+        "/favicon.ico" => Ok(Route::Icon),
         _ => path
             .strip_prefix("/frames/")
             .and_then(|p| p.strip_suffix(".png"))
@@ -250,6 +253,7 @@ fn answer(request: Request, live: &Live, loopback_only: bool) {
             Some(png) => body(200, "image/png", "no-cache", png),
             None => text(404, "no such frame"),
         },
+        Ok(Route::Icon) => body(204, "image/x-icon", "max-age=86400", Vec::new()),
         Ok(Route::Events) => return stream_events(request, live),
     };
     let _ = request.respond(response);

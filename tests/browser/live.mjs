@@ -1,19 +1,21 @@
 // The live view in a real browser: headless Chromium, driven by playwright-core.
 //
-//   node live.mjs URL SCENE EDIT BROKEN SCREENSHOT
+//   node live.mjs URL SCENE EDIT BROKEN FRAMES SCREENSHOT
 //
 // With `kinescope watch SCENE --serve` answering at URL: waits for the first render to
 // be displayed, saves EDIT over SCENE and checks that the displayed image changes, saves
 // BROKEN and checks that its error (file:line:column) shows over the last image, saves
-// the first text again and checks that the error goes. A screenshot of the page with the
-// error goes to SCREENSHOT. Exits 0 on success, 1 on a failed check, 2 on the deadline.
+// the first text again and checks that the error goes; then saves FRAMES (a scene of
+// three frames) and checks that all three are marked done and that play steps through
+// them. A screenshot of the page with the error goes to SCREENSHOT. Exits 0 on success,
+// 1 on a failed check, 2 on the deadline.
 import { chromium } from "playwright-core";
 import fs from "node:fs";
 import path from "node:path";
 
-const [url, scene, editFile, brokenFile, screenshot] = process.argv.slice(2);
+const [url, scene, editFile, brokenFile, framesFile, screenshot] = process.argv.slice(2);
 const STEP_MS = Number(process.env.BROWSER_STEP_MS || 60000);
-setTimeout(() => { console.error("deadline passed"); process.exit(2); }, 4 * STEP_MS + 30000).unref();
+setTimeout(() => { console.error("deadline passed"); process.exit(2); }, 6 * STEP_MS + 30000).unref();
 
 const original = fs.readFileSync(scene, "utf8");
 function save(text) {
@@ -78,6 +80,19 @@ try {
   await page.waitForSelector("#error", { state: "hidden", timeout: STEP_MS });
   await finalOf(3);
   console.log("error cleared by the fix; render 3 shown");
+
+  save(fs.readFileSync(framesFile, "utf8"));
+  await page.waitForFunction(() => document.querySelectorAll("#ticks i.done").length === 3 &&
+    document.getElementById("s-time").textContent.includes("(done)"), null, { timeout: STEP_MS });
+  if (await page.isHidden("#frames")) { console.error("no frame controls for 3 frames"); failed = true; }
+  await page.click("#play");
+  for (const f of [1, 2, 0]) {
+    await page.waitForFunction((n) => (document.getElementById("view").dataset.url || "")
+      .startsWith("/frames/" + n + ".png") && document.getElementById("slider").value === String(n),
+      f, { timeout: STEP_MS });
+  }
+  await page.click("#play");
+  console.log("play stepped through frames 1, 2, 0");
 } catch (e) {
   console.error(e.message);
   failed = true;

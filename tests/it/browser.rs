@@ -65,6 +65,16 @@ fn the_page_shows_edits_and_errors_in_headless_chromium() {
     std::fs::write(dir.path().join("edit.txt"), scene("0.1, 0.3, 0.9")).unwrap();
     let broken = scene("0.9, 0.2, 0.1").replace("samples: 16,", "samples: 16,,");
     std::fs::write(dir.path().join("broken.txt"), broken).unwrap();
+    let frames = scene("0.9, 0.2, 0.1")
+        .replace(
+            "samples: 16,",
+            "samples: 4, fps: 8.0, frames: (start: 0, end: 3),",
+        )
+        .replace(
+            "transform: (translate: (0.0, 0.8, 0.0))",
+            "transform: (translate: (0.0, 0.8, 0.0)), motion: (velocity: (1.0, 0.0, 0.0))",
+        );
+    std::fs::write(dir.path().join("frames.txt"), frames).unwrap();
 
     let mut watch = Command::new(env!("CARGO_BIN_EXE_kinescope"))
         .args([
@@ -98,6 +108,7 @@ fn the_page_shows_edits_and_errors_in_headless_chromium() {
         .arg(dir.path().join("scene.ron"))
         .arg(dir.path().join("edit.txt"))
         .arg(dir.path().join("broken.txt"))
+        .arg(dir.path().join("frames.txt"))
         .arg(&shot)
         .env("CHROMIUM", &chromium)
         .stdout(Stdio::piped())
@@ -130,5 +141,6 @@ fn the_page_shows_edits_and_errors_in_headless_chromium() {
         "the browser check failed ({status}):\n{log}"
     );
     assert!(log.contains("error cleared by the fix"), "{log}");
+    assert!(log.contains("play stepped through frames 1, 2, 0"), "{log}");
     assert!(std::fs::metadata(&shot).is_ok_and(|m| m.len() > 1000));
 }

@@ -500,6 +500,41 @@ fn a_page_that_stops_reading_does_not_hold_up_the_render() {
 }
 
 #[test]
+fn ctrl_c_stops_the_watcher_and_its_server_promptly_with_pages_open() {
+    // A long render: many frames at many samples.
+    let mut served = Served::start(&text(0.8, 4096, 40));
+    let stream = Stream::open(served.addr);
+    stream.until("a pass", |n, _| n == "pass");
+    let sent = Command::new("kill")
+        .args(["-INT", &served.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = served.child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "still running after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert_eq!(status.code(), Some(0));
+    let temps: Vec<_> = std::fs::read_dir(served.path("out"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(temps.is_empty(), "{temps:?}");
+    assert!(
+        TcpStream::connect(served.addr).is_err(),
+        "the port is closed"
+    );
+}
+
+#[test]
 fn a_taken_port_is_a_clear_error() {
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = listener.local_addr().unwrap().to_string();
