@@ -36,7 +36,7 @@ use crate::ecs::Stage;
 use crate::error::{Error, Result};
 use crate::job::Job;
 use crate::live::{Live, LiveSink, Target};
-use crate::pipeline::{Hooks, PngFile, PngFolder, render_sequence};
+use crate::pipeline::{Hooks, PngFile, PngFolder, Sink, render_sequence};
 use crate::scene::Loader;
 use crate::scene::ResourceLimits;
 use crate::scene::load::read_bounded;
@@ -465,51 +465,41 @@ impl Running {
         let cancel = Arc::new(AtomicBool::new(false));
         let c = cancel.clone();
         let handle = std::thread::spawn(move || {
+            // One job into one target: with the live view, every pass goes to the page.
+            let render = |stage: &mut Stage, job: &Job, target: Target| -> Result<usize> {
+                let Some(live) = &live else {
+                    let mut sink: Box<dyn Sink> = match target {
+                        Target::Preview(file) => Box::new(PngFile(file)),
+                        Target::Folder(dir) => Box::new(PngFolder(dir)),
+                    };
+                    return Ok(
+                        render_sequence(stage, job, &mut *sink, Hooks::cancel_on(&c))?.len(),
+                    );
+                };
+                let preview = matches!(target, Target::Preview(_));
+                let mut sink = LiveSink::new(live.clone(), generation, noticed, target);
+                let tick = || live.tile_done();
+                let hooks = live_hooks(live, generation, &c, &tick, preview);
+                Ok(render_sequence(stage, job, &mut sink, hooks)?.len())
+            };
             let work = std::panic::AssertUnwindSafe(|| -> Result<usize> {
                 let preview = job.preview(&stage)?;
-                let preview_file = out_dir.join("preview.png");
-                match &live {
-                    None => {
-                        let mut sink = PngFile(preview_file);
-                        render_sequence(&mut stage, &preview, &mut sink, Hooks::cancel_on(&c))?;
-                    }
-                    Some(live) => {
-                        live.begin(generation, &job.settings(&stage)?);
-                        let mut sink = LiveSink::new(
-                            live.clone(),
-                            generation,
-                            noticed,
-                            Target::Preview(preview_file),
-                        );
-                        let tick = || live.tile_done();
-                        let hooks = live_hooks(live, generation, &c, &tick, true);
-                        render_sequence(&mut stage, &preview, &mut sink, hooks)?;
-                    }
+                if let Some(live) = &live {
+                    live.begin(generation, &job.settings(&stage)?);
                 }
+                render(
+                    &mut stage,
+                    &preview,
+                    Target::Preview(out_dir.join("preview.png")),
+                )?;
                 let latency = noticed.elapsed();
                 let _ = tx.send(Msg::Preview {
                     generation,
                     latency,
                 });
-                let reports = match &live {
-                    None => {
-                        let mut sink = PngFolder(out_dir);
-                        render_sequence(&mut stage, &job, &mut sink, Hooks::cancel_on(&c))?
-                    }
-                    Some(live) => {
-                        let job = job.progressive(true);
-                        let mut sink = LiveSink::new(
-                            live.clone(),
-                            generation,
-                            noticed,
-                            Target::Folder(out_dir),
-                        );
-                        let tick = || live.tile_done();
-                        let hooks = live_hooks(live, generation, &c, &tick, false);
-                        render_sequence(&mut stage, &job, &mut sink, hooks)?
-                    }
-                };
-                Ok(reports.len())
+                // Passes only where someone looks at them.
+                let job = job.clone().progressive(live.is_some());
+                render(&mut stage, &job, Target::Folder(out_dir.clone()))
             });
             // A bug must not silence the watcher: report a panic as a failed render.
             let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {

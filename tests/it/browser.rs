@@ -4,10 +4,11 @@
 //! `KINESCOPE_SKIP_BROWSER=1`. Every step has a deadline, so a stuck browser fails the
 //! test instead of hanging it.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+use crate::serve::Served;
 
 fn scene(tint: &str) -> String {
     format!(
@@ -60,11 +61,8 @@ fn the_page_shows_edits_and_errors_in_headless_chromium() {
         assert!(ok, "npm ci in {} failed", browser_dir.display());
     }
 
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("scene.ron"), scene("0.9, 0.2, 0.1")).unwrap();
-    std::fs::write(dir.path().join("edit.txt"), scene("0.1, 0.3, 0.9")).unwrap();
+    let served = Served::start(&scene("0.9, 0.2, 0.1"));
     let broken = scene("0.9, 0.2, 0.1").replace("samples: 16,", "samples: 16,,");
-    std::fs::write(dir.path().join("broken.txt"), broken).unwrap();
     let frames = scene("0.9, 0.2, 0.1")
         .replace(
             "samples: 16,",
@@ -74,30 +72,14 @@ fn the_page_shows_edits_and_errors_in_headless_chromium() {
             "transform: (translate: (0.0, 0.8, 0.0))",
             "transform: (translate: (0.0, 0.8, 0.0)), motion: (velocity: (1.0, 0.0, 0.0))",
         );
-    std::fs::write(dir.path().join("frames.txt"), frames).unwrap();
-
-    let mut watch = Command::new(env!("CARGO_BIN_EXE_kinescope"))
-        .args([
-            "watch",
-            "scene.ron",
-            "--serve",
-            "127.0.0.1:0",
-            "--out",
-            "out",
-        ])
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(watch.stdout.take().unwrap()).lines();
-    let url = lines
-        .by_ref()
-        .map_while(Result::ok)
-        .find_map(|l| l.strip_prefix("live view at ").map(str::to_string))
-        .expect("the watcher prints its URL");
-    // Keep reading its output so it never blocks on a full pipe.
-    std::thread::spawn(move || for _ in lines {});
+    for (file, text) in [
+        ("edit.txt", scene("0.1, 0.3, 0.9")),
+        ("broken.txt", broken),
+        ("frames.txt", frames),
+    ] {
+        std::fs::write(served.path(file), text).unwrap();
+    }
+    let url = format!("http://{}/", served.addr);
 
     let target = Path::new(env!("CARGO_MANIFEST_DIR")).join("target");
     let shot = target.join("browser-live.png");
@@ -105,10 +87,7 @@ fn the_page_shows_edits_and_errors_in_headless_chromium() {
     let mut node = Command::new("node")
         .arg(browser_dir.join("live.mjs"))
         .arg(&url)
-        .arg(dir.path().join("scene.ron"))
-        .arg(dir.path().join("edit.txt"))
-        .arg(dir.path().join("broken.txt"))
-        .arg(dir.path().join("frames.txt"))
+        .args(["scene.ron", "edit.txt", "broken.txt", "frames.txt"].map(|f| served.path(f)))
         .arg(&shot)
         .env("CHROMIUM", &chromium)
         .stdout(Stdio::piped())
@@ -128,8 +107,7 @@ fn the_page_shows_edits_and_errors_in_headless_chromium() {
         std::thread::sleep(Duration::from_millis(50));
     };
     let out = node.wait_with_output().unwrap();
-    let _ = watch.kill();
-    let _ = watch.wait();
+    drop(served);
     let log = format!(
         "{}{}",
         String::from_utf8_lossy(&out.stdout),

@@ -115,16 +115,17 @@ fn progressive_passes_add_up_to_the_bits_of_one_pass() {
     }
 }
 
-/// `kinescope watch --serve 127.0.0.1:0` on a scene in a temp folder.
-struct Served {
-    dir: tempfile::TempDir,
-    child: Child,
-    addr: SocketAddr,
+/// `kinescope watch scene.ron --serve 127.0.0.1:0 --out out` on a scene in a temp
+/// folder (also used by the browser test).
+pub struct Served {
+    pub dir: tempfile::TempDir,
+    pub child: Child,
+    pub addr: SocketAddr,
     lines: Receiver<String>,
 }
 
 impl Served {
-    fn start(scene_text: &str) -> Served {
+    pub fn start(scene_text: &str) -> Served {
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("scene.ron"), scene_text).unwrap();
         let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
@@ -169,7 +170,7 @@ impl Served {
         }
     }
 
-    fn path(&self, name: &str) -> PathBuf {
+    pub fn path(&self, name: &str) -> PathBuf {
         self.dir.path().join(name)
     }
 
