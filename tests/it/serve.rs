@@ -392,6 +392,34 @@ fn the_page_sees_each_pass_of_an_edit_in_order_ending_in_the_bits_render_writes(
 }
 
 #[test]
+fn a_save_cancels_the_passes_of_the_render_before_it() {
+    // Far more samples than can render before the save is seen.
+    let served = Served::start(&text(0.8, 16384, 1));
+    let stream = Stream::open(served.addr);
+    stream.until("a full-size pass", |n, v| n == "pass" && v["pass"] == 1);
+    served.save(&text(0.2, 4, 1));
+    let events = stream.until("the edit's render", finished(2));
+    let names: Vec<(&str, u64)> = events
+        .iter()
+        .filter(|(n, _)| n != "progress")
+        .map(|(n, v)| (n.as_str(), v["generation"].as_u64().unwrap()))
+        .collect();
+    let cancelled = names
+        .iter()
+        .position(|e| *e == ("cancelled", 1))
+        .unwrap_or_else(|| panic!("{names:?}"));
+    assert!(
+        names[..cancelled].iter().all(|(n, _)| *n == "pass"),
+        "{names:?}"
+    );
+    assert_eq!(names[cancelled + 1], ("started", 2), "{names:?}");
+    assert!(
+        !names.contains(&("frame", 1)),
+        "the cancelled render wrote no frame"
+    );
+}
+
+#[test]
 fn a_broken_save_shows_its_position_and_the_fix_clears_it() {
     let served = Served::start(&text(0.8, 4, 1));
     let stream = Stream::open(served.addr);
