@@ -448,20 +448,28 @@ struct Queued {
     cause: String,
     noticed: Instant,
     meshes_reused: usize,
+    /// Whether this is the newest state loaded (false once a newer save has failed to
+    /// load while this one waited): then its render clears the error on the page.
+    clears_error: bool,
 }
 
 impl Running {
     /// Renders the preview, then the full job, of `stage` on a thread of its own,
     /// reporting both to `tx` (and every pass to `live`, if serving).
     fn start(
-        mut stage: Stage,
+        q: Queued,
         job: Job,
         out_dir: PathBuf,
         generation: u32,
-        noticed: Instant,
         tx: Sender<Msg>,
         live: Option<Live>,
     ) -> Running {
+        let Queued {
+            mut stage,
+            noticed,
+            clears_error,
+            ..
+        } = q;
         let cancel = Arc::new(AtomicBool::new(false));
         let c = cancel.clone();
         let handle = std::thread::spawn(move || {
@@ -485,7 +493,7 @@ impl Running {
             let work = std::panic::AssertUnwindSafe(|| -> Result<usize> {
                 let preview = job.preview(&stage)?;
                 if let Some(live) = &live {
-                    live.begin(generation, &job.settings(&stage)?);
+                    live.begin(generation, &job.settings(&stage)?, clears_error);
                 }
                 render(
                     &mut stage,
@@ -578,6 +586,9 @@ const RETRY_EVERY: Duration = Duration::from_millis(200);
 /// deaf, and a newer save cancels it); renders on another.
 pub struct Watcher<'a> {
     opts: &'a WatchOptions,
+    /// `opts.job` on a pool of its own: loads (whose BVH builds use rayon's global pool)
+    /// never wait behind a render's tiles.
+    job: Job,
     report: &'a mut dyn FnMut(&WatchEvent),
     scene_path: PathBuf,
     tx: Sender<Msg>,
@@ -606,8 +617,13 @@ impl<'a> Watcher<'a> {
     pub fn new(opts: &'a WatchOptions, report: &'a mut dyn FnMut(&WatchEvent)) -> Result<Self> {
         let (tx, rx) = mpsc::channel();
         let debouncer = AnyDebouncer::new(opts.poll, tx.clone())?;
+        let mut job = opts.job.clone();
+        if job.pool.is_none() {
+            job.pool = Some(Arc::new(crate::job::thread_pool(None)?));
+        }
         let mut w = Watcher {
             opts,
+            job,
             report,
             scene_path: absolute(&opts.scene),
             tx,
@@ -747,7 +763,7 @@ impl<'a> Watcher<'a> {
             LoadOutcome::Unchanged => return (self.report)(&WatchEvent::Unchanged),
             LoadOutcome::Unreadable(e) => {
                 self.last_hash = None;
-                return self.fail(e);
+                return self.load_failed(e);
             }
             LoadOutcome::Read { result, deps, hash } => {
                 self.deps = deps;
@@ -758,7 +774,7 @@ impl<'a> Watcher<'a> {
                     .update(&files, &mut self.debouncer, self.report);
                 match result {
                     Ok(stage) => *stage,
-                    Err(e) => return self.fail(e),
+                    Err(e) => return self.load_failed(e),
                 }
             }
         };
@@ -767,6 +783,7 @@ impl<'a> Watcher<'a> {
             cause,
             noticed,
             meshes_reused,
+            clears_error: true,
         };
         match &self.running {
             // The stale render stops at its next tile; the new one starts when it has
@@ -784,15 +801,14 @@ impl<'a> Watcher<'a> {
         self.generation += 1;
         (self.report)(&WatchEvent::Started {
             generation: self.generation,
-            cause: q.cause,
+            cause: q.cause.clone(),
             meshes_reused: q.meshes_reused,
         });
         self.running = Some(Running::start(
-            q.stage,
-            self.opts.job.clone(),
+            q,
+            self.job.clone(),
             self.opts.out_dir.clone(),
             self.generation,
-            q.noticed,
             self.tx.clone(),
             self.opts.live.clone(),
         ));
@@ -831,20 +847,25 @@ impl<'a> Watcher<'a> {
                 outcome,
                 total,
             } => {
-                if self
+                let current = self
                     .running
                     .as_ref()
-                    .is_some_and(|r| r.generation == generation)
-                {
+                    .is_some_and(|r| r.generation == generation);
+                if current {
                     // Its thread sends `Done` last: joining is immediate.
                     if let Some(r) = self.running.take() {
                         r.stop();
                     }
-                    if let Some(q) = self.queued.take() {
-                        self.start(q);
-                    }
                 }
-                return self.on_done(generation, outcome, total);
+                // Its end is reported before the next render starts.
+                let flow = self.on_done(generation, outcome, total);
+                if current
+                    && flow == Flow::Continue
+                    && let Some(q) = self.queued.take()
+                {
+                    self.start(q);
+                }
+                return flow;
             }
         }
         Flow::Continue
@@ -868,6 +889,15 @@ impl<'a> Watcher<'a> {
             Err(e) => self.fail(e),
         }
         Flow::Continue
+    }
+
+    /// A save did not load: reported, and a scene still waiting to render is now older
+    /// than the state on disk.
+    fn load_failed(&mut self, e: Error) {
+        if let Some(q) = &mut self.queued {
+            q.clears_error = false;
+        }
+        self.fail(e);
     }
 
     fn fail(&mut self, e: Error) {

@@ -43,6 +43,8 @@ pub const CLIENT_QUEUE: usize = 256;
 pub const MAX_CLIENTS: usize = 32;
 /// Least time between two `progress` events.
 pub const PROGRESS_EVERY: Duration = Duration::from_millis(100);
+/// Pass images kept for the pages to fetch (the latest ones).
+pub const PASS_IMAGES: usize = 8;
 
 /// The hub of the live view (cheap to clone: all clones are one hub).
 #[derive(Clone)]
@@ -66,13 +68,17 @@ struct Inner {
     /// Where the watcher writes frames (finished frames are served from here).
     out_dir: PathBuf,
     state: Mutex<State>,
-    clients: Mutex<Vec<SyncSender<Arc<str>>>>,
+    clients: Mutex<Vec<(u64, SyncSender<Arc<str>>)>>,
+    next_client: AtomicU64,
     /// Tiles done in the running pass.
     tiles_done: AtomicU64,
     /// Milliseconds after `epoch` of the last `progress` event.
     progress_sent: AtomicU64,
     epoch: Instant,
 }
+
+/// A pass's image by render, frame and pass number.
+type PassKey = (u32, u32, u32);
 
 /// What a page that connects now is told.
 #[derive(Default)]
@@ -86,8 +92,10 @@ struct State {
     frames: std::ops::Range<u32>,
     /// The running pass: generation, frame, pass number, tiles.
     pass: Option<(u32, u32, usize, u64)>,
-    /// The latest pass's image and its `pass` event.
-    image: Option<(Arc<Vec<u8>>, Value)>,
+    /// The latest passes' images by (generation, frame, pass), oldest first.
+    images: std::collections::VecDeque<(PassKey, Arc<Vec<u8>>)>,
+    /// The latest `pass` event.
+    last_pass: Option<Value>,
     /// The error of the last save, until a save loads.
     error: Option<String>,
     /// The `finished` event of the current render, once it is done.
@@ -119,6 +127,7 @@ impl Live {
                 out_dir: out_dir.to_path_buf(),
                 state: Mutex::new(State::default()),
                 clients: Mutex::new(Vec::new()),
+                next_client: AtomicU64::new(0),
                 tiles_done: AtomicU64::new(0),
                 progress_sent: AtomicU64::new(0),
                 epoch: Instant::now(),
@@ -128,7 +137,7 @@ impl Live {
 
     /// Queues `event` for every page; drops pages that stopped reading or went away.
     fn broadcast(&self, event: Arc<str>) {
-        lock(&self.inner.clients).retain(|c| match c.try_send(event.clone()) {
+        lock(&self.inner.clients).retain(|(_, c)| match c.try_send(event.clone()) {
             Ok(()) => true,
             Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) => false,
         });
@@ -139,9 +148,10 @@ impl Live {
         lock(&self.inner.clients).len()
     }
 
-    /// A new page: its queue of events, starting with `hello` (the state now); `None`
-    /// if [`MAX_CLIENTS`] are connected.
-    pub fn subscribe(&self) -> Option<Receiver<Arc<str>>> {
+    /// A new page: its id and its queue of events, starting with `hello` (the state
+    /// now); `None` if [`MAX_CLIENTS`] are connected. The page's stream calls
+    /// [`Live::unsubscribe`] when it ends.
+    pub fn subscribe(&self) -> Option<(u64, Receiver<Arc<str>>)> {
         let (tx, rx) = sync_channel(CLIENT_QUEUE);
         // The state is read and the page added under the state lock, so no event falls
         // between its `hello` and its queue.
@@ -155,20 +165,30 @@ impl Live {
             "generation": state.generation,
             "started": state.started,
             "finished": state.finished,
-            "pass": state.image.as_ref().map(|(_, e)| e),
+            "pass": state.last_pass,
             "refining": state.pass.map(|p| p.1),
             "error": state.error,
             "done": state.done,
         });
         tx.try_send(sse("hello", &hello)).ok()?;
-        clients.push(tx);
-        Some(rx)
+        let id = self.inner.next_client.fetch_add(1, Ordering::Relaxed);
+        clients.push((id, tx));
+        Some((id, rx))
+    }
+
+    /// A page's stream ended: its place is free.
+    pub fn unsubscribe(&self, id: u64) {
+        lock(&self.inner.clients).retain(|(i, _)| *i != id);
     }
 
     /// A render of a new scene began (on the render thread, before its first pass).
-    pub fn begin(&self, generation: u32, settings: &RenderSettings) {
+    /// `clear_error`: its scene is the newest loaded, so the error of an earlier save is
+    /// gone (not so for a scene that waited for the render before it while a newer save
+    /// failed).
+    pub fn begin(&self, generation: u32, settings: &RenderSettings, clear_error: bool) {
         let started = json!({
             "generation": generation,
+            "clears_error": clear_error,
             "width": settings.width,
             "height": settings.height,
             "spp": settings.spp,
@@ -181,7 +201,9 @@ impl Live {
         state.finished.clear();
         state.frames = settings.frames.clone();
         state.pass = None;
-        state.error = None;
+        if clear_error {
+            state.error = None;
+        }
         state.done = None;
         self.broadcast(sse("started", &started));
     }
@@ -244,9 +266,14 @@ impl Live {
             "render_ms": ms(r.render),
             "since_save_ms": ms(pass.since_save),
             "mrays_per_s": (r.mrays_per_s() * 100.0).round() / 100.0,
-            "image": format!("/live.png?g={generation}&f={}&p={}", r.frame, pass.number),
+            "image": format!("/pass/{generation}/{}/{}.png", r.frame, pass.number),
         });
-        state.image = Some((Arc::new(png), event.clone()));
+        let key = (generation, r.frame, pass.number as u32);
+        if state.images.len() == PASS_IMAGES {
+            state.images.pop_front();
+        }
+        state.images.push_back((key, Arc::new(png)));
+        state.last_pass = Some(event.clone());
         self.broadcast(sse("pass", &event));
     }
 
@@ -290,12 +317,14 @@ impl Live {
         }
     }
 
-    /// The latest pass's image, as PNG.
-    pub fn image(&self) -> Option<Arc<Vec<u8>>> {
+    /// The PNG of pass `pass` of `frame` of render `generation`, if it is among the
+    /// latest [`PASS_IMAGES`].
+    pub fn pass_image(&self, generation: u32, frame: u32, pass: u32) -> Option<Arc<Vec<u8>>> {
         lock(&self.inner.state)
-            .image
-            .as_ref()
-            .map(|(png, _)| png.clone())
+            .images
+            .iter()
+            .find(|(k, _)| *k == (generation, frame, pass))
+            .map(|(_, png)| png.clone())
     }
 
     /// The file of `frame` in the output folder, if it is a frame of the current render
@@ -424,9 +453,9 @@ mod tests {
     #[test]
     fn a_page_that_stops_reading_is_dropped_without_waiting() {
         let live = Live::new(Path::new("scene.ron"), Path::new("out"));
-        let stalled = live.subscribe().unwrap();
-        let reading = live.subscribe().unwrap();
-        let gone = live.subscribe().unwrap();
+        let (_, stalled) = live.subscribe().unwrap();
+        let (_, reading) = live.subscribe().unwrap();
+        let (_, gone) = live.subscribe().unwrap();
         drop(gone);
         assert_eq!(live.clients(), 3);
         let start = Instant::now();
@@ -451,7 +480,7 @@ mod tests {
         live.event(&WatchEvent::Failed {
             message: "scene.ron:3:9: expected `)`".into(),
         });
-        let rx = live.subscribe().unwrap();
+        let (_, rx) = live.subscribe().unwrap();
         let hello = rx.try_recv().unwrap();
         assert!(hello.starts_with("event: hello\ndata: {"), "{hello}");
         assert!(
@@ -477,8 +506,13 @@ mod tests {
             background: crate::math::Vec3A::ZERO,
             ambient: crate::math::Vec3A::ZERO,
         };
-        live.begin(1, &settings);
-        let hello = live.subscribe().unwrap().try_recv().unwrap();
+        // A render of a scene older than the failed save keeps the error; one of a newer
+        // load clears it.
+        live.begin(1, &settings, false);
+        let hello = live.subscribe().unwrap().1.try_recv().unwrap();
+        assert!(hello.contains(r#""error":"scene.ron:3:9"#), "{hello}");
+        live.begin(2, &settings, true);
+        let hello = live.subscribe().unwrap().1.try_recv().unwrap();
         assert!(hello.contains(r#""error":null"#), "{hello}");
         assert!(live.frame_file(settings.frames.start).is_some());
         assert!(live.frame_file(settings.frames.end).is_none());

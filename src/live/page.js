@@ -38,6 +38,7 @@ function showImage(url, low, isFinal) {
   img.onload = () => {
     if (ticket !== wanted) return;
     view.src = img.src;
+    view.hidden = false;
     view.classList.toggle("low", !!low);
     fitView();
     empty.hidden = true;
@@ -130,7 +131,8 @@ function onStarted(s) {
   st.finished = new Set();
   st.cache = new Map();
   st.refining = s.frames[0];
-  showError(null);
+  // Not when this scene waited for the render before it while a newer save failed.
+  if (s.clears_error) showError(null);
   setupFrames();
 }
 
@@ -184,7 +186,7 @@ const handlers = {
     setText("frame-label", frameLabel());
     renderTicks();
   },
-  cancelled() { progress(0, 0); },
+  cancelled(c) { if (c.generation === st.generation) progress(0, 0); },
   // Not `error`: that name is EventSource's own, for a lost connection.
   failed(e) { showError(e.message); },
 };
@@ -192,7 +194,13 @@ const handlers = {
 function connect() {
   const es = new EventSource("/events");
   es.onopen = () => { $("conn").textContent = "live"; $("conn").className = ""; };
-  es.onerror = () => { $("conn").textContent = "reconnecting…"; $("conn").className = "down"; };
+  es.onerror = () => {
+    $("conn").textContent = "reconnecting…";
+    $("conn").className = "down";
+    // The browser retries a dropped stream by itself, but gives up on a refusal (too
+    // many pages open, a restarting server): then try again in a while.
+    if (es.readyState === EventSource.CLOSED) setTimeout(connect, 2000);
+  };
   for (const [name, fn] of Object.entries(handlers)) {
     es.addEventListener(name, (ev) => fn(JSON.parse(ev.data)));
   }

@@ -53,7 +53,7 @@ try {
     await page.waitForFunction((g) => {
       const img = document.getElementById("view");
       const u = img.dataset.url || "";
-      return u.includes("g=" + g + "&") && img.dataset.final === "true" &&
+      return u.startsWith("/pass/" + g + "/") && img.dataset.final === "true" &&
         img.complete && img.naturalWidth > 0;
     }, generation, { timeout: STEP_MS });
     return shown();

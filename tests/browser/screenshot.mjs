@@ -18,7 +18,7 @@ await page.goto(url);
 await page.waitForFunction((n) => {
   const img = document.getElementById("view");
   return document.getElementById("s-spp").textContent.startsWith(n + " /") &&
-    img.dataset.url && img.dataset.url.includes("p=") && img.complete && img.naturalWidth > 0;
+    img.dataset.url && img.dataset.url.startsWith("/pass/") && img.complete && img.naturalWidth > 0;
 }, spp, { timeout: 120000 });
 await page.waitForTimeout(150);
 await page.screenshot({ path: out });

@@ -206,6 +206,18 @@ fn request(addr: SocketAddr, raw: &str) -> (u16, String, Vec<u8>) {
     (status, head, bytes[split + 4..].to_vec())
 }
 
+/// The status of a GET, read from the response's first line only (an event stream
+/// does not end).
+fn status_of(addr: SocketAddr, target: &str) -> u16 {
+    let mut s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(DEADLINE)).unwrap();
+    s.write_all(format!("GET {target} HTTP/1.1\r\nHost: localhost\r\n\r\n").as_bytes())
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(s).read_line(&mut line).unwrap();
+    line[9..12].parse().unwrap()
+}
+
 fn get(addr: SocketAddr, target: &str) -> (u16, String, Vec<u8>) {
     request(
         addr,
@@ -213,10 +225,17 @@ fn get(addr: SocketAddr, target: &str) -> (u16, String, Vec<u8>) {
     )
 }
 
-/// A page's event stream: (event name, data) in order of arrival.
+/// A page's event stream: (event name, data) in order of arrival. Dropping it closes
+/// the connection.
 struct Stream {
     events: Receiver<(String, Value)>,
-    _socket: TcpStream,
+    socket: TcpStream,
+}
+
+impl Drop for Stream {
+    fn drop(&mut self) {
+        let _ = self.socket.shutdown(std::net::Shutdown::Both);
+    }
 }
 
 impl Stream {
@@ -253,7 +272,7 @@ impl Stream {
                 }
             }
         });
-        Stream { events, _socket: s }
+        Stream { events, socket: s }
     }
 
     /// The events up to and including the first that `stop` accepts.
@@ -420,6 +439,73 @@ fn a_save_cancels_the_passes_of_the_render_before_it() {
 }
 
 #[test]
+fn a_save_during_a_long_render_loads_at_once_without_waiting_for_its_tiles() {
+    // One pass of minutes (no --serve); the edit moves a mesh vertex, so its load builds
+    // a BVH with rayon, which must not wait behind the render's tiles.
+    let scene = |z: f32, spp: u32| {
+        // A strip of 4000 triangles: big enough that its BVH build goes parallel.
+        let n = 4000;
+        let positions: Vec<String> = (0..n + 2)
+            .map(|i| {
+                format!(
+                    "({}, {}, {z})",
+                    i as f32 * 0.001 - 2.0,
+                    (i % 2) as f32 * 0.1
+                )
+            })
+            .collect();
+        let triangles: Vec<String> = (0..n)
+            .map(|i| format!("({i}, {}, {})", i + 1, i + 2))
+            .collect();
+        let mesh = format!(
+            "(name: \"strip\", shape: Mesh(positions: [{}], triangles: [{}]), material: \"ball\"),",
+            positions.join(", "),
+            triangles.join(", ")
+        );
+        text(0.8, spp, 1)
+            .replace("width: 40, height: 24", "width: 160, height: 90")
+            .replace("entities: [", &format!("entities: [\n        {mesh}"))
+    };
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.ron"), scene(0.0, 65536)).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        .args(["watch", "scene.ron", "--out", "out"])
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (tx, lines) = channel();
+    let stdout = child.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let found = |what: &str, limit: Duration| -> bool {
+        let deadline = Instant::now() + limit;
+        while let Ok(l) = lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
+            if l.contains(what) {
+                return true;
+            }
+        }
+        false
+    };
+    assert!(found("[1] preview in", DEADLINE), "the first render began");
+    std::thread::sleep(Duration::from_millis(300));
+    let tmp = dir.path().join(".scene.tmp");
+    std::fs::write(&tmp, scene(0.5, 1)).unwrap();
+    std::fs::rename(&tmp, dir.path().join("scene.ron")).unwrap();
+    let saved = Instant::now();
+    let ok = found("[1] cancelled by a newer edit", Duration::from_secs(30));
+    let took = saved.elapsed();
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(ok, "the save was not loaded within 30 s");
+    assert!(took < Duration::from_secs(30), "{took:?}");
+}
+
+#[test]
 fn a_broken_save_shows_its_position_and_the_fix_clears_it() {
     let served = Served::start(&text(0.8, 4, 1));
     let stream = Stream::open(served.addr);
@@ -505,6 +591,72 @@ fn only_get_of_the_known_paths_is_served_and_traversal_is_refused() {
         status, 200,
         "any port of localhost (ssh -L forwards another one)"
     );
+    let (status, _, _) = request(served.addr, "GET / HTTP/1.1\r\nConnection: close\r\n\r\n");
+    assert_eq!(status, 400, "no Host");
+    let (status, _, _) = request(served.addr, "GET / HTTP/1.0\r\n\r\n");
+    assert_eq!(status, 400, "no Host");
+    let long = format!(
+        "GET /{} HTTP/1.1\r\nHost: localhost\r\n\r\n",
+        "a".repeat(20_000)
+    );
+    let (status, _, _) = request(served.addr, &long);
+    assert_eq!(status, 431, "a request head past 8 KiB");
+    let many: String = (0..40).map(|i| format!("X-{i}: y\r\n")).collect();
+    let (status, _, _) = request(
+        served.addr,
+        &format!("GET / HTTP/1.1\r\nHost: localhost\r\n{many}\r\n"),
+    );
+    assert_eq!(status, 431, "more than 32 headers");
+}
+
+#[test]
+fn closed_pages_free_their_places_and_idle_connections_are_capped() {
+    let served = Served::start(&text(0.8, 1, 1));
+    let stream = Stream::open(served.addr);
+    stream.until("the first render", finished(1));
+    // As many pages as may be open at once, and one more, which is refused.
+    let pages: Vec<Stream> = (1..kinescope::live::MAX_CLIENTS)
+        .map(|_| Stream::open(served.addr))
+        .collect();
+    for p in &pages {
+        p.until("hello", |n, _| n == "hello");
+    }
+    let (status, head, _) = get(served.addr, "/events");
+    assert_eq!(status, 503, "{head}");
+    assert!(head.contains("retry-after: 2"), "{head}");
+    // Closed pages free their places while nothing renders (no event is sent).
+    drop(pages);
+    let deadline = Instant::now() + DEADLINE;
+    while status_of(served.addr, "/events") == 503 {
+        assert!(Instant::now() < deadline, "closed pages keep their places");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // Connections that never send a request hold at most 64 places; beyond that a
+    // connection is closed at once.
+    let idle: Vec<TcpStream> = (0..70)
+        .map(|_| TcpStream::connect(served.addr).unwrap())
+        .collect();
+    let mut extra = TcpStream::connect(served.addr).unwrap();
+    extra.set_read_timeout(Some(DEADLINE)).unwrap();
+    let _ = extra.write_all(b"GET / HTTP/1.1\r\nHost: localhost\r\n\r\n");
+    let mut buf = Vec::new();
+    let _ = extra.read_to_end(&mut buf);
+    assert!(buf.is_empty(), "over the limit: closed without an answer");
+    drop(idle);
+    let deadline = Instant::now() + DEADLINE;
+    loop {
+        // The places come back as the server sees the idle connections close.
+        let mut s = TcpStream::connect(served.addr).unwrap();
+        s.set_read_timeout(Some(DEADLINE)).unwrap();
+        let _ = s.write_all(b"GET / HTTP/1.1\r\nHost: localhost\r\n\r\n");
+        let mut buf = Vec::new();
+        let _ = s.read_to_end(&mut buf);
+        if buf.starts_with(b"HTTP/1.1 200") {
+            break;
+        }
+        assert!(Instant::now() < deadline, "no place came back");
+        std::thread::sleep(Duration::from_millis(50));
+    }
 }
 
 #[test]
