@@ -367,7 +367,22 @@ fn respond(
         .write_all(head.as_bytes())
         .and_then(|_| stream.write_all(body))
         .and_then(|_| stream.flush());
+    linger(stream);
+}
+
+/// Closes after the answer is sent: input the request left unread (a refused body) is
+/// read away briefly first, as closing over unread input would reset the connection and
+/// could lose the answer.
+fn linger(stream: &mut TcpStream) {
     let _ = stream.shutdown(std::net::Shutdown::Write);
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(200)));
+    let mut sink = [0u8; 4096];
+    for _ in 0..16 {
+        match stream.read(&mut sink) {
+            Ok(n) if n > 0 => {}
+            _ => break,
+        }
+    }
 }
 
 fn text(stream: &mut TcpStream, status: u16, why: &str, extra: &str) {

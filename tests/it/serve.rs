@@ -576,6 +576,16 @@ fn only_get_of_the_known_paths_is_served_and_traversal_is_refused() {
         assert_eq!(status, 405, "{method}");
         assert!(head.contains("allow: get"), "{method}");
     }
+    // A refused body is read away, so the answer arrives instead of a reset.
+    let body = "x".repeat(100_000);
+    let (status, _, _) = request(
+        served.addr,
+        &format!(
+            "POST /events HTTP/1.1\r\nHost: localhost\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        ),
+    );
+    assert_eq!(status, 405);
     // Another name for this server (DNS rebinding) is refused while it listens on
     // loopback.
     let (status, _, _) = request(
