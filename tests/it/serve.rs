@@ -115,6 +115,33 @@ fn progressive_passes_add_up_to_the_bits_of_one_pass() {
     }
 }
 
+/// `kinescope watch scene.ron ARGS` on `scene_text` in a temp folder: the folder, the
+/// child, and its output lines (stdout and stderr).
+fn spawn_watch(scene_text: &str, args: &[&str]) -> (tempfile::TempDir, Child, Receiver<String>) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.ron"), scene_text).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        .args(["watch", "scene.ron"])
+        .args(args)
+        .current_dir(dir.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, lines) = channel();
+    let stdout = child.stdout.take().unwrap();
+    let stderr = child.stderr.take().unwrap();
+    for stream in [Box::new(stdout) as Box<dyn Read + Send>, Box::new(stderr)] {
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stream).lines().map_while(Result::ok) {
+                let _ = tx.send(line);
+            }
+        });
+    }
+    (dir, child, lines)
+}
+
 /// `kinescope watch scene.ron --serve 127.0.0.1:0 --out out` on a scene in a temp
 /// folder (also used by the browser test).
 pub struct Served {
@@ -126,33 +153,8 @@ pub struct Served {
 
 impl Served {
     pub fn start(scene_text: &str) -> Served {
-        let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("scene.ron"), scene_text).unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
-            .args([
-                "watch",
-                "scene.ron",
-                "--serve",
-                "127.0.0.1:0",
-                "--out",
-                "out",
-            ])
-            .current_dir(dir.path())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let (tx, lines) = channel();
-        let stdout = child.stdout.take().unwrap();
-        let stderr = child.stderr.take().unwrap();
-        for stream in [Box::new(stdout) as Box<dyn Read + Send>, Box::new(stderr)] {
-            let tx = tx.clone();
-            std::thread::spawn(move || {
-                for line in BufReader::new(stream).lines().map_while(Result::ok) {
-                    let _ = tx.send(line);
-                }
-            });
-        }
+        let (dir, child, lines) =
+            spawn_watch(scene_text, &["--serve", "127.0.0.1:0", "--out", "out"]);
         let deadline = Instant::now() + DEADLINE;
         let addr = loop {
             let line = lines
@@ -466,22 +468,7 @@ fn a_save_during_a_long_render_loads_at_once_without_waiting_for_its_tiles() {
             .replace("width: 40, height: 24", "width: 160, height: 90")
             .replace("entities: [", &format!("entities: [\n        {mesh}"))
     };
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("scene.ron"), scene(0.0, 65536)).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
-        .args(["watch", "scene.ron", "--out", "out"])
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let (tx, lines) = channel();
-    let stdout = child.stdout.take().unwrap();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
+    let (dir, mut child, lines) = spawn_watch(&scene(0.0, 65536), &["--out", "out"]);
     let found = |what: &str, limit: Duration| -> bool {
         let deadline = Instant::now() + limit;
         while let Ok(l) = lines.recv_timeout(deadline.saturating_duration_since(Instant::now())) {
