@@ -147,7 +147,7 @@ pub fn run_case(
     frames: u32,
 ) -> Result<CaseResult> {
     let mut job = job.clone();
-    job.frames = Some(0..frames);
+    job.frames = Some(crate::frames::FrameList::range(0..frames));
     let settings = job.settings(&stage)?;
     let start = Instant::now();
     let reports = render_sequence(&mut stage, &job, &mut Discard, Hooks::default())?;

@@ -15,6 +15,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::ecs::Stage;
 use crate::error::Error;
+use crate::frames::{FrameList, Shard, ShardMode};
 use crate::job::{Job, thread_pool};
 use crate::pipeline::{FrameReport, Hooks, PngFolder, render_sequence};
 use crate::scene;
@@ -38,7 +39,10 @@ pub const VERSION: &str = concat!(
     after_help = "Limits (environment; sizes take K, M, G or T):\n  \
         KINESCOPE_MAX_FILE_BYTES  largest file a scene references [default: 1G]\n  \
         KINESCOPE_MAX_TEXELS      most texels of a decoded image [default: 64M]\n  \
-        KINESCOPE_MAX_FILM_BYTES  memory for a frame's film [default: the memory available]"
+        KINESCOPE_MAX_FILM_BYTES  memory for a frame's film [default: the memory available]\n\n\
+        Shards of `render` (without --shard), from the scheduler:\n  \
+        SLURM_ARRAY_TASK_ID with SLURM_ARRAY_TASK_COUNT (or _MIN and _MAX)\n  \
+        JOB_COMPLETION_INDEX with KINESCOPE_SHARDS (or --shards)"
 )]
 pub struct Cli {
     /// What to do (default: render the showcase).
@@ -87,6 +91,46 @@ pub struct RenderArgs {
     /// Settings that override the file.
     #[command(flatten)]
     pub overrides: Overrides,
+    /// Render only shard I of N of the frames (I from 0). Without it, a Slurm array
+    /// task's or a Kubernetes Indexed Job's variables say which shard this is.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// How frames are split between shards: `interleave` (frame i of the list to shard
+    /// i mod N) or `chunk` (N contiguous pieces).
+    #[arg(long, value_name = "MODE", default_value = "interleave", value_parser = parse_shard_mode)]
+    pub shard_mode: ShardMode,
+    /// The number of shards, for a Kubernetes Indexed Job (or set KINESCOPE_SHARDS).
+    #[arg(long, value_name = "N")]
+    pub shards: Option<u32>,
+}
+
+fn parse_shard_mode(s: &str) -> std::result::Result<ShardMode, String> {
+    match s {
+        "interleave" => Ok(ShardMode::Interleave),
+        "chunk" => Ok(ShardMode::Chunk),
+        _ => Err(format!("`{s}`: the modes are interleave and chunk")),
+    }
+}
+
+impl RenderArgs {
+    /// The shard this process renders: `--shard`, else the scheduler's variables.
+    fn shard(&self) -> Result<Option<Shard>, Error> {
+        let shard = match &self.shard {
+            Some(text) => {
+                let shard = Shard::parse(text, self.shard_mode);
+                if let (Ok(s), Some(n)) = (&shard, self.shards)
+                    && s.count != n
+                {
+                    return Err(Error::Usage(format!(
+                        "--shard {text} and --shards {n} disagree"
+                    )));
+                }
+                shard.map(Some)
+            }
+            None => Shard::from_env(&|k| std::env::var(k).ok(), self.shards, self.shard_mode),
+        };
+        shard.map_err(|e| Error::Usage(format!("--shard: {e}")))
+    }
 }
 
 /// Options of `kinescope watch`.
@@ -122,12 +166,15 @@ where
         None => {
             let (text, path, out) = default_scene();
             let stage = scene::load_str(text, path).context("the embedded showcase scene")?;
-            render(stage, &Overrides::default(), out.to_path_buf())
+            render(stage, Job::new(), &Overrides::default(), out.to_path_buf())
         }
         Some(Command::Render(args)) => {
+            let shard = args.shard()?;
             let stage = load_scene(&args.scene)?;
             let out = default_out(&args.scene);
-            render(stage, &args.overrides, out)
+            let mut job = args.overrides.job()?;
+            job.shard = shard;
+            render(stage, job, &args.overrides, out)
         }
         Some(Command::Watch(args)) => {
             let stop = std::sync::Arc::new(AtomicBool::new(false));
@@ -249,17 +296,22 @@ fn load_scene(path: &Path) -> Result<Stage> {
 }
 
 /// A warning when `frames` reach outside the scene's own `scene` frames.
-pub fn frames_warning(frames: &Range<u32>, scene: &Range<u32>) -> Option<String> {
-    if frames.start >= scene.start && frames.end <= scene.end {
+pub fn frames_warning(frames: &FrameList, scene: &Range<u32>) -> Option<String> {
+    let b = frames.bounds();
+    if b.start >= scene.start && b.end <= scene.end {
         return None;
     }
+    let named = if frames.is_contiguous() {
+        format!("{}..{}", b.start, b.end)
+    } else {
+        frames.to_string()
+    };
     Some(format!(
-        "frames {}..{} reach outside the scene's own frames {}..{}: {} frame(s) will be rendered",
-        frames.start,
-        frames.end,
+        "frames {} reach outside the scene's own frames {}..{}: {} frame(s) will be rendered",
+        crate::error::clip(&named, 120),
         scene.start,
         scene.end,
-        frames.end - frames.start
+        frames.len()
     ))
 }
 
@@ -305,11 +357,26 @@ pub fn check_summary(stage: &Stage) -> String {
     )
 }
 
-fn render(mut stage: Stage, o: &Overrides, default_out: PathBuf) -> Result<()> {
-    let job = o.job()?;
+fn render(mut stage: Stage, job: Job, o: &Overrides, default_out: PathBuf) -> Result<()> {
     let settings = job.settings(&stage)?;
-    if let Some(w) = frames_warning(&settings.frames, &stage.settings().frames) {
+    let all = job
+        .frames
+        .clone()
+        .unwrap_or_else(|| FrameList::range(settings.frames.clone()));
+    if let Some(w) = frames_warning(&all, &stage.settings().frames) {
         eprintln!("warning: {w}");
+    }
+    if let Some(shard) = job.shard {
+        let mine = job.frame_list(&settings);
+        say(format_args!(
+            "shard {}/{}: {}\n",
+            shard.index,
+            shard.count,
+            mine.map_or(
+                "no frames (more shards than frames)".to_string(),
+                |f| format!("{} of the {} frame(s): {f}", f.len(), all.len())
+            )
+        ));
     }
     let out = o.out.clone().unwrap_or(default_out);
     let tty = std::io::stderr().is_terminal();
@@ -374,9 +441,10 @@ pub struct Overrides {
     /// Output folder (default: out/ and the scene file name without .ron).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Frames to render: A..B (half-open), A..=B (inclusive) or N.
+    /// Frames to render: N, A-B or A..=B (B included), A..B (half-open), any range
+    /// with a step (A..B:S), or a comma-separated list of these (1,3,5-9).
     #[arg(long, value_parser = parse_frames, conflicts_with = "frame")]
-    pub frames: Option<Range<u32>>,
+    pub frames: Option<FrameList>,
     /// A single frame.
     #[arg(long)]
     pub frame: Option<u32>,
@@ -403,6 +471,7 @@ impl Overrides {
     pub fn job(&self) -> Result<Job, Error> {
         let mut job = Job {
             frames: self.frames.clone(),
+            shard: None,
             width: self.width,
             height: self.height,
             spp: self.spp,
@@ -420,24 +489,7 @@ impl Overrides {
     }
 }
 
-/// Parses `A..B`, `A..=B` or `N` into a half-open range.
-pub fn parse_frames(s: &str) -> std::result::Result<Range<u32>, String> {
-    let num = |t: &str| {
-        t.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("invalid frame number {t:?} in {s:?} (expected A..B, A..=B or N)"))
-    };
-    let r = if let Some((a, b)) = s.split_once("..=") {
-        let (a, b) = (num(a)?, num(b)?);
-        a..b.checked_add(1).ok_or("frame number too large")?
-    } else if let Some((a, b)) = s.split_once("..") {
-        num(a)?..num(b)?
-    } else {
-        let n = num(s)?;
-        n..n.checked_add(1).ok_or("frame number too large")?
-    };
-    if r.start >= r.end {
-        return Err(format!("frame range {s:?} is empty"));
-    }
-    Ok(r)
+/// Parses a frame list ([`FrameList::parse`]).
+pub fn parse_frames(s: &str) -> std::result::Result<FrameList, String> {
+    FrameList::parse(s)
 }

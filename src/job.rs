@@ -11,14 +11,17 @@ use std::sync::Arc;
 use crate::ecs::Stage;
 use crate::error::{Error, Result};
 use crate::frame::RenderSettings;
+use crate::frames::{FrameList, Shard};
 use crate::scene::load::validate_settings;
 
 /// What to render: frames and setting overrides (`None`: the scene's own), and the
 /// worker threads.
 #[derive(Clone, Debug, Default)]
 pub struct Job {
-    /// Frames to render (half-open, non-empty).
-    pub frames: Option<Range<u32>>,
+    /// Frames to render.
+    pub frames: Option<FrameList>,
+    /// Which part of the frames this process renders, when several share them.
+    pub shard: Option<Shard>,
     /// Image width in pixels.
     pub width: Option<u32>,
     /// Image height in pixels.
@@ -43,7 +46,8 @@ impl Job {
 
     /// This job rendering only `frame`.
     pub fn frame(mut self, frame: u32) -> Result<Job> {
-        self.frames = Some(single_frame(frame)?);
+        single_frame(frame)?;
+        self.frames = Some(FrameList::single(frame));
         Ok(self)
     }
 
@@ -93,7 +97,7 @@ impl Job {
     pub fn settings(&self, stage: &Stage) -> Result<RenderSettings> {
         let mut s = stage.settings().clone();
         if let Some(f) = &self.frames {
-            s.frames = f.clone();
+            s.frames = f.bounds();
         }
         s.width = self.width.unwrap_or(s.width);
         s.height = self.height.unwrap_or(s.height);
@@ -103,12 +107,28 @@ impl Job {
         Ok(s)
     }
 
+    /// The frames this job renders of a stage rendered with `settings` (from
+    /// [`Job::settings`]): its list or the scene's range, then its shard's part of that;
+    /// `None` if its shard has no frames.
+    pub fn frame_list(&self, settings: &RenderSettings) -> Option<FrameList> {
+        let all = self
+            .frames
+            .clone()
+            .unwrap_or_else(|| FrameList::range(settings.frames.clone()));
+        match self.shard {
+            Some(shard) => all.shard(shard),
+            None => Some(all),
+        }
+    }
+
     /// The quick preview of this job for `stage`: its first frame at a quarter of its
     /// resolution and 1 sample per pixel, on the same pool.
     pub fn preview(&self, stage: &Stage) -> Result<Job> {
         let s = self.settings(stage)?;
+        let first = self.frame_list(&s).map_or(s.frames.start, |f| f.first());
         Ok(Job {
-            frames: Some(single_frame(s.frames.start)?),
+            frames: Some(FrameList::single(first)),
+            shard: None,
             width: Some((s.width / 4).max(1)),
             height: Some((s.height / 4).max(1)),
             spp: Some(1),
@@ -132,7 +152,7 @@ impl Job {
     }
 }
 
-/// `frame..frame + 1`.
+/// `frame..frame + 1` (an error for the one frame number with no end).
 fn single_frame(frame: u32) -> Result<Range<u32>> {
     let end = frame
         .checked_add(1)

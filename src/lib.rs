@@ -21,6 +21,7 @@ pub mod ecs;
 pub mod error;
 pub mod film;
 pub mod frame;
+pub mod frames;
 pub mod geometry;
 pub mod job;
 pub mod live;

@@ -214,12 +214,16 @@ pub fn render_sequence(
 ) -> Result<Vec<FrameReport>> {
     let settings = job.settings(stage)?;
     crate::job::check_film_memory(settings.width, settings.height, job.thread_count())?;
+    let Some(frames) = job.frame_list(&settings) else {
+        // A shard with no frames of the list (more shards than frames).
+        return Ok(Vec::new());
+    };
     // Not `frames.len()`: a range of four billion frames must not reserve its reports.
-    let mut reports = Vec::with_capacity(settings.frames.len().min(1024));
+    let mut reports = Vec::with_capacity(frames.len().min(1024) as usize);
     sink.start()?;
     let passes = job.passes(settings.spp);
     let tiles = crate::render::tile_count(settings.width, settings.height);
-    for frame in settings.frames.clone() {
+    for frame in frames.iter() {
         (hooks.frame_start)(frame);
         let (snap, systems) = job.install(|| stage.run_frame(frame, &settings))?;
         let mut accum = Accum::new(settings.width, settings.height);

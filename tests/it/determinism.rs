@@ -32,7 +32,7 @@ fn one_and_two_threads_give_bit_identical_frames() {
 fn a_frame_alone_equals_the_same_frame_in_a_sequence() {
     let mut films = Films::default();
     let job = Job {
-        frames: Some(0..3),
+        frames: Some(kinescope::frames::FrameList::range(0..3)),
         ..small()
     };
     render_sequence(&mut small_showcase(), &job, &mut films, Hooks::default()).unwrap();

@@ -265,16 +265,17 @@ fn box_ray_in_a_face_plane_gives_no_nan() {
 #[test]
 fn frame_ranges_parse_and_reject_overflow() {
     use kinescope::cli::parse_frames;
-    assert_eq!(parse_frames("3..7"), Ok(3..7));
-    assert_eq!(parse_frames("3..=7"), Ok(3..8));
-    assert_eq!(parse_frames("9"), Ok(9..10));
+    let bounds = |s| parse_frames(s).map(|f| f.bounds());
+    assert_eq!(bounds("3..7"), Ok(3..7));
+    assert_eq!(bounds("3..=7"), Ok(3..8));
+    assert_eq!(bounds("9"), Ok(9..10));
     assert!(parse_frames("4294967295").is_err());
     assert!(parse_frames("0..=4294967295").is_err());
     assert!(parse_frames("5..5").unwrap_err().contains("empty"));
     assert!(
         parse_frames("a..b")
             .unwrap_err()
-            .contains("invalid frame number")
+            .contains("is not a frame number")
     );
 }
 

@@ -7,6 +7,7 @@ mod cli;
 mod degenerate;
 mod determinism;
 mod distribution;
+mod farm;
 mod format_doc;
 mod hostile;
 mod intersect;
