@@ -17,7 +17,8 @@ use crate::ecs::Stage;
 use crate::error::Error;
 use crate::frames::{FrameList, Shard, ShardMode};
 use crate::job::{Job, thread_pool};
-use crate::pipeline::{FrameReport, Hooks, PngFolder, render_sequence};
+use crate::manifest::{Manifest, ManifestFolder};
+use crate::pipeline::{FrameReport, Hooks, render_sequence};
 use crate::scene;
 
 /// The version line: package version and the git commit the binary was built from.
@@ -102,6 +103,10 @@ pub struct RenderArgs {
     /// The number of shards, for a Kubernetes Indexed Job (or set KINESCOPE_SHARDS).
     #[arg(long, value_name = "N")]
     pub shards: Option<u32>,
+    /// Skip frames the output folder's manifests record as rendered from the same scene
+    /// (its files included) and settings, with their files unchanged.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 fn parse_shard_mode(s: &str) -> std::result::Result<ShardMode, String> {
@@ -166,7 +171,18 @@ where
         None => {
             let (text, path, out) = default_scene();
             let stage = scene::load_str(text, path).context("the embedded showcase scene")?;
-            render(stage, Job::new(), &Overrides::default(), out.to_path_buf())
+            let source = Source {
+                name: path.display().to_string(),
+                hash: crate::manifest::scene_hash(text.as_bytes(), stage.dependencies()),
+            };
+            render(
+                stage,
+                Job::new(),
+                &Overrides::default(),
+                out.to_path_buf(),
+                source,
+                false,
+            )
         }
         Some(Command::Render(args)) => {
             let shard = args.shard()?;
@@ -174,7 +190,13 @@ where
             let out = default_out(&args.scene);
             let mut job = args.overrides.job()?;
             job.shard = shard;
-            render(stage, job, &args.overrides, out)
+            // The bytes the load read may since have changed: a resume then re-renders.
+            let text = crate::scene::load::read_bounded(&args.scene, u64::MAX).unwrap_or_default();
+            let source = Source {
+                name: args.scene.display().to_string(),
+                hash: crate::manifest::scene_hash(&text, stage.dependencies()),
+            };
+            render(stage, job, &args.overrides, out, source, args.resume)
         }
         Some(Command::Watch(args)) => {
             let stop = std::sync::Arc::new(AtomicBool::new(false));
@@ -357,7 +379,20 @@ pub fn check_summary(stage: &Stage) -> String {
     )
 }
 
-fn render(mut stage: Stage, job: Job, o: &Overrides, default_out: PathBuf) -> Result<()> {
+/// The scene a render comes from, for its manifest.
+struct Source {
+    name: String,
+    hash: String,
+}
+
+fn render(
+    mut stage: Stage,
+    mut job: Job,
+    o: &Overrides,
+    default_out: PathBuf,
+    source: Source,
+    resume: bool,
+) -> Result<()> {
     let settings = job.settings(&stage)?;
     let all = job
         .frames
@@ -379,6 +414,45 @@ fn render(mut stage: Stage, job: Job, o: &Overrides, default_out: PathBuf) -> Re
         ));
     }
     let out = o.out.clone().unwrap_or(default_out);
+    let shard = job.shard;
+    let mut manifest = Manifest::new(&source.name, source.hash, &settings, shard);
+    if resume && let Some(mine) = job.frame_list(&settings) {
+        if mine.len() > crate::frames::MAX_LISTED {
+            return Err(Error::Usage(format!(
+                "--resume takes at most {} frames ({} asked for)",
+                crate::frames::MAX_LISTED,
+                mine.len()
+            ))
+            .into());
+        }
+        let earlier = Manifest::read_all(&out);
+        // This run's manifest keeps the entries of its predecessor that still hold.
+        if let Some(prev) = earlier.iter().find(|m| {
+            m.scene_hash == manifest.scene_hash
+                && m.settings_hash == manifest.settings_hash
+                && m.shard == manifest.shard
+        }) {
+            manifest.frames = prev.frames.clone();
+        }
+        let todo: Vec<u32> = mine
+            .iter()
+            .filter(|&f| !manifest.is_done(&out, &earlier, f))
+            .collect();
+        manifest
+            .frames
+            .retain(|f, _| todo.binary_search(f).is_err());
+        say(format_args!(
+            "resume: {} of {} frame(s) already rendered in {}\n",
+            mine.len() - todo.len() as u64,
+            mine.len(),
+            out.display()
+        ));
+        if todo.is_empty() {
+            return Ok(());
+        }
+        job.frames = Some(FrameList::Listed(todo));
+        job.shard = None;
+    }
     let tty = std::io::stderr().is_terminal();
     let tiles = crate::render::tile_count(settings.width, settings.height);
     let bar = if tty {
@@ -421,7 +495,8 @@ fn render(mut stage: Stage, job: Job, o: &Overrides, default_out: PathBuf) -> Re
             }
         }),
     };
-    let reports = render_sequence(&mut stage, &job, &mut PngFolder(out.clone()), hooks)?;
+    let mut sink = ManifestFolder::new(out.clone(), manifest, shard);
+    let reports = render_sequence(&mut stage, &job, &mut sink, hooks)?;
     bar.finish_and_clear();
     let rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
     let secs: f64 = reports.iter().map(|r| r.render.as_secs_f64()).sum();

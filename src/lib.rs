@@ -25,6 +25,7 @@ pub mod frames;
 pub mod geometry;
 pub mod job;
 pub mod live;
+pub mod manifest;
 pub mod math;
 pub mod motion;
 pub mod output;

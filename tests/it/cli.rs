@@ -48,7 +48,12 @@ fn render_writes_numbered_frames_to_the_default_folder() {
     let dir = tmp.path().join("out/ball");
     assert_eq!(
         pngs(&dir),
-        ["frame_0000.png", "frame_0001.png", "frame_0002.png"]
+        [
+            "frame_0000.png",
+            "frame_0001.png",
+            "frame_0002.png",
+            "manifest.json"
+        ]
     );
     let img = image::open(dir.join("frame_0001.png")).unwrap();
     assert_eq!((img.width(), img.height()), (24, 16));
@@ -92,7 +97,7 @@ fn overrides_win_and_frame_ranges_follow_rust_syntax() {
     );
     assert_eq!(
         pngs(&tmp.path().join("a")),
-        ["frame_0005.png", "frame_0006.png"]
+        ["frame_0005.png", "frame_0006.png", "manifest.json"]
     );
     let img = image::open(tmp.path().join("a/frame_0005.png")).unwrap();
     assert_eq!((img.width(), img.height()), (10, 6));
@@ -103,14 +108,17 @@ fn overrides_win_and_frame_ranges_follow_rust_syntax() {
     assert!(out.status.success());
     assert_eq!(
         pngs(&tmp.path().join("b")),
-        ["frame_0001.png", "frame_0002.png"]
+        ["frame_0001.png", "frame_0002.png", "manifest.json"]
     );
     let out = kinescope(
         tmp.path(),
         &["render", "s.ron", "--out", "c", "--frame", "9"],
     );
     assert!(out.status.success());
-    assert_eq!(pngs(&tmp.path().join("c")), ["frame_0009.png"]);
+    assert_eq!(
+        pngs(&tmp.path().join("c")),
+        ["frame_0009.png", "manifest.json"]
+    );
 }
 
 #[test]
@@ -248,7 +256,7 @@ fn a_failed_write_leaves_the_previous_frame_untouched() {
     );
     assert_eq!(
         pngs(&tmp.path().join("o")),
-        ["frame_0000.png"],
+        ["frame_0000.png", "manifest.json"],
         "temp file left behind"
     );
 }

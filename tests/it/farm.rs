@@ -310,3 +310,165 @@ fn scheduler_variables_pick_the_shard_and_partial_ones_are_refused() {
         "nothing rendered on a refused shard"
     );
 }
+
+fn manifest(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_killed_render_resumes_without_redoing_finished_frames() {
+    let dir = setup();
+    // Slow enough per frame to be killed part-way.
+    let slow = SCENE.replace(
+        "width: 16, height: 12, samples: 2",
+        "width: 64, height: 48, samples: 256",
+    );
+    std::fs::write(dir.path().join("s.ron"), &slow).unwrap();
+    let r = kinescope(dir.path(), &["render", "s.ron", "--out", "whole"], &[]);
+    assert!(r.status.success());
+    let whole = frames_in(&dir.path().join("whole"));
+    assert_eq!(whole.len(), 12);
+    let m = manifest(&dir.path().join("whole"));
+    assert_eq!(m["format"], 1);
+    assert_eq!(m["scene"], "s.ron");
+    assert_eq!(m["settings"]["samples"], 256);
+    assert_eq!(m["frames"].as_object().unwrap().len(), 12);
+    for (n, bytes) in &whole {
+        let e = &m["frames"][n.to_string()];
+        assert_eq!(e["file"], format!("frame_{n:04}.png"));
+        assert_eq!(e["bytes"], bytes.len());
+        assert_eq!(e["sha256"], kinescope::manifest::sha256(bytes));
+        assert!(e["rays"].as_u64().unwrap() > 0);
+    }
+
+    // Killed (SIGKILL: no chance to tidy up) once a few frames are on disk.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        .args(["render", "s.ron", "--out", "seq"])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let recorded = |dir: &Path| {
+        std::fs::read(dir.join("manifest.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .map_or(0, |m| m["frames"].as_object().map_or(0, |f| f.len()))
+    };
+    // (A frame is on disk a moment before the manifest records it.)
+    while recorded(&dir.path().join("seq")) < 3 {
+        assert!(start.elapsed() < std::time::Duration::from_secs(120));
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let before = manifest(&dir.path().join("seq"));
+    let done = before["frames"].as_object().unwrap().len();
+    assert!((3..12).contains(&done), "{done} frames done when killed");
+
+    let r = kinescope(
+        dir.path(),
+        &["render", "s.ron", "--out", "seq", "--resume"],
+        &[],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        stdout.starts_with(&format!(
+            "resume: {done} of 12 frame(s) already rendered in seq\n"
+        )),
+        "{stdout}"
+    );
+    assert_eq!(
+        stdout.matches("frame ").count(),
+        12 - done,
+        "only the missing frames render: {stdout}"
+    );
+    assert!(
+        frames_in(&dir.path().join("seq")) == whole,
+        "the resumed sequence is the whole one"
+    );
+    let after = manifest(&dir.path().join("seq"));
+    for (n, e) in before["frames"].as_object().unwrap() {
+        assert_eq!(&after["frames"][n], e, "frame {n}: not rendered again");
+    }
+    let temps = std::fs::read_dir(dir.path().join("seq"))
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .count();
+    assert!(temps <= 1, "at most the killed frame's temp file is left");
+
+    // A damaged frame is rendered again, and only it.
+    let f5 = dir.path().join("seq/frame_0005.png");
+    std::fs::write(&f5, b"not a png").unwrap();
+    let r = kinescope(
+        dir.path(),
+        &["render", "s.ron", "--out", "seq", "--resume"],
+        &[],
+    );
+    assert!(
+        String::from_utf8_lossy(&r.stdout)
+            .starts_with("resume: 11 of 12 frame(s) already rendered")
+    );
+    assert!(frames_in(&dir.path().join("seq")) == whole);
+
+    // Another scene (or other settings) renders everything again.
+    std::fs::write(
+        dir.path().join("s.ron"),
+        slow.replace("Rgb(0.8, 0.3, 0.2)", "Rgb(0.2, 0.3, 0.8)"),
+    )
+    .unwrap();
+    let r = kinescope(
+        dir.path(),
+        &["render", "s.ron", "--out", "seq", "--resume", "--spp", "4"],
+        &[],
+    );
+    assert!(
+        String::from_utf8_lossy(&r.stdout).starts_with("resume: 0 of 12 frame(s) already rendered")
+    );
+    let redone = frames_in(&dir.path().join("seq"));
+    assert!(redone.iter().all(|(n, b)| whole[n] != *b));
+}
+
+#[test]
+fn shards_keep_a_manifest_each_and_resume_from_all_of_them() {
+    let dir = setup();
+    for i in 0..3 {
+        let shard = format!("{i}/3");
+        let r = kinescope(
+            dir.path(),
+            &["render", "s.ron", "--shard", &shard, "--out", "o"],
+            &[],
+        );
+        assert!(r.status.success());
+    }
+    let names: Vec<String> = {
+        let mut v: Vec<String> = std::fs::read_dir(dir.path().join("o"))
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("manifest"))
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(
+        names,
+        [
+            "manifest.shard-0-of-3.json",
+            "manifest.shard-1-of-3.json",
+            "manifest.shard-2-of-3.json"
+        ]
+    );
+    let r = kinescope(
+        dir.path(),
+        &["render", "s.ron", "--out", "o", "--resume"],
+        &[],
+    );
+    assert!(
+        String::from_utf8_lossy(&r.stdout)
+            .starts_with("resume: 12 of 12 frame(s) already rendered")
+    );
+}

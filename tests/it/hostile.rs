@@ -724,6 +724,9 @@ fn ctrl_c_during_render_leaves_no_temp_file_and_exits_130() {
         // Every frame on disk is whole.
         for e in std::fs::read_dir(&out).unwrap() {
             let p = e.unwrap().path();
+            if p.extension().is_none_or(|x| x != "png") {
+                continue;
+            }
             let img = image::open(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             assert_eq!((img.width(), img.height()), (96, 64));
         }
