@@ -62,6 +62,20 @@ impl Camera {
         Ray::new(Vec3A::from(o), Vec3A::from(d), time)
     }
 
+    /// Where world point `p` appears on the film (`[0,1)²` inside the image, x right, y
+    /// down), through the lens centre: the pinhole image, and for a thin lens the centre
+    /// of the point's circle of confusion. `None` for points not in front of the lens.
+    pub fn project(&self, p: Vec3A) -> Option<Vec2> {
+        let v = p - self.position;
+        let z = v.dot(self.forward);
+        if z.is_nan() || z <= 0.0 {
+            return None;
+        }
+        let sx = v.dot(self.right) / (z * self.tan_half_fov * self.aspect);
+        let sy = v.dot(self.up) / (z * self.tan_half_fov);
+        Some(Vec2::new(0.5 * (sx + 1.0), 0.5 * (1.0 - sy)))
+    }
+
     /// The rays of [`Camera::generate_ray`] for four film points (`film_x`, `film_y`), lens
     /// samples and times at once, lanes as rays: the same kernel at four lanes, so the
     /// same rays bit for bit, in a quarter of the instructions. Also returns them as a

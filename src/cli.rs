@@ -11,14 +11,17 @@ use std::sync::atomic::AtomicBool;
 
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::ecs::Stage;
 use crate::error::Error;
+use crate::film::ToneCurve;
+use crate::frame::RenderSettings;
 use crate::frames::{FrameList, Shard, ShardMode};
 use crate::job::{Job, thread_pool};
 use crate::manifest::{Manifest, ManifestFolder};
+use crate::output::{Format, Naming, Outputs};
 use crate::pipeline::{FrameReport, Hooks, render_sequence};
+use crate::progress;
 use crate::scene;
 
 /// The version line: package version and the git commit the binary was built from.
@@ -81,6 +84,9 @@ pub enum Command {
     Check {
         /// The scene file.
         scene: PathBuf,
+        /// Print the summary as one JSON object.
+        #[arg(long)]
+        json: bool,
     },
 }
 
@@ -107,6 +113,38 @@ pub struct RenderArgs {
     /// (its files included) and settings, with their files unchanged.
     #[arg(long)]
     pub resume: bool,
+    /// File formats, comma-separated: png (8-bit sRGB), png16 (16-bit sRGB), exr
+    /// (linear half RGBA with depth, normal, albedo, motion and id layers) [default: png,
+    /// or the one --out's extension names].
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = parse_format)]
+    pub format: Vec<Format>,
+    /// EXR colour in 32-bit float instead of half.
+    #[arg(long)]
+    pub exr_float: bool,
+    /// Leave the depth, normal, albedo, motion and id layers out of EXR files.
+    #[arg(long)]
+    pub no_aovs: bool,
+    /// Then write an animated GIF of the frames at the scene's fps.
+    #[arg(long, value_name = "FILE")]
+    pub gif: Option<PathBuf>,
+    /// Then encode an H.264 MP4 of the frames at the scene's fps (needs ffmpeg).
+    #[arg(long, value_name = "FILE")]
+    pub mp4: Option<PathBuf>,
+    /// Print nothing but warnings and errors.
+    #[arg(long, conflicts_with = "json")]
+    pub quiet: bool,
+    /// Print one JSON object per line on stdout (start, frame_start, progress,
+    /// frame_done, done, error) instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_format(s: &str) -> std::result::Result<Format, String> {
+    Format::parse(s)
+}
+
+fn parse_curve(s: &str) -> std::result::Result<ToneCurve, String> {
+    ToneCurve::parse(s).ok_or_else(|| format!("`{s}`: the curves are clamp, reinhard and aces"))
 }
 
 fn parse_shard_mode(s: &str) -> std::result::Result<ShardMode, String> {
@@ -181,28 +219,35 @@ where
                 &Overrides::default(),
                 out.to_path_buf(),
                 source,
-                false,
+                &RenderOpts::default(),
             )
         }
         Some(Command::Render(args)) => {
-            let shard = args.shard()?;
-            let stage = load_scene(&args.scene)?;
-            let out = default_out(&args.scene);
-            let mut job = args.overrides.job()?;
-            job.shard = shard;
-            // The bytes the load read may since have changed: a resume then re-renders.
-            let text = crate::scene::load::read_bounded(&args.scene, u64::MAX).unwrap_or_default();
-            let source = Source {
-                name: args.scene.display().to_string(),
-                hash: crate::manifest::scene_hash(&text, stage.dependencies()),
-            };
-            render(stage, job, &args.overrides, out, source, args.resume)
+            let json = args.json;
+            let result = render_command(args);
+            if let Err(e) = &result
+                && json
+            {
+                progress::Progress::new(progress::Mode::Json, 0, 0).error(&format!("{e:#}"));
+            }
+            result
         }
         Some(Command::Watch(args)) => {
             let stop = std::sync::Arc::new(AtomicBool::new(false));
             let s = stop.clone();
             // Ctrl-C: finish cleanly (the running tile batch stops, no temp file is left).
             let _ = ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed));
+            if let Some(out) = &args.overrides.out
+                && out
+                    .file_name()
+                    .is_some_and(|n| n.to_string_lossy().contains('#'))
+            {
+                return Err(Error::Usage(format!(
+                    "--out {}: watch writes frame_NNNN.png files into a folder (patterns are for render)",
+                    out.display()
+                ))
+                .into());
+            }
             let opts = crate::watch::WatchOptions {
                 out_dir: args
                     .overrides
@@ -269,7 +314,7 @@ where
             say(format_args!("{}", crate::bench::table(&report)));
             Ok(())
         }
-        Some(Command::Check { scene }) => {
+        Some(Command::Check { scene, json }) => {
             let mut stage = load_scene(&scene)?;
             // Fail where a render of the scene's frames would: the bounds of every
             // entity over its frames stay in the working range. Every frame, up to a
@@ -279,7 +324,11 @@ where
             let samples = samples.clamp(2, CHECK_FRAMES) as u32;
             stage.check_frames(s.frames.clone(), s.fps, samples)?;
             crate::job::check_film_memory(s.width, s.height, Job::new().thread_count())?;
-            say(format_args!("{}\n", check_summary(&stage)));
+            if json {
+                say(format_args!("{}\n", check_json(&stage)));
+            } else {
+                say(format_args!("{}\n", check_summary(&stage)));
+            }
             Ok(())
         }
     }
@@ -288,7 +337,7 @@ where
 /// Writes to stdout. A closed stdout (`kinescope render … | head -1`) ends the process
 /// quietly, as it does other command-line tools, instead of panicking as `println!`
 /// would; a frame being written is not left as a temp file.
-fn say(args: std::fmt::Arguments) {
+pub(crate) fn say(args: std::fmt::Arguments) {
     use std::io::Write;
     let mut o = std::io::stdout().lock();
     if let Err(e) = o.write_fmt(args).and_then(|()| o.flush())
@@ -379,32 +428,175 @@ pub fn check_summary(stage: &Stage) -> String {
     )
 }
 
+/// `kinescope render`.
+fn render_command(args: RenderArgs) -> Result<()> {
+    let shard = args.shard()?;
+    let stage = load_scene(&args.scene)?;
+    let out = default_out(&args.scene);
+    let mut job = args.overrides.job()?;
+    job.shard = shard;
+    // The bytes the load read may since have changed: a resume then re-renders.
+    let text = crate::scene::load::read_bounded(&args.scene, u64::MAX).unwrap_or_default();
+    let source = Source {
+        name: args.scene.display().to_string(),
+        hash: crate::manifest::scene_hash(&text, stage.dependencies()),
+    };
+    render(
+        stage,
+        job,
+        &args.overrides,
+        out,
+        source,
+        &RenderOpts::of(&args),
+    )
+}
+
+/// The summary `kinescope check --json` prints.
+pub fn check_json(stage: &Stage) -> serde_json::Value {
+    let m = stage.summary();
+    let s = stage.settings();
+    serde_json::json!({
+        "scene": stage.path().display().to_string(),
+        "ok": true,
+        "entities": m.entities,
+        "moving": m.moving,
+        "triangles": m.triangles,
+        "lights": m.lights,
+        "materials": m.materials,
+        "frames": {"start": s.frames.start, "end": s.frames.end, "count": s.frames.end - s.frames.start},
+        "fps": s.fps,
+        "width": s.width,
+        "height": s.height,
+        "spp": s.spp,
+        "alpha": s.alpha,
+        "exposure": s.view.exposure,
+        "view": s.view.curve.name(),
+    })
+}
+
 /// The scene a render comes from, for its manifest.
 struct Source {
     name: String,
     hash: String,
 }
 
+/// What `render` writes and prints, besides the job.
+#[derive(Debug, Default)]
+struct RenderOpts {
+    resume: bool,
+    formats: Vec<Format>,
+    exr_float: bool,
+    no_aovs: bool,
+    gif: Option<PathBuf>,
+    mp4: Option<PathBuf>,
+    quiet: bool,
+    json: bool,
+}
+
+impl RenderOpts {
+    fn of(args: &RenderArgs) -> RenderOpts {
+        RenderOpts {
+            resume: args.resume,
+            formats: args.format.clone(),
+            exr_float: args.exr_float,
+            no_aovs: args.no_aovs,
+            gif: args.gif.clone(),
+            mp4: args.mp4.clone(),
+            quiet: args.quiet,
+            json: args.json,
+        }
+    }
+}
+
+/// The files `--out` and `--format` ask for.
+pub fn outputs(out: &Path, formats: &[Format], exr_float: bool) -> Result<Outputs, Error> {
+    let (naming, named) = Naming::parse(out).map_err(|e| Error::Usage(format!("--out {e}")))?;
+    let mut formats = formats.to_vec();
+    formats.sort();
+    formats.dedup();
+    if formats.is_empty() {
+        formats.push(named.unwrap_or(Format::Png));
+    }
+    if let Some(n) = named
+        && !formats.iter().any(|f| f.extension() == n.extension())
+    {
+        return Err(Error::Usage(format!(
+            "--out {} names .{} files, and --format asks for {}",
+            out.display(),
+            n.extension(),
+            formats
+                .iter()
+                .map(|f| f.name())
+                .collect::<Vec<_>>()
+                .join(",")
+        )));
+    }
+    if formats.contains(&Format::Png) && formats.contains(&Format::Png16) {
+        return Err(Error::Usage(
+            "--format png and png16 would write the same .png files: choose one".into(),
+        ));
+    }
+    Ok(Outputs {
+        naming,
+        formats,
+        exr_float,
+    })
+}
+
 fn render(
+    stage: Stage,
+    job: Job,
+    o: &Overrides,
+    default_out: PathBuf,
+    source: Source,
+    opts: &RenderOpts,
+) -> Result<()> {
+    let mode = if opts.json {
+        progress::Mode::Json
+    } else if opts.quiet {
+        progress::Mode::Quiet
+    } else if std::io::stderr().is_terminal() {
+        progress::Mode::Bar
+    } else {
+        progress::Mode::Log
+    };
+    render_with(stage, job, o, default_out, source, opts, mode)
+}
+
+fn render_with(
     mut stage: Stage,
     mut job: Job,
     o: &Overrides,
     default_out: PathBuf,
     source: Source,
-    resume: bool,
+    opts: &RenderOpts,
+    mode: progress::Mode,
 ) -> Result<()> {
+    let out = o.out.clone().unwrap_or(default_out);
+    let outputs = outputs(&out, &opts.formats, opts.exr_float)?;
+    job.aovs = outputs.formats.contains(&Format::Exr) && !opts.no_aovs;
     let settings = job.settings(&stage)?;
     let all = job
         .frames
         .clone()
         .unwrap_or_else(|| FrameList::range(settings.frames.clone()));
+    if (opts.gif.is_some() || opts.mp4.is_some()) && job.shard.is_some() {
+        return Err(Error::Usage(
+            "--gif and --mp4 need the whole sequence: make them in a run without shards (with --resume it renders only what the shards left)".into(),
+        )
+        .into());
+    }
+    if opts.mp4.is_some() {
+        crate::preview::check_ffmpeg()?;
+    }
     if let Some(w) = frames_warning(&all, &stage.settings().frames) {
         eprintln!("warning: {w}");
     }
+    let info = crate::progress::Progress::new(mode, 0, 0);
     if let Some(shard) = job.shard {
         let mine = job.frame_list(&settings);
-        say(format_args!(
-            "shard {}/{}: {}\n",
+        info.info(&format!(
+            "shard {}/{}: {}",
             shard.index,
             shard.count,
             mine.map_or(
@@ -413,10 +605,13 @@ fn render(
             )
         ));
     }
-    let out = o.out.clone().unwrap_or(default_out);
+    let dir = outputs.naming.dir().to_path_buf();
     let shard = job.shard;
-    let mut manifest = Manifest::new(&source.name, source.hash, &settings, shard);
-    if resume && let Some(mine) = job.frame_list(&settings) {
+    let mut manifest = Manifest::new(&source.name, source.hash, &settings, &outputs, shard);
+    let mut skip_render = false;
+    if opts.resume
+        && let Some(mine) = job.frame_list(&settings)
+    {
         if mine.len() > crate::frames::MAX_LISTED {
             return Err(Error::Usage(format!(
                 "--resume takes at most {} frames ({} asked for)",
@@ -425,7 +620,7 @@ fn render(
             ))
             .into());
         }
-        let earlier = Manifest::read_all(&out);
+        let earlier = Manifest::read_all(&dir);
         // This run's manifest keeps the entries of its predecessor that still hold.
         if let Some(prev) = earlier.iter().find(|m| {
             m.scene_hash == manifest.scene_hash
@@ -436,37 +631,63 @@ fn render(
         }
         let todo: Vec<u32> = mine
             .iter()
-            .filter(|&f| !manifest.is_done(&out, &earlier, f))
+            .filter(|&f| !manifest.is_done(&dir, &earlier, f, &outputs.file_names(f)))
             .collect();
         manifest
             .frames
             .retain(|f, _| todo.binary_search(f).is_err());
-        say(format_args!(
-            "resume: {} of {} frame(s) already rendered in {}\n",
+        info.info(&format!(
+            "resume: {} of {} frame(s) already rendered in {}",
             mine.len() - todo.len() as u64,
             mine.len(),
-            out.display()
+            dir.display()
         ));
-        if todo.is_empty() {
-            return Ok(());
-        }
+        skip_render = todo.is_empty();
         job.frames = Some(FrameList::Listed(todo));
         job.shard = None;
     }
-    let tty = std::io::stderr().is_terminal();
+    if !skip_render {
+        render_frames(
+            &mut stage,
+            &job,
+            &settings,
+            outputs.clone(),
+            manifest,
+            shard,
+            mode,
+        )?;
+    }
+    if let Some(path) = &opts.gif {
+        crate::preview::write_gif(path, &outputs, &all, settings.fps, &settings.view)?;
+        info.info(&format!("gif: {}", path.display()));
+    }
+    if let Some(path) = &opts.mp4 {
+        crate::preview::write_mp4(path, &outputs, &all, settings.fps, &settings.view)?;
+        info.info(&format!("mp4: {}", path.display()));
+    }
+    Ok(())
+}
+
+/// Renders the frames of `job` into `outputs`, showing progress in `mode`.
+fn render_frames(
+    stage: &mut Stage,
+    job: &Job,
+    settings: &RenderSettings,
+    outputs: Outputs,
+    manifest: Manifest,
+    shard: Option<Shard>,
+    mode: progress::Mode,
+) -> Result<()> {
+    let count = job.frame_list(settings).map_or(0, |f| f.len());
     let tiles = crate::render::tile_count(settings.width, settings.height);
-    let bar = if tty {
-        ProgressBar::new(tiles)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:40}] {pos}/{len} tiles {elapsed_precise} eta {eta}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
-    );
+    let progress = crate::progress::Progress::new(mode, count, tiles);
+    progress.begin(serde_json::json!({
+        "width": settings.width,
+        "height": settings.height,
+        "spp": settings.spp,
+        "out": outputs.naming.dir().display().to_string(),
+        "formats": outputs.formats.iter().map(|f| f.name()).collect::<Vec<_>>(),
+    }));
     // Ctrl-C stops the frame being rendered between tiles (a frame being written is
     // finished or removed: no temp file is left); a second Ctrl-C exits at once, removing
     // any temp file being written.
@@ -477,45 +698,62 @@ fn render(
             std::process::exit(130);
         }
     });
-    let cancel = &CANCEL;
-    let tile_done = || bar.inc(1);
+    let tile_done = || progress.tile();
+    let mut index = 0u64;
+    let names = outputs.clone();
     let hooks = Hooks {
-        cancel,
+        cancel: &CANCEL,
         tile_done: &tile_done,
         frame_start: Box::new(|f: u32| {
-            bar.reset();
-            bar.set_prefix(format!("frame {f}"));
+            index += 1;
+            progress.frame_start(f, index);
         }),
         pass_start: Box::new(|_, _, _| {}),
         frame_done: Box::new(|r: &FrameReport| {
-            if tty {
-                bar.println(r.summary());
-            } else {
-                say(format_args!("{}\n", r.summary()));
-            }
+            progress.frame_done(r, &names.file_names(r.frame));
         }),
     };
-    let mut sink = ManifestFolder::new(out.clone(), manifest, shard);
-    let reports = render_sequence(&mut stage, &job, &mut sink, hooks)?;
-    bar.finish_and_clear();
+    let dir = outputs.naming.dir().to_path_buf();
+    let mut sink = ManifestFolder::new(outputs, manifest, shard);
+    let reports = render_sequence(stage, job, &mut sink, hooks)?;
     let rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
     let secs: f64 = reports.iter().map(|r| r.render.as_secs_f64()).sum();
-    say(format_args!(
-        "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s\n",
+    let line = format!(
+        "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s",
         reports.len(),
-        out.display(),
+        dir.display(),
         job.thread_count(),
         rays as f64 / secs.max(1e-9) / 1e6
-    ));
+    );
+    progress.finish(
+        &line,
+        serde_json::json!({
+            "frames": reports.len(),
+            "render_s": (secs * 1000.0).round() / 1000.0,
+            "rays": rays,
+            "threads": job.thread_count(),
+        }),
+    );
     Ok(())
 }
 
 /// Settings that override the scene file.
 #[derive(Debug, Args, Default, Clone)]
 pub struct Overrides {
-    /// Output folder (default: out/ and the scene file name without .ron).
+    /// Output folder (default: out/ and the scene file name without .ron), or for
+    /// `render` a file pattern with # for the frame digits: shots/sc010_####.exr.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// A transparent film: camera rays that miss add no colour, and images get an alpha
+    /// channel of coverage.
+    #[arg(long)]
+    pub alpha: bool,
+    /// Exposure of display images (PNG, GIF, MP4) in stops; EXR stays linear.
+    #[arg(long, value_name = "STOPS", allow_negative_numbers = true)]
+    pub exposure: Option<f32>,
+    /// Tone curve of display images: clamp, reinhard or aces.
+    #[arg(long, value_name = "CURVE", value_parser = parse_curve)]
+    pub view: Option<ToneCurve>,
     /// Frames to render: N, A-B or A..=B (B included), A..B (half-open), any range
     /// with a step (A..B:S), or a comma-separated list of these (1,3,5-9).
     #[arg(long, value_parser = parse_frames, conflicts_with = "frame")]
@@ -553,6 +791,10 @@ impl Overrides {
             seed: self.seed,
             pool: None,
             progressive: false,
+            alpha: self.alpha.then_some(true),
+            exposure: self.exposure,
+            curve: self.view,
+            aovs: false,
         };
         if let Some(f) = self.frame {
             job = job.frame(f)?;

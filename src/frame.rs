@@ -29,6 +29,11 @@ pub struct RenderSettings {
     pub background: Vec3A,
     /// Ambient light, multiplied by the diffuse colour.
     pub ambient: Vec3A,
+    /// A transparent film: camera rays that miss add no colour, and the film records
+    /// coverage.
+    pub alpha: bool,
+    /// The view transform of display images.
+    pub view: crate::film::View,
 }
 
 /// One frame, ready to render.

@@ -10,8 +10,10 @@ use std::sync::Arc;
 
 use crate::ecs::Stage;
 use crate::error::{Error, Result};
+use crate::film::ToneCurve;
 use crate::frame::RenderSettings;
 use crate::frames::{FrameList, Shard};
+use crate::render::Layers;
 use crate::scene::load::validate_settings;
 
 /// What to render: frames and setting overrides (`None`: the scene's own), and the
@@ -36,6 +38,14 @@ pub struct Job {
     /// pixel, then the frame's), each shown to the sink: the live view's progressive
     /// refinement. The frame's film has the same bits either way.
     pub progressive: bool,
+    /// A transparent film with coverage ([`RenderSettings::alpha`]); `None`: the scene's.
+    pub alpha: Option<bool>,
+    /// Exposure of display images in stops; `None`: the scene's.
+    pub exposure: Option<f32>,
+    /// Tone curve of display images; `None`: the scene's.
+    pub curve: Option<ToneCurve>,
+    /// Record the first-hit layers (depth, normal, albedo, motion, ids) in each film.
+    pub aovs: bool,
 }
 
 impl Job {
@@ -103,6 +113,9 @@ impl Job {
         s.height = self.height.unwrap_or(s.height);
         s.spp = self.spp.unwrap_or(s.spp);
         s.seed = self.seed.unwrap_or(s.seed);
+        s.alpha = self.alpha.unwrap_or(s.alpha);
+        s.view.exposure = self.exposure.unwrap_or(s.view.exposure);
+        s.view.curve = self.curve.unwrap_or(s.view.curve);
         validate_settings(&s, Path::new("command line"))?;
         Ok(s)
     }
@@ -135,6 +148,10 @@ impl Job {
             seed: Some(s.seed),
             pool: self.pool.clone(),
             progressive: false,
+            alpha: self.alpha,
+            exposure: self.exposure,
+            curve: self.curve,
+            aovs: false,
         })
     }
 
@@ -143,6 +160,14 @@ impl Job {
         match &self.pool {
             Some(pool) => pool.install(f),
             None => f(),
+        }
+    }
+
+    /// What the job's films record besides colour, for frames of `settings`.
+    pub fn layers(&self, settings: &RenderSettings) -> Layers {
+        Layers {
+            alpha: settings.alpha,
+            aovs: self.aovs,
         }
     }
 
@@ -195,8 +220,22 @@ pub const RENDER_BYTES_PER_THREAD: u64 = 64 << 20;
 /// [`FILM_BYTES_PER_PIXEL`] against `KINESCOPE_MAX_FILM_BYTES` when set, else against
 /// the memory available to this process (free memory, and its address-space limit).
 pub fn check_film_memory(width: u32, height: u32, threads: usize) -> Result<()> {
+    check_film_memory_of(width, height, Layers::BEAUTY, threads)
+}
+
+/// [`check_film_memory`] for films recording `layers` (coverage and the first-hit
+/// layers add to the estimate).
+pub fn check_film_memory_of(width: u32, height: u32, layers: Layers, threads: usize) -> Result<()> {
     use crate::scene::{ENV_MAX_FILM_BYTES, ResourceLimits, human_bytes};
-    let need = u64::from(width) * u64::from(height) * FILM_BYTES_PER_PIXEL
+    // Coverage: its counts (twice, as the colour's) and the resolved alpha.
+    let coverage = if layers.alpha || layers.aovs { 12 } else { 0 };
+    let aovs = if layers.aovs {
+        crate::render::AOV_BYTES_PER_PIXEL
+    } else {
+        0
+    };
+    let per_pixel = FILM_BYTES_PER_PIXEL + coverage + aovs;
+    let need = u64::from(width) * u64::from(height) * per_pixel
         + (threads as u64 + 1) * RENDER_BYTES_PER_THREAD;
     let (limit, what) = match ResourceLimits::from_env()?.film_bytes {
         Some(l) => (l, format!("the limit {ENV_MAX_FILM_BYTES} sets")),

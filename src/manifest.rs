@@ -5,11 +5,12 @@
 //! `manifest.json` (or `manifest.shard-I-of-N.json` for one shard of a sharded run, so
 //! shards sharing a folder never write the same file) holds the Kinescope version and
 //! commit, the scene's path and content hash (the scene file and every file it
-//! references, SHA-256), the effective settings and their hash, and per frame its file,
-//! the file's SHA-256 and size, its render time and its rays. It is rewritten
-//! atomically after every frame. `--resume` reads every manifest in the folder: a frame
-//! is done when an entry of the same scene hash and settings names a file that is still
-//! there with the recorded size and hash.
+//! references, SHA-256), the effective settings (outputs included) and their hash, and
+//! per frame its files (one per format) with each file's SHA-256 and size, its render
+//! time and its rays. It is rewritten atomically after every frame. `--resume` reads
+//! every manifest in the folder: a frame is done when an entry of the same scene hash
+//! and settings names the files this run would write, each still there with the
+//! recorded size and hash.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -19,23 +20,48 @@ use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
 use crate::film::Film;
+use crate::film::View;
 use crate::frame::RenderSettings;
 use crate::frames::Shard;
-use crate::output::{encode_png, frame_file_name, remove_stale_temps, write_atomic};
+use crate::output::{Outputs, remove_stale_temps, write_atomic};
 use crate::pipeline::{PassReport, Sink};
 
 /// The manifest's format version.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
-/// One frame in a manifest.
+/// One file of a frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FrameEntry {
+pub struct FileEntry {
     /// The file, in the manifest's folder.
     pub file: String,
     /// SHA-256 of the file, hex.
     pub sha256: String,
     /// The file's size.
     pub bytes: u64,
+}
+
+impl FileEntry {
+    /// The entry of `bytes` written as `file`.
+    pub fn of(file: String, bytes: &[u8]) -> FileEntry {
+        FileEntry {
+            file,
+            sha256: sha256(bytes),
+            bytes: bytes.len() as u64,
+        }
+    }
+
+    /// Whether the file is in `dir` with the recorded size and hash.
+    pub fn holds(&self, dir: &Path) -> bool {
+        std::fs::read(dir.join(&self.file))
+            .is_ok_and(|b| b.len() as u64 == self.bytes && sha256(&b) == self.sha256)
+    }
+}
+
+/// One frame in a manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameEntry {
+    /// Its files, one per format.
+    pub files: Vec<FileEntry>,
     /// Seconds rendering it (all passes).
     pub render_s: f64,
     /// Rays traced.
@@ -94,8 +120,8 @@ pub fn scene_hash(scene: &[u8], dependencies: &[PathBuf]) -> String {
     hex(&h.finalize())
 }
 
-/// The settings a frame's pixels depend on (its number aside), as JSON.
-pub fn settings_value(s: &RenderSettings) -> serde_json::Value {
+/// The settings a frame's files depend on (its number aside), as JSON.
+pub fn settings_value(s: &RenderSettings, outputs: &Outputs) -> serde_json::Value {
     serde_json::json!({
         "width": s.width,
         "height": s.height,
@@ -106,6 +132,11 @@ pub fn settings_value(s: &RenderSettings) -> serde_json::Value {
         "seed": s.seed,
         "background": s.background.to_array(),
         "ambient": s.ambient.to_array(),
+        "alpha": s.alpha,
+        "exposure": s.view.exposure,
+        "view": s.view.curve.name(),
+        "formats": outputs.formats.iter().map(|f| f.name()).collect::<Vec<_>>(),
+        "exr": if outputs.exr_float { "float" } else { "half" },
     })
 }
 
@@ -127,9 +158,10 @@ impl Manifest {
         scene: &str,
         scene_hash: String,
         settings: &RenderSettings,
+        outputs: &Outputs,
         shard: Option<Shard>,
     ) -> Manifest {
-        let settings = settings_value(settings);
+        let settings = settings_value(settings, outputs);
         Manifest {
             format: FORMAT,
             kinescope: env!("CARGO_PKG_VERSION").into(),
@@ -168,17 +200,56 @@ impl Manifest {
     }
 
     /// Whether `frame` is done in `dir` for this run's scene and settings, by any of
-    /// `manifests`: an entry of the same hashes whose file is there, unchanged.
-    pub fn is_done(&self, dir: &Path, manifests: &[Manifest], frame: u32) -> bool {
+    /// `manifests`: an entry of the same hashes with the files `names`, each there,
+    /// unchanged.
+    pub fn is_done(
+        &self,
+        dir: &Path,
+        manifests: &[Manifest],
+        frame: u32,
+        names: &[String],
+    ) -> bool {
         manifests
             .iter()
             .filter(|m| m.scene_hash == self.scene_hash && m.settings_hash == self.settings_hash)
             .filter_map(|m| m.frames.get(&frame))
             .any(|e| {
-                e.file == frame_file_name(frame)
-                    && std::fs::read(dir.join(&e.file))
-                        .is_ok_and(|b| b.len() as u64 == e.bytes && sha256(&b) == e.sha256)
+                e.files.len() == names.len()
+                    && e.files
+                        .iter()
+                        .zip(names)
+                        .all(|(f, n)| f.file == *n && f.holds(dir))
             })
+    }
+
+    /// `manifests` (of shards sharing a folder) as one: the first's header, every frame
+    /// of those with its scene and settings hashes, and no shard. An error names a
+    /// manifest of another scene or settings.
+    pub fn merge(manifests: &[(String, Manifest)]) -> Result<Manifest> {
+        let Some((_, first)) = manifests.first() else {
+            return Err(Error::Usage("no manifests to merge".into()));
+        };
+        let mut out = Manifest {
+            shard: None,
+            frames: BTreeMap::new(),
+            ..first.clone()
+        };
+        for (name, m) in manifests {
+            if m.scene_hash != first.scene_hash || m.settings_hash != first.settings_hash {
+                return Err(Error::Usage(format!(
+                    "{name} records another scene or other settings than {} (scene {} vs {}, settings {} vs {})",
+                    manifests[0].0,
+                    &m.scene_hash[..12.min(m.scene_hash.len())],
+                    &first.scene_hash[..12.min(first.scene_hash.len())],
+                    &m.settings_hash[..12.min(m.settings_hash.len())],
+                    &first.settings_hash[..12.min(first.settings_hash.len())],
+                )));
+            }
+            for (&f, e) in &m.frames {
+                out.frames.entry(f).or_insert_with(|| e.clone());
+            }
+        }
+        Ok(out)
     }
 
     /// Writes the manifest to `dir` atomically.
@@ -188,33 +259,36 @@ impl Manifest {
     }
 }
 
-/// Frames as 8-bit sRGB PNGs in a folder (the bytes `PngFolder` writes), each recorded
-/// in the folder's manifest as it is written. Entries of earlier runs of the same scene
-/// and settings are kept.
+/// Frames as files of each format of an [`Outputs`] (8-bit PNGs with the bytes
+/// `PngFolder` writes), each frame recorded in the folder's manifest once its files are
+/// written. Entries of earlier runs of the same scene and settings are kept.
 pub struct ManifestFolder {
-    dir: PathBuf,
+    outputs: Outputs,
     manifest: Manifest,
     shard: Option<Shard>,
+    view: View,
     /// The frame's render time and rays so far (its passes).
     pending: (f64, u64),
 }
 
 impl ManifestFolder {
-    /// A sink writing into `dir`, recording into `manifest` (with the entries of an
+    /// A sink writing `outputs`, recording into `manifest` (with the entries of an
     /// earlier run of the same scene and settings already in it, when resuming).
-    pub fn new(dir: PathBuf, manifest: Manifest, shard: Option<Shard>) -> ManifestFolder {
+    pub fn new(outputs: Outputs, manifest: Manifest, shard: Option<Shard>) -> ManifestFolder {
         ManifestFolder {
-            dir,
+            outputs,
             manifest,
             shard,
+            view: View::default(),
             pending: (0.0, 0),
         }
     }
 }
 
 impl Sink for ManifestFolder {
-    fn start(&mut self) -> Result<()> {
-        remove_stale_temps(&self.dir, std::time::SystemTime::now());
+    fn start(&mut self, settings: &RenderSettings) -> Result<()> {
+        self.view = settings.view;
+        remove_stale_temps(self.outputs.naming.dir(), std::time::SystemTime::now());
         Ok(())
     }
 
@@ -225,22 +299,27 @@ impl Sink for ManifestFolder {
     }
 
     fn frame(&mut self, frame: u32, film: Film) -> Result<Option<PathBuf>> {
-        let name = frame_file_name(frame);
-        let path = self.dir.join(&name);
-        let png = encode_png(&path, film.width, film.height, &film.to_srgb8())?;
-        write_atomic(&path, &png)?;
+        let o = &self.outputs;
+        let mut files = Vec::with_capacity(o.formats.len());
+        let mut first = None;
+        for &format in &o.formats {
+            let name = o.naming.file_name(frame, format);
+            let path = o.naming.dir().join(&name);
+            let bytes = crate::encode::encode(&path, &film, format, &self.view, o.exr_float)?;
+            write_atomic(&path, &bytes)?;
+            files.push(FileEntry::of(name, &bytes));
+            first.get_or_insert(path);
+        }
         let (render_s, rays) = std::mem::take(&mut self.pending);
         self.manifest.frames.insert(
             frame,
             FrameEntry {
-                file: name,
-                sha256: sha256(&png),
-                bytes: png.len() as u64,
+                files,
                 render_s: (render_s * 1e6).round() / 1e6,
                 rays,
             },
         );
-        self.manifest.write(&self.dir, self.shard)?;
-        Ok(Some(path))
+        self.manifest.write(o.naming.dir(), self.shard)?;
+        Ok(first)
     }
 }

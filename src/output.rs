@@ -18,6 +18,161 @@ pub fn frame_file_name(frame: u32) -> String {
     format!("frame_{frame:04}.png")
 }
 
+/// A file format of rendered frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Format {
+    /// 8-bit sRGB PNG through the view transform.
+    Png,
+    /// 16-bit sRGB PNG through the view transform.
+    Png16,
+    /// Linear scene-referred OpenEXR with the first-hit layers.
+    Exr,
+}
+
+impl Format {
+    /// The name `--format` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Png => "png",
+            Format::Png16 => "png16",
+            Format::Exr => "exr",
+        }
+    }
+
+    /// The file extension (without the dot).
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Png | Format::Png16 => "png",
+            Format::Exr => "exr",
+        }
+    }
+
+    /// Parses a `--format` name.
+    pub fn parse(s: &str) -> std::result::Result<Format, String> {
+        match s {
+            "png" => Ok(Format::Png),
+            "png16" => Ok(Format::Png16),
+            "exr" => Ok(Format::Exr),
+            _ => Err(format!("`{s}`: the formats are png, png16 and exr")),
+        }
+    }
+}
+
+/// What a render writes for each frame: a file per format, named by `naming`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Outputs {
+    /// Where and under which names.
+    pub naming: Naming,
+    /// The formats, each at most once (png and png16 not together: same names).
+    pub formats: Vec<Format>,
+    /// EXR colour in 32-bit float rather than half.
+    pub exr_float: bool,
+}
+
+impl Outputs {
+    /// 8-bit PNGs `frame_NNNN.png` in `dir` (what `render` writes by default).
+    pub fn png_folder(dir: impl Into<PathBuf>) -> Outputs {
+        Outputs {
+            naming: Naming::folder(dir),
+            formats: vec![Format::Png],
+            exr_float: false,
+        }
+    }
+
+    /// The file names of `frame`, one per format.
+    pub fn file_names(&self, frame: u32) -> Vec<String> {
+        self.formats
+            .iter()
+            .map(|&f| self.naming.file_name(frame, f))
+            .collect()
+    }
+}
+
+/// How a sequence's files are named: a folder of `frame_NNNN.<ext>` files, or a pattern
+/// such as `shots/sc010_####.exr`, where the run of `#` is the frame number padded with
+/// zeros to that many digits (more digits when the number needs them), as Blender writes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Naming {
+    dir: PathBuf,
+    prefix: String,
+    digits: usize,
+    suffix: String,
+}
+
+impl Naming {
+    /// `frame_NNNN.<ext>` files in `dir`.
+    pub fn folder(dir: impl Into<PathBuf>) -> Naming {
+        Naming {
+            dir: dir.into(),
+            prefix: "frame_".into(),
+            digits: 4,
+            suffix: String::new(),
+        }
+    }
+
+    /// The naming `--out` asks for: a pattern when the last component holds `#`, else a
+    /// folder; with the format its extension names (`.png` or `.exr`), if any.
+    pub fn parse(out: &Path) -> std::result::Result<(Naming, Option<Format>), String> {
+        let Some(name) = out.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+            return Ok((Naming::folder(out), None));
+        };
+        if !name.contains('#') {
+            return Ok((Naming::folder(out), None));
+        }
+        let start = name.find('#').unwrap_or(0);
+        let digits = name[start..].bytes().take_while(|&b| b == b'#').count();
+        let rest = &name[start + digits..];
+        if rest.contains('#') {
+            return Err(format!(
+                "`{}`: the frame number is one run of # (sc010_####.exr)",
+                out.display()
+            ));
+        }
+        let lower = rest.to_ascii_lowercase();
+        let (suffix, format) = if lower.ends_with(".exr") {
+            (&rest[..rest.len() - 4], Some(Format::Exr))
+        } else if lower.ends_with(".png") {
+            (&rest[..rest.len() - 4], Some(Format::Png))
+        } else {
+            (rest, None)
+        };
+        let dir = out
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        Ok((
+            Naming {
+                dir: dir.to_path_buf(),
+                prefix: name[..start].to_string(),
+                digits,
+                suffix: suffix.to_string(),
+            },
+            format,
+        ))
+    }
+
+    /// The folder the files go in (and its manifest).
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The file name of `frame` in `format`.
+    pub fn file_name(&self, frame: u32, format: Format) -> String {
+        format!(
+            "{}{frame:0digits$}{}.{}",
+            self.prefix,
+            self.suffix,
+            format.extension(),
+            digits = self.digits
+        )
+    }
+
+    /// The path of `frame` in `format`.
+    pub fn path(&self, frame: u32, format: Format) -> PathBuf {
+        self.dir.join(self.file_name(frame, format))
+    }
+}
+
 /// The path of frame `frame` in `dir`.
 pub fn frame_path(dir: &Path, frame: u32) -> PathBuf {
     dir.join(frame_file_name(frame))
@@ -92,11 +247,12 @@ pub fn remove_stale_temps(dir: &Path, now: SystemTime) -> usize {
     removed
 }
 
-/// Writes `bytes` to `path` atomically: a temp file with a random name in the same
-/// folder, synced, renamed over `path`, then the folder synced (so the rename survives a
-/// crash). On failure the temp file is removed and any previous file at `path` is
-/// untouched.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+/// A new temp file beside `path` (its folder created if need be) that will be renamed
+/// over it, and that folder: `.<name>.<random>.kinescope.tmp`, with a random name created
+/// exclusively (writers on several hosts sharing the folder never share a temp file) and
+/// the permissions of any new file (0666 less the umask, not tempfile's private 0600:
+/// frames are for sharing).
+pub fn temp_file_for(path: &Path) -> Result<(&Path, tempfile::NamedTempFile)> {
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -106,21 +262,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    // Random names (created exclusively): writers on several hosts sharing the folder
-    // never share a temp file.
     let mut builder = tempfile::Builder::new();
-    // Frames are for sharing: the permissions of any new file (0666 less the umask),
-    // not tempfile's private 0600.
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
         builder.permissions(std::fs::Permissions::from_mode(0o666));
     }
-    let mut file = builder
+    let file = builder
         .prefix(&format!(".{name}."))
         .suffix(TEMP_SUFFIX)
         .tempfile_in(dir)
         .map_err(|e| Error::io(dir, e))?;
+    Ok((dir, file))
+}
+
+/// Writes `bytes` to `path` atomically: a temp file with a random name in the same
+/// folder, synced, renamed over `path`, then the folder synced (so the rename survives a
+/// crash). On failure the temp file is removed and any previous file at `path` is
+/// untouched.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let (dir, mut file) = temp_file_for(path)?;
     // Named as the folder was given (tempfile makes the path absolute).
     let tmp = match file.path().file_name() {
         Some(n) => dir.join(n),
@@ -158,22 +319,34 @@ pub fn write_png_atomic(path: &Path, width: u32, height: u32, pixels: &[u8]) -> 
     write_atomic(path, &encode_png(path, width, height, pixels)?)
 }
 
-/// 8-bit RGB `pixels` as PNG bytes (the one encoder of every PNG Kinescope writes or
-/// serves; `path` names the image in errors).
+/// 8-bit RGB `pixels` as PNG bytes (`path` names the image in errors).
 pub fn encode_png(path: &Path, width: u32, height: u32, pixels: &[u8]) -> Result<Vec<u8>> {
-    let expected = width as usize * height as usize * 3;
-    if pixels.len() != expected {
+    encode_png_as(path, width, height, pixels, image::ExtendedColorType::Rgb8)
+}
+
+/// `bytes` of colour type `color` (8- or 16-bit RGB or RGBA; 16-bit samples in native
+/// byte order) as PNG bytes: the one encoder of every PNG Kinescope writes or
+/// serves (`path` names the image in errors).
+pub fn encode_png_as(
+    path: &Path,
+    width: u32,
+    height: u32,
+    bytes: &[u8],
+    color: image::ExtendedColorType,
+) -> Result<Vec<u8>> {
+    let expected = width as usize * height as usize * color.bits_per_pixel() as usize / 8;
+    if bytes.len() != expected {
         return Err(Error::Image {
             path: path.to_path_buf(),
             msg: format!(
-                "{} bytes given for a {width}x{height} RGB image ({expected} needed)",
-                pixels.len()
+                "{} bytes given for a {width}x{height} {color:?} image ({expected} needed)",
+                bytes.len()
             ),
         });
     }
     let mut png = Vec::with_capacity(expected / 2 + 1024);
     PngEncoder::new(&mut png)
-        .write_image(pixels, width, height, image::ExtendedColorType::Rgb8)
+        .write_image(bytes, width, height, color)
         .map_err(|e| Error::Image {
             path: path.to_path_buf(),
             msg: e.to_string(),

@@ -11,8 +11,10 @@ use std::time::{Duration, Instant};
 use crate::ecs::{Stage, SystemTimings};
 use crate::error::{Error, Result};
 use crate::film::Film;
+use crate::film::View;
+use crate::frame::RenderSettings;
 use crate::job::Job;
-use crate::output::{frame_path, write_png_atomic};
+use crate::output::{frame_path, write_atomic};
 use crate::render::{Accum, RayStats, render_samples};
 
 /// What happened in one frame: the one record of its timings and rays.
@@ -96,8 +98,10 @@ impl PassReport {
 
 /// Where finished frames go.
 pub trait Sink {
-    /// Called once before the first frame (a folder sink tidies its folder here).
-    fn start(&mut self) -> Result<()> {
+    /// Called once before the first frame, with the settings every frame renders at (a
+    /// folder sink tidies its folder here; display sinks take the view transform).
+    fn start(&mut self, settings: &RenderSettings) -> Result<()> {
+        let _ = settings;
         Ok(())
     }
 
@@ -112,31 +116,52 @@ pub trait Sink {
     fn frame(&mut self, frame: u32, film: Film) -> Result<Option<PathBuf>>;
 }
 
-/// Frames as 8-bit sRGB PNGs named `frame_NNNN.png` in a folder, written atomically.
+/// Frames as 8-bit sRGB PNGs (through the settings' view transform) named
+/// `frame_NNNN.png` in a folder, written atomically.
 #[derive(Clone, Debug)]
-pub struct PngFolder(pub PathBuf);
+pub struct PngFolder(pub PathBuf, pub View);
+
+impl PngFolder {
+    /// A sink writing into `dir`.
+    pub fn new(dir: impl Into<PathBuf>) -> PngFolder {
+        PngFolder(dir.into(), View::default())
+    }
+}
 
 impl Sink for PngFolder {
     /// Removes temp files left in the folder by an earlier run that was killed.
-    fn start(&mut self) -> Result<()> {
+    fn start(&mut self, settings: &RenderSettings) -> Result<()> {
+        self.1 = settings.view;
         crate::output::remove_stale_temps(&self.0, std::time::SystemTime::now());
         Ok(())
     }
 
     fn frame(&mut self, frame: u32, film: Film) -> Result<Option<PathBuf>> {
         let path = frame_path(&self.0, frame);
-        write_png(&path, &film)?;
+        write_png(&path, &film, &self.1)?;
         Ok(Some(path))
     }
 }
 
 /// Every frame to one PNG file (the watcher's preview), written atomically.
 #[derive(Clone, Debug)]
-pub struct PngFile(pub PathBuf);
+pub struct PngFile(pub PathBuf, pub View);
+
+impl PngFile {
+    /// A sink writing to `path`.
+    pub fn new(path: impl Into<PathBuf>) -> PngFile {
+        PngFile(path.into(), View::default())
+    }
+}
 
 impl Sink for PngFile {
+    fn start(&mut self, settings: &RenderSettings) -> Result<()> {
+        self.1 = settings.view;
+        Ok(())
+    }
+
     fn frame(&mut self, _frame: u32, film: Film) -> Result<Option<PathBuf>> {
-        write_png(&self.0, &film)?;
+        write_png(&self.0, &film, &self.1)?;
         Ok(Some(self.0.clone()))
     }
 }
@@ -162,8 +187,8 @@ impl Sink for Discard {
     }
 }
 
-fn write_png(path: &Path, film: &Film) -> Result<()> {
-    write_png_atomic(path, film.width, film.height, &film.to_srgb8())
+fn write_png(path: &Path, film: &Film, view: &View) -> Result<()> {
+    write_atomic(path, &crate::encode::png8(path, film, view)?)
 }
 
 fn ignore() {}
@@ -213,20 +238,21 @@ pub fn render_sequence(
     mut hooks: Hooks<'_>,
 ) -> Result<Vec<FrameReport>> {
     let settings = job.settings(stage)?;
-    crate::job::check_film_memory(settings.width, settings.height, job.thread_count())?;
+    let layers = job.layers(&settings);
+    crate::job::check_film_memory_of(settings.width, settings.height, layers, job.thread_count())?;
     let Some(frames) = job.frame_list(&settings) else {
         // A shard with no frames of the list (more shards than frames).
         return Ok(Vec::new());
     };
     // Not `frames.len()`: a range of four billion frames must not reserve its reports.
     let mut reports = Vec::with_capacity(frames.len().min(1024) as usize);
-    sink.start()?;
+    sink.start(&settings)?;
     let passes = job.passes(settings.spp);
     let tiles = crate::render::tile_count(settings.width, settings.height);
     for frame in frames.iter() {
         (hooks.frame_start)(frame);
         let (snap, systems) = job.install(|| stage.run_frame(frame, &settings))?;
-        let mut accum = Accum::new(settings.width, settings.height);
+        let mut accum = Accum::with_layers(settings.width, settings.height, layers);
         let mut render = Duration::ZERO;
         let mut stats = RayStats::default();
         let mut film = None;

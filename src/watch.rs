@@ -477,8 +477,8 @@ impl Running {
             let render = |stage: &mut Stage, job: &Job, target: Target| -> Result<usize> {
                 let Some(live) = &live else {
                     let mut sink: Box<dyn Sink> = match target {
-                        Target::Preview(file) => Box::new(PngFile(file)),
-                        Target::Folder(dir) => Box::new(PngFolder(dir)),
+                        Target::Preview(file) => Box::new(PngFile::new(file)),
+                        Target::Folder(dir) => Box::new(PngFolder::new(dir)),
                     };
                     return Ok(
                         render_sequence(stage, job, &mut *sink, Hooks::cancel_on(&c))?.len(),

@@ -52,6 +52,8 @@ pub struct Instance {
     pub placement: Placement,
     /// Index into the frame's materials.
     pub material: u32,
+    /// Object id: the entity's place in the scene file, from 1 (0 is no object).
+    pub object: u32,
 }
 
 /// Identifies a primitive: `0..bounded.len()` are BVH instances (in BVH order), the
@@ -98,6 +100,8 @@ pub struct Placed<S> {
     pub placement: Placement,
     /// Index into the frame's materials.
     pub material: u32,
+    /// Object id ([`Instance::object`]).
+    pub object: u32,
 }
 
 /// The kinds of bounded primitives; each has its own flat array in [`Geometry`].
@@ -201,17 +205,17 @@ impl Geometry {
         assert_eq!(bounded.len(), bounds.len());
         Self::build_with(bounds, planes, |i| {
             let b = &bounded[i];
-            (&b.shape, &b.placement, b.material)
+            (&b.shape, &b.placement, b.material, b.object)
         })
     }
 
     /// Builds the top-level BVH over `bounds` (swept over the shutter) and copies each
-    /// instance (`parts(i)`: shape, placement and material of entry `i` of the bounds list)
+    /// instance (`parts(i)`: shape, placement, material and object id of entry `i` of the bounds list)
     /// once, in parallel, into its kind's array in BVH leaf order.
     pub fn build_with<'a>(
         bounds: &[Aabb],
         planes: Vec<Instance>,
-        parts: impl Fn(usize) -> (&'a Shape, &'a Placement, u32) + Sync,
+        parts: impl Fn(usize) -> (&'a Shape, &'a Placement, u32, u32) + Sync,
     ) -> Geometry {
         let mut g = Geometry {
             planes: planes
@@ -221,6 +225,7 @@ impl Geometry {
                         shape: normal,
                         placement: p.placement,
                         material: p.material,
+                        object: p.object,
                     }),
                     _ => {
                         debug_assert!(false, "a bounded shape among the planes");
@@ -274,15 +279,16 @@ impl Geometry {
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<'a, S: Send>(
             entries: &[u32],
-            parts: &(impl Fn(usize) -> (&'a Shape, &'a Placement, u32) + Sync),
+            parts: &(impl Fn(usize) -> (&'a Shape, &'a Placement, u32, u32) + Sync),
             shape: impl Fn(&Shape) -> S + Sync,
         ) -> Vec<Placed<S>> {
             tabulate(entries.len(), |k| {
-                let (s, placement, material) = parts(entries[k] as usize);
+                let (s, placement, material, object) = parts(entries[k] as usize);
                 Placed {
                     shape: shape(s),
                     placement: placement.clone(),
                     material,
+                    object,
                 }
             })
         }
@@ -303,10 +309,11 @@ impl Geometry {
         });
         // Meshes carry their `Arc`: filter, so no placeholder mesh is needed.
         g.meshes = tabulate(meshes.len(), |k| match parts(meshes[k] as usize) {
-            (Shape::Mesh(m), placement, material) => Some(Placed {
+            (Shape::Mesh(m), placement, material, object) => Some(Placed {
                 shape: m.clone(),
                 placement: placement.clone(),
                 material,
+                object,
             }),
             _ => None,
         })
@@ -370,6 +377,34 @@ impl Geometry {
             }
         }
         self.on_prim(prim, Material)
+    }
+
+    /// Object id of primitive `prim` ([`Instance::object`]).
+    #[inline]
+    pub fn object(&self, prim: PrimId) -> u32 {
+        struct Object;
+        impl PrimQuery<'_> for Object {
+            type Out = u32;
+            #[inline(always)]
+            fn run<S: LeafShape>(self, p: &Placed<S>) -> u32 {
+                p.object
+            }
+        }
+        self.on_prim(prim, Object)
+    }
+
+    /// Where primitive `prim` is over time.
+    #[inline]
+    pub fn placement(&self, prim: PrimId) -> &Placement {
+        struct Where;
+        impl<'g> PrimQuery<'g> for Where {
+            type Out = &'g Placement;
+            #[inline(always)]
+            fn run<S: LeafShape>(self, p: &'g Placed<S>) -> &'g Placement {
+                &p.placement
+            }
+        }
+        self.on_prim(prim, Where)
     }
 }
 

@@ -13,6 +13,8 @@ pub struct Row<'w> {
     shape: &'w Shape,
     pose: &'w Pose,
     material: u32,
+    /// The entity's place in the scene file (its object id, less one).
+    order: u32,
 }
 
 impl Row<'_> {
@@ -22,6 +24,7 @@ impl Row<'_> {
             shape: self.shape.clone(),
             placement: self.pose.0.clone(),
             material: self.material,
+            object: self.order + 1,
         }
     }
 }
@@ -44,7 +47,7 @@ impl Rows<'_> {
         let planes = self.planes.iter().map(Row::instance).collect();
         Geometry::build_with(&self.bounds, planes, |i| {
             let r = &self.bounded[i];
-            (r.shape, &r.pose.0, r.material)
+            (r.shape, &r.pose.0, r.material, r.order + 1)
         })
     }
 }
@@ -67,11 +70,12 @@ pub fn rows<'w>(query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>) -> Rows<
         bounds: Vec::with_capacity(all.len()),
         planes: Vec::new(),
     };
-    for (_, shape, pose, material, bounds) in all {
+    for (order, shape, pose, material, bounds) in all {
         let row = Row {
             shape,
             pose,
             material: material.0,
+            order: order.0,
         };
         if matches!(shape, Shape::Plane { .. }) {
             out.planes.push(row);

@@ -33,7 +33,7 @@ use serde_json::{Value, json};
 use crate::error::Result;
 use crate::film::Film;
 use crate::frame::RenderSettings;
-use crate::output::{encode_png, frame_path, remove_stale_temps, write_atomic};
+use crate::output::{frame_path, remove_stale_temps, write_atomic};
 use crate::pipeline::{PassReport, Sink};
 use crate::watch::WatchEvent;
 
@@ -370,6 +370,8 @@ pub struct LiveSink {
     target: Target,
     /// The report of the frame's last pass, until the frame arrives.
     last: Option<PassReport>,
+    /// The view transform of the frames' PNGs.
+    view: crate::film::View,
 }
 
 impl LiveSink {
@@ -381,6 +383,7 @@ impl LiveSink {
             noticed,
             target,
             last: None,
+            view: crate::film::View::default(),
         }
     }
 
@@ -405,12 +408,9 @@ impl LiveSink {
     }
 }
 
-fn png_of(film: &Film, path: &Path) -> Result<Vec<u8>> {
-    encode_png(path, film.width, film.height, &film.to_srgb8())
-}
-
 impl Sink for LiveSink {
-    fn start(&mut self) -> Result<()> {
+    fn start(&mut self, settings: &crate::frame::RenderSettings) -> Result<()> {
+        self.view = settings.view;
         if let Target::Folder(dir) = &self.target {
             remove_stale_temps(dir, std::time::SystemTime::now());
         }
@@ -423,7 +423,7 @@ impl Sink for LiveSink {
             self.last = Some(report.clone());
             return Ok(());
         }
-        let png = png_of(film, Path::new("live.png"))?;
+        let png = crate::encode::png8(Path::new("live.png"), film, &self.view)?;
         self.publish(report.clone(), png, false);
         Ok(())
     }
@@ -433,7 +433,7 @@ impl Sink for LiveSink {
             Target::Preview(p) => p.clone(),
             Target::Folder(dir) => frame_path(dir, frame),
         };
-        let png = png_of(&film, &path)?;
+        let png = crate::encode::png8(&path, &film, &self.view)?;
         write_atomic(&path, &png)?;
         if let Some(report) = self.last.take() {
             let is_final = !self.is_preview();
@@ -505,6 +505,8 @@ mod tests {
             seed: 0,
             background: crate::math::Vec3A::ZERO,
             ambient: crate::math::Vec3A::ZERO,
+            alpha: false,
+            view: Default::default(),
         };
         // A render of a scene older than the failed save keeps the error; one of a newer
         // load clears it.

@@ -66,6 +66,56 @@ pub fn shade_camera_ray(
     shade(snap, ray, hit, 0, 1.0, sampler, scratch)
 }
 
+/// What a camera ray first hit, for the first-hit layers ([`Aovs`](crate::film::Aovs)).
+#[derive(Clone, Copy, Debug)]
+pub struct FirstHit {
+    /// Distance from the lens centre at the ray's time.
+    pub depth: f32,
+    /// World shading normal, facing the camera.
+    pub normal: Vec3A,
+    /// The material's diffuse colour there.
+    pub albedo: Vec3A,
+    /// Image motion over the shutter in pixels, x right, y up.
+    pub motion: Vec2,
+    /// Object id (from 1).
+    pub object: u32,
+    /// Material id (0: the default material).
+    pub material: u32,
+}
+
+/// The first-hit record of camera ray `ray` at its hit `hit`.
+pub fn first_hit(snap: &FrameSnapshot, ray: &Ray, hit: &SceneHit) -> FirstHit {
+    let sp = ShadingPoint::new(snap, ray, hit);
+    let geom = &snap.geometry;
+    let camera = snap.camera.at(ray.time);
+    // The surface point carried along its object's motion, seen by the camera at each
+    // end of the shutter.
+    let placement = geom.placement(hit.prim);
+    let (w, h) = (snap.settings.width as f32, snap.settings.height as f32);
+    let seen = |t: f32| {
+        let p = placement.matrices(t).1.transform_point3a(sp.p_object);
+        snap.camera
+            .at(t)
+            .project(p)
+            .map(|f| Vec2::new(f.x * w, f.y * h))
+    };
+    let motion = match (seen(snap.time_open), seen(snap.time_close)) {
+        (Some(a), Some(b)) if snap.time_close > snap.time_open => {
+            let d = b - a;
+            Vec2::new(d.x, -d.y)
+        }
+        _ => Vec2::ZERO,
+    };
+    FirstHit {
+        depth: (sp.p - camera.position).length(),
+        normal: sp.n_s,
+        albedo: sp.m.diffuse.eval(sp.uv, sp.p_object),
+        motion,
+        object: geom.object(hit.prim),
+        material: geom.material(hit.prim),
+    }
+}
+
 /// Radiance along a secondary ray.
 fn radiance(
     snap: &FrameSnapshot,

@@ -17,10 +17,10 @@ use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::film::Film;
+use crate::film::{Aovs, Film};
 use crate::frame::FrameSnapshot;
 use crate::math::Ray4;
-use crate::math::{Ray, Vec2, Vec3A};
+use crate::math::{Ray, Vec2, Vec3, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::Points4;
 use crate::sampling::sampler::Dimension4;
@@ -70,6 +70,67 @@ pub fn tile_count(width: u32, height: u32) -> u64 {
     (width.div_ceil(TILE) as u64) * (height.div_ceil(TILE) as u64)
 }
 
+/// What a render records per pixel besides its colour.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Layers {
+    /// Coverage, as the film's alpha.
+    pub alpha: bool,
+    /// The first-hit layers ([`Aovs`]).
+    pub aovs: bool,
+}
+
+impl Layers {
+    /// Colour only.
+    pub const BEAUTY: Layers = Layers {
+        alpha: false,
+        aovs: false,
+    };
+}
+
+/// Bytes per pixel the first-hit layers add while a frame is rendered: their sums (twice,
+/// as the colour's: the film's and a tile's being gathered) and the resolved layers.
+pub const AOV_BYTES_PER_PIXEL: u64 = 2 * std::mem::size_of::<AovSum>() as u64 + 48;
+
+/// One pixel's first-hit sums (see [`Aovs`] for what they resolve to).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AovSum {
+    depth: f32,
+    normal: Vec3,
+    albedo: Vec3,
+    motion: Vec2,
+    /// Depth of the nearest first hit so far, and its ids.
+    nearest: f32,
+    object: u32,
+    material: u32,
+}
+
+impl AovSum {
+    const NONE: AovSum = AovSum {
+        depth: 0.0,
+        normal: Vec3::ZERO,
+        albedo: Vec3::ZERO,
+        motion: Vec2::ZERO,
+        nearest: f32::INFINITY,
+        object: 0,
+        material: 0,
+    };
+
+    #[inline]
+    fn add(&mut self, h: &integrator::FirstHit) {
+        self.depth += h.depth;
+        self.normal += Vec3::from(h.normal);
+        self.albedo += Vec3::from(h.albedo);
+        self.motion += h.motion;
+        // Strictly nearer: ties keep the earlier sample, so the ids do not depend on how
+        // the samples were split into passes.
+        if h.depth < self.nearest {
+            self.nearest = h.depth;
+            self.object = h.object;
+            self.material = h.material;
+        }
+    }
+}
+
 /// Per-pixel sums of samples: what a frame's passes add to, so a frame rendered in
 /// several passes (the live view's progressive refinement) ends with the same bits as
 /// one rendered in one go. Samples are added to each pixel in index order whatever the
@@ -82,21 +143,40 @@ pub struct Accum {
     sum: Vec<Vec3A>,
     /// Each pixel's finite samples so far.
     finite: Vec<u32>,
+    /// Each pixel's samples whose camera ray hit a surface (empty: not recorded).
+    covered: Vec<u32>,
+    /// Each pixel's first-hit sums (empty: not recorded).
+    aov: Vec<AovSum>,
+    layers: Layers,
     /// Samples per pixel taken so far (the passes so far cover `0..spp`).
     spp: u32,
 }
 
 impl Accum {
-    /// No samples yet.
+    /// No samples yet, colour only.
     pub fn new(width: u32, height: u32) -> Accum {
+        Accum::with_layers(width, height, Layers::BEAUTY)
+    }
+
+    /// No samples yet, recording `layers`.
+    pub fn with_layers(width: u32, height: u32, layers: Layers) -> Accum {
         let n = width as usize * height as usize;
+        let len = |on: bool| if on { n } else { 0 };
         Accum {
             width,
             height,
             sum: vec![Vec3A::ZERO; n],
             finite: vec![0; n],
+            covered: vec![0; len(layers.alpha || layers.aovs)],
+            aov: vec![AovSum::NONE; len(layers.aovs)],
+            layers,
             spp: 0,
         }
+    }
+
+    /// What this accumulator records.
+    pub fn layers(&self) -> Layers {
+        self.layers
     }
 
     /// Samples per pixel taken so far.
@@ -107,24 +187,51 @@ impl Accum {
     /// The image of the samples so far: each pixel's mean over its finite samples (a box
     /// filter over its area).
     pub fn resolve(&self) -> Film {
-        let mut film = Film {
-            width: self.width,
-            height: self.height,
-            pixels: self.sum.clone(),
-        };
-        self.divide(&mut film.pixels);
-        film
+        let mut pixels = self.sum.clone();
+        self.divide(&mut pixels);
+        self.film(pixels)
     }
 
     /// [`Accum::resolve`], reusing the sums' memory.
     pub fn into_film(mut self) -> Film {
         let mut pixels = std::mem::take(&mut self.sum);
         self.divide(&mut pixels);
-        Film {
-            width: self.width,
-            height: self.height,
-            pixels,
+        self.film(pixels)
+    }
+
+    /// The film of resolved `pixels` with this accumulator's coverage and layers.
+    fn film(&self, pixels: Vec<Vec3A>) -> Film {
+        let mut film = Film::from_pixels(self.width, self.height, pixels);
+        let inv_spp = 1.0 / self.spp.max(1) as f32;
+        if self.layers.alpha {
+            film.alpha = Some(self.covered.iter().map(|&n| n as f32 * inv_spp).collect());
         }
+        if !self.aov.is_empty() {
+            let n = self.aov.len();
+            let mut a = Aovs {
+                depth: Vec::with_capacity(n),
+                normal: Vec::with_capacity(n),
+                albedo: Vec::with_capacity(n),
+                motion: Vec::with_capacity(n),
+                object: Vec::with_capacity(n),
+                material: Vec::with_capacity(n),
+            };
+            for (s, &hits) in self.aov.iter().zip(&self.covered) {
+                let inv_hits = 1.0 / hits.max(1) as f32;
+                a.depth.push(if hits == 0 {
+                    f32::INFINITY
+                } else {
+                    s.depth * inv_hits
+                });
+                a.normal.push(Vec3A::from(s.normal.normalize_or_zero()));
+                a.albedo.push(Vec3A::from(s.albedo * inv_spp));
+                a.motion.push(s.motion * inv_hits);
+                a.object.push(s.object);
+                a.material.push(s.material);
+            }
+            film.aovs = Some(Box::new(a));
+        }
+        film
     }
 
     fn divide(&self, pixels: &mut [Vec3A]) {
@@ -199,17 +306,34 @@ pub fn render_samples(
             let dst = (y * w + tile.x0) as usize;
             let src = row * tw..(row + 1) * tw;
             accum.sum[dst..dst + tw].copy_from_slice(&sums.sum[src.clone()]);
-            accum.finite[dst..dst + tw].copy_from_slice(&sums.finite[src]);
+            accum.finite[dst..dst + tw].copy_from_slice(&sums.finite[src.clone()]);
+            if !accum.covered.is_empty() {
+                accum.covered[dst..dst + tw].copy_from_slice(&sums.covered[src.clone()]);
+            }
+            if !accum.aov.is_empty() {
+                accum.aov[dst..dst + tw].copy_from_slice(&sums.aov[src]);
+            }
         }
     }
     accum.spp = spp;
     Ok(stats)
 }
 
-/// A tile's new per-pixel sums, row-major.
+/// A tile's new per-pixel sums, row-major (`covered` and `aov` empty when the
+/// accumulator does not record them).
 struct TileSums {
     sum: Vec<Vec3A>,
     finite: Vec<u32>,
+    covered: Vec<u32>,
+    aov: Vec<AovSum>,
+}
+
+/// The sums of up to four neighbouring pixels being added to.
+struct QuadSums {
+    sum: [Vec3A; 4],
+    finite: [u32; 4],
+    covered: [u32; 4],
+    aov: [AovSum; 4],
 }
 
 /// What every camera ray of the frame shares: the film's pixel size, the shutter and,
@@ -253,9 +377,12 @@ fn render_tile(
     let setup = CameraSetup::new(snap);
     let mut scratch = integrator::Scratch::new(snap.lights.len());
     let n = ((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize;
+    let (cover, aovs) = (!accum.covered.is_empty(), !accum.aov.is_empty());
     let mut sums = TileSums {
         sum: Vec::with_capacity(n),
         finite: Vec::with_capacity(n),
+        covered: Vec::with_capacity(if cover { n } else { 0 }),
+        aov: Vec::with_capacity(if aovs { n } else { 0 }),
     };
     let blank = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0);
     let mut batch: [CameraRays; BATCH] =
@@ -268,22 +395,40 @@ fn render_tile(
         for x0 in (tile.x0..tile.x1).step_by(4) {
             let lanes = (tile.x1 - x0).min(4) as usize;
             let at = y as usize * w + x0 as usize;
-            let mut sum = [Vec3A::ZERO; 4];
-            let mut finite = [0u32; 4];
-            sum[..lanes].copy_from_slice(&accum.sum[at..at + lanes]);
-            finite[..lanes].copy_from_slice(&accum.finite[at..at + lanes]);
+            let mut q = QuadSums {
+                sum: [Vec3A::ZERO; 4],
+                finite: [0; 4],
+                covered: [0; 4],
+                aov: [AovSum::NONE; 4],
+            };
+            let px = at..at + lanes;
+            q.sum[..lanes].copy_from_slice(&accum.sum[px.clone()]);
+            q.finite[..lanes].copy_from_slice(&accum.finite[px.clone()]);
+            if cover {
+                q.covered[..lanes].copy_from_slice(&accum.covered[px.clone()]);
+            }
+            if aovs {
+                q.aov[..lanes].copy_from_slice(&accum.aov[px]);
+            }
             let quad = Quad { x0, y, lanes };
             pixel_samples(
                 snap,
                 &setup,
                 quad,
                 samples.clone(),
-                (&mut sum, &mut finite),
+                &mut q,
+                (cover, aovs),
                 &mut batch,
                 &mut scratch,
             );
-            sums.sum.extend_from_slice(&sum[..lanes]);
-            sums.finite.extend_from_slice(&finite[..lanes]);
+            sums.sum.extend_from_slice(&q.sum[..lanes]);
+            sums.finite.extend_from_slice(&q.finite[..lanes]);
+            if cover {
+                sums.covered.extend_from_slice(&q.covered[..lanes]);
+            }
+            if aovs {
+                sums.aov.extend_from_slice(&q.aov[..lanes]);
+            }
         }
     }
     Some((tile, sums, scratch.stats))
@@ -301,14 +446,17 @@ struct Quad {
 /// Adds samples `samples` of the pixels of `quad` to their sums and finite-sample
 /// counts: their camera rays for each sample index are made together (independent
 /// arithmetic chains overlap) and traced as one packet (coherent rays share the BVH
-/// traversal); each is then shaded on its own. `batch` is the tile's scratch for camera
-/// rays.
+/// traversal); each is then shaded on its own. With `cover`, the samples whose camera
+/// ray hits are counted, and with `aovs` their first hits recorded. `batch` is the
+/// tile's scratch for camera rays.
+#[allow(clippy::too_many_arguments)]
 fn pixel_samples(
     snap: &FrameSnapshot,
     setup: &CameraSetup,
     quad: Quad,
     samples: std::ops::Range<u32>,
-    (sum, finite): (&mut [Vec3A; 4], &mut [u32; 4]),
+    q: &mut QuadSums,
+    (cover, aovs): (bool, bool),
     batch: &mut [CameraRays; BATCH],
     scratch: &mut integrator::Scratch,
 ) {
@@ -341,12 +489,27 @@ fn pixel_samples(
             let i = first + b as u32;
             let hits = snap.geometry.intersect4_packet(rays, *packet);
             for k in 0..lanes {
+                match &hits[k] {
+                    Some(hit) if cover => {
+                        q.covered[k] += 1;
+                        if aovs {
+                            q.aov[k].add(&integrator::first_hit(snap, &rays[k], hit));
+                        }
+                    }
+                    // A transparent film: a camera ray that misses adds no colour.
+                    None if s.alpha => {
+                        scratch.stats.camera += 1;
+                        q.finite[k] += 1;
+                        continue;
+                    }
+                    _ => {}
+                }
                 let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
                 let l =
                     integrator::shade_camera_ray(snap, &rays[k], hits[k], &mut sampler, scratch);
                 if l.is_finite() {
-                    sum[k] += l.max(Vec3A::ZERO);
-                    finite[k] += 1;
+                    q.sum[k] += l.max(Vec3A::ZERO);
+                    q.finite[k] += 1;
                 } else {
                     scratch.stats.non_finite += 1;
                 }

@@ -34,6 +34,15 @@ pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
         seed: r.seed,
         background: c.color("background", r.background)?,
         ambient: c.color("ambient", r.ambient)?,
+        alpha: r.alpha,
+        view: crate::film::View {
+            exposure: c.range("exposure", r.exposure, MIN_EXPOSURE, MAX_EXPOSURE)?,
+            curve: match r.view {
+                ViewDesc::Clamp => crate::film::ToneCurve::Clamp,
+                ViewDesc::Reinhard => crate::film::ToneCurve::Reinhard,
+                ViewDesc::Aces => crate::film::ToneCurve::Aces,
+            },
+        },
     };
     validate_settings(&s, path)?;
     Ok(s)

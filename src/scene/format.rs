@@ -104,6 +104,36 @@ pub struct RenderDesc {
     ///
     /// Default: `(0.0, 0.0, 0.0)`; unit: radiance; range: >= 0 per component.
     pub ambient: Rgb,
+    /// A transparent film: camera rays that hit nothing add no colour, and images get an
+    /// alpha channel of each pixel's coverage (the background still shows in reflections
+    /// and through glass). The command line's `--alpha` turns it on too.
+    ///
+    /// Default: `false`; unit: —; range: `true` or `false`.
+    pub alpha: bool,
+    /// Exposure of display images (PNG, GIF, MP4, the live view): linear values are
+    /// multiplied by 2^exposure before the view curve. EXR files stay unscaled. The
+    /// command line's `--exposure` overrides it.
+    ///
+    /// Default: `0.0`; unit: stops; range: [`MIN_EXPOSURE`]..=[`MAX_EXPOSURE`].
+    pub exposure: f32,
+    /// The tone curve of display images, after the exposure and before the sRGB encoding:
+    /// `Clamp` (values above 1 clip), `Reinhard` (x / (1 + x)) or `Aces` (Narkowicz's fit of
+    /// the ACES filmic curve). The command line's `--view` overrides it.
+    ///
+    /// Default: `Clamp`; unit: —; range: `Clamp`, `Reinhard` or `Aces`.
+    pub view: ViewDesc,
+}
+
+/// A tone curve for display images (the `view` of [`RenderDesc`]).
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+pub enum ViewDesc {
+    /// Values clipped to `[0, 1]`.
+    #[default]
+    Clamp,
+    /// `x / (1 + x)`.
+    Reinhard,
+    /// Narkowicz's fit of the ACES filmic curve.
+    Aces,
 }
 
 impl Default for RenderDesc {
@@ -119,6 +149,9 @@ impl Default for RenderDesc {
             seed: 0,
             background: [0.0; 3],
             ambient: [0.0; 3],
+            alpha: false,
+            exposure: 0.0,
+            view: ViewDesc::Clamp,
         }
     }
 }

@@ -26,6 +26,10 @@ pub const MAX_DEPTH: u32 = 64;
 pub const MIN_FPS: f32 = 0.001;
 /// Largest frame rate, frames per second.
 pub const MAX_FPS: f32 = 10_000.0;
+/// Least exposure of display images, in stops.
+pub const MIN_EXPOSURE: f32 = -64.0;
+/// Greatest exposure of display images, in stops.
+pub const MAX_EXPOSURE: f32 = 64.0;
 
 /// The vertical field of view must be greater than this, in degrees.
 pub const MIN_FOV: f32 = 0.0;

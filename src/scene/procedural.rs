@@ -49,6 +49,7 @@ fn base(width: u32, height: u32, spp: u32, position: V3, look_at: V3) -> SceneFi
             seed: 0,
             background: [0.5, 0.6, 0.8],
             ambient: [0.05; 3],
+            ..RenderDesc::default()
         },
         camera: CameraDesc {
             position,

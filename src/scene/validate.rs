@@ -169,6 +169,7 @@ pub fn validate_settings(s: &RenderSettings, path: &Path) -> Result<()> {
     c.int_range("height", s.height, MIN_IMAGE_SIDE, MAX_IMAGE_SIDE)?;
     c.int_range("samples", s.spp, MIN_SAMPLES, MAX_SAMPLES)?;
     c.int_range("max_depth", s.max_depth, MIN_DEPTH, MAX_DEPTH)?;
+    c.range("exposure", s.view.exposure, MIN_EXPOSURE, MAX_EXPOSURE)?;
     if s.frames.start >= s.frames.end {
         return Err(c.err(
             "frames",

@@ -329,15 +329,17 @@ fn a_killed_render_resumes_without_redoing_finished_frames() {
     let whole = frames_in(&dir.path().join("whole"));
     assert_eq!(whole.len(), 12);
     let m = manifest(&dir.path().join("whole"));
-    assert_eq!(m["format"], 1);
+    assert_eq!(m["format"], 2);
     assert_eq!(m["scene"], "s.ron");
     assert_eq!(m["settings"]["samples"], 256);
     assert_eq!(m["frames"].as_object().unwrap().len(), 12);
     for (n, bytes) in &whole {
         let e = &m["frames"][n.to_string()];
-        assert_eq!(e["file"], format!("frame_{n:04}.png"));
-        assert_eq!(e["bytes"], bytes.len());
-        assert_eq!(e["sha256"], kinescope::manifest::sha256(bytes));
+        let f = &e["files"][0];
+        assert_eq!(e["files"].as_array().unwrap().len(), 1);
+        assert_eq!(f["file"], format!("frame_{n:04}.png"));
+        assert_eq!(f["bytes"], bytes.len());
+        assert_eq!(f["sha256"], kinescope::manifest::sha256(bytes));
         assert!(e["rays"].as_u64().unwrap() > 0);
     }
 

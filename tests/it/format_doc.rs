@@ -336,6 +336,8 @@ fn constant(name: &str) -> Option<String> {
         "MAX_SCALE" => limits::MAX_SCALE.to_string(),
         "MAX_ANGLE" => limits::MAX_ANGLE.to_string(),
         "MAX_ROTATION_KEYS" => limits::MAX_ROTATION_KEYS.to_string(),
+        "MIN_EXPOSURE" => limits::MIN_EXPOSURE.to_string(),
+        "MAX_EXPOSURE" => limits::MAX_EXPOSURE.to_string(),
         _ => return None,
     })
 }
@@ -387,7 +389,7 @@ fn render_type(ty: &str, types: &BTreeSet<String>) -> String {
         return format!("`({})`", vec![elem; n].join(", "));
     }
     match ty {
-        "u32" | "u64" | "f32" | "(f32, f32)" => format!("`{ty}`"),
+        "u32" | "u64" | "f32" | "bool" | "(f32, f32)" => format!("`{ty}`"),
         "String" => "string".into(),
         "V3" => "`(x, y, z)`".into(),
         "Rgb" => "`(r, g, b)`".into(),

@@ -108,6 +108,7 @@ fn instance(shape: Shape, t: Transform) -> Instance {
         shape,
         placement: Placement::fixed(&t),
         material: 0,
+        object: 1,
     }
 }
 
@@ -212,6 +213,7 @@ fn moving_instance_is_where_motion_puts_it_at_ray_time() {
             }),
         },
         material: 0,
+        object: 1,
     };
     // Bounds swept over times 0 to 2 (the centre goes from x = 0 to x = 4).
     let geom = frame_of(inst, 5.0);

@@ -17,6 +17,7 @@ fn surface_at(shape: Shape, origin: Vec3A, dir: Vec3A) -> kinescope::accel::Surf
         shape,
         placement: Placement::fixed(&Transform::IDENTITY),
         material: 0,
+        object: 1,
     };
     let geom = match bounds {
         Some(b) => Geometry::build(vec![inst], &[b], vec![]),

@@ -175,7 +175,7 @@ impl Drop for Watcher {
 fn fresh_render(text: &str) -> Vec<u8> {
     let dir = tempfile::tempdir().unwrap();
     let mut s = kinescope::load_str(text, Path::new("scene.ron")).unwrap();
-    let mut sink = PngFolder(dir.path().to_path_buf());
+    let mut sink = PngFolder::new(dir.path());
     render_sequence(&mut s, &Job::new(), &mut sink, Hooks::default()).unwrap();
     std::fs::read(dir.path().join("frame_0000.png")).unwrap()
 }
