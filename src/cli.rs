@@ -57,7 +57,7 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Render frames of a scene to PNG files.
+    /// Render frames of a scene to PNG or EXR files.
     Render(RenderArgs),
     /// Render, then re-render whenever the scene or a file it references changes.
     Watch(WatchArgs),
@@ -80,6 +80,9 @@ pub enum Command {
         #[arg(long)]
         threads: Option<NonZeroUsize>,
     },
+    /// Work with the manifests of an output folder.
+    #[command(subcommand)]
+    Manifest(ManifestCommand),
     /// Validate a scene and print a summary.
     Check {
         /// The scene file.
@@ -87,6 +90,20 @@ pub enum Command {
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
+    },
+}
+
+/// `kinescope manifest` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum ManifestCommand {
+    /// Merge the shard manifests of a folder (manifest.shard-I-of-N.json) into one
+    /// manifest.json, after checking they record the same scene and settings.
+    Merge {
+        /// The output folder.
+        dir: PathBuf,
+        /// Where to write the merged manifest [default: DIR/manifest.json].
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -312,6 +329,19 @@ where
                 crate::bench::write_markdown(&report, &path)?;
             }
             say(format_args!("{}", crate::bench::table(&report)));
+            Ok(())
+        }
+        Some(Command::Manifest(ManifestCommand::Merge { dir, out })) => {
+            let merged = crate::manifest::merge_folder(&dir)?;
+            let path = out.unwrap_or_else(|| dir.join("manifest.json"));
+            let json =
+                serde_json::to_vec_pretty(&merged).map_err(|e| Error::Report(e.to_string()))?;
+            crate::output::write_atomic(&path, &json)?;
+            say(format_args!(
+                "{} frame(s) in {}\n",
+                merged.frames.len(),
+                path.display()
+            ));
             Ok(())
         }
         Some(Command::Check { scene, json }) => {

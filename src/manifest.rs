@@ -180,23 +180,7 @@ impl Manifest {
     /// Every manifest in `dir` that parses (others are ignored: they belong to nothing
     /// this version can resume).
     pub fn read_all(dir: &Path) -> Vec<Manifest> {
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            return Vec::new();
-        };
-        let mut all = Vec::new();
-        for e in entries.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if !is_manifest_name(&name) {
-                continue;
-            }
-            let parsed = crate::scene::load::read_bounded(&e.path(), 256 << 20)
-                .ok()
-                .and_then(|b| serde_json::from_slice::<Manifest>(&b).ok());
-            if let Some(m) = parsed.filter(|m| m.format == FORMAT) {
-                all.push(m);
-            }
-        }
-        all
+        read_named(dir).into_iter().map(|(_, m)| m).collect()
     }
 
     /// Whether `frame` is done in `dir` for this run's scene and settings, by any of
@@ -257,6 +241,41 @@ impl Manifest {
         let json = serde_json::to_vec_pretty(self).map_err(|e| Error::Report(e.to_string()))?;
         write_atomic(&dir.join(file_name(shard)), &json)
     }
+}
+
+/// The manifests in `dir` that parse, with their file names, in name order.
+fn read_named(dir: &Path) -> Vec<(String, Manifest)> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut all = Vec::new();
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if !is_manifest_name(&name) {
+            continue;
+        }
+        let parsed = crate::scene::load::read_bounded(&e.path(), 256 << 20)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<Manifest>(&b).ok());
+        if let Some(m) = parsed.filter(|m| m.format == FORMAT) {
+            all.push((name, m));
+        }
+    }
+    all.sort_by(|a, b| a.0.cmp(&b.0));
+    all
+}
+
+/// The manifests of `dir` (its shards', and a merged one if any) as one
+/// ([`Manifest::merge`]); an error if there are none.
+pub fn merge_folder(dir: &Path) -> Result<Manifest> {
+    let all = read_named(dir);
+    if all.is_empty() {
+        return Err(Error::Usage(format!(
+            "{}: no manifest of this version (manifest.json, manifest.shard-I-of-N.json) to merge",
+            dir.display()
+        )));
+    }
+    Manifest::merge(&all)
 }
 
 /// Frames as files of each format of an [`Outputs`] (8-bit PNGs with the bytes

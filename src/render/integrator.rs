@@ -83,28 +83,46 @@ pub struct FirstHit {
     pub material: u32,
 }
 
-/// The first-hit record of camera ray `ray` at its hit `hit`.
-pub fn first_hit(snap: &FrameSnapshot, ray: &Ray, hit: &SceneHit) -> FirstHit {
+/// [`shade_camera_ray`] for a camera ray that hit, also returning what it first hit
+/// (the surface is reconstructed once for both).
+#[inline]
+pub fn shade_camera_ray_recorded(
+    snap: &FrameSnapshot,
+    ray: &Ray,
+    hit: &SceneHit,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> (Vec3A, FirstHit) {
+    scratch.stats.camera += 1;
     let sp = ShadingPoint::new(snap, ray, hit);
+    let first = first_hit(snap, ray, hit, &sp);
+    (shade_point(snap, &sp, 0, 1.0, sampler, scratch), first)
+}
+
+/// The first-hit record of camera ray `ray` at its hit `hit`, shading point `sp`.
+fn first_hit(snap: &FrameSnapshot, ray: &Ray, hit: &SceneHit, sp: &ShadingPoint) -> FirstHit {
     let geom = &snap.geometry;
     let camera = snap.camera.at(ray.time);
     // The surface point carried along its object's motion, seen by the camera at each
     // end of the shutter.
     let placement = geom.placement(hit.prim);
-    let (w, h) = (snap.settings.width as f32, snap.settings.height as f32);
-    let seen = |t: f32| {
-        let p = placement.matrices(t).1.transform_point3a(sp.p_object);
-        snap.camera
-            .at(t)
-            .project(p)
-            .map(|f| Vec2::new(f.x * w, f.y * h))
-    };
-    let motion = match (seen(snap.time_open), seen(snap.time_close)) {
-        (Some(a), Some(b)) if snap.time_close > snap.time_open => {
-            let d = b - a;
-            Vec2::new(d.x, -d.y)
+    let still =
+        matches!(placement, crate::motion::Placement::Static { .. }) && !snap.camera.is_moving();
+    let motion = if still || snap.time_close <= snap.time_open {
+        Vec2::ZERO
+    } else {
+        let (w, h) = (snap.settings.width as f32, snap.settings.height as f32);
+        let seen = |t: f32| {
+            let p = placement.matrices(t).1.transform_point3a(sp.p_object);
+            snap.camera
+                .at(t)
+                .project(p)
+                .map(|f| Vec2::new(f.x * w, f.y * h))
+        };
+        match (seen(snap.time_open), seen(snap.time_close)) {
+            (Some(a), Some(b)) => Vec2::new(b.x - a.x, a.y - b.y),
+            _ => Vec2::ZERO,
         }
-        _ => Vec2::ZERO,
     };
     FirstHit {
         depth: (sp.p - camera.position).length(),
@@ -252,6 +270,7 @@ impl Lobes {
 
 /// Radiance leaving the nearest hit `hit` of `ray` (the background if none): emission,
 /// ambient, direct light from every light, then the specular ray tree.
+#[inline]
 fn shade(
     snap: &FrameSnapshot,
     ray: &Ray,
@@ -261,11 +280,25 @@ fn shade(
     sampler: &mut Sampler,
     scratch: &mut Scratch,
 ) -> Vec3A {
+    match hit {
+        Some(hit) => {
+            let sp = ShadingPoint::new(snap, ray, &hit);
+            shade_point(snap, &sp, depth, weight, sampler, scratch)
+        }
+        None => snap.settings.background,
+    }
+}
+
+/// Radiance leaving shading point `sp` towards the viewer (see [`shade`]).
+fn shade_point(
+    snap: &FrameSnapshot,
+    sp: &ShadingPoint,
+    depth: u32,
+    weight: f32,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> Vec3A {
     let settings = &snap.settings;
-    let Some(hit) = hit else {
-        return settings.background;
-    };
-    let sp = ShadingPoint::new(snap, ray, &hit);
     let m = sp.m;
     let mut l = if sp.outside || m.emit_back {
         m.emission
@@ -289,11 +322,11 @@ fn shade(
         };
         for (i, light) in snap.lights.iter().enumerate() {
             if !light.is_area() {
-                if let Some(c) = direct_point(snap, &sp, &lobes, light, i, scratch) {
+                if let Some(c) = direct_point(snap, sp, &lobes, light, i, scratch) {
                     l += c;
                 }
             } else {
-                l += direct_area(snap, &sp, &lobes, light, i, sampler, scratch);
+                l += direct_area(snap, sp, &lobes, light, i, sampler, scratch);
             }
         }
     }
@@ -301,12 +334,12 @@ fn shade(
     if depth >= settings.max_depth {
         return l;
     }
-    let spec = Specular::at(&sp, sampler);
+    let spec = Specular::at(sp, sampler);
     let min = settings.min_weight;
-    if let Some((r, w)) = specular_reflection(&sp, &spec, weight, min) {
+    if let Some((r, w)) = specular_reflection(sp, &spec, weight, min) {
         l += spec.kr * radiance(snap, &r, depth + 1, w, Kind::Reflection, sampler, scratch);
     }
-    if let Some((r, w)) = specular_transmission(&sp, &spec, weight, min) {
+    if let Some((r, w)) = specular_transmission(sp, &spec, weight, min) {
         l += spec.kt * radiance(snap, &r, depth + 1, w, Kind::Refraction, sampler, scratch);
     }
     l

@@ -88,8 +88,9 @@ impl Layers {
 }
 
 /// Bytes per pixel the first-hit layers add while a frame is rendered: their sums (twice,
-/// as the colour's: the film's and a tile's being gathered) and the resolved layers.
-pub const AOV_BYTES_PER_PIXEL: u64 = 2 * std::mem::size_of::<AovSum>() as u64 + 48;
+/// as the colour's: the film's and a tile's being gathered), the resolved layers (52) and
+/// their planes being encoded into an EXR (44 as float, and the compressed bytes).
+pub const AOV_BYTES_PER_PIXEL: u64 = 2 * std::mem::size_of::<AovSum>() as u64 + 52 + 44 + 24;
 
 /// One pixel's first-hit sums (see [`Aovs`] for what they resolve to).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -489,11 +490,28 @@ fn pixel_samples(
             let i = first + b as u32;
             let hits = snap.geometry.intersect4_packet(rays, *packet);
             for k in 0..lanes {
-                match &hits[k] {
+                let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
+                let l = match &hits[k] {
                     Some(hit) if cover => {
                         q.covered[k] += 1;
                         if aovs {
-                            q.aov[k].add(&integrator::first_hit(snap, &rays[k], hit));
+                            let (l, first) = integrator::shade_camera_ray_recorded(
+                                snap,
+                                &rays[k],
+                                hit,
+                                &mut sampler,
+                                scratch,
+                            );
+                            q.aov[k].add(&first);
+                            l
+                        } else {
+                            integrator::shade_camera_ray(
+                                snap,
+                                &rays[k],
+                                hits[k],
+                                &mut sampler,
+                                scratch,
+                            )
                         }
                     }
                     // A transparent film: a camera ray that misses adds no colour.
@@ -502,11 +520,10 @@ fn pixel_samples(
                         q.finite[k] += 1;
                         continue;
                     }
-                    _ => {}
-                }
-                let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
-                let l =
-                    integrator::shade_camera_ray(snap, &rays[k], hits[k], &mut sampler, scratch);
+                    _ => {
+                        integrator::shade_camera_ray(snap, &rays[k], hits[k], &mut sampler, scratch)
+                    }
+                };
                 if l.is_finite() {
                     q.sum[k] += l.max(Vec3A::ZERO);
                     q.finite[k] += 1;

@@ -710,3 +710,88 @@ fn a_log_gets_sequence_progress_lines() {
     );
     assert!(lines.iter().all(|l| l.contains("elapsed, eta ")), "{err}");
 }
+
+#[test]
+fn exr_shards_resume_and_merge() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    let base = ["render", "s.ron", "--format", "png,exr", "--frames", "0-3"];
+    let run = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(extra);
+        let o = kinescope(tmp.path(), &args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    run(&["--out", "one"]);
+    run(&["--out", "split", "--shard", "0/3"]);
+    run(&["--out", "split", "--shard", "1/3"]);
+    run(&[
+        "--out",
+        "split",
+        "--shard",
+        "2/3",
+        "--shard-mode",
+        "interleave",
+    ]);
+    // Shards write the bytes of one process, EXRs included.
+    for f in 0..4 {
+        for ext in ["png", "exr"] {
+            let name = format!("frame_{f:04}.{ext}");
+            let a = std::fs::read(tmp.path().join("one").join(&name)).unwrap();
+            let b = std::fs::read(tmp.path().join("split").join(&name)).unwrap();
+            assert!(
+                a == b,
+                "{name} differs between one process and three shards"
+            );
+        }
+    }
+    // The shards' manifests merge into one naming every frame's two files.
+    let o = kinescope(tmp.path(), &["manifest", "merge", "split"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        "4 frame(s) in split/manifest.json\n"
+    );
+    let merged: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("split/manifest.json")).unwrap())
+            .unwrap();
+    let one: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(tmp.path().join("one/manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(merged["shard"], serde_json::Value::Null);
+    assert_eq!(merged["settings_hash"], one["settings_hash"]);
+    for f in 0..4 {
+        let k = f.to_string();
+        assert_eq!(
+            merged["frames"][&k]["files"], one["frames"][&k]["files"],
+            "frame {f}"
+        );
+    }
+    // Resume checks every file of a frame: a missing EXR re-renders that frame only.
+    std::fs::remove_file(tmp.path().join("one/frame_0002.exr")).unwrap();
+    let out = run(&["--out", "one", "--resume"]);
+    assert!(
+        out.contains("resume: 3 of 4 frame(s) already rendered in one"),
+        "{out}"
+    );
+    assert!(out.contains("frame    2"), "{out}");
+    assert!(!out.contains("frame    1"), "{out}");
+    // Another format set is other settings: everything again.
+    let out = run(&["--out", "one", "--resume", "--exr-float"]);
+    assert!(out.contains("resume: 0 of 4 frame(s)"), "{out}");
+    // A manifest of another scene does not merge.
+    std::fs::write(
+        tmp.path().join("s.ron"),
+        SCENE.replace("0.8), material", "0.7), material"),
+    )
+    .unwrap();
+    run(&["--out", "split", "--shard", "0/3"]);
+    let o = kinescope(tmp.path(), &["manifest", "merge", "split"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).starts_with("error: manifest.shard-0-of-3.json records another scene or other settings than manifest.json"),
+        "{}",
+        stderr(&o)
+    );
+}
