@@ -99,7 +99,8 @@ pub enum ManifestCommand {
     /// Merge the shard manifests of a folder (manifest.shard-I-of-N.json) into one
     /// manifest.json, after checking they record the same scene and settings.
     Merge {
-        /// The output folder.
+        /// The output folder, or the pattern the frames were written with
+        /// (shots/sc010_####.exr).
         dir: PathBuf,
         /// Where to write the merged manifest [default: DIR/manifest.json].
         #[arg(long, value_name = "FILE")]
@@ -221,7 +222,26 @@ where
     I: IntoIterator<Item = T>,
     T: Into<std::ffi::OsString> + Clone,
 {
-    let cli = Cli::parse_from(args);
+    let args: Vec<std::ffi::OsString> = args.into_iter().map(Into::into).collect();
+    let cli = match Cli::try_parse_from(&args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            // A usage error is an event too for a log parser that asked for JSON.
+            if e.use_stderr() && args.iter().any(|a| a == "--json") {
+                let msg = e.render().to_string();
+                let first = msg
+                    .lines()
+                    .next()
+                    .unwrap_or("")
+                    .trim_start_matches("error: ");
+                say(format_args!(
+                    "{}\n",
+                    serde_json::json!({"event": "error", "message": first})
+                ));
+            }
+            e.exit();
+        }
+    };
     match cli.command {
         None => {
             let (text, path, out) = default_scene();
@@ -332,36 +352,68 @@ where
             Ok(())
         }
         Some(Command::Manifest(ManifestCommand::Merge { dir, out })) => {
-            let merged = crate::manifest::merge_folder(&dir)?;
-            let path = out.unwrap_or_else(|| dir.join("manifest.json"));
-            let json =
-                serde_json::to_vec_pretty(&merged).map_err(|e| Error::Report(e.to_string()))?;
+            let (naming, _) =
+                Naming::parse(&dir).map_err(|e| Error::Usage(format!("manifest merge {e}")))?;
+            let merged = crate::manifest::merge_folder(&naming)?;
+            for w in &merged.warnings {
+                warn(format_args!("warning: {w}"));
+            }
+            let path =
+                out.unwrap_or_else(|| naming.dir().join(crate::manifest::file_name(&naming, None)));
+            let json = serde_json::to_vec_pretty(&merged.manifest)
+                .map_err(|e| Error::Report(e.to_string()))?;
             crate::output::write_atomic(&path, &json)?;
             say(format_args!(
                 "{} frame(s) in {}\n",
-                merged.frames.len(),
+                merged.manifest.frames.len(),
                 path.display()
             ));
             Ok(())
         }
         Some(Command::Check { scene, json }) => {
-            let mut stage = load_scene(&scene)?;
-            // Fail where a render of the scene's frames would: the bounds of every
-            // entity over its frames stay in the working range. Every frame, up to a
-            // budget of entity-frames (then that many, evenly spaced, ends included).
-            let s = stage.settings().clone();
-            let samples = CHECK_BUDGET / stage.summary().entities.max(1) as u64;
-            let samples = samples.clamp(2, CHECK_FRAMES) as u32;
-            stage.check_frames(s.frames.clone(), s.fps, samples)?;
-            crate::job::check_film_memory(s.width, s.height, Job::new().thread_count())?;
-            if json {
-                say(format_args!("{}\n", check_json(&stage)));
-            } else {
-                say(format_args!("{}\n", check_summary(&stage)));
+            let result = check(&scene, json);
+            if let Err(e) = &result
+                && json
+            {
+                say(format_args!(
+                    "{}\n",
+                    serde_json::json!({
+                        "scene": scene.display().to_string(),
+                        "ok": false,
+                        "error": format!("{e:#}"),
+                    })
+                ));
             }
-            Ok(())
+            result
         }
     }
+}
+
+/// `kinescope check`.
+fn check(scene: &Path, json: bool) -> Result<()> {
+    let mut stage = load_scene(scene)?;
+    // Fail where a render of the scene's frames would: the bounds of every entity over
+    // its frames stay in the working range. Every frame, up to a budget of entity-frames
+    // (then that many, evenly spaced, ends included).
+    let s = stage.settings().clone();
+    let samples = CHECK_BUDGET / stage.summary().entities.max(1) as u64;
+    let samples = samples.clamp(2, CHECK_FRAMES) as u32;
+    stage.check_frames(s.frames.clone(), s.fps, samples)?;
+    crate::job::check_film_memory(s.width, s.height, Job::new().thread_count())?;
+    if json {
+        say(format_args!("{}\n", check_json(&stage)));
+    } else {
+        say(format_args!("{}\n", check_summary(&stage)));
+    }
+    Ok(())
+}
+
+/// Writes a line to stderr; a closed stderr is ignored (a render goes on when its log
+/// collector goes away).
+pub(crate) fn warn(args: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut e = std::io::stderr().lock();
+    let _ = e.write_fmt(args).and_then(|()| e.write_all(b"\n"));
 }
 
 /// Writes to stdout. A closed stdout (`kinescope render … | head -1`) ends the process
@@ -391,7 +443,7 @@ fn load_scene(path: &Path) -> Result<Stage> {
     let mut loader = scene::Loader::with_limits(scene::ResourceLimits::from_env()?);
     let stage = loader.load_file(path);
     for w in &loader.warnings {
-        eprintln!("warning: {w}");
+        warn(format_args!("warning: {w}"));
     }
     Ok(stage?)
 }
@@ -539,7 +591,12 @@ impl RenderOpts {
 }
 
 /// The files `--out` and `--format` ask for.
-pub fn outputs(out: &Path, formats: &[Format], exr_float: bool) -> Result<Outputs, Error> {
+pub fn outputs(
+    out: &Path,
+    formats: &[Format],
+    exr_float: bool,
+    aovs: bool,
+) -> Result<Outputs, Error> {
     let (naming, named) = Naming::parse(out).map_err(|e| Error::Usage(format!("--out {e}")))?;
     let mut formats = formats.to_vec();
     formats.sort();
@@ -570,6 +627,7 @@ pub fn outputs(out: &Path, formats: &[Format], exr_float: bool) -> Result<Output
         naming,
         formats,
         exr_float,
+        aovs,
     })
 }
 
@@ -603,8 +661,10 @@ fn render_with(
     mode: progress::Mode,
 ) -> Result<()> {
     let out = o.out.clone().unwrap_or(default_out);
-    let outputs = outputs(&out, &opts.formats, opts.exr_float)?;
-    job.aovs = outputs.formats.contains(&Format::Exr) && !opts.no_aovs;
+    let mut outputs = outputs(&out, &opts.formats, opts.exr_float, !opts.no_aovs)?;
+    outputs.aovs &= outputs.formats.contains(&Format::Exr);
+    outputs.exr_float &= outputs.formats.contains(&Format::Exr);
+    job.aovs = outputs.aovs;
     let settings = job.settings(&stage)?;
     let all = job
         .frames
@@ -620,7 +680,21 @@ fn render_with(
         crate::preview::check_ffmpeg()?;
     }
     if let Some(w) = frames_warning(&all, &stage.settings().frames) {
-        eprintln!("warning: {w}");
+        warn(format_args!("warning: {w}"));
+    }
+    let dir = outputs.naming.dir().to_path_buf();
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::Usage(format!(
+            "--out {}: {} is a file, not a folder",
+            out.display(),
+            dir.display()
+        ))
+        .into());
+    }
+    for (flag, path) in [("--gif", &opts.gif), ("--mp4", &opts.mp4)] {
+        if let Some(p) = path {
+            check_preview_path(flag, p)?;
+        }
     }
     let info = crate::progress::Progress::new(mode, 0, 0);
     if let Some(shard) = job.shard {
@@ -635,9 +709,21 @@ fn render_with(
             )
         ));
     }
-    let dir = outputs.naming.dir().to_path_buf();
     let shard = job.shard;
     let mut manifest = Manifest::new(&source.name, source.hash, &settings, &outputs, shard);
+    let (earlier, ignored) = Manifest::read_all(&outputs.naming);
+    for w in &ignored {
+        warn(format_args!("warning: {w}"));
+    }
+    // This run's manifest keeps what its predecessor (the same scene, settings and
+    // shard) recorded: frames rendered again replace their entries as they are written.
+    if let Some(prev) = earlier.iter().find(|m| {
+        m.scene_hash == manifest.scene_hash
+            && m.settings_hash == manifest.settings_hash
+            && m.shard == manifest.shard
+    }) {
+        manifest.frames = prev.frames.clone();
+    }
     let mut skip_render = false;
     if opts.resume
         && let Some(mine) = job.frame_list(&settings)
@@ -650,15 +736,6 @@ fn render_with(
             ))
             .into());
         }
-        let earlier = Manifest::read_all(&dir);
-        // This run's manifest keeps the entries of its predecessor that still hold.
-        if let Some(prev) = earlier.iter().find(|m| {
-            m.scene_hash == manifest.scene_hash
-                && m.settings_hash == manifest.settings_hash
-                && m.shard == manifest.shard
-        }) {
-            manifest.frames = prev.frames.clone();
-        }
         let todo: Vec<u32> = mine
             .iter()
             .filter(|&f| !manifest.is_done(&dir, &earlier, f, &outputs.file_names(f)))
@@ -666,39 +743,59 @@ fn render_with(
         manifest
             .frames
             .retain(|f, _| todo.binary_search(f).is_err());
-        info.info(&format!(
-            "resume: {} of {} frame(s) already rendered in {}",
-            mine.len() - todo.len() as u64,
-            mine.len(),
-            dir.display()
-        ));
+        info.resume(mine.len() - todo.len() as u64, mine.len(), &dir);
         skip_render = todo.is_empty();
         job.frames = Some(FrameList::Listed(todo));
         job.shard = None;
     }
-    if !skip_render {
-        render_frames(
-            &mut stage,
-            &job,
-            &settings,
-            outputs.clone(),
-            manifest,
-            shard,
-            mode,
-        )?;
-    }
+    render_frames(
+        &mut stage,
+        &job,
+        &settings,
+        outputs.clone(),
+        manifest,
+        shard,
+        mode,
+        skip_render,
+    )?;
     if let Some(path) = &opts.gif {
-        crate::preview::write_gif(path, &outputs, &all, settings.fps, &settings.view)?;
-        info.info(&format!("gif: {}", path.display()));
+        crate::preview::write_gif(path, &outputs, &all, settings.fps, &settings.view)
+            .with_context(|| format!("--gif {}", path.display()))?;
+        info.preview("gif", path);
     }
     if let Some(path) = &opts.mp4 {
-        crate::preview::write_mp4(path, &outputs, &all, settings.fps, &settings.view)?;
-        info.info(&format!("mp4: {}", path.display()));
+        crate::preview::write_mp4(path, &outputs, &all, settings.fps, &settings.view)
+            .with_context(|| format!("--mp4 {}", path.display()))?;
+        info.preview("mp4", path);
     }
     Ok(())
 }
 
-/// Renders the frames of `job` into `outputs`, showing progress in `mode`.
+/// Refuses, before any frame is rendered, a preview path that cannot be written: a
+/// folder, or one under a file.
+fn check_preview_path(flag: &str, path: &Path) -> Result<(), Error> {
+    if path.is_dir() {
+        return Err(Error::Usage(format!(
+            "{flag} {}: is a folder (name the file to write)",
+            path.display()
+        )));
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(|e| {
+        Error::Usage(format!(
+            "{flag} {}: cannot make its folder {}: {e}",
+            path.display(),
+            parent.display()
+        ))
+    })
+}
+
+/// Renders the frames of `job` into `outputs` (none when `skip`: a resume found them
+/// all done), showing progress in `mode`.
+#[allow(clippy::too_many_arguments)]
 fn render_frames(
     stage: &mut Stage,
     job: &Job,
@@ -707,17 +804,49 @@ fn render_frames(
     manifest: Manifest,
     shard: Option<Shard>,
     mode: progress::Mode,
+    skip: bool,
 ) -> Result<()> {
-    let count = job.frame_list(settings).map_or(0, |f| f.len());
+    let count = if skip {
+        0
+    } else {
+        job.frame_list(settings).map_or(0, |f| f.len())
+    };
     let tiles = crate::render::tile_count(settings.width, settings.height);
     let progress = crate::progress::Progress::new(mode, count, tiles);
+    if let Some(w) = progress.setting_warning() {
+        warn(format_args!("warning: {w}"));
+    }
     progress.begin(serde_json::json!({
         "width": settings.width,
         "height": settings.height,
         "spp": settings.spp,
-        "out": outputs.naming.dir().display().to_string(),
+        "out": outputs.naming.display(),
         "formats": outputs.formats.iter().map(|f| f.name()).collect::<Vec<_>>(),
     }));
+    let finish = |reports: &[FrameReport]| {
+        let rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
+        let secs: f64 = reports.iter().map(|r| r.render.as_secs_f64()).sum();
+        let line = format!(
+            "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s",
+            reports.len(),
+            outputs.naming.display(),
+            job.thread_count(),
+            rays as f64 / secs.max(1e-9) / 1e6
+        );
+        progress.finish(
+            &line,
+            serde_json::json!({
+                "frames": reports.len(),
+                "render_s": (secs * 1000.0).round() / 1000.0 + 0.0,
+                "rays": rays,
+                "threads": job.thread_count(),
+            }),
+        );
+    };
+    if skip {
+        finish(&[]);
+        return Ok(());
+    }
     // Ctrl-C stops the frame being rendered between tiles (a frame being written is
     // finished or removed: no temp file is left); a second Ctrl-C exits at once, removing
     // any temp file being written.
@@ -740,30 +869,17 @@ fn render_frames(
         }),
         pass_start: Box::new(|_, _, _| {}),
         frame_done: Box::new(|r: &FrameReport| {
-            progress.frame_done(r, &names.file_names(r.frame));
+            let files: Vec<String> = names
+                .file_names(r.frame)
+                .iter()
+                .map(|n| names.naming.dir().join(n).display().to_string())
+                .collect();
+            progress.frame_done(r, &files);
         }),
     };
-    let dir = outputs.naming.dir().to_path_buf();
-    let mut sink = ManifestFolder::new(outputs, manifest, shard);
+    let mut sink = ManifestFolder::new(outputs.clone(), manifest, shard);
     let reports = render_sequence(stage, job, &mut sink, hooks)?;
-    let rays: u64 = reports.iter().map(|r| r.stats.total()).sum();
-    let secs: f64 = reports.iter().map(|r| r.render.as_secs_f64()).sum();
-    let line = format!(
-        "{} frame(s) in {} on {} thread(s): {:.2} Mrays/s",
-        reports.len(),
-        dir.display(),
-        job.thread_count(),
-        rays as f64 / secs.max(1e-9) / 1e6
-    );
-    progress.finish(
-        &line,
-        serde_json::json!({
-            "frames": reports.len(),
-            "render_s": (secs * 1000.0).round() / 1000.0,
-            "rays": rays,
-            "threads": job.thread_count(),
-        }),
-    );
+    finish(&reports);
     Ok(())
 }
 
@@ -779,7 +895,7 @@ pub struct Overrides {
     #[arg(long)]
     pub alpha: bool,
     /// Exposure of display images (PNG, GIF, MP4) in stops; EXR stays linear.
-    #[arg(long, value_name = "STOPS", allow_negative_numbers = true)]
+    #[arg(long, value_name = "STOPS", allow_hyphen_values = true)]
     pub exposure: Option<f32>,
     /// Tone curve of display images: clamp, reinhard or aces.
     #[arg(long, value_name = "CURVE", value_parser = parse_curve)]
@@ -812,6 +928,31 @@ impl Overrides {
     /// The job these arguments ask for (its thread pool built). Settings are validated
     /// against each scene by [`Job::settings`].
     pub fn job(&self) -> Result<Job, Error> {
+        // Checked here, not against a scene: `watch` must not wait for an edit that
+        // cannot fix the command line.
+        use crate::scene::format::{
+            MAX_EXPOSURE, MAX_IMAGE_SIDE, MAX_SAMPLES, MIN_EXPOSURE, MIN_IMAGE_SIDE, MIN_SAMPLES,
+        };
+        if let Some(e) = self.exposure
+            && !(MIN_EXPOSURE..=MAX_EXPOSURE).contains(&e)
+        {
+            return Err(Error::Usage(format!(
+                "--exposure: must be a number of stops in {MIN_EXPOSURE}..={MAX_EXPOSURE}, got {e}"
+            )));
+        }
+        for (flag, v, lo, hi) in [
+            ("--width", self.width, MIN_IMAGE_SIDE, MAX_IMAGE_SIDE),
+            ("--height", self.height, MIN_IMAGE_SIDE, MAX_IMAGE_SIDE),
+            ("--spp", self.spp, MIN_SAMPLES, MAX_SAMPLES),
+        ] {
+            if let Some(v) = v
+                && !(lo..=hi).contains(&v)
+            {
+                return Err(Error::Usage(format!(
+                    "{flag}: must be in {lo}..={hi}, got {v}"
+                )));
+            }
+        }
         let mut job = Job {
             frames: self.frames.clone(),
             shard: None,

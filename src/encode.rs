@@ -63,8 +63,8 @@ pub fn png16(path: &Path, film: &Film, view: &View) -> Result<Vec<u8>> {
 }
 
 /// An OpenEXR file of `film`: one part, ZIP-compressed scan lines, linear colour
-/// premultiplied by coverage in `R`, `G`, `B` and `A` (half, or float when `float`; `A` is
-/// 1 where the film has no coverage), and when the film has first-hit layers, float
+/// premultiplied by coverage in `R`, `G`, `B` and `A` (half, with values clamped to
+/// ±65504, or float when `float`; `A` is 1 where the film has no coverage), and when the film has first-hit layers, float
 /// channels `depth.Z`, `normal.X/Y/Z`, `albedo.R/G/B`, `motion.X/Y`, `object.id` and
 /// `material.id`.
 pub fn exr(path: &Path, film: &Film, float: bool) -> Result<Vec<u8>> {
@@ -73,7 +73,13 @@ pub fn exr(path: &Path, film: &Film, float: bool) -> Result<Vec<u8>> {
         let samples = if float {
             FlatSamples::F32(v)
         } else {
-            FlatSamples::F16(v.into_iter().map(f16::from_f32).collect())
+            // Beyond half's range is clamped to its largest value, not written as
+            // infinity (which spreads through a compositor's filters).
+            FlatSamples::F16(
+                v.into_iter()
+                    .map(|x| f16::from_f32(x.clamp(-f16::MAX.to_f32(), f16::MAX.to_f32())))
+                    .collect(),
+            )
         };
         AnyChannel::new(name, samples)
     };

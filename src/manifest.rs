@@ -23,7 +23,7 @@ use crate::film::Film;
 use crate::film::View;
 use crate::frame::RenderSettings;
 use crate::frames::Shard;
-use crate::output::{Outputs, remove_stale_temps, write_atomic};
+use crate::output::{Format, Naming, Outputs, remove_stale_temps, write_atomic};
 use crate::pipeline::{PassReport, Sink};
 
 /// The manifest's format version.
@@ -122,7 +122,7 @@ pub fn scene_hash(scene: &[u8], dependencies: &[PathBuf]) -> String {
 
 /// The settings a frame's files depend on (its number aside), as JSON.
 pub fn settings_value(s: &RenderSettings, outputs: &Outputs) -> serde_json::Value {
-    serde_json::json!({
+    let mut v = serde_json::json!({
         "width": s.width,
         "height": s.height,
         "samples": s.spp,
@@ -133,23 +133,49 @@ pub fn settings_value(s: &RenderSettings, outputs: &Outputs) -> serde_json::Valu
         "background": s.background.to_array(),
         "ambient": s.ambient.to_array(),
         "alpha": s.alpha,
-        "exposure": s.view.exposure,
-        "view": s.view.curve.name(),
         "formats": outputs.formats.iter().map(|f| f.name()).collect::<Vec<_>>(),
-        "exr": if outputs.exr_float { "float" } else { "half" },
-    })
+    });
+    // Only what changes the files this run writes: the view transform for display
+    // formats, precision and layers for EXR.
+    let o = v.as_object_mut().expect("an object");
+    if outputs.formats.iter().any(|f| f.is_display()) {
+        // `+ 0.0` makes -0 and 0 one setting.
+        o.insert("exposure".into(), (s.view.exposure + 0.0).into());
+        o.insert("view".into(), s.view.curve.name().into());
+    }
+    if outputs.formats.contains(&Format::Exr) {
+        o.insert(
+            "exr".into(),
+            if outputs.exr_float { "float" } else { "half" }.into(),
+        );
+        o.insert("aovs".into(), outputs.aovs.into());
+    }
+    v
 }
 
-/// The file name of the manifest of `shard` (or of an unsplit run).
-pub fn file_name(shard: Option<Shard>) -> String {
+/// The file name of the manifest of `shard` (or of an unsplit run) of the frames named by
+/// `naming`: `manifest.json` in a folder of `frame_NNNN` files, `sc010_####.manifest.json`
+/// for a pattern (so sequences of several patterns can share a folder), with
+/// `.shard-I-of-N` before `.json` for one shard.
+pub fn file_name(naming: &Naming, shard: Option<Shard>) -> String {
+    let prefix = naming.manifest_prefix();
     match shard {
-        Some(s) if s.count > 1 => format!("manifest.shard-{}-of-{}.json", s.index, s.count),
-        _ => "manifest.json".into(),
+        Some(s) if s.count > 1 => {
+            format!("{prefix}manifest.shard-{}-of-{}.json", s.index, s.count)
+        }
+        _ => format!("{prefix}manifest.json"),
     }
 }
 
-fn is_manifest_name(name: &str) -> bool {
-    name == "manifest.json" || (name.starts_with("manifest.shard-") && name.ends_with(".json"))
+/// Whether `name` is a manifest of the frames `naming` names; `Some(true)` for a
+/// shard's.
+fn manifest_kind(naming: &Naming, name: &str) -> Option<bool> {
+    let rest = name.strip_prefix(&naming.manifest_prefix())?;
+    if rest == "manifest.json" {
+        Some(false)
+    } else {
+        (rest.starts_with("manifest.shard-") && rest.ends_with(".json")).then_some(true)
+    }
 }
 
 impl Manifest {
@@ -177,10 +203,11 @@ impl Manifest {
         }
     }
 
-    /// Every manifest in `dir` that parses (others are ignored: they belong to nothing
-    /// this version can resume).
-    pub fn read_all(dir: &Path) -> Vec<Manifest> {
-        read_named(dir).into_iter().map(|(_, m)| m).collect()
+    /// Every manifest of the frames `naming` names that parses, and a warning for each
+    /// one that does not (it records nothing this version can resume).
+    pub fn read_all(naming: &Naming) -> (Vec<Manifest>, Vec<String>) {
+        let (all, bad) = read_named(naming);
+        (all.into_iter().map(|(_, m)| m).collect(), bad)
     }
 
     /// Whether `frame` is done in `dir` for this run's scene and settings, by any of
@@ -220,13 +247,28 @@ impl Manifest {
         };
         for (name, m) in manifests {
             if m.scene_hash != first.scene_hash || m.settings_hash != first.settings_hash {
+                let mut what = Vec::new();
+                if m.scene_hash != first.scene_hash {
+                    what.push("the scene's contents".to_string());
+                }
+                if let (Some(a), Some(b)) = (m.settings.as_object(), first.settings.as_object()) {
+                    let mut keys: Vec<&String> = a.keys().chain(b.keys()).collect();
+                    keys.sort();
+                    keys.dedup();
+                    for k in keys {
+                        if a.get(k) != b.get(k) {
+                            what.push(format!(
+                                "{k} ({} against {})",
+                                a.get(k).map_or("none".into(), |v| v.to_string()),
+                                b.get(k).map_or("none".into(), |v| v.to_string())
+                            ));
+                        }
+                    }
+                }
                 return Err(Error::Usage(format!(
-                    "{name} records another scene or other settings than {} (scene {} vs {}, settings {} vs {})",
+                    "{name} and {} record different renders: {}",
                     manifests[0].0,
-                    &m.scene_hash[..12.min(m.scene_hash.len())],
-                    &first.scene_hash[..12.min(first.scene_hash.len())],
-                    &m.settings_hash[..12.min(m.settings_hash.len())],
-                    &first.settings_hash[..12.min(first.settings_hash.len())],
+                    crate::error::clip(&what.join(", "), 400)
                 )));
             }
             for (&f, e) in &m.frames {
@@ -236,46 +278,99 @@ impl Manifest {
         Ok(out)
     }
 
-    /// Writes the manifest to `dir` atomically.
-    pub fn write(&self, dir: &Path, shard: Option<Shard>) -> Result<()> {
+    /// Writes the manifest of the frames `naming` names atomically.
+    pub fn write(&self, naming: &Naming, shard: Option<Shard>) -> Result<()> {
         let json = serde_json::to_vec_pretty(self).map_err(|e| Error::Report(e.to_string()))?;
-        write_atomic(&dir.join(file_name(shard)), &json)
+        write_atomic(&naming.dir().join(file_name(naming, shard)), &json)
     }
 }
 
-/// The manifests in `dir` that parse, with their file names, in name order.
-fn read_named(dir: &Path) -> Vec<(String, Manifest)> {
+/// The manifests of the frames `naming` names that parse, with their file names, in
+/// name order; and a warning for each that does not.
+fn read_named(naming: &Naming) -> (Vec<(String, Manifest)>, Vec<String>) {
+    let dir = naming.dir();
+    let (mut all, mut bad) = (Vec::new(), Vec::new());
     let Ok(entries) = std::fs::read_dir(dir) else {
-        return Vec::new();
+        return (all, bad);
     };
-    let mut all = Vec::new();
     for e in entries.flatten() {
         let name = e.file_name().to_string_lossy().into_owned();
-        if !is_manifest_name(&name) {
+        if manifest_kind(naming, &name).is_none() {
             continue;
         }
         let parsed = crate::scene::load::read_bounded(&e.path(), 256 << 20)
-            .ok()
-            .and_then(|b| serde_json::from_slice::<Manifest>(&b).ok());
-        if let Some(m) = parsed.filter(|m| m.format == FORMAT) {
-            all.push((name, m));
+            .map_err(|e| e.to_string())
+            .and_then(|b| serde_json::from_slice::<Manifest>(&b).map_err(|e| e.to_string()));
+        match parsed {
+            Ok(m) if m.format == FORMAT => all.push((name, m)),
+            Ok(m) => bad.push(format!(
+                "{}: a manifest of format {} (this version reads {FORMAT}) is ignored",
+                e.path().display(),
+                m.format
+            )),
+            Err(msg) => bad.push(format!(
+                "{}: not a manifest this version reads ({}), ignored",
+                e.path().display(),
+                crate::error::clip(&msg, 120)
+            )),
         }
     }
     all.sort_by(|a, b| a.0.cmp(&b.0));
-    all
+    (all, bad)
 }
 
-/// The manifests of `dir` (its shards', and a merged one if any) as one
-/// ([`Manifest::merge`]); an error if there are none.
-pub fn merge_folder(dir: &Path) -> Result<Manifest> {
-    let all = read_named(dir);
+/// What `kinescope manifest merge` found: the merged manifest, and warnings.
+pub struct Merged {
+    /// The manifests as one.
+    pub manifest: Manifest,
+    /// Manifests ignored, and shards missing.
+    pub warnings: Vec<String>,
+}
+
+/// The manifests of the frames `naming` names, as one ([`Manifest::merge`]): the shards'
+/// when there are any (a merged manifest beside them is the output, not an input), else
+/// the folder's one. Missing shards are warnings; no manifest is an error.
+pub fn merge_folder(naming: &Naming) -> Result<Merged> {
+    let dir = naming.dir();
+    if !dir.is_dir() {
+        return Err(Error::Usage(format!("{}: no such folder", dir.display())));
+    }
+    let (mut all, mut warnings) = read_named(naming);
+    if all.iter().any(|(_, m)| m.shard.is_some()) {
+        all.retain(|(_, m)| m.shard.is_some());
+        // Shards missing of their count.
+        let shards: Vec<(u32, u32)> = all
+            .iter()
+            .filter_map(|(_, m)| {
+                let (i, n) = m.shard.as_deref()?.split_once('/')?;
+                Some((i.parse().ok()?, n.parse().ok()?))
+            })
+            .collect();
+        if let Some(&(_, n)) = shards.first() {
+            let missing: Vec<String> = (0..n)
+                .filter(|i| !shards.iter().any(|&(j, m)| j == *i && m == n))
+                .map(|i| i.to_string())
+                .collect();
+            if !missing.is_empty() {
+                warnings.push(format!(
+                    "no manifest of shard(s) {} of {n}: their frames are not in the merge",
+                    crate::error::clip(&missing.join(", "), 120)
+                ));
+            }
+        }
+    }
     if all.is_empty() {
+        let prefix = naming.manifest_prefix();
         return Err(Error::Usage(format!(
-            "{}: no manifest of this version (manifest.json, manifest.shard-I-of-N.json) to merge",
-            dir.display()
+            "{}: no manifest of this version ({}, {prefix}manifest.shard-I-of-N.json) to merge",
+            dir.display(),
+            file_name(naming, None),
         )));
     }
-    Manifest::merge(&all)
+    Ok(Merged {
+        manifest: Manifest::merge(&all)?,
+        warnings,
+    })
 }
 
 /// Frames as files of each format of an [`Outputs`] (8-bit PNGs with the bytes
@@ -338,7 +433,7 @@ impl Sink for ManifestFolder {
                 rays,
             },
         );
-        self.manifest.write(o.naming.dir(), self.shard)?;
+        self.manifest.write(&o.naming, self.shard)?;
         Ok(first)
     }
 }

@@ -39,6 +39,11 @@ impl Format {
         }
     }
 
+    /// Whether the format is display-referred (through the view transform).
+    pub fn is_display(self) -> bool {
+        matches!(self, Format::Png | Format::Png16)
+    }
+
     /// The file extension (without the dot).
     pub fn extension(self) -> &'static str {
         match self {
@@ -47,9 +52,9 @@ impl Format {
         }
     }
 
-    /// Parses a `--format` name.
+    /// Parses a `--format` name (any case).
     pub fn parse(s: &str) -> std::result::Result<Format, String> {
-        match s {
+        match s.to_ascii_lowercase().as_str() {
             "png" => Ok(Format::Png),
             "png16" => Ok(Format::Png16),
             "exr" => Ok(Format::Exr),
@@ -67,6 +72,8 @@ pub struct Outputs {
     pub formats: Vec<Format>,
     /// EXR colour in 32-bit float rather than half.
     pub exr_float: bool,
+    /// EXR files carry the first-hit layers.
+    pub aovs: bool,
 }
 
 impl Outputs {
@@ -76,6 +83,7 @@ impl Outputs {
             naming: Naming::folder(dir),
             formats: vec![Format::Png],
             exr_float: false,
+            aovs: false,
         }
     }
 
@@ -116,7 +124,23 @@ impl Naming {
         let Some(name) = out.file_name().map(|n| n.to_string_lossy().into_owned()) else {
             return Ok((Naming::folder(out), None));
         };
+        let parent = out.parent().unwrap_or(Path::new(""));
+        if parent.to_string_lossy().contains('#') {
+            return Err(format!(
+                "`{}`: the # of the frame number go in the file name, not in a folder",
+                out.display()
+            ));
+        }
+        let lower = name.to_ascii_lowercase();
         if !name.contains('#') {
+            if lower.ends_with(".exr") || lower.ends_with(".png") {
+                return Err(format!(
+                    "`{}` names one file, and a sequence needs one per frame: write the frame number as # ({}_####{}) or give a folder",
+                    out.display(),
+                    &name[..name.len() - 4],
+                    &name[name.len() - 4..]
+                ));
+            }
             return Ok((Naming::folder(out), None));
         }
         let start = name.find('#').unwrap_or(0);
@@ -134,6 +158,16 @@ impl Naming {
         } else if lower.ends_with(".png") {
             (&rest[..rest.len() - 4], Some(Format::Png))
         } else {
+            // Another image extension is a mistake, not part of the name.
+            if let Some((_, ext)) = rest.rsplit_once('.')
+                && (2..=4).contains(&ext.len())
+                && ext.bytes().all(|b| b.is_ascii_alphabetic())
+            {
+                return Err(format!(
+                    "`{}`: Kinescope writes .png and .exr files, not .{ext}",
+                    out.display()
+                ));
+            }
             (rest, None)
         };
         let dir = out
@@ -154,6 +188,33 @@ impl Naming {
     /// The folder the files go in (and its manifest).
     pub fn dir(&self) -> &Path {
         &self.dir
+    }
+
+    /// What the names of this naming's manifests start with: nothing for a folder of
+    /// `frame_NNNN` files, the pattern and a dot (`sc010_####.`) for a pattern.
+    pub fn manifest_prefix(&self) -> String {
+        if *self == Naming::folder(&self.dir) {
+            String::new()
+        } else {
+            format!("{}{}{}.", self.prefix, "#".repeat(self.digits), self.suffix)
+        }
+    }
+
+    /// The naming as the user writes it: the folder, or the pattern.
+    pub fn display(&self) -> String {
+        if self.manifest_prefix().is_empty() {
+            self.dir.display().to_string()
+        } else {
+            self.dir
+                .join(format!(
+                    "{}{}{}",
+                    self.prefix,
+                    "#".repeat(self.digits),
+                    self.suffix
+                ))
+                .display()
+                .to_string()
+        }
     }
 
     /// The file name of `frame` in `format`.

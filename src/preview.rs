@@ -142,10 +142,13 @@ pub fn check_ffmpeg() -> Result<()> {
         Ok(s) => Err(Error::Usage(format!(
             "--mp4 needs ffmpeg, and `ffmpeg -version` failed ({s}): check the installation, or use --gif"
         ))),
-        Err(_) => Err(Error::Usage(
-            "--mp4 needs ffmpeg on PATH, and there is none: install it (apt-get install ffmpeg, brew install ffmpeg) or use --gif"
-                .into(),
-        )),
+        Err(e) => Err(Error::Usage(match std::env::var_os("KINESCOPE_FFMPEG") {
+            Some(p) => format!(
+                "--mp4: KINESCOPE_FFMPEG names {}, which cannot be run ({e})",
+                Path::new(&p).display()
+            ),
+            None => "--mp4 needs ffmpeg on PATH, and there is none: install it (apt-get install ffmpeg, brew install ffmpeg) or use --gif".into(),
+        })),
     }
 }
 

@@ -21,12 +21,23 @@ pub const LOG_EVERY: Duration = Duration::from_secs(5);
 /// The environment variable that sets the time between progress lines on a log.
 pub const ENV_PROGRESS_EVERY: &str = "KINESCOPE_PROGRESS_EVERY";
 
-fn log_every() -> Duration {
-    std::env::var(ENV_PROGRESS_EVERY)
-        .ok()
-        .and_then(|v| v.trim().parse::<f64>().ok())
-        .filter(|s| s.is_finite() && *s >= 0.0)
-        .map_or(LOG_EVERY, Duration::from_secs_f64)
+/// The time between progress lines on a log: [`ENV_PROGRESS_EVERY`]'s, or
+/// [`LOG_EVERY`] with a warning when it is not a number of seconds.
+fn log_every() -> (Duration, Option<String>) {
+    let Ok(v) = std::env::var(ENV_PROGRESS_EVERY) else {
+        return (LOG_EVERY, None);
+    };
+    match v.trim().parse::<f64>() {
+        Ok(s) if s.is_finite() && (0.0..=1e9).contains(&s) => (Duration::from_secs_f64(s), None),
+        _ => (
+            LOG_EVERY,
+            Some(format!(
+                "{ENV_PROGRESS_EVERY}={}: not a number of seconds, {} s used",
+                crate::error::clip(&v, 48),
+                LOG_EVERY.as_secs()
+            )),
+        ),
+    }
 }
 
 /// The least time between two JSON progress events.
@@ -59,6 +70,8 @@ pub struct Progress {
     last: Mutex<Instant>,
     /// The least time between two lines.
     every: Duration,
+    /// Why [`ENV_PROGRESS_EVERY`] was not used, if it was set and was not.
+    warning: Option<String>,
     bar: ProgressBar,
 }
 
@@ -78,6 +91,11 @@ impl Progress {
             .progress_chars("=> "),
         );
         let now = Instant::now();
+        let (every, warning) = match mode {
+            Mode::Json => (JSON_EVERY, None),
+            Mode::Log => log_every(),
+            Mode::Bar | Mode::Quiet => (LOG_EVERY, None),
+        };
         Progress {
             mode,
             frames,
@@ -86,10 +104,8 @@ impl Progress {
             done: AtomicU64::new(0),
             current: Mutex::new((0, 0)),
             last: Mutex::new(now),
-            every: match mode {
-                Mode::Json => JSON_EVERY,
-                _ => log_every(),
-            },
+            every,
+            warning,
             bar,
         }
     }
@@ -97,6 +113,11 @@ impl Progress {
     /// The mode.
     pub fn mode(&self) -> Mode {
         self.mode
+    }
+
+    /// A warning about the progress settings of the environment, if any.
+    pub fn setting_warning(&self) -> Option<&str> {
+        self.warning.as_deref()
     }
 
     fn json(&self, value: serde_json::Value) {
@@ -167,13 +188,13 @@ impl Progress {
                 "elapsed_s": round3(elapsed), "eta_s": eta.map(round3),
             }));
         } else {
-            eprintln!(
+            crate::cli::warn(format_args!(
                 "frame {index}/{} ({frame}): {:.0}% of its tiles, {} elapsed, eta {}",
                 self.frames,
                 100.0 * tiles_in_frame.min(self.tiles) as f64 / self.tiles.max(1) as f64,
                 clock(elapsed),
                 eta.map_or("-".into(), clock),
-            );
+            ));
         }
     }
 
@@ -182,12 +203,20 @@ impl Progress {
         let (_, index) = *self.current.lock().unwrap_or_else(|p| p.into_inner());
         // A frame's tiles all count once it is done (a cancelled pass never gets here).
         self.done.store(index * self.tiles, Ordering::Relaxed);
+        // The summary names the first file; the others follow by name.
+        let mut line = r.summary();
+        for f in files.iter().skip(1) {
+            let name = std::path::Path::new(f)
+                .file_name()
+                .map(|n| n.to_string_lossy());
+            line += &format!(", {}", name.unwrap_or_default());
+        }
         match self.mode {
             Mode::Bar => {
                 self.bar.set_position(index * self.tiles);
-                self.bar.println(r.summary());
+                self.bar.println(line);
             }
-            Mode::Log => crate::cli::say(format_args!("{}\n", r.summary())),
+            Mode::Log => crate::cli::say(format_args!("{line}\n")),
             Mode::Quiet => {}
             Mode::Json => self.json(json!({
                 "event": "frame_done", "frame": r.frame, "index": index, "of": self.frames,
@@ -219,6 +248,31 @@ impl Progress {
             Mode::Json => self.json(json!({"event": "info", "message": line})),
             Mode::Quiet => {}
             Mode::Bar | Mode::Log => crate::cli::say(format_args!("{line}\n")),
+        }
+    }
+
+    /// A resume found `done` of the `of` frames already in `dir`.
+    pub fn resume(&self, done: u64, of: u64, dir: &std::path::Path) {
+        match self.mode {
+            Mode::Json => self.json(json!({
+                "event": "resume", "done": done, "of": of, "out": dir.display().to_string(),
+            })),
+            Mode::Quiet => {}
+            Mode::Bar | Mode::Log => crate::cli::say(format_args!(
+                "resume: {done} of {of} frame(s) already rendered in {}\n",
+                dir.display()
+            )),
+        }
+    }
+
+    /// A preview (`gif` or `mp4`) was written.
+    pub fn preview(&self, kind: &str, path: &std::path::Path) {
+        match self.mode {
+            Mode::Json => self.json(json!({
+                "event": "preview", "kind": kind, "file": path.display().to_string(),
+            })),
+            Mode::Quiet => {}
+            Mode::Bar | Mode::Log => crate::cli::say(format_args!("{kind}: {}\n", path.display())),
         }
     }
 

@@ -29,7 +29,8 @@
 #   SCENE        the scene (.ron). Scenes may reference files next to them (textures,
 #                OBJ meshes): keep the scene's folder (scenes/) whole
 #                                                [scenes/motion_blur.ron]
-#   OUT          the shared output folder        [$SLURM_SUBMIT_DIR/out/<scene name>]
+#   OUT          the shared output folder, or a pattern (shots/sc010_####.exr)
+#                                                [$SLURM_SUBMIT_DIR/out/<scene name>]
 #   FRAMES       the frame list: 1-10, 1,3,5-9, 0..100:5, A..B, A..=B, N
 #                                                [0-11]
 #   RENDER_ARGS  more render flags, split on spaces (e.g. "--width 640 --height 360
@@ -68,7 +69,11 @@ if [[ "${SLURM_ARRAY_TASK_MIN:-0}" != 0 || "${SLURM_ARRAY_TASK_MAX:-}" != "$((SH
     exit 2
 fi
 
-mkdir -p "$OUT"
+# OUT is a folder, or a pattern such as /shared/shots/sc010_####.exr (its folder).
+case "$OUT" in
+    *'#'*) mkdir -p "$(dirname "$OUT")" ;;
+    *) mkdir -p "$OUT" ;;
+esac
 echo "kinescope: shard $SLURM_ARRAY_TASK_ID of $SHARDS (job ${SLURM_ARRAY_JOB_ID:-?}," \
     "restart ${SLURM_RESTART_COUNT:-0}) on $(hostname -s): $SCENE frames $FRAMES" \
     "-> $OUT, $THREADS thread(s)"

@@ -463,7 +463,7 @@ fn patterns_and_formats_name_the_files() {
     assert_eq!(
         files(&tmp.path().join("shots")),
         [
-            "manifest.json",
+            "sc010_####.manifest.json",
             "sc010_0001.exr",
             "sc010_0001.png",
             "sc010_0002.exr",
@@ -489,9 +489,10 @@ fn patterns_and_formats_name_the_files() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(
         files(&tmp.path().join("seq")),
-        ["f_10.png", "f_9.png", "manifest.json"]
+        ["f_#.manifest.json", "f_10.png", "f_9.png"]
     );
     // Contradictions are errors, before anything is written.
+    std::fs::create_dir(tmp.path().join("x")).unwrap();
     for (args, want) in [
         (
             &["--out", "x/a_##.exr", "--format", "png"][..],
@@ -505,6 +506,30 @@ fn patterns_and_formats_name_the_files() {
             &["--out", "x/a_##_#.png"][..],
             "error: --out `x/a_##_#.png`: the frame number is one run of # (sc010_####.exr)\n",
         ),
+        (
+            &["--out", "x/shot.exr"][..],
+            "error: --out `x/shot.exr` names one file, and a sequence needs one per frame: write the frame number as # (shot_####.exr) or give a folder\n",
+        ),
+        (
+            &["--out", "x/sc_####.jpg"][..],
+            "error: --out `x/sc_####.jpg`: Kinescope writes .png and .exr files, not .jpg\n",
+        ),
+        (
+            &["--out", "x/##/a.exr"][..],
+            "error: --out `x/##/a.exr`: the # of the frame number go in the file name, not in a folder\n",
+        ),
+        (
+            &["--gif", "x"][..],
+            "error: --gif x: is a folder (name the file to write)\n",
+        ),
+        (
+            &["--exposure", "nan"][..],
+            "error: --exposure: must be a number of stops in -64..=64, got NaN\n",
+        ),
+        (
+            &["--exposure", "-inf"][..],
+            "error: --exposure: must be a number of stops in -64..=64, got -inf\n",
+        ),
     ] {
         let mut all = vec!["render", "s.ron"];
         all.extend_from_slice(args);
@@ -512,7 +537,22 @@ fn patterns_and_formats_name_the_files() {
         assert_eq!(o.status.code(), Some(1), "{args:?}");
         assert_eq!(stderr(&o), want);
     }
-    assert!(!tmp.path().join("x").exists());
+    assert!(
+        std::fs::read_dir(tmp.path().join("x"))
+            .unwrap()
+            .next()
+            .is_none(),
+        "nothing written"
+    );
+    // An upper-case format name is a format name.
+    let o = kinescope(
+        tmp.path(),
+        &[
+            "render", "s.ron", "--format", "EXR", "--frame", "0", "--out", "up",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(tmp.path().join("up/frame_0000.exr").exists());
     let o = kinescope(tmp.path(), &["render", "s.ron", "--format", "tiff"]);
     assert!(
         stderr(&o).contains("`tiff`: the formats are png, png16 and exr"),
@@ -591,6 +631,17 @@ fn gif_and_mp4_previews() {
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(
         stderr(&o),
+        "error: --mp4: KINESCOPE_FFMPEG names /nonexistent/ffmpeg, which cannot be run (No such file or directory (os error 2))\n"
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        .args(["render", "s.ron", "--out", "nompeg", "--mp4", "a.mp4"])
+        .env("PATH", "/nonexistent")
+        .env_remove("KINESCOPE_FFMPEG")
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert_eq!(
+        stderr(&o),
         "error: --mp4 needs ffmpeg on PATH, and there is none: install it (apt-get install ffmpeg, brew install ffmpeg) or use --gif\n"
     );
     assert!(!tmp.path().join("nompeg").exists());
@@ -662,7 +713,10 @@ fn json_events_and_check_json() {
     assert_eq!(events[2]["frame"], 0);
     assert_eq!(events[4]["frame"], 2);
     assert_eq!(events[4]["index"], 2);
-    assert_eq!(events[4]["files"], serde_json::json!(["frame_0002.png"]));
+    assert_eq!(
+        events[4]["files"],
+        serde_json::json!(["out/s/frame_0002.png"])
+    );
     assert!(events[4]["rays"].as_u64().unwrap() > 24 * 16 * 2);
     // An error is an event too (and still on stderr, with the exit code).
     let o = kinescope(tmp.path(), &["render", "missing.ron", "--json"]);
@@ -790,8 +844,220 @@ fn exr_shards_resume_and_merge() {
     let o = kinescope(tmp.path(), &["manifest", "merge", "split"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
-        stderr(&o).starts_with("error: manifest.shard-0-of-3.json records another scene or other settings than manifest.json"),
+        stderr(&o).starts_with(
+            "error: manifest.shard-1-of-3.json and manifest.shard-0-of-3.json record different renders: the scene's contents\n"
+        ),
         "{}",
         stderr(&o)
+    );
+}
+
+#[test]
+fn manifests_keep_earlier_frames_and_name_their_settings() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    let run = |args: &[&str]| {
+        let mut all = vec!["render", "s.ron"];
+        all.extend_from_slice(args);
+        let o = kinescope(tmp.path(), &all);
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    // A run without --resume adds to what the folder's manifest records.
+    run(&["--frames", "0-1", "--out", "acc"]);
+    run(&["--frames", "2", "--out", "acc"]);
+    let out = run(&["--frames", "0-2", "--out", "acc", "--resume"]);
+    assert!(
+        out.contains("resume: 3 of 3 frame(s) already rendered"),
+        "{out}"
+    );
+    // --no-aovs writes other EXRs: a resume without it renders again.
+    run(&[
+        "--frame",
+        "0",
+        "--format",
+        "exr",
+        "--no-aovs",
+        "--out",
+        "na",
+    ]);
+    let out = run(&["--frame", "0", "--format", "exr", "--out", "na", "--resume"]);
+    assert!(out.contains("resume: 0 of 1"), "{out}");
+    // The view transform does not change EXRs: no re-render for it.
+    let out = run(&[
+        "--frame",
+        "0",
+        "--format",
+        "exr",
+        "--out",
+        "na",
+        "--resume",
+        "--exposure",
+        "2",
+    ]);
+    assert!(out.contains("resume: 1 of 1"), "{out}");
+    // Two patterns share a folder, each with its own manifest.
+    run(&["--frame", "0", "--out", "shots/a_####.png"]);
+    run(&["--frame", "0", "--out", "shots/b_####.png", "--spp", "1"]);
+    let out = run(&["--frame", "0", "--out", "shots/a_####.png", "--resume"]);
+    assert!(out.contains("resume: 1 of 1"), "{out}");
+    // A manifest that does not parse is named in a warning, not silently ignored.
+    std::fs::write(tmp.path().join("acc/manifest.json"), "{").unwrap();
+    let o = kinescope(
+        tmp.path(),
+        &[
+            "render", "s.ron", "--frame", "0", "--out", "acc", "--resume",
+        ],
+    );
+    assert!(
+        stderr(&o).contains("warning: acc/manifest.json: not a manifest this version reads"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn half_exr_clamps_to_its_largest_value() {
+    let text = make(
+        "width: 4, height: 4",
+        &camera(45.0),
+        r#"(name: "sun", diffuse: Rgb(0, 0, 0), emission: (100000.0, 1.0, 0.5))"#,
+        "",
+        r#"(name: "wall", shape: Plane(normal: (0, 0, 1)), material: "sun", transform: (translate: (0, 0, -3)))"#,
+    );
+    let film = render_aovs(&text, 1);
+    assert!(film.pixels[0].x > 65504.0);
+    let bytes = kinescope::encode::exr(Path::new("t.exr"), &film, false).unwrap();
+    let r = exr_channels(&bytes)
+        .into_iter()
+        .find(|c| c.0 == "R")
+        .unwrap()
+        .1;
+    assert!(r.iter().all(|&v| v == 65504.0), "{r:?}");
+}
+
+#[test]
+fn machine_readable_errors_and_a_closed_log() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    // check --json on a bad scene: a JSON object with the error, exit 1.
+    std::fs::write(tmp.path().join("bad.ron"), "Scene(version: 1, nope: 3)").unwrap();
+    let o = kinescope(tmp.path(), &["check", "bad.ron", "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["ok"], false);
+    assert!(
+        v["error"].as_str().unwrap().starts_with("bad.ron:1:"),
+        "{v}"
+    );
+    // A usage error under --json is an error event too.
+    let o = kinescope(
+        tmp.path(),
+        &["render", "s.ron", "--json", "--format", "tiff"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["event"], "error");
+    assert!(v["message"].as_str().unwrap().contains("tiff"), "{v}");
+    // A resume with nothing to do still starts and ends.
+    let run = |args: &[&str]| kinescope(tmp.path(), args);
+    assert!(run(&["render", "s.ron", "--out", "r"]).status.success());
+    let o = run(&["render", "s.ron", "--out", "r", "--resume", "--json"]);
+    let kinds: Vec<String> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["event"].to_string())
+        .collect();
+    assert_eq!(kinds, [r#""resume""#, r#""start""#, r#""done""#]);
+    // A log collector that goes away does not stop the render.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+        .args([
+            "render", "s.ron", "--out", "closed", "--width", "64", "--height", "48",
+        ])
+        .env("KINESCOPE_PROGRESS_EVERY", "0")
+        .current_dir(tmp.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stderr.take());
+    assert!(child.wait().unwrap().success());
+    assert_eq!(
+        files(&tmp.path().join("closed")).len(),
+        4,
+        "three frames and the manifest"
+    );
+}
+
+#[test]
+fn watch_refuses_a_bad_command_line_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    for (args, want) in [
+        (
+            &["--exposure", "nan"][..],
+            "error: --exposure: must be a number of stops in -64..=64, got NaN\n",
+        ),
+        (
+            &["--spp", "0"][..],
+            "error: --spp: must be in 1..=65536, got 0\n",
+        ),
+        (
+            &["--out", "shots/a_####.exr"][..],
+            "error: --out shots/a_####.exr: watch writes frame_NNNN.png files into a folder (patterns are for render)\n",
+        ),
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))
+            .args(["watch", "s.ron"])
+            .args(args)
+            .current_dir(tmp.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+        let status = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s;
+            }
+            if std::time::Instant::now() > deadline {
+                child.kill().unwrap();
+                panic!("watch {args:?} kept watching");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        let mut err = String::new();
+        use std::io::Read;
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
+        assert_eq!(status.code(), Some(1), "{args:?}");
+        assert_eq!(err, want);
+    }
+}
+
+#[test]
+fn merge_names_missing_shards_and_missing_folders() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    for i in ["0/3", "2/3"] {
+        let o = kinescope(tmp.path(), &["render", "s.ron", "--out", "p/f_###.png", "--shard", i]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let o = kinescope(tmp.path(), &["manifest", "merge", "p/f_###.png"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        stderr(&o),
+        "warning: no manifest of shard(s) 1 of 3: their frames are not in the merge\n"
+    );
+    assert_eq!(String::from_utf8_lossy(&o.stdout), "2 frame(s) in p/f_###.manifest.json\n");
+    let o = kinescope(tmp.path(), &["manifest", "merge", "nowhere"]);
+    assert_eq!(stderr(&o), "error: nowhere: no such folder\n");
+    let o = kinescope(tmp.path(), &["manifest", "merge", "p"]);
+    assert_eq!(
+        stderr(&o),
+        "error: p: no manifest of this version (manifest.json, manifest.shard-I-of-N.json) to merge\n"
     );
 }
