@@ -1043,7 +1043,10 @@ fn merge_names_missing_shards_and_missing_folders() {
     let tmp = tempfile::tempdir().unwrap();
     std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
     for i in ["0/3", "2/3"] {
-        let o = kinescope(tmp.path(), &["render", "s.ron", "--out", "p/f_###.png", "--shard", i]);
+        let o = kinescope(
+            tmp.path(),
+            &["render", "s.ron", "--out", "p/f_###.png", "--shard", i],
+        );
         assert!(o.status.success(), "{}", stderr(&o));
     }
     let o = kinescope(tmp.path(), &["manifest", "merge", "p/f_###.png"]);
@@ -1052,7 +1055,10 @@ fn merge_names_missing_shards_and_missing_folders() {
         stderr(&o),
         "warning: no manifest of shard(s) 1 of 3: their frames are not in the merge\n"
     );
-    assert_eq!(String::from_utf8_lossy(&o.stdout), "2 frame(s) in p/f_###.manifest.json\n");
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        "2 frame(s) in p/f_###.manifest.json\n"
+    );
     let o = kinescope(tmp.path(), &["manifest", "merge", "nowhere"]);
     assert_eq!(stderr(&o), "error: nowhere: no such folder\n");
     let o = kinescope(tmp.path(), &["manifest", "merge", "p"]);
