@@ -208,7 +208,7 @@ pub fn ray_sets(snap: &FrameSnapshot, width: u32, height: u32) -> RaySets {
     let light_dir = snap
         .lights
         .first()
-        .map(|l| l.sample(Vec3A::ZERO, Vec2::ZERO));
+        .map(|l| l.light.sample(Vec3A::ZERO, Vec2::ZERO));
     for y in 0..height {
         for x in 0..width {
             let film = Vec2::new(
@@ -229,7 +229,7 @@ pub fn ray_sets(snap: &FrameSnapshot, width: u32, height: u32) -> RaySets {
             };
             let o = offset_ray_origin(s.p, n);
             if let Some(l) = light_dir {
-                let ls = snap.lights[0].sample(o, Vec2::ZERO);
+                let ls = snap.lights[0].light.sample(o, Vec2::ZERO);
                 let wi = if l.distance.is_infinite() {
                     l.wi
                 } else {

@@ -62,6 +62,24 @@ impl Camera {
         Ray::new(Vec3A::from(o), Vec3A::from(d), time)
     }
 
+    /// The camera carried by `m` (a parent's object-to-world transform): its lens centre
+    /// as a point, its frame as directions (re-orthonormalised), its focus distance
+    /// along the scaled view direction.
+    pub fn transformed(&self, m: &crate::math::Affine3A) -> Camera {
+        let f = m.transform_vector3a(self.forward);
+        let forward = f.normalize_or(self.forward);
+        let up_hint = m.transform_vector3a(self.up);
+        let right = forward.cross(up_hint).normalize_or(self.right);
+        Camera {
+            position: m.transform_point3a(self.position),
+            forward,
+            right,
+            up: right.cross(forward),
+            focus_distance: self.focus_distance * f.length(),
+            ..*self
+        }
+    }
+
     /// Where world point `p` appears on the film (`[0,1)²` inside the image, x right, y
     /// down), through the lens centre: the pinhole image, and for a thin lens the centre
     /// of the point's circle of confusion. `None` for points not in front of the lens.
@@ -153,7 +171,7 @@ fn splat3<F: F32Lanes>(v: Vec3A) -> [F; 3] {
 
 /// A camera that may move: keyed position and look-at point, evaluated per camera sample
 /// at the sample's time (so camera motion blurs the whole image, as a panning camera does).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct CameraRig {
     /// The camera when nothing is keyed (and the fallback for degenerate keyed poses).
     pub base: Camera,
@@ -169,18 +187,49 @@ pub struct CameraRig {
     pub look_at: Option<Track<Vec3>>,
     /// Authored look-at point (used when only the position is keyed).
     pub look_at_point: Vec3A,
+    /// Where the entity the camera is mounted on is during the shutter (the camera's
+    /// values are in its space); `None` when there is none, or when it is fixed and
+    /// already applied to `base` ([`CameraRig::mounted`]).
+    pub parent: Option<crate::motion::Placement>,
 }
 
 impl CameraRig {
     /// True when the camera moves.
     pub fn is_moving(&self) -> bool {
-        self.position.is_some() || self.look_at.is_some()
+        self.position.is_some() || self.look_at.is_some() || self.parent.is_some()
+    }
+
+    /// The rig mounted on an entity at `parent`: a fixed parent without keys is applied
+    /// to the base camera once; otherwise the camera is placed at every sample's time.
+    pub fn mounted(mut self, parent: Option<crate::motion::Placement>) -> CameraRig {
+        match parent {
+            None => {}
+            Some(crate::motion::Placement::Static {
+                world_from_object, ..
+            }) if self.position.is_none() && self.look_at.is_none() => {
+                self.base = self.base.transformed(&world_from_object);
+            }
+            Some(p) => self.parent = Some(p),
+        }
+        self
     }
 
     /// The camera at scene time `t`.
     #[inline]
     pub fn at(&self, t: f32) -> Camera {
         if !self.is_moving() {
+            return self.base;
+        }
+        let local = self.local_at(t);
+        match &self.parent {
+            None => local,
+            Some(p) => local.transformed(&p.world_from_object(t)),
+        }
+    }
+
+    /// The camera at scene time `t` in its parent's space (the world's without one).
+    fn local_at(&self, t: f32) -> Camera {
+        if self.position.is_none() && self.look_at.is_none() {
             return self.base;
         }
         let pos = self
@@ -247,6 +296,7 @@ impl CameraSetup {
             position: self.position_track.clone(),
             look_at: self.look_at_track.clone(),
             look_at_point: self.look_at,
+            parent: None,
         }
     }
 }

@@ -4,7 +4,7 @@
 use crate::accel::Geometry;
 use crate::camera::CameraRig;
 use crate::math::Vec3A;
-use crate::shading::{Light, Material};
+use crate::shading::{Material, PlacedLight};
 
 /// Render parameters that apply to the whole frame.
 #[derive(Clone, Debug, PartialEq)]
@@ -51,8 +51,8 @@ pub struct FrameSnapshot {
     pub camera: CameraRig,
     /// Materials, indexed by instances' `material`.
     pub materials: Vec<Material>,
-    /// Lights.
-    pub lights: Vec<Light>,
+    /// Lights: the scene's list, then those carried by entities, in scene order.
+    pub lights: Vec<PlacedLight>,
     /// Instances and acceleration structures.
     pub geometry: Geometry,
 }

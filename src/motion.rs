@@ -236,6 +236,30 @@ pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1
     Aabb::new(b.min - pad, b.max + pad)
 }
 
+/// World-space bounds of an object with object-space bounds `local` at `placement` over
+/// `[t0, t1]`: [`swept_bounds`] in its own (parent's) space, then those bounds swept by
+/// the parent's placement, and so on up the chain. Conservative whenever each link is
+/// (a point's path lies in the child's swept box at every time, and the parent's sweep
+/// of that box holds its image at every time).
+pub fn swept_world_bounds(placement: &Placement, local: &Aabb, t0: f32, t1: f32) -> Aabb {
+    match placement {
+        Placement::Static {
+            world_from_object, ..
+        } => transform_aabb(world_from_object, local),
+        Placement::Moving {
+            base,
+            motion,
+            parent,
+        } => {
+            let b = swept_bounds(local, base, motion, t0, t1);
+            match parent {
+                Some(p) => swept_world_bounds(p, &b, t0, t1),
+                None => b,
+            }
+        }
+    }
+}
+
 /// Where an instance is at a given time.
 #[derive(Clone, Debug)]
 pub enum Placement {
@@ -246,14 +270,21 @@ pub enum Placement {
         /// Object → world.
         world_from_object: Affine3A,
     },
-    /// Moves during the shutter: evaluated per ray with [`transform_at`].
+    /// Moves during the shutter: evaluated per ray with [`transform_at`], then, for an
+    /// entity placed relative to a parent, by the parent's placement at the same time.
     Moving {
-        /// Authored transform (at time 0).
+        /// Authored transform (at time 0; in the parent's space if there is one).
         base: Transform,
-        /// Velocities and keyframes.
+        /// Velocities and keyframes (in the parent's space if there is one).
         motion: SharedMotion,
+        /// Where the parent is over the shutter, for an entity placed relative to one.
+        parent: Option<Arc<Placement>>,
     },
 }
+
+/// The motion of an entity that does not move relative to its (moving) parent.
+static STILL: std::sync::LazyLock<SharedMotion> =
+    std::sync::LazyLock::new(|| Arc::new(Motion::default()));
 
 impl Placement {
     /// A placement that does not move.
@@ -264,6 +295,50 @@ impl Placement {
         }
     }
 
+    /// Where an entity with authored transform `base` and `motion` is over the shutter
+    /// `[t0, t1]`, relative to `parent` if it has one: static (matrices precomputed,
+    /// composed with a static parent's) when nothing along the chain moves during the
+    /// shutter, moving otherwise.
+    pub fn of(
+        base: &Transform,
+        motion: Option<&SharedMotion>,
+        t0: f32,
+        t1: f32,
+        parent: Option<&Arc<Placement>>,
+    ) -> Placement {
+        let moves = motion.is_some_and(|m| !m.is_static()) && t1 > t0;
+        let at_open = match motion {
+            Some(m) if !moves => transform_at(base, m, t0),
+            _ => *base,
+        };
+        match (moves, parent.map(|p| &**p)) {
+            (false, None) => Placement::fixed(&at_open),
+            (true, None) => Placement::Moving {
+                base: *base,
+                motion: motion.cloned().unwrap_or_else(|| STILL.clone()),
+                parent: None,
+            },
+            (
+                false,
+                Some(Placement::Static {
+                    object_from_world,
+                    world_from_object,
+                }),
+            ) => Placement::Static {
+                object_from_world: at_open.object_from_world() * *object_from_world,
+                world_from_object: *world_from_object * at_open.world_from_object(),
+            },
+            (moves, Some(_)) => Placement::Moving {
+                base: at_open,
+                motion: match motion {
+                    Some(m) if moves => m.clone(),
+                    _ => STILL.clone(),
+                },
+                parent: parent.cloned(),
+            },
+        }
+    }
+
     /// World → object at `time`.
     #[inline(always)]
     pub fn object_from_world(&self, time: f32) -> Affine3A {
@@ -271,10 +346,29 @@ impl Placement {
             Placement::Static {
                 object_from_world, ..
             } => *object_from_world,
-            Placement::Moving { base, motion } => {
-                transform_at(base, motion, time).object_from_world()
+            Placement::Moving {
+                base,
+                motion,
+                parent,
+            } => {
+                let local = transform_at(base, motion, time).object_from_world();
+                match parent {
+                    None => local,
+                    Some(p) => local * p.object_from_world(time),
+                }
             }
         }
+    }
+
+    /// Object → world at `time`.
+    #[inline]
+    pub fn world_from_object(&self, time: f32) -> Affine3A {
+        self.matrices(time).1
+    }
+
+    /// Whether the placement changes during the shutter.
+    pub fn is_moving(&self) -> bool {
+        matches!(self, Placement::Moving { .. })
     }
 
     /// (world → object, object → world) at `time`.
@@ -285,9 +379,20 @@ impl Placement {
                 object_from_world,
                 world_from_object,
             } => (*object_from_world, *world_from_object),
-            Placement::Moving { base, motion } => {
+            Placement::Moving {
+                base,
+                motion,
+                parent,
+            } => {
                 let t = transform_at(base, motion, time);
-                (t.object_from_world(), t.world_from_object())
+                let (ofw, wfo) = (t.object_from_world(), t.world_from_object());
+                match parent {
+                    None => (ofw, wfo),
+                    Some(p) => {
+                        let (p_ofw, p_wfo) = p.matrices(time);
+                        (ofw * p_ofw, p_wfo * wfo)
+                    }
+                }
             }
         }
     }

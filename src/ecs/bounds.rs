@@ -3,7 +3,7 @@
 use super::components::{Pose, Shape, WorldBounds};
 use crate::math::{Aabb, MAX_WORLD, Vec3A, transform_aabb};
 use crate::motion::Placement;
-use crate::motion::swept_bounds;
+use crate::motion::{swept_bounds, swept_world_bounds};
 
 /// Writes [`WorldBounds`] from each entity's shape and [`Pose`]: tight for static
 /// entities, swept (see `motion`) for moving ones. Returns the first entity whose
@@ -15,7 +15,12 @@ pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs:
             Placement::Static {
                 world_from_object, ..
             } => transform_aabb(world_from_object, &local),
-            Placement::Moving { base, motion } => swept_bounds(&local, base, motion, t0, t1),
+            Placement::Moving {
+                base,
+                motion,
+                parent: None,
+            } => swept_bounds(&local, base, motion, t0, t1),
+            p => swept_world_bounds(p, &local, t0, t1),
         });
         if let Some(b) = &bounds.0 {
             outside |= !in_range(b);

@@ -1,8 +1,9 @@
 //! Components: small plain types. Authored ones come from the scene file; computed ones
 //! are written by the systems each frame.
 //!
-//! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape`, [`MaterialId`],
-//! `SharedMotion` (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
+//! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape` and [`MaterialId`] (not on
+//! group entities, which only place their children), `SharedMotion` and [`Parent`]
+//! (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
 
 use crate::math::Aabb;
 use crate::motion::Placement;
@@ -23,6 +24,15 @@ pub struct SpawnOrder(pub u32);
 /// Index of the entity's material in the scene's material list.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct MaterialId(pub u32);
+
+/// The entity this one is placed relative to: its transform and motion are in the
+/// parent's space at every time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Parent(pub hecs::Entity);
+
+/// A light carried by the entity, in its object space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightSource(pub crate::shading::Light);
 
 /// Where the entity is during the current frame's shutter (written by `animate`).
 #[derive(Clone, Debug)]

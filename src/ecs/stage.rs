@@ -10,7 +10,8 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::components::{
-    MaterialId, Motion, Name, Pose, Shape, SharedMotion, SpawnOrder, Transform, WorldBounds,
+    LightSource, MaterialId, Motion, Name, Parent, Pose, Shape, SharedMotion, SpawnOrder,
+    Transform, WorldBounds,
 };
 use super::extract::{ExtractQuery, Rows, rows};
 use super::{animate, bounds};
@@ -19,7 +20,7 @@ use crate::error::{Error, Result};
 use crate::frame::{FrameSnapshot, RenderSettings};
 use crate::math::MAX_WORLD;
 use crate::motion::Placement;
-use crate::shading::{Light, Material};
+use crate::shading::{Light, Material, PlacedLight};
 
 /// Wall time of each system for one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -61,14 +62,24 @@ pub struct Summary {
 pub struct EntitySpec {
     /// Name (for messages).
     pub name: String,
-    /// Object-space shape.
-    pub shape: Shape,
-    /// Authored placement (at time 0).
+    /// Object-space shape; `None` for a group, which only places its children.
+    pub shape: Option<Shape>,
+    /// Authored placement (at time 0; relative to the parent if there is one).
     pub transform: Transform,
     /// Index into the stage's materials.
     pub material: u32,
-    /// Motion, if any.
+    /// Motion, if any (relative to the parent if there is one).
     pub motion: Option<Motion>,
+    /// The entity this one is placed relative to: its place in the entity list. The
+    /// loader guarantees it exists and that parents form no cycle.
+    pub parent: Option<u32>,
+    /// A light the entity carries, in its object space (its place among the frame's
+    /// lights is the scene's list, then entities' lights in order).
+    pub light: Option<Light>,
+    /// The visible surface of that light (an area light's): shape, transform relative to
+    /// the entity, and emissive material. Spawned as a child of the entity, after every
+    /// listed entity.
+    pub emitter: Option<(Shape, Transform, u32)>,
 }
 
 /// The components of an entity without motion.
@@ -122,6 +133,8 @@ pub struct StageSetup {
     pub summary: Summary,
     /// Files the scene references (meshes, textures), for the watcher.
     pub dependencies: Vec<PathBuf>,
+    /// The entity the camera is mounted on: its place in the entity list.
+    pub camera_parent: Option<u32>,
 }
 
 /// A loaded scene: its entities in a private World, plus settings, camera, materials and
@@ -129,6 +142,11 @@ pub struct StageSetup {
 pub struct Stage {
     world: hecs::World,
     setup: StageSetup,
+    /// The entities with a parent, by depth below their root, grouped by parent: the
+    /// order the animate system places them in.
+    levels: Vec<Vec<hecs::Entity>>,
+    /// The entity the camera is mounted on.
+    camera_parent: Option<hecs::Entity>,
 }
 
 impl std::fmt::Debug for Stage {
@@ -139,6 +157,59 @@ impl std::fmt::Debug for Stage {
             .field("summary", &self.setup.summary)
             .finish_non_exhaustive()
     }
+}
+
+/// The entities with a parent (`parent_of[i]`, by place in the list) by depth below
+/// their root, each level grouped by parent. An entity in a cycle (which the loader
+/// refuses) is left out.
+fn hierarchy_levels(
+    parent_of: &[Option<usize>],
+    handles: &[hecs::Entity],
+) -> Vec<Vec<hecs::Entity>> {
+    let n = parent_of.len();
+    // Depth by walking up, memoised; a walk longer than n is a cycle.
+    let mut depth: Vec<Option<usize>> = vec![None; n];
+    for i in 0..n {
+        let mut chain = Vec::new();
+        let mut at = i;
+        let base = loop {
+            if let Some(d) = depth[at] {
+                break Some(d);
+            }
+            match parent_of[at] {
+                None => break Some(0),
+                Some(p) if chain.len() <= n => {
+                    chain.push(at);
+                    at = p;
+                }
+                Some(_) => break None,
+            }
+        };
+        let Some(mut d) = base else { continue };
+        if depth[at].is_none() {
+            depth[at] = Some(d);
+        }
+        for &c in chain.iter().rev() {
+            d += 1;
+            depth[c] = Some(d);
+        }
+    }
+    let deepest = depth.iter().flatten().copied().max().unwrap_or(0);
+    let mut levels: Vec<Vec<(usize, hecs::Entity)>> = vec![Vec::new(); deepest];
+    for i in 0..n {
+        if let (Some(d), Some(p)) = (depth[i], parent_of[i])
+            && d > 0
+        {
+            levels[d - 1].push((p, handles[i]));
+        }
+    }
+    levels
+        .into_iter()
+        .map(|mut l| {
+            l.sort_by_key(|&(p, _)| p);
+            l.into_iter().map(|(_, e)| e).collect()
+        })
+        .collect()
 }
 
 impl Stage {
@@ -156,25 +227,88 @@ impl Stage {
         // while a large scene is spawned.
         world.reserve::<Fixed>(expected.fixed as u32);
         world.reserve::<Moving>(expected.moving as u32);
+        let mut handles = Vec::with_capacity(expected.fixed + expected.moving);
+        let mut links = Vec::new();
+        let mut emitters = Vec::new();
         for (order, e) in entities.into_iter().enumerate() {
-            let fixed: Fixed = (
+            let common = (
                 Name(e.name),
                 SpawnOrder(order as u32),
                 Pose(Placement::fixed(&e.transform)),
-                e.shape,
                 e.transform,
-                MaterialId(e.material),
-                WorldBounds(None),
             );
-            match e.motion {
-                None => world.spawn(fixed),
-                Some(m) => {
-                    let (a, b, c, d, e, f, g) = fixed;
-                    world.spawn((a, b, c, d, e, f, g, Arc::new(m)))
+            let entity = match (e.shape, e.motion) {
+                (Some(shape), None) => {
+                    let (a, b, c, d) = common;
+                    world.spawn((a, b, c, shape, d, MaterialId(e.material), WorldBounds(None)))
+                }
+                (Some(shape), Some(m)) => {
+                    let (a, b, c, d) = common;
+                    world.spawn((
+                        a,
+                        b,
+                        c,
+                        shape,
+                        d,
+                        MaterialId(e.material),
+                        WorldBounds(None),
+                        Arc::new(m),
+                    ))
+                }
+                (None, None) => world.spawn(common),
+                (None, Some(m)) => {
+                    let (a, b, c, d) = common;
+                    world.spawn((a, b, c, d, Arc::new(m)))
                 }
             };
+            if let Some(p) = e.parent {
+                links.push((order, p as usize));
+            }
+            if let Some(l) = e.light {
+                let _ = world.insert_one(entity, LightSource(l));
+            }
+            if let Some(em) = e.emitter {
+                emitters.push((order, em));
+            }
+            handles.push(entity);
         }
-        Stage { world, setup }
+        // Lights' surfaces, children of their lights, numbered after every listed entity.
+        for (light, (shape, transform, material)) in emitters {
+            let order = handles.len();
+            let name = world
+                .get::<&Name>(handles[light])
+                .map(|n| format!("{} (surface)", n.0))
+                .unwrap_or_default();
+            handles.push(world.spawn((
+                Name(name),
+                SpawnOrder(order as u32),
+                Pose(Placement::fixed(&transform)),
+                shape,
+                transform,
+                MaterialId(material),
+                WorldBounds(None),
+            )));
+            links.push((order, light));
+        }
+        // Parents may come later in the file than their children: linked once all are in.
+        let mut parent_of = vec![None; handles.len()];
+        links.sort_unstable();
+        for &(child, parent) in &links {
+            if let (Some(&c), Some(&p)) = (handles.get(child), handles.get(parent)) {
+                let _ = world.insert_one(c, Parent(p));
+                parent_of[child] = Some(parent);
+            }
+        }
+        let levels = hierarchy_levels(&parent_of, &handles);
+        let camera_parent = setup
+            .camera_parent
+            .and_then(|i| handles.get(i as usize).copied());
+        Stage {
+            world,
+            setup,
+            levels,
+            camera_parent,
+        }
     }
 
     /// The stage with its counts and referenced files, known once every entity is in.
@@ -222,7 +356,7 @@ impl Stage {
 
     /// The animate system over the shutter interval `[t0, t1]`.
     pub fn animate(&mut self, t0: f32, t1: f32) {
-        animate::animate(&mut self.world, t0, t1);
+        animate::animate(&mut self.world, &self.levels, t0, t1);
     }
 
     /// The bounds system over the shutter interval `[t0, t1]`. Fails, naming the entity,
@@ -294,6 +428,38 @@ impl Stage {
         f(rows(&mut query))
     }
 
+    /// The frame's lights: the scene's list, then the lights entities carry (in scene
+    /// order), placed by their poses (written by `animate`).
+    fn lights(&self) -> Vec<PlacedLight> {
+        let mut lights: Vec<PlacedLight> = self
+            .setup
+            .lights
+            .iter()
+            .copied()
+            .map(PlacedLight::fixed)
+            .collect();
+        let mut carried: Vec<(SpawnOrder, PlacedLight)> = self
+            .world
+            .query::<(&SpawnOrder, &LightSource, &Pose)>()
+            .iter()
+            .map(|(order, l, pose)| {
+                let placed = match &pose.0 {
+                    Placement::Static {
+                        world_from_object, ..
+                    } => PlacedLight::fixed(l.0.transformed(world_from_object)),
+                    moving => PlacedLight {
+                        light: l.0,
+                        placement: Some(moving.clone()),
+                    },
+                };
+                (*order, placed)
+            })
+            .collect();
+        carried.sort_unstable_by_key(|(order, _)| *order);
+        lights.extend(carried.into_iter().map(|(_, l)| l));
+        lights
+    }
+
     /// The snapshot of `frame` at the scene's own settings (for tools and tests that
     /// query a frame's geometry; frames are rendered by `pipeline::render_sequence`).
     pub fn snapshot(&mut self, frame: u32) -> Result<FrameSnapshot> {
@@ -336,9 +502,12 @@ impl Stage {
             time_open: t0,
             time_close: t1,
             settings: settings.clone(),
-            camera: s.camera.camera(settings.width, settings.height),
+            camera: s.camera.camera(settings.width, settings.height).mounted(
+                self.camera_parent
+                    .and_then(|e| self.world.get::<&Pose>(e).ok().map(|p| p.0.clone())),
+            ),
             materials: s.materials.clone(),
-            lights: s.lights.clone(),
+            lights: self.lights(),
             geometry,
         };
         Ok((snapshot, timings))

@@ -320,7 +320,16 @@ fn shade_point(
             spec_norm: ks * (m.shininess + 8.0) * (0.125 * FRAC_1_PI),
             shininess: m.shininess,
         };
-        for (i, light) in snap.lights.iter().enumerate() {
+        for (i, placed) in snap.lights.iter().enumerate() {
+            let moved;
+            let light = match &placed.placement {
+                None => &placed.light,
+                // A moving light where it is at this ray's time.
+                Some(p) => {
+                    moved = placed.light.transformed(&p.world_from_object(sp.time));
+                    &moved
+                }
+            };
             if !light.is_area() {
                 if let Some(c) = direct_point(snap, sp, &lobes, light, i, scratch) {
                     l += c;

@@ -239,10 +239,17 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc, rotation_keys: &mut usize) -> Resu
 }
 
 pub(super) fn light(i: usize, d: &LightDesc, path: &Path) -> Result<Light> {
-    let c = Ctx {
-        path,
-        context: format!("light {i}"),
-    };
+    light_in(
+        &Ctx {
+            path,
+            context: format!("light {i}"),
+        },
+        d,
+    )
+}
+
+/// A light in the space of `c`'s subject (the world, or an entity's object space).
+pub(super) fn light_in(c: &Ctx, d: &LightDesc) -> Result<Light> {
     Ok(match d {
         LightDesc::Point {
             position,

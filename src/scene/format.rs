@@ -206,6 +206,12 @@ pub struct CameraDesc {
     ///
     /// Default: none; unit: —; range: —.
     pub motion: Option<CameraMotionDesc>,
+    /// An entity the camera is mounted on: its position, look-at point, up direction and
+    /// keys are in the entity's space at every time, so it moves (and blurs) with a
+    /// moving rig.
+    ///
+    /// Default: none; unit: —; range: a name in `entities`.
+    pub parent: Option<String>,
 }
 
 impl Default for CameraDesc {
@@ -219,6 +225,7 @@ impl Default for CameraDesc {
             focus_distance: None,
             shutter: ShutterDesc::default(),
             motion: None,
+            parent: None,
         }
     }
 }
@@ -575,9 +582,10 @@ pub enum LightDesc {
     /// A point light of radiant intensity `color * intensity`; irradiance falls off as
     /// `intensity / distance²`.
     Point {
-        /// Position.
+        /// Position (in the entity's space for an entity's light).
         ///
-        /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+        /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+        #[serde(default)]
         position: V3,
         /// Colour.
         ///
@@ -609,9 +617,10 @@ pub enum LightDesc {
     },
     /// A rectangle emitting radiance `color * intensity` from its front side.
     Rect {
-        /// Centre.
+        /// Centre (in the entity's space for an entity's light).
         ///
-        /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+        /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+        #[serde(default)]
         position: V3,
         /// Direction the emitting side faces; the default is a ceiling light.
         ///
@@ -641,9 +650,10 @@ pub enum LightDesc {
     },
     /// A sphere emitting radiance `color * intensity` from its surface.
     Sphere {
-        /// Centre.
+        /// Centre (in the entity's space for an entity's light).
         ///
-        /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+        /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+        #[serde(default)]
         position: V3,
         /// Radius.
         ///
@@ -682,10 +692,40 @@ pub struct EntityDesc {
     ///
     /// Default: required; unit: —; range: unique.
     pub name: String,
-    /// Geometry in object space.
+    /// Geometry in object space; none: a group, which draws nothing and places the
+    /// entities that name it as their `parent` (a rig, a car carrying its wheels).
     ///
-    /// Default: required; unit: —; range: —.
-    pub shape: ShapeDesc,
+    /// Default: none; unit: —; range: —.
+    #[serde(default)]
+    pub shape: Option<ShapeDesc>,
+    /// The entity this one is placed relative to: its transform and motion are in the
+    /// parent's space at every time, so a wheel spinning on a moving car blurs along its
+    /// cycloid. Parents may come before or after their children in the list; a cycle is
+    /// an error.
+    ///
+    /// Default: none; unit: —; range: a name in `entities`.
+    #[serde(default)]
+    pub parent: Option<String>,
+    /// A light carried by the entity instead of a shape: placed by the entity's
+    /// transform, motion and parent like a shape (its position, direction and size are in
+    /// the entity's space), and sampled at each ray's time, so a light moving during the
+    /// shutter blurs its shadows and highlights. An area light's surface moves with it.
+    ///
+    /// Default: none; unit: —; range: —.
+    #[serde(default)]
+    pub light: Option<LightDesc>,
+    /// Copies in a row: this entity stands for `count` entities named `name[0]` …,
+    /// copy `i` moved by `i` steps.
+    ///
+    /// Default: none; unit: —; range: —.
+    #[serde(default)]
+    pub array: Option<ArrayDesc>,
+    /// Copies scattered over a box: this entity stands for `count` entities named
+    /// `name[0]` …, each at a seeded random place, turn, size and material.
+    ///
+    /// Default: none; unit: —; range: —.
+    #[serde(default)]
+    pub scatter: Option<ScatterDesc>,
     /// Name of a material; none: a light grey diffuse (`Rgb(0.8, 0.8, 0.8)`).
     ///
     /// Default: none; unit: —; range: a name in `materials`.
@@ -701,6 +741,71 @@ pub struct EntityDesc {
     /// Default: none; unit: —; range: —.
     #[serde(default)]
     pub motion: Option<MotionDesc>,
+}
+
+/// A row (or grid line) of copies of an entity ([`EntityDesc`]'s `array`).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArrayDesc {
+    /// How many copies.
+    ///
+    /// Default: required; unit: entities; range: 1..=[`MAX_GENERATED`].
+    pub count: u32,
+    /// Added to the translation of each copy after the one before.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: the copies stay within ±[`MAX_COORD`].
+    #[serde(default)]
+    pub step: V3,
+    /// Added to the rotation of each copy after the one before.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees; range: the copies stay within ±[`MAX_ANGLE`].
+    #[serde(default)]
+    pub rotate_step: V3,
+}
+
+/// Copies of an entity scattered over a box ([`EntityDesc`]'s `scatter`), the same for
+/// the same seed.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScatterDesc {
+    /// How many copies.
+    ///
+    /// Default: required; unit: entities; range: 1..=[`MAX_GENERATED`].
+    pub count: u32,
+    /// One corner of the box the copies' positions are drawn from (uniformly; added to
+    /// the entity's translation).
+    ///
+    /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+    pub min: V3,
+    /// The opposite corner.
+    ///
+    /// Default: required; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+    pub max: V3,
+    /// Seed of the draws: the same seed, the same copies.
+    ///
+    /// Default: `0`; unit: —; range: any.
+    #[serde(default)]
+    pub seed: u64,
+    /// Largest turn about each axis, drawn uniformly in `-rotate..=rotate` and added to
+    /// the entity's rotation.
+    ///
+    /// Default: `(0.0, 0.0, 0.0)`; unit: degrees; range: 0..=[`MAX_ANGLE`] per component.
+    #[serde(default)]
+    pub rotate: V3,
+    /// Uniform scale drawn from `(least, most)`, multiplying the entity's scale.
+    ///
+    /// Default: `(1.0, 1.0)`; unit: —; range: [`MIN_SCALE`]..=[`MAX_SCALE`], least <= most.
+    #[serde(default = "default_unit_range")]
+    pub scale: (f32, f32),
+    /// Materials drawn from uniformly; empty: the entity's own.
+    ///
+    /// Default: `[]`; unit: —; range: names in `materials`.
+    #[serde(default)]
+    pub materials: Vec<String>,
+}
+
+fn default_unit_range() -> (f32, f32) {
+    (1.0, 1.0)
 }
 
 /// Object-space geometry.

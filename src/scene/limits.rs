@@ -26,6 +26,8 @@ pub const MAX_DEPTH: u32 = 64;
 pub const MIN_FPS: f32 = 0.001;
 /// Largest frame rate, frames per second.
 pub const MAX_FPS: f32 = 10_000.0;
+/// Most copies the generators (`array`, `scatter`) of one scene make together.
+pub const MAX_GENERATED: u32 = 1 << 21;
 /// Least exposure of display images, in stops.
 pub const MIN_EXPOSURE: f32 = -64.0;
 /// Greatest exposure of display images, in stops.

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::convert::{camera, light, light_geometry, motion, settings, shape, transform};
+use super::convert::{camera, light, light_geometry, light_in, motion, settings, shape, transform};
 use super::format::*;
 use super::materials::material;
 use super::resources::ResourceLimits;
@@ -17,9 +17,10 @@ use super::resources::{Cache, Resources};
 use super::validate::Ctx;
 use crate::ecs::{Capacity, EntitySpec, Stage, StageSetup, Summary};
 use crate::error::{Error, Result, quoted};
-use crate::geometry::Mesh;
-use crate::shading::Material;
+use crate::geometry::{Mesh, Shape};
 use crate::shading::image::Image;
+use crate::shading::{Light, Material};
+use crate::transform::Transform;
 
 pub use super::resources::{bytes_hash, file_hash, read_bounded};
 pub use super::validate::validate_settings;
@@ -186,11 +187,12 @@ pub fn load_desc(file: SceneFile, path: &Path) -> Result<Stage> {
 }
 
 fn build(
-    file: SceneFile,
+    mut file: SceneFile,
     path: &Path,
     res: &mut Resources,
     cancel: Option<&AtomicBool>,
 ) -> Result<Stage> {
+    file.entities = super::generate::expand(path, std::mem::take(&mut file.entities))?;
     if file.version != VERSION {
         return Err(Error::Invalid {
             path: path.to_path_buf(),
@@ -204,6 +206,7 @@ fn build(
     }
     let settings = settings(&file.render, path)?;
     let camera = camera(&file.camera, path)?;
+    let camera_desc_parent = file.camera.parent.clone();
 
     let mut materials = vec![Material::default()];
     let mut material_names = vec![String::from("(default)")];
@@ -239,27 +242,83 @@ fn build(
             material_names.push(format!("(light {i})"));
             emitters.push(EntitySpec {
                 name: format!("light {i}"),
-                shape,
+                shape: Some(shape),
                 transform,
                 material: materials.len() as u32 - 1,
                 motion: None,
+                parent: None,
+                light: None,
+                emitter: None,
             });
         }
     }
 
+    // Lights carried by entities, after the list's: converted first, so their surfaces'
+    // materials join the list before the stage takes it.
+    let mut carried: Vec<Option<(Light, Option<Emitter>)>> = Vec::new();
+    if file.entities.iter().any(|e| e.light.is_some()) {
+        carried = vec![None; file.entities.len()];
+        let mut index = lights.len() as u32;
+        for (i, e) in file.entities.iter().enumerate() {
+            let Some(d) = &e.light else { continue };
+            let c = Ctx {
+                path,
+                context: format!("entity {}", quoted(&e.name)),
+            };
+            if e.shape.is_some() {
+                return Err(c.err("light", "an entity carries a shape or a light, not both"));
+            }
+            if e.material.is_some() {
+                return Err(c.err(
+                    "material",
+                    "a light's entity has no material (its colour and intensity are the light's)",
+                ));
+            }
+            let light = light_in(
+                &Ctx {
+                    path,
+                    context: format!("entity {} light", quoted(&e.name)),
+                },
+                d,
+            )?;
+            let emitter = light_geometry(index, &light).map(|(shape, transform, material)| {
+                materials.push(material);
+                material_names.push(format!("(light of {})", quoted(&e.name)));
+                (shape, transform, materials.len() as u32 - 1)
+            });
+            carried[i] = Some((light, emitter));
+            index += 1;
+        }
+    }
+    let carried_lights = carried.iter().flatten().count();
     let SceneFile {
         entities: descs,
         materials: material_descs,
         ..
     } = file;
     let duplicate = first_duplicate(&descs);
+    let parents = resolve_parents(path, &descs)?;
+    let camera_parent = match &camera_desc_parent {
+        None => None,
+        Some(p) => Some(
+            descs
+                .iter()
+                .position(|e| e.name == *p)
+                .ok_or_else(|| Error::Invalid {
+                    path: path.to_path_buf(),
+                    context: "camera".into(),
+                    field: "parent".into(),
+                    msg: format!("no entity named {}", quoted(p)),
+                })? as u32,
+        ),
+    };
     let moving = descs.iter().filter(|e| e.motion.is_some()).count();
     let capacity = Capacity {
         fixed: descs.len() - moving + emitters.len(),
         moving,
     };
     let mut summary = Summary {
-        lights: lights.len(),
+        lights: lights.len() + carried_lights,
         materials: material_descs.len(),
         ..Default::default()
     };
@@ -272,6 +331,7 @@ fn build(
         lights,
         summary,
         dependencies: Vec::new(),
+        camera_parent,
     };
     // Entities are converted as they are spawned, each description consumed (its name
     // moves into the World): a large scene is never held twice. The first error stops
@@ -302,10 +362,10 @@ fn build(
                 )
             })?,
         };
-        let shape = shape(&c, &e.shape, res)?;
+        let shape = e.shape.as_ref().map(|d| shape(&c, d, res)).transpose()?;
         let transform = transform(&c, &e.transform)?;
         summary.entities += 1;
-        summary.triangles += shape.triangle_count();
+        summary.triangles += shape.as_ref().map_or(0, |s| s.triangle_count());
         let motion = e
             .motion
             .as_ref()
@@ -314,12 +374,19 @@ fn build(
         if motion.as_ref().is_some_and(|m| !m.is_static()) {
             summary.moving += 1;
         }
+        let (light, emitter) = match carried.get_mut(i).and_then(Option::take) {
+            Some((l, em)) => (Some(l), em),
+            None => (None, None),
+        };
         Ok(EntitySpec {
             name: e.name,
             shape,
             transform,
             material,
             motion,
+            parent: parents.get(i).copied().flatten(),
+            light,
+            emitter,
         })
     };
     let authored = descs
@@ -332,6 +399,68 @@ fn build(
     }
     let dependencies = res.deps.iter().map(|(p, _)| p.clone()).collect();
     Ok(stage.with_summary(summary, dependencies))
+}
+
+/// An area light's visible surface: shape, transform relative to the light, material.
+type Emitter = (Shape, Transform, u32);
+
+/// Each entity's parent as its place in the list (empty when no entity has one): an
+/// error names an entity whose parent is not in the list, or the first cycle.
+fn resolve_parents(path: &Path, descs: &[EntityDesc]) -> Result<Vec<Option<u32>>> {
+    if descs.iter().all(|e| e.parent.is_none()) {
+        return Ok(Vec::new());
+    }
+    let index: HashMap<&str, u32> = descs
+        .iter()
+        .enumerate()
+        .map(|(i, e)| (e.name.as_str(), i as u32))
+        .rev() // the first of a duplicated name (which is an error of its own)
+        .collect();
+    let err = |e: &EntityDesc, msg: String| Error::Invalid {
+        path: path.to_path_buf(),
+        context: format!("entity {}", quoted(&e.name)),
+        field: "parent".into(),
+        msg,
+    };
+    let mut parents = Vec::with_capacity(descs.len());
+    for e in descs {
+        parents.push(match &e.parent {
+            None => None,
+            Some(p) => Some(
+                *index
+                    .get(p.as_str())
+                    .ok_or_else(|| err(e, format!("no entity named {}", quoted(p))))?,
+            ),
+        });
+    }
+    // Cycles: walk up from each entity, colouring the walk; meeting the walk's own
+    // colour is a cycle.
+    let mut mark = vec![u32::MAX; descs.len()];
+    for start in 0..descs.len() {
+        let mut at = start;
+        while mark[at] == u32::MAX {
+            mark[at] = start as u32;
+            match parents[at] {
+                Some(p) => at = p as usize,
+                None => break,
+            }
+        }
+        if mark[at] == start as u32 && parents[at].is_some() {
+            // `at` is on a cycle: name it from there.
+            let mut names = vec![quoted(&descs[at].name)];
+            let mut k = parents[at].unwrap_or(0) as usize;
+            while k != at && names.len() < 8 {
+                names.push(quoted(&descs[k].name));
+                k = parents[k].unwrap_or(0) as usize;
+            }
+            names.push(quoted(&descs[at].name));
+            return Err(err(
+                &descs[at],
+                format!("the parents form a cycle: {}", names.join(" -> ")),
+            ));
+        }
+    }
+    Ok(parents)
 }
 
 /// The index of the first entity whose name an earlier one already has.

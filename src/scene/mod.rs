@@ -7,6 +7,7 @@
 
 mod convert;
 pub mod format;
+mod generate;
 pub mod limits;
 pub mod load;
 mod materials;

@@ -71,7 +71,11 @@ fn base(width: u32, height: u32, spp: u32, position: V3, look_at: V3) -> SceneFi
 fn entity(name: String, shape: ShapeDesc, material: &str, translate: V3) -> EntityDesc {
     EntityDesc {
         name,
-        shape,
+        shape: Some(shape),
+        parent: None,
+        light: None,
+        array: None,
+        scatter: None,
         material: Some(material.into()),
         transform: TransformDesc {
             translate,

@@ -75,7 +75,96 @@ const NONE: LightSample = LightSample {
     irradiance: Vec3A::ZERO,
 };
 
+/// A light of a frame: fixed in the world, or carried by a moving entity and placed at
+/// each ray's time.
+#[derive(Clone, Debug)]
+pub struct PlacedLight {
+    /// The light in world space (`placement` `None`), or in its entity's object space.
+    pub light: Light,
+    /// Where the entity carrying it is during the shutter, when it moves.
+    pub placement: Option<crate::motion::Placement>,
+}
+
+impl PlacedLight {
+    /// A light that does not move.
+    pub fn fixed(light: Light) -> PlacedLight {
+        PlacedLight {
+            light,
+            placement: None,
+        }
+    }
+
+    /// The light in world space at time `t`.
+    pub fn at(&self, t: f32) -> Light {
+        match &self.placement {
+            None => self.light,
+            Some(p) => self.light.transformed(&p.world_from_object(t)),
+        }
+    }
+}
+
 impl Light {
+    /// The light taken into the space `m` maps to: positions and corners as points,
+    /// directions and edges as vectors (a rectangle's area, and so its power, follows the
+    /// scale); a sphere's radius grows by the largest axis scale.
+    pub fn transformed(&self, m: &crate::math::Affine3A) -> Light {
+        match *self {
+            Light::Point {
+                position,
+                intensity,
+            } => Light::Point {
+                position: m.transform_point3a(position),
+                intensity,
+            },
+            Light::Directional {
+                direction,
+                irradiance,
+            } => Light::Directional {
+                direction: m.transform_vector3a(direction).normalize_or(direction),
+                irradiance,
+            },
+            Light::Rect {
+                corner,
+                edge_u,
+                edge_v,
+                radiance,
+                samples,
+                ..
+            } => {
+                let (u, v) = (m.transform_vector3a(edge_u), m.transform_vector3a(edge_v));
+                let n = u.cross(v);
+                Light::Rect {
+                    corner: m.transform_point3a(corner),
+                    edge_u: u,
+                    edge_v: v,
+                    normal: n.normalize_or(Vec3A::Y),
+                    radiance_area: radiance * n.length(),
+                    radiance,
+                    samples,
+                }
+            }
+            Light::Sphere {
+                center,
+                radius,
+                radiance,
+                samples,
+            } => {
+                let scale = m
+                    .matrix3
+                    .x_axis
+                    .length()
+                    .max(m.matrix3.y_axis.length())
+                    .max(m.matrix3.z_axis.length());
+                Light::Sphere {
+                    center: m.transform_point3a(center),
+                    radius: radius * scale,
+                    radiance,
+                    samples,
+                }
+            }
+        }
+    }
+
     /// True for lights with extent (sampled with random numbers).
     #[inline]
     pub fn is_area(&self) -> bool {

@@ -7,6 +7,6 @@ pub mod material;
 pub mod noise;
 pub mod texture;
 
-pub use light::{Light, LightSample};
+pub use light::{Light, LightSample, PlacedLight};
 pub use material::{Bump, Material};
 pub use texture::Texture;

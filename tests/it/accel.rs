@@ -384,7 +384,7 @@ fn a_full_turn_between_two_keys_is_followed() {
         "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [(name: \"bar\", shape: Box(), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 360))])))])",
     );
     let snap = s.snapshot(0).unwrap();
-    let Placement::Moving { base, motion } = &snap.geometry.cuboids[0].placement else {
+    let Placement::Moving { base, motion, .. } = &snap.geometry.cuboids[0].placement else {
         panic!("a keyed rotation moves");
     };
     // Half-way through, the bar has turned 180° about Z: +X maps to -X.
@@ -525,7 +525,7 @@ fn beams_skip_the_lights_own_surface() {
         let mut s = scene(&text(ball));
         let snap = s.snapshot(0).unwrap();
         let geom = &snap.geometry;
-        let light = &snap.lights[0];
+        let light = &snap.lights[0].light;
         let apex = Vec3A::new(0.2, 1e-3, -0.1);
         let own = |material: u32| snap.materials[material as usize].light == Some(0);
         let count = |skip: &dyn Fn(u32) -> bool| {

@@ -337,6 +337,7 @@ fn constant(name: &str) -> Option<String> {
         "MAX_ANGLE" => limits::MAX_ANGLE.to_string(),
         "MAX_ROTATION_KEYS" => limits::MAX_ROTATION_KEYS.to_string(),
         "MIN_EXPOSURE" => limits::MIN_EXPOSURE.to_string(),
+        "MAX_GENERATED" => limits::MAX_GENERATED.to_string(),
         "MAX_EXPOSURE" => limits::MAX_EXPOSURE.to_string(),
         _ => return None,
     })
@@ -568,6 +569,18 @@ fn template(key: &str) -> Option<(&'static str, &'static [(&'static str, &'stati
         "TransformDesc" => (
             "Scene(version: 1, entities: [(name: \"e\", shape: Sphere(), transform: ({}))])",
             &[],
+        ),
+        "ArrayDesc" => (
+            "Scene(version: 1, entities: [(name: \"e\", shape: Sphere(), array: ({}))])",
+            &[("count", "2")],
+        ),
+        "ScatterDesc" => (
+            "Scene(version: 1, entities: [(name: \"e\", shape: Sphere(), scatter: ({}))])",
+            &[
+                ("count", "2"),
+                ("min", "(0.0, 0.0, 0.0)"),
+                ("max", "(1.0, 1.0, 1.0)"),
+            ],
         ),
         "MotionDesc" => (
             "Scene(version: 1, entities: [(name: \"e\", shape: Sphere(), motion: ({}))])",

@@ -211,6 +211,7 @@ fn moving_instance_is_where_motion_puts_it_at_ray_time() {
                 velocity: Vec3::new(2., 0., 0.),
                 ..Motion::default()
             }),
+            parent: None,
         },
         material: 0,
         object: 1,

@@ -10,6 +10,8 @@ mod determinism;
 mod distribution;
 mod farm;
 mod format_doc;
+mod generators;
+mod hierarchy;
 mod hostile;
 mod intersect;
 mod layers;
