@@ -191,12 +191,37 @@ pub struct CameraRig {
     /// values are in its space); `None` when there is none, or when it is fixed and
     /// already applied to `base` ([`CameraRig::mounted`]).
     pub parent: Option<crate::motion::Placement>,
+    /// Keyed field of view (degrees, in `x`).
+    pub fov_keys: Option<Track<Vec3>>,
+    /// Keyed lens radius (in `x`).
+    pub aperture_keys: Option<Track<Vec3>>,
+    /// Keyed focus distance (in `x`).
+    pub focus_keys: Option<Track<Vec3>>,
 }
 
 impl CameraRig {
-    /// True when the camera moves.
+    /// True when the camera changes with time (it moves, or a lens value is keyed).
     pub fn is_moving(&self) -> bool {
-        self.position.is_some() || self.look_at.is_some() || self.parent.is_some()
+        self.keyed() || self.parent.is_some()
+    }
+
+    /// Whether anything of the camera's own is keyed.
+    fn keyed(&self) -> bool {
+        self.position.is_some()
+            || self.look_at.is_some()
+            || self.fov_keys.is_some()
+            || self.aperture_keys.is_some()
+            || self.focus_keys.is_some()
+    }
+
+    /// Whether any camera ray goes through a lens of some size (its samples then draw
+    /// lens positions).
+    pub fn has_lens(&self) -> bool {
+        self.base.aperture > 0.0
+            || self
+                .aperture_keys
+                .as_ref()
+                .is_some_and(|t| t.keys.iter().any(|(_, v)| v.x > 0.0))
     }
 
     /// The rig mounted on an entity at `parent`: a fixed parent without keys is applied
@@ -206,7 +231,7 @@ impl CameraRig {
             None => {}
             Some(crate::motion::Placement::Static {
                 world_from_object, ..
-            }) if self.position.is_none() && self.look_at.is_none() => {
+            }) if !self.keyed() => {
                 self.base = self.base.transformed(&world_from_object);
             }
             Some(p) => self.parent = Some(p),
@@ -229,7 +254,7 @@ impl CameraRig {
 
     /// The camera at scene time `t` in its parent's space (the world's without one).
     fn local_at(&self, t: f32) -> Camera {
-        if self.position.is_none() && self.look_at.is_none() {
+        if !self.keyed() {
             return self.base;
         }
         let pos = self
@@ -247,9 +272,15 @@ impl CameraRig {
                 ..self.base
             };
         }
-        let mut cam = Camera::look_at(pos, target, self.up, self.fov, self.base.aspect);
-        cam.aperture = self.base.aperture;
-        cam.focus_distance = self.focus_distance.unwrap_or(forward.length());
+        // Keyed lens values, kept in their ranges (a smooth curve may overshoot a key).
+        let keyed = |k: &Option<Track<Vec3>>| k.as_ref().map(|k| k.eval(t).x);
+        let fov = keyed(&self.fov_keys).map_or(self.fov, |f| f.clamp(1e-3, 179.9));
+        let mut cam = Camera::look_at(pos, target, self.up, fov, self.base.aspect);
+        cam.aperture = keyed(&self.aperture_keys).map_or(self.base.aperture, |a| a.max(0.0));
+        cam.focus_distance = keyed(&self.focus_keys)
+            .map(|f| f.max(1e-6))
+            .or(self.focus_distance)
+            .unwrap_or(forward.length());
         cam
     }
 }
@@ -277,6 +308,12 @@ pub struct CameraSetup {
     pub position_track: Option<Track<Vec3>>,
     /// Keyed look-at point.
     pub look_at_track: Option<Track<Vec3>>,
+    /// Keyed field of view (degrees, in `x`).
+    pub fov_track: Option<Track<Vec3>>,
+    /// Keyed lens radius (in `x`).
+    pub aperture_track: Option<Track<Vec3>>,
+    /// Keyed focus distance (in `x`).
+    pub focus_track: Option<Track<Vec3>>,
 }
 
 impl CameraSetup {
@@ -297,6 +334,9 @@ impl CameraSetup {
             look_at: self.look_at_track.clone(),
             look_at_point: self.look_at,
             parent: None,
+            fov_keys: self.fov_track.clone(),
+            aperture_keys: self.aperture_track.clone(),
+            focus_keys: self.focus_track.clone(),
         }
     }
 }

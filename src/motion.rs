@@ -349,12 +349,35 @@ impl Placement {
             Placement::Moving {
                 base,
                 motion,
+                parent: None,
+            } => transform_at(base, motion, time).object_from_world(),
+            Placement::Moving { .. } => self.matrices_composed(time).0,
+        }
+    }
+
+    /// (world → object, object → world) at `time` of a placement under a parent: the
+    /// child's transform composed with the parent's (out of line, so the common cases
+    /// above stay small where they are inlined into intersection code).
+    #[inline(never)]
+    fn matrices_composed(&self, time: f32) -> (Affine3A, Affine3A) {
+        match self {
+            Placement::Static {
+                object_from_world,
+                world_from_object,
+            } => (*object_from_world, *world_from_object),
+            Placement::Moving {
+                base,
+                motion,
                 parent,
             } => {
-                let local = transform_at(base, motion, time).object_from_world();
+                let t = transform_at(base, motion, time);
+                let (ofw, wfo) = (t.object_from_world(), t.world_from_object());
                 match parent {
-                    None => local,
-                    Some(p) => local * p.object_from_world(time),
+                    None => (ofw, wfo),
+                    Some(p) => {
+                        let (p_ofw, p_wfo) = p.matrices_composed(time);
+                        (ofw * p_ofw, p_wfo * wfo)
+                    }
                 }
             }
         }
@@ -382,18 +405,12 @@ impl Placement {
             Placement::Moving {
                 base,
                 motion,
-                parent,
+                parent: None,
             } => {
                 let t = transform_at(base, motion, time);
-                let (ofw, wfo) = (t.object_from_world(), t.world_from_object());
-                match parent {
-                    None => (ofw, wfo),
-                    Some(p) => {
-                        let (p_ofw, p_wfo) = p.matrices(time);
-                        (ofw * p_ofw, p_wfo * wfo)
-                    }
-                }
+                (t.object_from_world(), t.world_from_object())
             }
+            Placement::Moving { .. } => self.matrices_composed(time),
         }
     }
 }

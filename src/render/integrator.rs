@@ -325,8 +325,8 @@ fn shade_point(
             let light = match &placed.placement {
                 None => &placed.light,
                 // A moving light where it is at this ray's time.
-                Some(p) => {
-                    moved = placed.light.transformed(&p.world_from_object(sp.time));
+                Some(_) => {
+                    moved = placed.at(sp.time);
                     &moved
                 }
             };

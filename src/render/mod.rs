@@ -354,7 +354,7 @@ impl CameraSetup {
         let s = &snap.settings;
         CameraSetup {
             inv: Vec2::new(1.0 / s.width as f32, 1.0 / s.height as f32),
-            has_lens: snap.camera.base.aperture > 0.0,
+            has_lens: snap.camera.has_lens(),
             time_open: snap.time_open,
             shutter: snap.time_close - snap.time_open,
             still: (!snap.camera.is_moving()).then_some(snap.camera.base),

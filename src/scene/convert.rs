@@ -85,6 +85,28 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         .as_ref()
         .map(|t| vec_track(&c, "motion.look_at", t, Key::Coord))
         .transpose()?;
+    let scalar =
+        |field: &str, t: &Option<ScalarTrackDesc>, check: &dyn Fn(&str, f32) -> Result<f32>| {
+            t.as_ref()
+                .map(|t| scalar_track(&c, field, t, check))
+                .transpose()
+        };
+    let fov_track = scalar("motion.fov", &motion.fov, &|f, v| {
+        if v > MIN_FOV && v < MAX_FOV {
+            Ok(v)
+        } else {
+            Err(c.err(
+                f,
+                format!("must be > {MIN_FOV} and < {MAX_FOV} degrees, got {v}"),
+            ))
+        }
+    })?;
+    let aperture_track = scalar("motion.aperture", &motion.aperture, &|f, v| {
+        c.range(f, v, 0.0, MAX_COORD)
+    })?;
+    let focus_track = scalar("motion.focus_distance", &motion.focus_distance, &|f, v| {
+        c.length(f, v)
+    })?;
     let open = c.range("shutter.open", d.shutter.open, MIN_FRACTION, MAX_FRACTION)?;
     let close = c.range("shutter.close", d.shutter.close, MIN_FRACTION, MAX_FRACTION)?;
     if close < open {
@@ -104,6 +126,39 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         shutter_close: close,
         position_track,
         look_at_track,
+        fov_track,
+        aperture_track,
+        focus_track,
+    })
+}
+
+/// A keyed number, validated key by key by `check`, as a track of its `x` component.
+fn scalar_track(
+    c: &Ctx,
+    field: &str,
+    t: &ScalarTrackDesc,
+    check: &dyn Fn(&str, f32) -> Result<f32>,
+) -> Result<Track<Vec3>> {
+    if t.keys.is_empty() {
+        return Err(c.err(field, "a track needs at least one key"));
+    }
+    let mut keys: Vec<(f32, Vec3)> = Vec::with_capacity(t.keys.len());
+    for (i, k) in t.keys.iter().enumerate() {
+        let time = c.finite(&format!("{field}.keys[{i}].time"), k.time)?;
+        let value = check(&format!("{field}.keys[{i}].value"), k.value)?;
+        if let Some(&(prev, _)) = keys.last()
+            && time <= prev
+        {
+            return Err(c.err(
+                &format!("{field}.keys[{i}].time"),
+                format!("key times must increase, got {time} after {prev}"),
+            ));
+        }
+        keys.push((time, Vec3::new(value, 0.0, 0.0)));
+    }
+    Ok(Track {
+        keys,
+        interpolation: interpolation(t.interpolation),
     })
 }
 

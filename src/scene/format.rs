@@ -1010,4 +1010,48 @@ pub struct CameraMotionDesc {
     ///
     /// Default: none; unit: scene units; range: keys' components within ±[`MAX_COORD`].
     pub look_at: Option<TrackDesc>,
+    /// Keyed vertical field of view (a zoom); replaces `fov`. Evaluated at each camera
+    /// ray's time, so a zoom during the shutter blurs radially.
+    ///
+    /// Default: none; unit: degrees; range: keys > [`MIN_FOV`] and < [`MAX_FOV`].
+    pub fov: Option<ScalarTrackDesc>,
+    /// Keyed lens radius; replaces `aperture`. Evaluated at each camera ray's time.
+    ///
+    /// Default: none; unit: scene units; range: keys 0..=[`MAX_COORD`].
+    pub aperture: Option<ScalarTrackDesc>,
+    /// Keyed focus distance (a rack focus); replaces `focus_distance`. Evaluated at each
+    /// camera ray's time.
+    ///
+    /// Default: none; unit: scene units; range: keys [`MIN_LENGTH`]..=[`MAX_COORD`].
+    pub focus_distance: Option<ScalarTrackDesc>,
+}
+
+/// Keyframes of one number.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScalarTrackDesc {
+    /// The keys.
+    ///
+    /// Default: required; unit: —; range: at least one; times strictly increasing.
+    pub keys: Vec<ScalarKeyDesc>,
+    /// How values are interpolated between keys (smooth curves are kept within the
+    /// value's range).
+    ///
+    /// Default: `Linear`; unit: —; range: —.
+    #[serde(default)]
+    pub interpolation: InterpolationDesc,
+}
+
+/// One key of a number's track.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScalarKeyDesc {
+    /// Time.
+    ///
+    /// Default: required; unit: seconds; range: any.
+    pub time: f32,
+    /// Value at that time.
+    ///
+    /// Default: required; unit: the track's; range: the track's.
+    pub value: f32,
 }

@@ -94,7 +94,9 @@ impl PlacedLight {
         }
     }
 
-    /// The light in world space at time `t`.
+    /// The light in world space at time `t` (out of line: the shading loop stays small
+    /// for the common fixed lights).
+    #[inline(never)]
     pub fn at(&self, t: f32) -> Light {
         match &self.placement {
             None => self.light,

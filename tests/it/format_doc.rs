@@ -594,6 +594,14 @@ fn template(key: &str) -> Option<(&'static str, &'static [(&'static str, &'stati
             "Scene(version: 1, entities: [(name: \"e\", shape: Sphere(), motion: (translate: (keys: [({})])))])",
             &[("time", "0.0"), ("value", "(0.0, 0.0, 0.0)")],
         ),
+        "ScalarTrackDesc" => (
+            "Scene(version: 1, camera: (motion: (focus_distance: ({}))))",
+            &[("keys", "[(time: 0.0, value: 1.0)]")],
+        ),
+        "ScalarKeyDesc" => (
+            "Scene(version: 1, camera: (motion: (focus_distance: (keys: [({})]))))",
+            &[("time", "0.0"), ("value", "1.0")],
+        ),
         _ => return None,
     })
 }

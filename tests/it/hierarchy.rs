@@ -85,23 +85,9 @@ fn parents_may_come_after_their_children() {
     assert!((p - Vec3A::new(-6.0, 0.0, 0.0)).length() < 1e-4, "{p}");
 }
 
-/// A small deterministic random generator for the brute-force test.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f32 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
 #[test]
 fn swept_bounds_of_composed_motion_hold_every_sampled_pose() {
-    let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+    let mut rng = crate::accel::Rng::new(7);
     for case in 0..40 {
         let mut v = |s: f32| {
             format!(
@@ -435,5 +421,64 @@ fn a_camera_mounted_on_a_rig_moves_with_it() {
     assert_eq!(
         load_error(&text(r#"(name: "crane")"#)),
         r#"test.ron: camera: parent: no entity named "dolly""#
+    );
+}
+
+#[test]
+fn keyed_fov_aperture_and_focus_are_the_keys_at_each_time() {
+    let text = |motion: &str| {
+        format!(
+            r#"Scene(version: 1, render: (fps: 1, width: 24, height: 16, samples: 4),
+                camera: (position: (0, 1, 6), look_at: (0, 0.5, 0), fov: 40, shutter: (open: 0, close: 1), motion: ({motion})),
+                lights: [Point(position: (2, 4, 3), intensity: 30)],
+                entities: [(name: "floor", shape: Plane()), (name: "ball", shape: Sphere(radius: 0.5), transform: (translate: (0, 0.5, 0)))])"#
+        )
+    };
+    let mut s = scene(&text(
+        "focus_distance: (keys: [(time: 0, value: 2), (time: 1, value: 6)]), \
+         fov: (keys: [(time: 0, value: 30), (time: 0.5, value: 50)]), \
+         aperture: (keys: [(time: 0.5, value: 0), (time: 1, value: 0.2)])",
+    ));
+    let snap = s.snapshot(0).unwrap();
+    assert!(snap.camera.is_moving() && snap.camera.has_lens());
+    for (t, focus, fov, aperture) in [
+        (0.0f32, 2.0f32, 30.0f32, 0.0f32),
+        (0.25, 3.0, 40.0, 0.0),
+        (0.5, 4.0, 50.0, 0.0),
+        (0.75, 5.0, 50.0, 0.1),
+        (1.0, 6.0, 50.0, 0.2),
+    ] {
+        let c = snap.camera.at(t);
+        assert!(
+            (c.focus_distance - focus).abs() < 1e-5,
+            "focus at {t}: {}",
+            c.focus_distance
+        );
+        let want = (0.5 * fov.to_radians()).tan();
+        assert!((c.tan_half_fov - want).abs() < 1e-5, "fov at {t}");
+        assert!(
+            (c.aperture - aperture).abs() < 1e-6,
+            "aperture at {t}: {}",
+            c.aperture
+        );
+    }
+    // A lens keyed open during the shutter blurs what a pinhole keeps sharp.
+    let pinhole = crate::util::render(&mut scene(&text("")), 0).0;
+    let mut opened = scene(&text(
+        "aperture: (keys: [(time: 0, value: 0.3)]), focus_distance: (keys: [(time: 0, value: 1.5)])",
+    ));
+    let blurred = crate::util::render(&mut opened, 0).0;
+    let differ = pinhole
+        .pixels
+        .iter()
+        .zip(&blurred.pixels)
+        .filter(|(a, b)| (**a - **b).abs().max_element() > 0.02)
+        .count();
+    assert!(differ > 20, "{differ} pixels changed");
+    // Keys out of range are load errors naming the key.
+    let bad = text("fov: (keys: [(time: 0, value: 180)])");
+    assert_eq!(
+        load_error(&bad),
+        "test.ron: camera: motion.fov.keys[0].value: must be > 0 and < 180 degrees, got 180"
     );
 }
