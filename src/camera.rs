@@ -314,9 +314,23 @@ pub struct CameraSetup {
     pub aperture_track: Option<Track<Vec3>>,
     /// Keyed focus distance (in `x`).
     pub focus_track: Option<Track<Vec3>>,
+    /// Keyed shutter open (in `x`).
+    pub shutter_open_track: Option<Track<Vec3>>,
+    /// Keyed shutter close (in `x`).
+    pub shutter_close_track: Option<Track<Vec3>>,
 }
 
 impl CameraSetup {
+    /// When the shutter opens and closes (fractions of the frame interval) for the frame
+    /// starting at scene time `t`: keyed values at `t`, a close before the open taken as
+    /// the open.
+    pub fn shutter_at(&self, t: f32) -> (f32, f32) {
+        let keyed = |k: &Option<Track<Vec3>>, v: f32| k.as_ref().map_or(v, |k| k.eval(t).x);
+        let open = keyed(&self.shutter_open_track, self.shutter_open).clamp(0.0, 1.0);
+        let close = keyed(&self.shutter_close_track, self.shutter_close).clamp(open, 1.0);
+        (open, close)
+    }
+
     /// The camera for images of `width` x `height` pixels.
     pub fn camera(&self, width: u32, height: u32) -> CameraRig {
         let aspect = width as f32 / height as f32;

@@ -53,6 +53,18 @@ pub enum Error {
     /// A command-line value is not acceptable.
     #[error("{0}")]
     Usage(String),
+    /// A user system failed.
+    #[error("{}: system {system:?} at frame {frame}: {msg}", path.display())]
+    System {
+        /// The scene.
+        path: PathBuf,
+        /// The system's name.
+        system: String,
+        /// The frame.
+        frame: u32,
+        /// What it said.
+        msg: String,
+    },
     /// The worker thread pool could not be created.
     #[error("cannot create the thread pool: {0}")]
     ThreadPool(String),

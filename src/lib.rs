@@ -41,9 +41,11 @@ pub mod simd;
 pub mod transform;
 pub mod watch;
 
-pub use ecs::Stage;
+pub use ecs::{EntitySpec, FrameTime, Stage, SystemError, SystemOrder};
 pub use error::{Error, Result};
 pub use frame::FrameSnapshot;
+/// The ECS the stage keeps its entities in, for user systems and components.
+pub use hecs;
 pub use job::Job;
 pub use scene::{load_file, load_str};
 

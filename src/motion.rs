@@ -118,22 +118,40 @@ impl Track<Quat> {
     }
 }
 
-/// How an entity moves: constant velocities plus optional keyframe tracks.
+/// How an entity moves: constant velocities plus optional keyframe tracks. Small and
+/// cheap to copy (the tracks are shared), so it is a component of its own that systems
+/// may rewrite every frame without allocating.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Motion {
-    /// Velocity of the entity's origin (scene units per second).
+    /// Velocity of the entity's origin (scene units per second), from its authored
+    /// translation at time 0: the origin is at `translation + velocity · t`.
     pub velocity: Vec3,
     /// Rotation axis times rate (radians per second), in world space, about the entity's origin.
     pub angular_velocity: Vec3,
-    /// Keyed translation; replaces the authored translation.
+    /// Keyframe tracks, shared by every copy.
+    pub keys: Option<Arc<Keys>>,
+}
+
+/// Keyframe tracks of a motion; each replaces the authored value it names.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Keys {
+    /// Keyed translation.
     pub translation: Option<Track<Vec3>>,
-    /// Keyed rotation; replaces the authored rotation.
+    /// Keyed rotation.
     pub rotation: Option<Track<Quat>>,
-    /// Keyed scale; replaces the authored scale.
+    /// Keyed scale.
     pub scale: Option<Track<Vec3>>,
 }
 
 impl Motion {
+    /// A motion at constant `velocity`.
+    pub fn linear(velocity: Vec3) -> Motion {
+        Motion {
+            velocity,
+            ..Motion::default()
+        }
+    }
+
     /// True when the motion changes nothing.
     pub fn is_static(&self) -> bool {
         self.velocity == Vec3::ZERO && self.angular_velocity == Vec3::ZERO && !self.has_tracks()
@@ -141,7 +159,9 @@ impl Motion {
 
     /// True when any keyframe track is present.
     pub fn has_tracks(&self) -> bool {
-        self.translation.is_some() || self.rotation.is_some() || self.scale.is_some()
+        self.keys
+            .as_ref()
+            .is_some_and(|k| k.translation.is_some() || k.rotation.is_some() || k.scale.is_some())
     }
 }
 
@@ -155,11 +175,14 @@ pub const MAX_STEPS: u32 = 32;
 /// constant velocities start from at time 0) and `motion`.
 #[inline]
 pub fn transform_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
-    let translation = match &motion.translation {
+    let Some(keys) = &motion.keys else {
+        return velocity_at(base, motion, t);
+    };
+    let translation = match &keys.translation {
         Some(track) => track.eval(t),
         None => base.translation,
     } + motion.velocity * t;
-    let rotation = match &motion.rotation {
+    let rotation = match &keys.rotation {
         Some(track) => track.eval(t),
         None => base.rotation,
     };
@@ -168,7 +191,7 @@ pub fn transform_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
     } else {
         (Quat::from_scaled_axis(motion.angular_velocity * t) * rotation).normalize()
     };
-    let scale = match &motion.scale {
+    let scale = match &keys.scale {
         Some(track) => track.eval(t),
         None => base.scale,
     };
@@ -179,8 +202,20 @@ pub fn transform_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
     }
 }
 
-/// A shared motion (keyframes make it too big to copy per instance).
-pub type SharedMotion = Arc<Motion>;
+/// [`transform_at`] of a motion without keys.
+#[inline]
+fn velocity_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
+    let rotation = if motion.angular_velocity == Vec3::ZERO {
+        base.rotation
+    } else {
+        (Quat::from_scaled_axis(motion.angular_velocity * t) * base.rotation).normalize()
+    };
+    Transform {
+        translation: base.translation + motion.velocity * t,
+        rotation,
+        scale: base.scale,
+    }
+}
 
 /// World-space bounds of an object with object-space bounds `local` swept over `[t0, t1]`.
 pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1: f32) -> Aabb {
@@ -276,15 +311,11 @@ pub enum Placement {
         /// Authored transform (at time 0; in the parent's space if there is one).
         base: Transform,
         /// Velocities and keyframes (in the parent's space if there is one).
-        motion: SharedMotion,
+        motion: Motion,
         /// Where the parent is over the shutter, for an entity placed relative to one.
         parent: Option<Arc<Placement>>,
     },
 }
-
-/// The motion of an entity that does not move relative to its (moving) parent.
-static STILL: std::sync::LazyLock<SharedMotion> =
-    std::sync::LazyLock::new(|| Arc::new(Motion::default()));
 
 impl Placement {
     /// A placement that does not move.
@@ -301,7 +332,7 @@ impl Placement {
     /// shutter, moving otherwise.
     pub fn of(
         base: &Transform,
-        motion: Option<&SharedMotion>,
+        motion: Option<&Motion>,
         t0: f32,
         t1: f32,
         parent: Option<&Arc<Placement>>,
@@ -315,7 +346,7 @@ impl Placement {
             (false, None) => Placement::fixed(&at_open),
             (true, None) => Placement::Moving {
                 base: *base,
-                motion: motion.cloned().unwrap_or_else(|| STILL.clone()),
+                motion: motion.cloned().unwrap_or_default(),
                 parent: None,
             },
             (
@@ -332,7 +363,7 @@ impl Placement {
                 base: at_open,
                 motion: match motion {
                     Some(m) if moves => m.clone(),
-                    _ => STILL.clone(),
+                    _ => Motion::default(),
                 },
                 parent: parent.cloned(),
             },

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use super::components::{Parent, Pose, SharedMotion, Transform};
+use super::components::{Motion, Parent, Pose, Transform};
 use crate::motion::Placement;
 
 /// Writes [`Pose`] for every entity: first those without a parent, then each level of
@@ -13,8 +13,7 @@ use crate::motion::Placement;
 /// whose parents do not, gets a static placement with precomputed matrices, so it costs
 /// nothing extra per ray.
 pub fn animate(world: &mut hecs::World, levels: &[Vec<hecs::Entity>], t0: f32, t1: f32) {
-    type Roots<'a> =
-        hecs::Without<(&'a Transform, Option<&'a SharedMotion>, &'a mut Pose), &'a Parent>;
+    type Roots<'a> = hecs::Without<(&'a Transform, Option<&'a Motion>, &'a mut Pose), &'a Parent>;
     for (base, motion, pose) in world.query_mut::<Roots>() {
         pose.0 = Placement::of(base, motion, t0, t1, None);
     }
@@ -39,7 +38,7 @@ pub fn animate(world: &mut hecs::World, levels: &[Vec<hecs::Entity>], t0: f32, t
                 let Ok(base) = world.get::<&Transform>(e) else {
                     continue;
                 };
-                let motion = world.get::<&SharedMotion>(e).ok();
+                let motion = world.get::<&Motion>(e).ok();
                 Placement::of(&base, motion.as_deref(), t0, t1, Some(&shared))
             };
             if let Ok(mut pose) = world.get::<&mut Pose>(e) {

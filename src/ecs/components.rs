@@ -2,14 +2,14 @@
 //! are written by the systems each frame.
 //!
 //! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape` and [`MaterialId`] (not on
-//! group entities, which only place their children), `SharedMotion` and [`Parent`]
+//! group entities, which only place their children), `Motion` and [`Parent`]
 //! (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
 
 use crate::math::Aabb;
 use crate::motion::Placement;
 
 pub use crate::geometry::Shape;
-pub use crate::motion::{Motion, SharedMotion};
+pub use crate::motion::Motion;
 pub use crate::transform::Transform;
 
 /// The entity's name from the scene file (used in messages).

@@ -13,4 +13,7 @@ pub mod components;
 pub mod extract;
 pub mod stage;
 
-pub use stage::{Capacity, EntitySpec, Stage, StageSetup, Summary, SystemTimings};
+pub use stage::{
+    Capacity, EntitySpec, FrameTime, Stage, StageSetup, Summary, SystemError, SystemOrder,
+    SystemTimings,
+};

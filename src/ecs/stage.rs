@@ -6,12 +6,10 @@
 
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use super::components::{
-    LightSource, MaterialId, Motion, Name, Parent, Pose, Shape, SharedMotion, SpawnOrder,
-    Transform, WorldBounds,
+    LightSource, MaterialId, Motion, Name, Parent, Pose, Shape, SpawnOrder, Transform, WorldBounds,
 };
 use super::extract::{ExtractQuery, Rows, rows};
 use super::{animate, bounds};
@@ -20,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::frame::{FrameSnapshot, RenderSettings};
 use crate::math::MAX_WORLD;
 use crate::motion::Placement;
-use crate::shading::{Light, Material, PlacedLight};
+use crate::shading::{Light, LightKeys, Material, MaterialKeys, PlacedLight};
 
 /// Wall time of each system for one frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -33,13 +31,57 @@ pub struct SystemTimings {
     pub extract: Duration,
     /// Top-level BVH build.
     pub accel: Duration,
+    /// User systems ([`Stage::add_system`]), all together.
+    pub user: Duration,
 }
 
 impl SystemTimings {
     /// All systems together.
     pub fn total(&self) -> Duration {
-        self.animate + self.bounds + self.extract + self.accel
+        self.animate + self.bounds + self.extract + self.accel + self.user
     }
+}
+
+/// Where a user system runs in the frame schedule (see [`Stage::add_system`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SystemOrder {
+    /// Before the built-in systems: reads and writes the authored components
+    /// (`Transform`, `Motion`, `MaterialId`, `Shape`) and the system's own. What it
+    /// writes is what `animate` places for this frame's shutter.
+    BeforeAnimate,
+    /// After `animate`, before `compute_bounds`: reads the poses (`Pose`) of this frame;
+    /// may still replace them (bounds are computed from what it leaves).
+    AfterAnimate,
+    /// After the snapshot is extracted: reads everything this frame computed (`Pose`,
+    /// `WorldBounds`); what it writes shows from the next frame on.
+    AfterFrame,
+}
+
+/// What a system knows about the frame it runs in.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameTime {
+    /// Frame number.
+    pub frame: u32,
+    /// Frames per second.
+    pub fps: f32,
+    /// Scene time (seconds) when the shutter opens.
+    pub open: f32,
+    /// Scene time when it closes.
+    pub close: f32,
+}
+
+/// The error a user system returns: it stops the sequence, named in the message.
+pub type SystemError = Box<dyn std::error::Error + Send + Sync>;
+
+/// A user system: a function over the World, called once per frame.
+type SystemFn =
+    Box<dyn FnMut(&mut hecs::World, &FrameTime) -> std::result::Result<(), SystemError> + Send>;
+
+/// A user system with its name and place in the schedule.
+struct UserSystem {
+    name: String,
+    order: SystemOrder,
+    run: SystemFn,
 }
 
 /// Counts for `kinescope check` and the bench tables.
@@ -82,6 +124,46 @@ pub struct EntitySpec {
     pub emitter: Option<(Shape, Transform, u32)>,
 }
 
+impl EntitySpec {
+    /// A renderable entity of `shape` at the origin, with the default material.
+    pub fn new(name: impl Into<String>, shape: Shape) -> EntitySpec {
+        EntitySpec {
+            name: name.into(),
+            shape: Some(shape),
+            transform: Transform::default(),
+            material: 0,
+            motion: None,
+            parent: None,
+            light: None,
+            emitter: None,
+        }
+    }
+
+    /// The entity placed by `transform`.
+    pub fn with_transform(mut self, transform: Transform) -> EntitySpec {
+        self.transform = transform;
+        self
+    }
+
+    /// The entity with material `material` ([`Stage::material`] finds one by name).
+    pub fn with_material(mut self, material: u32) -> EntitySpec {
+        self.material = material;
+        self
+    }
+
+    /// The entity moving by `motion`.
+    pub fn with_motion(mut self, motion: Motion) -> EntitySpec {
+        self.motion = Some(motion);
+        self
+    }
+
+    /// The entity placed relative to the entity spawned `order`-th.
+    pub fn with_parent(mut self, order: u32) -> EntitySpec {
+        self.parent = Some(order);
+        self
+    }
+}
+
 /// The components of an entity without motion.
 type Fixed = (
     Name,
@@ -101,7 +183,7 @@ type Moving = (
     Transform,
     MaterialId,
     WorldBounds,
-    SharedMotion,
+    Motion,
 );
 
 /// How many entities a stage is about to receive, with and without motion (room is made
@@ -135,6 +217,11 @@ pub struct StageSetup {
     pub dependencies: Vec<PathBuf>,
     /// The entity the camera is mounted on: its place in the entity list.
     pub camera_parent: Option<u32>,
+    /// Keyed materials: index into `materials` and the tracks.
+    pub material_keys: Vec<(u32, MaterialKeys)>,
+    /// Keyed lights: place among the frame's lights (the list's, then entities', in
+    /// order) and the tracks.
+    pub light_keys: Vec<(u32, LightKeys)>,
 }
 
 /// A loaded scene: its entities in a private World, plus settings, camera, materials and
@@ -147,6 +234,12 @@ pub struct Stage {
     levels: Vec<Vec<hecs::Entity>>,
     /// The entity the camera is mounted on.
     camera_parent: Option<hecs::Entity>,
+    /// Every entity by spawn order (its place in the scene file, then spawned ones).
+    handles: Vec<hecs::Entity>,
+    /// Each entity's parent, by spawn order (empty while no entity has one).
+    parent_of: Vec<Option<usize>>,
+    /// User systems, in the order they were added.
+    systems: Vec<UserSystem>,
 }
 
 impl std::fmt::Debug for Stage {
@@ -212,6 +305,45 @@ fn hierarchy_levels(
         .collect()
 }
 
+/// Spawns one entity with its authored components (not its parent link) and the
+/// computed ones the systems fill.
+fn spawn_one(world: &mut hecs::World, order: usize, e: EntitySpec) -> hecs::Entity {
+    let common = (
+        Name(e.name),
+        SpawnOrder(order as u32),
+        Pose(Placement::fixed(&e.transform)),
+        e.transform,
+    );
+    let entity = match (e.shape, e.motion) {
+        (Some(shape), None) => {
+            let (a, b, c, d) = common;
+            world.spawn((a, b, c, shape, d, MaterialId(e.material), WorldBounds(None)))
+        }
+        (Some(shape), Some(m)) => {
+            let (a, b, c, d) = common;
+            world.spawn((
+                a,
+                b,
+                c,
+                shape,
+                d,
+                MaterialId(e.material),
+                WorldBounds(None),
+                m,
+            ))
+        }
+        (None, None) => world.spawn(common),
+        (None, Some(m)) => {
+            let (a, b, c, d) = common;
+            world.spawn((a, b, c, d, m))
+        }
+    };
+    if let Some(l) = e.light {
+        let _ = world.insert_one(entity, LightSource(l));
+    }
+    entity
+}
+
 impl Stage {
     /// A stage of `entities` (in scene order: extraction sorts by it, so snapshots do not
     /// depend on the World's storage order) with their authored components and the
@@ -230,44 +362,13 @@ impl Stage {
         let mut handles = Vec::with_capacity(expected.fixed + expected.moving);
         let mut links = Vec::new();
         let mut emitters = Vec::new();
-        for (order, e) in entities.into_iter().enumerate() {
-            let common = (
-                Name(e.name),
-                SpawnOrder(order as u32),
-                Pose(Placement::fixed(&e.transform)),
-                e.transform,
-            );
-            let entity = match (e.shape, e.motion) {
-                (Some(shape), None) => {
-                    let (a, b, c, d) = common;
-                    world.spawn((a, b, c, shape, d, MaterialId(e.material), WorldBounds(None)))
-                }
-                (Some(shape), Some(m)) => {
-                    let (a, b, c, d) = common;
-                    world.spawn((
-                        a,
-                        b,
-                        c,
-                        shape,
-                        d,
-                        MaterialId(e.material),
-                        WorldBounds(None),
-                        Arc::new(m),
-                    ))
-                }
-                (None, None) => world.spawn(common),
-                (None, Some(m)) => {
-                    let (a, b, c, d) = common;
-                    world.spawn((a, b, c, d, Arc::new(m)))
-                }
-            };
-            if let Some(p) = e.parent {
+        for (order, mut e) in entities.into_iter().enumerate() {
+            let (parent, emitter) = (e.parent, e.emitter.take());
+            let entity = spawn_one(&mut world, order, e);
+            if let Some(p) = parent {
                 links.push((order, p as usize));
             }
-            if let Some(l) = e.light {
-                let _ = world.insert_one(entity, LightSource(l));
-            }
-            if let Some(em) = e.emitter {
+            if let Some(em) = emitter {
                 emitters.push((order, em));
             }
             handles.push(entity);
@@ -303,12 +404,183 @@ impl Stage {
         let camera_parent = setup
             .camera_parent
             .and_then(|i| handles.get(i as usize).copied());
+        if links.is_empty() {
+            parent_of = Vec::new();
+        }
         Stage {
             world,
             setup,
             levels,
             camera_parent,
+            handles,
+            parent_of,
+            systems: Vec::new(),
         }
+    }
+
+    /// Adds a user system to the frame schedule: `run` is called once per frame with the
+    /// World and the frame's times, at `order` among the built-in systems; systems at
+    /// the same place run in the order they were added. An error stops the frame (and
+    /// the sequence) with a message naming the system and the frame.
+    ///
+    /// A system may add its own components to any entity, and read or write the
+    /// built-in ones as [`SystemOrder`] says. Spawn renderable entities with
+    /// [`Stage::spawn`] (which gives them the computed components the systems fill).
+    pub fn add_system(
+        &mut self,
+        name: &str,
+        order: SystemOrder,
+        run: impl FnMut(&mut hecs::World, &FrameTime) -> std::result::Result<(), SystemError>
+        + Send
+        + 'static,
+    ) -> &mut Stage {
+        self.systems.push(UserSystem {
+            name: name.to_string(),
+            order,
+            run: Box::new(run),
+        });
+        self
+    }
+
+    /// The World, to read entities and add components to them outside the schedule.
+    pub fn world(&self) -> &hecs::World {
+        &self.world
+    }
+
+    /// The World, mutably (see [`Stage::add_system`] for what may change).
+    pub fn world_mut(&mut self) -> &mut hecs::World {
+        &mut self.world
+    }
+
+    /// The entity spawned `order`-th: its place in the scene file, then spawned ones.
+    pub fn entity_at(&self, order: usize) -> Option<hecs::Entity> {
+        self.handles.get(order).copied()
+    }
+
+    /// The first entity named `name` (a scan: for set-up, not per frame).
+    pub fn entity(&self, name: &str) -> Option<hecs::Entity> {
+        self.handles
+            .iter()
+            .copied()
+            .find(|&e| self.world.get::<&Name>(e).is_ok_and(|n| n.0 == name))
+    }
+
+    /// Index of the material named `name`, for [`EntitySpec::material`].
+    pub fn material(&self, name: &str) -> Option<u32> {
+        self.setup
+            .material_names
+            .iter()
+            .position(|n| n == name)
+            .map(|i| i as u32)
+    }
+
+    /// Spawns an entity after the existing ones, with the computed components the
+    /// systems fill, and returns it. Its `parent` is a spawn order
+    /// ([`Stage::entity_at`]). Fails, naming the entity, for a material or parent that
+    /// does not exist or a shape or transform that is not finite and in range.
+    pub fn spawn(&mut self, spec: EntitySpec) -> Result<hecs::Entity> {
+        self.check_spec(&spec)?;
+        let order = self.handles.len();
+        let parent = spec.parent;
+        let moving = spec.motion.as_ref().is_some_and(|m| !m.is_static());
+        let triangles = spec.shape.as_ref().map_or(0, Shape::triangle_count);
+        let e = spawn_one(&mut self.world, order, spec);
+        self.handles.push(e);
+        self.setup.summary.entities += 1;
+        self.setup.summary.moving += usize::from(moving);
+        self.setup.summary.triangles += triangles;
+        if let Some(p) = parent {
+            let p = p as usize;
+            let _ = self.world.insert_one(e, Parent(self.handles[p]));
+            self.parent_of.resize(self.handles.len(), None);
+            self.parent_of[order] = Some(p);
+            self.levels = hierarchy_levels(&self.parent_of, &self.handles);
+        } else if !self.parent_of.is_empty() {
+            self.parent_of.push(None);
+        }
+        Ok(e)
+    }
+
+    /// The checks [`Stage::spawn`] makes (the loader's, for values built in code).
+    fn check_spec(&self, spec: &EntitySpec) -> Result<()> {
+        let err = |field: &str, msg: String| Error::Invalid {
+            path: self.setup.path.clone(),
+            context: format!("entity {}", crate::error::quoted(&spec.name)),
+            field: field.into(),
+            msg,
+        };
+        if spec.material as usize >= self.setup.materials.len() {
+            return Err(err(
+                "material",
+                format!(
+                    "no material {} (the stage has {})",
+                    spec.material,
+                    self.setup.materials.len()
+                ),
+            ));
+        }
+        if let Some(p) = spec.parent
+            && p as usize >= self.handles.len()
+        {
+            return Err(err(
+                "parent",
+                format!("no entity {p} (the stage has {})", self.handles.len()),
+            ));
+        }
+        if spec.light.is_some() || spec.emitter.is_some() {
+            return Err(err(
+                "light",
+                "lights are set up by the scene, not spawned".into(),
+            ));
+        }
+        let t = &spec.transform;
+        let scale_ok = t.scale.is_finite() && t.scale.abs().min_element() > 0.0;
+        let rotation_ok = t.rotation.is_finite() && (t.rotation.length() - 1.0).abs() < 1e-3;
+        if !t.translation.is_finite()
+            || t.translation.abs().max_element() > MAX_WORLD
+            || !scale_ok
+            || !rotation_ok
+        {
+            return Err(err(
+                "transform",
+                format!(
+                    "must be finite, in range, with a unit rotation and non-zero scale, got {t:?}"
+                ),
+            ));
+        }
+        if let Some(shape) = &spec.shape
+            && let Some(b) = shape.local_bounds()
+            && !(b.min.is_finite() && b.max.is_finite() && b.min.cmple(b.max).all())
+        {
+            return Err(err("shape", format!("has no finite extent: {shape:?}")));
+        }
+        if let Some(Shape::Sphere { radius }) = &spec.shape
+            && radius.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
+            return Err(err(
+                "shape",
+                format!("a sphere's radius must be positive, got {radius}"),
+            ));
+        }
+        if let Some(m) = &spec.motion
+            && !(m.velocity.is_finite() && m.angular_velocity.is_finite())
+        {
+            return Err(err("motion", "velocities must be finite".into()));
+        }
+        Ok(())
+    }
+
+    /// Runs the user systems at `order`.
+    fn run_systems(&mut self, order: SystemOrder, time: &FrameTime) -> Result<()> {
+        for s in self.systems.iter_mut().filter(|s| s.order == order) {
+            (s.run)(&mut self.world, time).map_err(|e| Error::System {
+                path: self.setup.path.clone(),
+                system: s.name.clone(),
+                frame: time.frame,
+                msg: e.to_string(),
+            })?;
+        }
+        Ok(())
     }
 
     /// The stage with its counts and referenced files, known once every entity is in.
@@ -347,11 +619,8 @@ impl Stage {
     pub fn shutter_interval(&self, frame: u32, fps: f32) -> (f32, f32) {
         let dt = 1.0 / fps;
         let start = frame as f32 * dt;
-        let cam = &self.setup.camera;
-        (
-            start + cam.shutter_open * dt,
-            start + cam.shutter_close * dt,
-        )
+        let (open, close) = self.setup.camera.shutter_at(start);
+        (start + open * dt, start + close * dt)
     }
 
     /// The animate system over the shutter interval `[t0, t1]`.
@@ -478,10 +747,29 @@ impl Stage {
     ) -> Result<(FrameSnapshot, SystemTimings)> {
         let (t0, t1) = self.shutter_interval(frame, settings.fps);
         let mut timings = SystemTimings::default();
+        let time = FrameTime {
+            frame,
+            fps: settings.fps,
+            open: t0,
+            close: t1,
+        };
+        let users = !self.systems.is_empty();
+
+        if users {
+            let start = Instant::now();
+            self.run_systems(SystemOrder::BeforeAnimate, &time)?;
+            timings.user += start.elapsed();
+        }
 
         let start = Instant::now();
         self.animate(t0, t1);
         timings.animate = start.elapsed();
+
+        if users {
+            let start = Instant::now();
+            self.run_systems(SystemOrder::AfterAnimate, &time)?;
+            timings.user += start.elapsed();
+        }
 
         let start = Instant::now();
         self.bounds_of(Some(frame), t0, t1)?;
@@ -497,6 +785,21 @@ impl Stage {
         });
 
         let s = &self.setup;
+        // Keyed values at the shutter midpoint; an area light's surface glows with it.
+        let mid = 0.5 * (t0 + t1);
+        let mut materials = s.materials.clone();
+        for (i, keys) in &s.material_keys {
+            keys.apply(&mut materials[*i as usize], mid);
+        }
+        let mut lights = self.lights();
+        for (i, keys) in &s.light_keys {
+            let e = keys.emission(mid);
+            let l = &mut lights[*i as usize].light;
+            *l = l.with_emission(e);
+            if let Some(m) = keys.surface {
+                materials[m as usize].emission = e;
+            }
+        }
         let snapshot = FrameSnapshot {
             frame,
             time_open: t0,
@@ -506,10 +809,15 @@ impl Stage {
                 self.camera_parent
                     .and_then(|e| self.world.get::<&Pose>(e).ok().map(|p| p.0.clone())),
             ),
-            materials: s.materials.clone(),
-            lights: self.lights(),
+            materials,
+            lights,
             geometry,
         };
+        if users {
+            let start = Instant::now();
+            self.run_systems(SystemOrder::AfterFrame, &time)?;
+            timings.user += start.elapsed();
+        }
         Ok((snapshot, timings))
     }
 }

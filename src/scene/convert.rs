@@ -15,8 +15,8 @@ use crate::frame::RenderSettings;
 use crate::geometry::Mesh;
 use crate::geometry::triangle;
 use crate::math::{Quat, Vec2, Vec3, Vec3A};
-use crate::motion::{Interpolation, Track};
-use crate::shading::{Light, Material, Texture};
+use crate::motion::{Interpolation, Keys, Track};
+use crate::shading::{Light, LightKeys, Material, Texture};
 
 pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
     let c = Ctx {
@@ -107,6 +107,9 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
     let focus_track = scalar("motion.focus_distance", &motion.focus_distance, &|f, v| {
         c.length(f, v)
     })?;
+    let fraction = |f: &str, v: f32| c.range(f, v, MIN_FRACTION, MAX_FRACTION);
+    let shutter_open_track = scalar("motion.shutter_open", &motion.shutter_open, &fraction)?;
+    let shutter_close_track = scalar("motion.shutter_close", &motion.shutter_close, &fraction)?;
     let open = c.range("shutter.open", d.shutter.open, MIN_FRACTION, MAX_FRACTION)?;
     let close = c.range("shutter.close", d.shutter.close, MIN_FRACTION, MAX_FRACTION)?;
     if close < open {
@@ -129,24 +132,57 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         fov_track,
         aperture_track,
         focus_track,
+        shutter_open_track,
+        shutter_close_track,
     })
 }
 
 /// A keyed number, validated key by key by `check`, as a track of its `x` component.
-fn scalar_track(
+pub(super) fn scalar_track(
     c: &Ctx,
     field: &str,
     t: &ScalarTrackDesc,
     check: &dyn Fn(&str, f32) -> Result<f32>,
 ) -> Result<Track<Vec3>> {
-    if t.keys.is_empty() {
-        return Err(c.err(field, "a track needs at least one key"));
-    }
-    let mut keys: Vec<(f32, Vec3)> = Vec::with_capacity(t.keys.len());
-    for (i, k) in t.keys.iter().enumerate() {
-        let time = c.finite(&format!("{field}.keys[{i}].time"), k.time)?;
-        let value = check(&format!("{field}.keys[{i}].value"), k.value)?;
-        if let Some(&(prev, _)) = keys.last()
+    checked_track(
+        c,
+        field,
+        t.keys.iter().map(|k| (k.time, [k.value, 0.0, 0.0])),
+        t.interpolation,
+        &|f, v| Ok(Vec3::new(check(f, v[0])?, 0.0, 0.0)),
+    )
+}
+
+/// A keyed colour, validated key by key by `check`.
+pub(super) fn color_track(
+    c: &Ctx,
+    field: &str,
+    t: &TrackDesc,
+    check: &dyn Fn(&str, Rgb) -> Result<Vec3A>,
+) -> Result<Track<Vec3>> {
+    checked_track(
+        c,
+        field,
+        t.keys.iter().map(|k| (k.time, k.value)),
+        t.interpolation,
+        &|f, v| check(f, v).map(Vec3::from),
+    )
+}
+
+/// A track of `(time, value)` keys: at least one, times finite and strictly increasing,
+/// each value passing `check` (which names `field.keys[i].value` in its error).
+pub(super) fn checked_track(
+    c: &Ctx,
+    field: &str,
+    keys: impl Iterator<Item = (f32, V3)>,
+    interpolation_desc: InterpolationDesc,
+    check: &dyn Fn(&str, V3) -> Result<Vec3>,
+) -> Result<Track<Vec3>> {
+    let mut out: Vec<(f32, Vec3)> = Vec::new();
+    for (i, (time, value)) in keys.enumerate() {
+        let time = c.finite(&format!("{field}.keys[{i}].time"), time)?;
+        let value = check(&format!("{field}.keys[{i}].value"), value)?;
+        if let Some(&(prev, _)) = out.last()
             && time <= prev
         {
             return Err(c.err(
@@ -154,11 +190,14 @@ fn scalar_track(
                 format!("key times must increase, got {time} after {prev}"),
             ));
         }
-        keys.push((time, Vec3::new(value, 0.0, 0.0)));
+        out.push((time, value));
+    }
+    if out.is_empty() {
+        return Err(c.err(field, "a track needs at least one key"));
     }
     Ok(Track {
-        keys,
-        interpolation: interpolation(t.interpolation),
+        keys: out,
+        interpolation: interpolation(interpolation_desc),
     })
 }
 
@@ -173,29 +212,20 @@ enum Key {
 /// Validates a track: keys present, finite, strictly increasing in time, values in the
 /// working range of their kind.
 fn track_keys(c: &Ctx, field: &str, t: &TrackDesc, kind: Key) -> Result<Vec<(f32, Vec3)>> {
-    if t.keys.is_empty() {
-        return Err(c.err(field, "a track needs at least one key"));
-    }
-    let mut keys = Vec::with_capacity(t.keys.len());
-    for (i, k) in t.keys.iter().enumerate() {
-        let time = c.finite(&format!("{field}.keys[{i}].time"), k.time)?;
-        let vf = format!("{field}.keys[{i}].value");
-        let value = Vec3::from(match kind {
-            Key::Coord => c.coord(&vf, k.value)?,
-            Key::Angle => c.angles(&vf, k.value)?,
-            Key::Scale => c.scale(&vf, k.value)?,
-        });
-        if let Some(&(prev, _)) = keys.last()
-            && time <= prev
-        {
-            return Err(c.err(
-                &format!("{field}.keys[{i}].time"),
-                format!("key times must increase, got {time} after {prev}"),
-            ));
-        }
-        keys.push((time, value));
-    }
-    Ok(keys)
+    let track = checked_track(
+        c,
+        field,
+        t.keys.iter().map(|k| (k.time, k.value)),
+        t.interpolation,
+        &|f, v| {
+            Ok(Vec3::from(match kind {
+                Key::Coord => c.coord(f, v)?,
+                Key::Angle => c.angles(f, v)?,
+                Key::Scale => c.scale(f, v)?,
+            }))
+        },
+    )?;
+    Ok(track.keys)
 }
 
 fn interpolation(i: InterpolationDesc) -> Interpolation {
@@ -273,12 +303,7 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc, rotation_keys: &mut usize) -> Resu
         }
         None => None,
     };
-    Ok(Motion {
-        velocity: Vec3::from(c.coord("motion.velocity", m.velocity)?),
-        angular_velocity: Vec3::from(c.angles("motion.angular_velocity", m.angular_velocity)?)
-            .to_array()
-            .map(f32::to_radians)
-            .into(),
+    let keys = Keys {
         translation: m
             .translate
             .as_ref()
@@ -290,6 +315,15 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc, rotation_keys: &mut usize) -> Resu
             .as_ref()
             .map(|t| vec_track(c, "motion.scale", t, Key::Scale))
             .transpose()?,
+    };
+    let keyed = keys.translation.is_some() || keys.rotation.is_some() || keys.scale.is_some();
+    Ok(Motion {
+        velocity: Vec3::from(c.coord("motion.velocity", m.velocity)?),
+        angular_velocity: Vec3::from(c.angles("motion.angular_velocity", m.angular_velocity)?)
+            .to_array()
+            .map(f32::to_radians)
+            .into(),
+        keys: keyed.then(|| Arc::new(keys)),
     })
 }
 
@@ -310,6 +344,7 @@ pub(super) fn light_in(c: &Ctx, d: &LightDesc) -> Result<Light> {
             position,
             color,
             intensity,
+            ..
         } => Light::Point {
             position: c.coord("position", *position)?,
             intensity: c.radiance(*color, *intensity)?,
@@ -318,6 +353,7 @@ pub(super) fn light_in(c: &Ctx, d: &LightDesc) -> Result<Light> {
             direction,
             color,
             intensity,
+            ..
         } => Light::Directional {
             direction: c.direction("direction", *direction)?,
             irradiance: c.radiance(*color, *intensity)?,
@@ -329,6 +365,7 @@ pub(super) fn light_in(c: &Ctx, d: &LightDesc) -> Result<Light> {
             color,
             intensity,
             samples,
+            ..
         } => {
             let center = c.coord("position", *position)?;
             let normal = c.direction("normal", *normal)?;
@@ -361,6 +398,7 @@ pub(super) fn light_in(c: &Ctx, d: &LightDesc) -> Result<Light> {
             color,
             intensity,
             samples,
+            ..
         } => Light::Sphere {
             center: c.coord("position", *position)?,
             radius: c.length("radius", *radius)?,
@@ -368,6 +406,66 @@ pub(super) fn light_in(c: &Ctx, d: &LightDesc) -> Result<Light> {
             samples: c.int_range("samples", *samples, MIN_LIGHT_SAMPLES, MAX_LIGHT_SAMPLES)?,
         },
     })
+}
+
+/// The tracks on a light's colour and intensity, if it has any; `surface` is the
+/// material of its visible surface.
+pub(super) fn light_keys(
+    c: &Ctx,
+    d: &LightDesc,
+    surface: Option<u32>,
+) -> Result<Option<LightKeys>> {
+    let (LightDesc::Point {
+        color,
+        intensity,
+        animate,
+        ..
+    }
+    | LightDesc::Directional {
+        color,
+        intensity,
+        animate,
+        ..
+    }
+    | LightDesc::Rect {
+        color,
+        intensity,
+        animate,
+        ..
+    }
+    | LightDesc::Sphere {
+        color,
+        intensity,
+        animate,
+        ..
+    }) = d;
+    let Some(a) = animate else {
+        return Ok(None);
+    };
+    let color_keys = a
+        .color
+        .as_ref()
+        .map(|t| color_track(c, "animate.color", t, &|f, v| c.color(f, v)))
+        .transpose()?;
+    let intensity_keys = a
+        .intensity
+        .as_ref()
+        .map(|t| {
+            scalar_track(c, "animate.intensity", t, &|f, v| {
+                c.range(f, v, 0.0, f32::MAX)
+            })
+        })
+        .transpose()?;
+    if color_keys.is_none() && intensity_keys.is_none() {
+        return Ok(None);
+    }
+    Ok(Some(LightKeys {
+        color_keys,
+        intensity_keys,
+        color: Vec3A::from_array(*color),
+        intensity: *intensity,
+        surface,
+    }))
 }
 
 /// The visible surface of an area light: its shape, transform and emissive material.

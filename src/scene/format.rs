@@ -320,6 +320,66 @@ pub struct MaterialDesc {
     /// Default: `(0.0, 0.0, 0.0)`; unit: radiance; range: >= 0 per component.
     #[serde(default)]
     pub emission: Rgb,
+    /// Keyed values, evaluated at each frame's shutter midpoint (Cycles' convention for
+    /// everything but transforms); each replaces the static value above.
+    ///
+    /// Default: none; unit: —; range: —.
+    #[serde(default)]
+    pub animate: Option<MaterialKeysDesc>,
+}
+
+/// Keyed material values: `animate: (emission: (keys: [(time: 0.0, value: (0, 0, 0)),
+/// (time: 1.0, value: (4, 3, 2))]))`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaterialKeysDesc {
+    /// Keyed diffuse colour; the material's `diffuse` must be a constant `Rgb`.
+    ///
+    /// Default: none; unit: reflectance; range: keys >= 0 per component.
+    pub diffuse: Option<TrackDesc>,
+    /// Keyed mirror reflectance.
+    ///
+    /// Default: none; unit: reflectance; range: keys [`MIN_FRACTION`]..=[`MAX_FRACTION`] per component.
+    pub mirror: Option<TrackDesc>,
+    /// Keyed emitted radiance.
+    ///
+    /// Default: none; unit: radiance; range: keys >= 0 per component.
+    pub emission: Option<TrackDesc>,
+    /// Keyed Blinn–Phong specular coefficient.
+    ///
+    /// Default: none; unit: —; range: keys >= 0.
+    pub specular: Option<ScalarTrackDesc>,
+    /// Keyed roughness.
+    ///
+    /// Default: none; unit: —; range: keys [`MIN_FRACTION`]..=[`MAX_FRACTION`].
+    pub roughness: Option<ScalarTrackDesc>,
+    /// Keyed transparency.
+    ///
+    /// Default: none; unit: —; range: keys [`MIN_FRACTION`]..=[`MAX_FRACTION`].
+    pub transparency: Option<ScalarTrackDesc>,
+    /// Keyed index of refraction.
+    ///
+    /// Default: none; unit: —; range: keys > 0.
+    pub ior: Option<ScalarTrackDesc>,
+    /// Keyed `offset` of every image the material reads (diffuse, specular and mirror
+    /// maps, bump maps): a scrolling texture. The material must have an image.
+    ///
+    /// Default: none; unit: uv units; range: keys within ±[`MAX_COORD`].
+    pub texture_offset: Option<UvTrackDesc>,
+}
+
+/// Keyed light values.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LightKeysDesc {
+    /// Keyed colour; replaces `color`.
+    ///
+    /// Default: none; unit: —; range: keys >= 0 per component.
+    pub color: Option<TrackDesc>,
+    /// Keyed intensity; replaces `intensity` (a flicker, a fade).
+    ///
+    /// Default: none; unit: the light's; range: keys >= 0.
+    pub intensity: Option<ScalarTrackDesc>,
 }
 
 fn default_diffuse() -> TextureDesc {
@@ -597,6 +657,11 @@ pub enum LightDesc {
         /// Default: `1.0`; unit: radiant intensity; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
+        /// Keyed colour and intensity, evaluated at each frame's shutter midpoint.
+        ///
+        /// Default: none; unit: —; range: —.
+        #[serde(default)]
+        animate: Option<LightKeysDesc>,
     },
     /// A distant light (the sun): irradiance `color * intensity` on a facing surface.
     Directional {
@@ -614,6 +679,11 @@ pub enum LightDesc {
         /// Default: `1.0`; unit: irradiance; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
+        /// Keyed colour and intensity, evaluated at each frame's shutter midpoint.
+        ///
+        /// Default: none; unit: —; range: —.
+        #[serde(default)]
+        animate: Option<LightKeysDesc>,
     },
     /// A rectangle emitting radiance `color * intensity` from its front side.
     Rect {
@@ -642,6 +712,11 @@ pub enum LightDesc {
         /// Default: `1.0`; unit: radiance; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
+        /// Keyed colour and intensity, evaluated at each frame's shutter midpoint.
+        ///
+        /// Default: none; unit: —; range: —.
+        #[serde(default)]
+        animate: Option<LightKeysDesc>,
         /// Shadow rays per shading point (stratified).
         ///
         /// Default: `16`; unit: rays; range: [`MIN_LIGHT_SAMPLES`]..=[`MAX_LIGHT_SAMPLES`].
@@ -669,6 +744,11 @@ pub enum LightDesc {
         /// Default: `1.0`; unit: radiance; range: >= 0.
         #[serde(default = "default_one")]
         intensity: f32,
+        /// Keyed colour and intensity, evaluated at each frame's shutter midpoint.
+        ///
+        /// Default: none; unit: —; range: —.
+        #[serde(default)]
+        animate: Option<LightKeysDesc>,
         /// Shadow rays per shading point (stratified).
         ///
         /// Default: `16`; unit: rays; range: [`MIN_LIGHT_SAMPLES`]..=[`MAX_LIGHT_SAMPLES`].
@@ -1024,6 +1104,16 @@ pub struct CameraMotionDesc {
     ///
     /// Default: none; unit: scene units; range: keys [`MIN_LENGTH`]..=[`MAX_COORD`].
     pub focus_distance: Option<ScalarTrackDesc>,
+    /// Keyed shutter opening; replaces `shutter.open`. Evaluated at each frame's start
+    /// (frame / fps).
+    ///
+    /// Default: none; unit: frames; range: keys [`MIN_FRACTION`]..=[`MAX_FRACTION`].
+    pub shutter_open: Option<ScalarTrackDesc>,
+    /// Keyed shutter closing; replaces `shutter.close` (a close before the open is taken
+    /// as the open: an instant). Evaluated at each frame's start.
+    ///
+    /// Default: none; unit: frames; range: keys [`MIN_FRACTION`]..=[`MAX_FRACTION`].
+    pub shutter_close: Option<ScalarTrackDesc>,
 }
 
 /// Keyframes of one number.
@@ -1040,6 +1130,35 @@ pub struct ScalarTrackDesc {
     /// Default: `Linear`; unit: —; range: —.
     #[serde(default)]
     pub interpolation: InterpolationDesc,
+}
+
+/// Keyframes of a pair of numbers (texture coordinates).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UvTrackDesc {
+    /// The keys.
+    ///
+    /// Default: required; unit: —; range: at least one; times strictly increasing.
+    pub keys: Vec<UvKeyDesc>,
+    /// How values are interpolated between keys.
+    ///
+    /// Default: `Linear`; unit: —; range: —.
+    #[serde(default)]
+    pub interpolation: InterpolationDesc,
+}
+
+/// One key of a pair's track.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UvKeyDesc {
+    /// Time.
+    ///
+    /// Default: required; unit: seconds; range: any.
+    pub time: f32,
+    /// Value at that time, `(u, v)`.
+    ///
+    /// Default: required; unit: the track's; range: the track's.
+    pub value: (f32, f32),
 }
 
 /// One key of a number's track.

@@ -9,9 +9,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::convert::{camera, light, light_geometry, light_in, motion, settings, shape, transform};
+use super::convert::{
+    camera, light, light_geometry, light_in, light_keys, motion, settings, shape, transform,
+};
 use super::format::*;
-use super::materials::material;
+use super::materials::{material, material_keys};
 use super::resources::ResourceLimits;
 use super::resources::{Cache, Resources};
 use super::validate::Ctx;
@@ -208,6 +210,8 @@ fn build(
     let camera = camera(&file.camera, path)?;
     let camera_desc_parent = file.camera.parent.clone();
 
+    let mut material_keys_list = Vec::new();
+    let mut light_keys_list = Vec::new();
     let mut materials = vec![Material::default()];
     let mut material_names = vec![String::from("(default)")];
     let mut by_name = HashMap::new();
@@ -223,7 +227,11 @@ fn build(
                 msg: "defined twice".into(),
             });
         }
-        materials.push(material(d, path, res)?);
+        let mut m = material(d, path, res)?;
+        if let Some(k) = material_keys(d, &mut m, path)? {
+            material_keys_list.push((materials.len() as u32, k));
+        }
+        materials.push(m);
         material_names.push(d.name.clone());
     }
 
@@ -237,9 +245,11 @@ fn build(
     // Area lights are visible: each gets an emissive entity after the authored ones.
     let mut emitters = Vec::new();
     for (i, l) in lights.iter().enumerate() {
+        let mut surface = None;
         if let Some((shape, transform, material)) = light_geometry(i as u32, l) {
             materials.push(material);
             material_names.push(format!("(light {i})"));
+            surface = Some(materials.len() as u32 - 1);
             emitters.push(EntitySpec {
                 name: format!("light {i}"),
                 shape: Some(shape),
@@ -250,6 +260,13 @@ fn build(
                 light: None,
                 emitter: None,
             });
+        }
+        let c = Ctx {
+            path,
+            context: format!("light {i}"),
+        };
+        if let Some(k) = light_keys(&c, &file.lights[i], surface)? {
+            light_keys_list.push((i as u32, k));
         }
     }
 
@@ -286,6 +303,13 @@ fn build(
                 material_names.push(format!("(light of {})", quoted(&e.name)));
                 (shape, transform, materials.len() as u32 - 1)
             });
+            let keyed = Ctx {
+                path,
+                context: format!("entity {} light", quoted(&e.name)),
+            };
+            if let Some(k) = light_keys(&keyed, d, emitter.as_ref().map(|e| e.2))? {
+                light_keys_list.push((index, k));
+            }
             carried[i] = Some((light, emitter));
             index += 1;
         }
@@ -332,6 +356,8 @@ fn build(
         summary,
         dependencies: Vec::new(),
         camera_parent,
+        material_keys: material_keys_list,
+        light_keys: light_keys_list,
     };
     // Entities are converted as they are spawned, each description consumed (its name
     // moves into the World): a large scene is never held twice. The first error stops

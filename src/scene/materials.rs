@@ -3,14 +3,16 @@
 
 use std::path::Path;
 
+use super::convert::{checked_track, color_track, scalar_track};
 use super::format::*;
 use super::resources::Resources;
 use super::validate::Ctx;
 use crate::error::Result;
 use crate::math::Vec2;
 use crate::shading::image::Wrap;
+use crate::shading::keys::image_maps;
 use crate::shading::texture::ImageMap;
-use crate::shading::{Bump, Material, Texture};
+use crate::shading::{Bump, Material, MaterialKeys, Texture};
 
 fn wrap(w: WrapDesc) -> Wrap {
     match w {
@@ -197,4 +199,79 @@ pub(super) fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Re
         emit_back: true,
         light: None,
     })
+}
+
+/// The tracks on a material's values, if it has any, checked against the material `m`
+/// they animate.
+pub(super) fn material_keys(
+    d: &MaterialDesc,
+    m: &mut Material,
+    path: &Path,
+) -> Result<Option<MaterialKeys>> {
+    let Some(a) = &d.animate else {
+        return Ok(None);
+    };
+    let c = Ctx {
+        path,
+        context: format!("material {}", crate::error::quoted(&d.name)),
+    };
+    let fraction = |f: &str, v: f32| c.range(f, v, MIN_FRACTION, MAX_FRACTION);
+    let colors = |field: &str, t: &Option<TrackDesc>, most: f32| {
+        t.as_ref()
+            .map(|t| {
+                color_track(&c, field, t, &|f, v| {
+                    let col = c.color(f, v)?;
+                    if col.max_element() > most {
+                        return Err(c.err(f, format!("components must be <= {most}, got {v:?}")));
+                    }
+                    Ok(col)
+                })
+            })
+            .transpose()
+    };
+    let numbers =
+        |field: &str, t: &Option<ScalarTrackDesc>, check: &dyn Fn(&str, f32) -> Result<f32>| {
+            t.as_ref()
+                .map(|t| scalar_track(&c, field, t, check))
+                .transpose()
+        };
+    if a.diffuse.is_some() && !matches!(m.diffuse, Texture::Constant(_)) {
+        return Err(c.err(
+            "animate.diffuse",
+            "keys a constant colour: the material's `diffuse` must be `Rgb(..)`, not a texture",
+        ));
+    }
+    let texture_offset = match &a.texture_offset {
+        None => None,
+        Some(t) => {
+            if image_maps(m).next().is_none() {
+                return Err(c.err(
+                    "animate.texture_offset",
+                    "moves the material's images, and it has none (an `Image` texture or a height or normal map)",
+                ));
+            }
+            Some(checked_track(
+                &c,
+                "animate.texture_offset",
+                t.keys.iter().map(|k| (k.time, [k.value.0, k.value.1, 0.0])),
+                t.interpolation,
+                &|f, v| {
+                    let p = c.coord(f, v)?;
+                    Ok(crate::math::Vec3::from(p))
+                },
+            )?)
+        }
+    };
+    Ok(Some(MaterialKeys {
+        diffuse: colors("animate.diffuse", &a.diffuse, f32::MAX)?,
+        mirror: colors("animate.mirror", &a.mirror, MAX_FRACTION)?,
+        emission: colors("animate.emission", &a.emission, f32::MAX)?,
+        specular: numbers("animate.specular", &a.specular, &|f, v| {
+            c.range(f, v, 0.0, f32::MAX)
+        })?,
+        roughness: numbers("animate.roughness", &a.roughness, &fraction)?,
+        transparency: numbers("animate.transparency", &a.transparency, &fraction)?,
+        ior: numbers("animate.ior", &a.ior, &|f, v| c.positive(f, v))?,
+        texture_offset,
+    }))
 }

@@ -31,6 +31,7 @@ fn material(name: &str, diffuse: Rgb, mirror: f32) -> MaterialDesc {
         ior: 1.5,
         roughness: 0.0,
         emission: [0.0; 3],
+        animate: None,
     }
 }
 
@@ -103,11 +104,13 @@ pub fn moving_spheres_desc(n: usize, width: u32, height: u32, spp: u32) -> Scene
             position: [side, 2.0 * side, side],
             color: [1.0; 3],
             intensity: 3.0 * side * side,
+            animate: None,
         },
         LightDesc::Directional {
             direction: [0.3, -1.0, -0.2],
             color: [1.0; 3],
             intensity: 1.5,
+            animate: None,
         },
     ];
     f.entities.reserve(n + 1);
@@ -155,6 +158,7 @@ pub fn icosphere_field(
         direction: [0.4, -1.0, -0.3],
         color: [1.0; 3],
         intensity: 3.0,
+        animate: None,
     }];
     let sphere = icosphere(subdivisions);
     let positions: Vec<V3> = sphere.positions.iter().map(|p| p.to_array()).collect();

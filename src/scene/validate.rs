@@ -135,6 +135,12 @@ impl Ctx<'_> {
 
     pub(super) fn range(&self, field: &str, v: f32, lo: f32, hi: f32) -> Result<f32> {
         let v = self.finite(field, v)?;
+        if hi == f32::MAX && v >= lo {
+            return Ok(v);
+        }
+        if hi == f32::MAX {
+            return Err(self.err(field, format!("must be >= {lo}, got {v}")));
+        }
         if (lo..=hi).contains(&v) {
             Ok(v)
         } else {

@@ -2,11 +2,13 @@
 //! evaluation. Nothing here traces rays.
 
 pub mod image;
+pub mod keys;
 pub mod light;
 pub mod material;
 pub mod noise;
 pub mod texture;
 
+pub use keys::{LightKeys, MaterialKeys};
 pub use light::{Light, LightSample, PlacedLight};
 pub use material::{Bump, Material};
 pub use texture::Texture;

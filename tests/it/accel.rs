@@ -313,11 +313,14 @@ fn keyframe_tracks_interpolate_and_their_swept_bounds_contain_the_path() {
     );
 
     let motion = Motion {
-        translation: Some(smooth),
-        rotation: Some(Track {
-            keys: vec![(0.0, Quat::IDENTITY), (3.0, Quat::from_rotation_z(3.0))],
-            interpolation: Interpolation::Smooth,
-        }),
+        keys: Some(std::sync::Arc::new(kinescope::motion::Keys {
+            translation: Some(smooth),
+            rotation: Some(Track {
+                keys: vec![(0.0, Quat::IDENTITY), (3.0, Quat::from_rotation_z(3.0))],
+                interpolation: Interpolation::Smooth,
+            }),
+            scale: None,
+        })),
         ..Motion::default()
     };
     let local = kinescope::math::Aabb::new(Vec3A::new(-1., -0.1, -0.1), Vec3A::new(1., 0.1, 0.1));

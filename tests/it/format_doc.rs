@@ -598,6 +598,19 @@ fn template(key: &str) -> Option<(&'static str, &'static [(&'static str, &'stati
             "Scene(version: 1, camera: (motion: (focus_distance: ({}))))",
             &[("keys", "[(time: 0.0, value: 1.0)]")],
         ),
+        "MaterialKeysDesc" => (
+            "Scene(version: 1, materials: [(name: \"m\", diffuse: Image(path: \"assets/bricks.png\"), animate: ({}))])",
+            &[],
+        ),
+        "LightKeysDesc" => ("Scene(version: 1, lights: [Point(animate: ({}))])", &[]),
+        "UvTrackDesc" => (
+            "Scene(version: 1, materials: [(name: \"m\", diffuse: Image(path: \"assets/bricks.png\"), animate: (texture_offset: ({})))])",
+            &[("keys", "[(time: 0.0, value: (0.0, 0.0))]")],
+        ),
+        "UvKeyDesc" => (
+            "Scene(version: 1, materials: [(name: \"m\", diffuse: Image(path: \"assets/bricks.png\"), animate: (texture_offset: (keys: [({})])))])",
+            &[("time", "0.0"), ("value", "(0.0, 0.0)")],
+        ),
         "ScalarKeyDesc" => (
             "Scene(version: 1, camera: (motion: (focus_distance: (keys: [({})]))))",
             &[("time", "0.0"), ("value", "1.0")],

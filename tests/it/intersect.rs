@@ -207,10 +207,7 @@ fn moving_instance_is_where_motion_puts_it_at_ray_time() {
         shape: Shape::Sphere { radius: 1.0 },
         placement: Placement::Moving {
             base: Transform::IDENTITY,
-            motion: std::sync::Arc::new(Motion {
-                velocity: Vec3::new(2., 0., 0.),
-                ..Motion::default()
-            }),
+            motion: Motion::linear(Vec3::new(2., 0., 0.)),
             parent: None,
         },
         material: 0,
