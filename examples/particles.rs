@@ -1,8 +1,8 @@
-//! A particle system as a user system of Kinescope's frame schedule: 100,000 spheres
-//! thrown up from a fountain fall under gravity and bounce on the floor and the walls
-//! of a box. The system integrates each particle to the frame's shutter opening and
-//! writes its position and velocity; the built-in systems then blur every sphere along
-//! that velocity over the shutter.
+//! A particle system as a user system of Kinescope's frame schedule: a fountain throws
+//! up 100,000 spheres, which fall under gravity and bounce on the floor. The system (in
+//! parallel over hecs query batches) integrates each particle to the frame's shutter
+//! opening and writes its position and velocity; the built-in systems then blur every
+//! sphere along that velocity over the shutter.
 //!
 //! ```text
 //! cargo run --release --example particles                 # 100,000 spheres, 48 frames into out/particles/
@@ -22,8 +22,8 @@ use kinescope::{EntitySpec, FrameTime, Job, SystemOrder};
 const GRAVITY: f32 = 9.81;
 /// Fraction of the normal speed a bounce keeps.
 const RESTITUTION: f32 = 0.72;
-/// Half the side of the box the particles bounce in.
-const WALL: f32 = 4.0;
+/// Where particles wait, under the floor, until they are thrown.
+const NOZZLE: Vec3 = Vec3::new(0.0, -1.0, 0.0);
 /// Largest integration step (seconds).
 const STEP: f32 = 1.0 / 480.0;
 
@@ -71,19 +71,31 @@ const SCENE: &str = r#"Scene(
 )"#;
 
 /// A particle's state (the system's own component): where it is and how fast it goes
-/// at time `t`.
+/// at time `t`; it waits under the floor until `launch`, then leaves the fountain at
+/// `throw`.
 #[derive(Clone, Copy, Debug)]
 struct Particle {
     p: Vec3,
     v: Vec3,
     t: f32,
     radius: f32,
+    launch: f32,
+    throw: Vec3,
 }
 
 impl Particle {
     /// Integrates the particle to time `t` (semi-implicit Euler in steps of at most
-    /// [`STEP`], bouncing on the floor and the walls).
+    /// [`STEP`], bouncing on the floor).
     fn advance_to(&mut self, t: f32) {
+        if self.t < self.launch {
+            if t < self.launch {
+                self.t = t;
+                return;
+            }
+            self.t = self.launch;
+            self.p = Vec3::new(0.0, 0.3 + self.radius, 0.0);
+            self.v = self.throw;
+        }
         while self.t < t {
             let h = (t - self.t).min(STEP);
             self.v.y -= GRAVITY * h;
@@ -93,15 +105,8 @@ impl Particle {
                 self.p.y = r + (r - self.p.y) * RESTITUTION;
                 self.v.y = -self.v.y * RESTITUTION;
                 // Friction on the floor.
-                self.v.x *= 0.98;
-                self.v.z *= 0.98;
-            }
-            for axis in [0, 2] {
-                let lim = WALL - r;
-                if self.p[axis].abs() > lim {
-                    self.p[axis] = self.p[axis].signum() * (2.0 * lim - self.p[axis].abs());
-                    self.v[axis] = -self.v[axis] * RESTITUTION;
-                }
+                self.v.x *= 0.9;
+                self.v.z *= 0.9;
             }
             self.t += h;
         }
@@ -141,8 +146,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|m| stage.material(m).expect("defined above"))
         .collect();
 
-    // Spawn the particles: thrown up from a fountain at the centre at random times
-    // before the first frame, so the first frame already shows a spray.
+    // Spawn the particles: thrown up from a fountain at the centre at random times from
+    // 1.5 s before the first frame (which then already shows a spray) to 2 s after it.
     let start = Instant::now();
     for i in 0..u64::from(args.count) {
         let r = |k: u64| random(args.seed, i * 8 + k);
@@ -151,10 +156,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let spread = 1.6 * r(2).sqrt();
         let v = Vec3::new(angle.cos() * spread, 6.0 + 3.0 * r(3), angle.sin() * spread);
         let mut particle = Particle {
-            p: Vec3::new(0.0, 0.3 + radius, 0.0),
-            v,
-            t: -3.0 * r(4),
+            p: NOZZLE,
+            v: Vec3::ZERO,
+            t: -1.5,
             radius,
+            launch: -1.5 + 3.5 * r(4),
+            throw: v,
         };
         particle.advance_to(0.0);
         let e = stage.spawn(

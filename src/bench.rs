@@ -31,6 +31,8 @@ pub struct BenchOptions {
     pub json: Option<PathBuf>,
     /// Worker threads for the frame renders (default: all cores).
     pub threads: Option<NonZeroUsize>,
+    /// Only the moving-sphere scenes, at these counts.
+    pub entities: Option<Vec<usize>>,
 }
 
 /// Per-frame averages for one scene.
@@ -425,10 +427,10 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     let q = opts.quick;
     let (w, h) = if q { (160, 90) } else { (640, 360) };
     let frames = if q { 2 } else { 3 };
-    let sphere_counts: &[usize] = if q {
-        &[1_000, 10_000]
-    } else {
-        &[1_000, 10_000, 100_000, 1_000_000]
+    let sphere_counts: &[usize] = match &opts.entities {
+        Some(list) => list,
+        None if q => &[1_000, 10_000],
+        None => &[1_000, 10_000, 100_000, 1_000_000],
     };
     let subdiv = if q { 3 } else { 5 };
     let mut cases = Vec::new();
@@ -440,7 +442,8 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         let name = format!("spheres {n}");
         cases.push(run_case(&name, stage, start.elapsed(), &job, frames)?);
     }
-    for instanced in [true, false] {
+    let only_spheres = opts.entities.is_some();
+    for instanced in [true, false].into_iter().filter(|_| !only_spheres) {
         let name = if instanced {
             "icospheres (instanced)"
         } else {
@@ -460,21 +463,23 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         let tris = world_triangles(&snap);
         passes.extend(ray_passes(name, &snap.geometry, &sets, Some(&tris)));
     }
-    eprintln!("bench: showcase");
-    let start = Instant::now();
-    let (stage, showcase_job) = showcase(q)?;
-    let showcase_job = Job {
-        pool: job.pool.clone(),
-        ..showcase_job
-    };
-    cases.push(run_case(
-        "showcase",
-        stage,
-        start.elapsed(),
-        &showcase_job,
-        frames,
-    )?);
-    eprintln!("bench: scaling");
+    if !only_spheres {
+        eprintln!("bench: showcase");
+        let start = Instant::now();
+        let (stage, showcase_job) = showcase(q)?;
+        let showcase_job = Job {
+            pool: job.pool.clone(),
+            ..showcase_job
+        };
+        cases.push(run_case(
+            "showcase",
+            stage,
+            start.elapsed(),
+            &showcase_job,
+            frames,
+        )?);
+        eprintln!("bench: scaling");
+    }
     let report = BenchReport {
         commit: crate::COMMIT.to_string(),
         cpu: cpu_model(),
@@ -482,8 +487,12 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         quick: q,
         cases,
         passes,
-        probe_speedup: probe(n_threads)?,
-        showcase_speedup: showcase_speedup(n_threads, q)?,
+        probe_speedup: if only_spheres { 0.0 } else { probe(n_threads)? },
+        showcase_speedup: if only_spheres {
+            0.0
+        } else {
+            showcase_speedup(n_threads, q)?
+        },
     };
     if let Some(path) = &opts.json {
         write_json(&report, path)?;
@@ -605,6 +614,35 @@ pub fn table(r: &BenchReport) -> String {
             c.fps,
             c.peak_mib
         );
+    }
+    // Cost per entity of each system, by decade of the moving-sphere scenes: flat rows
+    // mean the system scales linearly.
+    let spheres: Vec<&CaseResult> = r
+        .cases
+        .iter()
+        .filter(|c| c.scene.starts_with("spheres "))
+        .collect();
+    if !spheres.is_empty() {
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "ns per entity                 {:>9} {:>8} {:>8} {:>8} {:>8} {:>9}",
+            "entities", "animate", "bounds", "extract", "tlas", "a+b+e ms"
+        );
+        for c in spheres {
+            let per = |ms: f64| ms * 1e6 / c.entities.max(1) as f64;
+            let _ = writeln!(
+                s,
+                "{:<29} {:>9} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.2}",
+                c.scene,
+                c.entities,
+                per(c.animate_ms),
+                per(c.bounds_ms),
+                per(c.extract_ms),
+                per(c.tlas_ms),
+                c.animate_ms + c.bounds_ms + c.extract_ms
+            );
+        }
     }
     let _ = writeln!(s);
     let _ = writeln!(

@@ -79,6 +79,10 @@ pub enum Command {
         /// Worker threads for frame renders [default: all cores].
         #[arg(long)]
         threads: Option<NonZeroUsize>,
+        /// Only the moving-sphere scenes, at these entity counts (comma-separated, for
+        /// example `10000,1000000`).
+        #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with_all = ["quick", "from"])]
+        entities: Option<Vec<usize>>,
     },
     /// Work with the manifests of an output folder.
     #[command(subcommand)]
@@ -336,6 +340,7 @@ where
             markdown,
             from,
             threads,
+            entities,
         }) => {
             let report = match from {
                 Some(path) => crate::bench::read_json(&path)?,
@@ -343,6 +348,7 @@ where
                     quick,
                     json,
                     threads,
+                    entities,
                 })?,
             };
             if let Some(path) = markdown {

@@ -14,9 +14,10 @@ use crate::motion::Placement;
 /// nothing extra per ray.
 pub fn animate(world: &mut hecs::World, levels: &[Vec<hecs::Entity>], t0: f32, t1: f32) {
     type Roots<'a> = hecs::Without<(&'a Transform, Option<&'a Motion>, &'a mut Pose), &'a Parent>;
-    for (base, motion, pose) in world.query_mut::<Roots>() {
+    super::par_batches(world.query_mut::<Roots>(), |(base, motion, pose)| {
         pose.0 = Placement::of(base, motion, t0, t1, None);
-    }
+        false
+    });
     for level in levels {
         // Siblings are adjacent: each parent's pose is shared, not copied per child.
         let mut last: Option<(hecs::Entity, Arc<Placement>)> = None;

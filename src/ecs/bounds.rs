@@ -9,23 +9,23 @@ use crate::motion::{swept_bounds, swept_world_bounds};
 /// entities, swept (see `motion`) for moving ones. Returns the first entity whose
 /// bounds leave the working range (`|x| <= MAX_WORLD`, NaN included), if any.
 pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs::Entity> {
-    let mut outside = false;
-    for (shape, pose, bounds) in world.query_mut::<(&Shape, &Pose, &mut WorldBounds)>() {
-        bounds.0 = shape.local_bounds().map(|local| match &pose.0 {
-            Placement::Static {
-                world_from_object, ..
-            } => transform_aabb(world_from_object, &local),
-            Placement::Moving {
-                base,
-                motion,
-                parent: None,
-            } => swept_bounds(&local, base, motion, t0, t1),
-            p => swept_world_bounds(p, &local, t0, t1),
-        });
-        if let Some(b) = &bounds.0 {
-            outside |= !in_range(b);
-        }
-    }
+    let outside = super::par_batches(
+        world.query_mut::<(&Shape, &Pose, &mut WorldBounds)>(),
+        |(shape, pose, bounds)| {
+            bounds.0 = shape.local_bounds().map(|local| match &pose.0 {
+                Placement::Static {
+                    world_from_object, ..
+                } => transform_aabb(world_from_object, &local),
+                Placement::Moving {
+                    base,
+                    motion,
+                    parent: None,
+                } => swept_bounds(&local, base, motion, t0, t1),
+                p => swept_world_bounds(p, &local, t0, t1),
+            });
+            bounds.0.as_ref().is_some_and(|b| !in_range(b))
+        },
+    );
     if !outside {
         return None;
     }

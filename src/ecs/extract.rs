@@ -61,16 +61,18 @@ pub type ExtractQuery<'a> = (
     &'a WorldBounds,
 );
 
-/// Reads every renderable entity from a prepared query.
+/// Reads every renderable entity from a prepared query, in scene order: the query's
+/// order when it already is (one archetype, or archetypes in spawn order), else placed
+/// by spawn order in O(n) (spawn orders are unique).
 pub fn rows<'w>(query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>) -> Rows<'w> {
-    let mut all: Vec<_> = query.iter().collect();
-    all.sort_unstable_by_key(|(order, ..)| **order);
+    let all: Vec<_> = query.iter().collect();
+    let in_order = all.windows(2).all(|w| w[0].0 < w[1].0);
     let mut out = Rows {
         bounded: Vec::with_capacity(all.len()),
         bounds: Vec::with_capacity(all.len()),
         planes: Vec::new(),
     };
-    for (order, shape, pose, material, bounds) in all {
+    let mut push = |(order, shape, pose, material, bounds): ExtractItem<'w>| {
         let row = Row {
             shape,
             pose,
@@ -85,6 +87,27 @@ pub fn rows<'w>(query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>) -> Rows<
             out.bounded.push(row);
             out.bounds.push(bounds.0.unwrap_or(Aabb::LARGEST));
         }
+    };
+    if in_order {
+        all.into_iter().for_each(&mut push);
+    } else {
+        let end = all.iter().map(|r| r.0.0 as usize + 1).max().unwrap_or(0);
+        let mut slot = vec![u32::MAX; end];
+        for (i, r) in all.iter().enumerate() {
+            slot[r.0.0 as usize] = i as u32;
+        }
+        for i in slot.into_iter().filter(|&i| i != u32::MAX) {
+            push(all[i as usize]);
+        }
     }
     out
 }
+
+/// One item of the extract query.
+type ExtractItem<'w> = (
+    &'w SpawnOrder,
+    &'w Shape,
+    &'w Pose,
+    &'w MaterialId,
+    &'w WorldBounds,
+);

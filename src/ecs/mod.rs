@@ -17,3 +17,30 @@ pub use stage::{
     Capacity, EntitySpec, FrameTime, Stage, StageSetup, Summary, SystemError, SystemOrder,
     SystemTimings,
 };
+
+/// Entities per batch when a system runs in parallel: large enough that rayon's
+/// dispatch is noise, small enough to balance two to a few dozen threads.
+const BATCH: u32 = 8192;
+
+/// Runs `f` on every item of `query`, in parallel over its batches when there are
+/// several (on the current rayon pool); returns whether `f` returned true for any item.
+/// Items are independent, so the result does not depend on the thread count.
+fn par_batches<'q, Q: hecs::Query + 'q>(
+    query: hecs::QueryMut<'q, Q>,
+    f: impl Fn(Q::Item<'q>) -> bool + Sync,
+) -> bool
+where
+    for<'a> Q::Item<'a>: Send,
+{
+    use rayon::prelude::*;
+    let batches: Vec<_> = query.into_iter_batched(BATCH).collect();
+    let run = |batch: hecs::Batch<'q, Q>| batch.fold(false, |any, item| f(item) | any);
+    if batches.len() <= 1 {
+        batches.into_iter().fold(false, |any, b| run(b) | any)
+    } else {
+        batches
+            .into_par_iter()
+            .map(run)
+            .reduce(|| false, |a, b| a | b)
+    }
+}
