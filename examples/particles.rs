@@ -128,13 +128,20 @@ fn gravity(
     world: &mut kinescope::hecs::World,
     time: &FrameTime,
 ) -> Result<(), kinescope::SystemError> {
-    for (transform, motion, particle) in
-        world.query_mut::<(&mut Transform, &mut Motion, &mut Particle)>()
-    {
-        particle.advance_to(time.open);
-        motion.velocity = particle.v;
-        transform.translation = particle.p - particle.v * time.open;
-    }
+    use rayon::prelude::*;
+    // Particles are independent: integrate them in parallel, a batch of the query per
+    // task (the result does not depend on the thread count).
+    let batches: Vec<_> = world
+        .query_mut::<(&mut Transform, &mut Motion, &mut Particle)>()
+        .into_iter_batched(4096)
+        .collect();
+    batches.into_par_iter().for_each(|batch| {
+        for (transform, motion, particle) in batch {
+            particle.advance_to(time.open);
+            motion.velocity = particle.v;
+            transform.translation = particle.p - particle.v * time.open;
+        }
+    });
     Ok(())
 }
 
