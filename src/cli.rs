@@ -73,6 +73,11 @@ pub enum Command {
         /// lines of this Markdown file (docs/PERFORMANCE.md).
         #[arg(long, value_name = "FILE")]
         markdown: Option<PathBuf>,
+        /// Also draw the results as an SVG chart: cost per entity of each system against
+        /// the entity count, each frame's time by system and its rays by kind, and the
+        /// ray passes.
+        #[arg(long, value_name = "FILE")]
+        svg: Option<PathBuf>,
         /// Take the results from a JSON file written by `--json` instead of measuring.
         #[arg(long, value_name = "FILE", conflicts_with_all = ["quick", "threads", "json"])]
         from: Option<PathBuf>,
@@ -338,6 +343,7 @@ where
             quick,
             json,
             markdown,
+            svg,
             from,
             threads,
             entities,
@@ -353,6 +359,9 @@ where
             };
             if let Some(path) = markdown {
                 crate::bench::write_markdown(&report, &path)?;
+            }
+            if let Some(path) = svg {
+                crate::bench::write_svg(&report, &path)?;
             }
             say(format_args!("{}", crate::bench::table(&report)));
             Ok(())

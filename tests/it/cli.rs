@@ -416,6 +416,34 @@ fn bench_rewrites_the_figures_of_a_markdown_file_from_its_json() {
 }
 
 #[test]
+fn bench_draws_its_json_as_an_svg_chart() {
+    let tmp = tempfile::tempdir().unwrap();
+    let report = sample_report();
+    kinescope::bench::write_json(&report, &tmp.path().join("r.json")).unwrap();
+    let out = kinescope(
+        tmp.path(),
+        &["bench", "--from", "r.json", "--svg", "chart.svg"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(tmp.path().join("chart.svg")).unwrap();
+    assert_eq!(svg, kinescope::bench::svg(&report).unwrap());
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    for label in [
+        "spheres 1000",
+        "icospheres (instanced) camera",
+        "top-level BVH",
+        "Kinescope",
+        "obvhs alone",
+    ] {
+        assert!(svg.contains(label), "{label} is missing");
+    }
+}
+
+#[test]
 fn version_names_the_commit_the_binary_was_built_from() {
     let out = kinescope(Path::new("."), &["--version"]);
     assert!(out.status.success());
