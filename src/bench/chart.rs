@@ -91,13 +91,13 @@ fn per_entity<DB: DrawingBackend>(
     r: &BenchReport,
 ) -> Drawn<DB::ErrorType> {
     let cases = sphere_cases(r);
-    let systems: [(&str, fn(&CaseResult) -> f64); 4] = [
+    let systems: [(&str, Field); 4] = [
         ("animate", |c| c.animate_ms),
         ("bounds", |c| c.bounds_ms),
         ("extract", |c| c.extract_ms),
         ("top-level BVH", |c| c.tlas_ms),
     ];
-    let ns = |c: &CaseResult, f: fn(&CaseResult) -> f64| f(c) * 1e6 / c.entities as f64;
+    let ns = |c: &CaseResult, f: Field| f(c) * 1e6 / c.entities as f64;
     let mut chart = ChartBuilder::on(area);
     chart
         .caption(
@@ -173,6 +173,9 @@ fn per_entity<DB: DrawingBackend>(
         .draw()?;
     Ok(())
 }
+
+/// A per-frame figure of a case, ms.
+type Field = fn(&CaseResult) -> f64;
 
 /// `1000000` as `1M`, `10000` as `10k`.
 fn count(n: f64) -> String {
