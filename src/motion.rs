@@ -244,7 +244,13 @@ pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1
     }
     let angle = motion.angular_velocity.length() * span;
     if angle == 0.0 {
-        return at(t0).union(&at(t1));
+        // Only the translation moves: one matrix, the same bits as two.
+        let m0 = transform_at(base, motion, t0).world_from_object();
+        let m1 = Affine3A {
+            translation: transform_at(base, motion, t1).translation.into(),
+            ..m0
+        };
+        return transform_aabb(&m0, local).union(&transform_aabb(&m1, local));
     }
     // Radius of the object about its pivot (the entity origin), in world units.
     let radius = aabb_corners(local)
