@@ -1,5 +1,6 @@
 //! BVH construction: obvhs 0.4's `build_cwbvh` pipeline (PLOC → parallel reinsertion →
-//! BVH2-to-CWBVH conversion, cwbvh/builder.rs:95-123), with a PLOC that cannot stall.
+//! BVH2-to-CWBVH conversion, cwbvh/builder.rs:95-123), with a PLOC that cannot stall
+//! and the conversion run in parallel ([`convert`]: obvhs's tree, node for node).
 //!
 //! **The cause, in obvhs 0.4.0.** PLOC merges two clusters only when each is the
 //! other's best neighbour (ploc/mod.rs:427), and it breaks ties towards the later
@@ -40,10 +41,11 @@ use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
 use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::ploc::morton::morton_encode_u64_unorm;
 use obvhs::ploc::{PlocSearchDistance, SortPrecision};
 use rayon::prelude::*;
+
+mod convert;
 
 /// A PLOC pass over at least `MIN_STALL_COUNT` clusters that merges fewer than one in
 /// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build
@@ -94,7 +96,7 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
                 return None;
             }
         }
-        let cwbvh = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
+        let cwbvh = convert::bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3));
         (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh))
     };
     let (bvh2, cwbvh) = build(false)
