@@ -90,17 +90,33 @@ pub fn bvh2_to_cwbvh(bvh2: &Bvh2, max_prims_per_leaf: u32) -> CwBvh {
     }
     let n = bvh2.nodes.len();
     use rayon::prelude::*;
+    // Small trees stay on this thread: no task is worth its dispatch there.
+    let small = bvh2.primitive_indices.len() as u32 <= SPLIT;
+    let zeroed = |len: usize| -> Vec<AtomicU32> {
+        if small {
+            (0..len).map(|_| AtomicU32::new(0)).collect()
+        } else {
+            (0..len)
+                .into_par_iter()
+                .map(|_| AtomicU32::new(0))
+                .collect()
+        }
+    };
     let c = Converter {
         bvh2,
-        decisions: (0..n * 7)
-            .into_par_iter()
-            .map(|_| AtomicU64::new(0))
-            .collect(),
-        prims: (0..n).into_par_iter().map(|_| AtomicU32::new(0)).collect(),
-        below: (0..n).into_par_iter().map(|_| AtomicU32::new(0)).collect(),
+        decisions: if small {
+            (0..n * 7).map(|_| AtomicU64::new(0)).collect()
+        } else {
+            (0..n * 7)
+                .into_par_iter()
+                .map(|_| AtomicU64::new(0))
+                .collect()
+        },
+        prims: zeroed(n),
+        below: zeroed(n),
         max_prims_per_leaf,
     };
-    c.cost(0, 0);
+    c.cost(0, if small { SPLIT_DEPTH } else { 0 });
     let total = 1 + c.count_below(0) as usize;
     let mut nodes = vec![CwBvhNode::default(); total];
     let mut primitive_indices = vec![0u32; c.prims[0].load(Relaxed) as usize];
