@@ -165,13 +165,19 @@ fn per_entity<DB: DrawingBackend>(
                 .map(|p| Circle::new(p, 4, colour.filled())),
         )?;
     }
+    legend(&mut chart)
+}
+
+/// The series legend, at the top right of the plot.
+fn legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+) -> Drawn<DB::ErrorType> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .draw()?;
-    Ok(())
+        .draw()
 }
 
 /// A per-frame figure of a case, ms.
@@ -259,13 +265,7 @@ fn shares<DB: DrawingBackend>(
             ("sans-serif", 13),
         )
     }))?;
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
-    Ok(())
+    legend(&mut chart)
 }
 
 /// Panel 2: each case's frame time by system.
@@ -396,13 +396,7 @@ fn passes<DB: DrawingBackend>(
         )?
         .label("obvhs alone")
         .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], o.filled()));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
-    Ok(())
+    legend(&mut chart)
 }
 
 #[cfg(test)]

@@ -3,24 +3,13 @@
 
 use kinescope::math::{Quat, Vec3, Vec3A};
 
-use crate::util::{load_error, scene};
+use crate::util::{load_error, scene, sphere_of};
 
 /// A scene of `entities` with a shutter over the whole frame at 1 fps.
 fn with(entities: &str) -> String {
     format!(
         "Scene(version: 1, render: (fps: 1, width: 32, height: 24, samples: 2), camera: (position: (0, 2, 12), look_at: (0, 0, 0), shutter: (open: 0, close: 1)), entities: [{entities}])"
     )
-}
-
-/// The placement of the sphere whose object id (place in the file, from 1) is `object`.
-fn sphere_of(snap: &kinescope::FrameSnapshot, object: u32) -> &kinescope::motion::Placement {
-    &snap
-        .geometry
-        .spheres
-        .iter()
-        .find(|s| s.object == object)
-        .expect("the sphere")
-        .placement
 }
 
 #[test]

@@ -6,10 +6,9 @@ use std::sync::{Arc, Mutex};
 
 use kinescope::ecs::components::{Motion, Shape, Transform};
 use kinescope::math::{Vec3, Vec3A};
-use kinescope::motion::Placement;
 use kinescope::{EntitySpec, FrameTime, Job, SystemOrder};
 
-use crate::util::{make, render_job, scene};
+use crate::util::{make, render_job, scene, sphere_of};
 
 fn base() -> String {
     make(
@@ -26,17 +25,6 @@ fn base() -> String {
 struct Body {
     p: Vec3,
     v: Vec3,
-}
-
-/// The placement of the sphere with object id `object` in a snapshot.
-fn placement(snap: &kinescope::FrameSnapshot, object: u32) -> &Placement {
-    &snap
-        .geometry
-        .spheres
-        .iter()
-        .find(|s| s.object == object)
-        .expect("the sphere")
-        .placement
 }
 
 #[test]
@@ -114,7 +102,7 @@ fn a_system_drives_spawned_bodies_and_the_blur_follows_its_velocities() {
         let snap = stage.snapshot(frame).unwrap();
         let (t0, t1) = (snap.time_open, snap.time_close);
         for (i, &(p0, v0)) in starts.iter().enumerate() {
-            let pl = placement(&snap, i as u32 + 2);
+            let pl = sphere_of(&snap, i as u32 + 2);
             assert!(pl.is_moving());
             let v = v0 - Vec3::Y * G * t0;
             let at_open = p0 + v0 * t0 - Vec3::Y * (0.5 * G * t0 * t0);
@@ -235,7 +223,7 @@ fn bad_spawns_are_refused_naming_the_entity() {
         }))
         .unwrap();
     let snap = stage.snapshot(5).unwrap();
-    let child = placement(&snap, 3).world_from_object(0.5).translation;
+    let child = sphere_of(&snap, 3).world_from_object(0.5).translation;
     assert!(
         child.abs_diff_eq(Vec3A::new(0.5, 2.0, 0.0), 1e-5),
         "{child}"

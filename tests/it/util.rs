@@ -71,3 +71,14 @@ pub fn project(stage: &Stage, p: Vec3A) -> (u32, u32) {
     let py = (1.0 - y) * 0.5 * s.height as f32;
     (px as u32, py as u32)
 }
+
+/// The placement of the sphere whose object id (place in the scene, from 1) is `object`.
+pub fn sphere_of(snap: &kinescope::FrameSnapshot, object: u32) -> &kinescope::motion::Placement {
+    &snap
+        .geometry
+        .spheres
+        .iter()
+        .find(|s| s.object == object)
+        .expect("the sphere")
+        .placement
+}
