@@ -128,20 +128,17 @@ fn gravity(
     world: &mut kinescope::hecs::World,
     time: &FrameTime,
 ) -> Result<(), kinescope::SystemError> {
-    use rayon::prelude::*;
-    // Particles are independent: integrate them in parallel, a batch of the query per
-    // task (the result does not depend on the thread count).
-    let batches: Vec<_> = world
-        .query_mut::<(&mut Transform, &mut Motion, &mut Particle)>()
-        .into_iter_batched(4096)
-        .collect();
-    batches.into_par_iter().for_each(|batch| {
-        for (transform, motion, particle) in batch {
+    // Particles are independent: integrate them in parallel over batches of the query
+    // (the result does not depend on the thread count).
+    kinescope::ecs::par_batches(
+        world.query_mut::<(&mut Transform, &mut Motion, &mut Particle)>(),
+        |(transform, motion, particle)| {
             particle.advance_to(time.open);
             motion.velocity = particle.v;
             transform.translation = particle.p - particle.v * time.open;
-        }
-    });
+            false
+        },
+    );
     Ok(())
 }
 

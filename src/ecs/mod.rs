@@ -24,8 +24,10 @@ const BATCH: u32 = 8192;
 
 /// Runs `f` on every item of `query`, in parallel over its batches when there are
 /// several (on the current rayon pool); returns whether `f` returned true for any item.
-/// Items are independent, so the result does not depend on the thread count.
-fn par_batches<'q, Q: hecs::Query + 'q>(
+/// For systems whose items are independent (the built-in `animate` and `bounds`, and a
+/// user system such as `examples/particles.rs`): the result then does not depend on the
+/// thread count.
+pub fn par_batches<'q, Q: hecs::Query + 'q>(
     query: hecs::QueryMut<'q, Q>,
     f: impl Fn(Q::Item<'q>) -> bool + Sync,
 ) -> bool
