@@ -8,6 +8,21 @@ use crate::sampling::warp::concentric_disk_lanes;
 use crate::simd::F32Lanes;
 use glam::Vec4;
 
+/// How a camera maps directions to film points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Projection {
+    /// A pinhole or thin lens with the camera's field of view.
+    Perspective,
+    /// Parallel rays along the view, through a rectangle `height` scene units tall.
+    Orthographic {
+        /// Height of the viewed rectangle.
+        height: f32,
+    },
+    /// Equirectangular: film x is the longitude (-π at the left, the view direction at
+    /// the centre), film y the latitude (π/2 along `up` at the top).
+    Panoramic,
+}
+
 /// A camera ready to generate rays: an orthonormal frame plus lens parameters.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
@@ -27,6 +42,8 @@ pub struct Camera {
     pub aperture: f32,
     /// Distance along `forward` of the plane in focus.
     pub focus_distance: f32,
+    /// The projection (the field of view and the lens are the perspective one's).
+    pub projection: Projection,
 }
 
 impl Camera {
@@ -51,6 +68,7 @@ impl Camera {
             aspect,
             aperture: 0.0,
             focus_distance: (look_at - position).length(),
+            projection: Projection::Perspective,
         }
     }
 
@@ -86,11 +104,35 @@ impl Camera {
     pub fn project(&self, p: Vec3A) -> Option<Vec2> {
         let v = p - self.position;
         let z = v.dot(self.forward);
-        if z.is_nan() || z <= 0.0 {
-            return None;
-        }
-        let sx = v.dot(self.right) / (z * self.tan_half_fov * self.aspect);
-        let sy = v.dot(self.up) / (z * self.tan_half_fov);
+        let (x, y) = (v.dot(self.right), v.dot(self.up));
+        let (sx, sy) = match self.projection {
+            Projection::Perspective => {
+                if z.is_nan() || z <= 0.0 {
+                    return None;
+                }
+                (
+                    x / (z * self.tan_half_fov * self.aspect),
+                    y / (z * self.tan_half_fov),
+                )
+            }
+            Projection::Orthographic { height } => {
+                if z.is_nan() || z < 0.0 {
+                    return None;
+                }
+                let half = 0.5 * height;
+                (x / (half * self.aspect), y / half)
+            }
+            Projection::Panoramic => {
+                let r = v.length();
+                if r.is_nan() || r <= 0.0 {
+                    return None;
+                }
+                (
+                    x.atan2(z) * std::f32::consts::FRAC_1_PI,
+                    (y / r).clamp(-1.0, 1.0).asin() * (2.0 * std::f32::consts::FRAC_1_PI),
+                )
+            }
+        };
         Some(Vec2::new(0.5 * (sx + 1.0), 0.5 * (1.0 - sy)))
     }
 
@@ -133,6 +175,36 @@ impl Camera {
         let [ux, uy, uz] = splat3::<F>(self.up);
         let [px, py, pz] = splat3::<F>(self.position);
         let (one, two) = (F::splat(1.0), F::splat(2.0));
+        match self.projection {
+            Projection::Perspective => {}
+            Projection::Orthographic { height } => {
+                // From the film rectangle through the lens centre, along the view.
+                let half = F::splat(0.5 * height);
+                let sx = (two * film_x - one) * half * F::splat(self.aspect);
+                let sy = (one - two * film_y) * half;
+                let o = [
+                    px + sx * rx + sy * ux,
+                    py + sx * ry + sy * uy,
+                    pz + sx * rz + sy * uz,
+                ];
+                return (o, [fx, fy, fz]);
+            }
+            Projection::Panoramic => {
+                use std::f32::consts::{PI, TAU};
+                let lon = (film_x - F::splat(0.5)) * F::splat(TAU);
+                let lat = (F::splat(0.5) - film_y) * F::splat(PI);
+                let (sin_lon, cos_lon) = (lon.map(f32::sin), lon.map(f32::cos));
+                let (sin_lat, cos_lat) = (lat.map(f32::sin), lat.map(f32::cos));
+                let (a, b) = (cos_lat * sin_lon, cos_lat * cos_lon);
+                let d = [
+                    a * rx + sin_lat * ux + b * fx,
+                    a * ry + sin_lat * uy + b * fy,
+                    a * rz + sin_lat * uz + b * fz,
+                ];
+                let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                return ([px, py, pz], [d[0] / len, d[1] / len, d[2] / len]);
+            }
+        }
         let t = F::splat(self.tan_half_fov);
         let sx = (two * film_x - one) * t * F::splat(self.aspect);
         let sy = (one - two * film_y) * t;
@@ -276,6 +348,7 @@ impl CameraRig {
         let keyed = |k: &Option<Track<Vec3>>| k.as_ref().map(|k| k.eval(t).x);
         let fov = keyed(&self.fov_keys).map_or(self.fov, |f| f.clamp(1e-3, 179.9));
         let mut cam = Camera::look_at(pos, target, self.up, fov, self.base.aspect);
+        cam.projection = self.base.projection;
         cam.aperture = keyed(&self.aperture_keys).map_or(self.base.aperture, |a| a.max(0.0));
         cam.focus_distance = keyed(&self.focus_keys)
             .map(|f| f.max(1e-6))
@@ -296,6 +369,8 @@ pub struct CameraSetup {
     pub up: Vec3A,
     /// Vertical field of view, degrees.
     pub fov: f32,
+    /// The projection.
+    pub projection: Projection,
     /// Lens radius.
     pub aperture: f32,
     /// Distance to the focus plane; `None`: the distance to the look-at point.
@@ -335,6 +410,7 @@ impl CameraSetup {
     pub fn camera(&self, width: u32, height: u32) -> CameraRig {
         let aspect = width as f32 / height as f32;
         let mut base = Camera::look_at(self.position, self.look_at, self.up, self.fov, aspect);
+        base.projection = self.projection;
         base.aperture = self.aperture;
         base.focus_distance = self
             .focus_distance

@@ -69,6 +69,9 @@ pub trait F32Lanes:
 
     /// Per lane: `a` where `m` holds, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+
+    /// `f` of each lane.
+    fn map(self, f: impl Fn(f32) -> f32) -> Self;
 }
 
 impl U32Lanes for u32 {
@@ -142,6 +145,11 @@ impl F32Lanes for f32 {
     fn select(m: bool, a: f32, b: f32) -> f32 {
         if m { a } else { b }
     }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f32) -> f32) -> f32 {
+        f(self)
+    }
 }
 
 impl F32Lanes for Vec4 {
@@ -175,5 +183,10 @@ impl F32Lanes for Vec4 {
     #[inline(always)]
     fn select(m: BVec4A, a: Vec4, b: Vec4) -> Vec4 {
         Vec4::select(m, a, b)
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f32) -> f32) -> Vec4 {
+        Vec4::new(f(self.x), f(self.y), f(self.z), f(self.w))
     }
 }

@@ -38,7 +38,7 @@ use obvhs::{BvhBuildParams, cwbvh::CwBvh};
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4};
 use crate::motion::Placement;
-pub use shadow::Visibility;
+pub use shadow::{ShadowFilter, Visibility};
 pub use surface::Surface;
 pub use walk::FLAT;
 use walk::FlatBounds;
@@ -178,6 +178,12 @@ pub struct Geometry {
     flat: FlatBounds,
     /// Top-level BVH over the leaves (None when there are none).
     pub top: Option<CwBvh>,
+    /// Per material, what shadow rays crossing it keep (`None`: it blocks them); empty
+    /// when no material lets shadow rays through.
+    filters: Vec<Option<ShadowFilter>>,
+    /// The primitives of filtering materials (leaf slots, then planes), with the padded
+    /// bounds of the bounded ones: shadow rays that miss them all pass unattenuated.
+    filtering: shadow::Filtering,
 }
 
 /// `(0..n).map(f)` collected, in parallel when `n` is large enough to repay rayon's

@@ -5,23 +5,227 @@
 //! primitives that could block any of them), test the cached blocker first, and test
 //! unmoving spheres and planes four rays at a time in SIMD lanes; every answer is the one
 //! a full traversal of that ray would give.
+//!
+//! Transparent materials may filter shadow rays instead of blocking them
+//! ([`ShadowFilter`], set per frame by [`Geometry::set_shadow_filters`]): then occlusion
+//! asks only the opaque primitives (the shadow cache and the beams never hold a filtering
+//! one), and [`Geometry::filtered`] multiplies what each filtering interface along the
+//! ray lets through.
 
 use super::beam::{self, Beam, Candidates};
-use super::{Geometry, LeafShape, NO_PRIM, Occluder, Placed, PrimId, PrimQuery, plane, to_object};
-use crate::math::{Ray, Ray4, Vec3A};
+use super::walk::padded;
+use super::{
+    Geometry, LeafShape, NO_PRIM, Occluder, Placed, PrimId, PrimQuery, SceneHit, plane, to_object,
+};
+use crate::math::{Aabb, Ray, Ray4, Vec3A, offset_ray_origin};
+use crate::shading::material::fresnel_dielectric;
+
+/// What a shadow ray keeps crossing one interface of a material that filters shadows
+/// (Whitted's and POV-Ray's transmitted shadow rays: attenuated, not bent).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowFilter {
+    /// Transmittance per channel before Fresnel (transparency times tint).
+    pub tint: Vec3A,
+    /// Relative index of refraction (>= 1) for the Fresnel transmittance, which is taken
+    /// as for light arriving from the rarer side: Fresnel is reciprocal, so an unbent ray
+    /// crossing a ball keeps the `(1 - F)²` a refracted one would, with no total internal
+    /// reflection.
+    pub eta: f32,
+}
+
+impl ShadowFilter {
+    /// What crossing the interface at cosine `cos` (either sign) to its normal keeps.
+    #[inline]
+    pub fn transmittance(&self, cos: f32) -> Vec3A {
+        self.tint * (1.0 - fresnel_dielectric(cos.abs(), self.eta))
+    }
+}
+
+/// The frame's filtering primitives, for the shadow rays that cross none of them.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Filtering {
+    /// Leaf slots of bounded filtering primitives, ascending.
+    slots: Vec<u32>,
+    /// Their bounds, padded against rounding.
+    bounds: Vec<Aabb>,
+    /// Indices of filtering planes.
+    planes: Vec<u32>,
+}
+
+/// More filtering primitives than this are found by traversing the BVH, not one by one.
+const FEW_FILTERS: usize = 64;
+
+/// A shadow ray crosses at most this many filtering interfaces; past them it is taken as
+/// blocked (its light would be well below notice anyway).
+const MAX_INTERFACES: u32 = 64;
+
+/// A shadow ray keeping less than this of its light is taken as blocked.
+const DARK: f32 = 1e-4;
 
 impl Geometry {
-    /// True if anything blocks `r` in `(0, r.t_max)`. Tests the cached occluder first
-    /// (one primitive, or one triangle of a mesh) and stores the blocker found, so coherent
-    /// shadow rays to one light usually need a single test. The answer does not depend on
-    /// the cache.
+    /// Sets what shadow rays keep crossing each material (indexed as instances'
+    /// `material`; `None` for those that block them, the default for all).
+    pub fn set_shadow_filters(&mut self, filters: Vec<Option<ShadowFilter>>) {
+        if filters.iter().all(Option::is_none) {
+            self.filters = Vec::new();
+            self.filtering = Filtering::default();
+            return;
+        }
+        self.filters = filters;
+        let slots: Vec<u32> = (0..self.leaves.len() as u32)
+            .filter(|&s| self.filter_of(s).is_some())
+            .collect();
+        let n = self.leaves.len() as u32;
+        self.filtering = Filtering {
+            bounds: if slots.len() <= FEW_FILTERS {
+                slots
+                    .iter()
+                    .map(|&s| padded(&self.bounds[s as usize]))
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            slots,
+            planes: (0..self.planes.len() as u32)
+                .filter(|&i| self.filter_of(n + i).is_some())
+                .collect(),
+        };
+    }
+
+    /// What shadow rays keep crossing primitive `prim`, if it lets them through.
+    #[inline]
+    fn filter_of(&self, prim: PrimId) -> Option<ShadowFilter> {
+        if self.filters.is_empty() {
+            return None;
+        }
+        self.filters
+            .get(self.material(prim) as usize)
+            .copied()
+            .flatten()
+    }
+
+    /// The light a shadow ray `r` keeps: zero if something opaque blocks it in
+    /// `(0, r.t_max)`, else what the filtering surfaces on the way let through (one
+    /// with none). See [`Geometry::occluded`] for the cache.
+    #[inline]
+    pub fn transmittance(&self, r: &Ray, cache: &mut Occluder) -> Vec3A {
+        if self.occluded(r, cache) {
+            Vec3A::ZERO
+        } else {
+            self.filtered(r)
+        }
+    }
+
+    /// The product of what each filtering interface crossed by `r` in `(0, r.t_max)`
+    /// lets through (one with none); opaque surfaces are not looked at. The interfaces
+    /// are found nearest first, each past the one before.
+    pub fn filtered(&self, r: &Ray) -> Vec3A {
+        if self.filters.is_empty() || !self.may_cross_filter(r) {
+            return Vec3A::ONE;
+        }
+        let end = r.origin + r.dir * r.t_max;
+        let mut ray = *r;
+        let mut kept = Vec3A::ONE;
+        for _ in 0..MAX_INTERFACES {
+            let Some(hit) = self.nearest_filtering(&ray) else {
+                return kept;
+            };
+            let Some(filter) = self.filter_of(hit.prim) else {
+                return Vec3A::ZERO;
+            };
+            let s = self.surface_for(&ray, &hit, false);
+            let cos = s.n_geom.dot(ray.dir) / ray.dir.length();
+            kept *= filter.transmittance(cos);
+            // (NaN counts as dark)
+            if kept.max_element().partial_cmp(&DARK) != Some(std::cmp::Ordering::Greater) {
+                return Vec3A::ZERO;
+            }
+            // On, from just beyond the surface.
+            ray.origin = offset_ray_origin(s.p, if cos > 0.0 { s.n_geom } else { -s.n_geom });
+            ray.t_max = (end - ray.origin).dot(ray.dir) / ray.dir.length_squared();
+            if ray.t_max.is_nan() || ray.t_max <= 0.0 {
+                return kept;
+            }
+        }
+        Vec3A::ZERO
+    }
+
+    /// False if `r` misses every filtering primitive's bounds (when there are few).
+    #[inline]
+    fn may_cross_filter(&self, r: &Ray) -> bool {
+        let f = &self.filtering;
+        if !f.planes.is_empty() || f.slots.len() > FEW_FILTERS {
+            return true;
+        }
+        let inv = r.dir.recip();
+        f.bounds.iter().any(|b| {
+            let t0 = (b.min - r.origin) * inv;
+            let t1 = (b.max - r.origin) * inv;
+            let near = t0.min(t1).max_element();
+            let far = t0.max(t1).min_element();
+            !(near > far || far <= 0.0 || near >= r.t_max)
+        })
+    }
+
+    /// The nearest hit of `r` in `(0, r.t_max)` among the filtering primitives.
+    fn nearest_filtering(&self, r: &Ray) -> Option<SceneHit> {
+        let f = &self.filtering;
+        let n = self.leaves.len() as u32;
+        let mut best: Option<SceneHit> = None;
+        let mut t_max = r.t_max;
+        for &i in &f.planes {
+            if let Some(h) = self.hit_plane(i as usize, r, t_max) {
+                t_max = h.t;
+                best = Some(SceneHit {
+                    prim: n + i,
+                    local: h,
+                });
+            }
+        }
+        let mut consider = |slot: usize, t: f32| match self.hit_prim(slot as PrimId, r, t) {
+            Some(h) if h.t < t => {
+                best = Some(SceneHit {
+                    prim: slot as PrimId,
+                    local: h,
+                });
+                h.t
+            }
+            _ => f32::INFINITY,
+        };
+        if f.slots.len() <= FEW_FILTERS {
+            for &slot in &f.slots {
+                let t = consider(slot as usize, t_max);
+                if t < t_max {
+                    t_max = t;
+                }
+            }
+        } else {
+            self.walk::<false>(r, t_max, |slot, t| {
+                if self.filter_of(slot as PrimId).is_some() {
+                    consider(slot, t)
+                } else {
+                    f32::INFINITY
+                }
+            });
+        }
+        best
+    }
+
+    /// True if anything opaque blocks `r` in `(0, r.t_max)` (anything at all when no
+    /// material filters shadows). Tests the cached occluder first (one primitive, or one
+    /// triangle of a mesh) and stores the blocker found, so coherent shadow rays to one
+    /// light usually need a single test. The answer does not depend on the cache.
     #[inline]
     pub fn occluded(&self, r: &Ray, cache: &mut Occluder) -> bool {
         if cache.prim != NO_PRIM && self.hits_cached(*cache, r) {
             return true;
         }
+        let filtering = !self.filters.is_empty();
         let n = self.leaves.len() as u32;
         for i in 0..self.planes.len() {
+            if filtering && self.filter_of(n + i as u32).is_some() {
+                continue;
+            }
             if self.hit_plane(i, r, r.t_max).is_some() {
                 *cache = Occluder {
                     prim: n + i as u32,
@@ -32,6 +236,9 @@ impl Geometry {
         }
         let mut found = Occluder::NONE;
         let blocked = self.walk::<true>(r, r.t_max, |slot, t| {
+            if filtering && self.filter_of(slot as PrimId).is_some() {
+                return f32::INFINITY;
+            }
             match self.occluder(slot as PrimId, r, t) {
                 Some(sub) => {
                     found = Occluder {
@@ -101,14 +308,25 @@ impl Geometry {
         own: impl Fn(u32) -> bool,
         cache: &'g mut Occluder,
     ) -> Visibility<'g> {
-        // Many rays to one light: gather their possible blockers once (a beam query).
-        let candidates = if rays > 1 {
-            base()
-                .and_then(|base| Beam::new(apex, base))
-                .and_then(|beam| self.beam_candidates(&beam, &own))
+        // Many rays to one light: gather their possible blockers once (a beam query);
+        // filtering surfaces never block, they attenuate (see `Visibility::filtered`).
+        let filtering = !self.filters.is_empty();
+        let passes = |m: u32| {
+            own(m) || (filtering && self.filters.get(m as usize).is_some_and(Option::is_some))
+        };
+        let beam = if rays > 1 {
+            base().and_then(|base| Beam::new(apex, base))
         } else {
             None
         };
+        let candidates = beam
+            .as_ref()
+            .and_then(|beam| self.beam_candidates(beam, passes));
+        let filters = filtering
+            && match (&beam, &candidates) {
+                (Some(beam), Some(_)) => self.beam_may_cross_filter(beam),
+                _ => true,
+            };
         // A light's own surface never blocks its beam; the cache may still hold it from a
         // rounding-level self-hit of a ray traced alone.
         if candidates.is_some() && cache.prim != NO_PRIM && own(self.material(cache.prim)) {
@@ -117,8 +335,20 @@ impl Geometry {
         Visibility {
             geom: self,
             candidates,
+            filters,
             cache,
         }
+    }
+
+    /// False if no filtering primitive can meet a ray inside `beam` (when there are few).
+    fn beam_may_cross_filter(&self, beam: &Beam) -> bool {
+        let f = &self.filtering;
+        f.slots.len() > FEW_FILTERS
+            || f.bounds.iter().any(|b| beam.overlaps(b))
+            || f.planes.iter().any(|&i| match self.plane_eqs[i as usize] {
+                Some(eq) => beam.crosses(|v| Vec3A::from_vec4(eq).dot(v) + eq.w),
+                None => true,
+            })
     }
 
     /// The primitives that could block some ray inside `beam` (see [`beam`]), leaving
@@ -129,10 +359,11 @@ impl Geometry {
         let n = self.leaves.len() as u32;
         for (i, eq) in self.plane_eqs.iter().enumerate() {
             // The side of an unmoving plane as its ray test computes it (`w·x + k`).
-            let maybe = match eq {
-                Some(eq) => beam.crosses(|v| Vec3A::from_vec4(*eq).dot(v) + eq.w),
-                None => true,
-            };
+            let maybe = !skip(self.planes[i].material)
+                && match eq {
+                    Some(eq) => beam.crosses(|v| Vec3A::from_vec4(*eq).dot(v) + eq.w),
+                    None => true,
+                };
             if maybe && !out.push(n + i as u32) {
                 return None;
             }
@@ -218,6 +449,8 @@ pub struct Visibility<'g> {
     geom: &'g Geometry,
     /// The beam's candidate blockers, or `None`: each ray is traced alone.
     candidates: Option<Candidates>,
+    /// Whether a filtering surface may lie across some of the rays.
+    filters: bool,
     cache: &'g mut Occluder,
 }
 
@@ -240,6 +473,17 @@ impl Visibility<'_> {
             }
         };
         lanes & !blocked
+    }
+
+    /// What the filtering surfaces across `r`, one of the rays found unoccluded by
+    /// [`Visibility::unoccluded4`], let through ([`Geometry::filtered`]).
+    #[inline]
+    pub fn filtered(&self, r: &Ray) -> Vec3A {
+        if self.filters {
+            self.geom.filtered(r)
+        } else {
+            Vec3A::ONE
+        }
     }
 
     /// How many primitives the rays' beam found that could block them, or `None` when the

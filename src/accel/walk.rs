@@ -27,7 +27,7 @@ pub(super) struct FlatBounds {
 
 /// `b` grown on every axis by 1e-5 of its size plus its largest coordinate (the slab
 /// tests below cannot drop a hit by rounding, even for flat boxes).
-fn padded(b: &Aabb) -> Aabb {
+pub(super) fn padded(b: &Aabb) -> Aabb {
     let scale = (b.max - b.min).max_element() + b.min.abs().max(b.max.abs()).max_element();
     let pad = Vec3A::splat(scale * 1e-5);
     Aabb::new(b.min - pad, b.max + pad)

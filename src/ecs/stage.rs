@@ -800,6 +800,8 @@ impl Stage {
                 materials[m as usize].emission = e;
             }
         }
+        let mut geometry = geometry;
+        geometry.set_shadow_filters(materials.iter().map(Material::shadow_filter).collect());
         let snapshot = FrameSnapshot {
             frame,
             time_open: t0,

@@ -69,7 +69,8 @@ pub fn shade_camera_ray(
 /// What a camera ray first hit, for the first-hit layers ([`Aovs`](crate::film::Aovs)).
 #[derive(Clone, Copy, Debug)]
 pub struct FirstHit {
-    /// Distance from the lens centre at the ray's time.
+    /// Distance from the lens centre at the ray's time (for an orthographic camera, from
+    /// the plane the rays leave).
     pub depth: f32,
     /// World shading normal, facing the camera.
     pub normal: Vec3A,
@@ -125,7 +126,13 @@ fn first_hit(snap: &FrameSnapshot, ray: &Ray, hit: &SceneHit, sp: &ShadingPoint)
         }
     };
     FirstHit {
-        depth: (sp.p - camera.position).length(),
+        depth: match camera.projection {
+            // From the film rectangle, which the rays leave in parallel.
+            crate::camera::Projection::Orthographic { .. } => {
+                (sp.p - camera.position).dot(camera.forward)
+            }
+            _ => (sp.p - camera.position).length(),
+        },
         normal: sp.n_s,
         albedo: sp.m.diffuse.eval(sp.uv, sp.p_object),
         motion,
@@ -367,10 +374,10 @@ fn direct_point(
     let ls = light.sample(sp.p_out, Vec2::ZERO);
     let cos = sp.facing(&ls)?;
     scratch.stats.shadow += 1;
-    let blocked = snap
+    let kept = snap
         .geometry
-        .occluded(&sp.shadow_ray(&ls), &mut scratch.shadow_cache[i]);
-    (!blocked).then(|| lobes.reflected(sp, &ls, cos))
+        .transmittance(&sp.shadow_ray(&ls), &mut scratch.shadow_cache[i]);
+    (kept.max_element() > 0.0).then(|| lobes.reflected(sp, &ls, cos) * kept)
 }
 
 /// Light reflected from area light `light` (number `i`): the mean over its stratified
@@ -422,7 +429,7 @@ fn direct_area(
         let lit = visibility.unoccluded4(&rays, lanes);
         for k in 0..count {
             if lit & (1 << k) != 0 {
-                sum += lobes.reflected(sp, &samples[k], cos[k]);
+                sum += lobes.reflected(sp, &samples[k], cos[k]) * visibility.filtered(&rays[k]);
             }
         }
     }
@@ -434,8 +441,8 @@ fn direct_area(
 struct Specular {
     /// Reflection weight (mirror plus Fresnel).
     kr: Vec3A,
-    /// Refraction weight.
-    kt: f32,
+    /// Refraction weight per channel.
+    kt: Vec3A,
     /// The normal rays reflect about: a GGX microfacet normal on rough surfaces.
     m_n: Vec3A,
     /// The refracted direction (none under total internal reflection).
@@ -461,15 +468,15 @@ impl Specular {
         } else {
             sp.n_s
         };
-        let mut kt = 0.0;
+        let mut kt = Vec3A::ZERO;
         let mut refracted = None;
         if m.transparency > 0.0 {
             let eta = if sp.outside { m.ior } else { 1.0 / m.ior };
             let cos_i = sp.wo.dot(m_n);
             let f = fresnel_dielectric(cos_i, eta);
             kr += Vec3A::splat(m.transparency * f);
-            kt = m.transparency * (1.0 - f);
-            if kt > 0.0 {
+            kt = m.tint * (m.transparency * (1.0 - f));
+            if kt.max_element() > 0.0 {
                 refracted = refract(sp.wo, m_n, eta).filter(|t| t.dot(sp.n_g) < 0.0);
             }
         }
@@ -511,6 +518,6 @@ fn specular_transmission(
     min: f32,
 ) -> Option<(Ray, f32)> {
     let dir = spec.refracted?;
-    let wt = weight * spec.kt;
+    let wt = weight * spec.kt.max_element();
     (wt >= min).then(|| (Ray::new(offset_ray_origin(sp.p, -sp.n_g), dir, sp.time), wt))
 }

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use super::format::*;
 use super::resources::{Resources, mesh_key};
 use super::validate::{Ctx, validate_settings};
-use crate::camera::CameraSetup;
+use crate::camera::{CameraSetup, Projection};
 use crate::ecs::components::{Motion, Shape, Transform};
 use crate::error::Result;
 use crate::frame::RenderSettings;
@@ -70,6 +70,25 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         ));
     }
     let aperture = c.range("aperture", d.aperture, 0.0, MAX_COORD)?;
+    let projection = match d.projection {
+        ProjectionDesc::Perspective => Projection::Perspective,
+        ProjectionDesc::Orthographic { height } => Projection::Orthographic {
+            height: c.length("projection.height", height)?,
+        },
+        ProjectionDesc::Panoramic => Projection::Panoramic,
+    };
+    let lens = aperture > 0.0
+        || d.motion.as_ref().is_some_and(|m| {
+            m.aperture
+                .as_ref()
+                .is_some_and(|t| t.keys.iter().any(|k| k.value > 0.0))
+        });
+    if lens && projection != Projection::Perspective {
+        return Err(c.err(
+            "aperture",
+            "a thin lens needs the Perspective projection (set aperture to 0)",
+        ));
+    }
     let focus_distance = match d.focus_distance {
         Some(f) => Some(c.length("focus_distance", f)?),
         None => None,
@@ -123,6 +142,7 @@ pub(super) fn camera(d: &CameraDesc, path: &Path) -> Result<CameraSetup> {
         look_at,
         up,
         fov,
+        projection,
         aperture,
         focus_distance,
         shutter_open: open,

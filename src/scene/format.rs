@@ -190,7 +190,15 @@ pub struct CameraDesc {
     ///
     /// Default: `45.0`; unit: degrees; range: > [`MIN_FOV`] and < [`MAX_FOV`].
     pub fov: f32,
-    /// Lens radius; 0 is a pinhole (everything sharp).
+    /// How the camera maps directions to the image: `Perspective` (a pinhole or thin
+    /// lens of field of view `fov`), `Orthographic(height: h)` (parallel rays along the
+    /// view through a rectangle `h` scene units tall, for technical views) or `Panoramic`
+    /// (equirectangular: longitude across the width, latitude down the height, the whole
+    /// sphere of directions about `position`, for 360° video and environment maps).
+    ///
+    /// Default: `Perspective`; unit: —; range: `Perspective`, `Orthographic(height)` with height in [`MIN_LENGTH`]..=[`MAX_COORD`], or `Panoramic`.
+    pub projection: ProjectionDesc,
+    /// Lens radius; 0 is a pinhole (everything sharp). Perspective only.
     ///
     /// Default: `0.0`; unit: scene units; range: 0..=[`MAX_COORD`].
     pub aperture: f32,
@@ -221,6 +229,7 @@ impl Default for CameraDesc {
             look_at: [0.0; 3],
             up: [0.0, 1.0, 0.0],
             fov: 45.0,
+            projection: ProjectionDesc::Perspective,
             aperture: 0.0,
             focus_distance: None,
             shutter: ShutterDesc::default(),
@@ -228,6 +237,26 @@ impl Default for CameraDesc {
             parent: None,
         }
     }
+}
+
+/// A camera's projection (the `projection` of [`CameraDesc`]).
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq)]
+pub enum ProjectionDesc {
+    /// Rays from the lens centre (or a thin lens) through an image plane of field of view
+    /// `fov`.
+    #[default]
+    Perspective,
+    /// Parallel rays along the view direction; `fov` and the lens play no part.
+    Orthographic {
+        /// Height of the viewed rectangle (its width follows the image's aspect).
+        ///
+        /// Default: required; unit: scene units; range: [`MIN_LENGTH`]..=[`MAX_COORD`].
+        height: f32,
+    },
+    /// Equirectangular: the image's x is the longitude from -180° (left edge) through
+    /// the view direction (centre) to 180°, its y the latitude from 90° (top, along `up`)
+    /// to -90°; `fov` and the lens play no part. A 2:1 image has square pixels.
+    Panoramic,
 }
 
 /// Shutter interval within a frame, as fractions of the frame interval. `open == close`
@@ -308,6 +337,21 @@ pub struct MaterialDesc {
     /// Default: `1.5`; unit: —; range: > 0.
     #[serde(default = "default_ior")]
     pub ior: f32,
+    /// Colour of the light a transparent material lets through, taken at every interface
+    /// crossed: refracted rays and shadow rays take it on the way in and again on the way
+    /// out, so a closed glass object tints by its square.
+    ///
+    /// Default: `(1.0, 1.0, 1.0)`; unit: transmittance; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`] per component.
+    #[serde(default = "default_white")]
+    pub tint: Rgb,
+    /// What a transparent material does to shadow rays: `Filtered` lets light through,
+    /// weighted by `transparency`, `tint` and the Fresnel transmittance of each interface
+    /// (not bent: no caustics), as Whitted and POV-Ray's filtered glass; `Opaque` blocks
+    /// it like any other surface.
+    ///
+    /// Default: `Filtered`; unit: —; range: `Filtered` or `Opaque`.
+    #[serde(default)]
+    pub shadow: ShadowDesc,
     /// Roughness of the mirror reflection and of the refraction: 0 is a perfect mirror
     /// and clear glass, larger values blur reflections (GGX lobe, alpha = roughness²) and
     /// frost glass.
@@ -514,6 +558,16 @@ pub enum TextureDesc {
         #[serde(default = "default_wood_turbulence")]
         turbulence: f32,
     },
+}
+
+/// How shadow rays treat a transparent material (the `shadow` of [`MaterialDesc`]).
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+pub enum ShadowDesc {
+    /// Light passes, attenuated by the material's transmission.
+    #[default]
+    Filtered,
+    /// Light is blocked.
+    Opaque,
 }
 
 /// How uv coordinates outside `[0, 1)` map onto an image.

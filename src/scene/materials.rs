@@ -176,6 +176,13 @@ pub(super) fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Re
             format!("components must be <= {MAX_FRACTION}, got {:?}", d.mirror),
         ));
     }
+    let tint = c.color("tint", d.tint)?;
+    if tint.max_element() > MAX_FRACTION {
+        return Err(c.err(
+            "tint",
+            format!("components must be <= {MAX_FRACTION}, got {:?}", d.tint),
+        ));
+    }
     Ok(Material {
         diffuse: texture(&c, "diffuse", &d.diffuse, res)?,
         specular_map: d
@@ -194,6 +201,8 @@ pub(super) fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Re
         mirror,
         transparency: c.range("transparency", d.transparency, MIN_FRACTION, MAX_FRACTION)?,
         ior: c.positive("ior", d.ior)?,
+        tint,
+        filters_shadows: d.shadow == ShadowDesc::Filtered,
         roughness: c.range("roughness", d.roughness, MIN_FRACTION, MAX_FRACTION)?,
         emission: c.color("emission", d.emission)?,
         emit_back: true,

@@ -29,6 +29,8 @@ fn material(name: &str, diffuse: Rgb, mirror: f32) -> MaterialDesc {
         mirror: [mirror; 3],
         transparency: 0.0,
         ior: 1.5,
+        tint: [1.0; 3],
+        shadow: ShadowDesc::Filtered,
         roughness: 0.0,
         emission: [0.0; 3],
         animate: None,

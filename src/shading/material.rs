@@ -130,6 +130,11 @@ pub struct Material {
     pub transparency: f32,
     /// Index of refraction of the inside.
     pub ior: f32,
+    /// Colour of transmitted light per interface crossed (refraction and shadow rays).
+    pub tint: Vec3A,
+    /// Whether shadow rays pass a transparent surface (attenuated by its transmission)
+    /// instead of stopping at it.
+    pub filters_shadows: bool,
     /// Width of the reflection and refraction lobes: 0 is a perfect mirror / clear
     /// glass; GGX with `alpha = roughness²` otherwise.
     pub roughness: f32,
@@ -143,6 +148,16 @@ pub struct Material {
 }
 
 impl Material {
+    /// What shadow rays crossing this material's surface keep, if they pass it at all:
+    /// transparent materials that filter shadows.
+    pub fn shadow_filter(&self) -> Option<crate::accel::ShadowFilter> {
+        (self.filters_shadows && self.transparency > 0.0).then(|| crate::accel::ShadowFilter {
+            tint: self.tint * self.transparency,
+            // Fresnel as for light arriving from the outside (see `ShadowFilter`).
+            eta: self.ior.max(1.0 / self.ior),
+        })
+    }
+
     /// True if shading reads texture coordinates or their derivatives (a texture other
     /// than a constant, or a bump map).
     #[inline]
@@ -167,6 +182,8 @@ impl Default for Material {
             mirror: Vec3A::ZERO,
             transparency: 0.0,
             ior: 1.5,
+            tint: Vec3A::ONE,
+            filters_shadows: true,
             roughness: 0.0,
             emission: Vec3A::ZERO,
             emit_back: true,

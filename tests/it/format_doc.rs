@@ -479,6 +479,10 @@ fn template(key: &str) -> Option<(&'static str, &'static [(&'static str, &'stati
             &[("close", "1.0")],
         ),
         "CameraMotionDesc" => ("Scene(version: 1, camera: (motion: ({})))", &[]),
+        "ProjectionDesc::Orthographic" => (
+            "Scene(version: 1, camera: (projection: Orthographic({})))",
+            &[("height", "2.0")],
+        ),
         "MaterialDesc" => ("Scene(version: 1, materials: [({})])", &[("name", "\"m\"")]),
         "TextureDesc::Checker" => (
             "Scene(version: 1, materials: [(name: \"m\", diffuse: Checker({}))])",

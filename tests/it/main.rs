@@ -17,6 +17,7 @@ mod intersect;
 mod keys;
 mod layers;
 mod output;
+mod quality;
 mod render_props;
 mod sampling;
 mod scene_errors;

@@ -1,0 +1,230 @@
+//! Image quality against measurements: light through glass (shadow rays filtered by
+//! transparent surfaces).
+
+use std::f32::consts::PI;
+
+use kinescope::math::Vec3A;
+
+use crate::util::{make, project, render, scene};
+
+/// The floor's radiance right under a ball of material `m` (its fields; `None`: no
+/// ball), lit from straight above by `light`, with no ambient light.
+fn under_ball(light: &str, m: Option<&str>) -> Vec3A {
+    let materials = match m {
+        Some(m) => format!(r#"(name: "grey", diffuse: Rgb(0.5, 0.5, 0.5)), (name: "ball", {m})"#),
+        None => r#"(name: "grey", diffuse: Rgb(0.5, 0.5, 0.5))"#.to_string(),
+    };
+    let ball = if m.is_some() {
+        r#", (name: "ball", shape: Sphere(radius: 0.5), material: "ball", transform: (translate: (0, 1.5, 0)))"#
+    } else {
+        ""
+    };
+    let mut s = scene(&make(
+        "width: 64, height: 48, samples: 4, ambient: (0, 0, 0)",
+        "position: (0, 3, 6), look_at: (0, 0, 0), fov: 50",
+        &materials,
+        light,
+        &format!(r#"(name: "floor", shape: Plane(), material: "grey"){ball}"#),
+    ));
+    let (film, _) = render(&mut s, 0);
+    let (x, y) = project(&s, Vec3A::ZERO);
+    film.get(x, y)
+}
+
+const POINT: &str = "Point(position: (0, 4, 0), intensity: 16)";
+const CLEAR: &str = "diffuse: Rgb(0, 0, 0), transparency: 1.0, ior: 1.5";
+
+/// Normal-incidence Fresnel reflectance of glass of index 1.5.
+const R0: f32 = 0.04;
+
+#[test]
+fn floor_under_clear_glass_keeps_the_fresnel_transmittance_squared() {
+    let free = under_ball(POINT, None);
+    // 0.5 / π * 16 / 4², straight down.
+    let direct = 0.5 / PI;
+    // (the pixel holding the point is centred a little off it)
+    assert!(
+        (free.x - direct).abs() < 1e-2 * direct,
+        "{free:?} vs {direct}"
+    );
+    let glass = under_ball(POINT, Some(CLEAR));
+    let expect = (1.0 - R0) * (1.0 - R0);
+    for c in glass.to_array() {
+        let kept = c / direct;
+        assert!(
+            (kept - expect).abs() < 0.02 * expect,
+            "kept {kept} of the light, want {expect}"
+        );
+    }
+}
+
+#[test]
+fn coloured_glass_tints_its_shadow_once_per_interface() {
+    let tint = Vec3A::new(1.0, 0.5, 0.25);
+    let glass = under_ball(POINT, Some(&format!("{CLEAR}, tint: (1.0, 0.5, 0.25)")));
+    let direct = 0.5 / PI;
+    let expect = tint * tint * ((1.0 - R0) * (1.0 - R0) * direct);
+    for k in 0..3 {
+        assert!(
+            (glass[k] - expect[k]).abs() < 0.02 * expect[k],
+            "channel {k}: {glass:?} vs {expect:?}"
+        );
+    }
+}
+
+#[test]
+fn opaque_shadow_switch_and_partial_transparency() {
+    let blocked = under_ball(POINT, Some(&format!("{CLEAR}, shadow: Opaque")));
+    assert_eq!(blocked, Vec3A::ZERO);
+    // Half transparent: each interface keeps half of (1 - R0).
+    let half = under_ball(
+        POINT,
+        Some("diffuse: Rgb(0.2, 0.2, 0.2), transparency: 0.5"),
+    );
+    let expect = 0.25 * (1.0 - R0) * (1.0 - R0) * 0.5 / PI;
+    assert!(
+        (half.x - expect).abs() < 0.02 * expect,
+        "{half:?} vs {expect}"
+    );
+    // An opaque ball still casts a black shadow.
+    assert_eq!(
+        under_ball(POINT, Some("diffuse: Rgb(0.5, 0.5, 0.5)")),
+        Vec3A::ZERO
+    );
+}
+
+#[test]
+fn area_light_shadow_rays_pass_glass_too() {
+    // A small ceiling light sampled 16 times per point: the beam path, which must leave
+    // the glass out of its blockers and attenuate the rays crossing it.
+    let light = "Rect(position: (0, 4, 0), size: (0.2, 0.2), intensity: 16, samples: 16)";
+    let free = under_ball(light, None);
+    let glass = under_ball(light, Some(CLEAR));
+    let kept = glass.x / free.x;
+    let expect = (1.0 - R0) * (1.0 - R0);
+    assert!(
+        (kept - expect).abs() < 0.02 * expect,
+        "kept {kept}, want {expect}"
+    );
+    let opaque = under_ball(light, Some(&format!("{CLEAR}, shadow: Opaque")));
+    assert_eq!(opaque, Vec3A::ZERO);
+}
+
+/// Columns of row `y` brighter than half of `level`: the width of a lit disc there.
+fn lit_width(film: &kinescope::film::Film, y: u32, level: f32) -> u32 {
+    (0..film.width)
+        .filter(|&x| film.get(x, y).x > 0.5 * level)
+        .count() as u32
+}
+
+#[test]
+fn orthographic_camera_keeps_sizes_whatever_the_distance() {
+    // Two glowing balls of radius 0.5, one near and one far, seen by a camera 8 units
+    // tall on an image 160 x 80: both are 0.5 / 8 * 80 * 2 = 10 pixels across.
+    let text = |projection: &str| {
+        make(
+            "width: 160, height: 80, samples: 16, background: (0, 0, 0)",
+            &format!("position: (0, 0, 10), look_at: (0, 0, 0), {projection}"),
+            r#"(name: "glow", diffuse: Rgb(0, 0, 0), emission: (1, 1, 1))"#,
+            "",
+            r#"(name: "near", shape: Sphere(radius: 0.5), material: "glow", transform: (translate: (-4, 0, 8))),
+               (name: "far", shape: Sphere(radius: 0.5), material: "glow", transform: (translate: (4, 0, -40)))"#,
+        )
+    };
+    let mut s = scene(&text("projection: Orthographic(height: 8.0)"));
+    let (film, _) = render(&mut s, 0);
+    let row = 40;
+    let near = (0..80).filter(|&x| film.get(x, row).x > 0.5).count();
+    let far = (80..160).filter(|&x| film.get(x, row).x > 0.5).count();
+    assert_eq!((near, far), (10, 10));
+    // Centred where the parallel projection puts them: x = -4 at column 40, 4 at 120.
+    assert!(film.get(40, row).x > 0.99 && film.get(120, row).x > 0.99);
+    // A perspective camera at the same place shows the far ball 50 units away a few
+    // pixels wide.
+    let mut p = scene(&text("fov: 60"));
+    let (persp, _) = render(&mut p, 0);
+    assert!(lit_width(&persp, 40, 1.0) < 4);
+    // Projection is the inverse of the ray mapping.
+    let cam = s.camera().camera(160, 80).at(0.0);
+    assert_eq!(
+        cam.project(Vec3A::new(-4.0, 0.0, 8.0))
+            .map(|f| (f * 160.0).x),
+        Some(40.0)
+    );
+}
+
+#[test]
+fn panoramic_camera_sees_every_direction_where_equirectangular_maps_it() {
+    // Glowing balls right (+x), left, behind, above and ahead of a camera at the origin
+    // looking along -z: on a 2:1 panorama they sit at longitudes 90°, -90°, ±180°, the
+    // top row and the centre.
+    let mut s = scene(&make(
+        "width: 128, height: 64, samples: 4, background: (0, 0, 0)",
+        "position: (0, 0, 0), look_at: (0, 0, -1), projection: Panoramic",
+        r#"(name: "red", diffuse: Rgb(0, 0, 0), emission: (1, 0, 0)),
+           (name: "green", diffuse: Rgb(0, 0, 0), emission: (0, 1, 0)),
+           (name: "blue", diffuse: Rgb(0, 0, 0), emission: (0, 0, 1))"#,
+        "",
+        r#"(name: "right", shape: Sphere(radius: 1), material: "red", transform: (translate: (10, 0, 0))),
+           (name: "left", shape: Sphere(radius: 1), material: "green", transform: (translate: (-10, 0, 0))),
+           (name: "behind", shape: Sphere(radius: 1), material: "blue", transform: (translate: (0, 0, 10))),
+           (name: "ahead", shape: Sphere(radius: 1), material: "red", transform: (translate: (0, 0, -10))),
+           (name: "above", shape: Sphere(radius: 1), material: "green", transform: (translate: (0, 10, 0)))"#,
+    ));
+    let (film, _) = render(&mut s, 0);
+    let at = |x: u32, y: u32| film.get(x, y);
+    assert_eq!(at(96, 32), Vec3A::new(1.0, 0.0, 0.0), "right at 90°");
+    assert_eq!(at(32, 32), Vec3A::new(0.0, 1.0, 0.0), "left at -90°");
+    assert_eq!(at(64, 32), Vec3A::new(1.0, 0.0, 0.0), "ahead at the centre");
+    assert_eq!(
+        at(0, 32),
+        Vec3A::new(0.0, 0.0, 1.0),
+        "behind at the left edge"
+    );
+    assert_eq!(
+        at(127, 32),
+        Vec3A::new(0.0, 0.0, 1.0),
+        "and at the right edge"
+    );
+    assert_eq!(
+        at(17, 0),
+        Vec3A::new(0.0, 1.0, 0.0),
+        "above along the top row"
+    );
+    assert_eq!(at(80, 32), Vec3A::ZERO, "nothing at 45°");
+    // A ball of angular radius asin(1/10) spans 2 * 5.74° of longitude: 4.1 pixels.
+    let red = (64..128).filter(|&x| at(x, 32).x > 0.5 && x > 80).count();
+    assert_eq!(red, 4);
+    // Projection is the inverse of the ray mapping.
+    let cam = s.camera().camera(128, 64).at(0.0);
+    let f = cam.project(Vec3A::new(10.0, 0.0, 0.0)).unwrap();
+    assert!(
+        (f.x - 0.75).abs() < 1e-6 && (f.y - 0.5).abs() < 1e-6,
+        "{f:?}"
+    );
+}
+
+#[test]
+fn lens_needs_the_perspective_projection() {
+    let e = crate::util::load_error(&make(
+        "",
+        "projection: Panoramic, aperture: 0.1",
+        "",
+        "",
+        "",
+    ));
+    assert!(
+        e.ends_with(
+            "camera: aperture: a thin lens needs the Perspective projection (set aperture to 0)"
+        ),
+        "{e}"
+    );
+    let e = crate::util::load_error(&make(
+        "",
+        "projection: Orthographic(height: 0.0)",
+        "",
+        "",
+        "",
+    ));
+    assert!(e.contains("projection.height"), "{e}");
+}
