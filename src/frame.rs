@@ -34,6 +34,11 @@ pub struct RenderSettings {
     pub alpha: bool,
     /// The view transform of display images.
     pub view: crate::film::View,
+    /// The pixel reconstruction filter.
+    pub filter: crate::sampling::filter::PixelFilter,
+    /// Most radiance per channel a reflected or refracted ray brings back (infinity: no
+    /// clamp).
+    pub clamp_indirect: f32,
 }
 
 /// One frame, ready to render.

@@ -206,7 +206,7 @@ pub fn thread_pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
 }
 
 /// Bytes a frame needs per pixel while it is rendered and written: the per-pixel sums
-/// and sample counts the passes add to (20) and the tiles' new sums being gathered into
+/// and sample weights the passes add to (20) and the tiles' new sums being gathered into
 /// them (20); then the film made from the sums in place (16), its 8-bit encoding (3) and
 /// the PNG being compressed (about 3); when progressive, the sums (20) stay beside each
 /// pass's film while it is encoded. Rounded up from those 42.

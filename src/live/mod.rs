@@ -507,6 +507,8 @@ mod tests {
             ambient: crate::math::Vec3A::ZERO,
             alpha: false,
             view: Default::default(),
+            filter: crate::sampling::filter::PixelFilter::Box,
+            clamp_indirect: f32::INFINITY,
         };
         // A render of a scene older than the failed save keeps the error; one of a newer
         // load clears it.

@@ -352,13 +352,24 @@ fn shade_point(
     }
     let spec = Specular::at(sp, sampler);
     let min = settings.min_weight;
+    let most = settings.clamp_indirect;
     if let Some((r, w)) = specular_reflection(sp, &spec, weight, min) {
-        l += spec.kr * radiance(snap, &r, depth + 1, w, Kind::Reflection, sampler, scratch);
+        let arriving = radiance(snap, &r, depth + 1, w, Kind::Reflection, sampler, scratch);
+        l += spec.kr * clamped(arriving, most);
     }
     if let Some((r, w)) = specular_transmission(sp, &spec, weight, min) {
-        l += spec.kt * radiance(snap, &r, depth + 1, w, Kind::Refraction, sampler, scratch);
+        let arriving = radiance(snap, &r, depth + 1, w, Kind::Refraction, sampler, scratch);
+        l += spec.kt * clamped(arriving, most);
     }
     l
+}
+
+/// Radiance `c` scaled down, keeping its hue, so that no channel exceeds `most` (the
+/// indirect clamp; infinity leaves every value as it is).
+#[inline]
+fn clamped(c: Vec3A, most: f32) -> Vec3A {
+    let m = c.max_element();
+    if m > most { c * (most / m) } else { c }
 }
 
 /// Light reflected from point or directional light `light` (number `i`): one exact

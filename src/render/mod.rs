@@ -22,6 +22,7 @@ use crate::frame::FrameSnapshot;
 use crate::math::Ray4;
 use crate::math::{Ray, Vec2, Vec3, Vec3A};
 use crate::sampling::Sampler;
+use crate::sampling::filter::FilterSampler;
 use crate::sampling::lanes::Points4;
 use crate::sampling::sampler::Dimension4;
 use glam::Vec4;
@@ -140,10 +141,12 @@ impl AovSum {
 pub struct Accum {
     width: u32,
     height: u32,
-    /// Sum of each pixel's finite samples (negative parts clamped to 0).
+    /// Sum of each pixel's finite samples (negative parts clamped to 0), each times its
+    /// filter weight.
     sum: Vec<Vec3A>,
-    /// Each pixel's finite samples so far.
-    finite: Vec<u32>,
+    /// Sum of the filter weights of each pixel's finite samples so far (with the box
+    /// filter, their number).
+    weight: Vec<f32>,
     /// Each pixel's samples whose camera ray hit a surface (empty: not recorded).
     covered: Vec<u32>,
     /// Each pixel's first-hit sums (empty: not recorded).
@@ -151,6 +154,8 @@ pub struct Accum {
     layers: Layers,
     /// Samples per pixel taken so far (the passes so far cover `0..spp`).
     spp: u32,
+    /// Whether the samples were placed and weighted by a filter other than the box.
+    filtered: bool,
 }
 
 impl Accum {
@@ -167,11 +172,12 @@ impl Accum {
             width,
             height,
             sum: vec![Vec3A::ZERO; n],
-            finite: vec![0; n],
+            weight: vec![0.0; n],
             covered: vec![0; len(layers.alpha || layers.aovs)],
             aov: vec![AovSum::NONE; len(layers.aovs)],
             layers,
             spp: 0,
+            filtered: false,
         }
     }
 
@@ -185,8 +191,9 @@ impl Accum {
         self.spp
     }
 
-    /// The image of the samples so far: each pixel's mean over its finite samples (a box
-    /// filter over its area).
+    /// The image of the samples so far: each pixel's weighted mean over its finite
+    /// samples (a box filter over its area, or the frame's filter by the samples' places
+    /// and weights, see [`crate::sampling::filter`]).
     pub fn resolve(&self) -> Film {
         let mut pixels = self.sum.clone();
         self.divide(&mut pixels);
@@ -236,13 +243,24 @@ impl Accum {
     }
 
     fn divide(&self, pixels: &mut [Vec3A]) {
-        let spp = self.spp;
-        let inv_spp = 1.0 / spp as f32;
-        for (p, &n) in pixels.iter_mut().zip(&self.finite) {
+        if self.filtered {
+            // Negative lobes may leave a pixel below zero, or with no weight at all.
+            for (p, &w) in pixels.iter_mut().zip(&self.weight) {
+                *p = if w > 0.0 {
+                    (*p / w).max(Vec3A::ZERO)
+                } else {
+                    Vec3A::ZERO
+                };
+            }
+            return;
+        }
+        let spp = self.spp as f32;
+        let inv_spp = 1.0 / spp;
+        for (p, &n) in pixels.iter_mut().zip(&self.weight) {
             *p = if n == spp {
                 *p * inv_spp
             } else {
-                *p / n.max(1) as f32
+                *p / n.max(1.0)
             };
         }
     }
@@ -283,6 +301,7 @@ pub fn render_samples(
         )));
     }
     let first = accum.spp;
+    let filter = FilterSampler::new(snap.settings.filter);
     let shared = &*accum;
     let results: Vec<Option<(Tile, TileSums, RayStats)>> = tiles(w, h)
         .into_par_iter()
@@ -290,7 +309,7 @@ pub fn render_samples(
             if cancel.load(Ordering::Relaxed) {
                 return None;
             }
-            let r = render_tile(snap, shared, tile, first..spp, cancel)?;
+            let r = render_tile(snap, shared, tile, first..spp, filter.as_ref(), cancel)?;
             progress();
             Some(r)
         })
@@ -307,7 +326,7 @@ pub fn render_samples(
             let dst = (y * w + tile.x0) as usize;
             let src = row * tw..(row + 1) * tw;
             accum.sum[dst..dst + tw].copy_from_slice(&sums.sum[src.clone()]);
-            accum.finite[dst..dst + tw].copy_from_slice(&sums.finite[src.clone()]);
+            accum.weight[dst..dst + tw].copy_from_slice(&sums.weight[src.clone()]);
             if !accum.covered.is_empty() {
                 accum.covered[dst..dst + tw].copy_from_slice(&sums.covered[src.clone()]);
             }
@@ -317,6 +336,7 @@ pub fn render_samples(
         }
     }
     accum.spp = spp;
+    accum.filtered = filter.is_some();
     Ok(stats)
 }
 
@@ -324,7 +344,7 @@ pub fn render_samples(
 /// accumulator does not record them).
 struct TileSums {
     sum: Vec<Vec3A>,
-    finite: Vec<u32>,
+    weight: Vec<f32>,
     covered: Vec<u32>,
     aov: Vec<AovSum>,
 }
@@ -332,14 +352,14 @@ struct TileSums {
 /// The sums of up to four neighbouring pixels being added to.
 struct QuadSums {
     sum: [Vec3A; 4],
-    finite: [u32; 4],
+    weight: [f32; 4],
     covered: [u32; 4],
     aov: [AovSum; 4],
 }
 
-/// What every camera ray of the frame shares: the film's pixel size, the shutter and,
-/// when the camera does not move, the camera itself.
-struct CameraSetup {
+/// What every camera ray of the frame shares: the film's pixel size, the shutter, the
+/// pixel filter and, when the camera does not move, the camera itself.
+struct CameraSetup<'f> {
     /// One over the image size in pixels.
     inv: Vec2,
     has_lens: bool,
@@ -347,10 +367,12 @@ struct CameraSetup {
     shutter: f32,
     /// The camera, when it is the same at every time.
     still: Option<Camera>,
+    /// Places and weights samples about the pixel centre (`None`: the box filter).
+    filter: Option<&'f FilterSampler>,
 }
 
-impl CameraSetup {
-    fn new(snap: &FrameSnapshot) -> CameraSetup {
+impl<'f> CameraSetup<'f> {
+    fn new(snap: &FrameSnapshot, filter: Option<&'f FilterSampler>) -> CameraSetup<'f> {
         let s = &snap.settings;
         CameraSetup {
             inv: Vec2::new(1.0 / s.width as f32, 1.0 / s.height as f32),
@@ -358,12 +380,14 @@ impl CameraSetup {
             time_open: snap.time_open,
             shutter: snap.time_close - snap.time_open,
             still: (!snap.camera.is_moving()).then_some(snap.camera.base),
+            filter,
         }
     }
 }
 
-/// Camera rays of one sample index for four pixels, as rays and as a packet.
-type CameraRays = ([Ray; 4], Ray4);
+/// Camera rays of one sample index for four pixels, as rays and as a packet, and their
+/// filter weights.
+type CameraRays = ([Ray; 4], Ray4, Vec4);
 
 /// Renders samples `samples` of one tile, four neighbouring pixels at a time (see
 /// [`pixel_samples`]), adding them to the tile's sums in `accum`; `None` if `cancel` was
@@ -373,21 +397,25 @@ fn render_tile(
     accum: &Accum,
     tile: Tile,
     samples: std::ops::Range<u32>,
+    filter: Option<&FilterSampler>,
     cancel: &AtomicBool,
 ) -> Option<(Tile, TileSums, RayStats)> {
-    let setup = CameraSetup::new(snap);
+    let setup = CameraSetup::new(snap, filter);
     let mut scratch = integrator::Scratch::new(snap.lights.len());
     let n = ((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize;
     let (cover, aovs) = (!accum.covered.is_empty(), !accum.aov.is_empty());
     let mut sums = TileSums {
         sum: Vec::with_capacity(n),
-        finite: Vec::with_capacity(n),
+        weight: Vec::with_capacity(n),
         covered: Vec::with_capacity(if cover { n } else { 0 }),
         aov: Vec::with_capacity(if aovs { n } else { 0 }),
     };
     let blank = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0);
-    let mut batch: [CameraRays; BATCH] =
-        [([blank; 4], Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4])); BATCH];
+    let mut batch: [CameraRays; BATCH] = [(
+        [blank; 4],
+        Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4]),
+        Vec4::ONE,
+    ); BATCH];
     let w = accum.width as usize;
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
@@ -398,13 +426,13 @@ fn render_tile(
             let at = y as usize * w + x0 as usize;
             let mut q = QuadSums {
                 sum: [Vec3A::ZERO; 4],
-                finite: [0; 4],
+                weight: [0.0; 4],
                 covered: [0; 4],
                 aov: [AovSum::NONE; 4],
             };
             let px = at..at + lanes;
             q.sum[..lanes].copy_from_slice(&accum.sum[px.clone()]);
-            q.finite[..lanes].copy_from_slice(&accum.finite[px.clone()]);
+            q.weight[..lanes].copy_from_slice(&accum.weight[px.clone()]);
             if cover {
                 q.covered[..lanes].copy_from_slice(&accum.covered[px.clone()]);
             }
@@ -423,7 +451,7 @@ fn render_tile(
                 &mut scratch,
             );
             sums.sum.extend_from_slice(&q.sum[..lanes]);
-            sums.finite.extend_from_slice(&q.finite[..lanes]);
+            sums.weight.extend_from_slice(&q.weight[..lanes]);
             if cover {
                 sums.covered.extend_from_slice(&q.covered[..lanes]);
             }
@@ -486,7 +514,7 @@ fn pixel_samples(
         for (b, made) in batch[..count].iter_mut().enumerate() {
             *made = camera_rays(snap, setup, &dims, first + b as u32);
         }
-        for (b, (rays, packet)) in batch[..count].iter().enumerate() {
+        for (b, (rays, packet, weights)) in batch[..count].iter().enumerate() {
             let i = first + b as u32;
             let hits = snap.geometry.intersect4_packet(rays, *packet);
             for k in 0..lanes {
@@ -517,7 +545,7 @@ fn pixel_samples(
                     // A transparent film: a camera ray that misses adds no colour.
                     None if s.alpha => {
                         scratch.stats.camera += 1;
-                        q.finite[k] += 1;
+                        q.weight[k] += weights[k];
                         continue;
                     }
                     _ => {
@@ -525,8 +553,8 @@ fn pixel_samples(
                     }
                 };
                 if l.is_finite() {
-                    q.sum[k] += l.max(Vec3A::ZERO);
-                    q.finite[k] += 1;
+                    q.sum[k] += l.max(Vec3A::ZERO) * weights[k];
+                    q.weight[k] += weights[k];
                 } else {
                     scratch.stats.non_finite += 1;
                 }
@@ -553,9 +581,29 @@ fn camera_rays(snap: &FrameSnapshot, setup: &CameraSetup, dims: &CameraDims, i: 
         Some(u) => Vec4::splat(setup.time_open) + Vec4::splat(setup.shutter) * u.x,
         None => Vec4::splat(setup.time_open),
     };
-    let film_x = (dims.x_px + film_u.x) * Vec4::splat(setup.inv.x);
-    let film_y = (dims.y_px + film_u.y) * Vec4::splat(setup.inv.y);
-    match &setup.still {
+    let (film_x, film_y, weights) = match setup.filter {
+        None => (
+            (dims.x_px + film_u.x) * Vec4::splat(setup.inv.x),
+            (dims.y_px + film_u.y) * Vec4::splat(setup.inv.y),
+            Vec4::ONE,
+        ),
+        Some(f) => {
+            // Offsets from the pixel centre by the filter's shape, and their weights.
+            let (mut dx, mut dy, mut w) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+            for k in 0..4 {
+                let (x, wx) = f.sample(film_u.x[k]);
+                let (y, wy) = f.sample(film_u.y[k]);
+                (dx[k], dy[k], w[k]) = (x, y, wx * wy);
+            }
+            let half = Vec4::splat(0.5);
+            (
+                (dims.x_px + half + Vec4::from_array(dx)) * Vec4::splat(setup.inv.x),
+                (dims.y_px + half + Vec4::from_array(dy)) * Vec4::splat(setup.inv.y),
+                Vec4::from_array(w),
+            )
+        }
+    };
+    let (rays, packet) = match &setup.still {
         Some(c) => c.generate_rays4(film_x, film_y, lens_u, time),
         None => {
             let rays: [Ray; 4] = std::array::from_fn(|k| {
@@ -566,5 +614,6 @@ fn camera_rays(snap: &FrameSnapshot, setup: &CameraSetup, dims: &CameraDims, i: 
             });
             (rays, Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max))))
         }
-    }
+    };
+    (rays, packet, weights)
 }

@@ -1,6 +1,7 @@
 //! Sampling: the deterministic sampler keyed by (seed, frame, pixel, sample, dimension)
 //! and warps from the unit square to other domains.
 
+pub mod filter;
 pub mod lanes;
 pub mod sampler;
 pub mod warp;

@@ -16,6 +16,7 @@ use crate::geometry::Mesh;
 use crate::geometry::triangle;
 use crate::math::{Quat, Vec2, Vec3, Vec3A};
 use crate::motion::{Interpolation, Keys, Track};
+use crate::sampling::filter::PixelFilter;
 use crate::shading::{Light, LightKeys, Material, Texture};
 
 pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
@@ -23,6 +24,28 @@ pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
         path,
         context: "render".into(),
     };
+    let radius = |v: f32| c.range("filter.radius", v, MIN_FILTER_RADIUS, MAX_FILTER_RADIUS);
+    let filter = match r.filter {
+        FilterDesc::Box => PixelFilter::Box,
+        FilterDesc::Triangle { radius: r } => PixelFilter::Triangle { radius: radius(r)? },
+        FilterDesc::Gaussian { radius: r, alpha } => PixelFilter::Gaussian {
+            radius: radius(r)?,
+            alpha: c.positive("filter.alpha", alpha)?,
+        },
+        FilterDesc::Mitchell {
+            radius: r,
+            b,
+            c: cc,
+        } => PixelFilter::Mitchell {
+            radius: radius(r)?,
+            b: c.range("filter.b", b, MIN_FRACTION, MAX_FRACTION)?,
+            c: c.range("filter.c", cc, MIN_FRACTION, MAX_FRACTION)?,
+        },
+        FilterDesc::BlackmanHarris { radius: r } => {
+            PixelFilter::BlackmanHarris { radius: radius(r)? }
+        }
+    };
+    let clamp = c.range("clamp_indirect", r.clamp_indirect, 0.0, f32::MAX)?;
     let s = RenderSettings {
         width: r.width,
         height: r.height,
@@ -43,6 +66,8 @@ pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
                 ViewDesc::Aces => crate::film::ToneCurve::Aces,
             },
         },
+        filter,
+        clamp_indirect: if clamp > 0.0 { clamp } else { f32::INFINITY },
     };
     validate_settings(&s, path)?;
     Ok(s)

@@ -122,6 +122,89 @@ pub struct RenderDesc {
     ///
     /// Default: `Clamp`; unit: —; range: `Clamp`, `Reinhard` or `Aces`.
     pub view: ViewDesc,
+    /// The pixel reconstruction filter: `Box` (each pixel averages its own area) or a
+    /// wider one whose samples are spread about the pixel centre by the filter's shape
+    /// and weighted by it (filter importance sampling, as pbrt-v4): `Triangle()`,
+    /// `Gaussian()`, `Mitchell()` or `BlackmanHarris()`, each with its parameters.
+    ///
+    /// Default: `Box`; unit: —; range: `Box`, `Triangle`, `Gaussian`, `Mitchell` or `BlackmanHarris`.
+    pub filter: FilterDesc,
+    /// Most radiance a reflected or refracted ray may bring back, per channel (its colour
+    /// is scaled down to fit): trades a little energy for the fireflies of rare bright
+    /// paths, as Cycles' indirect clamp. 0 turns it off.
+    ///
+    /// Default: `0.0`; unit: radiance; range: >= 0.
+    pub clamp_indirect: f32,
+}
+
+/// A pixel filter (the `filter` of [`RenderDesc`]); offsets and radii in pixels.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq)]
+pub enum FilterDesc {
+    /// Uniform over the pixel's square.
+    #[default]
+    Box,
+    /// `1 - |x| / radius`, separable.
+    Triangle {
+        /// Half-width.
+        ///
+        /// Default: `1.0`; unit: pixels; range: [`MIN_FILTER_RADIUS`]..=[`MAX_FILTER_RADIUS`].
+        #[serde(default = "default_one")]
+        radius: f32,
+    },
+    /// `exp(-alpha x²) - exp(-alpha radius²)`, separable; the defaults are pbrt-v4's
+    /// (a standard deviation of half a pixel).
+    Gaussian {
+        /// Half-width.
+        ///
+        /// Default: `1.5`; unit: pixels; range: [`MIN_FILTER_RADIUS`]..=[`MAX_FILTER_RADIUS`].
+        #[serde(default = "default_one_and_half")]
+        radius: f32,
+        /// Falloff: `1 / (2 sigma²)`.
+        ///
+        /// Default: `2.0`; unit: 1/pixels²; range: > 0.
+        #[serde(default = "default_two")]
+        alpha: f32,
+    },
+    /// Mitchell and Netravali's cubic, separable, with negative lobes that sharpen; the
+    /// defaults are pbrt's.
+    Mitchell {
+        /// Half-width.
+        ///
+        /// Default: `2.0`; unit: pixels; range: [`MIN_FILTER_RADIUS`]..=[`MAX_FILTER_RADIUS`].
+        #[serde(default = "default_two")]
+        radius: f32,
+        /// The B parameter (blur).
+        ///
+        /// Default: `0.33333334`; unit: —; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
+        #[serde(default = "default_third")]
+        b: f32,
+        /// The C parameter (ringing).
+        ///
+        /// Default: `0.33333334`; unit: —; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
+        #[serde(default = "default_third")]
+        c: f32,
+    },
+    /// The four-term Blackman–Harris window, separable; Cycles' default (a filter width
+    /// of 1.5 pixels) is a radius of 0.75.
+    BlackmanHarris {
+        /// Half-width.
+        ///
+        /// Default: `1.5`; unit: pixels; range: [`MIN_FILTER_RADIUS`]..=[`MAX_FILTER_RADIUS`].
+        #[serde(default = "default_one_and_half")]
+        radius: f32,
+    },
+}
+
+fn default_one_and_half() -> f32 {
+    1.5
+}
+
+fn default_two() -> f32 {
+    2.0
+}
+
+fn default_third() -> f32 {
+    1.0 / 3.0
 }
 
 /// A tone curve for display images (the `view` of [`RenderDesc`]).
@@ -152,6 +235,8 @@ impl Default for RenderDesc {
             alpha: false,
             exposure: 0.0,
             view: ViewDesc::Clamp,
+            filter: FilterDesc::Box,
+            clamp_indirect: 0.0,
         }
     }
 }

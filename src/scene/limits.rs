@@ -54,6 +54,11 @@ pub const MIN_OCTAVES: u32 = 1;
 /// Most octaves of a noise.
 pub const MAX_OCTAVES: u32 = 12;
 
+/// Smallest radius of a pixel filter, in pixels (a pixel's own half-width).
+pub const MIN_FILTER_RADIUS: f32 = 0.5;
+/// Largest radius of a pixel filter, in pixels.
+pub const MAX_FILTER_RADIUS: f32 = 8.0;
+
 /// Keys of a `Smooth` rotation track must turn less than this from one to the next, in
 /// degrees (per Euler angle).
 pub const MAX_SMOOTH_TURN: f32 = 180.0;

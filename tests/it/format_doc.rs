@@ -339,6 +339,8 @@ fn constant(name: &str) -> Option<String> {
         "MIN_EXPOSURE" => limits::MIN_EXPOSURE.to_string(),
         "MAX_GENERATED" => limits::MAX_GENERATED.to_string(),
         "MAX_EXPOSURE" => limits::MAX_EXPOSURE.to_string(),
+        "MIN_FILTER_RADIUS" => limits::MIN_FILTER_RADIUS.to_string(),
+        "MAX_FILTER_RADIUS" => limits::MAX_FILTER_RADIUS.to_string(),
         _ => return None,
     })
 }
@@ -474,6 +476,13 @@ fn template(key: &str) -> Option<(&'static str, &'static [(&'static str, &'stati
             &[("start", "0"), ("end", "1")],
         ),
         "CameraDesc" => ("Scene(version: 1, camera: ({}))", &[]),
+        "FilterDesc::Triangle" => ("Scene(version: 1, render: (filter: Triangle({})))", &[]),
+        "FilterDesc::Gaussian" => ("Scene(version: 1, render: (filter: Gaussian({})))", &[]),
+        "FilterDesc::Mitchell" => ("Scene(version: 1, render: (filter: Mitchell({})))", &[]),
+        "FilterDesc::BlackmanHarris" => (
+            "Scene(version: 1, render: (filter: BlackmanHarris({})))",
+            &[],
+        ),
         "ShutterDesc" => (
             "Scene(version: 1, camera: (shutter: ({})))",
             &[("close", "1.0")],

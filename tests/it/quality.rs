@@ -228,3 +228,134 @@ fn lens_needs_the_perspective_projection() {
     ));
     assert!(e.contains("projection.height"), "{e}");
 }
+
+/// The image of a step edge through `filter`: a glowing half-plane x < 0 seen by an
+/// orthographic camera at one scene unit per pixel, the edge on the border between
+/// columns 7 and 8 of a 16-pixel row.
+fn step_edge(filter: &str, spp: u32) -> Vec<f32> {
+    let mut s = scene(&make(
+        &format!("width: 16, height: 2, samples: {spp}, background: (0, 0, 0), filter: {filter}"),
+        "position: (0, 0, 10), look_at: (0, 0, 0), projection: Orthographic(height: 2.0)",
+        r#"(name: "glow", diffuse: Rgb(0, 0, 0), emission: (1, 1, 1))"#,
+        "",
+        r#"(name: "half", shape: Box(min: (-100, -100, -1), max: (0, 100, 0)), material: "glow")"#,
+    ));
+    let (film, _) = render(&mut s, 0);
+    (0..16).map(|x| film.get(x, 0).x).collect()
+}
+
+/// The step convolved with the 1D filter `f` at column `c`: the share of the filter's
+/// weight left of the edge, by a fine midpoint sum.
+fn convolved(f: &kinescope::sampling::filter::PixelFilter, c: u32) -> f32 {
+    let centre = c as f64 - 8.0 + 0.5;
+    let r = f.radius() as f64;
+    let n = 100_000;
+    let (mut left, mut all) = (0.0, 0.0);
+    for k in 0..n {
+        let u = -r + (k as f64 + 0.5) * 2.0 * r / n as f64;
+        let v = f64::from(f.eval(u as f32));
+        all += v;
+        if centre + u < 0.0 {
+            left += v;
+        }
+    }
+    (left / all).max(0.0) as f32
+}
+
+#[test]
+fn a_step_edge_is_the_analytic_convolution_of_the_step_with_each_filter() {
+    use kinescope::sampling::filter::PixelFilter;
+    let cases = [
+        ("Box", PixelFilter::Box),
+        ("Triangle()", PixelFilter::Triangle { radius: 1.0 }),
+        (
+            "Gaussian(radius: 2.0, alpha: 1.0)",
+            PixelFilter::Gaussian {
+                radius: 2.0,
+                alpha: 1.0,
+            },
+        ),
+        (
+            "Mitchell()",
+            PixelFilter::Mitchell {
+                radius: 2.0,
+                b: 1.0 / 3.0,
+                c: 1.0 / 3.0,
+            },
+        ),
+        (
+            "BlackmanHarris(radius: 3.0)",
+            PixelFilter::BlackmanHarris { radius: 3.0 },
+        ),
+    ];
+    for (text, filter) in cases {
+        let image = step_edge(text, 4096);
+        for (c, &got) in image.iter().enumerate() {
+            let want = convolved(&filter, c as u32);
+            assert!(
+                (got - want).abs() < 0.005,
+                "{text}: column {c} is {got}, the convolution {want}\n{image:?}"
+            );
+        }
+        // Wider filters reach further: the box keeps the edge inside one pixel border.
+        let spread = image.iter().filter(|&&v| v > 0.002 && v < 0.998).count();
+        let radius = filter.radius();
+        assert!(
+            spread as f32 <= 2.0 * radius + 1.0,
+            "{text}: {spread} columns in the ramp"
+        );
+    }
+    // Mitchell's negative lobe overshoots next to the edge, on the bright side.
+    assert!(step_edge("Mitchell()", 4096)[6] > 1.0);
+}
+
+#[test]
+fn filtered_frames_are_bit_identical_across_threads_and_passes() {
+    let text = kinescope::scene::SHOWCASE.replace("render: (", "render: (filter: Gaussian(), ");
+    assert_ne!(text, kinescope::scene::SHOWCASE);
+    let job = |n| {
+        kinescope::Job::new()
+            .size(48, 27)
+            .spp(4)
+            .threads(std::num::NonZeroUsize::new(n).unwrap())
+            .unwrap()
+    };
+    let (a, _) = crate::util::render_job(&mut scene(&text), &job(1), 0);
+    let (b, _) = crate::util::render_job(&mut scene(&text), &job(2), 0);
+    assert!(a == b, "filtered films differ across thread counts");
+    let (boxed, _) = crate::util::render_job(&mut scene(kinescope::scene::SHOWCASE), &job(2), 0);
+    assert!(a != boxed, "the filter changes the image");
+}
+
+#[test]
+fn the_indirect_clamp_caps_what_reflections_bring_back() {
+    // A rough mirror floor under a tiny, very bright glowing ball out of view: the
+    // reflection rays that find the ball are fireflies.
+    let text = |clamp: &str| {
+        make(
+            &format!("width: 32, height: 16, samples: 4, background: (0, 0, 0){clamp}"),
+            "position: (0, 1, 6), look_at: (0, 0, 0), fov: 30",
+            r#"(name: "rough", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1), roughness: 0.4),
+               (name: "glow", diffuse: Rgb(0, 0, 0), emission: (100, 50, 25))"#,
+            "",
+            r#"(name: "floor", shape: Plane(), material: "rough"),
+               (name: "sun", shape: Sphere(radius: 0.3), material: "glow", transform: (translate: (0, 3, -6)))"#,
+        )
+    };
+    let brightest = |text: &str| {
+        let (film, _) = render(&mut scene(text), 0);
+        film.pixels
+            .iter()
+            .map(|p| p.max_element())
+            .fold(0.0f32, f32::max)
+    };
+    let free = brightest(&text(""));
+    assert!(
+        free > 10.0,
+        "without a clamp some pixel sees the ball: {free}"
+    );
+    let capped = brightest(&text(", clamp_indirect: 1.0"));
+    assert!(capped <= 1.0 + 1e-6 && capped > 0.2, "{capped}");
+    // Off (0) is the same as leaving it out.
+    assert_eq!(brightest(&text(", clamp_indirect: 0.0")), free);
+}
