@@ -307,6 +307,39 @@ fn shade_point(
 ) -> Vec3A {
     let settings = &snap.settings;
     let m = sp.m;
+    let mut l = local_light(snap, sp, sampler, scratch);
+    if depth >= settings.max_depth {
+        // Inside a transparent object a hard cut would lose the light of every path
+        // still bouncing there: past the depth limit such a path goes on as one ray.
+        if !sp.outside && m.transparency > 0.0 {
+            l += interior_walk(snap, sp, weight, sampler, scratch);
+        }
+        return l;
+    }
+    let spec = Specular::at(sp, sampler);
+    let min = settings.min_weight;
+    let most = settings.clamp_indirect;
+    if let Some((r, w)) = specular_reflection(sp, &spec, weight, min) {
+        let arriving = radiance(snap, &r, depth + 1, w, Kind::Reflection, sampler, scratch);
+        l += spec.kr * clamped(arriving, most);
+    }
+    if let Some((r, w)) = specular_transmission(sp, &spec, weight, min) {
+        let arriving = radiance(snap, &r, depth + 1, w, Kind::Refraction, sampler, scratch);
+        l += spec.kt * clamped(arriving, most);
+    }
+    l
+}
+
+/// The light leaving `sp` towards the viewer by itself: emission, ambient and direct
+/// light from every light (not the reflected and refracted rays).
+fn local_light(
+    snap: &FrameSnapshot,
+    sp: &ShadingPoint,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> Vec3A {
+    let settings = &snap.settings;
+    let m = sp.m;
     let mut l = if sp.outside || m.emit_back {
         m.emission
     } else {
@@ -347,21 +380,78 @@ fn shade_point(
         }
     }
 
-    if depth >= settings.max_depth {
-        return l;
-    }
-    let spec = Specular::at(sp, sampler);
-    let min = settings.min_weight;
-    let most = settings.clamp_indirect;
-    if let Some((r, w)) = specular_reflection(sp, &spec, weight, min) {
-        let arriving = radiance(snap, &r, depth + 1, w, Kind::Reflection, sampler, scratch);
-        l += spec.kr * clamped(arriving, most);
-    }
-    if let Some((r, w)) = specular_transmission(sp, &spec, weight, min) {
-        let arriving = radiance(snap, &r, depth + 1, w, Kind::Refraction, sampler, scratch);
-        l += spec.kt * clamped(arriving, most);
-    }
     l
+}
+
+/// Bounces an interior path may take past the depth limit. Russian roulette ends most
+/// paths long before, but not those trapped by total internal reflection, which keep
+/// all their weight: in a rough glass ball they need hundreds of bounces to find a way
+/// out, and cutting them darkens its rim.
+const MAX_INTERIOR: u32 = 1024;
+
+/// The light along the rest of a path that reached the depth limit at `sp`, inside a
+/// transparent object, with weight `weight`: one ray at a time (a loop, not recursion),
+/// reflected or refracted with probabilities in proportion to their weights, kept with
+/// probability `min(1, weight)` (Russian roulette); each choice is divided out, so the
+/// estimate is unbiased. It ends where the path leaves for a surface that is not an
+/// interior one (shaded there by its local light only, as at the depth limit).
+fn interior_walk(
+    snap: &FrameSnapshot,
+    first: &ShadingPoint,
+    weight: f32,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> Vec3A {
+    let mut sum = Vec3A::ZERO;
+    let mut throughput = Vec3A::ONE;
+    let mut weight = weight;
+    let mut here;
+    let mut sp = first;
+    for _ in 0..MAX_INTERIOR {
+        let spec = Specular::at(sp, sampler);
+        let u = sampler.next_2d();
+        let survive = weight.min(1.0);
+        // (A NaN weight ends the path too.)
+        if u.x >= survive || survive.is_nan() {
+            break;
+        }
+        let (r, t) = (spec.kr.max_element(), spec.kt.max_element());
+        let p_reflect = if spec.refracted.is_some() && r + t > 0.0 {
+            r / (r + t)
+        } else {
+            1.0
+        };
+        let next = if u.y < p_reflect {
+            specular_reflection(sp, &spec, 1.0, 0.0)
+                .map(|(ray, _)| (ray, spec.kr, Kind::Reflection, p_reflect))
+        } else {
+            specular_transmission(sp, &spec, 1.0, 0.0)
+                .map(|(ray, _)| (ray, spec.kt, Kind::Refraction, 1.0 - p_reflect))
+        };
+        let Some((ray, coefficient, kind, p)) = next else {
+            break;
+        };
+        match kind {
+            Kind::Reflection => scratch.stats.reflection += 1,
+            Kind::Refraction => scratch.stats.refraction += 1,
+        }
+        // The path's weight from here on includes the roulette's boost (so that roulette
+        // does not boost the same path twice).
+        let step = coefficient / (p * survive);
+        throughput *= step;
+        weight *= step.max_element();
+        let Some(hit) = snap.geometry.intersect(&ray) else {
+            sum += throughput * snap.settings.background;
+            break;
+        };
+        here = ShadingPoint::new(snap, &ray, &hit);
+        sp = &here;
+        sum += throughput * local_light(snap, sp, sampler, scratch);
+        if sp.outside || sp.m.transparency <= 0.0 {
+            break;
+        }
+    }
+    sum
 }
 
 /// Radiance `c` scaled down, keeping its hue, so that no channel exceeds `most` (the
@@ -488,7 +578,17 @@ impl Specular {
             kr += Vec3A::splat(m.transparency * f);
             kt = m.tint * (m.transparency * (1.0 - f));
             if kt.max_element() > 0.0 {
-                refracted = refract(sp.wo, m_n, eta).filter(|t| t.dot(sp.n_g) < 0.0);
+                // A microfacet may bend the ray back above the surface (where the
+                // microsurface would scatter it again): mirrored below, it keeps its
+                // energy instead of being dropped.
+                refracted = refract(sp.wo, m_n, eta).map(|t| {
+                    let below = t.dot(sp.n_g);
+                    if below < 0.0 {
+                        t
+                    } else {
+                        (t - 2.0 * below * sp.n_g).normalize_or(-sp.n_g)
+                    }
+                });
             }
         }
         Specular {

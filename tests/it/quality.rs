@@ -359,3 +359,52 @@ fn the_indirect_clamp_caps_what_reflections_bring_back() {
     // Off (0) is the same as leaving it out.
     assert_eq!(brightest(&text(", clamp_indirect: 0.0")), free);
 }
+
+/// The mean and the farthest-from-0.5 pixel over a ball of material `m` in a white
+/// furnace (background 0.5, no lights, no ambient): a surface that neither absorbs nor
+/// emits must vanish into it.
+fn furnace(m: &str, spp: u32, depth: Option<u32>) -> (f32, f32) {
+    let depth = depth.map_or(String::new(), |d| format!(", max_depth: {d}"));
+    let mut s = scene(&make(
+        &format!("width: 40, height: 40, samples: {spp}, background: (0.5, 0.5, 0.5){depth}"),
+        "position: (0, 0, 4), look_at: (0, 0, 0), fov: 35",
+        &format!(r#"(name: "ball", diffuse: Rgb(0, 0, 0), {m})"#),
+        "",
+        r#"(name: "ball", shape: Sphere(radius: 1), material: "ball")"#,
+    ));
+    let (film, _) = render(&mut s, 0);
+    let cam = s.camera().camera(40, 40).at(0.0);
+    // Pixels whose whole square lies inside the ball's outline (its silhouette circle
+    // seen from 4 units: angular radius asin(1/4)).
+    let half = (0.25f32).asin().tan() / cam.tan_half_fov * 20.0 - 1.5;
+    let (mut sum, mut n, mut worst) = (0.0, 0, 0.5f32);
+    for y in 0..40 {
+        for x in 0..40 {
+            let (dx, dy) = (x as f32 + 0.5 - 20.0, y as f32 + 0.5 - 20.0);
+            if (dx * dx + dy * dy).sqrt() < half {
+                let v = film.get(x, y).x;
+                sum += v;
+                n += 1;
+                if (v - 0.5).abs() > (worst - 0.5).abs() {
+                    worst = v;
+                }
+            }
+        }
+    }
+    (sum / n as f32, worst)
+}
+
+#[test]
+fn rough_glass_and_metal_vanish_in_a_white_furnace() {
+    for roughness in [0.0, 0.1, 0.2, 0.3, 0.5] {
+        for m in [
+            format!("transparency: 1.0, ior: 1.5, roughness: {roughness}"),
+            format!("mirror: (1, 1, 1), roughness: {roughness}"),
+        ] {
+            let (mean, worst) = furnace(&m, 256, None);
+            eprintln!("{m}: mean {mean}, worst {worst}");
+            assert!((mean - 0.5).abs() < 0.01, "{m}: mean {mean}");
+            assert!((worst - 0.5).abs() < 0.025, "{m}: worst pixel {worst}");
+        }
+    }
+}

@@ -417,7 +417,11 @@ fn a_save_cancels_the_passes_of_the_render_before_it() {
     // Far more samples than can render before the save is seen.
     let served = Served::start(&text(0.8, 16384, 1));
     let stream = Stream::open(served.addr);
-    stream.until("a full-size pass", |n, v| n == "pass" && v["pass"] == 1);
+    // (A page that connects late hears of the passes so far in its hello.)
+    let full = |v: &Value| v["pass"].as_u64().is_some_and(|p| p >= 1);
+    stream.until("a full-size pass", |n, v| {
+        (n == "pass" && full(v)) || (n == "hello" && full(&v["pass"]))
+    });
     served.save(&text(0.2, 4, 1));
     let events = stream.until("the edit's render", finished(2));
     let names: Vec<(&str, u64)> = events
