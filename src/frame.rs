@@ -36,6 +36,9 @@ pub struct RenderSettings {
     pub view: crate::film::View,
     /// The pixel reconstruction filter.
     pub filter: crate::sampling::filter::PixelFilter,
+    /// Whether textures are averaged over each pixel's footprint (by ray differentials)
+    /// rather than sampled at a point.
+    pub filter_textures: bool,
     /// Most radiance per channel a reflected or refracted ray brings back (infinity: no
     /// clamp).
     pub clamp_indirect: f32,

@@ -23,6 +23,25 @@ pub struct Ray {
     pub t_max: f32,
 }
 
+/// The rays through the neighbouring pixels (one to the right, one down) that travel
+/// beside a ray: its differentials (Igehy 1999), which say how large a pixel is where
+/// the ray lands (for texture filtering).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayDiff {
+    /// Origin of the ray one pixel to the right.
+    pub rx_origin: Vec3A,
+    /// Its direction.
+    pub rx_dir: Vec3A,
+    /// Origin of the ray one pixel down.
+    pub ry_origin: Vec3A,
+    /// Its direction.
+    pub ry_dir: Vec3A,
+    /// Where the camera sample lies from the centre of the footprint's pixel, in
+    /// footprints (texture lookups centre on the pixel by undoing it; zero centres them
+    /// on the sample).
+    pub offset: Vec2,
+}
+
 impl Ray {
     /// A ray with no upper distance bound.
     pub fn new(origin: Vec3A, dir: Vec3A, time: f32) -> Self {

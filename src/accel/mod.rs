@@ -455,6 +455,12 @@ trait LeafShape: Sized {
     /// derivatives may be left at zero where they cost extra.
     fn surface(&self, o: Vec3A, d: Vec3A, hit: &LocalHit, detail: bool) -> LocalSurface;
 
+    /// One over the radius of curvature (object space; 0: flat, or not known).
+    #[inline(always)]
+    fn curvature(&self) -> f32 {
+        0.0
+    }
+
     /// Nearest hits of the rays of `lanes` (bit k for ray k, `w` the rays as a packet)
     /// before `w.t`: shortens `w.t` and records the hits in `out`. The default takes the
     /// rays one at a time.
@@ -561,6 +567,11 @@ impl LeafShape for f32 {
     #[inline(always)]
     fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
         sphere::intersect(o, d, *self, t_max)
+    }
+
+    #[inline(always)]
+    fn curvature(&self) -> f32 {
+        if *self > 0.0 { 1.0 / *self } else { 0.0 }
     }
 
     #[inline(always)]

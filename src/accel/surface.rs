@@ -27,6 +27,10 @@ pub struct Surface {
     pub normal_to_world: Mat3A,
     /// Material index.
     pub material: u32,
+    /// How fast the normal turns along the surface (one over the radius of curvature,
+    /// world units; 0 where flat or where the shape does not say): for the spread of
+    /// reflected ray differentials.
+    pub curvature: f32,
 }
 
 impl Geometry {
@@ -44,7 +48,7 @@ impl Geometry {
         /// The object-space surface with the matrices of the primitive at the ray's time.
         struct At<'a>(&'a Ray, &'a SceneHit, bool);
         impl PrimQuery<'_> for At<'_> {
-            type Out = (LocalSurface, Affine3A, Affine3A, u32);
+            type Out = (LocalSurface, Affine3A, Affine3A, u32, f32);
             #[inline(always)]
             fn run<S: LeafShape>(self, p: &Placed<S>) -> Self::Out {
                 let At(r, hit, detail) = self;
@@ -52,11 +56,23 @@ impl Geometry {
                 let o = object_from_world.transform_point3a(r.origin);
                 let d = object_from_world.transform_vector3a(r.dir);
                 let s = p.shape.surface(o, d, &hit.local, detail);
-                (s, object_from_world, world_from_object, p.material)
+                (
+                    s,
+                    object_from_world,
+                    world_from_object,
+                    p.material,
+                    p.shape.curvature(),
+                )
             }
         }
-        let (s, object_from_world, world_from_object, material) =
+        let (s, object_from_world, world_from_object, material, curvature) =
             self.on_prim(hit.prim, At(r, hit, detail));
+        // Object-space curvature over the transform's mean scale.
+        let curvature = if curvature != 0.0 {
+            curvature / world_from_object.matrix3.determinant().abs().cbrt()
+        } else {
+            0.0
+        };
         let normal_matrix = object_from_world.matrix3.transpose();
         let n_geom = (normal_matrix * s.n_geom).normalize();
         Surface {
@@ -73,6 +89,7 @@ impl Geometry {
             dpdv: world_from_object.transform_vector3a(s.dpdv),
             normal_to_world: normal_matrix,
             material,
+            curvature,
         }
     }
 }

@@ -508,6 +508,7 @@ mod tests {
             alpha: false,
             view: Default::default(),
             filter: crate::sampling::filter::PixelFilter::Box,
+            filter_textures: true,
             clamp_indirect: f32::INFINITY,
         };
         // A render of a scene older than the failed save keeps the error; one of a newer

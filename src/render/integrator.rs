@@ -19,13 +19,13 @@ use std::f32::consts::FRAC_1_PI;
 use super::RayStats;
 use crate::accel::{Occluder, SceneHit};
 use crate::frame::FrameSnapshot;
-use crate::math::{Ray, Vec2, Vec3A, offset_ray_origin};
+use crate::math::{Ray, RayDiff, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::Points4;
 use crate::sampling::warp::ggx_normal;
 use crate::shading::light::LightSample;
 use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
-use crate::shading::{Light, Material};
+use crate::shading::{Footprint, Light, Material};
 
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
@@ -58,12 +58,13 @@ enum Kind {
 pub fn shade_camera_ray(
     snap: &FrameSnapshot,
     ray: &Ray,
+    diff: Option<&RayDiff>,
     hit: Option<SceneHit>,
     sampler: &mut Sampler,
     scratch: &mut Scratch,
 ) -> Vec3A {
     scratch.stats.camera += 1;
-    shade(snap, ray, hit, 0, 1.0, sampler, scratch)
+    shade(snap, ray, diff, hit, 0, 1.0, sampler, scratch)
 }
 
 /// What a camera ray first hit, for the first-hit layers ([`Aovs`](crate::film::Aovs)).
@@ -90,12 +91,13 @@ pub struct FirstHit {
 pub fn shade_camera_ray_recorded(
     snap: &FrameSnapshot,
     ray: &Ray,
+    diff: Option<&RayDiff>,
     hit: &SceneHit,
     sampler: &mut Sampler,
     scratch: &mut Scratch,
 ) -> (Vec3A, FirstHit) {
     scratch.stats.camera += 1;
-    let sp = ShadingPoint::new(snap, ray, hit);
+    let sp = ShadingPoint::new(snap, ray, diff, hit);
     let first = first_hit(snap, ray, hit, &sp);
     (shade_point(snap, &sp, 0, 1.0, sampler, scratch), first)
 }
@@ -134,7 +136,7 @@ fn first_hit(snap: &FrameSnapshot, ray: &Ray, hit: &SceneHit, sp: &ShadingPoint)
             _ => (sp.p - camera.position).length(),
         },
         normal: sp.n_s,
-        albedo: sp.m.diffuse.eval(sp.uv, sp.p_object),
+        albedo: sp.m.diffuse.eval_over(sp.uv, sp.p_object, &sp.fp),
         motion,
         object: geom.object(hit.prim),
         material: geom.material(hit.prim),
@@ -142,9 +144,11 @@ fn first_hit(snap: &FrameSnapshot, ray: &Ray, hit: &SceneHit, sp: &ShadingPoint)
 }
 
 /// Radiance along a secondary ray.
+#[allow(clippy::too_many_arguments)]
 fn radiance(
     snap: &FrameSnapshot,
     ray: &Ray,
+    diff: Option<&RayDiff>,
     depth: u32,
     weight: f32,
     kind: Kind,
@@ -156,7 +160,7 @@ fn radiance(
         Kind::Refraction => scratch.stats.refraction += 1,
     }
     let hit = snap.geometry.intersect(ray);
-    shade(snap, ray, hit, depth, weight, sampler, scratch)
+    shade(snap, ray, diff, hit, depth, weight, sampler, scratch)
 }
 
 /// Where a ray met a surface, ready to shade: the material, and the point with its normals
@@ -180,12 +184,36 @@ struct ShadingPoint<'a> {
     outside: bool,
     /// The ray's time, inherited by every secondary ray.
     time: f32,
+    /// How far uv moves to the neighbouring pixels (zero without ray differentials).
+    fp: Footprint,
+    /// The point's and normal's change to the neighbouring pixels, for the differentials
+    /// of the rays it spawns (`None`: the ray had none).
+    diff: Option<SurfaceDiff>,
+}
+
+/// How a shading point changes from one pixel to the next (pbrt's `dpdx`, `dndx`...).
+#[derive(Clone, Copy)]
+struct SurfaceDiff {
+    dpdx: Vec3A,
+    dpdy: Vec3A,
+    dndx: Vec3A,
+    dndy: Vec3A,
+    /// The change of the direction towards the viewer.
+    dwodx: Vec3A,
+    dwody: Vec3A,
+    /// The camera sample's place in its footprint ([`RayDiff::offset`]).
+    offset: Vec2,
 }
 
 impl<'a> ShadingPoint<'a> {
     /// The shading point of `ray` at its hit `hit`, bump mapped, normals turned towards
     /// the viewer.
-    fn new(snap: &'a FrameSnapshot, ray: &Ray, hit: &SceneHit) -> ShadingPoint<'a> {
+    fn new(
+        snap: &'a FrameSnapshot,
+        ray: &Ray,
+        diff: Option<&RayDiff>,
+        hit: &SceneHit,
+    ) -> ShadingPoint<'a> {
         let geom = &snap.geometry;
         let m = &snap.materials[geom.material(hit.prim) as usize];
         let mut s = geom.surface_for(ray, hit, m.reads_uv());
@@ -212,6 +240,13 @@ impl<'a> ShadingPoint<'a> {
             // Interpolated normals can face away from the viewer near silhouettes.
             n_s = n_g;
         }
+        let (fp, diff) = match diff {
+            Some(d) => {
+                let sd = surface_diff(&s, n_s, wo, d);
+                (footprint(&s, &sd, m.reads_uv()), Some(sd))
+            }
+            None => (Footprint::POINT, None),
+        };
         ShadingPoint {
             m,
             p: s.p,
@@ -223,6 +258,8 @@ impl<'a> ShadingPoint<'a> {
             wo,
             outside,
             time: ray.time,
+            fp,
+            diff,
         }
     }
 
@@ -247,6 +284,105 @@ impl<'a> ShadingPoint<'a> {
             time: self.time,
             t_max: ls.distance * (1.0 - 1e-4),
         }
+    }
+}
+
+/// How the point, normal and view direction at surface `s` change towards the
+/// neighbouring pixels, from the ray differentials `d` of the ray that arrived there
+/// (pbrt-v4's `SurfaceInteraction::ComputeDifferentials`): the neighbouring rays meet
+/// the tangent plane at `p + dpdx` and `p + dpdy`.
+#[inline]
+fn surface_diff(s: &crate::accel::Surface, n_s: Vec3A, wo: Vec3A, d: &RayDiff) -> SurfaceDiff {
+    let n = s.n_geom;
+    let plane = n.dot(s.p);
+    let meet = |o: Vec3A, dir: Vec3A| {
+        let t = (plane - n.dot(o)) / n.dot(dir);
+        let q = o + dir * t - s.p;
+        // Parallel to the plane (a grazing neighbour): no usable difference.
+        if q.is_finite() { q } else { Vec3A::ZERO }
+    };
+    let dpdx = meet(d.rx_origin, d.rx_dir);
+    let dpdy = meet(d.ry_origin, d.ry_dir);
+    // The normal turns with the point over a curved surface.
+    let turn = |dp: Vec3A| (dp - n_s * n_s.dot(dp)) * s.curvature;
+    SurfaceDiff {
+        dpdx,
+        dpdy,
+        dndx: turn(dpdx),
+        dndy: turn(dpdy),
+        dwodx: -d.rx_dir.normalize_or_zero() - wo,
+        dwody: -d.ry_dir.normalize_or_zero() - wo,
+        offset: d.offset,
+    }
+}
+
+/// The uv footprint of a shading point (its change towards the neighbouring pixels, by
+/// least squares on the tangents), when the material reads uv.
+#[inline]
+fn footprint(s: &crate::accel::Surface, d: &SurfaceDiff, reads_uv: bool) -> Footprint {
+    if !reads_uv {
+        return Footprint::POINT;
+    }
+    let (a00, a01, a11) = (s.dpdu.dot(s.dpdu), s.dpdu.dot(s.dpdv), s.dpdv.dot(s.dpdv));
+    let det = a00 * a11 - a01 * a01;
+    let inv = if det.is_normal() { 1.0 / det } else { 0.0 };
+    let solve = |dp: Vec3A| {
+        let (b0, b1) = (s.dpdu.dot(dp), s.dpdv.dot(dp));
+        let uv = Vec2::new(a11 * b0 - a01 * b1, a00 * b1 - a01 * b0) * inv;
+        if uv.is_finite() {
+            uv.clamp(Vec2::splat(-1e8), Vec2::splat(1e8))
+        } else {
+            Vec2::ZERO
+        }
+    };
+    let (duv_dx, duv_dy) = (solve(d.dpdx), solve(d.dpdy));
+    Footprint {
+        duv_dx,
+        duv_dy,
+        shift: -(duv_dx * d.offset.x + duv_dy * d.offset.y),
+    }
+}
+
+/// The differentials of the ray reflected at `sp` about normal `n` into `wi` (pbrt-v4's
+/// specular reflection case of `SurfaceInteraction::SpawnRay`).
+#[inline]
+fn reflected_diff(sp: &ShadingPoint, d: &SurfaceDiff, n: Vec3A, wi: Vec3A) -> RayDiff {
+    let wo = sp.wo;
+    let cos = wo.dot(n);
+    let along = |dwo: Vec3A, dn: Vec3A| {
+        let dcos = dwo.dot(n) + wo.dot(dn);
+        wi - dwo + 2.0 * (cos * dn + dcos * n)
+    };
+    RayDiff {
+        rx_origin: sp.p + d.dpdx,
+        rx_dir: along(d.dwodx, d.dndx),
+        ry_origin: sp.p + d.dpdy,
+        ry_dir: along(d.dwody, d.dndy),
+        offset: d.offset,
+    }
+}
+
+/// The differentials of the ray refracted at `sp` about normal `n` (on the viewer's
+/// side) into `wi` (pbrt's specular transmission case, by the derivative of Snell's law).
+#[inline]
+fn refracted_diff(sp: &ShadingPoint, d: &SurfaceDiff, n: Vec3A, wi: Vec3A) -> RayDiff {
+    let wo = sp.wo;
+    // Relative index, incident over transmitted.
+    let e = if sp.outside { 1.0 / sp.m.ior } else { sp.m.ior };
+    let cos_i = wo.dot(n);
+    let cos_t = wi.dot(n).abs().max(1e-6);
+    let mu = e * cos_i - cos_t;
+    let along = |dwo: Vec3A, dn: Vec3A| {
+        let dcos = dwo.dot(n) + wo.dot(dn);
+        let dmu = (e - e * e * cos_i / cos_t) * dcos;
+        wi - e * dwo + mu * dn + dmu * n
+    };
+    RayDiff {
+        rx_origin: sp.p + d.dpdx,
+        rx_dir: along(d.dwodx, d.dndx),
+        ry_origin: sp.p + d.dpdy,
+        ry_dir: along(d.dwody, d.dndy),
+        offset: d.offset,
     }
 }
 
@@ -278,9 +414,11 @@ impl Lobes {
 /// Radiance leaving the nearest hit `hit` of `ray` (the background if none): emission,
 /// ambient, direct light from every light, then the specular ray tree.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn shade(
     snap: &FrameSnapshot,
     ray: &Ray,
+    diff: Option<&RayDiff>,
     hit: Option<SceneHit>,
     depth: u32,
     weight: f32,
@@ -289,7 +427,7 @@ fn shade(
 ) -> Vec3A {
     match hit {
         Some(hit) => {
-            let sp = ShadingPoint::new(snap, ray, &hit);
+            let sp = ShadingPoint::new(snap, ray, diff, &hit);
             shade_point(snap, &sp, depth, weight, sampler, scratch)
         }
         None => snap.settings.background,
@@ -320,11 +458,31 @@ fn shade_point(
     let min = settings.min_weight;
     let most = settings.clamp_indirect;
     if let Some((r, w)) = specular_reflection(sp, &spec, weight, min) {
-        let arriving = radiance(snap, &r, depth + 1, w, Kind::Reflection, sampler, scratch);
+        let d = sp.diff.map(|d| reflected_diff(sp, &d, spec.m_n, r.dir));
+        let arriving = radiance(
+            snap,
+            &r,
+            d.as_ref(),
+            depth + 1,
+            w,
+            Kind::Reflection,
+            sampler,
+            scratch,
+        );
         l += spec.kr * clamped(arriving, most);
     }
     if let Some((r, w)) = specular_transmission(sp, &spec, weight, min) {
-        let arriving = radiance(snap, &r, depth + 1, w, Kind::Refraction, sampler, scratch);
+        let d = sp.diff.map(|d| refracted_diff(sp, &d, spec.m_n, r.dir));
+        let arriving = radiance(
+            snap,
+            &r,
+            d.as_ref(),
+            depth + 1,
+            w,
+            Kind::Refraction,
+            sampler,
+            scratch,
+        );
         l += spec.kt * clamped(arriving, most);
     }
     l
@@ -348,11 +506,15 @@ fn local_light(
 
     // Local illumination: ambient + per light Lambert and normalised Blinn–Phong, with
     // `samples` stratified shadow rays per area light (umbra and penumbra).
-    let kd = m.diffuse.eval(sp.uv, sp.p_object) * (1.0 - m.transparency);
+    let kd = m.diffuse.eval_over(sp.uv, sp.p_object, &sp.fp) * (1.0 - m.transparency);
     l += settings.ambient * kd;
     if kd.max_element() > 0.0 || m.specular > 0.0 {
         let ks = match &m.specular_map {
-            Some(t) => m.specular * t.eval(sp.uv, sp.p_object).dot(Vec3A::splat(1.0 / 3.0)),
+            Some(t) => {
+                m.specular
+                    * t.eval_over(sp.uv, sp.p_object, &sp.fp)
+                        .dot(Vec3A::splat(1.0 / 3.0))
+            }
             None => m.specular,
         };
         let lobes = Lobes {
@@ -444,7 +606,7 @@ fn interior_walk(
             sum += throughput * snap.settings.background;
             break;
         };
-        here = ShadingPoint::new(snap, &ray, &hit);
+        here = ShadingPoint::new(snap, &ray, None, &hit);
         sp = &here;
         sum += throughput * local_light(snap, sp, sampler, scratch);
         if sp.outside || sp.m.transparency <= 0.0 {
@@ -558,7 +720,7 @@ impl Specular {
         // The mirror shares the light left by transparency, so mirror + Fresnel never
         // reflect more than arrives.
         let mut kr = match &m.mirror_map {
-            Some(t) => m.mirror * t.eval(sp.uv, sp.p_object),
+            Some(t) => m.mirror * t.eval_over(sp.uv, sp.p_object, &sp.fp),
             None => m.mirror,
         } * (1.0 - m.transparency);
         // Rough surfaces reflect and refract about a microfacet normal drawn from GGX

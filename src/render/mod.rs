@@ -20,11 +20,12 @@ use crate::error::{Error, Result};
 use crate::film::{Aovs, Film};
 use crate::frame::FrameSnapshot;
 use crate::math::Ray4;
-use crate::math::{Ray, Vec2, Vec3, Vec3A};
+use crate::math::{Ray, RayDiff, Vec2, Vec3, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::filter::FilterSampler;
 use crate::sampling::lanes::Points4;
 use crate::sampling::sampler::Dimension4;
+use crate::shading::Material;
 use glam::Vec4;
 pub use stats::RayStats;
 
@@ -369,6 +370,9 @@ struct CameraSetup<'f> {
     still: Option<Camera>,
     /// Places and weights samples about the pixel centre (`None`: the box filter).
     filter: Option<&'f FilterSampler>,
+    /// When some texture is filtered: camera rays carry differentials this many pixels
+    /// wide.
+    differentials: Option<f32>,
 }
 
 impl<'f> CameraSetup<'f> {
@@ -381,13 +385,34 @@ impl<'f> CameraSetup<'f> {
             shutter: snap.time_close - snap.time_open,
             still: (!snap.camera.is_moving()).then_some(snap.camera.base),
             filter,
+            // With the box filter every sample looks textures up over its whole pixel,
+            // centred on it: the pixel's exact texture average for a flat surface, at any
+            // sample count. Other filters spread samples by their shape: then each looks
+            // up a footprint about itself, shrunk with the sample count as pbrt-v4 does.
+            differentials: (s.filter_textures
+                && snap.materials.iter().any(Material::filters_textures))
+            .then(|| match filter {
+                None => 1.0,
+                Some(_) => (1.0 / (s.spp as f32).sqrt()).max(0.125),
+            }),
         }
     }
 }
 
-/// Camera rays of one sample index for four pixels, as rays and as a packet, and their
-/// filter weights.
-type CameraRays = ([Ray; 4], Ray4, Vec4);
+/// Camera rays of one sample index for four pixels: as rays and as a packet, their
+/// filter weights, and the camera samples that made them (for their differentials).
+#[derive(Clone, Copy)]
+struct CameraRays {
+    rays: [Ray; 4],
+    packet: Ray4,
+    weights: Vec4,
+    film_x: Vec4,
+    film_y: Vec4,
+    lens: Points4,
+    time: Vec4,
+    /// The samples' places in their pixels from the centres (pixels; box filter only).
+    offset: Points4,
+}
 
 /// Renders samples `samples` of one tile, four neighbouring pixels at a time (see
 /// [`pixel_samples`]), adding them to the tile's sums in `accum`; `None` if `cancel` was
@@ -411,11 +436,16 @@ fn render_tile(
         aov: Vec::with_capacity(if aovs { n } else { 0 }),
     };
     let blank = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0);
-    let mut batch: [CameraRays; BATCH] = [(
-        [blank; 4],
-        Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4]),
-        Vec4::ONE,
-    ); BATCH];
+    let mut batch: [CameraRays; BATCH] = [CameraRays {
+        rays: [blank; 4],
+        packet: Ray4::new([(Vec3A::ZERO, Vec3A::Z, 0.0); 4]),
+        weights: Vec4::ONE,
+        film_x: Vec4::ZERO,
+        film_y: Vec4::ZERO,
+        lens: Points4::ZERO,
+        time: Vec4::ZERO,
+        offset: Points4::ZERO,
+    }; BATCH];
     let w = accum.width as usize;
     for y in tile.y0..tile.y1 {
         if cancel.load(Ordering::Relaxed) {
@@ -514,11 +544,17 @@ fn pixel_samples(
         for (b, made) in batch[..count].iter_mut().enumerate() {
             *made = camera_rays(snap, setup, &dims, first + b as u32);
         }
-        for (b, (rays, packet, weights)) in batch[..count].iter().enumerate() {
+        for (b, made) in batch[..count].iter().enumerate() {
             let i = first + b as u32;
-            let hits = snap.geometry.intersect4_packet(rays, *packet);
+            let (rays, weights) = (&made.rays, made.weights);
+            let hits = snap.geometry.intersect4_packet(rays, made.packet);
             for k in 0..lanes {
                 let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
+                let diff = match (&hits[k], setup.differentials) {
+                    (Some(_), Some(scale)) => Some(camera_diff(snap, setup, made, k, scale)),
+                    _ => None,
+                };
+                let diff = diff.as_ref();
                 let l = match &hits[k] {
                     Some(hit) if cover => {
                         q.covered[k] += 1;
@@ -526,6 +562,7 @@ fn pixel_samples(
                             let (l, first) = integrator::shade_camera_ray_recorded(
                                 snap,
                                 &rays[k],
+                                diff,
                                 hit,
                                 &mut sampler,
                                 scratch,
@@ -536,6 +573,7 @@ fn pixel_samples(
                             integrator::shade_camera_ray(
                                 snap,
                                 &rays[k],
+                                diff,
                                 hits[k],
                                 &mut sampler,
                                 scratch,
@@ -548,9 +586,14 @@ fn pixel_samples(
                         q.weight[k] += weights[k];
                         continue;
                     }
-                    _ => {
-                        integrator::shade_camera_ray(snap, &rays[k], hits[k], &mut sampler, scratch)
-                    }
+                    _ => integrator::shade_camera_ray(
+                        snap,
+                        &rays[k],
+                        diff,
+                        hits[k],
+                        &mut sampler,
+                        scratch,
+                    ),
                 };
                 if l.is_finite() {
                     q.sum[k] += l.max(Vec3A::ZERO) * weights[k];
@@ -615,5 +658,47 @@ fn camera_rays(snap: &FrameSnapshot, setup: &CameraSetup, dims: &CameraDims, i: 
             (rays, Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max))))
         }
     };
-    (rays, packet, weights)
+    let half = Vec4::splat(0.5);
+    CameraRays {
+        rays,
+        packet,
+        weights,
+        film_x,
+        film_y,
+        lens: lens_u,
+        time,
+        offset: match setup.filter {
+            None => Points4 {
+                x: film_u.x - half,
+                y: film_u.y - half,
+            },
+            Some(_) => Points4::ZERO,
+        },
+    }
+}
+
+/// The differentials of camera ray `k` of `made`: the rays of the same lens point and
+/// time through film points `scale` pixels to the right and down (pbrt-v4 shrinks them
+/// with the sample count, as the pixel's samples already average its area).
+#[inline(never)]
+fn camera_diff(
+    snap: &FrameSnapshot,
+    setup: &CameraSetup,
+    made: &CameraRays,
+    k: usize,
+    scale: f32,
+) -> RayDiff {
+    let t = made.time[k];
+    let camera = setup.still.unwrap_or_else(|| snap.camera.at(t));
+    let film = Vec2::new(made.film_x[k], made.film_y[k]);
+    let lens = made.lens.get(k);
+    let rx = camera.generate_ray(film + Vec2::new(setup.inv.x * scale, 0.0), lens, t);
+    let ry = camera.generate_ray(film + Vec2::new(0.0, setup.inv.y * scale), lens, t);
+    RayDiff {
+        rx_origin: rx.origin,
+        rx_dir: rx.dir,
+        ry_origin: ry.origin,
+        ry_dir: ry.dir,
+        offset: made.offset.get(k) / scale,
+    }
 }

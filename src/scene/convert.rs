@@ -67,6 +67,7 @@ pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
             },
         },
         filter,
+        filter_textures: r.filter_textures,
         clamp_indirect: if clamp > 0.0 { clamp } else { f32::INFINITY },
     };
     validate_settings(&s, path)?;

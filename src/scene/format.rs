@@ -129,6 +129,14 @@ pub struct RenderDesc {
     ///
     /// Default: `Box`; unit: —; range: `Box`, `Triangle`, `Gaussian`, `Mitchell` or `BlackmanHarris`.
     pub filter: FilterDesc,
+    /// Average checker and image textures over each pixel's footprint, found by ray
+    /// differentials through the camera, mirrors and glass (a filtered checkerboard,
+    /// trilinear mip-mapped images), instead of sampling them at a point: distant
+    /// textures fade to their mean instead of shimmering. Solid textures (noise, marble,
+    /// wood) are always point sampled.
+    ///
+    /// Default: `true`; unit: —; range: `true` or `false`.
+    pub filter_textures: bool,
     /// Most radiance a reflected or refracted ray may bring back, per channel (its colour
     /// is scaled down to fit): trades a little energy for the fireflies of rare bright
     /// paths, as Cycles' indirect clamp. 0 turns it off.
@@ -236,6 +244,7 @@ impl Default for RenderDesc {
             exposure: 0.0,
             view: ViewDesc::Clamp,
             filter: FilterDesc::Box,
+            filter_textures: true,
             clamp_indirect: 0.0,
         }
     }

@@ -27,6 +27,10 @@ pub struct Image {
     pub height: u32,
     /// Linear RGB, row-major from the top-left.
     pub texels: Vec<Vec3A>,
+    /// The mip-map pyramid below this level, each half the size of the one before (2x2
+    /// box averages), down to 1x1; empty for images that are never filtered (height and
+    /// normal maps).
+    pub mips: Vec<Image>,
 }
 
 /// The sRGB electro-optical transfer function (8-bit code value to linear).
@@ -112,6 +116,7 @@ impl Image {
                     texels.extend(f.pixels().map(|p| Vec3A::new(p[0], p[1], p[2])));
                     texels
                 },
+                mips: Vec::new(),
             });
         }
         let rgb = img.to_rgb8();
@@ -121,7 +126,7 @@ impl Image {
                 if srgb { srgb_to_linear(c) } else { c }
             })
             .collect();
-        Ok(Image {
+        let mut image = Image {
             width: rgb.width(),
             height: rgb.height(),
             texels: {
@@ -130,7 +135,86 @@ impl Image {
                 }));
                 texels
             },
-        })
+            mips: Vec::new(),
+        };
+        image.mips = image
+            .pyramid()
+            .ok_or_else(|| err(format!("{w}x{h}: not enough memory for its mip-map levels")))?;
+        Ok(image)
+    }
+
+    /// An image from linear texels (row-major from the top-left), with its mip-map
+    /// pyramid. `None` if `texels` is not `width * height` long.
+    pub fn from_texels(width: u32, height: u32, texels: Vec<Vec3A>) -> Option<Image> {
+        if width == 0 || height == 0 || texels.len() != texels_len(width, height) {
+            return None;
+        }
+        let mut image = Image {
+            width,
+            height,
+            texels,
+            mips: Vec::new(),
+        };
+        image.mips = image.pyramid()?;
+        Some(image)
+    }
+
+    /// The levels below this one: each the 2x2 box average of the one above (an odd
+    /// last row or column averaged with the edge repeated), down to 1x1. `None` if they
+    /// do not fit in memory (about a third of this level's size).
+    fn pyramid(&self) -> Option<Vec<Image>> {
+        let mut levels: Vec<Image> = Vec::new();
+        loop {
+            let above = levels.last().unwrap_or(self);
+            let (w, h) = (above.width, above.height);
+            if w == 1 && h == 1 {
+                return Some(levels);
+            }
+            let (nw, nh) = (w.div_ceil(2), h.div_ceil(2));
+            let mut texels = Vec::new();
+            texels.try_reserve_exact(texels_len(nw, nh)).ok()?;
+            let at = |x: u32, y: u32| above.texels[(y.min(h - 1) * w + x.min(w - 1)) as usize];
+            for y in 0..nh {
+                for x in 0..nw {
+                    let (x2, y2) = (2 * x, 2 * y);
+                    let sum = at(x2, y2) + at(x2 + 1, y2) + at(x2, y2 + 1) + at(x2 + 1, y2 + 1);
+                    texels.push(sum * 0.25);
+                }
+            }
+            levels.push(Image {
+                width: nw,
+                height: nh,
+                texels,
+                mips: Vec::new(),
+            });
+        }
+    }
+
+    /// The colour over a footprint `width` texels of this level wide about `uv`:
+    /// trilinear interpolation between the two mip levels whose texels are nearest that
+    /// width (pbrt's trilinear lookup), the bilinear [`Image::sample`] for footprints of
+    /// a texel or less and for images without levels.
+    #[inline]
+    pub fn sample_filtered(&self, uv: Vec2, wrap: Wrap, width: f32) -> Vec3A {
+        if !(width > 1.0) || self.mips.is_empty() {
+            return self.sample(uv, wrap);
+        }
+        let lod = width.log2().min(self.mips.len() as f32);
+        let below = lod.floor();
+        let t = lod - below;
+        let level = |i: usize| {
+            if i == 0 {
+                self
+            } else {
+                &self.mips[(i - 1).min(self.mips.len() - 1)]
+            }
+        };
+        let i = below as usize;
+        let a = level(i).sample(uv, wrap);
+        if t == 0.0 || i >= self.mips.len() {
+            return a;
+        }
+        a.lerp(level(i + 1).sample(uv, wrap), t)
     }
 
     #[inline]
@@ -163,5 +247,43 @@ impl Image {
         let a = self.texel(ix, iy, wrap).lerp(self.texel(jx, iy, wrap), fx);
         let b = self.texel(ix, jy, wrap).lerp(self.texel(jx, jy, wrap), fx);
         a.lerp(b, fy)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pyramid_averages_down_to_one_texel() {
+        // 5 x 3: odd sizes repeat their last row and column.
+        let texels: Vec<Vec3A> = (0..15).map(|i| Vec3A::splat(i as f32)).collect();
+        let img = Image::from_texels(5, 3, texels).unwrap();
+        let sizes: Vec<(u32, u32)> = img.mips.iter().map(|m| (m.width, m.height)).collect();
+        assert_eq!(sizes, [(3, 2), (2, 1), (1, 1)]);
+        // Top-left of level 1: texels 0, 1, 5, 6.
+        assert_eq!(img.mips[0].texels[0].x, 3.0);
+        // Its right column: texels 4, 4, 9, 9 (the edge repeated).
+        assert_eq!(img.mips[0].texels[2].x, 6.5);
+        assert!(Image::from_texels(2, 2, vec![Vec3A::ZERO; 3]).is_none());
+    }
+
+    #[test]
+    fn wide_footprints_read_coarser_levels() {
+        // A 64 x 64 checker of single texels: its mean is 0.5.
+        let texels = (0..64 * 64)
+            .map(|i| Vec3A::splat(((i % 64 + i / 64) % 2) as f32))
+            .collect();
+        let img = Image::from_texels(64, 64, texels).unwrap();
+        let uv = Vec2::new(0.3, 0.6);
+        // A texel-wide footprint is the bilinear lookup itself.
+        assert_eq!(
+            img.sample_filtered(uv, Wrap::Repeat, 1.0),
+            img.sample(uv, Wrap::Repeat)
+        );
+        for width in [2.0, 3.0, 16.0, 1000.0] {
+            let c = img.sample_filtered(uv, Wrap::Repeat, width).x;
+            assert!((c - 0.5).abs() < 1e-6, "width {width}: {c}");
+        }
     }
 }

@@ -158,6 +158,15 @@ impl Material {
         })
     }
 
+    /// True if a texture of this material is filtered over the pixel's footprint
+    /// (checkers and images; see [`Texture::eval_over`]).
+    pub fn filters_textures(&self) -> bool {
+        let filtered = |t: &Texture| matches!(t, Texture::Checker { .. } | Texture::Image(_));
+        filtered(&self.diffuse)
+            || self.specular_map.as_ref().is_some_and(filtered)
+            || self.mirror_map.as_ref().is_some_and(filtered)
+    }
+
     /// True if shading reads texture coordinates or their derivatives (a texture other
     /// than a constant, or a bump map).
     #[inline]

@@ -11,4 +11,4 @@ pub mod texture;
 pub use keys::{LightKeys, MaterialKeys};
 pub use light::{Light, LightSample, PlacedLight};
 pub use material::{Bump, Material};
-pub use texture::Texture;
+pub use texture::{Footprint, Texture};

@@ -26,6 +26,56 @@ impl ImageMap {
     pub fn sample(&self, uv: Vec2) -> Vec3A {
         self.image.sample(uv * self.scale + self.offset, self.wrap)
     }
+
+    /// The colour over the footprint `fp` about `uv` (trilinear mip-mapping).
+    #[inline]
+    pub fn sample_over(&self, uv: Vec2, fp: &Footprint) -> Vec3A {
+        let texels = Vec2::new(self.image.width as f32, self.image.height as f32) * self.scale;
+        let width = (fp.duv_dx * texels)
+            .length()
+            .max((fp.duv_dy * texels).length());
+        self.image
+            .sample_filtered(uv * self.scale + self.offset, self.wrap, width)
+    }
+}
+
+/// How far texture coordinates move from one pixel to the next at a shading point (ray
+/// differentials, Igehy 1999): the area a texture lookup should average over. Zero is a
+/// point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Footprint {
+    /// Change of uv one pixel to the right.
+    pub duv_dx: Vec2,
+    /// Change of uv one pixel down.
+    pub duv_dy: Vec2,
+    /// Where the footprint is centred, from the looked-up point: the pixel centre for a
+    /// box-filtered image (so that every sample of a pixel averages the texture over the
+    /// same square, the pixel's), zero to centre it on the sample.
+    pub shift: Vec2,
+}
+
+impl Footprint {
+    /// A point: textures are sampled, not filtered.
+    pub const POINT: Footprint = Footprint {
+        duv_dx: Vec2::ZERO,
+        duv_dy: Vec2::ZERO,
+        shift: Vec2::ZERO,
+    };
+}
+
+/// `∫₀ˣ odd(t) dt` for the square wave `odd(t) = floor(t) mod 2` (1 on odd cells).
+#[inline]
+fn odd_integral(x: f32) -> f32 {
+    let half = x * 0.5;
+    let f = floor(half);
+    f + 2.0 * (half - f - 0.5).max(0.0)
+}
+
+/// The share of odd cells of a square wave of period 2 over `[x - r, x + r]`: its box
+/// filtered value (r > 0).
+#[inline]
+fn odd_share(x: f32, r: f32) -> f32 {
+    ((odd_integral(x + r) - odd_integral(x - r)) / (2.0 * r)).clamp(0.0, 1.0)
 }
 
 /// A colour texture.
@@ -82,6 +132,41 @@ pub enum Texture {
 }
 
 impl Texture {
+    /// The colour averaged over the footprint `fp` about a surface point with texture
+    /// coordinates `uv` and object-space position `p`: checkers by their box-filtered
+    /// closed form, images by trilinear mip-mapping; solid textures are point sampled.
+    /// A zero footprint is [`Texture::eval`].
+    #[inline]
+    pub fn eval_over(&self, uv: Vec2, p: Vec3A, fp: &Footprint) -> Vec3A {
+        if *fp == Footprint::POINT {
+            return self.eval(uv, p);
+        }
+        match self {
+            Texture::Checker { even, odd, size } => {
+                let s = (uv + fp.shift) / *size;
+                // Half the extent per axis of the footprint's parallelogram.
+                let r = ((fp.duv_dx.abs() + fp.duv_dy.abs()) / *size) * 0.5;
+                let cell = |x: f32, r: f32| !(r > 0.0) || floor(x - r) == floor(x + r);
+                if cell(s.x, r.x) && cell(s.y, r.y) {
+                    return self.eval(uv + fp.shift, p);
+                }
+                // An odd square is odd in exactly one of its coordinates.
+                let share1 = |x: f32, r: f32| {
+                    if r > 0.0 {
+                        odd_share(x, r)
+                    } else {
+                        (floor(x) as i64 & 1) as f32
+                    }
+                };
+                let (a, b) = (share1(s.x, r.x), share1(s.y, r.y));
+                let share = a + b - 2.0 * a * b;
+                even.lerp(*odd, share)
+            }
+            Texture::Image(m) => m.sample_over(uv + fp.shift, fp),
+            _ => self.eval(uv, p),
+        }
+    }
+
     /// The colour at a surface point with texture coordinates `uv` and object-space
     /// position `p`.
     #[inline]
@@ -133,5 +218,77 @@ impl Texture {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CHECKER: Texture = Texture::Checker {
+        even: Vec3A::ONE,
+        odd: Vec3A::ZERO,
+        size: 1.0,
+    };
+
+    fn over(uv: Vec2, dx: Vec2, dy: Vec2) -> f32 {
+        let fp = Footprint {
+            duv_dx: dx,
+            duv_dy: dy,
+            shift: Vec2::ZERO,
+        };
+        CHECKER.eval_over(uv, Vec3A::ZERO, &fp).x
+    }
+
+    #[test]
+    fn the_filtered_checker_is_the_share_of_even_squares_under_the_box() {
+        // Inside one square: the square's colour.
+        assert_eq!(over(Vec2::new(0.5, 0.5), Vec2::X * 0.2, Vec2::Y * 0.2), 1.0);
+        assert_eq!(over(Vec2::new(1.5, 0.5), Vec2::X * 0.2, Vec2::Y * 0.2), 0.0);
+        // Straddling a vertical edge: the box [0.8, 1.2] is half even.
+        assert!((over(Vec2::new(1.0, 0.5), Vec2::X * 0.4, Vec2::Y * 0.2) - 0.5).abs() < 1e-6);
+        // A quarter over the edge: [0.9, 1.3] is 1/4 even.
+        assert!((over(Vec2::new(1.1, 0.5), Vec2::X * 0.4, Vec2::Y * 0.2) - 0.25).abs() < 1e-5);
+        // Over a corner the four squares share equally.
+        assert!((over(Vec2::new(1.0, 1.0), Vec2::X * 0.4, Vec2::Y * 0.4) - 0.5).abs() < 1e-6);
+        // A box of whole periods is the mean, however it is placed; far out too.
+        for c in [Vec2::new(0.3, 0.7), Vec2::new(1234.5, -987.25)] {
+            assert!(
+                (over(c, Vec2::X * 4.0, Vec2::Y * 4.0) - 0.5).abs() < 1e-3,
+                "{c}"
+            );
+        }
+        // Against brute force: a fine grid of point samples over the box.
+        let (c, dx, dy) = (
+            Vec2::new(0.37, 2.81),
+            Vec2::new(0.9, 0.3),
+            Vec2::new(-0.2, 1.3),
+        );
+        let r = (dx.abs() + dy.abs()) * 0.5;
+        let n = 400;
+        let mut sum = 0.0;
+        for i in 0..n {
+            for j in 0..n {
+                let p = c - r + Vec2::new(i as f32 + 0.5, j as f32 + 0.5) / n as f32 * 2.0 * r;
+                sum += CHECKER.eval(p, Vec3A::ZERO).x;
+            }
+        }
+        let brute = sum / (n * n) as f32;
+        assert!(
+            (over(c, dx, dy) - brute).abs() < 2e-3,
+            "{} vs {brute}",
+            over(c, dx, dy)
+        );
+    }
+
+    #[test]
+    fn the_shift_moves_the_footprint() {
+        let fp = Footprint {
+            duv_dx: Vec2::X * 0.2,
+            duv_dy: Vec2::Y * 0.2,
+            shift: Vec2::new(1.0, 0.0),
+        };
+        // Looked up at (0.5, 0.5), centred on (1.5, 0.5): an odd square.
+        assert_eq!(CHECKER.eval_over(Vec2::splat(0.5), Vec3A::ZERO, &fp).x, 0.0);
     }
 }

@@ -408,3 +408,117 @@ fn rough_glass_and_metal_vanish_in_a_white_furnace() {
         }
     }
 }
+
+/// A 160 x 90 image of `entities` lit by ambient light alone (radiance = albedo), with
+/// `settings` added to the render block, seen from `camera`; the material "checker"
+/// has white and black squares of side 1, and `materials` adds others.
+fn checker_floor(
+    settings: &str,
+    camera: &str,
+    materials: &str,
+    entities: &str,
+) -> kinescope::film::Film {
+    let mut s = scene(&make(
+        &format!("width: 160, height: 90, ambient: (1, 1, 1), background: (0, 0, 0), {settings}"),
+        camera,
+        &format!(
+            r#"(name: "checker", diffuse: Checker(even: (1, 1, 1), odd: (0, 0, 0), size: 1.0)){materials}"#
+        ),
+        "",
+        entities,
+    ));
+    render(&mut s, 0).0
+}
+
+/// Root-mean-square difference of two films' red channels over rows `rows`.
+fn rms(a: &kinescope::film::Film, b: &kinescope::film::Film, rows: std::ops::Range<u32>) -> f32 {
+    let mut sum = 0.0;
+    let n = rows.len() as f32 * a.width as f32;
+    for y in rows {
+        for x in 0..a.width {
+            let d = a.get(x, y).x - b.get(x, y).x;
+            sum += d * d;
+        }
+    }
+    (sum / n).sqrt()
+}
+
+const LOW: &str = "position: (0, 1, 0), look_at: (0, 0.75, -10), fov: 40";
+const FLOOR: &str = r#"(name: "floor", shape: Plane(), material: "checker")"#;
+
+#[test]
+fn a_checker_floor_fades_to_the_horizon_at_one_sample_per_pixel() {
+    // The reference: 1024 point samples per pixel. The horizon is at row 41.
+    let reference = checker_floor("samples: 1024, filter_textures: false", LOW, "", FLOOR);
+    let point = checker_floor("samples: 1, filter_textures: false", LOW, "", FLOOR);
+    let filtered = checker_floor("samples: 1", LOW, "", FLOOR);
+    let (far, near) = (41..65, 65..90);
+    let (e_point, e_filtered) = (
+        rms(&point, &reference, far.clone()),
+        rms(&filtered, &reference, far),
+    );
+    assert!(
+        e_filtered * 4.0 <= e_point,
+        "far half: {e_filtered} filtered, {e_point} point sampled"
+    );
+    // Near, the squares stay as sharp as the reference's: each edge across a row is at
+    // most one grey pixel wide, and the near half is no further from the reference.
+    assert!(rms(&filtered, &reference, near.clone()) <= rms(&point, &reference, near));
+    for y in [75, 85] {
+        let grey = |f: &kinescope::film::Film| {
+            (0..160)
+                .filter(|&x| (0.05..0.95).contains(&f.get(x, y).x))
+                .count()
+        };
+        let edges = (1..160)
+            .filter(|&x| (reference.get(x, y).x > 0.5) != (reference.get(x - 1, y).x > 0.5))
+            .count();
+        assert!(grey(&filtered) <= grey(&reference) + edges, "row {y}");
+        assert!(edges >= 3, "row {y} crosses squares: {edges}");
+    }
+}
+
+#[test]
+fn a_flat_mirror_carries_the_pixel_footprint_unchanged() {
+    // A mirror floor at y = 0 reflecting a checker ceiling at y = 2 shows what a camera
+    // sees of a checker floor at y = -2 (the ceiling's mirror image), footprints and all.
+    let mirrored = checker_floor(
+        "samples: 1",
+        LOW,
+        r#", (name: "mirror", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1))"#,
+        r#"(name: "mirror", shape: Plane(), material: "mirror"),
+           (name: "ceiling", shape: Plane(normal: (0, -1, 0)), material: "checker", transform: (translate: (0, 2, 0)))"#,
+    );
+    let direct = checker_floor(
+        "samples: 1",
+        LOW,
+        "",
+        r#"(name: "below", shape: Plane(normal: (0, -1, 0)), material: "checker", transform: (translate: (0, -2, 0)))"#,
+    );
+    let e = rms(&mirrored, &direct, 47..90);
+    assert!(e < 0.01, "{e}");
+    // Without the footprint both alias, differently.
+    let mirrored_point = checker_floor(
+        "samples: 1, filter_textures: false",
+        LOW,
+        r#", (name: "mirror", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1))"#,
+        r#"(name: "mirror", shape: Plane(), material: "mirror"),
+           (name: "ceiling", shape: Plane(normal: (0, -1, 0)), material: "checker", transform: (translate: (0, 2, 0)))"#,
+    );
+    assert!(rms(&mirrored_point, &direct, 47..90) > 10.0 * e.max(1e-3));
+}
+
+#[test]
+fn clear_glass_of_index_one_carries_the_footprint_unchanged() {
+    let through = checker_floor(
+        "samples: 1",
+        LOW,
+        r#", (name: "pane", diffuse: Rgb(0, 0, 0), transparency: 1.0, ior: 1.0)"#,
+        &format!(
+            r#"{FLOOR}, (name: "pane", shape: Plane(), material: "pane", transform: (translate: (0, 0.5, 0)))"#
+        ),
+    );
+    let direct = checker_floor("samples: 1", LOW, "", FLOOR);
+    let e = rms(&through, &direct, 47..90);
+    assert!(e < 0.01, "{e}");
+}
