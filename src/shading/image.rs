@@ -196,7 +196,7 @@ impl Image {
     /// a texel or less and for images without levels.
     #[inline]
     pub fn sample_filtered(&self, uv: Vec2, wrap: Wrap, width: f32) -> Vec3A {
-        if !(width > 1.0) || self.mips.is_empty() {
+        if width.is_nan() || width <= 1.0 || self.mips.is_empty() {
             return self.sample(uv, wrap);
         }
         let lod = width.log2().min(self.mips.len() as f32);

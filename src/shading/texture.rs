@@ -146,7 +146,7 @@ impl Texture {
                 let s = (uv + fp.shift) / *size;
                 // Half the extent per axis of the footprint's parallelogram.
                 let r = ((fp.duv_dx.abs() + fp.duv_dy.abs()) / *size) * 0.5;
-                let cell = |x: f32, r: f32| !(r > 0.0) || floor(x - r) == floor(x + r);
+                let cell = |x: f32, r: f32| r.is_nan() || r <= 0.0 || floor(x - r) == floor(x + r);
                 if cell(s.x, r.x) && cell(s.y, r.y) {
                     return self.eval(uv + fp.shift, p);
                 }
