@@ -461,6 +461,17 @@ trait LeafShape: Sized {
         0.0
     }
 
+    /// Calls `f` with the object-space normal (either orientation) of every crossing of
+    /// `(o, d)` with the surface in `(0, t_max)`, in no particular but a fixed order (for
+    /// shadow rays filtered by transparent surfaces). By default the nearest hit only,
+    /// which is all there is for flat shapes.
+    #[inline(always)]
+    fn crossings(&self, o: Vec3A, d: Vec3A, t_max: f32, f: &mut impl FnMut(Vec3A)) {
+        if let Some(h) = self.hit(o, d, t_max) {
+            f(self.surface(o, d, &h, false).n_geom);
+        }
+    }
+
     /// Nearest hits of the rays of `lanes` (bit k for ray k, `w` the rays as a packet)
     /// before `w.t`: shortens `w.t` and records the hits in `out`. The default takes the
     /// rays one at a time.
@@ -574,6 +585,16 @@ impl LeafShape for f32 {
         if *self > 0.0 { 1.0 / *self } else { 0.0 }
     }
 
+    /// Both roots.
+    #[inline(always)]
+    fn crossings(&self, o: Vec3A, d: Vec3A, t_max: f32, f: &mut impl FnMut(Vec3A)) {
+        for t in sphere::roots(o, d, *self).into_iter().flatten() {
+            if t > 0.0 && t < t_max {
+                f(o + d * t);
+            }
+        }
+    }
+
     #[inline(always)]
     fn surface(&self, o: Vec3A, d: Vec3A, hit: &LocalHit, detail: bool) -> LocalSurface {
         sphere::surface(o, d, *self, hit, detail)
@@ -612,6 +633,19 @@ impl LeafShape for [Vec3A; 2] {
     #[inline(always)]
     fn hit(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
         aabox::intersect(o, d, self[0], self[1], t_max)
+    }
+
+    /// Entry and exit.
+    #[inline(always)]
+    fn crossings(&self, o: Vec3A, d: Vec3A, t_max: f32, f: &mut impl FnMut(Vec3A)) {
+        for (t, axis) in aabox::crossings(o, d, self[0], self[1])
+            .into_iter()
+            .flatten()
+        {
+            if t > 0.0 && t < t_max {
+                f(Vec3A::AXES[axis]);
+            }
+        }
     }
 
     #[inline(always)]
@@ -656,6 +690,12 @@ impl LeafShape for Arc<Mesh> {
     #[inline(always)]
     fn blocks_again(&self, sub: u32, o: Vec3A, d: Vec3A, t_max: f32) -> bool {
         self.triangle_hit(sub, o, d, t_max)
+    }
+
+    /// Every triangle crossed, in one traversal of the mesh's BVH.
+    #[inline(always)]
+    fn crossings(&self, o: Vec3A, d: Vec3A, t_max: f32, f: &mut impl FnMut(Vec3A)) {
+        self.for_each_crossing(o, d, t_max, |[a, b, c]| f((b - a).cross(c - a)));
     }
 
     #[inline(always)]

@@ -14,10 +14,8 @@
 
 use super::beam::{self, Beam, Candidates};
 use super::walk::padded;
-use super::{
-    Geometry, LeafShape, NO_PRIM, Occluder, Placed, PrimId, PrimQuery, SceneHit, plane, to_object,
-};
-use crate::math::{Aabb, Ray, Ray4, Vec3A, offset_ray_origin};
+use super::{Geometry, LeafShape, NO_PRIM, Occluder, Placed, PrimId, PrimQuery, plane, to_object};
+use crate::math::{Aabb, Ray, Ray4, Vec3A};
 use crate::shading::material::fresnel_dielectric;
 
 /// What a shadow ray keeps crossing one interface of a material that filters shadows
@@ -52,14 +50,35 @@ pub(super) struct Filtering {
     planes: Vec<u32>,
 }
 
+/// What the crossings of a world ray with one filtering primitive let through.
+struct Crossings<'r> {
+    r: &'r Ray,
+    filter: ShadowFilter,
+}
+
+impl PrimQuery<'_> for Crossings<'_> {
+    type Out = Vec3A;
+    #[inline(always)]
+    fn run<S: LeafShape>(self, p: &Placed<S>) -> Vec3A {
+        let (object_from_world, _) = p.placement.matrices(self.r.time);
+        let o = object_from_world.transform_point3a(self.r.origin);
+        let d = object_from_world.transform_vector3a(self.r.dir);
+        let to_world = object_from_world.matrix3.transpose();
+        let dir = self.r.dir.normalize();
+        let mut kept = Vec3A::ONE;
+        p.shape.crossings(o, d, self.r.t_max, &mut |n| {
+            let n = (to_world * n).normalize_or_zero();
+            kept *= self.filter.transmittance(n.dot(dir));
+        });
+        kept
+    }
+}
+
 /// More filtering primitives than this are found by traversing the BVH, not one by one.
 const FEW_FILTERS: usize = 64;
 
-/// A shadow ray crosses at most this many filtering interfaces; past them it is taken as
-/// blocked (its light would be well below notice anyway).
-const MAX_INTERFACES: u32 = 64;
-
-/// A shadow ray keeping less than this of its light is taken as blocked.
+/// A shadow ray keeping less than this of its light is taken as blocked (and so is one
+/// whose attenuation is not a number).
 const DARK: f32 = 1e-4;
 
 impl Geometry {
@@ -117,37 +136,42 @@ impl Geometry {
     }
 
     /// The product of what each filtering interface crossed by `r` in `(0, r.t_max)`
-    /// lets through (one with none); opaque surfaces are not looked at. The interfaces
-    /// are found nearest first, each past the one before.
+    /// lets through (one with none); opaque surfaces are not looked at. Every filtering
+    /// primitive the ray may meet lists its crossings once (a mesh in one traversal of its
+    /// BVH), in a fixed order.
     pub fn filtered(&self, r: &Ray) -> Vec3A {
         if self.filters.is_empty() || !self.may_cross_filter(r) {
             return Vec3A::ONE;
         }
-        let end = r.origin + r.dir * r.t_max;
-        let mut ray = *r;
+        let f = &self.filtering;
+        let n = self.leaves.len() as u32;
         let mut kept = Vec3A::ONE;
-        for _ in 0..MAX_INTERFACES {
-            let Some(hit) = self.nearest_filtering(&ray) else {
-                return kept;
-            };
-            let Some(filter) = self.filter_of(hit.prim) else {
-                return Vec3A::ZERO;
-            };
-            let s = self.surface_for(&ray, &hit, false);
-            let cos = s.n_geom.dot(ray.dir) / ray.dir.length();
-            kept *= filter.transmittance(cos);
-            // (NaN counts as dark)
-            if kept.max_element().partial_cmp(&DARK) != Some(std::cmp::Ordering::Greater) {
-                return Vec3A::ZERO;
-            }
-            // On, from just beyond the surface.
-            ray.origin = offset_ray_origin(s.p, if cos > 0.0 { s.n_geom } else { -s.n_geom });
-            ray.t_max = (end - ray.origin).dot(ray.dir) / ray.dir.length_squared();
-            if ray.t_max.is_nan() || ray.t_max <= 0.0 {
-                return kept;
+        for &i in &f.planes {
+            if let Some(filter) = self.filter_of(n + i) {
+                kept *= self.on_prim(n + i, Crossings { r, filter });
             }
         }
-        Vec3A::ZERO
+        let mut cross = |slot: usize| {
+            if let Some(filter) = self.filter_of(slot as PrimId) {
+                kept *= self.on_leaf(slot, Crossings { r, filter });
+            }
+        };
+        if f.slots.len() <= FEW_FILTERS {
+            for &slot in &f.slots {
+                cross(slot as usize);
+            }
+        } else {
+            // Visit every leaf the ray reaches, accepting none.
+            self.walk::<false>(r, r.t_max, |slot, _| {
+                cross(slot);
+                f32::INFINITY
+            });
+        }
+        if kept.max_element() >= DARK {
+            kept
+        } else {
+            Vec3A::ZERO
+        }
     }
 
     /// False if `r` misses every filtering primitive's bounds (when there are few).
@@ -165,50 +189,6 @@ impl Geometry {
             let far = t0.max(t1).min_element();
             !(near > far || far <= 0.0 || near >= r.t_max)
         })
-    }
-
-    /// The nearest hit of `r` in `(0, r.t_max)` among the filtering primitives.
-    fn nearest_filtering(&self, r: &Ray) -> Option<SceneHit> {
-        let f = &self.filtering;
-        let n = self.leaves.len() as u32;
-        let mut best: Option<SceneHit> = None;
-        let mut t_max = r.t_max;
-        for &i in &f.planes {
-            if let Some(h) = self.hit_plane(i as usize, r, t_max) {
-                t_max = h.t;
-                best = Some(SceneHit {
-                    prim: n + i,
-                    local: h,
-                });
-            }
-        }
-        let mut consider = |slot: usize, t: f32| match self.hit_prim(slot as PrimId, r, t) {
-            Some(h) if h.t < t => {
-                best = Some(SceneHit {
-                    prim: slot as PrimId,
-                    local: h,
-                });
-                h.t
-            }
-            _ => f32::INFINITY,
-        };
-        if f.slots.len() <= FEW_FILTERS {
-            for &slot in &f.slots {
-                let t = consider(slot as usize, t_max);
-                if t < t_max {
-                    t_max = t;
-                }
-            }
-        } else {
-            self.walk::<false>(r, t_max, |slot, t| {
-                if self.filter_of(slot as PrimId).is_some() {
-                    consider(slot, t)
-                } else {
-                    f32::INFINITY
-                }
-            });
-        }
-        best
     }
 
     /// True if anything opaque blocks `r` in `(0, r.t_max)` (anything at all when no

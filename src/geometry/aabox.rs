@@ -51,6 +51,32 @@ pub fn intersect(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, t_max: f32) -> Opti
     })
 }
 
+/// Where the line `o + t d` enters and leaves the box, each with the axis of the face
+/// crossed (`None` for a line that misses).
+#[inline]
+pub fn crossings(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A) -> Option<[(f32, usize); 2]> {
+    let inv = d.recip();
+    let t_lo = (min - o) * inv;
+    let t_hi = (max - o) * inv;
+    let nan = t_lo.is_nan_mask() | t_hi.is_nan_mask();
+    let near3 = Vec3A::select(nan, Vec3A::NEG_INFINITY, t_lo.min(t_hi));
+    let far3 = Vec3A::select(nan, Vec3A::INFINITY, t_lo.max(t_hi));
+    let (near, far) = (near3.max_element(), far3.min_element());
+    if near.is_nan() || far.is_nan() || near > far {
+        return None;
+    }
+    let axis = |v: Vec3A, t: f32| {
+        if v.x == t {
+            0
+        } else if v.y == t {
+            1
+        } else {
+            2
+        }
+    };
+    Some([(near, axis(near3, near)), (far, axis(far3, far))])
+}
+
 /// Surface at a hit: outward face normal; `uv` are in-face coordinates in object units,
 /// oriented so that `u × v` is the outward normal and `v` points up (+Y) on side faces.
 #[inline]

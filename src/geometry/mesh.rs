@@ -212,6 +212,21 @@ impl Mesh {
         if miss { None } else { found }
     }
 
+    /// Calls `f` with the corners of every triangle hit in `(0, t_max)`, in the BVH's
+    /// traversal order (one traversal that accepts no hit, so visits them all).
+    #[inline]
+    pub fn for_each_crossing(&self, o: Vec3A, d: Vec3A, t_max: f32, mut f: impl FnMut([Vec3A; 3])) {
+        let ray = crate::math::bvh_ray(o, d, t_max);
+        self.bvh.ray_traverse_miss(ray, |r, i| {
+            let v = self.corners(i);
+            let [a, b, c] = v;
+            if triangle::intersect_t(r.origin, r.direction, a, b, c, r.tmax) < r.tmax {
+                f(v);
+            }
+            f32::INFINITY
+        });
+    }
+
     /// True if triangle `i` is hit in `(0, t_max)`.
     #[inline]
     pub fn triangle_hit(&self, i: u32, o: Vec3A, d: Vec3A, t_max: f32) -> bool {

@@ -40,6 +40,28 @@ pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit
     })
 }
 
+/// Both roots of the ray `o + t d` with the sphere, nearer first, computed as
+/// [`intersect`] computes them (`None` for a ray that misses).
+#[inline]
+pub fn roots(o: Vec3A, d: Vec3A, radius: f32) -> Option<[f32; 2]> {
+    let a = d.length_squared();
+    let b_half = o.dot(d);
+    let c = o.length_squared() - radius * radius;
+    let perp = o - d * (b_half / a);
+    let disc = a * (radius * radius - perp.length_squared());
+    if disc.is_nan() || disc < 0.0 {
+        return None;
+    }
+    let root = disc.sqrt();
+    let q = if b_half < 0.0 {
+        -b_half + root
+    } else {
+        -b_half - root
+    };
+    let (t0, t1) = (q / a, c / q);
+    Some(if t0 > t1 { [t1, t0] } else { [t0, t1] })
+}
+
 /// [`intersect`] for four rays in SoA form (lanes as rays), the same operations per lane:
 /// the hit distances and the lanes (bit k for ray k) that hit in `(0, t_max)`.
 #[inline(always)]

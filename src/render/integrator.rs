@@ -445,7 +445,8 @@ fn shade_point(
 ) -> Vec3A {
     let settings = &snap.settings;
     let m = sp.m;
-    let mut l = local_light(snap, sp, sampler, scratch);
+    let glossy = Glossy::at(sp, depth, weight, settings);
+    let mut l = local_light(snap, sp, glossy.as_ref(), sampler, scratch);
     if depth >= settings.max_depth {
         // Inside a transparent object a hard cut would lose the light of every path
         // still bouncing there: past the depth limit such a path goes on as one ray.
@@ -459,16 +460,21 @@ fn shade_point(
     let most = settings.clamp_indirect;
     if let Some((r, w)) = specular_reflection(sp, &spec, weight, min) {
         let d = sp.diff.map(|d| reflected_diff(sp, &d, spec.m_n, r.dir));
-        let arriving = radiance(
-            snap,
-            &r,
-            d.as_ref(),
-            depth + 1,
-            w,
-            Kind::Reflection,
-            sampler,
-            scratch,
-        );
+        let arriving = match &glossy {
+            Some(g) if g.mis => {
+                glossy_reflection(snap, sp, g, &r, d.as_ref(), depth + 1, w, sampler, scratch)
+            }
+            _ => radiance(
+                snap,
+                &r,
+                d.as_ref(),
+                depth + 1,
+                w,
+                Kind::Reflection,
+                sampler,
+                scratch,
+            ),
+        };
         l += spec.kr * clamped(arriving, most);
     }
     if let Some((r, w)) = specular_transmission(sp, &spec, weight, min) {
@@ -493,6 +499,7 @@ fn shade_point(
 fn local_light(
     snap: &FrameSnapshot,
     sp: &ShadingPoint,
+    glossy: Option<&Glossy>,
     sampler: &mut Sampler,
     scratch: &mut Scratch,
 ) -> Vec3A {
@@ -508,7 +515,7 @@ fn local_light(
     // `samples` stratified shadow rays per area light (umbra and penumbra).
     let kd = m.diffuse.eval_over(sp.uv, sp.p_object, &sp.fp) * (1.0 - m.transparency);
     l += settings.ambient * kd;
-    if kd.max_element() > 0.0 || m.specular > 0.0 {
+    if kd.max_element() > 0.0 || m.specular > 0.0 || glossy.is_some() {
         let ks = match &m.specular_map {
             Some(t) => {
                 m.specular
@@ -537,7 +544,7 @@ fn local_light(
                     l += c;
                 }
             } else {
-                l += direct_area(snap, sp, &lobes, light, i, sampler, scratch);
+                l += direct_area(snap, sp, &lobes, glossy, light, i, sampler, scratch);
             }
         }
     }
@@ -608,7 +615,7 @@ fn interior_walk(
         };
         here = ShadingPoint::new(snap, &ray, None, &hit);
         sp = &here;
-        sum += throughput * local_light(snap, sp, sampler, scratch);
+        sum += throughput * local_light(snap, sp, None, sampler, scratch);
         if sp.outside || sp.m.transparency <= 0.0 {
             break;
         }
@@ -643,13 +650,134 @@ fn direct_point(
     (kept.max_element() > 0.0).then(|| lobes.reflected(sp, &ls, cos) * kept)
 }
 
+/// The rough mirror lobe of a shading point, sampled two ways: by the reflected ray
+/// (its GGX microfacet normal) and by area lights' samples. Each way alone is noisy
+/// where the other is good: a small bright light seen in a rough mirror is found by few
+/// reflected rays (fireflies), and a near-perfect mirror by few light samples. Multiple
+/// importance sampling (Veach and Guibas 1995, the power heuristic) weights each by how
+/// likely it was to find the direction.
+struct Glossy {
+    /// Mirror reflectance.
+    tint: Vec3A,
+    /// GGX width (`roughness²`).
+    alpha: f32,
+    /// Whether a reflected ray is traced too (not at the depth limit, nor when too faint):
+    /// without it the light samples take the whole lobe.
+    mis: bool,
+}
+
+impl Glossy {
+    /// The lobe of `sp` reached at `depth` with path weight `weight`: opaque rough
+    /// mirrors only (glass keeps its Fresnel-weighted rays alone).
+    fn at(
+        sp: &ShadingPoint,
+        depth: u32,
+        weight: f32,
+        settings: &crate::frame::RenderSettings,
+    ) -> Option<Glossy> {
+        let m = sp.m;
+        if m.roughness <= 0.0 || m.transparency > 0.0 {
+            return None;
+        }
+        let tint = match &m.mirror_map {
+            Some(t) => m.mirror * t.eval_over(sp.uv, sp.p_object, &sp.fp),
+            None => m.mirror,
+        };
+        let wr = weight * tint.max_element();
+        (tint.max_element() > 0.0).then_some(Glossy {
+            tint,
+            alpha: m.roughness * m.roughness,
+            mis: depth < settings.max_depth && wr >= settings.min_weight && wr > 0.0,
+        })
+    }
+
+    /// Density of the reflected ray's direction `wi` at `sp` (the GGX normal density
+    /// `D(m) cos θm` over the reflection Jacobian `4 |wo · m|`).
+    #[inline]
+    fn pdf(&self, sp: &ShadingPoint, wi: Vec3A) -> f32 {
+        let h = (sp.wo + wi).normalize_or_zero();
+        let cos_h = sp.n_s.dot(h);
+        if cos_h.is_nan() || cos_h <= 0.0 {
+            return 0.0;
+        }
+        let a2 = self.alpha * self.alpha;
+        let c2 = cos_h * cos_h;
+        let denom = c2 * (a2 - 1.0) + 1.0;
+        let d = a2 / (std::f32::consts::PI * denom * denom);
+        d * cos_h / (4.0 * sp.wo.dot(h).abs().max(1e-8))
+    }
+
+    /// What light sample `ls` (one of `n` of its light) reflects by this lobe, weighted
+    /// against the reflected ray. The lobe's BRDF times the cosine is `tint · pdf`, as
+    /// the reflected ray's estimate (its arriving radiance times `tint`) implies.
+    #[inline]
+    fn light_sample(&self, sp: &ShadingPoint, ls: &LightSample, n: u32) -> Vec3A {
+        let p = self.pdf(sp, ls.wi);
+        if p.is_nan() || p <= 0.0 {
+            return Vec3A::ZERO;
+        }
+        let w = if self.mis {
+            let q = n as f32 * ls.pdf;
+            let (p2, q2) = (p * p, q * q);
+            if q2.is_finite() { q2 / (q2 + p2) } else { 1.0 }
+        } else {
+            1.0
+        };
+        self.tint * ls.irradiance * (p * w)
+    }
+}
+
+/// The radiance along the reflected ray `r` of the rough mirror `g` at `sp`: where it
+/// meets the visible surface of an area light, that light's emission weighted against
+/// its light samples (see [`Glossy`]).
+#[allow(clippy::too_many_arguments)]
+fn glossy_reflection(
+    snap: &FrameSnapshot,
+    sp: &ShadingPoint,
+    g: &Glossy,
+    r: &Ray,
+    diff: Option<&RayDiff>,
+    depth: u32,
+    weight: f32,
+    sampler: &mut Sampler,
+    scratch: &mut Scratch,
+) -> Vec3A {
+    scratch.stats.reflection += 1;
+    let hit = snap.geometry.intersect(r);
+    let l = shade(snap, r, diff, hit, depth, weight, sampler, scratch);
+    let Some(hit) = hit else {
+        return l;
+    };
+    let Some(j) = snap.materials[snap.geometry.material(hit.prim) as usize].light else {
+        return l;
+    };
+    let Some(placed) = snap.lights.get(j as usize) else {
+        return l;
+    };
+    let light = match &placed.placement {
+        None => placed.light,
+        Some(_) => placed.at(sp.time),
+    };
+    let q = r.origin + r.dir * hit.local.t;
+    let p_light = light.samples() as f32 * light.pdf_towards(r.origin, q);
+    let p = g.pdf(sp, r.dir.normalize());
+    let (p2, q2) = (p * p, p_light * p_light);
+    if p2 + q2 > 0.0 && q2.is_finite() {
+        l * (p2 / (p2 + q2))
+    } else {
+        l
+    }
+}
+
 /// Light reflected from area light `light` (number `i`): the mean over its stratified
 /// sample set, whose shadow rays are answered together by one
 /// [`Visibility`](crate::accel::Visibility).
+#[allow(clippy::too_many_arguments)]
 fn direct_area(
     snap: &FrameSnapshot,
     sp: &ShadingPoint,
     lobes: &Lobes,
+    glossy: Option<&Glossy>,
     light: &Light,
     i: usize,
     sampler: &mut Sampler,
@@ -692,7 +820,11 @@ fn direct_area(
         let lit = visibility.unoccluded4(&rays, lanes);
         for k in 0..count {
             if lit & (1 << k) != 0 {
-                sum += lobes.reflected(sp, &samples[k], cos[k]) * visibility.filtered(&rays[k]);
+                let mut c = lobes.reflected(sp, &samples[k], cos[k]);
+                if let Some(g) = glossy {
+                    c += g.light_sample(sp, &samples[k], n);
+                }
+                sum += c * visibility.filtered(&rays[k]);
             }
         }
     }

@@ -67,12 +67,16 @@ pub struct LightSample {
     /// Irradiance estimate on a surface facing `wi` (before the receiver's cosine and
     /// visibility): exact for point and directional lights, unbiased for area lights.
     pub irradiance: Vec3A,
+    /// Probability density of drawing `wi`, per unit solid angle (infinite for point and
+    /// directional lights): the radiance arriving is `irradiance * pdf`.
+    pub pdf: f32,
 }
 
 const NONE: LightSample = LightSample {
     wi: Vec3A::Y,
     distance: 0.0,
     irradiance: Vec3A::ZERO,
+    pdf: 0.0,
 };
 
 /// A light of a frame: fixed in the world, or carried by a moving entity and placed at
@@ -239,6 +243,7 @@ impl Light {
                     wi: to / distance,
                     distance,
                     irradiance: intensity / d2,
+                    pdf: f32::INFINITY,
                 }
             }
             Light::Directional {
@@ -248,6 +253,7 @@ impl Light {
                 wi: -direction,
                 distance: f32::INFINITY,
                 irradiance,
+                pdf: f32::INFINITY,
             },
             Light::Rect {
                 corner,
@@ -273,6 +279,7 @@ impl Light {
                     wi,
                     distance,
                     irradiance: radiance_area * (cos_light / d2),
+                    pdf: d2 / (cos_light * edge_u.cross(edge_v).length()),
                 }
             }
             Light::Sphere {
@@ -309,7 +316,43 @@ impl Light {
                     wi,
                     distance,
                     irradiance: radiance * solid_angle,
+                    pdf: 1.0 / solid_angle,
                 }
+            }
+        }
+    }
+
+    /// The density (per unit solid angle) with which [`Light::sample`] from `p` draws the
+    /// direction towards `q`, a point on the light's surface; 0 for lights without extent
+    /// and for directions it never draws.
+    pub fn pdf_towards(&self, p: Vec3A, q: Vec3A) -> f32 {
+        match *self {
+            Light::Point { .. } | Light::Directional { .. } => 0.0,
+            Light::Rect {
+                edge_u,
+                edge_v,
+                normal,
+                ..
+            } => {
+                let to = q - p;
+                let d2 = to.length_squared();
+                let cos_light = -normal.dot(to) / d2.sqrt();
+                let area = edge_u.cross(edge_v).length();
+                if cos_light > 0.0 && area > 0.0 {
+                    d2 / (cos_light * area)
+                } else {
+                    0.0
+                }
+            }
+            Light::Sphere { center, radius, .. } => {
+                let dc2 = (center - p).length_squared();
+                let r2 = radius * radius;
+                if dc2 <= r2 {
+                    return 0.0;
+                }
+                let sin2_max = r2 / dc2;
+                let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+                1.0 / (TAU * (sin2_max / (1.0 + cos_max)))
             }
         }
     }

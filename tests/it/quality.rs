@@ -522,3 +522,84 @@ fn clear_glass_of_index_one_carries_the_footprint_unchanged() {
     let e = rms(&through, &direct, 47..90);
     assert!(e < 0.01, "{e}");
 }
+
+/// A rough mirror floor under a square ceiling lamp, seen at `spp`: the lamp as a light
+/// (`lamp`), or as a glowing slab the reflected rays alone can find (`!lamp`).
+fn rough_mirror(lamp: bool, spp: u32) -> kinescope::film::Film {
+    let (lights, glow) = if lamp {
+        (
+            "Rect(position: (0, 3, 0), size: (1, 1), intensity: 10, samples: 16)",
+            "",
+        )
+    } else {
+        (
+            "",
+            r#", (name: "slab", shape: Box(min: (-0.5, 3.0, -0.5), max: (0.5, 3.0001, 0.5)), material: "glow")"#,
+        )
+    };
+    let mut s = scene(&make(
+        &format!("width: 48, height: 32, samples: {spp}, background: (0, 0, 0)"),
+        "position: (0, 1.5, 5), look_at: (0, 0, 0), fov: 40",
+        r#"(name: "rough", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1), roughness: 0.3),
+           (name: "glow", diffuse: Rgb(0, 0, 0), emission: (10, 10, 10))"#,
+        lights,
+        &format!(r#"(name: "floor", shape: Plane(), material: "rough"){glow}"#),
+    ));
+    render(&mut s, 0).0
+}
+
+#[test]
+fn light_samples_and_reflected_rays_share_a_rough_mirror_highlight() {
+    let mean = |f: &kinescope::film::Film| {
+        f.pixels.iter().map(|p| p.x).sum::<f32>() / f.pixels.len() as f32
+    };
+    let truth = rough_mirror(false, 2048);
+    let mis = rough_mirror(true, 2048);
+    // The same light arrives whichever way it is found.
+    assert!(
+        (mean(&mis) - mean(&truth)).abs() < 0.02 * mean(&truth),
+        "{} vs {}",
+        mean(&mis),
+        mean(&truth)
+    );
+    // With few samples, the lamp's light samples take the fireflies out.
+    let noise =
+        |f: &kinescope::film::Film, reference: &kinescope::film::Film| rms(f, reference, 0..32);
+    let (with_mis, without) = (
+        noise(&rough_mirror(true, 16), &mis),
+        noise(&rough_mirror(false, 16), &truth),
+    );
+    assert!(
+        with_mis * 10.0 < without,
+        "noise {with_mis} with light samples, {without} without"
+    );
+}
+
+#[test]
+fn boxes_and_meshes_filter_shadows_as_spheres_do() {
+    // A glass cube between the light and the floor, as a box and as a closed mesh of
+    // twelve triangles: the light crosses two faces at normal incidence.
+    let cube_mesh = r#"Mesh(positions: [(-0.5, 1, -0.5), (0.5, 1, -0.5), (0.5, 2, -0.5), (-0.5, 2, -0.5),
+        (-0.5, 1, 0.5), (0.5, 1, 0.5), (0.5, 2, 0.5), (-0.5, 2, 0.5)],
+        triangles: [(0, 2, 1), (0, 3, 2), (4, 5, 6), (4, 6, 7), (0, 1, 5), (0, 5, 4),
+                    (3, 7, 6), (3, 6, 2), (0, 4, 7), (0, 7, 3), (1, 2, 6), (1, 6, 5)])"#;
+    for shape in ["Box(min: (-0.5, 1, -0.5), max: (0.5, 2, 0.5))", cube_mesh] {
+        let mut s = scene(&make(
+            "width: 64, height: 48, samples: 4, ambient: (0, 0, 0)",
+            "position: (0, 3, 6), look_at: (0, 0, 0), fov: 50",
+            &format!(r#"(name: "grey", diffuse: Rgb(0.5, 0.5, 0.5)), (name: "glass", {CLEAR})"#),
+            POINT,
+            &format!(
+                r#"(name: "floor", shape: Plane(), material: "grey"), (name: "cube", shape: {shape}, material: "glass")"#
+            ),
+        ));
+        let (film, _) = render(&mut s, 0);
+        let (x, y) = project(&s, Vec3A::ZERO);
+        let kept = film.get(x, y).x / (0.5 / PI);
+        let expect = (1.0 - R0) * (1.0 - R0);
+        assert!(
+            (kept - expect).abs() < 0.02 * expect,
+            "{shape}: kept {kept}, want {expect}"
+        );
+    }
+}
