@@ -80,6 +80,43 @@ impl Camera {
         Ray::new(Vec3A::from(o), Vec3A::from(d), time)
     }
 
+    /// The rays beside `ray` (made by [`Camera::generate_ray`] through film point `film`
+    /// and lens sample `lens`) through the film points `step.x` to the right and
+    /// `step.y` down, as (origin, direction) pairs whose directions are at the scale of
+    /// `ray.dir` to first order (not normalised): its ray differentials. Closed forms
+    /// for perspective and orthographic cameras (no second ray is generated).
+    pub fn differentials(
+        &self,
+        ray: &Ray,
+        film: Vec2,
+        lens: Vec2,
+        step: Vec2,
+    ) -> [(Vec3A, Vec3A); 2] {
+        let (o, d) = (ray.origin, ray.dir);
+        match self.projection {
+            Projection::Perspective => {
+                // The pinhole direction `D` (with `D · forward = 1`) moves by `δ` per film
+                // step; through the same lens point the ray's direction, at the ray's
+                // scale (`D / |D|`, or with a lens `(F - o) / |F - o|`, both
+                // `(d · forward)` per unit of `D`), moves by `δ (d · forward)`.
+                let span = 2.0 * self.tan_half_fov * d.dot(self.forward);
+                [
+                    (o, d + self.right * (span * self.aspect * step.x)),
+                    (o, d - self.up * (span * step.y)),
+                ]
+            }
+            Projection::Orthographic { height } => [
+                (o + self.right * (height * self.aspect * step.x), d),
+                (o - self.up * (height * step.y), d),
+            ],
+            Projection::Panoramic => {
+                let rx = self.generate_ray(film + Vec2::new(step.x, 0.0), lens, ray.time);
+                let ry = self.generate_ray(film + Vec2::new(0.0, step.y), lens, ray.time);
+                [(rx.origin, rx.dir), (ry.origin, ry.dir)]
+            }
+        }
+    }
+
     /// The camera carried by `m` (a parent's object-to-world transform): its lens centre
     /// as a point, its frame as directions (re-orthonormalised), its focus distance
     /// along the scaled view direction.
@@ -427,6 +464,48 @@ impl CameraSetup {
             fov_keys: self.fov_track.clone(),
             aperture_keys: self.aperture_track.clone(),
             focus_keys: self.focus_track.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed-form differentials point where the neighbouring pixels' rays do.
+    #[test]
+    fn differentials_match_the_neighbouring_rays() {
+        let mut lens = Camera::look_at(
+            Vec3A::new(0.3, 1.0, 4.0),
+            Vec3A::new(0.0, 0.2, 0.0),
+            Vec3A::Y,
+            40.0,
+            1.5,
+        );
+        let pinhole = lens;
+        lens.aperture = 0.2;
+        lens.focus_distance = 3.0;
+        let mut ortho = pinhole;
+        ortho.projection = Projection::Orthographic { height: 3.0 };
+        let step = Vec2::new(1.0 / 640.0, 1.0 / 480.0);
+        for cam in [pinhole, lens, ortho] {
+            for (film, u) in [
+                (Vec2::new(0.5, 0.5), Vec2::new(0.5, 0.5)),
+                (Vec2::new(0.1, 0.8), Vec2::new(0.9, 0.2)),
+                (Vec2::new(0.97, 0.03), Vec2::new(0.1, 0.7)),
+            ] {
+                let ray = cam.generate_ray(film, u, 0.0);
+                let [(ox, dx), (oy, dy)] = cam.differentials(&ray, film, u, step);
+                let rx = cam.generate_ray(film + Vec2::new(step.x, 0.0), u, 0.0);
+                let ry = cam.generate_ray(film + Vec2::new(0.0, step.y), u, 0.0);
+                for (o, d, r) in [(ox, dx, rx), (oy, dy, ry)] {
+                    assert!((o - r.origin).length() < 1e-5, "{cam:?}");
+                    let turn = (d.normalize() - r.dir).length();
+                    let moved = (r.dir - ray.dir).length();
+                    // Exact to first order: the error is a small part of the step.
+                    assert!(turn < 2e-3 * moved.max(1e-3) + 1e-6, "{turn} of {moved}");
+                }
+            }
         }
     }
 }

@@ -27,8 +27,8 @@ pub struct Surface {
     pub normal_to_world: Mat3A,
     /// Material index.
     pub material: u32,
-    /// How fast the normal turns along the surface (one over the radius of curvature,
-    /// world units; 0 where flat or where the shape does not say): for the spread of
+    /// How fast the normal turns along the surface (one over the radius of curvature, in
+    /// object units; 0 where flat or where the shape does not say): for the spread of
     /// reflected ray differentials.
     pub curvature: f32,
 }
@@ -67,12 +67,7 @@ impl Geometry {
         }
         let (s, object_from_world, world_from_object, material, curvature) =
             self.on_prim(hit.prim, At(r, hit, detail));
-        // Object-space curvature over the transform's mean scale.
-        let curvature = if curvature != 0.0 {
-            curvature / world_from_object.matrix3.determinant().abs().cbrt()
-        } else {
-            0.0
-        };
+
         let normal_matrix = object_from_world.matrix3.transpose();
         let n_geom = (normal_matrix * s.n_geom).normalize();
         Surface {

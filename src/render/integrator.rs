@@ -198,9 +198,10 @@ struct SurfaceDiff {
     dpdy: Vec3A,
     dndx: Vec3A,
     dndy: Vec3A,
-    /// The change of the direction towards the viewer.
-    dwodx: Vec3A,
-    dwody: Vec3A,
+    /// The neighbouring rays' directions (for the change of the direction towards the
+    /// viewer, `-normalize(rx_dir) - wo`, needed only by spawned rays).
+    rx_dir: Vec3A,
+    ry_dir: Vec3A,
     /// The camera sample's place in its footprint ([`RayDiff::offset`]).
     offset: Vec2,
 }
@@ -240,9 +241,11 @@ impl<'a> ShadingPoint<'a> {
             // Interpolated normals can face away from the viewer near silhouettes.
             n_s = n_g;
         }
-        let (fp, diff) = match diff {
+        // Differentials serve texture lookups here and the rays spawned from here.
+        let spawns = m.transparency > 0.0 || m.mirror.max_element() > 0.0;
+        let (fp, diff) = match diff.filter(|_| spawns || m.reads_uv()) {
             Some(d) => {
-                let sd = surface_diff(&s, n_s, wo, d);
+                let sd = surface_diff(&s, n_s, d);
                 (footprint(&s, &sd, m.reads_uv()), Some(sd))
             }
             None => (Footprint::POINT, None),
@@ -287,12 +290,12 @@ impl<'a> ShadingPoint<'a> {
     }
 }
 
-/// How the point, normal and view direction at surface `s` change towards the
+/// How the point and normal at surface `s` (shading normal `n_s`) change towards the
 /// neighbouring pixels, from the ray differentials `d` of the ray that arrived there
 /// (pbrt-v4's `SurfaceInteraction::ComputeDifferentials`): the neighbouring rays meet
 /// the tangent plane at `p + dpdx` and `p + dpdy`.
 #[inline]
-fn surface_diff(s: &crate::accel::Surface, n_s: Vec3A, wo: Vec3A, d: &RayDiff) -> SurfaceDiff {
+fn surface_diff(s: &crate::accel::Surface, n_s: Vec3A, d: &RayDiff) -> SurfaceDiff {
     let n = s.n_geom;
     let plane = n.dot(s.p);
     let meet = |o: Vec3A, dir: Vec3A| {
@@ -303,15 +306,23 @@ fn surface_diff(s: &crate::accel::Surface, n_s: Vec3A, wo: Vec3A, d: &RayDiff) -
     };
     let dpdx = meet(d.rx_origin, d.rx_dir);
     let dpdy = meet(d.ry_origin, d.ry_dir);
-    // The normal turns with the point over a curved surface.
-    let turn = |dp: Vec3A| (dp - n_s * n_s.dot(dp)) * s.curvature;
+    // The normal turns with the point over a curved surface (world curvature: the
+    // object's over the transform's mean scale, `|det|^(1/3)`, the normal matrix's
+    // reciprocal).
+    let (dndx, dndy) = if s.curvature != 0.0 {
+        let k = s.curvature * s.normal_to_world.determinant().abs().cbrt();
+        let turn = |dp: Vec3A| (dp - n_s * n_s.dot(dp)) * k;
+        (turn(dpdx), turn(dpdy))
+    } else {
+        (Vec3A::ZERO, Vec3A::ZERO)
+    };
     SurfaceDiff {
         dpdx,
         dpdy,
-        dndx: turn(dpdx),
-        dndy: turn(dpdy),
-        dwodx: -d.rx_dir.normalize_or_zero() - wo,
-        dwody: -d.ry_dir.normalize_or_zero() - wo,
+        dndx,
+        dndy,
+        rx_dir: d.rx_dir,
+        ry_dir: d.ry_dir,
         offset: d.offset,
     }
 }
@@ -353,11 +364,15 @@ fn reflected_diff(sp: &ShadingPoint, d: &SurfaceDiff, n: Vec3A, wi: Vec3A) -> Ra
         let dcos = dwo.dot(n) + wo.dot(dn);
         wi - dwo + 2.0 * (cos * dn + dcos * n)
     };
+    let (dwodx, dwody) = (
+        -d.rx_dir.normalize_or_zero() - wo,
+        -d.ry_dir.normalize_or_zero() - wo,
+    );
     RayDiff {
         rx_origin: sp.p + d.dpdx,
-        rx_dir: along(d.dwodx, d.dndx),
+        rx_dir: along(dwodx, d.dndx),
         ry_origin: sp.p + d.dpdy,
-        ry_dir: along(d.dwody, d.dndy),
+        ry_dir: along(dwody, d.dndy),
         offset: d.offset,
     }
 }
@@ -377,11 +392,15 @@ fn refracted_diff(sp: &ShadingPoint, d: &SurfaceDiff, n: Vec3A, wi: Vec3A) -> Ra
         let dmu = (e - e * e * cos_i / cos_t) * dcos;
         wi - e * dwo + mu * dn + dmu * n
     };
+    let (dwodx, dwody) = (
+        -d.rx_dir.normalize_or_zero() - wo,
+        -d.ry_dir.normalize_or_zero() - wo,
+    );
     RayDiff {
         rx_origin: sp.p + d.dpdx,
-        rx_dir: along(d.dwodx, d.dndx),
+        rx_dir: along(dwodx, d.dndx),
         ry_origin: sp.p + d.dpdy,
-        ry_dir: along(d.dwody, d.dndy),
+        ry_dir: along(dwody, d.dndy),
         offset: d.offset,
     }
 }

@@ -691,14 +691,15 @@ fn camera_diff(
     let t = made.time[k];
     let camera = setup.still.unwrap_or_else(|| snap.camera.at(t));
     let film = Vec2::new(made.film_x[k], made.film_y[k]);
-    let lens = made.lens.get(k);
-    let rx = camera.generate_ray(film + Vec2::new(setup.inv.x * scale, 0.0), lens, t);
-    let ry = camera.generate_ray(film + Vec2::new(0.0, setup.inv.y * scale), lens, t);
+    let step = Vec2::new(setup.inv.x * scale, setup.inv.y * scale);
+    let ray = &made.rays[k];
+    let [(rx_origin, rx_dir), (ry_origin, ry_dir)] =
+        camera.differentials(ray, film, made.lens.get(k), step);
     RayDiff {
-        rx_origin: rx.origin,
-        rx_dir: rx.dir,
-        ry_origin: ry.origin,
-        ry_dir: ry.dir,
+        rx_origin,
+        rx_dir,
+        ry_origin,
+        ry_dir,
         offset: made.offset.get(k) / scale,
     }
 }
