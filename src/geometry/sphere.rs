@@ -14,25 +14,7 @@ use std::f32::consts::{PI, TAU};
 /// equal numbers (pbrt-v4, §6.8.1).
 #[inline]
 pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit> {
-    let a = d.length_squared();
-    let b_half = o.dot(d);
-    let c = o.length_squared() - radius * radius;
-    // |o - (o·d / d·d) d|², the squared distance from the centre to the line.
-    let perp = o - d * (b_half / a);
-    let disc = a * (radius * radius - perp.length_squared());
-    if disc < 0.0 {
-        return None;
-    }
-    let root = disc.sqrt();
-    let q = if b_half < 0.0 {
-        -b_half + root
-    } else {
-        -b_half - root
-    };
-    let (mut t0, mut t1) = (q / a, c / q);
-    if t0 > t1 {
-        std::mem::swap(&mut t0, &mut t1);
-    }
+    let [t0, t1] = roots(o, d, radius)?;
     let t = if t0 > 0.0 { t0 } else { t1 };
     (t > 0.0 && t < t_max).then_some(LocalHit {
         t,
@@ -40,16 +22,17 @@ pub fn intersect(o: Vec3A, d: Vec3A, radius: f32, t_max: f32) -> Option<LocalHit
     })
 }
 
-/// Both roots of the ray `o + t d` with the sphere, nearer first, computed as
-/// [`intersect`] computes them (`None` for a ray that misses).
+/// Both roots of the ray `o + t d` with the sphere, nearer first (`None` for a ray that
+/// misses). [`intersect`] keeps the nearer one in front.
 #[inline]
 pub fn roots(o: Vec3A, d: Vec3A, radius: f32) -> Option<[f32; 2]> {
     let a = d.length_squared();
     let b_half = o.dot(d);
     let c = o.length_squared() - radius * radius;
+    // |o - (o·d / d·d) d|², the squared distance from the centre to the line.
     let perp = o - d * (b_half / a);
     let disc = a * (radius * radius - perp.length_squared());
-    if disc.is_nan() || disc < 0.0 {
+    if disc < 0.0 {
         return None;
     }
     let root = disc.sqrt();

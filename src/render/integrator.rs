@@ -354,6 +354,21 @@ fn footprint(s: &crate::accel::Surface, d: &SurfaceDiff, reads_uv: bool) -> Foot
     }
 }
 
+/// The differentials of a ray spawned at `sp`: from the neighbouring points, in the
+/// directions `along(dwo, dn)` gives for the change of the view direction and normal
+/// towards each neighbour.
+#[inline]
+fn spawned(sp: &ShadingPoint, d: &SurfaceDiff, along: impl Fn(Vec3A, Vec3A) -> Vec3A) -> RayDiff {
+    let dwo = |dir: Vec3A| -dir.normalize_or_zero() - sp.wo;
+    RayDiff {
+        rx_origin: sp.p + d.dpdx,
+        rx_dir: along(dwo(d.rx_dir), d.dndx),
+        ry_origin: sp.p + d.dpdy,
+        ry_dir: along(dwo(d.ry_dir), d.dndy),
+        offset: d.offset,
+    }
+}
+
 /// The differentials of the ray reflected at `sp` about normal `n` into `wi` (pbrt-v4's
 /// specular reflection case of `SurfaceInteraction::SpawnRay`).
 #[inline]
@@ -364,17 +379,7 @@ fn reflected_diff(sp: &ShadingPoint, d: &SurfaceDiff, n: Vec3A, wi: Vec3A) -> Ra
         let dcos = dwo.dot(n) + wo.dot(dn);
         wi - dwo + 2.0 * (cos * dn + dcos * n)
     };
-    let (dwodx, dwody) = (
-        -d.rx_dir.normalize_or_zero() - wo,
-        -d.ry_dir.normalize_or_zero() - wo,
-    );
-    RayDiff {
-        rx_origin: sp.p + d.dpdx,
-        rx_dir: along(dwodx, d.dndx),
-        ry_origin: sp.p + d.dpdy,
-        ry_dir: along(dwody, d.dndy),
-        offset: d.offset,
-    }
+    spawned(sp, d, along)
 }
 
 /// The differentials of the ray refracted at `sp` about normal `n` (on the viewer's
@@ -392,17 +397,7 @@ fn refracted_diff(sp: &ShadingPoint, d: &SurfaceDiff, n: Vec3A, wi: Vec3A) -> Ra
         let dmu = (e - e * e * cos_i / cos_t) * dcos;
         wi - e * dwo + mu * dn + dmu * n
     };
-    let (dwodx, dwody) = (
-        -d.rx_dir.normalize_or_zero() - wo,
-        -d.ry_dir.normalize_or_zero() - wo,
-    );
-    RayDiff {
-        rx_origin: sp.p + d.dpdx,
-        rx_dir: along(dwodx, d.dndx),
-        ry_origin: sp.p + d.dpdy,
-        ry_dir: along(dwody, d.dndy),
-        offset: d.offset,
-    }
+    spawned(sp, d, along)
 }
 
 /// The local reflection model at a shading point: Lambert plus normalised Blinn–Phong.

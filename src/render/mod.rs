@@ -556,29 +556,19 @@ fn pixel_samples(
                 };
                 let diff = diff.as_ref();
                 let l = match &hits[k] {
-                    Some(hit) if cover => {
+                    // (Recording first hits implies recording coverage.)
+                    Some(hit) if aovs => {
                         q.covered[k] += 1;
-                        if aovs {
-                            let (l, first) = integrator::shade_camera_ray_recorded(
-                                snap,
-                                &rays[k],
-                                diff,
-                                hit,
-                                &mut sampler,
-                                scratch,
-                            );
-                            q.aov[k].add(&first);
-                            l
-                        } else {
-                            integrator::shade_camera_ray(
-                                snap,
-                                &rays[k],
-                                diff,
-                                hits[k],
-                                &mut sampler,
-                                scratch,
-                            )
-                        }
+                        let (l, first) = integrator::shade_camera_ray_recorded(
+                            snap,
+                            &rays[k],
+                            diff,
+                            hit,
+                            &mut sampler,
+                            scratch,
+                        );
+                        q.aov[k].add(&first);
+                        l
                     }
                     // A transparent film: a camera ray that misses adds no colour.
                     None if s.alpha => {
@@ -586,14 +576,19 @@ fn pixel_samples(
                         q.weight[k] += weights[k];
                         continue;
                     }
-                    _ => integrator::shade_camera_ray(
-                        snap,
-                        &rays[k],
-                        diff,
-                        hits[k],
-                        &mut sampler,
-                        scratch,
-                    ),
+                    hit => {
+                        if cover && hit.is_some() {
+                            q.covered[k] += 1;
+                        }
+                        integrator::shade_camera_ray(
+                            snap,
+                            &rays[k],
+                            diff,
+                            *hit,
+                            &mut sampler,
+                            scratch,
+                        )
+                    }
                 };
                 if l.is_finite() {
                     q.sum[k] += l.max(Vec3A::ZERO) * weights[k];

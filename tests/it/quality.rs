@@ -482,30 +482,30 @@ fn a_checker_floor_fades_to_the_horizon_at_one_sample_per_pixel() {
 fn a_flat_mirror_carries_the_pixel_footprint_unchanged() {
     // A mirror floor at y = 0 reflecting a checker ceiling at y = 2 shows what a camera
     // sees of a checker floor at y = -2 (the ceiling's mirror image), footprints and all.
-    let mirrored = checker_floor(
-        "samples: 1",
-        LOW,
-        r#", (name: "mirror", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1))"#,
-        r#"(name: "mirror", shape: Plane(), material: "mirror"),
-           (name: "ceiling", shape: Plane(normal: (0, -1, 0)), material: "checker", transform: (translate: (0, 2, 0)))"#,
-    );
+    let mirrored = |settings: &str| {
+        checker_floor(
+            settings,
+            LOW,
+            r#", (name: "mirror", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1))"#,
+            r#"(name: "mirror", shape: Plane(), material: "mirror"),
+               (name: "ceiling", shape: Plane(normal: (0, -1, 0)), material: "checker", transform: (translate: (0, 2, 0)))"#,
+        )
+    };
     let direct = checker_floor(
         "samples: 1",
         LOW,
         "",
         r#"(name: "below", shape: Plane(normal: (0, -1, 0)), material: "checker", transform: (translate: (0, -2, 0)))"#,
     );
-    let e = rms(&mirrored, &direct, 47..90);
+    let e = rms(&mirrored("samples: 1"), &direct, 47..90);
     assert!(e < 0.01, "{e}");
     // Without the footprint both alias, differently.
-    let mirrored_point = checker_floor(
-        "samples: 1, filter_textures: false",
-        LOW,
-        r#", (name: "mirror", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1))"#,
-        r#"(name: "mirror", shape: Plane(), material: "mirror"),
-           (name: "ceiling", shape: Plane(normal: (0, -1, 0)), material: "checker", transform: (translate: (0, 2, 0)))"#,
+    let point = rms(
+        &mirrored("samples: 1, filter_textures: false"),
+        &direct,
+        47..90,
     );
-    assert!(rms(&mirrored_point, &direct, 47..90) > 10.0 * e.max(1e-3));
+    assert!(point > 10.0 * e.max(1e-3), "{point} vs {e}");
 }
 
 #[test]
