@@ -603,3 +603,53 @@ fn boxes_and_meshes_filter_shadows_as_spheres_do() {
         );
     }
 }
+
+#[test]
+fn orthographic_and_panoramic_cameras_blur_with_motion_over_the_shutter() {
+    // A glowing ball moving 2 units along x while the shutter is open (velocity 2 units/s
+    // for a whole second): seen orthographically at 10 pixels a unit, its row is lit over
+    // its diameter plus the 20 pixels of travel, the middle fully and the ends by half.
+    let text = |camera: &str| {
+        make(
+            "width: 80, height: 40, samples: 64, fps: 1, background: (0, 0, 0)",
+            &format!(
+                "position: (0, 0, 10), look_at: (0, 0, 0), {camera}, shutter: (open: 0, close: 1)"
+            ),
+            r#"(name: "glow", diffuse: Rgb(0, 0, 0), emission: (1, 1, 1))"#,
+            "",
+            r#"(name: "ball", shape: Sphere(radius: 0.5), material: "glow", transform: (translate: (-1, 0, 0)), motion: (velocity: (2, 0, 0)))"#,
+        )
+    };
+    let (film, _) = render(
+        &mut scene(&text("projection: Orthographic(height: 4.0)")),
+        0,
+    );
+    let row: Vec<f32> = (0..80).map(|x| film.get(x, 20).x).collect();
+    let lit = row.iter().filter(|&&v| v > 0.01).count();
+    assert!((29..=31).contains(&lit), "{lit} pixels lit: {row:?}");
+    // The ball covers the path's middle while its centre is within half a unit of it:
+    // half of the shutter.
+    assert!((row[40] - 0.5).abs() < 0.05, "{}", row[40]);
+    // A still ball stays sharp: the blur comes from the shutter, not the projection.
+    let still = text("projection: Orthographic(height: 4.0)")
+        .replace("velocity: (2, 0, 0)", "velocity: (0, 0, 0)");
+    let (sharp, _) = render(&mut scene(&still), 0);
+    assert_eq!((0..80).filter(|&x| sharp.get(x, 20).x > 0.01).count(), 10);
+    // The panorama smears it along the longitude it sweeps (from -5.7° to +5.7° about
+    // the view direction: a few pixels either side of the centre), the still one not.
+    let (pano, _) = render(&mut scene(&text("projection: Panoramic")), 0);
+    let (pano_still, _) = render(
+        &mut scene(&still.replace(
+            "projection: Orthographic(height: 4.0)",
+            "projection: Panoramic",
+        )),
+        0,
+    );
+    let width = |f: &kinescope::film::Film| (0..80).filter(|&x| f.get(x, 20).x > 0.01).count();
+    assert!(
+        width(&pano) > width(&pano_still) + 1,
+        "{} vs {}",
+        width(&pano),
+        width(&pano_still)
+    );
+}
