@@ -305,6 +305,7 @@ where
                 poll: args.poll,
                 exit_after: args.exit_after,
                 limits: scene::ResourceLimits::from_env()?,
+                animation: args.overrides.animation.clone(),
                 load_hook: None,
                 live: None,
             };
@@ -406,7 +407,7 @@ where
 
 /// `kinescope check`.
 fn check(scene: &Path, json: bool) -> Result<()> {
-    let mut stage = load_scene(scene)?;
+    let mut stage = load_scene(scene, None)?;
     // Fail where a render of the scene's frames would: the bounds of every entity over
     // its frames stay in the working range. Every frame, up to a budget of entity-frames
     // (then that many, evenly spaced, ends included).
@@ -454,8 +455,9 @@ pub const CHECK_FRAMES: u64 = 100_000;
 
 /// Loads a scene file with the resource limits of the environment, printing the
 /// loader's warnings.
-fn load_scene(path: &Path) -> Result<Stage> {
-    let mut loader = scene::Loader::with_limits(scene::ResourceLimits::from_env()?);
+fn load_scene(path: &Path, animation: Option<&str>) -> Result<Stage> {
+    let mut loader = scene::Loader::with_limits(scene::ResourceLimits::from_env()?)
+        .playing(animation.map(str::to_string));
     let stage = loader.load_file(path);
     for w in &loader.warnings {
         warn(format_args!("warning: {w}"));
@@ -528,7 +530,7 @@ pub fn check_summary(stage: &Stage) -> String {
 /// `kinescope render`.
 fn render_command(args: RenderArgs) -> Result<()> {
     let shard = args.shard()?;
-    let stage = load_scene(&args.scene)?;
+    let stage = load_scene(&args.scene, args.overrides.animation.as_deref())?;
     let out = default_out(&args.scene);
     let mut job = args.overrides.job()?;
     job.shard = shard;
@@ -937,6 +939,10 @@ pub struct Overrides {
     /// Sampler seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// The animation imported glTF files play, by name (default: the scene's choice,
+    /// else each file's first).
+    #[arg(long, value_name = "NAME")]
+    pub animation: Option<String>,
 }
 
 impl Overrides {

@@ -34,6 +34,16 @@ pub enum Error {
         /// What is wrong with it.
         msg: String,
     },
+    /// A glTF file is malformed or uses what Kinescope cannot render.
+    #[error("{}: {context}: {msg}", path.display())]
+    Gltf {
+        /// The glTF file.
+        path: PathBuf,
+        /// Which part: `node "Wheel"`, `accessor 12`, `animation "Run"`, `file`.
+        context: String,
+        /// What is wrong.
+        msg: String,
+    },
     /// Reading or writing a file failed.
     #[error("{}: {err}", path.display())]
     Io {

@@ -36,6 +36,11 @@ pub enum Interpolation {
     /// Smooth: cubic Hermite through the keys with Catmull-Rom tangents (zero at the end
     /// keys); for rotations, slerp with an ease-in/ease-out parameter per segment.
     Smooth,
+    /// Each key's value holds until the next key (glTF's STEP, Blender's Constant).
+    Step,
+    /// Cubic Hermite with authored tangents, [`Track::tangents`] (glTF's CUBICSPLINE);
+    /// rotations interpolate the quaternion's components and normalise.
+    CubicSpline,
 }
 
 /// Keyframes of one channel, sorted by strictly increasing time (seconds). Before the
@@ -46,9 +51,22 @@ pub struct Track<T> {
     pub keys: Vec<(f32, T)>,
     /// Interpolation between keys.
     pub interpolation: Interpolation,
+    /// For [`Interpolation::CubicSpline`], each key's in- and out-tangent (value per
+    /// second); empty otherwise.
+    pub tangents: Vec<(T, T)>,
 }
 
 impl<T: Copy> Track<T> {
+    /// A track of `keys` interpolated by `interpolation` (not `CubicSpline`, which needs
+    /// tangents).
+    pub fn new(keys: Vec<(f32, T)>, interpolation: Interpolation) -> Track<T> {
+        Track {
+            keys,
+            interpolation,
+            tangents: Vec::new(),
+        }
+    }
+
     /// The segment containing `t`: `(i, s)` with `keys[i].0 <= t < keys[i + 1].0` and
     /// `s` in `[0, 1)`, or the held end key.
     #[inline]
@@ -81,6 +99,12 @@ impl Track<Vec3> {
         let (t1, p1) = k[i + 1];
         match self.interpolation {
             Interpolation::Linear => p0.lerp(p1, s),
+            Interpolation::Step => p0,
+            Interpolation::CubicSpline => {
+                let dt = t1 - t0;
+                let (m0, m1) = (self.tangents[i].1 * dt, self.tangents[i + 1].0 * dt);
+                hermite(p0, m0, p1, m1, s)
+            }
             Interpolation::Smooth => {
                 // Catmull-Rom tangents for non-uniform key times; zero at the ends.
                 let tangent = |j: usize| -> Vec3 {
@@ -91,15 +115,24 @@ impl Track<Vec3> {
                     }
                 };
                 let dt = t1 - t0;
-                let (m0, m1) = (tangent(i) * dt, tangent(i + 1) * dt);
-                let (s2, s3) = (s * s, s * s * s);
-                p0 * (2.0 * s3 - 3.0 * s2 + 1.0)
-                    + m0 * (s3 - 2.0 * s2 + s)
-                    + p1 * (-2.0 * s3 + 3.0 * s2)
-                    + m1 * (s3 - s2)
+                hermite(p0, tangent(i) * dt, p1, tangent(i + 1) * dt, s)
             }
         }
     }
+}
+
+/// The cubic Hermite curve from `p0` (tangent `m0`) to `p1` (tangent `m1`) at `s` in
+/// `[0, 1]`, tangents per unit of `s` (glTF's spline formula).
+#[inline]
+fn hermite<T>(p0: T, m0: T, p1: T, m1: T, s: f32) -> T
+where
+    T: std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+{
+    let (s2, s3) = (s * s, s * s * s);
+    p0 * (2.0 * s3 - 3.0 * s2 + 1.0)
+        + m0 * (s3 - 2.0 * s2 + s)
+        + p1 * (-2.0 * s3 + 3.0 * s2)
+        + m1 * (s3 - s2)
 }
 
 impl Track<Quat> {
@@ -110,11 +143,24 @@ impl Track<Quat> {
             Ok(seg) => seg,
             Err(held) => return held,
         };
+        let (q0, q1) = (self.keys[i].1, self.keys[i + 1].1);
         let s = match self.interpolation {
             Interpolation::Linear => s,
             Interpolation::Smooth => s * s * (3.0 - 2.0 * s),
+            Interpolation::Step => return q0,
+            Interpolation::CubicSpline => {
+                let dt = self.keys[i + 1].0 - self.keys[i].0;
+                let (m0, m1) = (self.tangents[i].1 * dt, self.tangents[i + 1].0 * dt);
+                let q = hermite(q0, m0, q1, m1, s);
+                // A curve through the origin (opposed tangents) falls back to the key.
+                return if q.length_squared() > 1e-12 {
+                    q.normalize()
+                } else {
+                    q0
+                };
+            }
         };
-        self.keys[i].1.slerp(self.keys[i + 1].1, s)
+        q0.slerp(q1, s)
     }
 }
 

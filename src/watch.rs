@@ -61,6 +61,8 @@ pub struct WatchOptions {
     pub exit_after: Option<u32>,
     /// Size limits on the files and images a scene references.
     pub limits: ResourceLimits,
+    /// The animation imported glTF files play (`--animation`).
+    pub animation: Option<String>,
     /// The live view to show renders in, pass by pass (`watch --serve`): each frame is
     /// then rendered progressively ([`Job::progressive`]).
     pub live: Option<Live>,
@@ -295,9 +297,15 @@ fn load(
     previous: (Option<u64>, &[PathBuf]),
     hook: Option<fn(&str)>,
 ) -> LoadOutcome {
-    let bytes = match read_settled(scene_path, loader.limits.file_bytes) {
-        Ok(bytes) => bytes,
-        Err(e) => return LoadOutcome::Unreadable(e),
+    // A glTF file is watched through the scene that imports it (the file is then one
+    // of its dependencies).
+    let bytes = if crate::scene::load::is_gltf(scene_path) {
+        crate::scene::load::gltf_scene_text(scene).into_bytes()
+    } else {
+        match read_settled(scene_path, loader.limits.file_bytes) {
+            Ok(bytes) => bytes,
+            Err(e) => return LoadOutcome::Unreadable(e),
+        }
     };
     let text = match crate::scene::load::scene_text(&bytes, scene) {
         Ok(text) => text,
@@ -630,7 +638,7 @@ impl<'a> Watcher<'a> {
             rx,
             debouncer,
             watches: Watches::default(),
-            loader: Some(Loader::with_limits(opts.limits)),
+            loader: Some(Loader::with_limits(opts.limits).playing(opts.animation.clone())),
             loading: None,
             deps: Vec::new(),
             last_hash: None,
@@ -720,7 +728,7 @@ impl<'a> Watcher<'a> {
             // A bug must not silence the watcher: a panic is reported like a broken
             // save, and the loader starts afresh (its caches may be half updated).
             let outcome = std::panic::catch_unwind(work).unwrap_or_else(|p| {
-                loader = Loader::with_limits(loader.limits);
+                loader = Loader::with_limits(loader.limits).playing(loader.animation.clone());
                 LoadOutcome::Read {
                     result: Err(Error::Internal(format!(
                         "while loading {}: {}",

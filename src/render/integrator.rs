@@ -554,7 +554,7 @@ fn local_light(
                 }
             };
             if !light.is_area() {
-                if let Some(c) = direct_point(snap, sp, &lobes, light, i, scratch) {
+                if let Some(c) = direct_point(snap, sp, &lobes, glossy, light, i, scratch) {
                     l += c;
                 }
             } else {
@@ -651,6 +651,7 @@ fn direct_point(
     snap: &FrameSnapshot,
     sp: &ShadingPoint,
     lobes: &Lobes,
+    glossy: Option<&Glossy>,
     light: &Light,
     i: usize,
     scratch: &mut Scratch,
@@ -661,7 +662,15 @@ fn direct_point(
     let kept = snap
         .geometry
         .transmittance(&sp.shadow_ray(&ls), &mut scratch.shadow_cache[i]);
-    (kept.max_element() > 0.0).then(|| lobes.reflected(sp, &ls, cos) * kept)
+    (kept.max_element() > 0.0).then(|| {
+        let mut c = lobes.reflected(sp, &ls, cos);
+        // A rough mirror's highlight: reflected rays never find a point or distant light
+        // (its density is a delta), so the light sample takes the whole lobe.
+        if let Some(g) = glossy {
+            c += g.light_sample(sp, &ls, 1);
+        }
+        c * kept
+    })
 }
 
 /// The rough mirror lobe of a shading point, sampled two ways: by the reflected ray

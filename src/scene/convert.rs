@@ -53,7 +53,7 @@ pub(super) fn settings(r: &RenderDesc, path: &Path) -> Result<RenderSettings> {
         max_depth: r.max_depth,
         min_weight: c.range("min_weight", r.min_weight, MIN_FRACTION, MAX_FRACTION)?,
         fps: c.range("fps", r.fps, MIN_FPS, MAX_FPS)?,
-        frames: r.frames.start..r.frames.end,
+        frames: r.frames.map_or(0..1, |f| f.start..f.end),
         seed: r.seed,
         background: c.color("background", r.background)?,
         ambient: c.color("ambient", r.ambient)?,
@@ -244,6 +244,7 @@ pub(super) fn checked_track(
     Ok(Track {
         keys: out,
         interpolation: interpolation(interpolation_desc),
+        tangents: Vec::new(),
     })
 }
 
@@ -278,6 +279,7 @@ fn interpolation(i: InterpolationDesc) -> Interpolation {
     match i {
         InterpolationDesc::Linear => Interpolation::Linear,
         InterpolationDesc::Smooth => Interpolation::Smooth,
+        InterpolationDesc::Step => Interpolation::Step,
     }
 }
 
@@ -285,6 +287,7 @@ fn vec_track(c: &Ctx, field: &str, t: &TrackDesc, kind: Key) -> Result<Track<Vec
     Ok(Track {
         keys: track_keys(c, field, t, kind)?,
         interpolation: interpolation(t.interpolation),
+        tangents: Vec::new(),
     })
 }
 
@@ -316,7 +319,12 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc, rotation_keys: &mut usize) -> Resu
                             format!("turns {turn}° from the previous key: keys of a Smooth rotation must be less than {MAX_SMOOTH_TURN}° apart (add keys, or use Linear)"),
                         ));
                     }
-                    let steps = (turn / 90.0).ceil().max(1.0) as usize;
+                    // A step holds each key: nothing in between to follow.
+                    let steps = if matches!(t.interpolation, InterpolationDesc::Step) {
+                        1
+                    } else {
+                        (turn / 90.0).ceil().max(1.0) as usize
+                    };
                     if steps > *rotation_keys {
                         return Err(c.err(
                             &format!("motion.rotate.keys[{i}].value"),
@@ -345,6 +353,7 @@ pub(super) fn motion(c: &Ctx, m: &MotionDesc, rotation_keys: &mut usize) -> Resu
             Some(Track {
                 keys: quats,
                 interpolation: interpolation(t.interpolation),
+                tangents: Vec::new(),
             })
         }
         None => None,
@@ -573,6 +582,10 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
                 })
                 .map_err(|e| c.err("shape.path", e))?;
             Shape::Mesh(mesh)
+        }
+        ShapeDesc::Gltf { .. } => {
+            // Expanded into its node tree before the entities are converted.
+            return Err(c.err("shape", "a glTF shape was not expanded"));
         }
         ShapeDesc::Sphere { radius } => Shape::Sphere {
             radius: c.length("shape.radius", *radius)?,

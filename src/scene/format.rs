@@ -56,6 +56,41 @@ pub struct SceneFile {
     /// Default: `[]`; unit: —; range: names unique.
     #[serde(default)]
     pub entities: Vec<EntityDesc>,
+    /// A glTF 2.0 scene (`.gltf` or `.glb`) whose nodes join `entities` (named as in the
+    /// file, made unique), with its lights and, unless told not to, its camera. The
+    /// settings written here apply on top; a material named here replaces the file's
+    /// material of that name.
+    ///
+    /// Default: none; unit: —; range: —.
+    #[serde(default)]
+    pub import: Option<ImportDesc>,
+}
+
+/// A glTF scene imported whole (the `import` of [`SceneFile`]).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImportDesc {
+    /// The `.gltf` or `.glb` file, relative to the scene file.
+    ///
+    /// Default: required; unit: —; range: a glTF 2.0 file.
+    pub path: String,
+    /// The animation to play, by name; none: the file's first (the command line's
+    /// `--animation` overrides it).
+    ///
+    /// Default: none; unit: —; range: a name of one of the file's animations.
+    #[serde(default)]
+    pub animation: Option<String>,
+    /// Look through the file's camera (its first, in node order), taking its placement,
+    /// field of view and projection, with the lens, focus and shutter of this scene's
+    /// `camera`; `false` keeps this scene's camera.
+    ///
+    /// Default: `true`; unit: —; range: `true` or `false`.
+    #[serde(default = "default_true")]
+    pub camera: bool,
+}
+
+fn default_true() -> bool {
+    true
 }
 
 /// Render settings. The command line's `--width`, `--height`, `--spp`, `--seed` and
@@ -89,9 +124,11 @@ pub struct RenderDesc {
     /// Default: `24.0`; unit: frames/s; range: [`MIN_FPS`]..=[`MAX_FPS`].
     pub fps: f32,
     /// Frames to render, a half-open range: `(start: 0, end: 24)` renders frames 0 to 23.
+    /// None: frame 0 alone, or every frame of an imported glTF animation (from its first
+    /// key's frame to its last's).
     ///
-    /// Default: `(start: 0, end: 1)`; unit: frames; range: —.
-    pub frames: FrameRangeDesc,
+    /// Default: none; unit: frames; range: —.
+    pub frames: Option<FrameRangeDesc>,
     /// Sampler seed: the same seed gives the same image.
     ///
     /// Default: `0`; unit: —; range: any.
@@ -236,7 +273,7 @@ impl Default for RenderDesc {
             max_depth: 8,
             min_weight: 0.002,
             fps: 24.0,
-            frames: FrameRangeDesc { start: 0, end: 1 },
+            frames: None,
             seed: 0,
             background: [0.0; 3],
             ambient: [0.0; 3],
@@ -1093,6 +1130,21 @@ pub enum ShapeDesc {
         /// Default: required; unit: —; range: an OBJ file.
         path: String,
     },
+    /// A glTF 2.0 file (`.gltf` or `.glb`): its node tree placed under this entity (which
+    /// becomes a group), each node an entity named `entity/node`, its meshes, materials
+    /// and lights, and its animation; a mesh used by several nodes is one BVH.
+    Gltf {
+        /// The file, relative to the scene file.
+        ///
+        /// Default: required; unit: —; range: a glTF 2.0 file.
+        path: String,
+        /// The animation to play, by name; none: the file's first (the command line's
+        /// `--animation` overrides it).
+        ///
+        /// Default: none; unit: —; range: a name of one of the file's animations.
+        #[serde(default)]
+        animation: Option<String>,
+    },
     /// An inline indexed triangle mesh; entities with identical meshes share one BVH.
     Mesh {
         /// Vertex positions.
@@ -1224,6 +1276,8 @@ pub enum InterpolationDesc {
     Linear,
     /// Smooth through the keys (Catmull-Rom; eased slerp for rotations).
     Smooth,
+    /// Each key's value holds until the next key (a cut; Blender's Constant).
+    Step,
 }
 
 /// Camera animation: keyed position and look-at point (times in seconds).

@@ -55,8 +55,12 @@ pub struct Loader {
     pub limits: ResourceLimits,
     /// Set to stop a load early (with `Error::Cancelled`): checked between entities.
     pub cancel: Option<Arc<AtomicBool>>,
-    /// Notes on the last load that are not errors (a byte-order mark skipped).
+    /// Notes on the last load that are not errors (a byte-order mark skipped, what a
+    /// glTF import approximated).
     pub warnings: Vec<String>,
+    /// The animation every imported glTF file plays (the command line's `--animation`),
+    /// overriding the scene's choice.
+    pub animation: Option<String>,
 }
 
 impl Loader {
@@ -68,8 +72,18 @@ impl Loader {
         }
     }
 
-    /// Reads and loads the scene file at `path`.
+    /// This loader, with imported glTF files playing `animation`.
+    pub fn playing(mut self, animation: Option<String>) -> Loader {
+        self.animation = animation;
+        self
+    }
+
+    /// Reads and loads the scene file at `path`: RON, or a glTF file (`.gltf`, `.glb`)
+    /// imported whole with default settings.
     pub fn load_file(&mut self, path: &Path) -> Result<Stage> {
+        if is_gltf(path) {
+            return self.load_str(&gltf_scene_text(path), path);
+        }
         let bytes = read_bounded(path, self.limits.file_bytes).map_err(|e| Error::io(path, e))?;
         let text = scene_text(&bytes, path)?;
         self.load_str(text, path)
@@ -119,7 +133,16 @@ impl Loader {
             deps: Vec::new(),
             limits: self.limits,
         };
-        let built = build(file, path, &mut res, self.cancel.as_deref());
+        let mut warnings = Vec::new();
+        let built = build(
+            file,
+            path,
+            &mut res,
+            self.cancel.as_deref(),
+            self.animation.as_deref(),
+            &mut warnings,
+        );
+        self.warnings.append(&mut warnings);
         let Resources {
             meshes,
             images,
@@ -141,6 +164,24 @@ impl Loader {
         self.images = image_map;
         Ok(stage)
     }
+}
+
+/// True if `path` names a glTF file (by its extension).
+pub fn is_gltf(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("glb") || e.eq_ignore_ascii_case("gltf"))
+}
+
+/// The scene `kinescope render file.glb` renders, as RON text: the file imported
+/// whole (its camera, lights and first animation) with the default settings.
+pub fn gltf_scene_text(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    // Debug quoting escapes as RON reads it.
+    format!("Scene(version: {VERSION}, import: (path: {name:?}))\n")
 }
 
 /// The text of a scene file: UTF-8, or a syntax error at the line and column of the
@@ -193,8 +234,17 @@ fn build(
     path: &Path,
     res: &mut Resources,
     cancel: Option<&AtomicBool>,
+    animation: Option<&str>,
+    warnings: &mut Vec<String>,
 ) -> Result<Stage> {
     file.entities = super::generate::expand(path, std::mem::take(&mut file.entities))?;
+    let super::gltf::Imported {
+        extras: mut imported,
+        materials: imported_materials,
+        warnings: mut notes,
+        ..
+    } = super::gltf::expand(&mut file, path, res, animation)?;
+    warnings.append(&mut notes);
     if file.version != VERSION {
         return Err(Error::Invalid {
             path: path.to_path_buf(),
@@ -233,6 +283,16 @@ fn build(
         }
         materials.push(m);
         material_names.push(d.name.clone());
+    }
+    // An imported file's materials, unless the scene defines one of the same name.
+    let mut imported_count = 0;
+    for (name, m) in imported_materials {
+        if let std::collections::hash_map::Entry::Vacant(v) = by_name.entry(name.clone()) {
+            imported_count += 1;
+            v.insert(materials.len() as u32);
+            materials.push(m);
+            material_names.push(name);
+        }
     }
 
     let lights = file
@@ -343,7 +403,7 @@ fn build(
     };
     let mut summary = Summary {
         lights: lights.len() + carried_lights,
-        materials: material_descs.len(),
+        materials: material_descs.len() + imported_count,
         ..Default::default()
     };
     let setup = StageSetup {
@@ -388,15 +448,25 @@ fn build(
                 )
             })?,
         };
-        let shape = e.shape.as_ref().map(|d| shape(&c, d, res)).transpose()?;
+        let extra = imported.get_mut(i).and_then(Option::take);
+        let (shape, imported_motion) = match extra {
+            Some(x) => (x.shape, x.motion),
+            None => (
+                e.shape.as_ref().map(|d| shape(&c, d, res)).transpose()?,
+                None,
+            ),
+        };
         let transform = transform(&c, &e.transform)?;
         summary.entities += 1;
         summary.triangles += shape.as_ref().map_or(0, |s| s.triangle_count());
-        let motion = e
-            .motion
-            .as_ref()
-            .map(|m| motion(&c, m, &mut rotation_keys))
-            .transpose()?;
+        let motion = match imported_motion {
+            Some(m) => Some(m),
+            None => e
+                .motion
+                .as_ref()
+                .map(|m| motion(&c, m, &mut rotation_keys))
+                .transpose()?,
+        };
         if motion.as_ref().is_some_and(|m| !m.is_static()) {
             summary.moving += 1;
         }

@@ -8,6 +8,7 @@
 mod convert;
 pub mod format;
 mod generate;
+mod gltf;
 pub mod limits;
 pub mod load;
 mod materials;

@@ -48,7 +48,7 @@ fn base(width: u32, height: u32, spp: u32, position: V3, look_at: V3) -> SceneFi
             max_depth: 3,
             min_weight: 0.002,
             fps: 24.0,
-            frames: FrameRangeDesc { start: 0, end: 1 },
+            frames: None,
             seed: 0,
             background: [0.5, 0.6, 0.8],
             ambient: [0.05; 3],
@@ -68,6 +68,7 @@ fn base(width: u32, height: u32, spp: u32, position: V3, look_at: V3) -> SceneFi
         ],
         lights: Vec::new(),
         entities: Vec::new(),
+        import: None,
     }
 }
 

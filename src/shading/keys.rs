@@ -180,6 +180,7 @@ mod tests {
                 .map(|&(t, v)| (t, Vec3::new(v, v * 0.5, 0.0)))
                 .collect(),
             interpolation,
+            tangents: Vec::new(),
         }
     }
 

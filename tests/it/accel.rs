@@ -273,10 +273,12 @@ fn keyframe_tracks_interpolate_and_their_swept_bounds_contain_the_path() {
     let linear = Track {
         keys: keys.clone(),
         interpolation: Interpolation::Linear,
+        tangents: Vec::new(),
     };
     let smooth = Track {
         keys,
         interpolation: Interpolation::Smooth,
+        tangents: Vec::new(),
     };
     assert_eq!(linear.eval(0.5), Vec3::new(1., 0., 0.));
     assert_eq!(linear.eval(2.0), Vec3::new(2., 2., 0.));
@@ -306,6 +308,7 @@ fn keyframe_tracks_interpolate_and_their_swept_bounds_contain_the_path() {
     let rot = Track {
         keys: vec![(0.0, Quat::IDENTITY), (1.0, Quat::from_rotation_y(1.0))],
         interpolation: Interpolation::Linear,
+        tangents: Vec::new(),
     };
     assert!(
         rot.eval(0.5).angle_between(Quat::from_rotation_y(0.5)) < 1e-5,
@@ -318,6 +321,7 @@ fn keyframe_tracks_interpolate_and_their_swept_bounds_contain_the_path() {
             rotation: Some(Track {
                 keys: vec![(0.0, Quat::IDENTITY), (3.0, Quat::from_rotation_z(3.0))],
                 interpolation: Interpolation::Smooth,
+                tangents: Vec::new(),
             }),
             scale: None,
         })),

@@ -75,6 +75,7 @@ impl Watcher {
             poll,
             exit_after: None,
             limits: Default::default(),
+            animation: None,
             load_hook: hook,
             live: None,
         };

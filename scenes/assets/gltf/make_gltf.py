@@ -1,0 +1,201 @@
+# Builds the glTF test assets with Blender's own glTF exporter:
+#
+#   blender -b --factory-startup --python scenes/assets/gltf/make_gltf.py
+#
+# (Debian's `blender` package; its exporter needs `python3-numpy`.) It writes, next to
+# this script:
+#
+# - rig.glb: a car body driving along a curved path with four wheels parented to it,
+#   spinning about their axles, and a glowing tail light; a ground with an image texture (../bricks.png); a glass
+#   ball (transmission, IOR); a gold ball (metallic, rough); a point and a sun light; a
+#   camera whose focal length is keyed from 35 to 50 mm (glTF 2.0 has no place for that
+#   key: the exporter keeps the lens at frame 1's value). 24 fps, frames 1-25, sampled
+#   by the exporter into LINEAR keys at every frame: one animation, "Animation".
+# - keys.glb: three cubes keyed on x from 0 to 2 over frames 1-25 (and back at 49),
+#   with Blender's CONSTANT, LINEAR and BEZIER interpolation, exported unsampled: STEP,
+#   LINEAR and CUBICSPLINE channels; a fourth cube turns about y with LINEAR keys.
+#
+# The files are committed; rerun the script only to change them.
+
+import math
+import os
+
+import bpy
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ASSETS = os.path.dirname(HERE)
+
+
+def reset():
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    scene.render.fps = 24
+    scene.frame_start = 1
+    scene.frame_end = 25
+    return scene
+
+
+def material(name, color, metallic=0.0, roughness=0.5, transmission=0.0, ior=1.45):
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    p = m.node_tree.nodes["Principled BSDF"]
+    p.inputs["Base Color"].default_value = (*color, 1.0)
+    p.inputs["Metallic"].default_value = metallic
+    p.inputs["Roughness"].default_value = roughness
+    p.inputs["Transmission"].default_value = transmission
+    p.inputs["IOR"].default_value = ior
+    return m
+
+
+def textured(name, image_path):
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    nodes = m.node_tree.nodes
+    p = nodes["Principled BSDF"]
+    p.inputs["Roughness"].default_value = 0.9
+    tex = nodes.new("ShaderNodeTexImage")
+    tex.image = bpy.data.images.load(image_path)
+    m.node_tree.links.new(tex.outputs["Color"], p.inputs["Base Color"])
+    return m
+
+
+def key_linear(obj):
+    if obj.animation_data and obj.animation_data.action:
+        for fc in obj.animation_data.action.fcurves:
+            for k in fc.keyframe_points:
+                k.interpolation = "LINEAR"
+
+
+def rig():
+    scene = reset()
+    # Ground: a 12 x 12 plane, its uvs tiled 3 times.
+    bpy.ops.mesh.primitive_plane_add(size=12.0, location=(0, 0, 0))
+    ground = bpy.context.object
+    ground.name = "Ground"
+    for loop in ground.data.uv_layers.active.data:
+        loop.uv = (loop.uv[0] * 3.0, loop.uv[1] * 3.0)
+    ground.data.materials.append(textured("Bricks", os.path.join(ASSETS, "bricks.png")))
+
+    # Body: a box 2 long (x), 1 wide, 0.6 tall, driving from x = -3 to x = 3 while
+    # swinging 1 unit in y (Blender's z-up coordinates).
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(0, 0, 0.7))
+    body = bpy.context.object
+    body.name = "Body"
+    body.scale = (2.0, 1.0, 0.6)
+    body.data.materials.append(material("Paint", (0.8, 0.1, 0.05), roughness=0.4))
+    for frame, x, y in [(1, -3.0, 0.0), (13, 0.0, 1.0), (25, 3.0, 0.0)]:
+        body.location = (x, y, 0.7)
+        body.keyframe_insert("location", frame=frame)
+    key_linear(body)
+
+    # Wheels: children of the body, radius 0.35, spinning two turns over the shot.
+    black = material("Rubber", (0.02, 0.02, 0.02), roughness=0.8)
+    for i, (x, y) in enumerate([(-0.6, -0.55), (0.6, -0.55), (-0.6, 0.55), (0.6, 0.55)]):
+        bpy.ops.mesh.primitive_cylinder_add(radius=0.35, depth=0.2, vertices=24)
+        w = bpy.context.object
+        w.name = f"Wheel{i}"
+        w.data.materials.append(black)
+        w.parent = body
+        # In the body's space (its scale undone so the wheels stay round).
+        w.location = (x / 2.0, y / 1.0, -0.35 / 0.6)
+        w.scale = (1.0 / 2.0, 1.0, 1.0 / 0.6)
+        w.rotation_euler = (math.pi / 2, 0.0, 0.0)
+        w.keyframe_insert("rotation_euler", frame=1)
+        w.rotation_euler = (math.pi / 2, 4.0 * math.pi, 0.0)
+        w.keyframe_insert("rotation_euler", frame=25)
+        key_linear(w)
+
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.6, location=(-1.5, 2.5, 0.6), segments=48, ring_count=24)
+    glass = bpy.context.object
+    glass.name = "GlassBall"
+    bpy.ops.object.shade_smooth()
+    glass.data.materials.append(material("Glass", (1.0, 1.0, 1.0), roughness=0.0, transmission=1.0, ior=1.45))
+
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.6, location=(1.5, 2.5, 0.6), segments=48, ring_count=24)
+    gold = bpy.context.object
+    gold.name = "GoldBall"
+    bpy.ops.object.shade_smooth()
+    gold.data.materials.append(material("Gold", (1.0, 0.71, 0.29), metallic=1.0, roughness=0.2))
+
+    # A glowing tail light on the body (emission with a strength above 1).
+    bpy.ops.mesh.primitive_cube_add(size=1.0)
+    tail = bpy.context.object
+    tail.name = "TailLight"
+    tail.parent = body
+    tail.location = (-0.5, 0.0, 0.1)
+    tail.scale = (0.02, 0.6, 0.2)
+    glow = material("Glow", (0.0, 0.0, 0.0))
+    p = glow.node_tree.nodes["Principled BSDF"]
+    p.inputs["Emission"].default_value = (1.0, 0.2, 0.05, 1.0)
+    p.inputs["Emission Strength"].default_value = 4.0
+    tail.data.materials.append(glow)
+
+    lamp = bpy.data.lights.new("Lamp", "POINT")
+    lamp.energy = 800.0
+    lamp.color = (1.0, 0.9, 0.8)
+    lamp_obj = bpy.data.objects.new("Lamp", lamp)
+    lamp_obj.location = (2.0, -2.0, 4.0)
+    scene.collection.objects.link(lamp_obj)
+
+    sun = bpy.data.lights.new("Sun", "SUN")
+    sun.energy = 2.0
+    sun_obj = bpy.data.objects.new("Sun", sun)
+    sun_obj.rotation_euler = (math.radians(40.0), 0.0, math.radians(30.0))
+    scene.collection.objects.link(sun_obj)
+
+    cam = bpy.data.cameras.new("Camera")
+    cam.lens = 35.0
+    cam.keyframe_insert("lens", frame=1)
+    cam.lens = 50.0
+    cam.keyframe_insert("lens", frame=25)
+    cam_obj = bpy.data.objects.new("Camera", cam)
+    cam_obj.location = (0.0, -9.0, 3.5)
+    cam_obj.rotation_euler = (math.radians(72.0), 0.0, 0.0)
+    scene.collection.objects.link(cam_obj)
+    scene.camera = cam_obj
+    scene.render.resolution_x = 640
+    scene.render.resolution_y = 360
+
+    bpy.ops.export_scene.gltf(
+        filepath=os.path.join(HERE, "rig.glb"),
+        export_format="GLB",
+        export_cameras=True,
+        export_lights=True,
+        export_apply=True,
+        export_nla_strips=False,
+        export_force_sampling=True,
+    )
+
+
+def keys():
+    reset()
+    for i, kind in enumerate(["CONSTANT", "LINEAR", "BEZIER"]):
+        bpy.ops.mesh.primitive_cube_add(size=0.5, location=(0, 0, 0))
+        cube = bpy.context.object
+        cube.name = kind.capitalize()
+        for frame, x in [(1, 0.0), (25, 2.0), (49, 0.0)]:
+            cube.location = (x, i * 1.0, 0.0)
+            cube.keyframe_insert("location", frame=frame)
+        for fc in cube.animation_data.action.fcurves:
+            for k in fc.keyframe_points:
+                k.interpolation = kind
+    bpy.ops.mesh.primitive_cube_add(size=0.5, location=(0, 3.0, 0))
+    turn = bpy.context.object
+    turn.name = "Turn"
+    turn.rotation_euler = (0.0, 0.0, 0.0)
+    turn.keyframe_insert("rotation_euler", frame=1)
+    turn.rotation_euler = (0.0, 0.0, math.radians(90.0))
+    turn.keyframe_insert("rotation_euler", frame=25)
+    key_linear(turn)
+    bpy.context.scene.frame_end = 49
+    bpy.ops.export_scene.gltf(
+        filepath=os.path.join(HERE, "keys.glb"),
+        export_format="GLB",
+        export_nla_strips=False,
+        export_force_sampling=False,
+        export_optimize_animation_size=False,
+    )
+
+
+rig()
+keys()
