@@ -11,6 +11,7 @@ mod distribution;
 mod farm;
 mod format_doc;
 mod generators;
+mod gltf;
 mod hierarchy;
 mod hostile;
 mod intersect;

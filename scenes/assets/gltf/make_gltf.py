@@ -5,10 +5,10 @@
 # (Debian's `blender` package; its exporter needs `python3-numpy`.) It writes, next to
 # this script:
 #
-# - rig.glb: a car body driving along a curved path with four wheels parented to it,
-#   spinning about their axles, and a glowing tail light; a ground with an image texture (../bricks.png); a glass
-#   ball (transmission, IOR); a gold ball (metallic, rough); a point and a sun light; a
-#   camera whose focal length is keyed from 35 to 50 mm (glTF 2.0 has no place for that
+# - rig.glb: a car (an empty) driving along a curved path with its body, four wheels
+#   spinning about their axles and a glowing tail light parented to it; a ground with
+#   an image texture (../bricks.png); a glass ball (transmission, IOR); a gold ball
+#   (metallic, rough); a point and a sun light; a camera whose focal length is keyed from 35 to 50 mm (glTF 2.0 has no place for that
 #   key: the exporter keeps the lens at frame 1's value). 24 fps, frames 1-25, sampled
 #   by the exporter into LINEAR keys at every frame: one animation, "Animation".
 # - keys.glb: three cubes keyed on x from 0 to 2 over frames 1-25 (and back at 49),
@@ -76,29 +76,32 @@ def rig():
         loop.uv = (loop.uv[0] * 3.0, loop.uv[1] * 3.0)
     ground.data.materials.append(textured("Bricks", os.path.join(ASSETS, "bricks.png")))
 
-    # Body: a box 2 long (x), 1 wide, 0.6 tall, driving from x = -3 to x = 3 while
-    # swinging 1 unit in y (Blender's z-up coordinates).
-    bpy.ops.mesh.primitive_cube_add(size=1.0, location=(0, 0, 0.7))
+    # Car: an empty driving from x = -3 to x = 3 while swinging 1 unit in y (Blender's
+    # z-up coordinates), carrying the body (a box 2 long, 1 wide, 0.6 tall), the wheels
+    # and the tail light. (The rig's root is unscaled: a non-uniform scale on a parent
+    # would shear its spinning children.)
+    car = bpy.data.objects.new("Car", None)
+    scene.collection.objects.link(car)
+    for frame, x, y in [(1, -3.0, 0.0), (13, 0.0, 1.0), (25, 3.0, 0.0)]:
+        car.location = (x, y, 0.7)
+        car.keyframe_insert("location", frame=frame)
+    key_linear(car)
+    bpy.ops.mesh.primitive_cube_add(size=1.0)
     body = bpy.context.object
     body.name = "Body"
+    body.parent = car
     body.scale = (2.0, 1.0, 0.6)
     body.data.materials.append(material("Paint", (0.8, 0.1, 0.05), roughness=0.4))
-    for frame, x, y in [(1, -3.0, 0.0), (13, 0.0, 1.0), (25, 3.0, 0.0)]:
-        body.location = (x, y, 0.7)
-        body.keyframe_insert("location", frame=frame)
-    key_linear(body)
 
-    # Wheels: children of the body, radius 0.35, spinning two turns over the shot.
+    # Wheels: radius 0.35, spinning two turns over the shot about their axles.
     black = material("Rubber", (0.02, 0.02, 0.02), roughness=0.8)
     for i, (x, y) in enumerate([(-0.6, -0.55), (0.6, -0.55), (-0.6, 0.55), (0.6, 0.55)]):
         bpy.ops.mesh.primitive_cylinder_add(radius=0.35, depth=0.2, vertices=24)
         w = bpy.context.object
         w.name = f"Wheel{i}"
         w.data.materials.append(black)
-        w.parent = body
-        # In the body's space (its scale undone so the wheels stay round).
-        w.location = (x / 2.0, y / 1.0, -0.35 / 0.6)
-        w.scale = (1.0 / 2.0, 1.0, 1.0 / 0.6)
+        w.parent = car
+        w.location = (x, y, -0.35)
         w.rotation_euler = (math.pi / 2, 0.0, 0.0)
         w.keyframe_insert("rotation_euler", frame=1)
         w.rotation_euler = (math.pi / 2, 4.0 * math.pi, 0.0)
@@ -121,9 +124,9 @@ def rig():
     bpy.ops.mesh.primitive_cube_add(size=1.0)
     tail = bpy.context.object
     tail.name = "TailLight"
-    tail.parent = body
-    tail.location = (-0.5, 0.0, 0.1)
-    tail.scale = (0.02, 0.6, 0.2)
+    tail.parent = car
+    tail.location = (-1.0, 0.0, 0.06)
+    tail.scale = (0.04, 0.6, 0.12)
     glow = material("Glow", (0.0, 0.0, 0.0))
     p = glow.node_tree.nodes["Principled BSDF"]
     p.inputs["Emission"].default_value = (1.0, 0.2, 0.05, 1.0)

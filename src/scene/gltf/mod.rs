@@ -1021,16 +1021,18 @@ impl Spawn<'_, '_> {
                 doc.path.display()
             ));
         }
-        // The dielectric part's highlight: glTF's F0 of 0.04, with the Blinn–Phong
-        // exponent of the same GGX width (2 / alpha² - 2, alpha = roughness²).
+        // The dielectric part's highlight: glTF's F0 of 0.04 in a normalised Blinn–Phong
+        // lobe whose exponent gives the GGX lobe's width (2 / alpha² - 2, alpha =
+        // roughness²), scaled so that its peak is GGX's, F0 / (4 π alpha²).
         let a2 = (roughness * roughness).powi(2).max(1e-4);
         let shininess = (2.0 / a2 - 2.0).clamp(1.0, 10_000.0);
+        let specular = 0.04 * (1.0 - metallic) * 2.0 / (a2 * (shininess + 8.0));
         Ok(Material {
             diffuse,
             specular_map: None,
             mirror_map,
             bump,
-            specular: 0.04 * (1.0 - metallic),
+            specular,
             shininess,
             mirror,
             transparency: transparency.clamp(0.0, 1.0),
