@@ -466,3 +466,36 @@ fn version_names_the_commit_the_binary_was_built_from() {
         );
     }
 }
+
+#[test]
+fn render_takes_a_glb_file_and_its_animation_by_name() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/assets/gltf/keys.glb");
+    std::fs::copy(&src, tmp.path().join("keys.glb")).unwrap();
+    let small = ["--width", "16", "--height", "9", "--spp", "1"];
+    let mut args = vec!["render", "keys.glb", "--frame", "13"];
+    args.extend(small);
+    let out = kinescope(tmp.path(), &args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        pngs(&tmp.path().join("out/keys")),
+        ["frame_0013.png", "manifest.json"]
+    );
+    // The file's animation is "Animation": another name is an error listing it.
+    args.extend(["--animation", "Walk"]);
+    let out = kinescope(tmp.path(), &args);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("keys.glb: file: has no animation named \"Walk\" (it has: \"Animation\")"),
+        "{err}"
+    );
+    // Its frames are the animation's: Blender's 1 to 49 at 24 fps.
+    let out = kinescope(tmp.path(), &["check", "keys.glb"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("frames:    1..50 (49 at 24 fps)"), "{text}");
+}

@@ -565,6 +565,14 @@ fn template(key: &str) -> Option<(&'static str, &'static [(&'static str, &'stati
             "Scene(version: 1, entities: [(name: \"e\", shape: Box({}))])",
             &[],
         ),
+        "ShapeDesc::Gltf" => (
+            "Scene(version: 1, entities: [(name: \"e\", shape: Gltf({}))])",
+            &[("path", "\"assets/gltf/keys.glb\"")],
+        ),
+        "ImportDesc" => (
+            "Scene(version: 1, import: ({}))",
+            &[("path", "\"assets/gltf/keys.glb\"")],
+        ),
         "ShapeDesc::Obj" => (
             "Scene(version: 1, entities: [(name: \"e\", shape: Obj({}))])",
             &[("path", "\"assets/torus.obj\"")],

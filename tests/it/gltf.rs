@@ -13,13 +13,13 @@ use serde_json::{Value, json};
 use crate::util::{mean, render};
 
 /// A glTF document under construction: JSON plus one binary buffer.
-struct Gltf {
-    json: Value,
-    bin: Vec<u8>,
+pub struct Gltf {
+    pub json: Value,
+    pub bin: Vec<u8>,
 }
 
 impl Gltf {
-    fn new() -> Gltf {
+    pub fn new() -> Gltf {
         Gltf {
             json: json!({
                 "asset": {"version": "2.0"},
@@ -32,14 +32,14 @@ impl Gltf {
         }
     }
 
-    fn push(&mut self, key: &str, v: Value) -> usize {
+    pub fn push(&mut self, key: &str, v: Value) -> usize {
         let a = self.json[key].as_array_mut().unwrap();
         a.push(v);
         a.len() - 1
     }
 
     /// An accessor of f32 values of `ty` (SCALAR, VEC2, VEC3, VEC4).
-    fn floats(&mut self, data: &[f32], ty: &str) -> usize {
+    pub fn floats(&mut self, data: &[f32], ty: &str) -> usize {
         let n = match ty {
             "SCALAR" => 1,
             "VEC2" => 2,
@@ -69,7 +69,7 @@ impl Gltf {
         )
     }
 
-    fn indices(&mut self, data: &[u32]) -> usize {
+    pub fn indices(&mut self, data: &[u32]) -> usize {
         let offset = self.bin.len();
         for v in data {
             self.bin.extend(v.to_le_bytes());
@@ -85,7 +85,7 @@ impl Gltf {
     }
 
     /// A mesh of one primitive: a triangle, or a square of side 2 in the xy plane.
-    fn mesh(&mut self, square: bool, material: Option<usize>) -> usize {
+    pub fn mesh(&mut self, square: bool, material: Option<usize>) -> usize {
         let (p, i): (Vec<f32>, Vec<u32>) = if square {
             (
                 vec![-1., -1., 0., 1., -1., 0., 1., 1., 0., -1., 1., 0.],
@@ -103,7 +103,7 @@ impl Gltf {
         self.push("meshes", json!({"primitives": [prim]}))
     }
 
-    fn node(&mut self, v: Value, root: bool) -> usize {
+    pub fn node(&mut self, v: Value, root: bool) -> usize {
         let i = self.push("nodes", v);
         if root {
             self.json["scenes"][0]["nodes"]
@@ -115,7 +115,14 @@ impl Gltf {
     }
 
     /// An animation channel (in animation 0) on `node`'s `path`.
-    fn channel(&mut self, node: usize, path: &str, times: &[f32], values: &[f32], interp: &str) {
+    pub fn channel(
+        &mut self,
+        node: usize,
+        path: &str,
+        times: &[f32],
+        values: &[f32],
+        interp: &str,
+    ) {
         let ty = if path == "rotation" { "VEC4" } else { "VEC3" };
         let input = self.floats(times, "SCALAR");
         let output = self.floats(values, ty);
@@ -136,7 +143,7 @@ impl Gltf {
     }
 
     /// The document as .gltf text with its buffer inline.
-    fn text(&self) -> String {
+    pub fn text(&self) -> String {
         let mut j = self.json.clone();
         j["buffers"] = json!([{
             "byteLength": self.bin.len(),
@@ -152,7 +159,7 @@ impl Gltf {
     }
 
     /// Writes the file into a fresh folder; returns (folder, file path).
-    fn write(&self, name: &str) -> (tempfile::TempDir, PathBuf) {
+    pub fn write(&self, name: &str) -> (tempfile::TempDir, PathBuf) {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join(name);
         std::fs::write(&path, self.text()).unwrap();

@@ -448,3 +448,27 @@ fn an_edit_during_a_slow_render_never_blocks_the_watcher() {
     let took = asked.elapsed();
     assert!(took < Duration::from_millis(400), "stop took {took:?}");
 }
+
+#[test]
+fn a_gltf_file_is_watched_and_rerendered_when_it_changes() {
+    // A glowing square in front of the default camera, in the colour given.
+    let file = |rgb: [f32; 3]| {
+        let mut g = crate::gltf::Gltf::new();
+        g.push("materials", serde_json::json!({"emissiveFactor": rgb}));
+        let mesh = g.mesh(true, Some(0));
+        g.node(serde_json::json!({"mesh": mesh}), true);
+        g.text()
+    };
+    let w = Watcher::start_with(None, "shot.gltf", true, None);
+    let save = |text: String| {
+        std::fs::write(w.path("shot.gltf.tmp"), text).unwrap();
+        std::fs::rename(w.path("shot.gltf.tmp"), w.path("shot.gltf")).unwrap();
+    };
+    save(file([1.0, 0.2, 0.1]));
+    w.wait_idle(1);
+    let first = w.frame().expect("frame 0 written");
+    save(file([0.1, 0.2, 1.0]));
+    w.wait_idle(2);
+    assert_ne!(w.frame().unwrap(), first, "the edited file's frame");
+    assert!(w.errors().is_empty(), "{:?}", w.errors());
+}
