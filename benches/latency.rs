@@ -63,6 +63,7 @@ fn bench_scene(c: &mut Criterion, name: &str, text: &str, serve: bool) {
         poll: false,
         exit_after: None,
         limits: Default::default(),
+        animation: None,
         load_hook: None,
         live,
     };

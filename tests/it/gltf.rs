@@ -445,7 +445,8 @@ fn malformed_files_are_errors_naming_the_file_and_the_part() {
         g.node(json!({"name": "n", "mesh": mesh}), true);
         g
     };
-    let cases: Vec<(&str, Box<dyn Fn(&mut Gltf)>, &str)> = vec![
+    type Edit = Box<dyn Fn(&mut Gltf)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "count",
             Box::new(|g| g.json["accessors"][0]["count"] = json!(1_000_000_000u64)),

@@ -718,7 +718,7 @@ impl Spawn<'_, '_> {
                     let mut qs: Vec<(f32, Quat)> = Vec::with_capacity(times.len());
                     for (k, &t) in times.iter().enumerate() {
                         let q = Quat::from_slice(at(k, vj));
-                        if !(q.length_squared() > 1e-12) {
+                        if q.length_squared().is_nan() || q.length_squared() <= 1e-12 {
                             return Err(fail(format!("key {k} is a zero quaternion")));
                         }
                         qs.push((t, q.normalize()));
@@ -1113,7 +1113,7 @@ fn triangles(mode: gltf::mesh::Mode, idx: &[u32]) -> std::result::Result<Vec<[u3
     use gltf::mesh::Mode;
     Ok(match mode {
         Mode::Triangles => {
-            if idx.len() % 3 != 0 {
+            if !idx.len().is_multiple_of(3) {
                 return Err(format!("{} indices do not make whole triangles", idx.len()));
             }
             idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
