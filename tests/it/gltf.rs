@@ -667,6 +667,17 @@ fn the_blender_rig_loads_with_its_hierarchy_materials_lights_and_camera() {
     let rim = |t: f32| at(wheel, t, Vec3A::new(0.35, 0.0, 0.0)) - at(wheel, t, Vec3A::ZERO);
     let turned = rim(t0).angle_between(rim(t1)).to_degrees();
     assert!((turned - 30.0).abs() < 0.5, "{turned}°");
+    // The camera zooms from 35 to 50 mm (a KHR_animation_pointer channel on its yfov):
+    // with a 36 mm sensor across a 16:9 frame, tan(yfov / 2) = 18 / (lens × 16/9).
+    for (frame, lens) in [(1.0f32, 35.0f32), (25.0, 50.0)] {
+        let cam = snap.camera.at(frame / 24.0);
+        let want = 18.0 / (lens * 16.0 / 9.0);
+        assert!(
+            (cam.tan_half_fov - want).abs() < 1e-4,
+            "frame {frame}: {} vs {want}",
+            cam.tan_half_fov
+        );
+    }
     // No errors, and the spot-free file warns of nothing.
     assert!(loader.warnings.is_empty(), "{:?}", loader.warnings);
 }

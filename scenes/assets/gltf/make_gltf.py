@@ -8,9 +8,12 @@
 # - rig.glb: a car (an empty) driving along a curved path with its body, four wheels
 #   spinning about their axles and a glowing tail light parented to it; a ground with
 #   an image texture (../bricks.png); a glass ball (transmission, IOR); a gold ball
-#   (metallic, rough); a point and a sun light; a camera whose focal length is keyed from 35 to 50 mm (glTF 2.0 has no place for that
-#   key: the exporter keeps the lens at frame 1's value). 24 fps, frames 1-25, sampled
-#   by the exporter into LINEAR keys at every frame: one animation, "Animation".
+#   (metallic, rough); a point and a sun light; a camera whose focal length is keyed
+#   from 35 to 50 mm. 24 fps, frames 1-25, sampled by the exporter into LINEAR keys at
+#   every frame: one animation, "Animation". glTF 2.0 itself keys only node TRS, and
+#   Blender 3.4's exporter keeps the lens at frame 1's value; this script then adds the
+#   lens keys as a KHR_animation_pointer channel on the camera's yfov, as Blender 4.2's
+#   exporter writes them.
 # - keys.glb: three cubes keyed on x from 0 to 2 over frames 1-25 (and back at 49),
 #   with Blender's CONSTANT, LINEAR and BEZIER interpolation, exported unsampled: STEP,
 #   LINEAR and CUBICSPLINE channels; a fourth cube turns about y with LINEAR keys.
@@ -159,6 +162,15 @@ def rig():
     scene.render.resolution_x = 640
     scene.render.resolution_y = 360
 
+    # The vertical field of view at every frame (sensor fit AUTO: the 36 mm sensor
+    # spans the wider side, here the width).
+    aspect = scene.render.resolution_x / scene.render.resolution_y
+    yfovs = []
+    for frame in range(scene.frame_start, scene.frame_end + 1):
+        scene.frame_set(frame)
+        yfovs.append((frame / scene.render.fps, 2.0 * math.atan(18.0 / (cam.lens * aspect))))
+    scene.frame_set(scene.frame_start)
+
     bpy.ops.export_scene.gltf(
         filepath=os.path.join(HERE, "rig.glb"),
         export_format="GLB",
@@ -168,6 +180,53 @@ def rig():
         export_nla_strips=False,
         export_force_sampling=True,
     )
+    add_yfov_keys(os.path.join(HERE, "rig.glb"), yfovs)
+
+
+def add_yfov_keys(path, keys):
+    """Appends a KHR_animation_pointer channel keying camera 0's yfov to the GLB."""
+    import json
+    import struct
+
+    data = open(path, "rb").read()
+    json_len = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + json_len])
+    bin_off = 20 + json_len
+    bin_len = struct.unpack_from("<I", data, bin_off)[0]
+    blob = bytearray(data[bin_off + 8 : bin_off + 8 + bin_len])
+
+    def accessor(values, ty):
+        while len(blob) % 4:
+            blob.append(0)
+        offset = len(blob)
+        blob.extend(struct.pack(f"<{len(values)}f", *values))
+        doc["bufferViews"].append({"buffer": 0, "byteOffset": offset, "byteLength": 4 * len(values)})
+        a = {"bufferView": len(doc["bufferViews"]) - 1, "componentType": 5126,
+             "count": len(values), "type": ty}
+        if ty == "SCALAR":
+            a["min"], a["max"] = [min(values)], [max(values)]
+        doc["accessors"].append(a)
+        return len(doc["accessors"]) - 1
+
+    times = accessor([t for t, _ in keys], "SCALAR")
+    fovs = accessor([v for _, v in keys], "SCALAR")
+    anim = doc["animations"][0]
+    anim["samplers"].append({"input": times, "output": fovs, "interpolation": "LINEAR"})
+    anim["channels"].append({
+        "sampler": len(anim["samplers"]) - 1,
+        "target": {"path": "pointer", "extensions": {
+            "KHR_animation_pointer": {"pointer": "/cameras/0/perspective/yfov"}}},
+    })
+    doc.setdefault("extensionsUsed", []).append("KHR_animation_pointer")
+    while len(blob) % 4:
+        blob.append(0)
+    doc["buffers"][0]["byteLength"] = len(blob)
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)
+    out = struct.pack("<4sII", b"glTF", 2, 12 + 8 + len(text) + 8 + len(blob))
+    out += struct.pack("<I4s", len(text), b"JSON") + text
+    out += struct.pack("<I4s", len(blob), b"BIN\0") + bytes(blob)
+    open(path, "wb").write(out)
 
 
 def keys():

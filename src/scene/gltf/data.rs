@@ -32,6 +32,47 @@ pub fn check_glb_header(bytes: &[u8]) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The JSON and the binary chunk of a GLB file (whose header was checked), or the whole
+/// of a `.gltf` file as JSON.
+pub fn split_glb(bytes: &[u8]) -> Result<(&[u8], Option<&[u8]>), Failure> {
+    if bytes.len() < 12 || &bytes[0..4] != b"glTF" {
+        return Ok((bytes, None));
+    }
+    let length = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]) as usize;
+    let mut rest = &bytes[12..length.min(bytes.len())];
+    let mut chunk = |what: &str| -> Result<Option<(u32, &[u8])>, Failure> {
+        if rest.is_empty() {
+            return Ok(None);
+        }
+        if rest.len() < 8 {
+            return Err(format!("the GLB's {what} chunk header is cut short"));
+        }
+        let len = u32::from_le_bytes([rest[0], rest[1], rest[2], rest[3]]) as usize;
+        let ty = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]);
+        if len > rest.len() - 8 {
+            return Err(format!(
+                "the GLB's {what} chunk claims {len} bytes but {} remain",
+                rest.len() - 8
+            ));
+        }
+        let data = &rest[8..8 + len];
+        rest = &rest[8 + len..];
+        Ok(Some((ty, data)))
+    };
+    const JSON: u32 = 0x4E4F_534A;
+    const BIN: u32 = 0x004E_4942;
+    let json = match chunk("JSON")? {
+        Some((JSON, data)) => data,
+        _ => return Err("the GLB does not start with a JSON chunk".into()),
+    };
+    let bin = match chunk("BIN")? {
+        Some((BIN, data)) => Some(data),
+        Some(_) => return Err("the GLB's second chunk is not its binary chunk".into()),
+        None => None,
+    };
+    Ok((json, bin))
+}
+
 /// Decodes a `data:` URI's payload (base64 only, as glTF requires).
 pub fn data_uri(uri: &str) -> Option<Result<Vec<u8>, Failure>> {
     let rest = uri.strip_prefix("data:")?;

@@ -110,6 +110,8 @@ pub(super) fn expand(
             out: &mut out,
             entities: &mut expanded,
             camera: None,
+            camera_keys: HashMap::new(),
+            light_keys: HashMap::new(),
         };
         spawn.scene(animation.or(own.as_deref()))?;
         spawn.materials(&mut material_names)?;
@@ -130,11 +132,20 @@ pub(super) fn expand(
             out: &mut out,
             entities: &mut expanded,
             camera: None,
+            camera_keys: HashMap::new(),
+            light_keys: HashMap::new(),
         };
         spawn.scene(animation.or(import.animation.as_deref()))?;
         spawn.materials(&mut material_names)?;
-        if let (true, Some((parent, projection))) = (import.camera, spawn.camera.take()) {
+        if let (true, Some((parent, projection, index))) = (import.camera, spawn.camera.take()) {
             let ron = &file.camera;
+            let mut motion = ron.motion.clone();
+            if let Some(k) = spawn.camera_keys.remove(&index) {
+                let m = motion.get_or_insert_with(CameraMotionDesc::default);
+                if m.fov.is_none() {
+                    m.fov = Some(k);
+                }
+            }
             file.camera = CameraDesc {
                 position: [0.0; 3],
                 look_at: [0.0, 0.0, -1.0],
@@ -150,7 +161,7 @@ pub(super) fn expand(
                 aperture: ron.aperture,
                 focus_distance: ron.focus_distance,
                 shutter: ron.shutter,
-                motion: ron.motion.clone(),
+                motion,
                 parent: Some(parent),
             };
         }
@@ -179,6 +190,51 @@ struct Doc {
     buffers: Buffers,
     /// Hash of the file's bytes: cache keys of its meshes and images.
     key: u64,
+    /// The `KHR_animation_pointer` channels.
+    pointers: Vec<Pointer>,
+}
+
+/// A `KHR_animation_pointer` channel: animation, sampler and the property's JSON pointer.
+struct Pointer {
+    anim: usize,
+    sampler: usize,
+    pointer: String,
+}
+
+/// Takes the `KHR_animation_pointer` channels out of the document (and the extension
+/// out of its required list, as it is read here).
+fn take_pointers(json: &mut serde_json::Value) -> Vec<Pointer> {
+    use serde_json::Value;
+    let mut out = Vec::new();
+    for key in ["extensionsUsed", "extensionsRequired"] {
+        if let Some(list) = json.get_mut(key).and_then(Value::as_array_mut) {
+            list.retain(|e| e != "KHR_animation_pointer");
+        }
+    }
+    let Some(anims) = json.get_mut("animations").and_then(Value::as_array_mut) else {
+        return out;
+    };
+    for (anim, a) in anims.iter_mut().enumerate() {
+        let Some(channels) = a.get_mut("channels").and_then(Value::as_array_mut) else {
+            continue;
+        };
+        channels.retain(|c| {
+            let target = &c["target"];
+            if target["path"] != "pointer" {
+                return true;
+            }
+            let pointer = target["extensions"]["KHR_animation_pointer"]["pointer"].as_str();
+            if let (Some(p), Some(s)) = (pointer, c["sampler"].as_u64()) {
+                out.push(Pointer {
+                    anim,
+                    sampler: s as usize,
+                    pointer: p.to_string(),
+                });
+            }
+            false
+        });
+    }
+    out
 }
 
 impl Doc {
@@ -212,8 +268,16 @@ fn doc(
         msg,
     };
     data::check_glb_header(&bytes).map_err(|m| fail("file", m))?;
-    let gltf::Gltf { document, blob } =
-        gltf::Gltf::from_slice(&bytes).map_err(|e| fail("file", e.to_string()))?;
+    let (text, blob) = data::split_glb(&bytes).map_err(|m| fail("file", m))?;
+    let mut json: serde_json::Value =
+        serde_json::from_slice(text).map_err(|e| fail("file", format!("not glTF JSON: {e}")))?;
+    // KHR_animation_pointer channels have no node, which the gltf crate requires: they
+    // are taken out first and read here.
+    let pointers = take_pointers(&mut json);
+    let root: gltf::json::Root =
+        serde_json::from_value(json).map_err(|e| fail("file", format!("invalid glTF: {e}")))?;
+    let document = gltf::Document::from_json(root).map_err(|e| fail("file", e.to_string()))?;
+    let blob = blob.map(<[u8]>::to_vec);
     drop(bytes);
     for ext in document.extensions_required() {
         if !SUPPORTED_REQUIRED.contains(&ext) {
@@ -261,6 +325,7 @@ fn doc(
         document,
         buffers: Buffers(buffers),
         key,
+        pointers,
     });
     docs.insert(rel.to_string(), d.clone());
     Ok(d)
@@ -295,8 +360,12 @@ struct Spawn<'a, 'r> {
     default_material: Option<String>,
     out: &'a mut Imported,
     entities: &'a mut Vec<EntityDesc>,
-    /// The first camera met: the entity it rides and its lens.
-    camera: Option<(String, Lens)>,
+    /// The first camera met: the entity it rides, its lens and its index.
+    camera: Option<(String, Lens, usize)>,
+    /// Keyed `yfov` of cameras (degrees), by camera index (`KHR_animation_pointer`).
+    camera_keys: HashMap<usize, ScalarTrackDesc>,
+    /// Keyed colour and intensity of lights, by light index.
+    light_keys: HashMap<usize, LightKeysDesc>,
 }
 
 impl Spawn<'_, '_> {
@@ -414,7 +483,7 @@ impl Spawn<'_, '_> {
                     height: 2.0 * o.ymag().abs(),
                 },
             };
-            self.camera = Some((name.clone(), lens));
+            self.camera = Some((name.clone(), lens, cam.index()));
         }
         // One primitive and no light: the node's entity carries it. Otherwise each
         // primitive (and the light) is a child at the node's origin.
@@ -491,12 +560,13 @@ impl Spawn<'_, '_> {
     fn light(&mut self, l: &gltf::khr_lights_punctual::Light) -> LightDesc {
         let color = l.color();
         let intensity = l.intensity() / LUMENS_PER_WATT;
+        let keys = self.light_keys.get(&l.index()).cloned();
         match l.kind() {
             gltf::khr_lights_punctual::Kind::Directional => LightDesc::Directional {
                 direction: [0.0, 0.0, -1.0],
                 color,
                 intensity,
-                animate: None,
+                animate: keys,
             },
             kind => {
                 if matches!(kind, gltf::khr_lights_punctual::Kind::Spot { .. }) {
@@ -510,7 +580,7 @@ impl Spawn<'_, '_> {
                     position: [0.0; 3],
                     color,
                     intensity,
-                    animate: None,
+                    animate: keys,
                 }
             }
         }
@@ -650,6 +720,7 @@ impl Spawn<'_, '_> {
             },
         };
         let label = quoted(anim.name().unwrap_or("(unnamed)"));
+        self.pointer_keys(&anim, &label)?;
         let mut keys: HashMap<usize, Keys> = HashMap::new();
         for (ci, ch) in anim.channels().enumerate() {
             let here = format!("animation {label} channel {ci}");
@@ -787,6 +858,126 @@ impl Spawn<'_, '_> {
                 )
             })
             .collect())
+    }
+
+    /// The `KHR_animation_pointer` channels of `anim` that Kinescope animates: a
+    /// camera's `yfov` and a light's `intensity` and `color` (others are a warning).
+    fn pointer_keys(&mut self, anim: &gltf::Animation, label: &str) -> Result<()> {
+        let doc = self.doc;
+        for (k, p) in doc
+            .pointers
+            .iter()
+            .filter(|p| p.anim == anim.index())
+            .enumerate()
+        {
+            let here = format!("animation {label} pointer channel {k} ({})", p.pointer);
+            let fail = |m: String| doc.err(here.clone(), m);
+            let parts: Vec<&str> = p.pointer.trim_start_matches('/').split('/').collect();
+            let index = |i: usize| parts.get(i).and_then(|s| s.parse::<usize>().ok());
+            enum Target {
+                Fov(usize),
+                Intensity(usize),
+                Color(usize),
+            }
+            let target = match parts.as_slice() {
+                ["cameras", _, "perspective", "yfov"] => index(1).map(Target::Fov),
+                [
+                    "extensions",
+                    "KHR_lights_punctual",
+                    "lights",
+                    _,
+                    "intensity",
+                ] => index(3).map(Target::Intensity),
+                ["extensions", "KHR_lights_punctual", "lights", _, "color"] => {
+                    index(3).map(Target::Color)
+                }
+                _ => None,
+            };
+            let Some(target) = target else {
+                self.out.warnings.push(format!(
+                    "{}: {here}: not animated (Kinescope animates camera yfov and light colour and intensity)",
+                    doc.path.display()
+                ));
+                continue;
+            };
+            let sampler = anim
+                .samplers()
+                .nth(p.sampler)
+                .ok_or_else(|| fail(format!("sampler {} does not exist", p.sampler)))?;
+            let (times, _) = doc
+                .buffers
+                .floats(&sampler.input(), &[Dimensions::Scalar])
+                .map_err(fail)?;
+            if times.is_empty() || times.windows(2).any(|w| w[1] <= w[0]) {
+                return Err(fail("key times must increase".into()));
+            }
+            let dims = if matches!(target, Target::Color(_)) {
+                Dimensions::Vec3
+            } else {
+                Dimensions::Scalar
+            };
+            let (values, n) = doc
+                .buffers
+                .floats(&sampler.output(), &[dims])
+                .map_err(fail)?;
+            let per_key = match sampler.interpolation() {
+                GltfInterp::CubicSpline => 3,
+                _ => 1,
+            };
+            if values.len() != times.len() * per_key * n {
+                return Err(fail(format!(
+                    "has {} keys but {} output values",
+                    times.len(),
+                    values.len() / n
+                )));
+            }
+            // Splines keep their values, interpolated smoothly (their tangents are
+            // not used for these).
+            let interpolation = match sampler.interpolation() {
+                GltfInterp::Step => InterpolationDesc::Step,
+                GltfInterp::Linear => InterpolationDesc::Linear,
+                GltfInterp::CubicSpline => InterpolationDesc::Smooth,
+            };
+            let value = |k: usize| &values[(k * per_key + per_key / 2) * n..][..n];
+            self.out.time_range = Some(match self.out.time_range {
+                None => (times[0], times[times.len() - 1]),
+                Some((a, b)) => (a.min(times[0]), b.max(times[times.len() - 1])),
+            });
+            let scalar = |f: &dyn Fn(f32) -> f32| ScalarTrackDesc {
+                keys: times
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &time)| ScalarKeyDesc {
+                        time,
+                        value: f(value(k)[0]),
+                    })
+                    .collect(),
+                interpolation,
+            };
+            match target {
+                Target::Fov(c) => {
+                    self.camera_keys.insert(c, scalar(&|v: f32| v.to_degrees()));
+                }
+                Target::Intensity(l) => {
+                    self.light_keys.entry(l).or_default().intensity =
+                        Some(scalar(&|v: f32| v / LUMENS_PER_WATT));
+                }
+                Target::Color(l) => {
+                    self.light_keys.entry(l).or_default().color = Some(TrackDesc {
+                        keys: times
+                            .iter()
+                            .enumerate()
+                            .map(|(k, &time)| KeyDesc {
+                                time,
+                                value: [value(k)[0], value(k)[1], value(k)[2]],
+                            })
+                            .collect(),
+                        interpolation,
+                    });
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Converts the file's materials (once per file and load).
