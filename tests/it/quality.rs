@@ -653,3 +653,29 @@ fn orthographic_and_panoramic_cameras_blur_with_motion_over_the_shutter() {
         width(&pano_still)
     );
 }
+
+#[test]
+fn a_rough_mirror_reflects_a_distant_light_by_its_ggx_lobe() {
+    // A white rough mirror seen straight down under a sun straight down: the camera
+    // sees the lobe's peak, tint × E × D(n) / 4 with D(n) = 1 / (π alpha²), alpha =
+    // roughness² (the reflected rays themselves find only the black sky).
+    for roughness in [0.3f32, 0.5, 0.7] {
+        let text = make(
+            "width: 8, height: 8, samples: 4",
+            "position: (0, 5, 0), look_at: (0, 0, 0), up: (0, 0, -1), projection: Orthographic(height: 1)",
+            &format!(
+                "(name: \"m\", diffuse: Rgb(0, 0, 0), mirror: (1, 1, 1), roughness: {roughness})"
+            ),
+            "Directional(direction: (0, -1, 0), intensity: 0.5)",
+            "(name: \"floor\", shape: Plane(), material: \"m\")",
+        );
+        let (film, _) = render(&mut scene(&text), 0);
+        let got = crate::util::mean(&film, 0, 0, 8, 8).x;
+        let alpha = roughness * roughness;
+        let want = 0.5 / (4.0 * PI * alpha * alpha);
+        assert!(
+            (got - want).abs() < 1e-3 * want,
+            "roughness {roughness}: {got} vs {want}"
+        );
+    }
+}
