@@ -46,14 +46,7 @@ impl Gltf {
             "VEC3" => 3,
             _ => 4,
         };
-        let offset = self.bin.len();
-        for v in data {
-            self.bin.extend(v.to_le_bytes());
-        }
-        let view = self.push(
-            "bufferViews",
-            json!({"buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4}),
-        );
+        let view = self.view(data.iter().flat_map(|v| v.to_le_bytes()));
         let mut lo = vec![f32::MAX; n];
         let mut hi = vec![f32::MIN; n];
         for e in data.chunks(n) {
@@ -69,15 +62,19 @@ impl Gltf {
         )
     }
 
-    pub fn indices(&mut self, data: &[u32]) -> usize {
+    /// A buffer view of `bytes`, appended to the buffer.
+    fn view(&mut self, bytes: impl Iterator<Item = u8>) -> usize {
         let offset = self.bin.len();
-        for v in data {
-            self.bin.extend(v.to_le_bytes());
-        }
-        let view = self.push(
+        self.bin.extend(bytes);
+        let length = self.bin.len() - offset;
+        self.push(
             "bufferViews",
-            json!({"buffer": 0, "byteOffset": offset, "byteLength": data.len() * 4}),
-        );
+            json!({"buffer": 0, "byteOffset": offset, "byteLength": length}),
+        )
+    }
+
+    pub fn indices(&mut self, data: &[u32]) -> usize {
+        let view = self.view(data.iter().flat_map(|v| v.to_le_bytes()));
         self.push(
             "accessors",
             json!({"bufferView": view, "componentType": 5125, "count": data.len(), "type": "SCALAR"}),

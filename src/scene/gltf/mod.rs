@@ -332,12 +332,11 @@ fn doc(
 }
 
 /// Extensions a file may require that the import understands (or may ignore).
-const SUPPORTED_REQUIRED: [&str; 5] = [
+const SUPPORTED_REQUIRED: [&str; 4] = [
     "KHR_lights_punctual",
     "KHR_materials_transmission",
     "KHR_materials_ior",
     "KHR_materials_emissive_strength",
-    "KHR_materials_volume",
 ];
 
 /// A camera's projection as the file gives it.
@@ -499,39 +498,16 @@ impl Spawn<'_, '_> {
             transform: TransformDesc::default(),
             motion: None,
         };
-        if alone {
-            let (shape, material) = shapes.pop().unwrap_or_else(|| unreachable!());
-            entity.material = material;
-            entity.motion = motion.as_ref().map(|_| MotionDesc::default());
-            self.push(
-                entity,
-                Extra {
-                    shape: Some(shape),
-                    motion,
-                },
-            );
-            return Ok(name);
-        }
-        if shapes.is_empty() && light.is_some() {
-            entity.light = light;
-            entity.motion = motion.as_ref().map(|_| MotionDesc::default());
-            self.push(
-                entity,
-                Extra {
-                    shape: None,
-                    motion,
-                },
-            );
-            return Ok(name);
-        }
         entity.motion = motion.as_ref().map(|_| MotionDesc::default());
-        self.push(
-            entity,
-            Extra {
-                shape: None,
-                motion,
-            },
-        );
+        let mut shape = None;
+        if alone && let Some((s, m)) = shapes.pop() {
+            (shape, entity.material) = (Some(s), m);
+        }
+        let mut light = light;
+        if shapes.is_empty() && shape.is_none() {
+            entity.light = light.take();
+        }
+        self.push(entity, Extra { shape, motion });
         for (k, (shape, material)) in shapes.into_iter().enumerate() {
             let mut e = child(self, format!("primitive {k}"));
             e.material = material;
