@@ -658,6 +658,10 @@ fn direct_point(
 ) -> Option<Vec3A> {
     let ls = light.sample(sp.p_out, Vec2::ZERO);
     let cos = sp.facing(&ls)?;
+    // Outside a spot light's cone: nothing to trace.
+    if ls.irradiance.max_element() <= 0.0 {
+        return None;
+    }
     scratch.stats.shadow += 1;
     let kept = snap
         .geometry

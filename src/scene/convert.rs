@@ -404,6 +404,31 @@ pub(super) fn light_in(c: &Ctx, d: &LightDesc) -> Result<Light> {
             position: c.coord("position", *position)?,
             intensity: c.radiance(*color, *intensity)?,
         },
+        LightDesc::Spot {
+            position,
+            direction,
+            outer,
+            inner,
+            color,
+            intensity,
+            ..
+        } => {
+            let outer = *outer;
+            if !(outer > MIN_SPOT_ANGLE && outer <= MAX_SPOT_ANGLE) {
+                return Err(c.err(
+                    "outer",
+                    format!("{outer} must be > {MIN_SPOT_ANGLE} and <= {MAX_SPOT_ANGLE} degrees"),
+                ));
+            }
+            let inner = c.range("inner", *inner, 0.0, MAX_SPOT_ANGLE)?.min(outer);
+            Light::Spot {
+                position: c.coord("position", *position)?,
+                direction: c.direction("direction", *direction)?,
+                intensity: c.radiance(*color, *intensity)?,
+                cos_outer: outer.to_radians().cos(),
+                cos_inner: inner.to_radians().cos(),
+            }
+        }
         LightDesc::Directional {
             direction,
             color,
@@ -471,6 +496,12 @@ pub(super) fn light_keys(
     surface: Option<u32>,
 ) -> Result<Option<LightKeys>> {
     let (LightDesc::Point {
+        color,
+        intensity,
+        animate,
+        ..
+    }
+    | LightDesc::Spot {
         color,
         intensity,
         animate,

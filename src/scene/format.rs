@@ -848,6 +848,47 @@ pub enum LightDesc {
         #[serde(default)]
         animate: Option<LightKeysDesc>,
     },
+    /// A spot light: a point light whose light fills a cone about `direction`, at full
+    /// strength within `inner` of the axis and fading smoothly (a smoothstep in the
+    /// cosine, as pbrt's) to nothing at `outer`.
+    Spot {
+        /// Position (in the entity's space for an entity's light).
+        ///
+        /// Default: `(0.0, 0.0, 0.0)`; unit: scene units; range: -[`MAX_COORD`]..=[`MAX_COORD`] per component.
+        #[serde(default)]
+        position: V3,
+        /// Axis of the cone: the direction the light shines in.
+        ///
+        /// Default: `(0.0, -1.0, 0.0)`; unit: —; range: non-zero.
+        #[serde(default = "default_down")]
+        direction: V3,
+        /// Half-angle of the cone's edge, where the light ends.
+        ///
+        /// Default: `45.0`; unit: degrees; range: > [`MIN_SPOT_ANGLE`] and <= [`MAX_SPOT_ANGLE`].
+        #[serde(default = "default_spot_outer")]
+        outer: f32,
+        /// Half-angle within which the light is at full strength (taken as `outer` when
+        /// larger).
+        ///
+        /// Default: `0.0`; unit: degrees; range: 0..=[`MAX_SPOT_ANGLE`].
+        #[serde(default)]
+        inner: f32,
+        /// Colour.
+        ///
+        /// Default: `(1.0, 1.0, 1.0)`; unit: —; range: >= 0 per component.
+        #[serde(default = "default_white")]
+        color: Rgb,
+        /// Multiplier of `color`: the radiant intensity along the axis.
+        ///
+        /// Default: `1.0`; unit: radiant intensity; range: >= 0.
+        #[serde(default = "default_one")]
+        intensity: f32,
+        /// Keyed colour and intensity, evaluated at each frame's shutter midpoint.
+        ///
+        /// Default: none; unit: —; range: —.
+        #[serde(default)]
+        animate: Option<LightKeysDesc>,
+    },
     /// A distant light (the sun): irradiance `color * intensity` on a facing surface.
     Directional {
         /// Direction the light travels in (towards the scene).
@@ -944,6 +985,9 @@ pub enum LightDesc {
 
 fn default_down() -> V3 {
     [0.0, -1.0, 0.0]
+}
+fn default_spot_outer() -> f32 {
+    45.0
 }
 fn default_light_samples() -> u32 {
     16

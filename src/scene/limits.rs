@@ -38,6 +38,11 @@ pub const MIN_FOV: f32 = 0.0;
 /// The vertical field of view must be less than this, in degrees.
 pub const MAX_FOV: f32 = 180.0;
 
+/// A spot light's cone half-angle must be greater than this, in degrees.
+pub const MIN_SPOT_ANGLE: f32 = 0.0;
+/// Largest half-angle of a spot light's cone, in degrees (a hemisphere).
+pub const MAX_SPOT_ANGLE: f32 = 90.0;
+
 /// Lower bound of a fraction (`min_weight`, shutter times, `transparency`, `roughness`,
 /// `mirror` components).
 pub const MIN_FRACTION: f32 = 0.0;

@@ -133,6 +133,19 @@ impl Light {
                 position,
                 intensity: e,
             },
+            Light::Spot {
+                position,
+                direction,
+                cos_outer,
+                cos_inner,
+                ..
+            } => Light::Spot {
+                position,
+                direction,
+                intensity: e,
+                cos_outer,
+                cos_inner,
+            },
             Light::Directional { direction, .. } => Light::Directional {
                 direction,
                 irradiance: e,

@@ -20,6 +20,20 @@ pub enum Light {
         /// Radiant intensity per channel.
         intensity: Vec3A,
     },
+    /// A point light limited to a cone about `direction`: full within `cos_inner`,
+    /// fading (smoothstep in the cosine) to nothing at `cos_outer`.
+    Spot {
+        /// World position.
+        position: Vec3A,
+        /// Unit axis of the cone.
+        direction: Vec3A,
+        /// Radiant intensity per channel along the axis.
+        intensity: Vec3A,
+        /// Cosine of the cone's edge half-angle.
+        cos_outer: f32,
+        /// Cosine of the half-angle of full strength (>= `cos_outer`).
+        cos_inner: f32,
+    },
     /// Light from infinitely far away, arriving along `direction`.
     Directional {
         /// Unit direction the light travels in.
@@ -55,6 +69,20 @@ pub enum Light {
         /// Shadow rays per shading point.
         samples: u32,
     },
+}
+
+/// A spot light's strength at cosine `c` from its axis: 1 within `cos_inner`, 0 beyond
+/// `cos_outer`, a smoothstep between (pbrt-v4's falloff).
+#[inline]
+pub fn spot_falloff(c: f32, cos_outer: f32, cos_inner: f32) -> f32 {
+    if c >= cos_inner {
+        1.0
+    } else if c <= cos_outer {
+        0.0
+    } else {
+        let s = (c - cos_outer) / (cos_inner - cos_outer);
+        s * s * (3.0 - 2.0 * s)
+    }
 }
 
 /// Light arriving at a point from one light sample.
@@ -122,6 +150,19 @@ impl Light {
                 position: m.transform_point3a(position),
                 intensity,
             },
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_outer,
+                cos_inner,
+            } => Light::Spot {
+                position: m.transform_point3a(position),
+                direction: m.transform_vector3a(direction).normalize_or(direction),
+                intensity,
+                cos_outer,
+                cos_inner,
+            },
             Light::Directional {
                 direction,
                 irradiance,
@@ -181,7 +222,7 @@ impl Light {
     #[inline]
     pub fn samples(&self) -> u32 {
         match self {
-            Light::Point { .. } | Light::Directional { .. } => 1,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => 1,
             Light::Rect { samples, .. } | Light::Sphere { samples, .. } => *samples,
         }
     }
@@ -193,7 +234,7 @@ impl Light {
     #[inline]
     pub fn beam_base(&self, p: Vec3A) -> Option<[Vec3A; 4]> {
         match *self {
-            Light::Point { .. } | Light::Directional { .. } => None,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => None,
             Light::Rect {
                 corner,
                 edge_u,
@@ -243,6 +284,25 @@ impl Light {
                     wi: to / distance,
                     distance,
                     irradiance: intensity / d2,
+                    pdf: f32::INFINITY,
+                }
+            }
+            Light::Spot {
+                position,
+                direction,
+                intensity,
+                cos_outer,
+                cos_inner,
+            } => {
+                let to = position - p;
+                let d2 = to.length_squared().max(1e-12);
+                let distance = d2.sqrt();
+                let wi = to / distance;
+                LightSample {
+                    wi,
+                    distance,
+                    irradiance: intensity
+                        * (spot_falloff(-wi.dot(direction), cos_outer, cos_inner) / d2),
                     pdf: f32::INFINITY,
                 }
             }
@@ -327,7 +387,7 @@ impl Light {
     /// and for directions it never draws.
     pub fn pdf_towards(&self, p: Vec3A, q: Vec3A) -> f32 {
         match *self {
-            Light::Point { .. } | Light::Directional { .. } => 0.0,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. } => 0.0,
             Light::Rect {
                 edge_u,
                 edge_v,

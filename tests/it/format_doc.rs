@@ -323,6 +323,8 @@ fn constant(name: &str) -> Option<String> {
         "MAX_FPS" => limits::MAX_FPS.to_string(),
         "MIN_FOV" => limits::MIN_FOV.to_string(),
         "MAX_FOV" => limits::MAX_FOV.to_string(),
+        "MIN_SPOT_ANGLE" => limits::MIN_SPOT_ANGLE.to_string(),
+        "MAX_SPOT_ANGLE" => limits::MAX_SPOT_ANGLE.to_string(),
         "MIN_FRACTION" => limits::MIN_FRACTION.to_string(),
         "MAX_FRACTION" => limits::MAX_FRACTION.to_string(),
         "MIN_LIGHT_SAMPLES" => limits::MIN_LIGHT_SAMPLES.to_string(),
@@ -525,6 +527,7 @@ fn template(key: &str) -> Option<(&'static str, &'static [(&'static str, &'stati
             "Scene(version: 1, materials: [(name: \"m\", bump: Normal({}))])",
             &[("path", "\"assets/bricks_normal.png\"")],
         ),
+        "LightDesc::Spot" => ("Scene(version: 1, lights: [Spot({})])", &[]),
         "LightDesc::Point" => (
             "Scene(version: 1, lights: [Point({})])",
             &[("position", "(0.0, 5.0, 0.0)")],

@@ -709,3 +709,52 @@ fn the_shipped_files_render_the_same_on_one_and_two_threads() {
         }
     }
 }
+
+#[test]
+fn a_gltf_spot_light_is_kinescopes_spot() {
+    // A KHR_lights_punctual spot (inner 0.2, outer 0.5 rad, 8 × 683 cd) on a node 2
+    // above a floor, its -z turned to point down, against the same spot written in RON.
+    let mut g = Gltf::new();
+    g.push("materials", json!({"name": "white"}));
+    let mesh = g.mesh(true, Some(0));
+    let down = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2).to_array();
+    g.node(
+        json!({"name": "floor", "mesh": mesh, "rotation": down, "scale": [5.0, 5.0, 5.0]}),
+        true,
+    );
+    g.json["extensionsUsed"] = json!(["KHR_lights_punctual"]);
+    g.json["extensions"] = json!({"KHR_lights_punctual": {"lights": [{"type": "spot",
+        "intensity": 8.0 * 683.0, "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}}]}});
+    g.node(
+        json!({"name": "spot", "translation": [0.0, 2.0, 0.0], "rotation": down,
+                  "extensions": {"KHR_lights_punctual": {"light": 0}}}),
+        true,
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("spot.gltf"), g.text()).unwrap();
+    let common = r#"render: (width: 48, height: 48, samples: 4),
+  camera: (position: (0, 5, 0), look_at: (0, 0, 0), up: (0, 0, -1), projection: Orthographic(height: 6))"#;
+    let imported = dir.path().join("imported.ron");
+    std::fs::write(
+        &imported,
+        format!(r#"Scene(version: 1, {common}, materials: [(name: "spot.gltf/white", diffuse: Rgb(1, 1, 1))], import: (path: "spot.gltf"))"#),
+    )
+    .unwrap();
+    let written = format!(
+        r#"Scene(version: 1, {common}, materials: [(name: "white", diffuse: Rgb(1, 1, 1))],
+  lights: [Spot(position: (0, 2, 0), direction: (0, -1, 0), inner: {}, outer: {}, intensity: 8.0)],
+  entities: [(name: "floor", shape: Plane(), material: "white")])"#,
+        0.2f32.to_degrees(),
+        0.5f32.to_degrees()
+    );
+    let (a, _) = render(&mut load(&imported), 0);
+    let (b, _) = render(&mut crate::util::scene(&written), 0);
+    let peak = b.pixels.iter().map(|p| p.x).fold(0.0, f32::max);
+    assert!(peak > 0.5, "the spot lights the floor: {peak}");
+    for (i, (p, q)) in a.pixels.iter().zip(&b.pixels).enumerate() {
+        assert!(
+            (*p - *q).abs().max_element() < 1e-3,
+            "pixel {i}: {p} vs {q}"
+        );
+    }
+}

@@ -679,3 +679,37 @@ fn a_rough_mirror_reflects_a_distant_light_by_its_ggx_lobe() {
         );
     }
 }
+
+#[test]
+fn a_spot_light_fills_its_cone_and_fades_between_inner_and_outer() {
+    // A spot 2 units above a white floor, pointing down, full within 20°, nothing past
+    // 40°; an orthographic camera looks straight down at 8 pixels per unit.
+    let text = make(
+        "width: 64, height: 64, samples: 64",
+        "position: (0, 5, 0), look_at: (0, 0, 0), up: (0, 0, -1), projection: Orthographic(height: 8)",
+        "(name: \"white\", diffuse: Rgb(1, 1, 1))",
+        "Spot(position: (0, 2, 0), direction: (0, -1, 0), outer: 40.0, inner: 20.0, intensity: 8.0)",
+        "(name: \"floor\", shape: Plane(), material: \"white\")",
+    );
+    let (film, _) = render(&mut scene(&text), 0);
+    let (cos_outer, cos_inner) = (40f32.to_radians().cos(), 20f32.to_radians().cos());
+    for px in [32u32, 34, 36, 38, 40, 42, 44] {
+        // The pixel's centre on the floor, and the radiance there: rho / pi × I cos θ /
+        // d² × the falloff.
+        let x = (px as f32 + 0.5) / 8.0 - 4.0;
+        let d2 = 4.0 + x * x;
+        let c = 2.0 / d2.sqrt();
+        let falloff = kinescope::shading::light::spot_falloff(c, cos_outer, cos_inner);
+        let want = 8.0 * c / d2 * falloff / PI;
+        let got = crate::util::mean(&film, px, 31, px + 1, 33).x;
+        assert!(
+            (got - want).abs() <= 0.03 * want.max(0.05),
+            "x = {x} (cos {c}): {got} vs {want}"
+        );
+        if c >= cos_inner {
+            assert!(falloff == 1.0);
+        }
+    }
+    // Past the edge of the cone (40° at x = 1.68), nothing.
+    assert_eq!(crate::util::mean(&film, 46, 31, 64, 33).x, 0.0);
+}

@@ -533,7 +533,7 @@ impl Spawn<'_, '_> {
         Ok(name)
     }
 
-    fn light(&mut self, l: &gltf::khr_lights_punctual::Light) -> LightDesc {
+    fn light(&self, l: &gltf::khr_lights_punctual::Light) -> LightDesc {
         let color = l.color();
         let intensity = l.intensity() / LUMENS_PER_WATT;
         let keys = self.light_keys.get(&l.index()).cloned();
@@ -544,21 +544,24 @@ impl Spawn<'_, '_> {
                 intensity,
                 animate: keys,
             },
-            kind => {
-                if matches!(kind, gltf::khr_lights_punctual::Kind::Spot { .. }) {
-                    self.out.warnings.push(format!(
-                        "{}: light {}: a spot light is rendered as a point light (its cone is not modelled)",
-                        self.doc.path.display(),
-                        quoted(l.name().unwrap_or("(unnamed)"))
-                    ));
-                }
-                LightDesc::Point {
-                    position: [0.0; 3],
-                    color,
-                    intensity,
-                    animate: keys,
-                }
-            }
+            gltf::khr_lights_punctual::Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => LightDesc::Spot {
+                position: [0.0; 3],
+                direction: [0.0, 0.0, -1.0],
+                outer: outer_cone_angle.to_degrees(),
+                inner: inner_cone_angle.to_degrees(),
+                color,
+                intensity,
+                animate: keys,
+            },
+            gltf::khr_lights_punctual::Kind::Point => LightDesc::Point {
+                position: [0.0; 3],
+                color,
+                intensity,
+                animate: keys,
+            },
         }
     }
 
