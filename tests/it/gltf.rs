@@ -554,6 +554,23 @@ fn malformed_files_are_errors_naming_the_file_and_the_part() {
             && err.contains("nowhere.glb"),
         "{err}"
     );
+    // A texture whose image file is missing: the material and image are named, and the
+    // path.
+    let mut g = base();
+    g.json["images"] = json!([{"uri": "gone%20away.png"}]);
+    g.json["textures"] = json!([{"source": 0}]);
+    g.push(
+        "materials",
+        json!({"name": "skin", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}),
+    );
+    g.json["meshes"][0]["primitives"][0]["material"] = json!(0);
+    let p = write("noimage.gltf", &g.text());
+    let err = load_err(&p);
+    assert!(
+        err.starts_with(&format!("{}: material \"noimage.gltf/skin\": image 0: uri: ", p.display()))
+            && err.contains("gone away.png: No such file"),
+        "{err}"
+    );
     // An animation that is not there, named with those that are.
     let mut g = base();
     g.channel(0, "translation", &[0.0, 1.0], &[0.0; 6], "LINEAR");
