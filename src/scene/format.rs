@@ -82,7 +82,11 @@ pub struct ImportDesc {
     pub animation: Option<String>,
     /// Look through the file's camera (its first, in node order), taking its placement,
     /// field of view and projection, with the lens, focus and shutter of this scene's
-    /// `camera`; `false` keeps this scene's camera.
+    /// `camera`. A file without a camera, in a scene that does not place its camera
+    /// (`position`, `look_at`, keys or `parent`), is framed: the camera looks at its
+    /// meshes from the front, a little above, all in view. `false` keeps this scene's
+    /// camera as written. (A file and a scene with no lights and no ambient are lit by
+    /// a default sun.)
     ///
     /// Default: `true`; unit: —; range: `true` or `false`.
     #[serde(default = "default_true")]

@@ -567,8 +567,10 @@ fn malformed_files_are_errors_naming_the_file_and_the_part() {
     let p = write("noimage.gltf", &g.text());
     let err = load_err(&p);
     assert!(
-        err.starts_with(&format!("{}: material \"noimage.gltf/skin\": image 0: uri: ", p.display()))
-            && err.contains("gone away.png: No such file"),
+        err.starts_with(&format!(
+            "{}: material \"noimage.gltf/skin\": image 0: uri: ",
+            p.display()
+        )) && err.contains("gone away.png: No such file"),
         "{err}"
     );
     // An animation that is not there, named with those that are.
@@ -774,4 +776,25 @@ fn a_gltf_spot_light_is_kinescopes_spot() {
             "pixel {i}: {p} vs {q}"
         );
     }
+}
+
+#[test]
+fn a_file_without_camera_or_lights_is_framed_and_lit() {
+    // A square far from the origin, and nothing else: the view is aimed at it and a
+    // default sun lights it (each with a warning).
+    let mut g = Gltf::new();
+    let mesh = g.mesh(true, None);
+    g.node(json!({"name": "far", "mesh": mesh, "translation": [100.0, 50.0, -30.0], "scale": [10.0, 10.0, 10.0]}), true);
+    let (_dir, path) = g.write("far.gltf");
+    let mut loader = kinescope::scene::Loader::default();
+    let mut stage = loader.load_file(&path).unwrap();
+    assert_eq!(loader.warnings.len(), 2, "{:?}", loader.warnings);
+    assert!(
+        loader.warnings[0].ends_with("far.gltf: has no camera: the view is framed on its contents")
+    );
+    let job = kinescope::Job::new().size(32, 18).spp(1);
+    let (film, _) = crate::util::render_job(&mut stage, &job, 0);
+    // The square (20 units wide) fills the middle of the view, lit.
+    let centre = mean(&film, 14, 7, 18, 11);
+    assert!(centre.min_element() > 0.2, "{centre}");
 }

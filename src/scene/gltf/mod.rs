@@ -112,6 +112,8 @@ pub(super) fn expand(
             camera: None,
             camera_keys: HashMap::new(),
             light_keys: HashMap::new(),
+            bounds: None,
+            lights: 0,
         };
         spawn.scene(animation.or(own.as_deref()))?;
         spawn.materials(&mut material_names)?;
@@ -134,9 +136,25 @@ pub(super) fn expand(
             camera: None,
             camera_keys: HashMap::new(),
             light_keys: HashMap::new(),
+            bounds: None,
+            lights: 0,
         };
         spawn.scene(animation.or(import.animation.as_deref()))?;
         spawn.materials(&mut material_names)?;
+        let no_lights = spawn.lights == 0
+            && file.lights.is_empty()
+            && file.render.ambient == [0.0; 3]
+            && !spawn.entities.iter().any(|e| e.light.is_some());
+        let (bounds, found) = (spawn.bounds, spawn.camera.is_some());
+        out_frame(
+            file,
+            &import,
+            bounds,
+            found,
+            no_lights,
+            &mut spawn.out.warnings,
+            &doc,
+        );
         if let (true, Some((parent, projection, index))) = (import.camera, spawn.camera.take()) {
             let ron = &file.camera;
             let mut motion = ron.motion.clone();
@@ -176,6 +194,64 @@ pub(super) fn expand(
         file.render.frames = Some(FrameRangeDesc { start, end });
     }
     Ok(out)
+}
+
+/// For a file imported whole without a camera, into a scene that does not place its
+/// camera (when the import may choose the view): the scene's camera looks at the file's
+/// meshes from the front and a little above, far
+/// enough for their bounding sphere to fit the view. Without lights anywhere (and no
+/// ambient): a sun over the camera's shoulder. Each says so in a warning.
+fn out_frame(
+    file: &mut SceneFile,
+    import: &ImportDesc,
+    bounds: Option<crate::math::Aabb>,
+    has_camera: bool,
+    no_lights: bool,
+    warnings: &mut Vec<String>,
+    doc: &Doc,
+) {
+    let d = CameraDesc::default();
+    let c = &file.camera;
+    let placed = c.position != d.position
+        || c.look_at != d.look_at
+        || c.parent.is_some()
+        || c.motion
+            .as_ref()
+            .is_some_and(|m| m.position.is_some() || m.look_at.is_some());
+    if import.camera
+        && !has_camera
+        && !placed
+        && let Some(b) = bounds
+    {
+        let centre = Vec3::from(b.center());
+        let radius = (Vec3::from(b.max) - Vec3::from(b.min)).length().max(1e-3) * 0.5;
+        let half = (file.camera.fov.clamp(1.0, 170.0) * 0.5).to_radians();
+        let distance = radius / half.sin() * 1.05;
+        let eye = centre + Vec3::new(0.0, 0.35, 1.0).normalize() * distance;
+        let c = &mut file.camera;
+        (c.position, c.look_at, c.up, c.parent) =
+            (eye.to_array(), centre.to_array(), [0.0, 1.0, 0.0], None);
+        warnings.push(format!(
+            "{}: has no camera: the view is framed on its contents",
+            doc.path.display()
+        ));
+    }
+    if no_lights && bounds.is_some() {
+        let from = (Vec3::from(file.camera.position) - Vec3::from(file.camera.look_at))
+            .normalize_or(Vec3::Z);
+        let side = from.cross(Vec3::Y).normalize_or(Vec3::X);
+        let towards = (from + Vec3::Y - side * 0.6).normalize();
+        file.lights.push(LightDesc::Directional {
+            direction: (-towards).to_array(),
+            color: [1.0; 3],
+            intensity: 3.0,
+            animate: None,
+        });
+        warnings.push(format!(
+            "{}: has no lights (nor has the scene): lit by a default sun",
+            doc.path.display()
+        ));
+    }
 }
 
 /// A parsed glTF file and its buffers.
@@ -365,6 +441,10 @@ struct Spawn<'a, 'r> {
     camera_keys: HashMap<usize, ScalarTrackDesc>,
     /// Keyed colour and intensity of lights, by light index.
     light_keys: HashMap<usize, LightKeysDesc>,
+    /// World bounds of the file's meshes in their rest poses.
+    bounds: Option<crate::math::Aabb>,
+    /// Lights met.
+    lights: usize,
 }
 
 impl Spawn<'_, '_> {
@@ -401,12 +481,12 @@ impl Spawn<'_, '_> {
             .ok_or_else(|| doc.err("file", "has no scene"))?;
         let motions = self.animation(animation)?;
         let mut seen = vec![false; doc.document.nodes().len()];
-        let mut stack: Vec<(gltf::Node, Option<String>)> = scene
+        let mut stack: Vec<(gltf::Node, Option<String>, Mat4)> = scene
             .nodes()
-            .map(|n| (n, self.root_parent.clone()))
+            .map(|n| (n, self.root_parent.clone(), Mat4::IDENTITY))
             .collect();
         stack.reverse();
-        while let Some((node, parent)) = stack.pop() {
+        while let Some((node, parent, above)) = stack.pop() {
             let i = node.index();
             if std::mem::replace(&mut seen[i], true) {
                 return Err(doc.err(
@@ -414,10 +494,11 @@ impl Spawn<'_, '_> {
                     "is reached twice (the node hierarchy must be a tree)",
                 ));
             }
-            let name = self.node(&node, parent, motions.get(&i).cloned())?;
+            let world = above * Mat4::from_cols_array_2d(&node.transform().matrix());
+            let name = self.node(&node, parent, motions.get(&i).cloned(), &world)?;
             let children: Vec<_> = node.children().collect();
             for child in children.into_iter().rev() {
-                stack.push((child, Some(name.clone())));
+                stack.push((child, Some(name.clone()), world));
             }
         }
         Ok(())
@@ -429,6 +510,7 @@ impl Spawn<'_, '_> {
         node: &gltf::Node,
         parent: Option<String>,
         motion: Option<Motion>,
+        world: &Mat4,
     ) -> Result<String> {
         let doc = self.doc;
         let label = match node.name() {
@@ -472,7 +554,14 @@ impl Spawn<'_, '_> {
                 shapes.push(self.primitive(&context, &mesh, &p)?);
             }
         }
+        for (shape, _) in &shapes {
+            if let Shape::Mesh(m) = shape {
+                let b = crate::math::transform_aabb(&glam::Affine3A::from_mat4(*world), &m.bounds);
+                self.bounds = Some(self.bounds.map_or(b, |a| a.union(&b)));
+            }
+        }
         let light = node.light().map(|l| self.light(&l));
+        self.lights += light.is_some() as usize;
         if let Some(cam) = node.camera()
             && self.camera.is_none()
         {
