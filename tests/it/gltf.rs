@@ -798,3 +798,89 @@ fn a_file_without_camera_or_lights_is_framed_and_lit() {
     let centre = mean(&film, 14, 7, 18, 11);
     assert!(centre.min_element() > 0.2, "{centre}");
 }
+
+#[test]
+fn texture_transforms_and_flipped_v_put_the_image_where_the_file_says() {
+    // A 4x4 PNG of four 2x2 quadrants (glTF's v runs down the image: the first row is
+    // its top), on a square whose uvs span the image; KHR_texture_transform scales by
+    // a half and offsets u by a half, so the square shows the top-right quadrant.
+    let colours = [[255u8, 0, 0], [0, 255, 0], [0, 0, 255], [255, 255, 0]];
+    let mut rgb = Vec::new();
+    for y in 0..4 {
+        for x in 0..4 {
+            rgb.extend(colours[(y / 2) * 2 + x / 2]);
+        }
+    }
+    let mut png = Vec::new();
+    {
+        let mut e = ::png::Encoder::new(&mut png, 4, 4);
+        e.set_color(::png::ColorType::Rgb);
+        e.write_header().unwrap().write_image_data(&rgb).unwrap();
+    }
+    let render_with = |transform: Option<Value>| {
+        let mut g = Gltf::new();
+        let pos = g.floats(
+            &[-1., -1., 0., 1., -1., 0., 1., 1., 0., -1., 1., 0.],
+            "VEC3",
+        );
+        let uv = g.floats(&[0., 1., 1., 1., 1., 0., 0., 0.], "VEC2");
+        let idx = g.indices(&[0, 1, 2, 0, 2, 3]);
+        g.push("meshes", json!({"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "indices": idx, "material": 0}]}));
+        g.node(json!({"mesh": 0}), true);
+        let mut info = json!({"index": 0});
+        if let Some(t) = transform {
+            info["extensions"] = json!({"KHR_texture_transform": t});
+            g.json["extensionsUsed"] = json!(["KHR_texture_transform"]);
+        }
+        g.json["images"] = json!([{"uri": format!("data:image/png;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&png))}]);
+        g.json["textures"] = json!([{"source": 0}]);
+        g.push(
+            "materials",
+            json!({"pbrMetallicRoughness": {"baseColorTexture": info, "metallicFactor": 0.0}}),
+        );
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("t.gltf"), g.text()).unwrap();
+        std::fs::write(
+            dir.path().join("t.ron"),
+            r#"Scene(version: 1, render: (width: 16, height: 16, samples: 1, ambient: (1, 1, 1)),
+  camera: (position: (0, 0, 5), look_at: (0, 0, 0), projection: Orthographic(height: 2)),
+  import: (path: "t.gltf"))"#,
+        )
+        .unwrap();
+        let (film, _) = render(&mut load(&dir.path().join("t.ron")), 0);
+        film
+    };
+    // Without a transform: the image as drawn, its top-left quadrant (red) top left.
+    let plain = render_with(None);
+    let near = |c: Vec3A, want: [f32; 3]| close(c, Vec3A::from(want), 0.02);
+    assert!(
+        near(plain.get(3, 3), [1.0, 0.0, 0.0]),
+        "{}",
+        plain.get(3, 3)
+    );
+    assert!(
+        near(plain.get(12, 3), [0.0, 1.0, 0.0]),
+        "{}",
+        plain.get(12, 3)
+    );
+    assert!(
+        near(plain.get(3, 12), [0.0, 0.0, 1.0]),
+        "{}",
+        plain.get(3, 12)
+    );
+    assert!(
+        near(plain.get(12, 12), [1.0, 1.0, 0.0]),
+        "{}",
+        plain.get(12, 12)
+    );
+    // Scaled by a half and offset by half a width: the top-right quadrant everywhere.
+    let moved = render_with(Some(json!({"scale": [0.5, 0.5], "offset": [0.5, 0.0]})));
+    for (x, y) in [(4, 4), (8, 8), (11, 4), (4, 11)] {
+        assert!(
+            near(moved.get(x, y), [0.0, 1.0, 0.0]),
+            "({x}, {y}): {}",
+            moved.get(x, y)
+        );
+    }
+}

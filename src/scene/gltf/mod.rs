@@ -408,7 +408,8 @@ fn doc(
 }
 
 /// Extensions a file may require that the import understands (or may ignore).
-const SUPPORTED_REQUIRED: [&str; 4] = [
+const SUPPORTED_REQUIRED: [&str; 5] = [
+    "KHR_texture_transform",
     "KHR_lights_punctual",
     "KHR_materials_transmission",
     "KHR_materials_ior",
@@ -746,6 +747,12 @@ impl Spawn<'_, '_> {
             }
             Mesh::new(positions, normals, uvs, kept).map_err(|e| fail(e.to_string()))
         })?;
+        if p.get(&gltf::Semantic::Colors(0)).is_some() {
+            self.out.warnings.push(format!(
+                "{}: {here}: vertex colours (COLOR_0) are not used",
+                doc.path.display()
+            ));
+        }
         if dropped > 0 {
             self.out.warnings.push(format!(
                 "{}: {here}: {dropped} degenerate triangles dropped",
@@ -1110,7 +1117,38 @@ impl Spawn<'_, '_> {
             .map_err(fail)
     }
 
-    fn map(&mut self, context: &str, info_tex: &gltf::Texture, image: Arc<Image>) -> ImageMap {
+    /// A `KHR_texture_transform` as the scale and offset of Kinescope's uvs (whose v
+    /// runs up): glTF's `(s u + o_u, s_v v + o_v)` with `v` down is
+    /// `(s_u u + o_u, s_v v' + 1 - s_v - o_v)` with `v' = 1 - v`. A rotation is left out
+    /// (a warning).
+    fn uv_transform(
+        &mut self,
+        context: &str,
+        t: Option<gltf::texture::TextureTransform>,
+    ) -> (Vec2, Vec2) {
+        let Some(t) = t else {
+            return (Vec2::ONE, Vec2::ZERO);
+        };
+        let (s, o) = (Vec2::from(t.scale()), Vec2::from(t.offset()));
+        if t.rotation() != 0.0 {
+            self.out.warnings.push(format!(
+                "{}: {context}: KHR_texture_transform's rotation is not applied",
+                self.doc.path.display()
+            ));
+        }
+        if !(s.is_finite() && o.is_finite()) || s.x == 0.0 || s.y == 0.0 {
+            return (Vec2::ONE, Vec2::ZERO);
+        }
+        (s, Vec2::new(o.x, 1.0 - s.y - o.y))
+    }
+
+    fn map(
+        &mut self,
+        context: &str,
+        info_tex: &gltf::Texture,
+        image: Arc<Image>,
+        (scale, offset): (Vec2, Vec2),
+    ) -> ImageMap {
         let s = info_tex.sampler();
         let wrap = |m: gltf::texture::WrappingMode| match m {
             gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
@@ -1128,8 +1166,8 @@ impl Spawn<'_, '_> {
         }
         ImageMap {
             image,
-            scale: Vec2::ONE,
-            offset: Vec2::ZERO,
+            scale,
+            offset,
             wrap: wrap(s.wrap_s()),
         }
     }
@@ -1193,11 +1231,19 @@ impl Spawn<'_, '_> {
             warn("occlusionTexture is not used (occlusion is traced)");
         }
         let base_tex = match pbr.base_color_texture() {
-            Some(i) => Some((self.image(&context, &i.texture(), true)?, i.texture())),
+            Some(i) => Some((
+                self.image(&context, &i.texture(), true)?,
+                i.texture(),
+                self.uv_transform(&context, i.texture_transform()),
+            )),
             None => None,
         };
         let metal_tex = match pbr.metallic_roughness_texture() {
-            Some(i) => Some((self.image(&context, &i.texture(), false)?, i.texture())),
+            Some(i) => Some((
+                self.image(&context, &i.texture(), false)?,
+                i.texture(),
+                self.uv_transform(&context, i.texture_transform()),
+            )),
             None => None,
         };
         // Metallic splits the base colour between diffuse (1 - m) and the mirror (m).
@@ -1208,22 +1254,50 @@ impl Spawn<'_, '_> {
                 None,
             ),
             _ => {
-                let (diffuse_img, mirror_img) = split_metal(
-                    base_tex.as_ref().map(|t| &*t.0),
-                    metal_tex.as_ref().map(|t| &*t.0),
-                    base,
-                    metallic,
-                )
-                .ok_or_else(|| doc.err(context.clone(), "its textures are too large to combine"))?;
-                let sampler = base_tex
+                // Both images are built once per content (a reload reuses them).
+                let key = {
+                    use std::hash::{Hash, Hasher};
+                    let mut h = std::collections::hash_map::DefaultHasher::new();
+                    for t in [&base_tex, &metal_tex] {
+                        t.as_ref().map(|t| Arc::as_ptr(&t.0) as usize).hash(&mut h);
+                    }
+                    (base.to_array().map(f32::to_bits), metallic.to_bits()).hash(&mut h);
+                    h.finish()
+                };
+                let images = |res: &mut Resources| -> Result<(Arc<Image>, Arc<Image>)> {
+                    let split = || {
+                        split_metal(
+                            base_tex.as_ref().map(|t| &*t.0),
+                            metal_tex.as_ref().map(|t| &*t.0),
+                            base,
+                            metallic,
+                        )
+                        .ok_or_else(|| {
+                            doc.err(context.clone(), "its textures are too large to combine")
+                        })
+                    };
+                    let mut pair = None;
+                    let d = res.images.get_or_build(key, || {
+                        split().map(|(d, m)| {
+                            pair = Some(m);
+                            d
+                        })
+                    })?;
+                    let m = res.images.get_or_build(key ^ 0x6d69_7272_6f72, || {
+                        pair.take().map_or_else(|| split().map(|(_, m)| m), Ok)
+                    })?;
+                    Ok((d, m))
+                };
+                let (diffuse_img, mirror_img) = images(self.res)?;
+                let (sampler, uv) = base_tex
                     .as_ref()
                     .or(metal_tex.as_ref())
-                    .map(|t| t.1.clone())
+                    .map(|t| (t.1.clone(), t.2))
                     .unwrap_or_else(|| unreachable!());
-                let d = self.map(&context, &sampler, Arc::new(diffuse_img));
+                let d = self.map(&context, &sampler, diffuse_img, uv);
                 let any_metal = metallic > 0.0;
-                let mm = any_metal
-                    .then(|| Texture::Image(self.map(&context, &sampler, Arc::new(mirror_img))));
+                let mm =
+                    any_metal.then(|| Texture::Image(self.map(&context, &sampler, mirror_img, uv)));
                 (
                     Texture::Image(d),
                     if any_metal { Vec3A::ONE } else { Vec3A::ZERO },
@@ -1235,7 +1309,7 @@ impl Spawn<'_, '_> {
             Some(n) => {
                 let img = self.image(&context, &n.texture(), false)?;
                 Some(Bump::Normal {
-                    map: self.map(&context, &n.texture(), img),
+                    map: self.map(&context, &n.texture(), img, (Vec2::ONE, Vec2::ZERO)),
                     strength: bad("normalTexture.scale", n.scale())?.max(0.0),
                 })
             }
