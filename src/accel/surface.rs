@@ -23,6 +23,8 @@ pub struct Surface {
     pub dpdu: Vec3A,
     /// World-space derivative of the point along `v`.
     pub dpdv: Vec3A,
+    /// An authored world-space tangent with its handedness in `w`, or zero.
+    pub tangent: glam::Vec4,
     /// Takes object-space normals and gradients to world space (inverse transpose).
     pub normal_to_world: Mat3A,
     /// Material index.
@@ -82,6 +84,13 @@ impl Geometry {
             p_object: s.p,
             dpdu: world_from_object.transform_vector3a(s.dpdu),
             dpdv: world_from_object.transform_vector3a(s.dpdv),
+            tangent: if s.tangent.w == 0.0 {
+                glam::Vec4::ZERO
+            } else {
+                world_from_object
+                    .transform_vector3a(Vec3A::from(s.tangent.truncate()))
+                    .extend(s.tangent.w)
+            },
             normal_to_world: normal_matrix,
             material,
             curvature,

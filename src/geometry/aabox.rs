@@ -107,5 +107,6 @@ pub fn surface(o: Vec3A, d: Vec3A, min: Vec3A, max: Vec3A, hit: &LocalHit) -> Lo
         uv: Vec2::new(rel.dot(du), rel.dot(dv)),
         dpdu: du,
         dpdv: dv,
+        tangent: glam::Vec4::ZERO,
     }
 }

@@ -18,6 +18,9 @@ pub struct Mesh {
     pub normals: Vec<Vec3A>,
     /// Per-vertex texture coordinates, or empty (barycentrics are used).
     pub uvs: Vec<Vec2>,
+    /// Per-vertex authored unit tangents with their handedness in `w` (glTF's
+    /// `TANGENT`), or empty (normal maps then follow the uv parametrisation).
+    pub tangents: Vec<glam::Vec4>,
     /// Vertex indices per triangle, in BVH leaf order.
     pub triangles: Vec<[u32; 3]>,
     /// The object-space BVH over `triangles`.
@@ -156,10 +159,38 @@ impl Mesh {
             positions,
             normals,
             uvs,
+            tangents: Vec::new(),
             triangles,
             bvh,
             bounds,
         })
+    }
+
+    /// This mesh with per-vertex tangents (xyz a direction, w the handedness ±1), one per
+    /// vertex; a zero or non-finite tangent is refused like a bad normal.
+    pub fn with_tangents(mut self, tangents: Vec<glam::Vec4>) -> Result<Mesh, MeshError> {
+        if tangents.len() != self.positions.len() {
+            return Err(MeshError::AttributeCount {
+                attribute: "tangents",
+                got: tangents.len(),
+                vertices: self.positions.len(),
+            });
+        }
+        if let Some(vertex) = tangents
+            .iter()
+            .position(|t| !t.is_finite() || t.truncate().length_squared() == 0.0)
+        {
+            return Err(MeshError::NonFinite { vertex });
+        }
+        self.tangents = tangents
+            .into_iter()
+            .map(|t| {
+                t.truncate()
+                    .normalize()
+                    .extend(if t.w < 0.0 { -1.0 } else { 1.0 })
+            })
+            .collect();
+        Ok(self)
     }
 
     #[inline(always)]
@@ -265,6 +296,13 @@ impl Mesh {
                 let inv = 1.0 / det;
                 s.dpdu = (e1 * d2.y - e2 * d1.y) * inv;
                 s.dpdv = (e2 * d1.x - e1 * d2.x) * inv;
+            }
+        }
+        if !self.tangents.is_empty() {
+            let t = idx.map(|k| self.tangents[k]);
+            let xyz = t[0].truncate() * b0 + t[1].truncate() * hit.b1 + t[2].truncate() * hit.b2;
+            if xyz.length_squared() > 1e-12 {
+                s.tangent = xyz.normalize().extend(t[0].w);
             }
         }
         s

@@ -96,4 +96,7 @@ pub struct LocalSurface {
     pub dpdu: Vec3A,
     /// Derivative of the point with respect to `v` (bitangent), object space.
     pub dpdv: Vec3A,
+    /// An authored unit tangent (object space) with its handedness in `w` (±1), for
+    /// normal maps; zero when the shape has none (the tangent then follows `dpdu`).
+    pub tangent: glam::Vec4,
 }

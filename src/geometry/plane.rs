@@ -69,5 +69,6 @@ pub fn surface(o: Vec3A, d: Vec3A, n: Vec3A, hit: &LocalHit) -> LocalSurface {
         uv: Vec2::new(p.dot(t), p.dot(b)),
         dpdu: t,
         dpdv: b,
+        tangent: glam::Vec4::ZERO,
     }
 }

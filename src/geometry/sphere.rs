@@ -85,6 +85,7 @@ pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit, detail: bool) ->
             uv: Vec2::ZERO,
             dpdu: Vec3A::ZERO,
             dpdv: Vec3A::ZERO,
+            tangent: glam::Vec4::ZERO,
         };
     }
     // p = r (sinθ cosφ, cosθ, sinθ sinφ) with u = φ / 2π, v = θ / π.
@@ -103,6 +104,7 @@ pub fn surface(o: Vec3A, d: Vec3A, radius: f32, hit: &LocalHit, detail: bool) ->
         uv: uv(n),
         dpdu,
         dpdv,
+        tangent: glam::Vec4::ZERO,
     }
 }
 

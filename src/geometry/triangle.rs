@@ -95,5 +95,6 @@ pub fn surface(v: &[Vec3A; 3], hit: &LocalHit) -> LocalSurface {
         uv: Vec2::new(hit.b1, hit.b2),
         dpdu: v[1] - v[0],
         dpdv: v[2] - v[0],
+        tangent: glam::Vec4::ZERO,
     }
 }

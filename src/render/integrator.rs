@@ -224,6 +224,7 @@ impl<'a> ShadingPoint<'a> {
                 n: s.n_shading,
                 dpdu: s.dpdu,
                 dpdv: s.dpdv,
+                tangent: s.tangent,
                 uv: s.uv,
                 p_object: s.p_object,
                 normal_to_world: s.normal_to_world,

@@ -45,6 +45,8 @@ pub struct BumpFrame {
     pub dpdu: Vec3A,
     /// World derivative along v.
     pub dpdv: Vec3A,
+    /// An authored world tangent with its handedness in `w` (±1), or zero.
+    pub tangent: glam::Vec4,
     /// Texture coordinates.
     pub uv: Vec2,
     /// Object-space point.
@@ -59,13 +61,22 @@ impl Bump {
         let n = f.n;
         // Unit tangent and bitangent in the tangent plane, right-handed with n, with the
         // bitangent on the side of dp/dv.
-        let mut t = f.dpdu - n * n.dot(f.dpdu);
+        // An authored tangent (glTF's: bitangent = n × t × w) wins over dp/du.
+        let authored = f.tangent.w != 0.0;
+        let along = if authored {
+            Vec3A::from(f.tangent.truncate())
+        } else {
+            f.dpdu
+        };
+        let mut t = along - n * n.dot(along);
         if t.length_squared() < 1e-20 {
             t = crate::math::orthonormal_basis(n).0;
         }
         let t = t.normalize();
         let mut b = n.cross(t);
-        if b.dot(f.dpdv) < 0.0 {
+        if authored {
+            b *= f.tangent.w.signum();
+        } else if b.dot(f.dpdv) < 0.0 {
             b = -b;
         }
         let bumped = match self {

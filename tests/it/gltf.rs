@@ -884,3 +884,67 @@ fn texture_transforms_and_flipped_v_put_the_image_where_the_file_says() {
         );
     }
 }
+
+#[test]
+fn authored_tangents_orient_normal_maps() {
+    // A square facing +z with a normal map tilting the normal 37° along the tangent
+    // (tangent-space (0.6, 0, 0.8)). Its uvs run along x, but its TANGENT says y: the
+    // normal then tilts towards +y and faces a sun shining from there (cos 1), where
+    // the uv tangent would tilt it along x (cos 0.64).
+    let mut png = Vec::new();
+    {
+        let texel = [204u8, 128, 230];
+        let mut e = ::png::Encoder::new(&mut png, 2, 2);
+        e.set_color(::png::ColorType::Rgb);
+        e.write_header()
+            .unwrap()
+            .write_image_data(&texel.repeat(4))
+            .unwrap();
+    }
+    let render_with = |tangents: bool| {
+        let mut g = Gltf::new();
+        let pos = g.floats(
+            &[-1., -1., 0., 1., -1., 0., 1., 1., 0., -1., 1., 0.],
+            "VEC3",
+        );
+        let nrm = g.floats(&[0., 0., 1.].repeat(4), "VEC3");
+        let uv = g.floats(&[0., 1., 1., 1., 1., 0., 0., 0.], "VEC2");
+        let idx = g.indices(&[0, 1, 2, 0, 2, 3]);
+        let mut attributes = json!({"POSITION": pos, "NORMAL": nrm, "TEXCOORD_0": uv});
+        if tangents {
+            attributes["TANGENT"] = json!(g.floats(&[0., 1., 0., 1.].repeat(4), "VEC4"));
+        }
+        g.push(
+            "meshes",
+            json!({"primitives": [{"attributes": attributes, "indices": idx, "material": 0}]}),
+        );
+        g.node(json!({"mesh": 0}), true);
+        g.json["images"] = json!([{"uri": format!("data:image/png;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&png))}]);
+        g.json["textures"] = json!([{"source": 0}]);
+        g.push(
+            "materials",
+            json!({"name": "m", "normalTexture": {"index": 0}, "pbrMetallicRoughness": {"metallicFactor": 0.0}}),
+        );
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("n.gltf"), g.text()).unwrap();
+        std::fs::write(
+            dir.path().join("n.ron"),
+            r#"Scene(version: 1, render: (width: 8, height: 8, samples: 1),
+  camera: (position: (0, 0, 5), look_at: (0, 0, 0), projection: Orthographic(height: 1)),
+  lights: [Directional(direction: (0, -0.6, -0.8), intensity: 1.0)],
+  import: (path: "n.gltf"))"#,
+        )
+        .unwrap();
+        let (film, _) = render(&mut load(&dir.path().join("n.ron")), 0);
+        mean(&film, 2, 2, 6, 6).x
+    };
+    // A white dielectric (its faint highlight aside): radiance is cos / π.
+    let (with, without) = (render_with(true), render_with(false));
+    assert!((with - 1.0 / std::f32::consts::PI).abs() < 0.01, "{with}");
+    let ratio = without / with;
+    assert!(
+        (ratio - 0.64).abs() < 0.02,
+        "uv tangent {without}, authored {with}: {ratio}"
+    );
+}

@@ -745,7 +745,22 @@ impl Spawn<'_, '_> {
             {
                 return Err(fail(format!("vertex {i} lies outside ±{MAX_COORD}")));
             }
-            Mesh::new(positions, normals, uvs, kept).map_err(|e| fail(e.to_string()))
+            // Authored tangents (with their handedness) steer normal maps, where the mesh
+            // has normals too.
+            let tangents = match p.get(&gltf::Semantic::Tangents) {
+                Some(a) if !normals.is_empty() => {
+                    let (v, _) = buffers.floats(&a, &[Dimensions::Vec4]).map_err(fail)?;
+                    v.chunks_exact(4).map(glam::Vec4::from_slice).collect()
+                }
+                _ => Vec::new(),
+            };
+            let mesh = Mesh::new(positions, normals, uvs, kept).map_err(|e| fail(e.to_string()))?;
+            if tangents.is_empty() {
+                Ok(mesh)
+            } else {
+                mesh.with_tangents(tangents)
+                    .map_err(|e| fail(format!("TANGENT: {e}")))
+            }
         })?;
         if p.get(&gltf::Semantic::Colors(0)).is_some() {
             self.out.warnings.push(format!(
