@@ -24,7 +24,7 @@ import sys
 
 HEADER_POV = """#version 3.7;
 global_settings {{ assumed_gamma 1.0 max_trace_level {depth} adc_bailout 0.0039216 }}
-camera {{ location <{cx}, {cy}, {cz}> look_at <{lx}, {ly}, {lz}> angle {angle} }}
+camera {{ location <{cx}, {cy}, {cz}> look_at <{lx}, {ly}, {lz}> right -x*image_width/image_height angle {angle} }}
 background {{ rgb <0.5, 0.6, 0.8> }}
 """
 
