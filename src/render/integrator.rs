@@ -521,7 +521,10 @@ fn local_light(
     let settings = &snap.settings;
     let m = sp.m;
     let mut l = if sp.outside || m.emit_back {
-        m.emission
+        match &m.emission_map {
+            None => m.emission,
+            Some(t) => m.emission * t.eval_over(sp.uv, sp.p_object, &sp.fp),
+        }
     } else {
         Vec3A::ZERO
     };

@@ -447,6 +447,11 @@ pub struct MaterialDesc {
     /// Default: none; unit: —; range: —.
     #[serde(default)]
     pub mirror_map: Option<TextureDesc>,
+    /// Texture multiplying `emission` per channel (a lit sign, a screen).
+    ///
+    /// Default: none; unit: —; range: —.
+    #[serde(default)]
+    pub emission_map: Option<TextureDesc>,
     /// Bump or normal mapping.
     ///
     /// Default: none; unit: —; range: —.

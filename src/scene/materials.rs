@@ -195,6 +195,11 @@ pub(super) fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Re
             .as_ref()
             .map(|t| texture(&c, "mirror_map", t, res))
             .transpose()?,
+        emission_map: d
+            .emission_map
+            .as_ref()
+            .map(|t| texture(&c, "emission_map", t, res))
+            .transpose()?,
         bump: d.bump.as_ref().map(|b| bump(&c, b, res)).transpose()?,
         specular: c.range("specular", d.specular, 0.0, f32::MAX)?,
         shininess: c.positive("shininess", d.shininess)?,

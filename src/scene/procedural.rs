@@ -24,6 +24,7 @@ fn material(name: &str, diffuse: Rgb, mirror: f32) -> MaterialDesc {
         specular: 0.3,
         specular_map: None,
         mirror_map: None,
+        emission_map: None,
         bump: None,
         shininess: 40.0,
         mirror: [mirror; 3],

@@ -89,6 +89,7 @@ pub fn image_maps(m: &mut Material) -> impl Iterator<Item = &mut ImageMap> {
         texture(Some(&mut m.diffuse)),
         texture(m.specular_map.as_mut()),
         texture(m.mirror_map.as_mut()),
+        texture(m.emission_map.as_mut()),
         bump,
     ]
     .into_iter()

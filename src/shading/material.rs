@@ -129,6 +129,8 @@ pub struct Material {
     pub specular_map: Option<Texture>,
     /// Multiplies `mirror`; `None` = 1.
     pub mirror_map: Option<Texture>,
+    /// Multiplies `emission` (a glowing sign, a screen); `None` = 1.
+    pub emission_map: Option<Texture>,
     /// Shading-normal perturbation.
     pub bump: Option<Bump>,
     /// Blinn–Phong specular coefficient.
@@ -176,6 +178,7 @@ impl Material {
         filtered(&self.diffuse)
             || self.specular_map.as_ref().is_some_and(filtered)
             || self.mirror_map.as_ref().is_some_and(filtered)
+            || self.emission_map.as_ref().is_some_and(filtered)
     }
 
     /// True if shading reads texture coordinates or their derivatives (a texture other
@@ -186,6 +189,7 @@ impl Material {
         textured(&self.diffuse)
             || self.specular_map.as_ref().is_some_and(textured)
             || self.mirror_map.as_ref().is_some_and(textured)
+            || self.emission_map.as_ref().is_some_and(textured)
             || self.bump.is_some()
     }
 }
@@ -196,6 +200,7 @@ impl Default for Material {
             diffuse: Texture::Constant(Vec3A::splat(0.8)),
             specular_map: None,
             mirror_map: None,
+            emission_map: None,
             bump: None,
             specular: 0.0,
             shininess: 32.0,

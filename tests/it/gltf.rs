@@ -799,11 +799,8 @@ fn a_file_without_camera_or_lights_is_framed_and_lit() {
     assert!(centre.min_element() > 0.2, "{centre}");
 }
 
-#[test]
-fn texture_transforms_and_flipped_v_put_the_image_where_the_file_says() {
-    // A 4x4 PNG of four 2x2 quadrants (glTF's v runs down the image: the first row is
-    // its top), on a square whose uvs span the image; KHR_texture_transform scales by
-    // a half and offsets u by a half, so the square shows the top-right quadrant.
+/// A 4x4 PNG of four 2x2 quadrants: red, green (top row), blue, yellow.
+fn quadrants_png() -> Vec<u8> {
     let colours = [[255u8, 0, 0], [0, 255, 0], [0, 0, 255], [255, 255, 0]];
     let mut rgb = Vec::new();
     for y in 0..4 {
@@ -817,6 +814,72 @@ fn texture_transforms_and_flipped_v_put_the_image_where_the_file_says() {
         e.set_color(::png::ColorType::Rgb);
         e.write_header().unwrap().write_image_data(&rgb).unwrap();
     }
+    png
+}
+
+/// A .gltf of a square (side 2, facing +z, uvs over the image) with `material` (its
+/// textures may use image 0, the `png` given), and a RON scene with no lights looking
+/// at it; the rendered 16x16 film.
+fn render_square(png: &[u8], material: Value, extensions: Option<Value>) -> kinescope::film::Film {
+    let mut g = Gltf::new();
+    let pos = g.floats(
+        &[-1., -1., 0., 1., -1., 0., 1., 1., 0., -1., 1., 0.],
+        "VEC3",
+    );
+    let uv = g.floats(&[0., 1., 1., 1., 1., 0., 0., 0.], "VEC2");
+    let idx = g.indices(&[0, 1, 2, 0, 2, 3]);
+    g.push("meshes", json!({"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "indices": idx, "material": 0}]}));
+    g.node(json!({"mesh": 0}), true);
+    if let Some(e) = extensions {
+        g.json["extensionsUsed"] = e;
+    }
+    g.json["images"] = json!([{"uri": format!("data:image/png;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(png))}]);
+    g.json["textures"] = json!([{"source": 0}]);
+    g.push("materials", material);
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("t.gltf"), g.text()).unwrap();
+    std::fs::write(
+        dir.path().join("t.ron"),
+        r#"Scene(version: 1, render: (width: 16, height: 16, samples: 1, ambient: (1, 1, 1)),
+  camera: (position: (0, 0, 5), look_at: (0, 0, 0), projection: Orthographic(height: 2)),
+  import: (path: "t.gltf"))"#,
+    )
+    .unwrap();
+    render(&mut load(&dir.path().join("t.ron")), 0).0
+}
+
+#[test]
+fn an_emissive_texture_glows_in_its_own_colours() {
+    // A black dielectric glowing through the quadrant image at strength 2 (the ambient
+    // light adds nothing to a black surface).
+    let film = render_square(
+        &quadrants_png(),
+        json!({"emissiveFactor": [1.0, 1.0, 1.0], "emissiveTexture": {"index": 0},
+               "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 2.0}},
+               "pbrMetallicRoughness": {"baseColorFactor": [0.0, 0.0, 0.0, 1.0], "metallicFactor": 0.0}}),
+        Some(json!(["KHR_materials_emissive_strength"])),
+    );
+    for ((x, y), want) in [
+        ((3, 3), [2.0, 0.0, 0.0]),
+        ((12, 3), [0.0, 2.0, 0.0]),
+        ((3, 12), [0.0, 0.0, 2.0]),
+        ((12, 12), [2.0, 2.0, 0.0]),
+    ] {
+        assert!(
+            close(film.get(x, y), Vec3A::from(want), 0.04),
+            "({x}, {y}): {}",
+            film.get(x, y)
+        );
+    }
+}
+
+#[test]
+fn texture_transforms_and_flipped_v_put_the_image_where_the_file_says() {
+    // A 4x4 PNG of four 2x2 quadrants (glTF's v runs down the image: the first row is
+    // its top), on a square whose uvs span the image; KHR_texture_transform scales by
+    // a half and offsets u by a half, so the square shows the top-right quadrant.
+    let png = quadrants_png();
     let render_with = |transform: Option<Value>| {
         let mut g = Gltf::new();
         let pos = g.floats(

@@ -485,3 +485,27 @@ fn load_image(path: &std::path::Path, srgb: bool) -> kinescope::Result<Image> {
     let bytes = std::fs::read(path).unwrap();
     Image::decode(path, &bytes, srgb, kinescope::scene::DEFAULT_MAX_TEXELS)
 }
+
+#[test]
+fn an_emission_map_multiplies_the_emission_per_channel() {
+    // A glowing floor seen from above, no lights: each checker square glows in its own
+    // colour times the emission.
+    let text = crate::util::make(
+        "width: 16, height: 16, samples: 1, filter_textures: false",
+        "position: (0, 5, 0), look_at: (0, 0, 0), up: (0, 0, -1), projection: Orthographic(height: 2)",
+        "(name: \"sign\", diffuse: Rgb(0, 0, 0), emission: (2, 2, 2), emission_map: Checker(even: (1, 0, 0), odd: (0, 0.5, 1), size: 1.0))",
+        "",
+        "(name: \"floor\", shape: Plane(), material: \"sign\")",
+    );
+    let (film, _) = crate::util::render(&mut crate::util::scene(&text), 0);
+    // The view spans four squares; diagonal ones are alike, one pair each colour.
+    let at = |px: u32, py: u32| film.get(px, py);
+    let even = kinescope::math::Vec3A::new(2.0, 0.0, 0.0);
+    let odd = kinescope::math::Vec3A::new(0.0, 1.0, 2.0);
+    let (a, b) = (at(4, 4), at(12, 4));
+    assert_eq!((a, b), (at(12, 12), at(4, 12)), "diagonals alike");
+    assert!(
+        (a == even && b == odd) || (a == odd && b == even),
+        "{a} and {b}, against {even} and {odd}"
+    );
+}

@@ -1335,18 +1335,15 @@ impl Spawn<'_, '_> {
         for v in e {
             bad("emissiveFactor", v)?;
         }
-        let mut emission = Vec3A::from(e).max(Vec3A::ZERO) * strength;
-        if let Some(i) = m.emissive_texture() {
-            // Emission is one colour per material: the texture's mean.
-            let img = self.image(&context, &i.texture(), true)?;
-            emission *= img.mips.last().map_or(img.texels[0], |l| l.texels[0]);
-            if emission.max_element() > 0.0 {
-                self.out.warnings.push(format!(
-                    "{}: {context}: emissiveTexture is averaged to one colour",
-                    doc.path.display()
-                ));
+        let emission = Vec3A::from(e).max(Vec3A::ZERO) * strength;
+        let emission_map = match m.emissive_texture() {
+            Some(i) if emission.max_element() > 0.0 => {
+                let img = self.image(&context, &i.texture(), true)?;
+                let uv = self.uv_transform(&context, i.texture_transform());
+                Some(Texture::Image(self.map(&context, &i.texture(), img, uv)))
             }
-        }
+            _ => None,
+        };
         // Blend and mask let light through unbent (a cut-out, a veil).
         let (mut transparency, mut ior, mut tint) = (transmission * (1.0 - metallic), ior, base);
         match m.alpha_mode() {
@@ -1379,6 +1376,7 @@ impl Spawn<'_, '_> {
             diffuse,
             specular_map: None,
             mirror_map,
+            emission_map,
             bump,
             specular,
             shininess,
