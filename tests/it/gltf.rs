@@ -881,38 +881,17 @@ fn texture_transforms_and_flipped_v_put_the_image_where_the_file_says() {
     // a half and offsets u by a half, so the square shows the top-right quadrant.
     let png = quadrants_png();
     let render_with = |transform: Option<Value>| {
-        let mut g = Gltf::new();
-        let pos = g.floats(
-            &[-1., -1., 0., 1., -1., 0., 1., 1., 0., -1., 1., 0.],
-            "VEC3",
-        );
-        let uv = g.floats(&[0., 1., 1., 1., 1., 0., 0., 0.], "VEC2");
-        let idx = g.indices(&[0, 1, 2, 0, 2, 3]);
-        g.push("meshes", json!({"primitives": [{"attributes": {"POSITION": pos, "TEXCOORD_0": uv}, "indices": idx, "material": 0}]}));
-        g.node(json!({"mesh": 0}), true);
         let mut info = json!({"index": 0});
-        if let Some(t) = transform {
+        if let Some(t) = &transform {
             info["extensions"] = json!({"KHR_texture_transform": t});
-            g.json["extensionsUsed"] = json!(["KHR_texture_transform"]);
         }
-        g.json["images"] = json!([{"uri": format!("data:image/png;base64,{}",
-            base64::engine::general_purpose::STANDARD.encode(&png))}]);
-        g.json["textures"] = json!([{"source": 0}]);
-        g.push(
-            "materials",
-            json!({"pbrMetallicRoughness": {"baseColorTexture": info, "metallicFactor": 0.0}}),
-        );
-        let dir = tempfile::tempdir().unwrap();
-        std::fs::write(dir.path().join("t.gltf"), g.text()).unwrap();
-        std::fs::write(
-            dir.path().join("t.ron"),
-            r#"Scene(version: 1, render: (width: 16, height: 16, samples: 1, ambient: (1, 1, 1)),
-  camera: (position: (0, 0, 5), look_at: (0, 0, 0), projection: Orthographic(height: 2)),
-  import: (path: "t.gltf"))"#,
+        let material =
+            json!({"pbrMetallicRoughness": {"baseColorTexture": info, "metallicFactor": 0.0}});
+        render_square(
+            &png,
+            material,
+            transform.map(|_| json!(["KHR_texture_transform"])),
         )
-        .unwrap();
-        let (film, _) = render(&mut load(&dir.path().join("t.ron")), 0);
-        film
     };
     // Without a transform: the image as drawn, its top-left quadrant (red) top left.
     let plain = render_with(None);

@@ -101,19 +101,10 @@ pub(super) fn expand(
         expanded.push(e);
         out.extras.push(None);
         let mut spawn = Spawn {
-            doc: &doc,
-            res,
-            taken: &mut taken,
             prefix: format!("{group}/"),
             root_parent: Some(group),
             default_material: material,
-            out: &mut out,
-            entities: &mut expanded,
-            camera: None,
-            camera_keys: HashMap::new(),
-            light_keys: HashMap::new(),
-            bounds: None,
-            lights: 0,
+            ..Spawn::new(&doc, res, &mut taken, &mut out, &mut expanded)
         };
         spawn.scene(animation.or(own.as_deref()))?;
         spawn.materials(&mut material_names)?;
@@ -124,21 +115,7 @@ pub(super) fn expand(
             context: "import".into(),
         };
         let doc = doc(&mut docs, &c, "import.path", &import.path, res)?;
-        let mut spawn = Spawn {
-            doc: &doc,
-            res,
-            taken: &mut taken,
-            prefix: String::new(),
-            root_parent: None,
-            default_material: None,
-            out: &mut out,
-            entities: &mut expanded,
-            camera: None,
-            camera_keys: HashMap::new(),
-            light_keys: HashMap::new(),
-            bounds: None,
-            lights: 0,
-        };
+        let mut spawn = Spawn::new(&doc, res, &mut taken, &mut out, &mut expanded);
         spawn.scene(animation.or(import.animation.as_deref()))?;
         spawn.materials(&mut material_names)?;
         let no_lights = spawn.lights == 0
@@ -448,7 +425,32 @@ struct Spawn<'a, 'r> {
     lights: usize,
 }
 
-impl Spawn<'_, '_> {
+impl<'a, 'r> Spawn<'a, 'r> {
+    /// Spawning `doc`'s nodes at the root of the list, unprefixed.
+    fn new(
+        doc: &'a Doc,
+        res: &'a mut Resources<'r>,
+        taken: &'a mut HashSet<String>,
+        out: &'a mut Imported,
+        entities: &'a mut Vec<EntityDesc>,
+    ) -> Self {
+        Spawn {
+            doc,
+            res,
+            taken,
+            prefix: String::new(),
+            root_parent: None,
+            default_material: None,
+            out,
+            entities,
+            camera: None,
+            camera_keys: HashMap::new(),
+            light_keys: HashMap::new(),
+            bounds: None,
+            lights: 0,
+        }
+    }
+
     fn unique(&mut self, name: String) -> String {
         let mut n = name.clone();
         let mut k = 2;
