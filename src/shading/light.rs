@@ -71,6 +71,20 @@ pub enum Light {
     },
 }
 
+/// Light from a point of radiant intensity `intensity` at `position`, arriving at `p`.
+#[inline]
+fn point_sample(position: Vec3A, intensity: Vec3A, p: Vec3A) -> LightSample {
+    let to = position - p;
+    let d2 = to.length_squared().max(1e-12);
+    let distance = d2.sqrt();
+    LightSample {
+        wi: to / distance,
+        distance,
+        irradiance: intensity / d2,
+        pdf: f32::INFINITY,
+    }
+}
+
 /// A spot light's strength at cosine `c` from its axis: 1 within `cos_inner`, 0 beyond
 /// `cos_outer`, a smoothstep between (pbrt-v4's falloff).
 #[inline]
@@ -276,17 +290,7 @@ impl Light {
             Light::Point {
                 position,
                 intensity,
-            } => {
-                let to = position - p;
-                let d2 = to.length_squared().max(1e-12);
-                let distance = d2.sqrt();
-                LightSample {
-                    wi: to / distance,
-                    distance,
-                    irradiance: intensity / d2,
-                    pdf: f32::INFINITY,
-                }
-            }
+            } => point_sample(position, intensity, p),
             Light::Spot {
                 position,
                 direction,
@@ -294,17 +298,9 @@ impl Light {
                 cos_outer,
                 cos_inner,
             } => {
-                let to = position - p;
-                let d2 = to.length_squared().max(1e-12);
-                let distance = d2.sqrt();
-                let wi = to / distance;
-                LightSample {
-                    wi,
-                    distance,
-                    irradiance: intensity
-                        * (spot_falloff(-wi.dot(direction), cos_outer, cos_inner) / d2),
-                    pdf: f32::INFINITY,
-                }
+                let mut ls = point_sample(position, intensity, p);
+                ls.irradiance *= spot_falloff(-ls.wi.dot(direction), cos_outer, cos_inner);
+                ls
             }
             Light::Directional {
                 direction,

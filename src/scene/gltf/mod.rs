@@ -393,6 +393,10 @@ const SUPPORTED_REQUIRED: [&str; 5] = [
     "KHR_materials_emissive_strength",
 ];
 
+/// A material's texture: its image, the texture (for its sampler), its uv scale and
+/// offset.
+type MaterialTexture<'t> = (Arc<Image>, gltf::Texture<'t>, (Vec2, Vec2));
+
 /// A camera's projection as the file gives it.
 #[derive(Clone, Copy)]
 enum Lens {
@@ -1134,6 +1138,22 @@ impl<'a, 'r> Spawn<'a, 'r> {
             .map_err(fail)
     }
 
+    /// A material's texture: its decoded image (`srgb`: colour data), the texture (for
+    /// its sampler) and its uv scale and offset.
+    fn texture<'t>(
+        &mut self,
+        context: &str,
+        info: Option<gltf::texture::Info<'t>>,
+        srgb: bool,
+    ) -> Result<Option<MaterialTexture<'t>>> {
+        let Some(i) = info else {
+            return Ok(None);
+        };
+        let image = self.image(context, &i.texture(), srgb)?;
+        let uv = self.uv_transform(context, i.texture_transform());
+        Ok(Some((image, i.texture(), uv)))
+    }
+
     /// A `KHR_texture_transform` as the scale and offset of Kinescope's uvs (whose v
     /// runs up): glTF's `(s u + o_u, s_v v + o_v)` with `v` down is
     /// `(s_u u + o_u, s_v v' + 1 - s_v - o_v)` with `v' = 1 - v`. A rotation is left out
@@ -1247,22 +1267,8 @@ impl<'a, 'r> Spawn<'a, 'r> {
         if m.occlusion_texture().is_some() {
             warn("occlusionTexture is not used (occlusion is traced)");
         }
-        let base_tex = match pbr.base_color_texture() {
-            Some(i) => Some((
-                self.image(&context, &i.texture(), true)?,
-                i.texture(),
-                self.uv_transform(&context, i.texture_transform()),
-            )),
-            None => None,
-        };
-        let metal_tex = match pbr.metallic_roughness_texture() {
-            Some(i) => Some((
-                self.image(&context, &i.texture(), false)?,
-                i.texture(),
-                self.uv_transform(&context, i.texture_transform()),
-            )),
-            None => None,
-        };
+        let base_tex = self.texture(&context, pbr.base_color_texture(), true)?;
+        let metal_tex = self.texture(&context, pbr.metallic_roughness_texture(), false)?;
         // Metallic splits the base colour between diffuse (1 - m) and the mirror (m).
         let (diffuse, mirror, mirror_map) = match (&base_tex, &metal_tex) {
             (None, None) => (
@@ -1338,14 +1344,13 @@ impl<'a, 'r> Spawn<'a, 'r> {
             bad("emissiveFactor", v)?;
         }
         let emission = Vec3A::from(e).max(Vec3A::ZERO) * strength;
-        let emission_map = match m.emissive_texture() {
-            Some(i) if emission.max_element() > 0.0 => {
-                let img = self.image(&context, &i.texture(), true)?;
-                let uv = self.uv_transform(&context, i.texture_transform());
-                Some(Texture::Image(self.map(&context, &i.texture(), img, uv)))
-            }
-            _ => None,
-        };
+        // (Not read when nothing is emitted.)
+        let glowing = m
+            .emissive_texture()
+            .filter(|_| emission.max_element() > 0.0);
+        let emission_map = self
+            .texture(&context, glowing, true)?
+            .map(|(img, tex, uv)| Texture::Image(self.map(&context, &tex, img, uv)));
         // Blend and mask let light through unbent (a cut-out, a veil).
         let (mut transparency, mut ior, mut tint) = (transmission * (1.0 - metallic), ior, base);
         match m.alpha_mode() {
