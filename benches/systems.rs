@@ -7,6 +7,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use kinescope::accel::TopLevel;
 use kinescope::pipeline::{Discard, Hooks, render_sequence};
 use kinescope::scene::load_desc;
 use kinescope::scene::procedural::{moving_spheres, moving_spheres_desc};
@@ -30,10 +31,16 @@ fn systems(c: &mut Criterion) {
             b.iter(|| s.compute_bounds(t0, t1).unwrap())
         });
         g.bench_with_input(BenchmarkId::new("extract", n), &n, |b, _| {
-            b.iter(|| s.extract(|rows| rows.bounds.len()))
+            b.iter(|| s.extract(|rows, _| rows.bounds.len()))
         });
         g.bench_with_input(BenchmarkId::new("bvh build (top level)", n), &n, |b, _| {
-            s.extract(|rows| b.iter(|| rows.build()))
+            s.extract(|rows, _| b.iter(|| rows.clone().build(&mut TopLevel::default())))
+        });
+        g.bench_with_input(BenchmarkId::new("bvh refit (top level)", n), &n, |b, _| {
+            s.extract(|rows, top| {
+                rows.clone().build(top);
+                b.iter(|| rows.clone().build(top))
+            })
         });
     }
     g.finish();

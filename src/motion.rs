@@ -330,9 +330,9 @@ pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1
 /// of that box holds its image at every time).
 pub fn swept_world_bounds(placement: &Placement, local: &Aabb, t0: f32, t1: f32) -> Aabb {
     match placement {
-        Placement::Static {
-            world_from_object, ..
-        } => transform_aabb(world_from_object, local),
+        Placement::Static { object_from_world } => {
+            transform_aabb(&object_from_world.inverse(), local)
+        }
         Placement::Moving {
             base,
             motion,
@@ -350,12 +350,11 @@ pub fn swept_world_bounds(placement: &Placement, local: &Aabb, t0: f32, t1: f32)
 /// Where an instance is at a given time.
 #[derive(Clone, Debug)]
 pub enum Placement {
-    /// Does not move during the frame's shutter: matrices precomputed.
+    /// Does not move during the frame's shutter: its world → object matrix precomputed,
+    /// the one rays need (object → world, needed once per hit, is its inverse).
     Static {
         /// World → object.
         object_from_world: Affine3A,
-        /// Object → world.
-        world_from_object: Affine3A,
     },
     /// Moves during the shutter: evaluated per ray with [`transform_at`], then, for an
     /// entity placed relative to a parent, by the parent's placement at the same time.
@@ -374,7 +373,6 @@ impl Placement {
     pub fn fixed(t: &Transform) -> Placement {
         Placement::Static {
             object_from_world: t.object_from_world(),
-            world_from_object: t.world_from_object(),
         }
     }
 
@@ -401,15 +399,8 @@ impl Placement {
                 motion: motion.cloned().unwrap_or_default(),
                 parent: None,
             },
-            (
-                false,
-                Some(Placement::Static {
-                    object_from_world,
-                    world_from_object,
-                }),
-            ) => Placement::Static {
+            (false, Some(Placement::Static { object_from_world })) => Placement::Static {
                 object_from_world: at_open.object_from_world() * *object_from_world,
-                world_from_object: *world_from_object * at_open.world_from_object(),
             },
             (moves, Some(_)) => Placement::Moving {
                 base: at_open,
@@ -434,7 +425,27 @@ impl Placement {
                 motion,
                 parent: None,
             } => transform_at(base, motion, time).object_from_world(),
-            Placement::Moving { .. } => self.matrices_composed(time).0,
+            Placement::Moving { .. } => self.object_from_world_composed(time),
+        }
+    }
+
+    /// World → object at `time` of a placement under a parent (out of line, as
+    /// [`Placement::matrices_composed`]).
+    #[inline(never)]
+    fn object_from_world_composed(&self, time: f32) -> Affine3A {
+        match self {
+            Placement::Static { object_from_world } => *object_from_world,
+            Placement::Moving {
+                base,
+                motion,
+                parent,
+            } => {
+                let ofw = transform_at(base, motion, time).object_from_world();
+                match parent {
+                    None => ofw,
+                    Some(p) => ofw * p.object_from_world_composed(time),
+                }
+            }
         }
     }
 
@@ -444,10 +455,9 @@ impl Placement {
     #[inline(never)]
     fn matrices_composed(&self, time: f32) -> (Affine3A, Affine3A) {
         match self {
-            Placement::Static {
-                object_from_world,
-                world_from_object,
-            } => (*object_from_world, *world_from_object),
+            Placement::Static { object_from_world } => {
+                (*object_from_world, object_from_world.inverse())
+            }
             Placement::Moving {
                 base,
                 motion,
@@ -481,10 +491,9 @@ impl Placement {
     #[inline]
     pub fn matrices(&self, time: f32) -> (Affine3A, Affine3A) {
         match self {
-            Placement::Static {
-                object_from_world,
-                world_from_object,
-            } => (*object_from_world, *world_from_object),
+            Placement::Static { object_from_world } => {
+                (*object_from_world, object_from_world.inverse())
+            }
             Placement::Moving {
                 base,
                 motion,

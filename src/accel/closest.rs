@@ -3,7 +3,8 @@
 //! tests them), then the walk over the bounded primitives.
 
 use super::{
-    Best4, Geometry, LeafShape, Placed, PrimId, PrimQuery, SceneHit, hit_one, plane, to_object,
+    Best4, Geometry, LeafShape, Placed, PrimId, PrimQuery, SceneHit, hit_one, nearer, plane,
+    to_object,
 };
 use crate::geometry::LocalHit;
 use crate::math::{Ray, Ray4};
@@ -12,12 +13,18 @@ impl Geometry {
     /// Nearest hit of `r` in `(0, t_max)` with the primitive in leaf slot `slot`.
     #[inline(always)]
     fn hit_leaf(&self, slot: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
+        self.hit_leaf_object(slot, r, t_max).map(|(h, _)| h)
+    }
+
+    /// [`Geometry::hit_leaf`], with the primitive's object id.
+    #[inline(always)]
+    fn hit_leaf_object(&self, slot: usize, r: &Ray, t_max: f32) -> Option<(LocalHit, u32)> {
         struct Hit<'r>(&'r Ray, f32);
         impl PrimQuery<'_> for Hit<'_> {
-            type Out = Option<LocalHit>;
+            type Out = Option<(LocalHit, u32)>;
             #[inline(always)]
-            fn run<S: LeafShape>(self, p: &Placed<S>) -> Option<LocalHit> {
-                hit_one(p, self.0, self.1)
+            fn run<S: LeafShape>(self, p: &Placed<S>) -> Option<(LocalHit, u32)> {
+                hit_one(p, self.0, self.1).map(|h| (h, p.object))
             }
         }
         self.on_leaf(slot, Hit(r, t_max))
@@ -46,28 +53,36 @@ impl Geometry {
         }
     }
 
-    /// The nearest hit of `r` in `(0, r.t_max)`.
+    /// The nearest hit of `r` in `(0, r.t_max)`; of hits at exactly the same distance,
+    /// that of the earliest entity (see `nearer`), so the answer does not depend on the
+    /// tree.
     #[inline]
     pub fn intersect(&self, r: &Ray) -> Option<SceneHit> {
         let mut best: Option<SceneHit> = None;
+        let (mut best_t, mut best_object) = (f32::INFINITY, u32::MAX);
+        // Each test searches up to just past the best so far, so a tie gets through.
         let mut t_max = r.t_max;
         let n = self.leaves.len() as u32;
         for i in 0..self.planes.len() {
-            if let Some(h) = self.hit_plane(i, r, t_max) {
-                t_max = h.t;
+            if let Some(h) = self.hit_plane(i, r, t_max)
+                && nearer(h.t, self.planes[i].object, best_t, best_object)
+            {
+                (best_t, best_object) = (h.t, self.planes[i].object);
+                t_max = h.t.next_up();
                 best = Some(SceneHit {
                     prim: n + i as u32,
                     local: h,
                 });
             }
         }
-        self.walk::<false>(r, t_max, |slot, t| match self.hit_leaf(slot, r, t) {
-            Some(h) if h.t < t => {
+        self.walk::<false>(r, t_max, |slot, t| match self.hit_leaf_object(slot, r, t) {
+            Some((h, object)) if nearer(h.t, object, best_t, best_object) => {
+                (best_t, best_object) = (h.t, object);
                 best = Some(SceneHit {
                     prim: slot as u32,
                     local: h,
                 });
-                h.t
+                h.t.next_up()
             }
             _ => f32::INFINITY,
         });
@@ -75,8 +90,8 @@ impl Geometry {
     }
 
     /// The nearest hits of four rays, traced as a packet: the same hits as
-    /// [`Geometry::intersect`] on each ray (up to which of two triangles at exactly the
-    /// same distance wins), faster when the rays are coherent (camera rays of
+    /// [`Geometry::intersect`] on each ray (up to which of two triangles of one mesh at
+    /// exactly the same distance wins), faster when the rays are coherent (camera rays of
     /// neighbouring pixels).
     pub fn intersect4(&self, rays: &[Ray; 4]) -> [Option<SceneHit>; 4] {
         let packet = Ray4::new(std::array::from_fn(|k| {
@@ -89,30 +104,34 @@ impl Geometry {
     /// makes its rays in that form).
     pub fn intersect4_packet(&self, rays: &[Ray; 4], mut world: Ray4) -> [Option<SceneHit>; 4] {
         let mut best: [Option<SceneHit>; 4] = [None; 4];
+        let mut objects = [u32::MAX; 4];
         let n = self.leaves.len() as u32;
         for (i, eq) in self.plane_eqs.iter().enumerate() {
-            let prim = n + i as u32;
+            let mut out = Best4 {
+                prim: n + i as u32,
+                object: self.planes[i].object,
+                best: &mut best,
+                objects: &mut objects,
+            };
             match eq {
                 Some(eq) => {
                     let (t, hit) = plane::intersect_world4(*eq, world.o, world.d, world.t);
                     for k in 0..4 {
-                        if hit & (1 << k) != 0 {
-                            world.t[k] = t[k];
-                            best[k] = Some(SceneHit {
-                                prim,
-                                local: LocalHit {
-                                    t: t[k],
-                                    ..Default::default()
-                                },
-                            });
+                        if hit & (1 << k) != 0 && out.beats(k, t[k]) {
+                            let local = LocalHit {
+                                t: t[k],
+                                ..Default::default()
+                            };
+                            out.set(k, local, &mut world);
                         }
                     }
                 }
                 None => {
                     for (k, r) in rays.iter().enumerate() {
-                        if let Some(h) = self.hit_plane(i, r, world.t[k]) {
-                            world.t[k] = h.t;
-                            best[k] = Some(SceneHit { prim, local: h });
+                        if let Some(h) = self.hit_plane(i, r, world.t[k])
+                            && out.beats(k, h.t)
+                        {
+                            out.set(k, h, &mut world);
                         }
                     }
                 }
@@ -129,13 +148,16 @@ impl Geometry {
             type Out = ();
             #[inline(always)]
             fn run<S: LeafShape>(mut self, p: &Placed<S>) {
+                self.out.object = p.object;
                 S::hit4(p, self.rays, self.w, self.lanes, &mut self.out)
             }
         }
         self.walk4(&mut world, |slot, w, lanes| {
             let out = Best4 {
                 prim: slot,
+                object: u32::MAX,
                 best: &mut best,
+                objects: &mut objects,
             };
             self.on_leaf(
                 slot as usize,

@@ -32,7 +32,7 @@ mod walk;
 
 use std::sync::Arc;
 
-use crate::bvh::build_cwbvh;
+use crate::bvh::{build_cwbvh, refit};
 use obvhs::{BvhBuildParams, cwbvh::CwBvh};
 
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
@@ -171,19 +171,93 @@ pub struct Geometry {
     plane_eqs: Vec<Option<Vec4>>,
     /// BVH leaf slot to primitive.
     pub leaves: Vec<Leaf>,
-    /// World bounds (swept over the shutter) per leaf slot.
-    pub bounds: Vec<Aabb>,
+    /// World bounds (swept over the shutter) per entry, in the order the build was given
+    /// them ([`Geometry::slot_bounds`] finds a slot's).
+    bounds: Vec<Aabb>,
     /// For frames of at most [`FLAT`] leaves, which rays test without the BVH: their
     /// bounds padded against rounding (empty otherwise).
     flat: FlatBounds,
-    /// Top-level BVH over the leaves (None when there are none).
-    pub top: Option<CwBvh>,
+    /// Top-level BVH over the leaves (None when there are none), shared with the
+    /// [`TopLevel`] that keeps it for the next frame.
+    pub top: Option<Arc<CwBvh>>,
     /// Per material, what shadow rays crossing it keep (`None`: it blocks them); empty
     /// when no material lets shadow rays through.
     filters: Vec<Option<ShadowFilter>>,
     /// The primitives of filtering materials (leaf slots, then planes), with the padded
     /// bounds of the bounded ones: shadow rays that miss them all pass unattenuated.
     filtering: shadow::Filtering,
+}
+
+/// The top-level BVH kept from one frame to the next: refitted to each frame's bounds
+/// while its surface-area cost stays within [`REBUILD_GROWTH`] of what it was when built,
+/// rebuilt when the cost grows past that or the number of bounded primitives changes.
+/// Frames do not depend on which tree they were traced through (nearest hits break
+/// exact ties by object id, filtered shadows multiply in object order), so a sequence
+/// rendered in one process and the same frames rendered by several give the same images.
+#[derive(Clone, Debug, Default)]
+pub struct TopLevel {
+    kept: Option<Kept>,
+    /// What the last frame did.
+    pub last: TreeUpdate,
+}
+
+#[derive(Clone, Debug)]
+struct Kept {
+    bvh: Arc<CwBvh>,
+    /// Primitives it was built over.
+    len: usize,
+    /// Its surface-area cost when built.
+    built_cost: f32,
+}
+
+/// How a frame got its top-level BVH.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum TreeUpdate {
+    /// No bounded primitives.
+    #[default]
+    None,
+    /// Built from scratch.
+    Built,
+    /// The kept tree refitted; its cost relative to when it was built (1 = as built).
+    Refit {
+        /// Surface-area cost over the cost when built.
+        growth: f32,
+    },
+}
+
+/// A kept top-level tree whose surface-area cost has grown by more than this fraction
+/// since it was built is rebuilt.
+pub const REBUILD_GROWTH: f32 = 0.15;
+
+impl TopLevel {
+    /// The tree over `bounds`: the kept one refitted, or a new one.
+    fn tree(&mut self, bounds: &[Aabb]) -> Arc<CwBvh> {
+        if let Some(k) = &mut self.kept
+            && k.len == bounds.len()
+        {
+            // In place when the last frame's snapshot has let go of it.
+            let bvh = Arc::make_mut(&mut k.bvh);
+            if let Some(cost) = refit(bvh, bounds) {
+                let growth = cost / k.built_cost.max(f32::MIN_POSITIVE);
+                if growth <= 1.0 + REBUILD_GROWTH {
+                    self.last = TreeUpdate::Refit { growth };
+                    return k.bvh.clone();
+                }
+            }
+        }
+        // Favour build speed (PLOC, light reinsertion): most frames refit it.
+        let mut bvh = build_cwbvh(bounds, BvhBuildParams::very_fast_build());
+        // Refitting to its own bounds gives back the same tree, and its cost.
+        let built_cost = refit(&mut bvh, bounds).unwrap_or(f32::INFINITY);
+        let bvh = Arc::new(bvh);
+        self.kept = Some(Kept {
+            bvh: bvh.clone(),
+            len: bounds.len(),
+            built_cost,
+        });
+        self.last = TreeUpdate::Built;
+        bvh
+    }
 }
 
 /// `(0..n).map(f)` collected, in parallel when `n` is large enough to repay rayon's
@@ -209,18 +283,19 @@ impl Geometry {
     /// shutter) and sorts the instances into the per-kind arrays in BVH leaf order.
     pub fn build(bounded: Vec<Instance>, bounds: &[Aabb], planes: Vec<Instance>) -> Geometry {
         assert_eq!(bounded.len(), bounds.len());
-        Self::build_with(bounds, planes, |i| {
+        Self::build_with(bounds.to_vec(), planes, &mut TopLevel::default(), |i| {
             let b = &bounded[i];
             (&b.shape, &b.placement, b.material, b.object)
         })
     }
 
     /// Builds the top-level BVH over `bounds` (swept over the shutter) and copies each
-    /// instance (`parts(i)`: shape, placement, material and object id of entry `i` of the bounds list)
-    /// once, in parallel, into its kind's array in BVH leaf order.
+    /// instance (`parts(i)`: shape, placement, material and object id of entry `i` of the
+    /// bounds list) once, in parallel, into its kind's array in BVH leaf order.
     pub fn build_with<'a>(
-        bounds: &[Aabb],
+        bounds: Vec<Aabb>,
         planes: Vec<Instance>,
+        top: &mut TopLevel,
         parts: impl Fn(usize) -> (&'a Shape, &'a Placement, u32, u32) + Sync,
     ) -> Geometry {
         let mut g = Geometry {
@@ -252,10 +327,10 @@ impl Geometry {
             })
             .collect();
         if bounds.is_empty() {
+            top.last = TreeUpdate::None;
             return g;
         }
-        // Rebuilt every frame: favour build speed (PLOC, light reinsertion).
-        let top = build_cwbvh(bounds, BvhBuildParams::very_fast_build());
+        let top = top.tree(&bounds);
         let order = &top.primitive_indices;
         let kind = |shape: &Shape| match shape {
             Shape::Cuboid { .. } => Kind::Cuboid,
@@ -278,10 +353,11 @@ impl Geometry {
                 Leaf::new(k, list.len() - 1)
             })
             .collect();
-        g.bounds = tabulate(order.len(), |slot| bounds[order[slot] as usize]);
-        if g.bounds.len() <= FLAT {
-            g.flat = FlatBounds::new(&g.bounds);
+        if order.len() <= FLAT {
+            let in_slots: Vec<Aabb> = order.iter().map(|&i| bounds[i as usize]).collect();
+            g.flat = FlatBounds::new(&in_slots);
         }
+        g.bounds = bounds;
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<'a, S: Send>(
             entries: &[u32],
@@ -328,6 +404,16 @@ impl Geometry {
         .collect();
         g.top = Some(top);
         g
+    }
+
+    /// World bounds (swept over the shutter) of the primitive in leaf slot `slot`.
+    #[inline]
+    pub fn slot_bounds(&self, slot: usize) -> &Aabb {
+        let entry = self
+            .top
+            .as_ref()
+            .map_or(slot, |t| t.primitive_indices[slot] as usize);
+        &self.bounds[entry]
     }
 
     /// Number of bounded primitives (BVH leaves).
@@ -494,19 +580,43 @@ trait LeafShape: Sized {
 pub(super) struct Best4<'a> {
     /// The leaf slot being tested.
     pub(super) prim: PrimId,
+    /// Its object id.
+    pub(super) object: u32,
     /// Per lane, the nearest hit so far.
     pub(super) best: &'a mut [Option<SceneHit>; 4],
+    /// Per lane, the object id of that hit (`u32::MAX` for none).
+    pub(super) objects: &'a mut [u32; 4],
 }
 
 impl Best4<'_> {
-    /// Lane `k` hits the leaf, nearer than before, at `local`.
+    /// Whether lane `k` hitting the leaf at `t` (no farther than the lane's best: the
+    /// packet's `t` is kept just past it) replaces the best: see [`nearer`].
     #[inline(always)]
-    fn set(&mut self, k: usize, local: LocalHit) {
+    fn beats(&self, k: usize, t: f32) -> bool {
+        let best = self.best[k].map_or(f32::INFINITY, |h| h.local.t);
+        nearer(t, self.object, best, self.objects[k])
+    }
+
+    /// Lane `k` hits the leaf at `local`, which [`Best4::beats`] the lane's best: records
+    /// it and keeps the lane's range just past it.
+    #[inline(always)]
+    fn set(&mut self, k: usize, local: LocalHit, w: &mut Ray4) {
+        w.t[k] = local.t.next_up();
+        self.objects[k] = self.object;
         self.best[k] = Some(SceneHit {
             prim: self.prim,
             local,
         });
     }
+}
+
+/// The order of nearest hits: by distance, and between hits at exactly the same distance
+/// (coincident faces, a shared edge) by object id, the earlier entity first. So the
+/// nearest hit is a function of the primitives alone, whatever order a tree visits them
+/// in: each query searches up to just past its best (`next_up`) and lets a tie through.
+#[inline(always)]
+pub(super) fn nearer(t: f32, object: u32, best_t: f32, best_object: u32) -> bool {
+    t < best_t || (t == best_t && object < best_object)
 }
 
 /// [`LeafShape::hit4`] one ray at a time (out of line, as [`hit_one`]).
@@ -521,9 +631,9 @@ fn hit4_by_ray<S: LeafShape>(
     for (k, r) in rays.iter().enumerate() {
         if lanes & (1 << k) != 0
             && let Some(h) = hit_one(p, r, w.t[k])
+            && out.beats(k, h.t)
         {
-            w.t[k] = h.t;
-            out.set(k, h);
+            out.set(k, h, w);
         }
     }
 }
@@ -607,15 +717,12 @@ impl LeafShape for f32 {
             return hit4_by_ray(p, rays, w, lanes, out);
         };
         for k in 0..4 {
-            if hit & lanes & (1 << k) != 0 {
-                w.t[k] = t[k];
-                out.set(
-                    k,
-                    LocalHit {
-                        t: t[k],
-                        ..Default::default()
-                    },
-                );
+            if hit & lanes & (1 << k) != 0 && out.beats(k, t[k]) {
+                let local = LocalHit {
+                    t: t[k],
+                    ..Default::default()
+                };
+                out.set(k, local, w);
             }
         }
     }

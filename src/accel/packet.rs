@@ -138,10 +138,9 @@ pub(super) fn mesh_hit4(
     let mesh = &p.shape;
     let tri = mesh_intersect4(mesh, &mut local);
     for k in 0..4 {
-        if tri[k] != u32::MAX {
+        if tri[k] != u32::MAX && out.beats(k, local.t[k]) {
             let (o, d) = obj[k];
-            w.t[k] = local.t[k];
-            out.set(k, mesh.hit_record(tri[k], o, d, local.t[k]));
+            out.set(k, mesh.hit_record(tri[k], o, d, local.t[k]), w);
         }
     }
 }

@@ -42,7 +42,8 @@ impl ShadowFilter {
 /// The frame's filtering primitives, for the shadow rays that cross none of them.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Filtering {
-    /// Leaf slots of bounded filtering primitives, ascending.
+    /// Leaf slots of bounded filtering primitives, ascending (rays multiply their
+    /// crossings in object order).
     slots: Vec<u32>,
     /// Their bounds, padded against rounding.
     bounds: Vec<Aabb>,
@@ -74,6 +75,55 @@ impl PrimQuery<'_> for Crossings<'_> {
     }
 }
 
+/// Filtering primitives a shadow ray multiplies per traversal; a ray that may meet more
+/// traverses again for the next ones.
+const BATCH: usize = 16;
+
+/// The [`BATCH`] filtering primitives of least object id after `after` that a shadow ray
+/// may meet, ascending: `(object, prim)`.
+struct Batch {
+    after: u32,
+    items: [(u32, PrimId); BATCH],
+    len: usize,
+    /// Whether some were left out (another pass takes them).
+    more: bool,
+}
+
+impl Batch {
+    fn after(after: u32) -> Batch {
+        Batch {
+            after,
+            items: [(0, 0); BATCH],
+            len: 0,
+            more: false,
+        }
+    }
+
+    /// Takes `prim` of `object` if it is among the least after `after`.
+    #[inline]
+    fn offer(&mut self, object: u32, prim: PrimId) {
+        if object <= self.after {
+            return;
+        }
+        if self.len == BATCH {
+            self.more = true;
+            if object >= self.items[BATCH - 1].0 {
+                return;
+            }
+            self.len -= 1;
+        }
+        let at = self.items[..self.len].partition_point(|&(o, _)| o < object);
+        self.items.copy_within(at..self.len, at + 1);
+        self.items[at] = (object, prim);
+        self.len += 1;
+    }
+
+    /// The last object taken, when some were left for another pass.
+    fn rest(&self) -> Option<u32> {
+        (self.more && self.len > 0).then(|| self.items[self.len - 1].0)
+    }
+}
+
 /// More filtering primitives than this are found by traversing the BVH, not one by one.
 const FEW_FILTERS: usize = 64;
 
@@ -99,7 +149,7 @@ impl Geometry {
             bounds: if slots.len() <= FEW_FILTERS {
                 slots
                     .iter()
-                    .map(|&s| padded(&self.bounds[s as usize]))
+                    .map(|&s| padded(self.slot_bounds(s as usize)))
                     .collect()
             } else {
                 Vec::new()
@@ -138,7 +188,8 @@ impl Geometry {
     /// The product of what each filtering interface crossed by `r` in `(0, r.t_max)`
     /// lets through (one with none); opaque surfaces are not looked at. Every filtering
     /// primitive the ray may meet lists its crossings once (a mesh in one traversal of its
-    /// BVH), in a fixed order.
+    /// BVH), and the primitives multiply in object order, [`BATCH`] at a time: the
+    /// product (rounding included) does not depend on the order a tree visits them in.
     pub fn filtered(&self, r: &Ray) -> Vec3A {
         if self.filters.is_empty() || !self.may_cross_filter(r) {
             return Vec3A::ONE;
@@ -146,26 +197,34 @@ impl Geometry {
         let f = &self.filtering;
         let n = self.leaves.len() as u32;
         let mut kept = Vec3A::ONE;
-        for &i in &f.planes {
-            if let Some(filter) = self.filter_of(n + i) {
-                kept *= self.on_prim(n + i, Crossings { r, filter });
+        let mut after = 0;
+        loop {
+            let mut batch = Batch::after(after);
+            for &i in &f.planes {
+                batch.offer(self.planes[i as usize].object, n + i);
             }
-        }
-        let mut cross = |slot: usize| {
-            if let Some(filter) = self.filter_of(slot as PrimId) {
-                kept *= self.on_leaf(slot, Crossings { r, filter });
+            if f.slots.len() <= FEW_FILTERS {
+                for &slot in &f.slots {
+                    batch.offer(self.object(slot), slot);
+                }
+            } else {
+                // Visit every leaf the ray reaches, accepting none.
+                self.walk::<false>(r, r.t_max, |slot, _| {
+                    if self.filter_of(slot as PrimId).is_some() {
+                        batch.offer(self.object(slot as PrimId), slot as PrimId);
+                    }
+                    f32::INFINITY
+                });
             }
-        };
-        if f.slots.len() <= FEW_FILTERS {
-            for &slot in &f.slots {
-                cross(slot as usize);
+            for &(_, prim) in &batch.items[..batch.len] {
+                if let Some(filter) = self.filter_of(prim) {
+                    kept *= self.on_prim(prim, Crossings { r, filter });
+                }
             }
-        } else {
-            // Visit every leaf the ray reaches, accepting none.
-            self.walk::<false>(r, r.t_max, |slot, _| {
-                cross(slot);
-                f32::INFINITY
-            });
+            match batch.rest() {
+                Some(last) => after = last,
+                None => break,
+            }
         }
         if kept.max_element() >= DARK {
             kept
@@ -350,7 +409,7 @@ impl Geometry {
         }
         if let Some(top) = &self.top
             && !beam::gather(top, beam, &mut out, |id| {
-                !skip(self.material(id as u32)) && beam.overlaps(&self.bounds[id])
+                !skip(self.material(id as u32)) && beam.overlaps(self.slot_bounds(id))
             })
         {
             return None;

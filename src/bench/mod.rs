@@ -16,7 +16,7 @@ use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::triangle::Triangle;
 use serde::{Deserialize, Serialize};
 
-use crate::accel::{Geometry, Occluder};
+use crate::accel::{Geometry, Occluder, TreeUpdate};
 use crate::ecs::Stage;
 use crate::error::{Error, Result};
 use crate::frame::FrameSnapshot;
@@ -60,6 +60,18 @@ pub struct CaseResult {
     pub extract_ms: f64,
     /// Top-level BVH build, ms per frame.
     pub tlas_ms: f64,
+    /// Mean top-level BVH time of the frames that built it from scratch.
+    #[serde(default)]
+    pub tlas_build_ms: f64,
+    /// Mean top-level BVH time of the frames that refitted the kept tree (0 if none did).
+    #[serde(default)]
+    pub tlas_refit_ms: f64,
+    /// Frames that refitted the kept tree (of `frames`).
+    #[serde(default)]
+    pub refits: u32,
+    /// Frames measured.
+    #[serde(default)]
+    pub frames: u32,
     /// Rendering the snapshot, ms per frame.
     pub render_ms: f64,
     /// Rays per frame by kind.
@@ -179,6 +191,13 @@ pub fn run_case(
         bounds_ms: mean(&|r| r.systems.bounds),
         extract_ms: mean(&|r| r.systems.extract),
         tlas_ms: mean(&|r| r.systems.accel),
+        tlas_build_ms: mean_of(&reports, false),
+        tlas_refit_ms: mean_of(&reports, true),
+        refits: reports
+            .iter()
+            .filter(|r| matches!(r.systems.tree, TreeUpdate::Refit { .. }))
+            .count() as u32,
+        frames: reports.len() as u32,
         render_ms,
         camera_rays: rays(&|r| r.stats.camera),
         shadow_rays: rays(&|r| r.stats.shadow),
@@ -188,6 +207,21 @@ pub fn run_case(
         fps: reports.len() as f64 / elapsed.as_secs_f64(),
         peak_mib: peak_memory_mib(),
     })
+}
+
+/// Mean top-level BVH time of the frames of `reports` that refitted the kept tree
+/// (`refit`) or built one (0 if there are none).
+fn mean_of(reports: &[FrameReport], refit: bool) -> f64 {
+    let times: Vec<Duration> = reports
+        .iter()
+        .filter(|r| matches!(r.systems.tree, TreeUpdate::Refit { .. }) == refit)
+        .map(|r| r.systems.accel)
+        .collect();
+    if times.is_empty() {
+        0.0
+    } else {
+        ms(times.iter().sum::<Duration>()) / times.len() as f64
+    }
 }
 
 /// Camera rays through pixel centres (pinhole), and the shadow and cosine-bounce rays
@@ -630,21 +664,32 @@ pub fn table(r: &BenchReport) -> String {
         let _ = writeln!(s);
         let _ = writeln!(
             s,
-            "ns per entity                 {:>9} {:>8} {:>8} {:>8} {:>8} {:>9}",
-            "entities", "animate", "bounds", "extract", "tlas", "a+b+e ms"
+            "ns per entity                 {:>9} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9} {:>7}",
+            "entities",
+            "animate",
+            "bounds",
+            "extract",
+            "tlas",
+            "a+b+e ms",
+            "build ms",
+            "refit ms",
+            "refits"
         );
         for c in spheres {
             let per = |ms: f64| ms * 1e6 / c.entities.max(1) as f64;
             let _ = writeln!(
                 s,
-                "{:<29} {:>9} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.2}",
+                "{:<29} {:>9} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9.2} {:>9.1} {:>9.1} {:>7}",
                 c.scene,
                 c.entities,
                 per(c.animate_ms),
                 per(c.bounds_ms),
                 per(c.extract_ms),
                 per(c.tlas_ms),
-                c.animate_ms + c.bounds_ms + c.extract_ms
+                c.animate_ms + c.bounds_ms + c.extract_ms,
+                c.tlas_build_ms,
+                c.tlas_refit_ms,
+                format!("{}/{}", c.refits, c.frames)
             );
         }
     }

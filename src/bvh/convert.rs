@@ -17,6 +17,7 @@
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering::Relaxed};
 
 use glam::{Vec3, Vec3A};
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::node::CwBvhNode;
@@ -27,7 +28,7 @@ const SPLIT: u32 = 4096;
 /// before it): up to 2^10 tasks.
 const SPLIT_DEPTH: u32 = 10;
 /// obvhs's cost of a primitive relative to a node (bvh2_to_cwbvh.rs:31).
-const PRIM_COST: f32 = 0.3;
+pub(super) const PRIM_COST: f32 = 0.3;
 /// 1/255: eight-bit child boxes.
 const DENOM: f32 = 1.0 / 255.0;
 const NONE: u32 = u32::MAX;
@@ -347,38 +348,20 @@ impl Converter<'_> {
         prims: &mut [u32],
     ) -> CwBvhNode {
         let aabb = self.bvh2.nodes[node_index].aabb();
+        let slots = self.ordered_children(node_index);
         let mut node = CwBvhNode {
-            p: Vec3::from(aabb.min),
+            primitive_base_idx: prim_base,
+            child_base_idx: child_base,
             ..CwBvhNode::default()
         };
-        let e = ((aabb.max - aabb.min).max(Vec3A::splat(1e-20)) * DENOM)
-            .log2()
-            .ceil()
-            .exp2();
-        let rcp_e = 1.0 / e;
-        node.e = [e.x, e.y, e.z].map(|c| (c.to_bits() >> 23) as u8);
-        let slots = self.ordered_children(node_index);
-        node.primitive_base_idx = prim_base;
-        node.child_base_idx = child_base;
+        let mut boxes = [None; 8];
         let mut internal = Vec::with_capacity(8);
         let mut num_primitives = 0u32;
         for (i, &child) in slots.iter().enumerate() {
             if child == NONE {
                 continue;
             }
-            let b = self.bvh2.nodes[child as usize].aabb();
-            let lo = ((b.min - aabb.min) * rcp_e)
-                .floor()
-                .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
-            let hi = ((b.max - aabb.min) * rcp_e)
-                .ceil()
-                .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
-            node.child_min_x[i] = lo.x as u8;
-            node.child_min_y[i] = lo.y as u8;
-            node.child_min_z[i] = lo.z as u8;
-            node.child_max_x[i] = hi.x as u8;
-            node.child_max_y[i] = hi.y as u8;
-            node.child_max_z[i] = hi.z as u8;
+            boxes[i] = Some(*self.bvh2.nodes[child as usize].aabb());
             if self.is_internal_child(child) {
                 node.imask |= 1 << i;
                 node.child_meta[i] = (24 + i as u8) | 0b0010_0000;
@@ -396,6 +379,7 @@ impl Converter<'_> {
                 num_primitives = at as u32;
             }
         }
+        quantize(&mut node, aabb, &boxes);
         // The children's block, then each internal child's subtree in slot order.
         let k = internal.len();
         let (block, mut rest) = below.split_at_mut(k);
@@ -428,6 +412,33 @@ impl Converter<'_> {
             }
         }
         node
+    }
+}
+
+/// Sets `node`'s origin, scale and eight-bit child boxes (obvhs's quantisation: child
+/// boxes rounded outwards) for its box `aabb` and the boxes of the children in its slots.
+pub(super) fn quantize(node: &mut CwBvhNode, aabb: &Aabb, boxes: &[Option<Aabb>; 8]) {
+    node.p = Vec3::from(aabb.min);
+    let e = ((aabb.max - aabb.min).max(Vec3A::splat(1e-20)) * DENOM)
+        .log2()
+        .ceil()
+        .exp2();
+    let rcp_e = 1.0 / e;
+    node.e = [e.x, e.y, e.z].map(|c| (c.to_bits() >> 23) as u8);
+    for (i, b) in boxes.iter().enumerate() {
+        let Some(b) = b else { continue };
+        let lo = ((b.min - aabb.min) * rcp_e)
+            .floor()
+            .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
+        let hi = ((b.max - aabb.min) * rcp_e)
+            .ceil()
+            .clamp(Vec3A::ZERO, Vec3A::splat(255.0));
+        node.child_min_x[i] = lo.x as u8;
+        node.child_min_y[i] = lo.y as u8;
+        node.child_min_z[i] = lo.z as u8;
+        node.child_max_x[i] = hi.x as u8;
+        node.child_max_y[i] = hi.y as u8;
+        node.child_max_z[i] = hi.z as u8;
     }
 }
 

@@ -46,6 +46,9 @@ use obvhs::ploc::{PlocSearchDistance, SortPrecision};
 use rayon::prelude::*;
 
 mod convert;
+mod refit;
+
+pub use refit::refit;
 
 /// A PLOC pass over at least `MIN_STALL_COUNT` clusters that merges fewer than one in
 /// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build

@@ -13,9 +13,9 @@ pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs:
         world.query_mut::<(&Shape, &Pose, &mut WorldBounds)>(),
         |(shape, pose, bounds)| {
             bounds.0 = shape.local_bounds().map(|local| match &pose.0 {
-                Placement::Static {
-                    world_from_object, ..
-                } => transform_aabb(world_from_object, &local),
+                Placement::Static { object_from_world } => {
+                    transform_aabb(&object_from_world.inverse(), &local)
+                }
                 Placement::Moving {
                     base,
                     motion,

@@ -4,7 +4,7 @@
 //! order ([`Rows::build`]).
 
 use super::components::{MaterialId, Pose, Shape, SpawnOrder, WorldBounds};
-use crate::accel::{Geometry, Instance};
+use crate::accel::{Geometry, Instance, TopLevel};
 use crate::math::Aabb;
 
 /// One renderable entity, borrowed from the World.
@@ -30,7 +30,7 @@ impl Row<'_> {
 }
 
 /// The renderable entities of a frame, in scene order.
-#[derive(Debug, Default)]
+#[derive(Clone, Debug, Default)]
 pub struct Rows<'w> {
     /// Bounded entities.
     pub bounded: Vec<Row<'w>>,
@@ -43,10 +43,11 @@ pub struct Rows<'w> {
 impl Rows<'_> {
     /// Builds the top-level BVH and the flat instance arrays (the acceleration-structure
     /// system).
-    pub fn build(&self) -> Geometry {
+    pub fn build(self, top: &mut TopLevel) -> Geometry {
         let planes = self.planes.iter().map(Row::instance).collect();
-        Geometry::build_with(&self.bounds, planes, |i| {
-            let r = &self.bounded[i];
+        let bounded = self.bounded;
+        Geometry::build_with(self.bounds, planes, top, |i| {
+            let r = &bounded[i];
             (r.shape, &r.pose.0, r.material, r.order + 1)
         })
     }

@@ -13,6 +13,7 @@ use super::components::{
 };
 use super::extract::{ExtractQuery, Rows, rows};
 use super::{animate, bounds};
+use crate::accel::{TopLevel, TreeUpdate};
 use crate::camera::CameraSetup;
 use crate::error::{Error, Result};
 use crate::frame::{FrameSnapshot, RenderSettings};
@@ -29,8 +30,10 @@ pub struct SystemTimings {
     pub bounds: Duration,
     /// `extract`: flat instance arrays.
     pub extract: Duration,
-    /// Top-level BVH build.
+    /// Top-level BVH build or refit.
     pub accel: Duration,
+    /// Whether the top-level BVH was built or refitted.
+    pub tree: TreeUpdate,
     /// User systems ([`Stage::add_system`]), all together.
     pub user: Duration,
 }
@@ -240,6 +243,8 @@ pub struct Stage {
     parent_of: Vec<Option<usize>>,
     /// User systems, in the order they were added.
     systems: Vec<UserSystem>,
+    /// The top-level BVH kept for the next frame.
+    top_level: TopLevel,
 }
 
 impl std::fmt::Debug for Stage {
@@ -415,6 +420,7 @@ impl Stage {
             handles,
             parent_of,
             systems: Vec::new(),
+            top_level: TopLevel::default(),
         }
     }
 
@@ -472,6 +478,14 @@ impl Stage {
             .iter()
             .position(|n| n == name)
             .map(|i| i as u32)
+    }
+
+    /// Room for `more` entities besides those the World holds, so that spawning many
+    /// one at a time does not grow (and copy) the archetypes' columns.
+    pub fn reserve(&mut self, more: Capacity) {
+        self.world.reserve::<Fixed>(more.fixed as u32);
+        self.world.reserve::<Moving>(more.moving as u32);
+        self.handles.reserve(more.fixed + more.moving);
     }
 
     /// Spawns an entity after the existing ones, with the computed components the
@@ -691,10 +705,11 @@ impl Stage {
     }
 
     /// The extract system: `f` receives the renderable entities in scene order (borrowed
-    /// from the World, which stays locked while `f` runs).
-    pub fn extract<R>(&self, f: impl FnOnce(Rows<'_>) -> R) -> R {
+    /// from the World, which stays locked while `f` runs) and the top-level tree kept
+    /// from the last frame, for [`Rows::build`].
+    pub fn extract<R>(&mut self, f: impl FnOnce(Rows<'_>, &mut TopLevel) -> R) -> R {
         let mut query = self.world.query::<ExtractQuery>();
-        f(rows(&mut query))
+        f(rows(&mut query), &mut self.top_level)
     }
 
     /// The frame's lights: the scene's list, then the lights entities carry (in scene
@@ -713,9 +728,9 @@ impl Stage {
             .iter()
             .map(|(order, l, pose)| {
                 let placed = match &pose.0 {
-                    Placement::Static {
-                        world_from_object, ..
-                    } => PlacedLight::fixed(l.0.transformed(world_from_object)),
+                    Placement::Static { object_from_world } => {
+                        PlacedLight::fixed(l.0.transformed(&object_from_world.inverse()))
+                    }
                     moving => PlacedLight {
                         light: l.0,
                         placement: Some(moving.clone()),
@@ -776,11 +791,12 @@ impl Stage {
         timings.bounds = start.elapsed();
 
         let start = Instant::now();
-        let geometry = self.extract(|rows| {
+        let geometry = self.extract(|rows, top| {
             timings.extract = start.elapsed();
             let start = Instant::now();
-            let geometry = rows.build();
+            let geometry = rows.build(top);
             timings.accel = start.elapsed();
+            timings.tree = top.last;
             geometry
         });
 

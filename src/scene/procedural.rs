@@ -1,14 +1,18 @@
 //! Scenes generated in code, deterministically, for `kinescope bench` and the benches:
 //! fields of moving spheres and a field of icospheres (instanced or as one big mesh).
 //! They are written as format values and loaded like any scene file, so they pass the
-//! same validation and build the same Stage.
+//! same validation and build the same Stage (the large sphere fields entity by entity).
 
 use std::path::Path;
 
+use super::convert;
 use super::format::*;
+use super::limits::MAX_ROTATION_KEYS;
 use super::load::load_desc;
-use crate::ecs::Stage;
-use crate::error::Result;
+use super::validate::Ctx;
+use crate::ecs::{Capacity, EntitySpec, Stage};
+use crate::error::{Result, quoted};
+use crate::geometry::Shape;
 use crate::geometry::generate::icosphere;
 use crate::sampling::sampler::hash;
 
@@ -91,17 +95,57 @@ fn entity(name: String, shape: ShapeDesc, material: &str, translate: V3) -> Enti
 }
 
 /// `n` spheres in a cube (about 2 units apart), every one moving with its own velocity
-/// and every fourth one spinning, over a ground plane.
+/// and every fourth one spinning, over a ground plane: [`moving_spheres_desc`]'s scene.
+/// The spheres are converted and spawned one at a time, each by the loader's own
+/// conversion and [`Stage::spawn`]'s checks, so a large field is never held twice (a
+/// million descriptions would be half a gigabyte before the World holds any of it).
 pub fn moving_spheres(n: usize, width: u32, height: u32, spp: u32) -> Result<Stage> {
-    load_desc(
-        moving_spheres_desc(n, width, height, spp),
-        Path::new(&format!("spheres_{n}.ron")),
-    )
+    let path = format!("spheres_{n}.ron");
+    let path = Path::new(&path);
+    let mut stage = load_desc(field(n, width, height, spp), path)?;
+    stage.reserve(Capacity {
+        fixed: 0,
+        moving: n,
+    });
+    let materials = MATERIALS.map(|m| stage.material(m).unwrap_or(0));
+    let mut rotation_keys = MAX_ROTATION_KEYS;
+    for i in 0..n as u32 {
+        let e = sphere(i, n);
+        let c = Ctx {
+            path,
+            context: format!("entity {}", quoted(&e.name)),
+        };
+        let (Some(ShapeDesc::Sphere { radius }), Some(m)) = (&e.shape, &e.motion) else {
+            unreachable!("`sphere` makes moving spheres");
+        };
+        let spec = EntitySpec::new(e.name.clone(), Shape::Sphere { radius: *radius })
+            .with_transform(convert::transform(&c, &e.transform)?)
+            .with_material(materials[i as usize % 4])
+            .with_motion(convert::motion(&c, m, &mut rotation_keys)?);
+        stage.spawn(spec)?;
+    }
+    Ok(stage)
 }
 
 /// The format values of [`moving_spheres`] (to vary before loading).
 pub fn moving_spheres_desc(n: usize, width: u32, height: u32, spp: u32) -> SceneFile {
-    let side = 2.0 * (n as f32).cbrt();
+    let mut f = field(n, width, height, spp);
+    f.entities.reserve(n);
+    f.entities.extend((0..n as u32).map(|i| sphere(i, n)));
+    f
+}
+
+const MATERIALS: [&str; 4] = ["m0", "m1", "m2", "m3"];
+
+/// Side of the cube that holds `n` spheres.
+fn side(n: usize) -> f32 {
+    2.0 * (n as f32).cbrt()
+}
+
+/// Everything of the moving-sphere field but the spheres: settings, camera, lights and
+/// the ground.
+fn field(n: usize, width: u32, height: u32, spp: u32) -> SceneFile {
+    let side = side(n);
     let mut f = base(width, height, spp, [0.0, 0.6 * side, 1.3 * side], [0.0; 3]);
     f.lights = vec![
         LightDesc::Point {
@@ -117,7 +161,6 @@ pub fn moving_spheres_desc(n: usize, width: u32, height: u32, spp: u32) -> Scene
             animate: None,
         },
     ];
-    f.entities.reserve(n + 1);
     f.entities.push(entity(
         "ground".into(),
         ShapeDesc::Plane {
@@ -126,26 +169,28 @@ pub fn moving_spheres_desc(n: usize, width: u32, height: u32, spp: u32) -> Scene
         "m3",
         [0.0, -0.5 * side - 1.0, 0.0],
     ));
-    const MATERIALS: [&str; 4] = ["m0", "m1", "m2", "m3"];
-    for i in 0..n as u32 {
-        let r = |k: u32| unit(k, i);
-        let p = [r(1) - 0.5, r(2) - 0.5, r(3) - 0.5].map(|c| c * side);
-        let shape = ShapeDesc::Sphere {
-            radius: 0.3 + 0.3 * r(7),
-        };
-        let mut e = entity(format!("s{i}"), shape, MATERIALS[i as usize % 4], p);
-        e.motion = Some(MotionDesc {
-            velocity: [r(4) - 0.5, r(5) - 0.5, r(6) - 0.5].map(|c| c * 4.0),
-            angular_velocity: if i % 4 == 0 {
-                [0.0, 3.0f32.to_degrees(), 1.0f32.to_degrees()]
-            } else {
-                [0.0; 3]
-            },
-            ..MotionDesc::default()
-        });
-        f.entities.push(e);
-    }
     f
+}
+
+/// Sphere `i` of a field of `n`.
+fn sphere(i: u32, n: usize) -> EntityDesc {
+    let side = side(n);
+    let r = |k: u32| unit(k, i);
+    let p = [r(1) - 0.5, r(2) - 0.5, r(3) - 0.5].map(|c| c * side);
+    let shape = ShapeDesc::Sphere {
+        radius: 0.3 + 0.3 * r(7),
+    };
+    let mut e = entity(format!("s{i}"), shape, MATERIALS[i as usize % 4], p);
+    e.motion = Some(MotionDesc {
+        velocity: [r(4) - 0.5, r(5) - 0.5, r(6) - 0.5].map(|c| c * 4.0),
+        angular_velocity: if i.is_multiple_of(4) {
+            [0.0, 3.0f32.to_degrees(), 1.0f32.to_degrees()]
+        } else {
+            [0.0; 3]
+        },
+        ..MotionDesc::default()
+    });
+    e
 }
 
 /// 64 icospheres (8 x 8, radius 1, `subdivisions` levels: 20·4^s triangles each) on a

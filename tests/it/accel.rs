@@ -27,22 +27,27 @@ impl Rng {
 }
 
 /// The nearest hit of `r` found by testing every primitive with its shape's own kernel
-/// (the reference every accelerated path must match exactly): bounded primitives in leaf
-/// order, then planes, unmoving ones by their world equation as the renderer tests them.
+/// over the ray's whole range (the reference every accelerated path must match exactly):
+/// bounded primitives, then planes, unmoving ones by their world equation as the renderer
+/// tests them; of hits at exactly the same distance, the one of least object id.
 pub fn brute_force(geom: &Geometry, r: &Ray) -> Option<SceneHit> {
     let to_object = |p: &Placement| {
         let m = p.object_from_world(r.time);
         (m.transform_point3a(r.origin), m.transform_vector3a(r.dir))
     };
-    let mut best: Option<SceneHit> = None;
-    let mut t_max = r.t_max;
-    let mut keep = |prim: usize, hit: Option<LocalHit>, t_max: &mut f32| {
-        if let Some(h) = hit {
-            *t_max = h.t;
-            best = Some(SceneHit {
-                prim: prim as u32,
-                local: h,
-            });
+    let mut best: Option<(SceneHit, u32)> = None;
+    let t_max = r.t_max;
+    let mut keep = |prim: usize, hit: Option<LocalHit>, object: u32| {
+        if let Some(h) = hit
+            && best.is_none_or(|(b, o)| h.t < b.local.t || (h.t == b.local.t && object < o))
+        {
+            best = Some((
+                SceneHit {
+                    prim: prim as u32,
+                    local: h,
+                },
+                object,
+            ));
         }
     };
     for (slot, leaf) in geom.leaves.iter().enumerate() {
@@ -67,7 +72,7 @@ pub fn brute_force(geom: &Geometry, r: &Ray) -> Option<SceneHit> {
                 geom.meshes[k].shape.intersect(o, d, t_max)
             }
         };
-        keep(slot, hit, &mut t_max);
+        keep(slot, hit, geom.object(slot as u32));
     }
     for (i, p) in geom.planes.iter().enumerate() {
         let hit = match &p.placement {
@@ -82,9 +87,9 @@ pub fn brute_force(geom: &Geometry, r: &Ray) -> Option<SceneHit> {
                 plane::intersect(o, d, p.shape, t_max)
             }
         };
-        keep(geom.leaves.len() + i, hit, &mut t_max);
+        keep(geom.leaves.len() + i, hit, p.object);
     }
-    best
+    best.map(|(h, _)| h)
 }
 
 /// A random scene of `n` entities of every bounded kind, some moving and spinning.
@@ -558,7 +563,7 @@ fn small_frames_without_a_top_level_bvh_match_brute_force() {
         let geom = &snap.geometry;
         assert_eq!(geom.bounded_len(), n);
         for k in 0..3000 {
-            let b = &geom.bounds[k % n];
+            let b = geom.slot_bounds(k % n);
             // Aim at a point in (or just around) the bounds, often on their faces.
             let mut target = b.min
                 + (b.max - b.min)

@@ -19,6 +19,7 @@ mod keys;
 mod layers;
 mod output;
 mod quality;
+mod refit;
 mod render_props;
 mod sampling;
 mod scene_errors;

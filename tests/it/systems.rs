@@ -229,3 +229,33 @@ fn bad_spawns_are_refused_naming_the_entity() {
         "{child}"
     );
 }
+
+/// The bench's sphere field, spawned entity by entity, is the scene its format values
+/// describe: the same entities, names and frames.
+#[test]
+fn the_streamed_sphere_field_is_the_scene_its_description_loads() {
+    use kinescope::scene::procedural::{moving_spheres, moving_spheres_desc};
+    let n = 300;
+    let mut streamed = moving_spheres(n, 32, 18, 1).unwrap();
+    let mut loaded = kinescope::scene::load_desc(
+        moving_spheres_desc(n, 32, 18, 1),
+        std::path::Path::new("spheres_300.ron"),
+    )
+    .unwrap();
+    assert_eq!(streamed.summary(), loaded.summary());
+    for i in [0, 1, 150, n] {
+        let name = |s: &kinescope::Stage| {
+            s.world()
+                .get::<&kinescope::ecs::components::Name>(s.entity_at(i).unwrap())
+                .unwrap()
+                .0
+                .clone()
+        };
+        assert_eq!(name(&streamed), name(&loaded));
+    }
+    let job = Job::new();
+    let (a, _) = render_job(&mut streamed, &job, 0);
+    let (b, _) = render_job(&mut loaded, &job, 0);
+    assert!(a.pixels == b.pixels, "the frames differ");
+    assert!(a.pixels.iter().any(|p| p.x > 0.0));
+}

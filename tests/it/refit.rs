@@ -1,0 +1,379 @@
+//! The kept top-level BVH: frames refit the last frame's tree, and images do not depend on
+//! which tree a frame was traced through (exact ties of nearest hits go to the earlier
+//! object, filtered shadows multiply in object order), so a sequence rendered in one
+//! process matches its frames rendered one by one.
+
+use std::sync::atomic::AtomicBool;
+
+use kinescope::accel::{Geometry, Instance, ShadowFilter, TopLevel, TreeUpdate};
+use kinescope::geometry::Shape;
+use kinescope::math::{Aabb, Ray, Vec3A};
+use kinescope::motion::Placement;
+use kinescope::transform::Transform;
+
+use crate::accel::{Rng, brute_force};
+use crate::util::scene;
+
+/// A sphere of `radius` at `at` with `material`, numbered `object`.
+fn ball(at: Vec3A, radius: f32, material: u32, object: u32) -> (Instance, Aabb) {
+    let t = Transform {
+        translation: at.into(),
+        ..Transform::IDENTITY
+    };
+    let r = Vec3A::splat(radius);
+    (
+        Instance {
+            shape: Shape::Sphere { radius },
+            placement: Placement::fixed(&t),
+            material,
+            object,
+        },
+        Aabb::new(at - r, at + r),
+    )
+}
+
+/// The geometry of `balls` given to the build in the order `order`.
+fn build(balls: &[(Instance, Aabb)], order: &[usize]) -> Geometry {
+    let (inst, bounds): (Vec<Instance>, Vec<Aabb>) =
+        order.iter().map(|&i| balls[i].clone()).unzip();
+    Geometry::build(inst, &bounds, Vec::new())
+}
+
+/// Entry orders of `n` balls: as listed, reversed, and shuffled.
+fn orders(n: usize) -> Vec<Vec<usize>> {
+    let mut shuffled: Vec<usize> = (0..n).collect();
+    let mut r = Rng::new(5);
+    for i in (1..n).rev() {
+        shuffled.swap(i, (r.next_f32() * (i + 1) as f32) as usize % (i + 1));
+    }
+    vec![(0..n).collect(), (0..n).rev().collect(), shuffled]
+}
+
+#[test]
+fn exact_ties_go_to_the_earlier_object_whatever_the_tree() {
+    // Pairs of coincident spheres (as a z-fighting scene has): every ray that hits a pair
+    // meets both at exactly the same distance.
+    let mut balls = Vec::new();
+    for k in 0..12u32 {
+        let at = Vec3A::new(3.0 * (k % 4) as f32, 3.0 * (k / 4) as f32, 0.0);
+        balls.push(ball(at, 1.0, 1, 2 * k + 1));
+        balls.push(ball(at, 1.0, 2, 2 * k + 2));
+    }
+    let mut r = Rng::new(3);
+    let rays: Vec<Ray> = (0..400)
+        .map(|_| {
+            let target = Vec3A::new(r.range(-1.0, 10.0), r.range(-1.0, 7.0), r.range(-1.0, 1.0));
+            let origin = Vec3A::new(r.range(-20.0, 30.0), r.range(-20.0, 30.0), 25.0);
+            Ray::new(origin, (target - origin).normalize(), 0.0)
+        })
+        .collect();
+    let mut hits = 0;
+    let mut answers: Vec<Vec<Option<(u32, u32)>>> = Vec::new();
+    for order in orders(balls.len()) {
+        let g = build(&balls, &order);
+        assert!(g.top.is_some(), "enough balls for a top-level BVH");
+        let mut mine = Vec::new();
+        for (i, ray) in rays.iter().enumerate() {
+            let one = g.intersect(ray);
+            let four = g.intersect4(&[rays[i], rays[(i + 1) % rays.len()], *ray, *ray])[0];
+            let reference = brute_force(&g, ray);
+            let key = |h: Option<kinescope::accel::SceneHit>| {
+                h.map(|h| (h.local.t.to_bits(), g.object(h.prim)))
+            };
+            assert_eq!(key(one), key(four), "ray {i}: packet and single ray");
+            assert_eq!(key(one), key(reference), "ray {i}: BVH and brute force");
+            if let Some((_, object)) = key(one) {
+                assert_eq!(object % 2, 1, "ray {i}: the earlier of the pair");
+                hits += 1;
+            }
+            mine.push(key(one));
+        }
+        answers.push(mine);
+    }
+    assert!(hits > 300, "{hits} hits");
+    assert_eq!(answers[0], answers[1], "reversed entries");
+    assert_eq!(answers[0], answers[2], "shuffled entries");
+}
+
+/// A column of 90 glass balls in pairs that swap heights between `swap` false and true,
+/// of three materials.
+fn column(swap: bool) -> Vec<(Instance, Aabb)> {
+    (0..90u32)
+        .map(|k| {
+            let side = if (k % 2 == 1) == swap { 0.3 } else { -0.3 };
+            let at = Vec3A::new(
+                0.01 * (k % 7) as f32,
+                2.5 * (k / 2) as f32 + side,
+                0.02 * (k % 5) as f32,
+            );
+            ball(at, 1.0, 1 + k % 3, k + 1)
+        })
+        .collect()
+}
+
+/// [`Geometry::build_with`] of `balls` with the tree `top` keeps.
+fn build_kept(balls: &[(Instance, Aabb)], top: &mut TopLevel) -> Geometry {
+    let (inst, bounds): (Vec<_>, Vec<_>) = balls.iter().cloned().unzip();
+    Geometry::build_with(bounds, Vec::new(), top, |i| {
+        let b = &inst[i];
+        (&b.shape, &b.placement, b.material, b.object)
+    })
+}
+
+#[test]
+fn filtered_shadows_multiply_the_same_whatever_the_tree() {
+    // More glass than one traversal's batch takes and than are tested one by one, of
+    // tints that round differently in different orders.
+    let filters = vec![
+        None,
+        Some(ShadowFilter {
+            tint: Vec3A::new(0.997, 0.993, 0.991),
+            eta: 1.05,
+        }),
+        Some(ShadowFilter {
+            tint: Vec3A::new(0.9913, 0.9987, 0.9951),
+            eta: 1.1,
+        }),
+        Some(ShadowFilter {
+            tint: Vec3A::new(0.999, 0.9971, 0.9937),
+            eta: 1.07,
+        }),
+    ];
+    let mut r = Rng::new(9);
+    let rays: Vec<Ray> = (0..60)
+        .map(|_| {
+            let origin = Vec3A::new(r.range(-0.3, 0.3), -5.0, r.range(-0.3, 0.3));
+            let dir = Vec3A::new(r.range(-0.002, 0.002), 1.0, r.range(-0.002, 0.002));
+            Ray {
+                t_max: 400.0,
+                ..Ray::new(origin, dir.normalize(), 0.0)
+            }
+        })
+        .collect();
+    let kept = |mut g: Geometry| -> Vec<[u32; 3]> {
+        g.set_shadow_filters(filters.clone());
+        rays.iter()
+            .map(|ray| g.filtered(ray).to_array().map(f32::to_bits))
+            .collect()
+    };
+    // The pairs' order in the tree built before they swap is the reverse of a new one's.
+    let mut top = TopLevel::default();
+    build_kept(&column(false), &mut top);
+    let refitted = build_kept(&column(true), &mut top);
+    assert!(
+        matches!(top.last, TreeUpdate::Refit { .. }),
+        "{:?}",
+        top.last
+    );
+    let fresh = build_kept(&column(true), &mut TopLevel::default());
+    assert_ne!(
+        refitted.top.as_ref().unwrap().primitive_indices,
+        fresh.top.as_ref().unwrap().primitive_indices
+    );
+    let swapped = column(true);
+    let answers = [
+        kept(refitted),
+        kept(fresh),
+        kept(build(&swapped, &orders(90)[1])),
+        kept(build(&swapped, &orders(90)[2])),
+    ];
+    // Each ray crosses most of the column: two interfaces a ball.
+    let first = f32::from_bits(answers[0][0][0]);
+    assert!(first > 0.05 && first < 0.9, "{first}");
+    assert_eq!(answers[0], answers[1], "refitted and new trees");
+    assert_eq!(answers[1], answers[2], "reversed entries");
+    assert_eq!(answers[1], answers[3], "shuffled entries");
+}
+
+/// Moving balls: at time `t`, ball `k` has moved along its own direction.
+fn drifting(n: u32, t: f32, spread: f32) -> Vec<(Instance, Aabb)> {
+    let mut r = Rng::new(17);
+    (0..n)
+        .map(|k| {
+            let home = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
+            let v = Vec3A::new(r.range(-1., 1.), r.range(-1., 1.), r.range(-1., 1.));
+            ball(home + v * t * spread, r.range(0.2, 0.6), 1, k + 1)
+        })
+        .collect()
+}
+
+#[test]
+fn a_refitted_tree_finds_what_a_new_tree_finds() {
+    let n = 3000;
+    let mut top = TopLevel::default();
+    let first = drifting(n, 0.0, 1.0);
+    let (inst, bounds): (Vec<_>, Vec<_>) = first.into_iter().unzip();
+    Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
+        let b = &inst[i];
+        (&b.shape, &b.placement, b.material, b.object)
+    });
+    assert_eq!(top.last, TreeUpdate::Built);
+    let moved = drifting(n, 0.25, 1.0);
+    let (inst, bounds): (Vec<_>, Vec<_>) = moved.iter().cloned().unzip();
+    let refitted = Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
+        let b = &inst[i];
+        (&b.shape, &b.placement, b.material, b.object)
+    });
+    let TreeUpdate::Refit { growth } = top.last else {
+        panic!("expected a refit, got {:?}", top.last);
+    };
+    assert!(growth > 1.0 && growth < 1.15, "{growth}");
+    let fresh = build(&moved, &(0..n as usize).collect::<Vec<_>>());
+    assert_ne!(
+        refitted.top.as_ref().unwrap().primitive_indices,
+        fresh.top.as_ref().unwrap().primitive_indices,
+        "the kept tree is not the one a new build makes"
+    );
+    // Every ball's bounds lie inside the refitted leaf boxes, and rays find the same.
+    let bvh = refitted.top.as_ref().unwrap();
+    let mut covered = 0;
+    for node in &bvh.nodes {
+        for c in 0..8 {
+            if node.is_child_empty(c) || !node.is_leaf(c) {
+                continue;
+            }
+            let (first, count) = node.child_primitives(c);
+            let leaf = node.child_aabb(c);
+            for p in first..first + count {
+                let b = refitted.slot_bounds(p as usize);
+                assert!(
+                    leaf.min.cmple(b.min).all() && leaf.max.cmpge(b.max).all(),
+                    "{b:?} outside {leaf:?}"
+                );
+                covered += 1;
+            }
+        }
+    }
+    assert_eq!(covered, n);
+    let mut r = Rng::new(4);
+    let mut hits = 0;
+    for i in 0..2000 {
+        let origin = Vec3A::new(r.range(-30., 30.), r.range(-30., 30.), r.range(-30., 30.));
+        let target = Vec3A::new(r.range(-9., 9.), r.range(-9., 9.), r.range(-9., 9.));
+        let ray = Ray::new(origin, (target - origin).normalize(), 0.0);
+        let key = |g: &Geometry| {
+            g.intersect(&ray)
+                .map(|h| (h.local.t.to_bits(), g.object(h.prim)))
+        };
+        assert_eq!(key(&refitted), key(&fresh), "ray {i}");
+        hits += usize::from(key(&fresh).is_some());
+    }
+    assert!(hits > 500, "{hits}");
+}
+
+#[test]
+fn a_tree_that_drifts_too_far_is_rebuilt() {
+    let n = 2000;
+    let mut top = TopLevel::default();
+    let mut updates = Vec::new();
+    for step in 0..6 {
+        // Balls flying apart fast: the kept tree's boxes soon overlap.
+        let balls = drifting(n, step as f32, 3.0);
+        let (inst, bounds): (Vec<_>, Vec<_>) = balls.into_iter().unzip();
+        Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
+            let b = &inst[i];
+            (&b.shape, &b.placement, b.material, b.object)
+        });
+        updates.push(top.last);
+    }
+    assert_eq!(updates[0], TreeUpdate::Built);
+    assert!(
+        updates[1..].contains(&TreeUpdate::Built),
+        "never rebuilt: {updates:?}"
+    );
+    for u in &updates {
+        if let TreeUpdate::Refit { growth } = u {
+            assert!(
+                *growth <= 1.0 + kinescope::accel::REBUILD_GROWTH,
+                "{updates:?}"
+            );
+        }
+    }
+    // A different number of primitives is always a new tree.
+    let balls = drifting(n + 1, 5.0, 3.0);
+    let (inst, bounds): (Vec<_>, Vec<_>) = balls.into_iter().unzip();
+    Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
+        let b = &inst[i];
+        (&b.shape, &b.placement, b.material, b.object)
+    });
+    assert_eq!(top.last, TreeUpdate::Built);
+}
+
+/// A moving field with coincident pairs (ties), a glass column (filtered shadows) and a
+/// mirror floor.
+fn field() -> String {
+    let mut e = String::new();
+    let mut r = Rng::new(23);
+    for k in 0..40 {
+        let (x, y, z) = (r.range(-6., 6.), r.range(0.5, 5.), r.range(-6., 2.));
+        let v = (r.range(-2., 2.), r.range(-1., 1.), r.range(-2., 2.));
+        for (m, tag) in [("red", "a"), ("blue", "b")] {
+            e += &format!(
+                "(name: \"{tag}{k}\", shape: Sphere(radius: 0.5), material: \"{m}\", transform: (translate: ({x}, {y}, {z})), motion: (velocity: ({}, {}, {}))),\n",
+                v.0, v.1, v.2
+            );
+        }
+    }
+    for k in 0..70 {
+        e += &format!(
+            "(name: \"glass{k}\", shape: Sphere(radius: 0.3), material: \"glass\", transform: (translate: ({}, {}, -1)), motion: (velocity: (0.5, 0, 0))),\n",
+            0.02 * (k % 3) as f32,
+            0.5 + 0.65 * k as f32
+        );
+    }
+    e += "(name: \"floor\", shape: Plane(normal: (0, 1, 0)), material: \"floor\"),\n";
+    format!(
+        r#"Scene(version: 1,
+  render: (width: 40, height: 30, samples: 2, fps: 4, frames: (start: 0, end: 4)),
+  camera: (position: (0, 4, 14), look_at: (0, 2, 0), fov: 60, shutter: (open: 0, close: 0.5)),
+  materials: [
+    (name: "red", diffuse: Rgb(0.8, 0.1, 0.1)),
+    (name: "blue", diffuse: Rgb(0.1, 0.1, 0.8)),
+    (name: "glass", diffuse: Rgb(0, 0, 0), transparency: 0.9, ior: 1.5, tint: (0.9, 0.95, 0.97)),
+    (name: "floor", diffuse: Rgb(0.7, 0.7, 0.7), mirror: (0.3, 0.3, 0.3)),
+  ],
+  lights: [Point(position: (0.3, 60, -1), intensity: 4000), Point(position: (6, 9, 8), intensity: 80)],
+  entities: [{e}])"#
+    )
+}
+
+fn render(snap: &kinescope::FrameSnapshot) -> Vec<u32> {
+    let cancel = AtomicBool::new(false);
+    let done = kinescope::render::render_frame(snap, &cancel, &|| {}).expect("render");
+    done.film
+        .pixels
+        .iter()
+        .flat_map(|p| p.to_array().map(f32::to_bits))
+        .collect()
+}
+
+#[test]
+fn a_sequence_that_refits_matches_its_frames_rendered_alone() {
+    let text = field();
+    let mut sequence = scene(&text);
+    let settings = sequence.settings().clone();
+    for frame in 0..4 {
+        let (kept, timings) = sequence.run_frame(frame, &settings).unwrap();
+        if frame == 0 {
+            assert_eq!(timings.tree, TreeUpdate::Built);
+        } else {
+            assert!(
+                matches!(timings.tree, TreeUpdate::Refit { .. }),
+                "frame {frame}: {:?}",
+                timings.tree
+            );
+        }
+        let alone = scene(&text).snapshot(frame).unwrap();
+        if frame == 3 {
+            assert_ne!(
+                kept.geometry.top.as_ref().unwrap().primitive_indices,
+                alone.geometry.top.as_ref().unwrap().primitive_indices,
+                "frame 3 traced through a different tree"
+            );
+        }
+        assert!(
+            render(&kept) == render(&alone),
+            "frame {frame}: the kept tree's image differs"
+        );
+    }
+}
