@@ -31,13 +31,15 @@ fn systems(c: &mut Criterion) {
             b.iter(|| s.compute_bounds(t0, t1).unwrap())
         });
         g.bench_with_input(BenchmarkId::new("extract", n), &n, |b, _| {
-            b.iter(|| s.extract(|rows, _| rows.bounds.len()))
+            b.iter(|| s.extract(t0, t1, |rows, _| rows.bounds.len()))
         });
         g.bench_with_input(BenchmarkId::new("bvh build (top level)", n), &n, |b, _| {
-            s.extract(|rows, _| b.iter(|| rows.clone().build(&mut TopLevel::default())))
+            s.extract(t0, t1, |rows, _| {
+                b.iter(|| rows.clone().build(&mut TopLevel::default()))
+            })
         });
         g.bench_with_input(BenchmarkId::new("bvh refit (top level)", n), &n, |b, _| {
-            s.extract(|rows, top| {
+            s.extract(t0, t1, |rows, top| {
                 rows.clone().build(top);
                 b.iter(|| rows.clone().build(top))
             })

@@ -285,7 +285,7 @@ impl Geometry {
         assert_eq!(bounded.len(), bounds.len());
         Self::build_with(bounds.to_vec(), planes, &mut TopLevel::default(), |i| {
             let b = &bounded[i];
-            (&b.shape, &b.placement, b.material, b.object)
+            (&b.shape, b.placement.clone(), b.material, b.object)
         })
     }
 
@@ -296,7 +296,7 @@ impl Geometry {
         bounds: Vec<Aabb>,
         planes: Vec<Instance>,
         top: &mut TopLevel,
-        parts: impl Fn(usize) -> (&'a Shape, &'a Placement, u32, u32) + Sync,
+        parts: impl Fn(usize) -> (&'a Shape, Placement, u32, u32) + Sync,
     ) -> Geometry {
         let mut g = Geometry {
             planes: planes
@@ -361,14 +361,14 @@ impl Geometry {
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<'a, S: Send>(
             entries: &[u32],
-            parts: &(impl Fn(usize) -> (&'a Shape, &'a Placement, u32, u32) + Sync),
+            parts: &(impl Fn(usize) -> (&'a Shape, Placement, u32, u32) + Sync),
             shape: impl Fn(&Shape) -> S + Sync,
         ) -> Vec<Placed<S>> {
             tabulate(entries.len(), |k| {
                 let (s, placement, material, object) = parts(entries[k] as usize);
                 Placed {
                     shape: shape(s),
-                    placement: placement.clone(),
+                    placement,
                     material,
                     object,
                 }
@@ -393,7 +393,7 @@ impl Geometry {
         g.meshes = tabulate(meshes.len(), |k| match parts(meshes[k] as usize) {
             (Shape::Mesh(m), placement, material, object) => Some(Placed {
                 shape: m.clone(),
-                placement: placement.clone(),
+                placement,
                 material,
                 object,
             }),

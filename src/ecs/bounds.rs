@@ -1,29 +1,51 @@
 //! The bounds system: world-space bounds of each entity swept over the shutter.
 
-use super::components::{Pose, Shape, WorldBounds};
+use super::components::{Motion, Pose, Shape, Transform, WorldBounds};
 use crate::math::{Aabb, MAX_WORLD, Vec3A, transform_aabb};
 use crate::motion::Placement;
-use crate::motion::{swept_bounds, swept_world_bounds};
+use crate::motion::{swept_bounds, swept_world_bounds, transform_at};
 
-/// Writes [`WorldBounds`] from each entity's shape and [`Pose`]: tight for static
-/// entities, swept (see `motion`) for moving ones. Returns the first entity whose
-/// bounds leave the working range (`|x| <= MAX_WORLD`, NaN included), if any.
+/// Writes [`WorldBounds`] from each entity's shape and placement (its [`Pose`] where it
+/// has one, else its transform and motion): tight for static entities, swept (see
+/// `motion`) for moving ones. Returns the first entity whose bounds leave the working
+/// range (`|x| <= MAX_WORLD`, NaN included), if any.
 pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs::Entity> {
+    type Q<'a> = (
+        &'a Shape,
+        &'a Transform,
+        Option<&'a Motion>,
+        Option<&'a Pose>,
+        &'a mut WorldBounds,
+    );
     let outside = super::par_batches(
-        world.query_mut::<(&Shape, &Pose, &mut WorldBounds)>(),
-        |(shape, pose, bounds)| {
-            bounds.0 = shape.local_bounds().map(|local| match &pose.0 {
-                Placement::Static { object_from_world } => {
-                    transform_aabb(&object_from_world.inverse(), &local)
+        world.query_mut::<Q>(),
+        |(shape, base, motion, pose, bounds)| {
+            let Some(local) = shape.local_bounds() else {
+                *bounds = WorldBounds::UNKNOWN;
+                return false;
+            };
+            bounds.0 = match (pose, motion) {
+                (Some(pose), _) => match &pose.0 {
+                    Placement::Static { object_from_world } => {
+                        transform_aabb(&object_from_world.inverse(), &local)
+                    }
+                    Placement::Moving {
+                        base,
+                        motion,
+                        parent: None,
+                    } => swept_bounds(&local, base, motion, t0, t1),
+                    p => swept_world_bounds(p, &local, t0, t1),
+                },
+                // As `Placement::of` places an entity without a parent.
+                (None, Some(m)) if !m.is_static() && t1 > t0 => {
+                    swept_bounds(&local, base, m, t0, t1)
                 }
-                Placement::Moving {
-                    base,
-                    motion,
-                    parent: None,
-                } => swept_bounds(&local, base, motion, t0, t1),
-                p => swept_world_bounds(p, &local, t0, t1),
-            });
-            bounds.0.as_ref().is_some_and(|b| !in_range(b))
+                (None, Some(m)) => {
+                    transform_aabb(&transform_at(base, m, t0).world_from_object(), &local)
+                }
+                (None, None) => transform_aabb(&base.world_from_object(), &local),
+            };
+            !in_range(&bounds.0)
         },
     );
     if !outside {
@@ -31,10 +53,10 @@ pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs:
     }
     // Rare: a second pass finds which (in entity order, so the message is stable).
     let mut found: Vec<_> = world
-        .query_mut::<(hecs::Entity, &WorldBounds)>()
+        .query_mut::<(hecs::Entity, &Shape, &WorldBounds)>()
         .into_iter()
-        .filter(|(_, b)| b.0.as_ref().is_some_and(|b| !in_range(b)))
-        .map(|(e, _)| e)
+        .filter(|(_, s, b)| s.local_bounds().is_some() && !in_range(&b.0))
+        .map(|(e, _, _)| e)
         .collect();
     found.sort_by_key(|e| e.id());
     found.first().copied()

@@ -3,7 +3,7 @@
 //!
 //! Authored: [`Name`], [`SpawnOrder`], `Transform`, `Shape` and [`MaterialId`] (not on
 //! group entities, which only place their children), `Motion` and [`Parent`]
-//! (optional). Computed: [`Pose`] (animate), [`WorldBounds`] (bounds).
+//! (optional). Computed: [`Pose`] (animate, where stored), [`WorldBounds`] (bounds).
 
 use crate::math::Aabb;
 use crate::motion::Placement;
@@ -34,11 +34,21 @@ pub struct Parent(pub hecs::Entity);
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightSource(pub crate::shading::Light);
 
-/// Where the entity is during the current frame's shutter (written by `animate`).
+/// Where the entity is during the current frame's shutter (written by `animate`), kept
+/// on the entities whose placement others read or that compose their parent's: those
+/// placed under a parent, parents, groups, the camera's mount and entities carrying a
+/// light. Every other entity is placed by its own `Transform` and `Motion`, which the
+/// systems read directly (a million of them then store no copy); a user system may
+/// give any entity a `Pose`, which then places it.
 #[derive(Clone, Debug)]
 pub struct Pose(pub Placement);
 
 /// World bounds swept over the current frame's shutter (written by `compute_bounds`);
-/// `None` for unbounded shapes (planes).
+/// [`WorldBounds::UNKNOWN`] for unbounded shapes (planes) and before the first frame.
 #[derive(Clone, Copy, Debug)]
-pub struct WorldBounds(pub Option<Aabb>);
+pub struct WorldBounds(pub Aabb);
+
+impl WorldBounds {
+    /// Not computed, or unbounded: the largest box.
+    pub const UNKNOWN: WorldBounds = WorldBounds(Aabb::LARGEST);
+}

@@ -1,28 +1,45 @@
 //! The extract system: reads what the renderer needs out of the World, in scene-file
-//! order: references to each entity's shape and pose plus its swept bounds. The
-//! acceleration-structure build then copies each instance once, straight into BVH leaf
-//! order ([`Rows::build`]).
+//! order: references to each entity's shape and placement (its pose, or its transform
+//! and motion) plus its swept bounds. The acceleration-structure build then copies each
+//! instance once, straight into BVH leaf order ([`Rows::build`]).
 
-use super::components::{MaterialId, Pose, Shape, SpawnOrder, WorldBounds};
+use super::components::{MaterialId, Motion, Pose, Shape, SpawnOrder, Transform, WorldBounds};
 use crate::accel::{Geometry, Instance, TopLevel};
 use crate::math::Aabb;
+use crate::motion::Placement;
+
+/// Where a row's entity is: its stored pose, or (for an entity outside any hierarchy)
+/// its own transform and motion.
+#[derive(Clone, Copy, Debug)]
+enum Place<'w> {
+    Pose(&'w Pose),
+    Own(&'w Transform, Option<&'w Motion>),
+}
 
 /// One renderable entity, borrowed from the World.
 #[derive(Clone, Copy, Debug)]
 pub struct Row<'w> {
     shape: &'w Shape,
-    pose: &'w Pose,
+    place: Place<'w>,
     material: u32,
     /// The entity's place in the scene file (its object id, less one).
     order: u32,
 }
 
 impl Row<'_> {
-    /// The instance the renderer reads.
-    pub fn instance(&self) -> Instance {
+    /// Its placement over the shutter `[t0, t1]` (what `animate` would have stored).
+    fn placement(&self, t0: f32, t1: f32) -> Placement {
+        match self.place {
+            Place::Pose(p) => p.0.clone(),
+            Place::Own(base, motion) => Placement::of(base, motion, t0, t1, None),
+        }
+    }
+
+    /// The instance the renderer reads, over the shutter `[t0, t1]`.
+    pub fn instance(&self, t0: f32, t1: f32) -> Instance {
         Instance {
             shape: self.shape.clone(),
-            placement: self.pose.0.clone(),
+            placement: self.placement(t0, t1),
             material: self.material,
             object: self.order + 1,
         }
@@ -38,17 +55,20 @@ pub struct Rows<'w> {
     pub bounds: Vec<Aabb>,
     /// Infinite planes.
     pub planes: Vec<Row<'w>>,
+    /// The shutter interval.
+    pub shutter: (f32, f32),
 }
 
 impl Rows<'_> {
     /// Builds the top-level BVH and the flat instance arrays (the acceleration-structure
     /// system).
     pub fn build(self, top: &mut TopLevel) -> Geometry {
-        let planes = self.planes.iter().map(Row::instance).collect();
+        let (t0, t1) = self.shutter;
+        let planes = self.planes.iter().map(|r| r.instance(t0, t1)).collect();
         let bounded = self.bounded;
         Geometry::build_with(self.bounds, planes, top, |i| {
             let r = &bounded[i];
-            (r.shape, &r.pose.0, r.material, r.order + 1)
+            (r.shape, r.placement(t0, t1), r.material, r.order + 1)
         })
     }
 }
@@ -57,41 +77,54 @@ impl Rows<'_> {
 pub type ExtractQuery<'a> = (
     &'a SpawnOrder,
     &'a Shape,
-    &'a Pose,
+    &'a Transform,
+    Option<&'a Motion>,
+    Option<&'a Pose>,
     &'a MaterialId,
     &'a WorldBounds,
 );
 
-/// Reads every renderable entity from a prepared query, in scene order: the query's
-/// order when it already is (one archetype, or archetypes in spawn order), else placed
-/// by spawn order in O(n) (spawn orders are unique).
-pub fn rows<'w>(query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>) -> Rows<'w> {
-    let all: Vec<_> = query.iter().collect();
-    let in_order = all.windows(2).all(|w| w[0].0 < w[1].0);
+/// Reads every renderable entity from a prepared query, in scene order (for the shutter
+/// `[t0, t1]`): the query's order when it already is (one archetype, or archetypes in
+/// spawn order), else placed by spawn order in O(n) (spawn orders are unique).
+pub fn rows<'w>(
+    query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>,
+    t0: f32,
+    t1: f32,
+) -> Rows<'w> {
+    let (mut count, mut last, mut in_order) = (0, None, true);
+    for item in query.iter() {
+        in_order &= last < Some(item.0.0);
+        last = Some(item.0.0);
+        count += 1;
+    }
     let mut out = Rows {
-        bounded: Vec::with_capacity(all.len()),
-        bounds: Vec::with_capacity(all.len()),
+        bounded: Vec::with_capacity(count),
+        bounds: Vec::with_capacity(count),
         planes: Vec::new(),
+        shutter: (t0, t1),
     };
-    let mut push = |(order, shape, pose, material, bounds): ExtractItem<'w>| {
+    let mut push = |(order, shape, base, motion, pose, material, bounds): ExtractItem<'w>| {
         let row = Row {
             shape,
-            pose,
+            place: match pose {
+                Some(p) => Place::Pose(p),
+                None => Place::Own(base, motion),
+            },
             material: material.0,
             order: order.0,
         };
         if matches!(shape, Shape::Plane { .. }) {
             out.planes.push(row);
         } else {
-            // The bounds system runs first in `Stage::run_frame`; without it, stay correct.
-            debug_assert!(bounds.0.is_some(), "extract before compute_bounds");
             out.bounded.push(row);
-            out.bounds.push(bounds.0.unwrap_or(Aabb::LARGEST));
+            out.bounds.push(bounds.0);
         }
     };
     if in_order {
-        all.into_iter().for_each(&mut push);
+        query.iter().for_each(&mut push);
     } else {
+        let all: Vec<_> = query.iter().collect();
         let end = all.iter().map(|r| r.0.0 as usize + 1).max().unwrap_or(0);
         let mut slot = vec![u32::MAX; end];
         for (i, r) in all.iter().enumerate() {
@@ -108,7 +141,9 @@ pub fn rows<'w>(query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>) -> Rows<
 type ExtractItem<'w> = (
     &'w SpawnOrder,
     &'w Shape,
-    &'w Pose,
+    &'w Transform,
+    Option<&'w Motion>,
+    Option<&'w Pose>,
     &'w MaterialId,
     &'w WorldBounds,
 );

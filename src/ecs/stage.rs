@@ -167,27 +167,32 @@ impl EntitySpec {
     }
 }
 
-/// The components of an entity without motion.
-type Fixed = (
-    Name,
-    SpawnOrder,
-    Pose,
-    Shape,
-    Transform,
-    MaterialId,
-    WorldBounds,
-);
-/// The components of an entity with motion.
+/// The components of a renderable entity without motion and outside any hierarchy.
+type Fixed = (Name, SpawnOrder, Shape, Transform, MaterialId, WorldBounds);
+/// The components of a renderable entity with motion and outside any hierarchy.
 type Moving = (
     Name,
     SpawnOrder,
-    Pose,
     Shape,
     Transform,
     MaterialId,
     WorldBounds,
     Motion,
 );
+
+/// Gives `e` a [`Pose`] if it has none (a parent or the camera's mount: the entities
+/// under it read its placement).
+fn ensure_pose(world: &mut hecs::World, e: hecs::Entity) {
+    if world.get::<&Pose>(e).is_err() {
+        let pose = world
+            .get::<&Transform>(e)
+            .map(|t| Pose(Placement::fixed(&t)))
+            .ok();
+        if let Some(p) = pose {
+            let _ = world.insert_one(e, p);
+        }
+    }
+}
 
 /// How many entities a stage is about to receive, with and without motion (room is made
 /// for them up front; a wrong guess costs only time).
@@ -311,38 +316,39 @@ fn hierarchy_levels(
 }
 
 /// Spawns one entity with its authored components (not its parent link) and the
-/// computed ones the systems fill.
+/// computed ones the systems fill. A [`Pose`] goes to those that need one stored: an
+/// entity placed under a parent, a group (which places children) and one carrying a
+/// light; [`ensure_pose`] adds it to parents and the camera's mount later.
 fn spawn_one(world: &mut hecs::World, order: usize, e: EntitySpec) -> hecs::Entity {
-    let common = (
-        Name(e.name),
-        SpawnOrder(order as u32),
-        Pose(Placement::fixed(&e.transform)),
-        e.transform,
-    );
+    let posed = e.parent.is_some() || e.light.is_some() || e.shape.is_none();
+    let pose = Pose(Placement::fixed(&e.transform));
+    let common = (Name(e.name), SpawnOrder(order as u32), e.transform);
     let entity = match (e.shape, e.motion) {
         (Some(shape), None) => {
-            let (a, b, c, d) = common;
-            world.spawn((a, b, c, shape, d, MaterialId(e.material), WorldBounds(None)))
+            let (a, b, c) = common;
+            world.spawn((a, b, shape, c, MaterialId(e.material), WorldBounds::UNKNOWN))
         }
         (Some(shape), Some(m)) => {
-            let (a, b, c, d) = common;
+            let (a, b, c) = common;
             world.spawn((
                 a,
                 b,
-                c,
                 shape,
-                d,
+                c,
                 MaterialId(e.material),
-                WorldBounds(None),
+                WorldBounds::UNKNOWN,
                 m,
             ))
         }
         (None, None) => world.spawn(common),
         (None, Some(m)) => {
-            let (a, b, c, d) = common;
-            world.spawn((a, b, c, d, m))
+            let (a, b, c) = common;
+            world.spawn((a, b, c, m))
         }
     };
+    if posed {
+        let _ = world.insert_one(entity, pose);
+    }
     if let Some(l) = e.light {
         let _ = world.insert_one(entity, LightSource(l));
     }
@@ -392,7 +398,7 @@ impl Stage {
                 shape,
                 transform,
                 MaterialId(material),
-                WorldBounds(None),
+                WorldBounds::UNKNOWN,
             )));
             links.push((order, light));
         }
@@ -402,6 +408,8 @@ impl Stage {
         for &(child, parent) in &links {
             if let (Some(&c), Some(&p)) = (handles.get(child), handles.get(parent)) {
                 let _ = world.insert_one(c, Parent(p));
+                ensure_pose(&mut world, c);
+                ensure_pose(&mut world, p);
                 parent_of[child] = Some(parent);
             }
         }
@@ -409,6 +417,9 @@ impl Stage {
         let camera_parent = setup
             .camera_parent
             .and_then(|i| handles.get(i as usize).copied());
+        if let Some(c) = camera_parent {
+            ensure_pose(&mut world, c);
+        }
         if links.is_empty() {
             parent_of = Vec::new();
         }
@@ -506,6 +517,7 @@ impl Stage {
         if let Some(p) = parent {
             let p = p as usize;
             let _ = self.world.insert_one(e, Parent(self.handles[p]));
+            ensure_pose(&mut self.world, self.handles[p]);
             self.parent_of.resize(self.handles.len(), None);
             self.parent_of[order] = Some(p);
             self.levels = hierarchy_levels(&self.parent_of, &self.handles);
@@ -662,11 +674,7 @@ impl Stage {
         let reach = self
             .world
             .get::<&WorldBounds>(e)
-            .ok()
-            .and_then(|b| {
-                b.0.as_ref()
-                    .map(|b| b.min.abs().max(b.max.abs()).max_element())
-            })
+            .map(|b| b.0.min.abs().max(b.0.max.abs()).max_element())
             .unwrap_or(f32::NAN);
         Err(Error::Invalid {
             path: self.setup.path.clone(),
@@ -704,12 +712,17 @@ impl Stage {
         Ok(())
     }
 
-    /// The extract system: `f` receives the renderable entities in scene order (borrowed
-    /// from the World, which stays locked while `f` runs) and the top-level tree kept
-    /// from the last frame, for [`Rows::build`].
-    pub fn extract<R>(&mut self, f: impl FnOnce(Rows<'_>, &mut TopLevel) -> R) -> R {
+    /// The extract system for the shutter `[t0, t1]`: `f` receives the renderable
+    /// entities in scene order (borrowed from the World, which stays locked while `f`
+    /// runs) and the top-level tree kept from the last frame, for [`Rows::build`].
+    pub fn extract<R>(
+        &mut self,
+        t0: f32,
+        t1: f32,
+        f: impl FnOnce(Rows<'_>, &mut TopLevel) -> R,
+    ) -> R {
         let mut query = self.world.query::<ExtractQuery>();
-        f(rows(&mut query), &mut self.top_level)
+        f(rows(&mut query, t0, t1), &mut self.top_level)
     }
 
     /// The frame's lights: the scene's list, then the lights entities carry (in scene
@@ -791,7 +804,7 @@ impl Stage {
         timings.bounds = start.elapsed();
 
         let start = Instant::now();
-        let geometry = self.extract(|rows, top| {
+        let geometry = self.extract(t0, t1, |rows, top| {
             timings.extract = start.elapsed();
             let start = Instant::now();
             let geometry = rows.build(top);

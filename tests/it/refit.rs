@@ -116,7 +116,7 @@ fn build_kept(balls: &[(Instance, Aabb)], top: &mut TopLevel) -> Geometry {
     let (inst, bounds): (Vec<_>, Vec<_>) = balls.iter().cloned().unzip();
     Geometry::build_with(bounds, Vec::new(), top, |i| {
         let b = &inst[i];
-        (&b.shape, &b.placement, b.material, b.object)
+        (&b.shape, b.placement.clone(), b.material, b.object)
     })
 }
 
@@ -205,14 +205,14 @@ fn a_refitted_tree_finds_what_a_new_tree_finds() {
     let (inst, bounds): (Vec<_>, Vec<_>) = first.into_iter().unzip();
     Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
         let b = &inst[i];
-        (&b.shape, &b.placement, b.material, b.object)
+        (&b.shape, b.placement.clone(), b.material, b.object)
     });
     assert_eq!(top.last, TreeUpdate::Built);
     let moved = drifting(n, 0.25, 1.0);
     let (inst, bounds): (Vec<_>, Vec<_>) = moved.iter().cloned().unzip();
     let refitted = Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
         let b = &inst[i];
-        (&b.shape, &b.placement, b.material, b.object)
+        (&b.shape, b.placement.clone(), b.material, b.object)
     });
     let TreeUpdate::Refit { growth } = top.last else {
         panic!("expected a refit, got {:?}", top.last);
@@ -272,7 +272,7 @@ fn a_tree_that_drifts_too_far_is_rebuilt() {
         let (inst, bounds): (Vec<_>, Vec<_>) = balls.into_iter().unzip();
         Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
             let b = &inst[i];
-            (&b.shape, &b.placement, b.material, b.object)
+            (&b.shape, b.placement.clone(), b.material, b.object)
         });
         updates.push(top.last);
     }
@@ -294,7 +294,7 @@ fn a_tree_that_drifts_too_far_is_rebuilt() {
     let (inst, bounds): (Vec<_>, Vec<_>) = balls.into_iter().unzip();
     Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
         let b = &inst[i];
-        (&b.shape, &b.placement, b.material, b.object)
+        (&b.shape, b.placement.clone(), b.material, b.object)
     });
     assert_eq!(top.last, TreeUpdate::Built);
 }
