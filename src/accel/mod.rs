@@ -56,6 +56,29 @@ pub struct Instance {
     pub object: u32,
 }
 
+/// What a build reads of its bounded entries, by entry index: a slice of
+/// [`Instance`]s, or the World's rows borrowed by the extract system.
+pub trait Entries: Sync {
+    /// Object-space shape of entry `i`.
+    fn shape(&self, i: usize) -> &Shape;
+    /// Where entry `i` is over the frame's shutter.
+    fn placement(&self, i: usize) -> Placement;
+    /// Material index and object id of entry `i`.
+    fn ids(&self, i: usize) -> (u32, u32);
+}
+
+impl Entries for [Instance] {
+    fn shape(&self, i: usize) -> &Shape {
+        &self[i].shape
+    }
+    fn placement(&self, i: usize) -> Placement {
+        self[i].placement.clone()
+    }
+    fn ids(&self, i: usize) -> (u32, u32) {
+        (self[i].material, self[i].object)
+    }
+}
+
 /// Identifies a primitive: `0..bounded.len()` are BVH instances (in BVH order), the
 /// following ids are planes.
 pub type PrimId = u32;
@@ -247,6 +270,7 @@ impl TopLevel {
         }
         // Favour build speed (PLOC, light reinsertion): most frames refit it.
         let mut bvh = build_cwbvh(bounds, BvhBuildParams::very_fast_build());
+        crate::bench::mem("built cwbvh");
         // Refitting to its own bounds gives back the same tree, and its cost.
         let built_cost = refit(&mut bvh, bounds).unwrap_or(f32::INFINITY);
         let bvh = Arc::new(bvh);
@@ -283,20 +307,22 @@ impl Geometry {
     /// shutter) and sorts the instances into the per-kind arrays in BVH leaf order.
     pub fn build(bounded: Vec<Instance>, bounds: &[Aabb], planes: Vec<Instance>) -> Geometry {
         assert_eq!(bounded.len(), bounds.len());
-        Self::build_with(bounds.to_vec(), planes, &mut TopLevel::default(), |i| {
-            let b = &bounded[i];
-            (&b.shape, b.placement.clone(), b.material, b.object)
-        })
+        Self::build_with(
+            bounds.to_vec(),
+            planes,
+            &mut TopLevel::default(),
+            &bounded[..],
+        )
     }
 
     /// Builds the top-level BVH over `bounds` (swept over the shutter) and copies each
-    /// instance (`parts(i)`: shape, placement, material and object id of entry `i` of the
-    /// bounds list) once, in parallel, into its kind's array in BVH leaf order.
-    pub fn build_with<'a>(
+    /// of the `entries` (entry `i` has bounds `bounds[i]`) once, in parallel, into its
+    /// kind's array in BVH leaf order.
+    pub fn build_with<E: Entries + ?Sized>(
         bounds: Vec<Aabb>,
         planes: Vec<Instance>,
         top: &mut TopLevel,
-        parts: impl Fn(usize) -> (&'a Shape, Placement, u32, u32) + Sync,
+        entries: &E,
     ) -> Geometry {
         let mut g = Geometry {
             planes: planes
@@ -330,7 +356,9 @@ impl Geometry {
             top.last = TreeUpdate::None;
             return g;
         }
+        crate::bench::mem("before tree");
         let top = top.tree(&bounds);
+        crate::bench::mem("after tree");
         let order = &top.primitive_indices;
         let kind = |shape: &Shape| match shape {
             Shape::Cuboid { .. } => Kind::Cuboid,
@@ -341,7 +369,7 @@ impl Geometry {
         };
         // Kinds in entry order first (a sequential read of the entries), so the passes
         // below in leaf order only touch each entry once, for its own kind.
-        let by_entry: Vec<Kind> = tabulate(bounds.len(), |i| kind(parts(i).0));
+        let by_entry: Vec<Kind> = tabulate(bounds.len(), |i| kind(entries.shape(i)));
         // Per kind, the entries of that kind in leaf order.
         let mut of_kind: [Vec<u32>; 4] = Default::default();
         g.leaves = order
@@ -359,16 +387,17 @@ impl Geometry {
         }
         g.bounds = bounds;
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
-        fn fill<'a, S: Send>(
-            entries: &[u32],
-            parts: &(impl Fn(usize) -> (&'a Shape, Placement, u32, u32) + Sync),
+        fn fill<S: Send, E: Entries + ?Sized>(
+            of_kind: &[u32],
+            entries: &E,
             shape: impl Fn(&Shape) -> S + Sync,
         ) -> Vec<Placed<S>> {
-            tabulate(entries.len(), |k| {
-                let (s, placement, material, object) = parts(entries[k] as usize);
+            tabulate(of_kind.len(), |k| {
+                let i = of_kind[k] as usize;
+                let (material, object) = entries.ids(i);
                 Placed {
-                    shape: shape(s),
-                    placement,
+                    shape: shape(entries.shape(i)),
+                    placement: entries.placement(i),
                     material,
                     object,
                 }
@@ -377,31 +406,36 @@ impl Geometry {
         let [spheres, cuboids, triangles, meshes] = &of_kind;
         // Each list holds only its kind (as `kind` sorts them), so the fallbacks below
         // are never taken; they keep the code total.
-        g.spheres = fill(spheres, &parts, |s| match s {
+        g.spheres = fill(spheres, entries, |s| match s {
             Shape::Sphere { radius } => *radius,
             _ => 0.0,
         });
-        g.cuboids = fill(cuboids, &parts, |s| match s {
+        g.cuboids = fill(cuboids, entries, |s| match s {
             Shape::Cuboid { min, max } => [*min, *max],
             _ => [Vec3A::ZERO; 2],
         });
-        g.triangles = fill(triangles, &parts, |s| match s {
+        g.triangles = fill(triangles, entries, |s| match s {
             Shape::Triangle { v } => *v,
             _ => [Vec3A::ZERO; 3],
         });
         // Meshes carry their `Arc`: filter, so no placeholder mesh is needed.
-        g.meshes = tabulate(meshes.len(), |k| match parts(meshes[k] as usize) {
-            (Shape::Mesh(m), placement, material, object) => Some(Placed {
+        g.meshes = tabulate(meshes.len(), |k| {
+            let i = meshes[k] as usize;
+            let Shape::Mesh(m) = entries.shape(i) else {
+                return None;
+            };
+            let (material, object) = entries.ids(i);
+            Some(Placed {
                 shape: m.clone(),
-                placement,
+                placement: entries.placement(i),
                 material,
                 object,
-            }),
-            _ => None,
+            })
         })
         .into_iter()
         .flatten()
         .collect();
+        crate::bench::mem("after fill");
         g.top = Some(top);
         g
     }

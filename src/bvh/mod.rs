@@ -89,6 +89,7 @@ pub fn build_cwbvh(aabbs: &[Aabb], params: BvhBuildParams) -> CwBvh {
 fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
     let build = |pair_only: bool| {
         let (mut bvh2, degenerate) = ploc_with(aabbs, &params, pair_only);
+        crate::bench::mem("ploc");
         // Reinsertion searches the tree from the root for each node it moves, pruning by
         // area; on the overlapping boxes that make PLOC stall (nested around a corner)
         // nothing prunes, and it turns quadratic (obvhs 0.4.0
@@ -99,7 +100,9 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
                 return None;
             }
         }
+        crate::bench::mem("reinserted");
         let cwbvh = convert::bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3));
+        crate::bench::mem("converted");
         (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh))
     };
     let (bvh2, cwbvh) = build(false)

@@ -20,6 +20,12 @@ pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs:
     let outside = super::par_batches(
         world.query_mut::<Q>(),
         |(shape, base, motion, pose, bounds)| {
+            if pose.is_none()
+                && let Some(b) = sphere_bounds(shape, base, motion, t0, t1)
+            {
+                bounds.0 = b;
+                return !in_range(&b);
+            }
             let Some(local) = shape.local_bounds() else {
                 *bounds = WorldBounds::UNKNOWN;
                 return false;
@@ -60,6 +66,34 @@ pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs:
         .collect();
     found.sort_by_key(|e| e.id());
     found.first().copied()
+}
+
+/// The swept bounds of a sphere under a uniform scale moving without keyframes, placed
+/// by its own transform: its centre moves in a straight line and rotation leaves it in
+/// place, so the boxes around its two end positions bound it exactly (tighter than
+/// rotating its box, and a tenth of the work). `None` for anything else.
+#[inline]
+fn sphere_bounds(
+    shape: &Shape,
+    base: &Transform,
+    motion: Option<&Motion>,
+    t0: f32,
+    t1: f32,
+) -> Option<Aabb> {
+    let Shape::Sphere { radius } = shape else {
+        return None;
+    };
+    let s = base.scale.abs();
+    if s.x != s.y || s.x != s.z || motion.is_some_and(|m| m.keys.is_some()) {
+        return None;
+    }
+    let r = Vec3A::splat(radius * s.x);
+    let centre = Vec3A::from(base.translation);
+    let Some(v) = motion.map(|m| Vec3A::from(m.velocity)) else {
+        return Some(Aabb::new(centre - r, centre + r));
+    };
+    let (a, b) = (centre + v * t0, centre + v * t1);
+    Some(Aabb::new(a.min(b) - r, a.max(b) + r))
 }
 
 /// Whether a box lies within the working range (false for NaN).

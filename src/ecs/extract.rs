@@ -4,7 +4,7 @@
 //! instance once, straight into BVH leaf order ([`Rows::build`]).
 
 use super::components::{MaterialId, Motion, Pose, Shape, SpawnOrder, Transform, WorldBounds};
-use crate::accel::{Geometry, Instance, TopLevel};
+use crate::accel::{Entries, Geometry, Instance, TopLevel};
 use crate::math::Aabb;
 use crate::motion::Placement;
 
@@ -65,11 +65,29 @@ impl Rows<'_> {
     pub fn build(self, top: &mut TopLevel) -> Geometry {
         let (t0, t1) = self.shutter;
         let planes = self.planes.iter().map(|r| r.instance(t0, t1)).collect();
-        let bounded = self.bounded;
-        Geometry::build_with(self.bounds, planes, top, |i| {
-            let r = &bounded[i];
-            (r.shape, r.placement(t0, t1), r.material, r.order + 1)
-        })
+        let bounded = Bounded {
+            rows: &self.bounded,
+            shutter: self.shutter,
+        };
+        Geometry::build_with(self.bounds, planes, top, &bounded)
+    }
+}
+
+/// The bounded rows as the build reads them.
+struct Bounded<'r, 'w> {
+    rows: &'r [Row<'w>],
+    shutter: (f32, f32),
+}
+
+impl Entries for Bounded<'_, '_> {
+    fn shape(&self, i: usize) -> &Shape {
+        self.rows[i].shape
+    }
+    fn placement(&self, i: usize) -> Placement {
+        self.rows[i].placement(self.shutter.0, self.shutter.1)
+    }
+    fn ids(&self, i: usize) -> (u32, u32) {
+        (self.rows[i].material, self.rows[i].order + 1)
     }
 }
 

@@ -789,6 +789,7 @@ impl Stage {
             timings.user += start.elapsed();
         }
 
+        crate::bench::mem("frame start");
         let start = Instant::now();
         self.animate(t0, t1);
         timings.animate = start.elapsed();
@@ -806,6 +807,7 @@ impl Stage {
         let start = Instant::now();
         let geometry = self.extract(t0, t1, |rows, top| {
             timings.extract = start.elapsed();
+            crate::bench::mem("extracted");
             let start = Instant::now();
             let geometry = rows.build(top);
             timings.accel = start.elapsed();

@@ -114,10 +114,7 @@ fn column(swap: bool) -> Vec<(Instance, Aabb)> {
 /// [`Geometry::build_with`] of `balls` with the tree `top` keeps.
 fn build_kept(balls: &[(Instance, Aabb)], top: &mut TopLevel) -> Geometry {
     let (inst, bounds): (Vec<_>, Vec<_>) = balls.iter().cloned().unzip();
-    Geometry::build_with(bounds, Vec::new(), top, |i| {
-        let b = &inst[i];
-        (&b.shape, b.placement.clone(), b.material, b.object)
-    })
+    Geometry::build_with(bounds, Vec::new(), top, &inst[..])
 }
 
 #[test]
@@ -203,17 +200,11 @@ fn a_refitted_tree_finds_what_a_new_tree_finds() {
     let mut top = TopLevel::default();
     let first = drifting(n, 0.0, 1.0);
     let (inst, bounds): (Vec<_>, Vec<_>) = first.into_iter().unzip();
-    Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
-        let b = &inst[i];
-        (&b.shape, b.placement.clone(), b.material, b.object)
-    });
+    Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
     assert_eq!(top.last, TreeUpdate::Built);
     let moved = drifting(n, 0.25, 1.0);
     let (inst, bounds): (Vec<_>, Vec<_>) = moved.iter().cloned().unzip();
-    let refitted = Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
-        let b = &inst[i];
-        (&b.shape, b.placement.clone(), b.material, b.object)
-    });
+    let refitted = Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
     let TreeUpdate::Refit { growth } = top.last else {
         panic!("expected a refit, got {:?}", top.last);
     };
@@ -270,10 +261,7 @@ fn a_tree_that_drifts_too_far_is_rebuilt() {
         // Balls flying apart fast: the kept tree's boxes soon overlap.
         let balls = drifting(n, step as f32, 3.0);
         let (inst, bounds): (Vec<_>, Vec<_>) = balls.into_iter().unzip();
-        Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
-            let b = &inst[i];
-            (&b.shape, b.placement.clone(), b.material, b.object)
-        });
+        Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
         updates.push(top.last);
     }
     assert_eq!(updates[0], TreeUpdate::Built);
@@ -292,10 +280,7 @@ fn a_tree_that_drifts_too_far_is_rebuilt() {
     // A different number of primitives is always a new tree.
     let balls = drifting(n + 1, 5.0, 3.0);
     let (inst, bounds): (Vec<_>, Vec<_>) = balls.into_iter().unzip();
-    Geometry::build_with(bounds, Vec::new(), &mut top, |i| {
-        let b = &inst[i];
-        (&b.shape, b.placement.clone(), b.material, b.object)
-    });
+    Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
     assert_eq!(top.last, TreeUpdate::Built);
 }
 
