@@ -369,6 +369,7 @@ impl Geometry {
         };
         // Kinds in entry order first (a sequential read of the entries), so the passes
         // below in leaf order only touch each entry once, for its own kind.
+        crate::bench::mem("kinds");
         let by_entry: Vec<Kind> = tabulate(bounds.len(), |i| kind(entries.shape(i)));
         // Per kind, the entries of that kind in leaf order.
         let mut of_kind: [Vec<u32>; 4] = Default::default();
@@ -381,6 +382,7 @@ impl Geometry {
                 Leaf::new(k, list.len() - 1)
             })
             .collect();
+        crate::bench::mem("leaves");
         if order.len() <= FLAT {
             let in_slots: Vec<Aabb> = order.iter().map(|&i| bounds[i as usize]).collect();
             g.flat = FlatBounds::new(&in_slots);

@@ -730,9 +730,19 @@ pub fn mem(label: &str) {
     let get = |k: &str| {
         s.lines()
             .find(|l| l.starts_with(k))
-            .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse::<f64>().ok()))
+            .and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
             .unwrap_or(0.0)
             / 1024.0
     };
-    eprintln!("MEM {label:30} rss {:7.1} hwm {:7.1}", get("VmRSS:"), get("VmHWM:"));
+    static T0: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
+    let t = T0.get_or_init(Instant::now).elapsed().as_secs_f64() * 1e3;
+    eprintln!(
+        "MEM {label:30} rss {:7.1} hwm {:7.1} t {t:9.1}",
+        get("VmRSS:"),
+        get("VmHWM:")
+    );
 }

@@ -1,167 +1,275 @@
 //! The extract system: reads what the renderer needs out of the World, in scene-file
-//! order: references to each entity's shape and placement (its pose, or its transform
-//! and motion) plus its swept bounds. The acceleration-structure build then copies each
-//! instance once, straight into BVH leaf order ([`Rows::build`]).
+//! order. It copies nothing per entity but the swept bounds: the rows are the World's own
+//! archetype columns, borrowed while the frame's acceleration structures are built, and
+//! the build copies each instance once, straight from those columns into BVH leaf order
+//! ([`Rows::build`]).
+
+use hecs::{Archetype, ArchetypeColumn, World};
+use rayon::prelude::*;
 
 use super::components::{MaterialId, Motion, Pose, Shape, SpawnOrder, Transform, WorldBounds};
 use crate::accel::{Entries, Geometry, Instance, TopLevel};
 use crate::math::Aabb;
 use crate::motion::Placement;
 
-/// Where a row's entity is: its stored pose, or (for an entity outside any hierarchy)
-/// its own transform and motion.
-#[derive(Clone, Copy, Debug)]
-enum Place<'w> {
-    Pose(&'w Pose),
-    Own(&'w Transform, Option<&'w Motion>),
+/// The borrowed columns of every archetype that holds renderable entities (the
+/// components of a row: spawn order, shape, transform, material and bounds, with motion
+/// and pose where the archetype has them). The World stays locked while they live.
+pub struct Columns<'w>(Vec<Borrowed<'w>>);
+
+struct Borrowed<'w> {
+    order: ArchetypeColumn<'w, SpawnOrder>,
+    shape: ArchetypeColumn<'w, Shape>,
+    transform: ArchetypeColumn<'w, Transform>,
+    motion: Option<ArchetypeColumn<'w, Motion>>,
+    pose: Option<ArchetypeColumn<'w, Pose>>,
+    material: ArchetypeColumn<'w, MaterialId>,
+    bounds: ArchetypeColumn<'w, WorldBounds>,
 }
 
-/// One renderable entity, borrowed from the World.
-#[derive(Clone, Copy, Debug)]
-pub struct Row<'w> {
-    shape: &'w Shape,
-    place: Place<'w>,
-    material: u32,
-    /// The entity's place in the scene file (its object id, less one).
-    order: u32,
-}
-
-impl Row<'_> {
-    /// Its placement over the shutter `[t0, t1]` (what `animate` would have stored).
-    fn placement(&self, t0: f32, t1: f32) -> Placement {
-        match self.place {
-            Place::Pose(p) => p.0.clone(),
-            Place::Own(base, motion) => Placement::of(base, motion, t0, t1, None),
-        }
-    }
-
-    /// The instance the renderer reads, over the shutter `[t0, t1]`.
-    pub fn instance(&self, t0: f32, t1: f32) -> Instance {
-        Instance {
-            shape: self.shape.clone(),
-            placement: self.placement(t0, t1),
-            material: self.material,
-            object: self.order + 1,
-        }
-    }
-}
-
-/// The renderable entities of a frame, in scene order.
-#[derive(Clone, Debug, Default)]
-pub struct Rows<'w> {
-    /// Bounded entities.
-    pub bounded: Vec<Row<'w>>,
-    /// Their swept world bounds (parallel to `bounded`).
-    pub bounds: Vec<Aabb>,
-    /// Infinite planes.
-    pub planes: Vec<Row<'w>>,
-    /// The shutter interval.
-    pub shutter: (f32, f32),
-}
-
-impl Rows<'_> {
-    /// Builds the top-level BVH and the flat instance arrays (the acceleration-structure
-    /// system).
-    pub fn build(self, top: &mut TopLevel) -> Geometry {
-        let (t0, t1) = self.shutter;
-        let planes = self.planes.iter().map(|r| r.instance(t0, t1)).collect();
-        let bounded = Bounded {
-            rows: &self.bounded,
-            shutter: self.shutter,
+impl<'w> Columns<'w> {
+    /// Borrows the columns of `world`'s non-empty renderable archetypes.
+    pub fn borrow(world: &'w World) -> Columns<'w> {
+        let of = |a: &'w Archetype| {
+            Some(Borrowed {
+                order: a.get::<&SpawnOrder>()?,
+                shape: a.get::<&Shape>()?,
+                transform: a.get::<&Transform>()?,
+                motion: a.get::<&Motion>(),
+                pose: a.get::<&Pose>(),
+                material: a.get::<&MaterialId>()?,
+                bounds: a.get::<&WorldBounds>()?,
+            })
         };
-        Geometry::build_with(self.bounds, planes, top, &bounded)
+        Columns(
+            world
+                .archetypes()
+                .filter(|a| a.len() > 0)
+                .filter_map(of)
+                .collect(),
+        )
     }
 }
 
-/// The bounded rows as the build reads them.
-struct Bounded<'r, 'w> {
-    rows: &'r [Row<'w>],
+/// One archetype's rows, as slices.
+#[derive(Clone, Copy, Debug)]
+struct Chunk<'c> {
+    order: &'c [SpawnOrder],
+    shape: &'c [Shape],
+    transform: &'c [Transform],
+    motion: Option<&'c [Motion]>,
+    pose: Option<&'c [Pose]>,
+    material: &'c [MaterialId],
+    bounds: &'c [WorldBounds],
+}
+
+impl Chunk<'_> {
+    /// Row `r`'s placement over the shutter `[t0, t1]`: its pose where it has one (see
+    /// `animate`), else what `animate` would have stored, from its transform and motion.
+    #[inline]
+    fn placement(&self, r: usize, t0: f32, t1: f32) -> Placement {
+        match self.pose {
+            Some(p) => p[r].0.clone(),
+            None => Placement::of(&self.transform[r], self.motion.map(|m| &m[r]), t0, t1, None),
+        }
+    }
+
+    /// Row `r` as an instance.
+    fn instance(&self, r: usize, t0: f32, t1: f32) -> Instance {
+        Instance {
+            shape: self.shape[r].clone(),
+            placement: self.placement(r, t0, t1),
+            material: self.material[r].0,
+            object: self.order[r].0 + 1,
+        }
+    }
+}
+
+/// Consecutive bounded entries that are consecutive rows of one chunk.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    /// First entry.
+    entry: u32,
+    chunk: u32,
+    /// First row.
+    row: u32,
+    len: u32,
+}
+
+/// Runs beyond this many also get a per-entry table (a World whose archetypes
+/// alternate in scene order), so that finding an entry's row stays O(1).
+const FEW_RUNS: usize = 32;
+
+/// The renderable entities of a frame, in scene order: the bounded ones (with their
+/// swept world bounds, copied) and the infinite planes.
+#[derive(Clone, Debug, Default)]
+pub struct Rows<'c> {
+    chunks: Vec<Chunk<'c>>,
+    runs: Vec<Run>,
+    /// Per bounded entry, its chunk and row, when the runs are many (else empty).
+    table: Vec<(u32, u32)>,
+    /// Swept world bounds of the bounded entries.
+    pub bounds: Vec<Aabb>,
+    /// Infinite planes: chunk and row.
+    planes: Vec<(u32, u32)>,
+    /// The shutter interval.
     shutter: (f32, f32),
 }
 
-impl Entries for Bounded<'_, '_> {
-    fn shape(&self, i: usize) -> &Shape {
-        self.rows[i].shape
-    }
-    fn placement(&self, i: usize) -> Placement {
-        self.rows[i].placement(self.shutter.0, self.shutter.1)
-    }
-    fn ids(&self, i: usize) -> (u32, u32) {
-        (self.rows[i].material, self.rows[i].order + 1)
-    }
-}
-
-/// The query the extract system runs.
-pub type ExtractQuery<'a> = (
-    &'a SpawnOrder,
-    &'a Shape,
-    &'a Transform,
-    Option<&'a Motion>,
-    Option<&'a Pose>,
-    &'a MaterialId,
-    &'a WorldBounds,
-);
-
-/// Reads every renderable entity from a prepared query, in scene order (for the shutter
-/// `[t0, t1]`): the query's order when it already is (one archetype, or archetypes in
-/// spawn order), else placed by spawn order in O(n) (spawn orders are unique).
-pub fn rows<'w>(
-    query: &'w mut hecs::QueryBorrow<'_, ExtractQuery<'_>>,
-    t0: f32,
-    t1: f32,
-) -> Rows<'w> {
-    let (mut count, mut last, mut in_order) = (0, None, true);
-    for item in query.iter() {
-        in_order &= last < Some(item.0.0);
-        last = Some(item.0.0);
-        count += 1;
-    }
-    let mut out = Rows {
-        bounded: Vec::with_capacity(count),
-        bounds: Vec::with_capacity(count),
-        planes: Vec::new(),
-        shutter: (t0, t1),
-    };
-    let mut push = |(order, shape, base, motion, pose, material, bounds): ExtractItem<'w>| {
-        let row = Row {
-            shape,
-            place: match pose {
-                Some(p) => Place::Pose(p),
-                None => Place::Own(base, motion),
-            },
-            material: material.0,
-            order: order.0,
+impl<'c> Rows<'c> {
+    /// The rows of `columns` in scene order, for the shutter `[t0, t1]`. O(archetypes)
+    /// plus a scan of the spawn orders and shape tags, when the archetypes hold
+    /// disjoint, ascending ranges of the scene (the usual World: one archetype per
+    /// component set, filled in scene order); else placed by spawn order in O(n) (spawn
+    /// orders are unique).
+    pub fn new(columns: &'c Columns<'_>, t0: f32, t1: f32) -> Rows<'c> {
+        let chunks: Vec<Chunk<'c>> = columns
+            .0
+            .iter()
+            .map(|b| Chunk {
+                order: &b.order,
+                shape: &b.shape,
+                transform: &b.transform,
+                motion: b.motion.as_deref(),
+                pose: b.pose.as_deref(),
+                material: &b.material,
+                bounds: &b.bounds,
+            })
+            .collect();
+        let mut rows = Rows {
+            shutter: (t0, t1),
+            ..Rows::default()
         };
-        if matches!(shape, Shape::Plane { .. }) {
-            out.planes.push(row);
+        // Chunks by their first spawn order; in order if each ascends and they do not
+        // interleave.
+        let mut by_first: Vec<u32> = (0..chunks.len() as u32).collect();
+        by_first.sort_unstable_by_key(|&c| chunks[c as usize].order[0].0);
+        let ascending = |c: &Chunk| c.order.par_windows(2).all(|w| w[0].0 < w[1].0);
+        let in_order = chunks.iter().all(ascending)
+            && by_first.windows(2).all(|w| {
+                let (a, b) = (&chunks[w[0] as usize], &chunks[w[1] as usize]);
+                a.order[a.order.len() - 1].0 < b.order[0].0
+            });
+        if in_order {
+            for &chunk in &by_first {
+                let c = &chunks[chunk as usize];
+                // The planes (rare) split the chunk into runs.
+                let planes: Vec<u32> = c
+                    .shape
+                    .par_iter()
+                    .enumerate()
+                    .filter(|(_, s)| matches!(s, Shape::Plane { .. }))
+                    .map(|(r, _)| r as u32)
+                    .collect();
+                let mut start = 0;
+                for p in planes.into_iter().chain([c.shape.len() as u32]) {
+                    rows.add_run(chunk, start, p - start);
+                    if (p as usize) < c.shape.len() {
+                        rows.planes.push((chunk, p));
+                    }
+                    start = p + 1;
+                }
+            }
         } else {
-            out.bounded.push(row);
-            out.bounds.push(bounds.0);
+            let end = chunks
+                .iter()
+                .flat_map(|c| c.order.iter().map(|o| o.0 as usize + 1))
+                .max()
+                .unwrap_or(0);
+            let mut slot = vec![(u32::MAX, 0u32); end];
+            for (k, c) in chunks.iter().enumerate() {
+                for (r, o) in c.order.iter().enumerate() {
+                    slot[o.0 as usize] = (k as u32, r as u32);
+                }
+            }
+            for (chunk, row) in slot.into_iter().filter(|s| s.0 != u32::MAX) {
+                if matches!(
+                    chunks[chunk as usize].shape[row as usize],
+                    Shape::Plane { .. }
+                ) {
+                    rows.planes.push((chunk, row));
+                } else {
+                    rows.add_run(chunk, row, 1);
+                }
+            }
         }
-    };
-    if in_order {
-        query.iter().for_each(&mut push);
-    } else {
-        let all: Vec<_> = query.iter().collect();
-        let end = all.iter().map(|r| r.0.0 as usize + 1).max().unwrap_or(0);
-        let mut slot = vec![u32::MAX; end];
-        for (i, r) in all.iter().enumerate() {
-            slot[r.0.0 as usize] = i as u32;
+        let len = rows.runs.last().map_or(0, |r| (r.entry + r.len) as usize);
+        rows.bounds.reserve_exact(len);
+        for r in &rows.runs {
+            let b = &chunks[r.chunk as usize].bounds[r.row as usize..(r.row + r.len) as usize];
+            rows.bounds.par_extend(b.par_iter().map(|b| b.0));
         }
-        for i in slot.into_iter().filter(|&i| i != u32::MAX) {
-            push(all[i as usize]);
+        if rows.runs.len() > FEW_RUNS {
+            rows.table = rows
+                .runs
+                .iter()
+                .flat_map(|r| (r.row..r.row + r.len).map(move |row| (r.chunk, row)))
+                .collect();
+        }
+        rows.chunks = chunks;
+        rows
+    }
+
+    /// Appends `len` rows of `chunk` from `row` as the next bounded entries.
+    fn add_run(&mut self, chunk: u32, row: u32, len: u32) {
+        if len == 0 {
+            return;
+        }
+        match self.runs.last_mut() {
+            Some(r) if r.chunk == chunk && r.row + r.len == row => r.len += len,
+            last => {
+                let entry = last.map_or(0, |r| r.entry + r.len);
+                self.runs.push(Run {
+                    entry,
+                    chunk,
+                    row,
+                    len,
+                });
+            }
         }
     }
-    out
+
+    /// The chunk and row of bounded entry `i`.
+    #[inline]
+    fn locate(&self, i: usize) -> (&Chunk<'c>, usize) {
+        let (chunk, row) = if !self.table.is_empty() {
+            self.table[i]
+        } else {
+            let k = self.runs.partition_point(|r| (r.entry as usize) <= i) - 1;
+            let r = &self.runs[k];
+            (r.chunk, r.row + (i as u32 - r.entry))
+        };
+        (&self.chunks[chunk as usize], row as usize)
+    }
+
+    /// Builds the top-level BVH and the flat instance arrays (the acceleration-structure
+    /// system).
+    pub fn build(mut self, top: &mut TopLevel) -> Geometry {
+        let (t0, t1) = self.shutter;
+        let planes = self
+            .planes
+            .iter()
+            .map(|&(c, r)| self.chunks[c as usize].instance(r as usize, t0, t1))
+            .collect();
+        let bounds = std::mem::take(&mut self.bounds);
+        Geometry::build_with(bounds, planes, top, &self)
+    }
 }
 
-/// One item of the extract query.
-type ExtractItem<'w> = (
-    &'w SpawnOrder,
-    &'w Shape,
-    &'w Transform,
-    Option<&'w Motion>,
-    Option<&'w Pose>,
-    &'w MaterialId,
-    &'w WorldBounds,
-);
+impl Entries for Rows<'_> {
+    #[inline]
+    fn shape(&self, i: usize) -> &Shape {
+        let (c, r) = self.locate(i);
+        &c.shape[r]
+    }
+    #[inline]
+    fn placement(&self, i: usize) -> Placement {
+        let (c, r) = self.locate(i);
+        c.placement(r, self.shutter.0, self.shutter.1)
+    }
+    #[inline]
+    fn ids(&self, i: usize) -> (u32, u32) {
+        let (c, r) = self.locate(i);
+        (c.material[r].0, c.order[r].0 + 1)
+    }
+}

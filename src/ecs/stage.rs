@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use super::components::{
     LightSource, MaterialId, Motion, Name, Parent, Pose, Shape, SpawnOrder, Transform, WorldBounds,
 };
-use super::extract::{ExtractQuery, Rows, rows};
+use super::extract::{Columns, Rows};
 use super::{animate, bounds};
 use crate::accel::{TopLevel, TreeUpdate};
 use crate::camera::CameraSetup;
@@ -721,8 +721,8 @@ impl Stage {
         t1: f32,
         f: impl FnOnce(Rows<'_>, &mut TopLevel) -> R,
     ) -> R {
-        let mut query = self.world.query::<ExtractQuery>();
-        f(rows(&mut query, t0, t1), &mut self.top_level)
+        let columns = Columns::borrow(&self.world);
+        f(Rows::new(&columns, t0, t1), &mut self.top_level)
     }
 
     /// The frame's lights: the scene's list, then the lights entities carry (in scene
