@@ -270,7 +270,6 @@ impl TopLevel {
         }
         // Favour build speed (PLOC, light reinsertion): most frames refit it.
         let mut bvh = build_cwbvh(bounds, BvhBuildParams::very_fast_build());
-        crate::bench::mem("built cwbvh");
         // Refitting to its own bounds gives back the same tree, and its cost.
         let built_cost = refit(&mut bvh, bounds).unwrap_or(f32::INFINITY);
         let bvh = Arc::new(bvh);
@@ -356,9 +355,7 @@ impl Geometry {
             top.last = TreeUpdate::None;
             return g;
         }
-        crate::bench::mem("before tree");
         let top = top.tree(&bounds);
-        crate::bench::mem("after tree");
         let order = &top.primitive_indices;
         let kind = |shape: &Shape| match shape {
             Shape::Cuboid { .. } => Kind::Cuboid,
@@ -369,7 +366,6 @@ impl Geometry {
         };
         // Kinds in entry order first (a sequential read of the entries), so the passes
         // below in leaf order only touch each entry once, for its own kind.
-        crate::bench::mem("kinds");
         let by_entry: Vec<Kind> = tabulate(bounds.len(), |i| kind(entries.shape(i)));
         // Per kind, the entries of that kind in leaf order.
         let mut of_kind: [Vec<u32>; 4] = Default::default();
@@ -382,7 +378,6 @@ impl Geometry {
                 Leaf::new(k, list.len() - 1)
             })
             .collect();
-        crate::bench::mem("leaves");
         if order.len() <= FLAT {
             let in_slots: Vec<Aabb> = order.iter().map(|&i| bounds[i as usize]).collect();
             g.flat = FlatBounds::new(&in_slots);
@@ -437,7 +432,6 @@ impl Geometry {
         .into_iter()
         .flatten()
         .collect();
-        crate::bench::mem("after fill");
         g.top = Some(top);
         g
     }

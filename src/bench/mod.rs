@@ -476,9 +476,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     for &n in sphere_counts {
         eprintln!("bench: {n} moving spheres");
         let start = Instant::now();
-        mem("before load");
         let stage = job.install(|| moving_spheres(n, w, h, 1))?;
-        mem("loaded");
         let name = format!("spheres {n}");
         cases.push(run_case(&name, stage, start.elapsed(), &job, frames)?);
     }
@@ -719,30 +717,4 @@ pub fn table(r: &BenchReport) -> String {
         r.threads, r.showcase_speedup, r.probe_speedup
     );
     s
-}
-
-/// TEMP memory probe.
-pub fn mem(label: &str) {
-    if std::env::var_os("KMEM").is_none() {
-        return;
-    }
-    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    let get = |k: &str| {
-        s.lines()
-            .find(|l| l.starts_with(k))
-            .and_then(|l| {
-                l.split_whitespace()
-                    .nth(1)
-                    .and_then(|v| v.parse::<f64>().ok())
-            })
-            .unwrap_or(0.0)
-            / 1024.0
-    };
-    static T0: std::sync::OnceLock<Instant> = std::sync::OnceLock::new();
-    let t = T0.get_or_init(Instant::now).elapsed().as_secs_f64() * 1e3;
-    eprintln!(
-        "MEM {label:30} rss {:7.1} hwm {:7.1} t {t:9.1}",
-        get("VmRSS:"),
-        get("VmHWM:")
-    );
 }

@@ -74,7 +74,10 @@ impl Decision {
 
 struct Converter<'a> {
     bvh2: &'a Bvh2,
-    /// Seven decisions per BVH2 node.
+    /// Per BVH2 node, its place among the internal nodes (`NONE` for a leaf, whose
+    /// seven decisions are all the same leaf: computed, not stored).
+    rank: Vec<u32>,
+    /// Seven decisions per internal BVH2 node.
     decisions: Vec<AtomicU64>,
     /// Primitives under each BVH2 node.
     prims: Vec<AtomicU32>,
@@ -103,12 +106,38 @@ pub fn bvh2_to_cwbvh(bvh2: &Bvh2, max_prims_per_leaf: u32) -> CwBvh {
                 .collect()
         }
     };
+    // Internal nodes numbered in node order: counted per block, then numbered.
+    const BLOCK: usize = 1 << 16;
+    let internal = |nodes: &[obvhs::bvh2::node::Bvh2Node]| {
+        nodes.iter().filter(|n| !n.is_leaf()).count() as u32
+    };
+    let counts: Vec<u32> = bvh2.nodes.par_chunks(BLOCK).map(internal).collect();
+    let mut rank = vec![NONE; n];
+    let mut first = Vec::with_capacity(counts.len());
+    let mut total_internal = 0u32;
+    for c in counts {
+        first.push(total_internal);
+        total_internal += c;
+    }
+    rank.par_chunks_mut(BLOCK)
+        .zip(bvh2.nodes.par_chunks(BLOCK))
+        .zip(first)
+        .for_each(|((rank, nodes), mut next)| {
+            for (r, node) in rank.iter_mut().zip(nodes) {
+                if !node.is_leaf() {
+                    *r = next;
+                    next += 1;
+                }
+            }
+        });
+    let decisions = total_internal as usize * 7;
     let c = Converter {
         bvh2,
+        rank,
         decisions: if small {
-            (0..n * 7).map(|_| AtomicU64::new(0)).collect()
+            (0..decisions).map(|_| AtomicU64::new(0)).collect()
         } else {
-            (0..n * 7)
+            (0..decisions)
                 .into_par_iter()
                 .map(|_| AtomicU64::new(0))
                 .collect()
@@ -133,12 +162,29 @@ pub fn bvh2_to_cwbvh(bvh2: &Bvh2, max_prims_per_leaf: u32) -> CwBvh {
 }
 
 impl Converter<'_> {
+    #[inline]
     fn decision(&self, node: usize, i: usize) -> Decision {
-        Decision::unpack(self.decisions[node * 7 + i].load(Relaxed))
+        match self.rank[node] {
+            NONE => Self::leaf(self.bvh2.nodes[node].aabb().half_area()),
+            r => Decision::unpack(self.decisions[r as usize * 7 + i].load(Relaxed)),
+        }
     }
 
+    /// A BVH2 leaf's decision (one primitive, the same for every count).
+    #[inline]
+    fn leaf(half_area: f32) -> Decision {
+        Decision {
+            cost: half_area * PRIM_COST,
+            kind: Kind::Leaf,
+            left: 0,
+            right: 0,
+        }
+    }
+
+    /// Sets decision `i` of internal node `node`.
     fn set(&self, node: usize, i: usize, d: Decision) {
-        self.decisions[node * 7 + i].store(d.pack(), Relaxed);
+        let r = self.rank[node] as usize;
+        self.decisions[r * 7 + i].store(d.pack(), Relaxed);
     }
 
     /// The cost table of the subtree at `node` (obvhs's `calculate_cost_impl`);
@@ -149,15 +195,6 @@ impl Converter<'_> {
         let first = node.first_index as usize;
         let num_primitives = if node.prim_count != 0 {
             assert_eq!(node.prim_count, 1, "one primitive per BVH2 leaf");
-            let leaf = Decision {
-                cost: half_area * PRIM_COST,
-                kind: Kind::Leaf,
-                left: 0,
-                right: 0,
-            };
-            for i in 0..7 {
-                self.set(node_index, i, leaf);
-            }
             1
         } else {
             let (a, b) = if depth < SPLIT_DEPTH {

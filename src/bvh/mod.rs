@@ -33,8 +33,6 @@
 //! deeper than [`MAX_CWBVH_DEPTH`] is rebuilt by pairing alone, a balanced tree of depth
 //! ⌈log2 n⌉ + 1. Nothing here recurses.
 
-use std::mem;
-
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
@@ -89,7 +87,6 @@ pub fn build_cwbvh(aabbs: &[Aabb], params: BvhBuildParams) -> CwBvh {
 fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
     let build = |pair_only: bool| {
         let (mut bvh2, degenerate) = ploc_with(aabbs, &params, pair_only);
-        crate::bench::mem("ploc");
         // Reinsertion searches the tree from the root for each node it moves, pruning by
         // area; on the overlapping boxes that make PLOC stall (nested around a corner)
         // nothing prunes, and it turns quadratic (obvhs 0.4.0
@@ -100,9 +97,7 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
                 return None;
             }
         }
-        crate::bench::mem("reinserted");
         let cwbvh = convert::bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3));
-        crate::bench::mem("converted");
         (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh))
     };
     let (bvh2, cwbvh) = build(false)
@@ -189,25 +184,21 @@ fn ploc<const SEARCH_DISTANCE: usize>(
         return (bvh, false);
     }
     let mut total = Aabb::empty();
-    let mut current: Vec<Bvh2Node> = aabbs
-        .iter()
-        .enumerate()
-        .map(|(i, aabb)| {
-            total.extend(aabb.min);
-            total.extend(aabb.max);
-            Bvh2Node::new(*aabb, 1, i as u32)
-        })
-        .collect();
+    for aabb in aabbs {
+        total.extend(aabb.min);
+        total.extend(aabb.max);
+    }
 
     let nodes_count = 2 * prim_count - 1;
     let mut insert_index = nodes_count;
 
     // Sort by Morton code of the box centres (obvhs's `sort_nodes_by_morton`; the same
-    // parallel sort, so equal codes end in the same order).
+    // parallel sort, so equal codes end in the same order), then make the leaf
+    // clusters in that order: one array of clusters, compacted in place by each pass.
     let scale = 1.0 / total.diagonal().as_dvec3();
     let offset = -total.min.as_dvec3() * scale;
-    let morton = |(index, node): (usize, &Bvh2Node)| {
-        let center = node.aabb().center().as_dvec3() * scale + offset;
+    let morton = |(index, aabb): (usize, &Aabb)| {
+        let center = aabb.center().as_dvec3() * scale + offset;
         let code = match params.sort_precision {
             SortPrecision::U64 | SortPrecision::U128 => morton_encode_u64_unorm(center),
         };
@@ -217,21 +208,18 @@ fn ploc<const SEARCH_DISTANCE: usize>(
         }
     };
     let mut mortons: Vec<Morton> = if prim_count > 100_000 {
-        current.par_iter().enumerate().map(morton).collect()
+        aabbs.par_iter().enumerate().map(morton).collect()
     } else {
-        current.iter().enumerate().map(morton).collect()
+        aabbs.iter().enumerate().map(morton).collect()
     };
     mortons.par_sort_unstable_by_key(|m| m.code);
-    let mut next: Vec<Bvh2Node> = if prim_count > 100_000 {
-        mortons
-            .par_iter()
-            .map(|m| current[m.index as usize])
-            .collect()
+    let leaf = |m: &Morton| Bvh2Node::new(aabbs[m.index as usize], 1, m.index as u32);
+    let mut current: Vec<Bvh2Node> = if prim_count > 100_000 {
+        mortons.par_iter().map(leaf).collect()
     } else {
-        mortons.iter().map(|m| current[m.index as usize]).collect()
+        mortons.iter().map(leaf).collect()
     };
     drop(mortons);
-    mem::swap(&mut current, &mut next);
 
     let threads = rayon::current_num_threads();
     let mut merge = vec![0i8; prim_count];
@@ -260,13 +248,11 @@ fn ploc<const SEARCH_DISTANCE: usize>(
             );
             let before = count;
             count = merge_pass::<SEARCH_DISTANCE>(
-                &current[..before],
+                &mut current[..before],
                 &merge[..before],
-                &mut next,
                 &mut bvh.nodes,
                 &mut insert_index,
             );
-            mem::swap(&mut current, &mut next);
             depth += 1;
             work += before;
             let merged = before - count;
@@ -277,23 +263,20 @@ fn ploc<const SEARCH_DISTANCE: usize>(
             stalled
         };
         if stalled && count > 1 {
-            // Pair the clusters in Morton order: (0, 1), (2, 3), …
-            let mut k = 0;
-            for pair in current[..count].chunks(2) {
-                next[k] = match *pair {
-                    [left, right] => {
-                        insert_index -= 2;
-                        bvh.nodes[insert_index] = left;
-                        bvh.nodes[insert_index + 1] = right;
-                        Bvh2Node::new(left.aabb().union(right.aabb()), 0, insert_index as u32)
-                    }
-                    [single] => single,
-                    _ => unreachable!("chunks of at most two"),
+            // Pair the clusters in Morton order: (0, 1), (2, 3), … (in place: pair k
+            // lands at k, after both of its clusters were read).
+            for k in 0..count.div_ceil(2) {
+                current[k] = if 2 * k + 1 < count {
+                    let (left, right) = (current[2 * k], current[2 * k + 1]);
+                    insert_index -= 2;
+                    bvh.nodes[insert_index] = left;
+                    bvh.nodes[insert_index + 1] = right;
+                    Bvh2Node::new(left.aabb().union(right.aabb()), 0, insert_index as u32)
+                } else {
+                    current[2 * k]
                 };
-                k += 1;
             }
-            count = k;
-            mem::swap(&mut current, &mut next);
+            count = count.div_ceil(2);
             depth += 1;
         }
     }
@@ -369,38 +352,47 @@ fn find_merges<const SEARCH_DISTANCE: usize>(
     }
 }
 
-/// Merges the clusters of `current` that agree on each other (parents into `next` in
-/// order, with the clusters kept; children stored downwards from `insert_index`).
-/// Returns the number of clusters in `next`.
+/// Merges the clusters that agree on each other (parents replace them in order, with
+/// the clusters kept; children stored downwards from `insert_index`). Returns the
+/// number of clusters left at the front of `clusters`.
 fn merge_pass<const SEARCH_DISTANCE: usize>(
-    current: &[Bvh2Node],
+    clusters: &mut [Bvh2Node],
     merge: &[i8],
-    next: &mut [Bvh2Node],
     nodes: &mut [Bvh2Node],
     insert_index: &mut usize,
 ) -> usize {
-    let count = current.len();
+    // obvhs writes the next pass's clusters to a second array; here they are compacted
+    // into the same one (cluster `next_idx` is written only once clusters up to
+    // `index >= next_idx` are read), with the earlier cluster of each pair held back in
+    // a ring until its partner, at most `SEARCH_DISTANCE` later, comes. The result is
+    // obvhs's, node for node, without a second array of clusters.
+    const RING: usize = 64;
+    const { assert!(SEARCH_DISTANCE < RING) };
+    let mut held = [Bvh2Node::default(); RING];
+    let count = clusters.len();
     let mut next_idx = 0;
     let mut index = 0;
     while index < count {
         let index_offset = merge[index] as i64;
         let best_index = (index as i64 + index_offset) as usize;
         if best_index as i64 + merge[best_index] as i64 != index as i64 {
-            next[next_idx] = current[index];
+            clusters[next_idx] = clusters[index];
             next_idx += 1;
             index += 1;
             continue;
         }
         if best_index > index {
+            held[index % RING] = clusters[index];
             index += 1;
             continue;
         }
-        let left = current[index];
-        let right = current[best_index];
+        let left = clusters[index];
+        let right = held[best_index % RING];
         *insert_index -= 2;
         nodes[*insert_index] = left;
         nodes[*insert_index + 1] = right;
-        next[next_idx] = Bvh2Node::new(left.aabb().union(right.aabb()), 0, *insert_index as u32);
+        clusters[next_idx] =
+            Bvh2Node::new(left.aabb().union(right.aabb()), 0, *insert_index as u32);
         next_idx += 1;
         if SEARCH_DISTANCE == 1 && index_offset == 1 {
             index += 2;
@@ -493,6 +485,7 @@ impl<const SEARCH_DISTANCE: usize> SearchCache<SEARCH_DISTANCE> {
 mod tests {
     use super::*;
     use glam::Vec3A;
+    use std::mem;
     use std::time::Instant;
 
     /// A small xorshift generator: reproducible inputs without a dependency.

@@ -12,9 +12,11 @@ pub use crate::geometry::Shape;
 pub use crate::motion::Motion;
 pub use crate::transform::Transform;
 
-/// The entity's name from the scene file (used in messages).
+/// The entity's name from the scene file (used in messages), stored inline when it is
+/// at most 24 bytes long (`s123456`, `pebble[17]`): a million names then take no
+/// allocation of their own.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Name(pub String);
+pub struct Name(pub compact_str::CompactString);
 
 /// Position of the entity in the scene file: extraction sorts by it, so snapshots do not
 /// depend on the World's storage order.

@@ -44,7 +44,7 @@ impl<'w> Columns<'w> {
         Columns(
             world
                 .archetypes()
-                .filter(|a| a.len() > 0)
+                .filter(|a| !a.is_empty())
                 .filter_map(of)
                 .collect(),
         )

@@ -322,7 +322,7 @@ fn hierarchy_levels(
 fn spawn_one(world: &mut hecs::World, order: usize, e: EntitySpec) -> hecs::Entity {
     let posed = e.parent.is_some() || e.light.is_some() || e.shape.is_none();
     let pose = Pose(Placement::fixed(&e.transform));
-    let common = (Name(e.name), SpawnOrder(order as u32), e.transform);
+    let common = (Name(e.name.into()), SpawnOrder(order as u32), e.transform);
     let entity = match (e.shape, e.motion) {
         (Some(shape), None) => {
             let (a, b, c) = common;
@@ -392,7 +392,7 @@ impl Stage {
                 .map(|n| format!("{} (surface)", n.0))
                 .unwrap_or_default();
             handles.push(world.spawn((
-                Name(name),
+                Name(name.into()),
                 SpawnOrder(order as u32),
                 Pose(Placement::fixed(&transform)),
                 shape,
@@ -789,7 +789,6 @@ impl Stage {
             timings.user += start.elapsed();
         }
 
-        crate::bench::mem("frame start");
         let start = Instant::now();
         self.animate(t0, t1);
         timings.animate = start.elapsed();
@@ -807,7 +806,6 @@ impl Stage {
         let start = Instant::now();
         let geometry = self.extract(t0, t1, |rows, top| {
             timings.extract = start.elapsed();
-            crate::bench::mem("extracted");
             let start = Instant::now();
             let geometry = rows.build(top);
             timings.accel = start.elapsed();

@@ -654,7 +654,7 @@ fn the_blender_rig_loads_with_its_hierarchy_materials_lights_and_camera() {
             &kinescope::ecs::components::SpawnOrder,
         )>()
         .iter()
-        .map(|(n, o)| (n.0.clone(), o.0 + 1))
+        .map(|(n, o)| (n.0.to_string(), o.0 + 1))
         .collect();
     let id = |n: &str| {
         names
