@@ -259,3 +259,79 @@ fn the_streamed_sphere_field_is_the_scene_its_description_loads() {
     assert!(a.pixels == b.pixels, "the frames differ");
     assert!(a.pixels.iter().any(|p| p.x > 0.0));
 }
+
+/// Loads a scene whose entity `j` (after a group `rig` at 0) is of kind `kind(j)`:
+/// 0 a fixed sphere, 1 a moving sphere, 2 a plane, 3 a sphere under `rig`; sphere `j`
+/// has radius `0.1 + 0.001 j` and material `j % 2`. Checks that the snapshot holds each
+/// entity once with its own shape, material and object id (its scene place), whatever
+/// archetypes the kinds fall into and however they interleave.
+fn check_extract(n: usize, kind: impl Fn(usize) -> usize) {
+    let mut entities = vec![r#"(name: "rig", transform: (translate: (0, 5, 0)))"#.to_string()];
+    for j in 1..=n {
+        let at = format!("transform: (translate: ({}, 0, -20))", j as f32 * 3.0);
+        let ball = format!(
+            "shape: Sphere(radius: {}), material: \"m{}\"",
+            0.1 + 0.001 * j as f32,
+            j % 2
+        );
+        entities.push(match kind(j) {
+            0 => format!("(name: \"e{j}\", {ball}, {at})"),
+            1 => format!("(name: \"e{j}\", {ball}, {at}, motion: (velocity: (0, 1, 0)))"),
+            2 => format!(
+                "(name: \"e{j}\", shape: Plane(), material: \"m{}\", {at})",
+                j % 2
+            ),
+            _ => format!("(name: \"e{j}\", {ball}, {at}, parent: \"rig\")"),
+        });
+    }
+    let text = make(
+        "width: 8, height: 6, samples: 1",
+        "position: (0, 1, 8), look_at: (0, 1, 0), shutter: (open: 0, close: 0.5)",
+        r#"(name: "m0", diffuse: Rgb(0.8, 0.1, 0.1)), (name: "m1", diffuse: Rgb(0.1, 0.8, 0.1))"#,
+        "",
+        &entities.join(",\n"),
+    );
+    let mut stage = scene(&text);
+    let m = [stage.material("m0").unwrap(), stage.material("m1").unwrap()];
+    assert_ne!(m[0], m[1]);
+    let snap = stage.snapshot(0).unwrap();
+    let g = &snap.geometry;
+    let mut spheres: Vec<u32> = g.spheres.iter().map(|s| s.object).collect();
+    for s in &g.spheres {
+        let j = s.object - 1;
+        assert!(
+            (s.shape - (0.1 + 0.001 * j as f32)).abs() < 1e-6,
+            "e{j}: radius {}",
+            s.shape
+        );
+        assert_eq!(s.material, m[j as usize % 2], "e{j}");
+    }
+    spheres.sort_unstable();
+    let want: Vec<u32> = (1..=n)
+        .filter(|&j| kind(j) != 2)
+        .map(|j| j as u32 + 1)
+        .collect();
+    assert_eq!(spheres, want);
+    // Planes in scene order, each with its own material.
+    let planes: Vec<u32> = g.planes.iter().map(|p| p.object).collect();
+    let want: Vec<u32> = (1..=n)
+        .filter(|&j| kind(j) == 2)
+        .map(|j| j as u32 + 1)
+        .collect();
+    assert_eq!(planes, want);
+    for p in &g.planes {
+        assert_eq!(p.material, m[(p.object as usize - 1) % 2]);
+    }
+}
+
+#[test]
+fn extract_takes_every_entity_once_in_scene_order_however_archetypes_interleave() {
+    // One archetype with planes among the spheres (runs split by the planes).
+    check_extract(40, |j| if j % 7 == 3 { 2 } else { 0 });
+    // Archetypes one after another (two runs).
+    check_extract(40, |j| if j <= 20 { 0 } else { 1 });
+    // Every kind interleaved: a run per entity, more than the runs looked up by search.
+    check_extract(120, |j| j % 4);
+    // Interleaved a few times only.
+    check_extract(60, |j| (j / 15) % 4);
+}
