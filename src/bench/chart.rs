@@ -165,16 +165,19 @@ fn per_entity<DB: DrawingBackend>(
                 .map(|p| Circle::new(p, 4, colour.filled())),
         )?;
     }
-    legend(&mut chart)
+    // Bottom left: the costs per entity fall with the count, so the top right holds the
+    // largest scene's points.
+    legend(&mut chart, SeriesLabelPosition::LowerLeft)
 }
 
-/// The series legend, at the top right of the plot.
+/// The series legend, at `position` in the plot.
 fn legend<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    position: SeriesLabelPosition,
 ) -> Drawn<DB::ErrorType> {
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
@@ -265,7 +268,7 @@ fn shares<DB: DrawingBackend>(
             ("sans-serif", 13),
         )
     }))?;
-    legend(&mut chart)
+    legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
 /// Panel 2: each case's frame time by system.
@@ -396,7 +399,7 @@ fn passes<DB: DrawingBackend>(
         )?
         .label("obvhs alone")
         .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], o.filled()));
-    legend(&mut chart)
+    legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
 #[cfg(test)]
