@@ -30,7 +30,7 @@ mod shadow;
 mod surface;
 mod walk;
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use crate::bvh::{build_cwbvh, refit};
 use obvhs::{BvhBuildParams, cwbvh::CwBvh};
@@ -209,6 +209,38 @@ pub struct Geometry {
     /// The primitives of filtering materials (leaf slots, then planes), with the padded
     /// bounds of the bounded ones: shadow rays that miss them all pass unattenuated.
     filtering: shadow::Filtering,
+    /// Where this frame's largest arrays go when it is dropped, for the next frame's
+    /// build to fill again (see [`Spares`]).
+    recycle: Option<Arc<Mutex<Spares>>>,
+}
+
+/// The largest arrays of a dropped frame, emptied, for the next frame to fill: a fresh
+/// allocation of a million instances is faulted in page by page (a tenth of a
+/// refitting frame at 1M), while these pages are already there. Only refitting frames
+/// take them; a frame that rebuilds its tree lets them go first, so they never add to
+/// the build's peak memory.
+#[derive(Debug, Default)]
+pub struct Spares {
+    spheres: Vec<Placed<f32>>,
+    leaves: Vec<Leaf>,
+    bounds: Vec<Aabb>,
+}
+
+impl Drop for Geometry {
+    fn drop(&mut self) {
+        let Some(recycle) = self.recycle.take() else {
+            return;
+        };
+        // Emptied here, on the thread that drops the frame, not in the next build.
+        self.spheres.clear();
+        self.leaves.clear();
+        self.bounds.clear();
+        if let Ok(mut spares) = recycle.lock() {
+            spares.spheres = std::mem::take(&mut self.spheres);
+            spares.leaves = std::mem::take(&mut self.leaves);
+            spares.bounds = std::mem::take(&mut self.bounds);
+        }
+    }
 }
 
 /// The top-level BVH kept from one frame to the next: refitted to each frame's bounds
@@ -222,6 +254,8 @@ pub struct TopLevel {
     kept: Option<Kept>,
     /// What the last frame did.
     pub last: TreeUpdate,
+    /// The arrays the last frame returns when it is dropped.
+    spares: Arc<Mutex<Spares>>,
 }
 
 #[derive(Clone, Debug)]
@@ -253,6 +287,23 @@ pub enum TreeUpdate {
 pub const REBUILD_GROWTH: f32 = 0.15;
 
 impl TopLevel {
+    /// An empty vector for the frame's bounds: the last frame's, when it has been
+    /// dropped.
+    pub fn bounds_vec(&self) -> Vec<Aabb> {
+        self.spares
+            .lock()
+            .map(|mut s| std::mem::take(&mut s.bounds))
+            .unwrap_or_default()
+    }
+
+    /// The spare arrays, taken (empty when the last frame is still alive).
+    fn take_spares(&self) -> Spares {
+        self.spares
+            .lock()
+            .map(|mut s| std::mem::take(&mut *s))
+            .unwrap_or_default()
+    }
+
     /// The tree over `bounds`: the kept one refitted, or a new one.
     fn tree(&mut self, bounds: &[Aabb]) -> Arc<CwBvh> {
         if let Some(k) = &mut self.kept
@@ -268,6 +319,9 @@ impl TopLevel {
                 }
             }
         }
+        // The spares are not needed by a frame that rebuilds (it is rare) and would only
+        // add to the build's peak.
+        drop(self.take_spares());
         // Favour build speed (PLOC, light reinsertion): most frames refit it.
         let mut bvh = build_cwbvh(bounds, BvhBuildParams::very_fast_build());
         // Refitting to its own bounds gives back the same tree, and its cost.
@@ -292,6 +346,23 @@ fn tabulate<U: Send>(n: usize, f: impl Fn(usize) -> U + Sync + Send) -> Vec<U> {
     } else {
         (0..n).map(f).collect()
     }
+}
+
+/// [`tabulate`] into `into` (emptied first), whose allocation is kept when it is large
+/// enough.
+fn tabulate_into<U: Send>(
+    mut into: Vec<U>,
+    n: usize,
+    f: impl Fn(usize) -> U + Sync + Send,
+) -> Vec<U> {
+    use rayon::prelude::*;
+    into.clear();
+    if n >= 4096 {
+        into.par_extend((0..n).into_par_iter().map(f));
+    } else {
+        into.extend((0..n).map(f));
+    }
+    into
 }
 
 /// Ray `r` in the object space of `placement`.
@@ -323,24 +394,22 @@ impl Geometry {
         top: &mut TopLevel,
         entries: &E,
     ) -> Geometry {
-        let mut g = Geometry {
-            planes: planes
-                .into_iter()
-                .filter_map(|p| match p.shape {
-                    Shape::Plane { normal } => Some(Placed {
-                        shape: normal,
-                        placement: p.placement,
-                        material: p.material,
-                        object: p.object,
-                    }),
-                    _ => {
-                        debug_assert!(false, "a bounded shape among the planes");
-                        None
-                    }
-                })
-                .collect(),
-            ..Geometry::default()
-        };
+        let mut g = Geometry::default();
+        g.planes = planes
+            .into_iter()
+            .filter_map(|p| match p.shape {
+                Shape::Plane { normal } => Some(Placed {
+                    shape: normal,
+                    placement: p.placement,
+                    material: p.material,
+                    object: p.object,
+                }),
+                _ => {
+                    debug_assert!(false, "a bounded shape among the planes");
+                    None
+                }
+            })
+            .collect();
         g.plane_eqs = g
             .planes
             .iter()
@@ -355,7 +424,11 @@ impl Geometry {
             top.last = TreeUpdate::None;
             return g;
         }
-        let top = top.tree(&bounds);
+        let recycle = top.spares.clone();
+        let tree = top.tree(&bounds);
+        let spares = top.take_spares();
+        g.recycle = Some(recycle);
+        let top = tree;
         let order = &top.primitive_indices;
         let kind = |shape: &Shape| match shape {
             Shape::Cuboid { .. } => Kind::Cuboid,
@@ -369,15 +442,13 @@ impl Geometry {
         let by_entry: Vec<Kind> = tabulate(bounds.len(), |i| kind(entries.shape(i)));
         // Per kind, the entries of that kind in leaf order.
         let mut of_kind: [Vec<u32>; 4] = Default::default();
-        g.leaves = order
-            .iter()
-            .map(|&i| {
-                let k = by_entry[i as usize];
-                let list = &mut of_kind[k as usize];
-                list.push(i);
-                Leaf::new(k, list.len() - 1)
-            })
-            .collect();
+        g.leaves = spares.leaves;
+        g.leaves.extend(order.iter().map(|&i| {
+            let k = by_entry[i as usize];
+            let list = &mut of_kind[k as usize];
+            list.push(i);
+            Leaf::new(k, list.len() - 1)
+        }));
         if order.len() <= FLAT {
             let in_slots: Vec<Aabb> = order.iter().map(|&i| bounds[i as usize]).collect();
             g.flat = FlatBounds::new(&in_slots);
@@ -385,11 +456,12 @@ impl Geometry {
         g.bounds = bounds;
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<S: Send, E: Entries + ?Sized>(
+            into: Vec<Placed<S>>,
             of_kind: &[u32],
             entries: &E,
             shape: impl Fn(&Shape) -> S + Sync,
         ) -> Vec<Placed<S>> {
-            tabulate(of_kind.len(), |k| {
+            tabulate_into(into, of_kind.len(), |k| {
                 let i = of_kind[k] as usize;
                 let (material, object) = entries.ids(i);
                 Placed {
@@ -403,15 +475,15 @@ impl Geometry {
         let [spheres, cuboids, triangles, meshes] = &of_kind;
         // Each list holds only its kind (as `kind` sorts them), so the fallbacks below
         // are never taken; they keep the code total.
-        g.spheres = fill(spheres, entries, |s| match s {
+        g.spheres = fill(spares.spheres, spheres, entries, |s| match s {
             Shape::Sphere { radius } => *radius,
             _ => 0.0,
         });
-        g.cuboids = fill(cuboids, entries, |s| match s {
+        g.cuboids = fill(Vec::new(), cuboids, entries, |s| match s {
             Shape::Cuboid { min, max } => [*min, *max],
             _ => [Vec3A::ZERO; 2],
         });
-        g.triangles = fill(triangles, entries, |s| match s {
+        g.triangles = fill(Vec::new(), triangles, entries, |s| match s {
             Shape::Triangle { v } => *v,
             _ => [Vec3A::ZERO; 3],
         });

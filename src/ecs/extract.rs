@@ -122,7 +122,10 @@ impl<'c> Rows<'c> {
     /// disjoint, ascending ranges of the scene (the usual World: one archetype per
     /// component set, filled in scene order); else placed by spawn order in O(n) (spawn
     /// orders are unique).
-    pub fn new(columns: &'c Columns<'_>, t0: f32, t1: f32) -> Rows<'c> {
+    /// `bounds` is the vector to fill with the bounds (emptied first; a spare one keeps
+    /// its allocation).
+    pub fn new(columns: &'c Columns<'_>, t0: f32, t1: f32, mut bounds: Vec<Aabb>) -> Rows<'c> {
+        bounds.clear();
         let chunks: Vec<Chunk<'c>> = columns
             .0
             .iter()
@@ -138,6 +141,7 @@ impl<'c> Rows<'c> {
             .collect();
         let mut rows = Rows {
             shutter: (t0, t1),
+            bounds,
             ..Rows::default()
         };
         // Chunks by their first spawn order; in order if each ascends and they do not

@@ -722,7 +722,8 @@ impl Stage {
         f: impl FnOnce(Rows<'_>, &mut TopLevel) -> R,
     ) -> R {
         let columns = Columns::borrow(&self.world);
-        f(Rows::new(&columns, t0, t1), &mut self.top_level)
+        let bounds = self.top_level.bounds_vec();
+        f(Rows::new(&columns, t0, t1, bounds), &mut self.top_level)
     }
 
     /// The frame's lights: the scene's list, then the lights entities carry (in scene

@@ -362,3 +362,45 @@ fn a_sequence_that_refits_matches_its_frames_rendered_alone() {
         );
     }
 }
+
+#[test]
+fn a_refitting_frame_fills_the_arrays_the_last_frame_let_go_of() {
+    let n = 5000;
+    let mut top = TopLevel::default();
+    let (inst, bounds): (Vec<_>, Vec<_>) = drifting(n, 0.0, 1.0).into_iter().unzip();
+    let first = Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
+    let kept = first.spheres.as_ptr();
+    // While the last frame is alive, the next one gets arrays of its own.
+    let (inst, bounds): (Vec<_>, Vec<_>) = drifting(n, 0.1, 1.0).into_iter().unzip();
+    let second = Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
+    assert!(matches!(top.last, TreeUpdate::Refit { .. }), "{:?}", top.last);
+    assert_ne!(second.spheres.as_ptr(), kept);
+    drop(first);
+    drop(second);
+    let bounds = top.bounds_vec();
+    assert!(bounds.is_empty() && bounds.capacity() >= n as usize);
+    // Once dropped, its arrays are filled again, with this frame's instances.
+    let (inst, bounds): (Vec<_>, Vec<_>) = drifting(n, 0.2, 1.0).into_iter().unzip();
+    let fresh = Geometry::build(inst.clone(), &bounds, Vec::new());
+    let third = Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
+    assert!(matches!(top.last, TreeUpdate::Refit { .. }), "{:?}", top.last);
+    let reused = third.spheres.as_ptr();
+    drop(third);
+    let (inst, bounds): (Vec<_>, Vec<_>) = drifting(n, 0.2, 1.0).into_iter().unzip();
+    let fourth = Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
+    assert_eq!(fourth.spheres.as_ptr(), reused);
+    let objects = |g: &Geometry| -> Vec<u32> {
+        let mut o: Vec<u32> = g.spheres.iter().map(|s| s.object).collect();
+        o.sort_unstable();
+        o
+    };
+    assert_eq!(objects(&fourth), objects(&fresh));
+    for s in &fourth.spheres {
+        let want = &inst[s.object as usize - 1];
+        assert_eq!(
+            s.placement.object_from_world(0.0),
+            want.placement.object_from_world(0.0)
+        );
+        assert!(matches!(want.shape, Shape::Sphere { radius } if radius == s.shape));
+    }
+}
