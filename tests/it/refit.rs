@@ -373,7 +373,11 @@ fn a_refitting_frame_fills_the_arrays_the_last_frame_let_go_of() {
     // While the last frame is alive, the next one gets arrays of its own.
     let (inst, bounds): (Vec<_>, Vec<_>) = drifting(n, 0.1, 1.0).into_iter().unzip();
     let second = Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
-    assert!(matches!(top.last, TreeUpdate::Refit { .. }), "{:?}", top.last);
+    assert!(
+        matches!(top.last, TreeUpdate::Refit { .. }),
+        "{:?}",
+        top.last
+    );
     assert_ne!(second.spheres.as_ptr(), kept);
     drop(first);
     drop(second);
@@ -383,7 +387,11 @@ fn a_refitting_frame_fills_the_arrays_the_last_frame_let_go_of() {
     let (inst, bounds): (Vec<_>, Vec<_>) = drifting(n, 0.2, 1.0).into_iter().unzip();
     let fresh = Geometry::build(inst.clone(), &bounds, Vec::new());
     let third = Geometry::build_with(bounds, Vec::new(), &mut top, &inst[..]);
-    assert!(matches!(top.last, TreeUpdate::Refit { .. }), "{:?}", top.last);
+    assert!(
+        matches!(top.last, TreeUpdate::Refit { .. }),
+        "{:?}",
+        top.last
+    );
     let reused = third.spheres.as_ptr();
     drop(third);
     let (inst, bounds): (Vec<_>, Vec<_>) = drifting(n, 0.2, 1.0).into_iter().unzip();
