@@ -459,12 +459,13 @@ fn a_gltf_file_is_watched_and_rerendered_when_it_changes() {
         g.node(serde_json::json!({"mesh": mesh}), true);
         g.text()
     };
-    let w = Watcher::start_with(None, "shot.gltf", true, None);
+    // The first version is there before the watcher starts (written after, the watcher
+    // may look first and report it missing).
+    let w = Watcher::start_with(Some(&file([1.0, 0.2, 0.1])), "shot.gltf", true, None);
     let save = |text: String| {
         std::fs::write(w.path("shot.gltf.tmp"), text).unwrap();
         std::fs::rename(w.path("shot.gltf.tmp"), w.path("shot.gltf")).unwrap();
     };
-    save(file([1.0, 0.2, 0.1]));
     w.wait_idle(1);
     let first = w.frame().expect("frame 0 written");
     save(file([0.1, 0.2, 1.0]));
