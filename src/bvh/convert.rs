@@ -480,13 +480,14 @@ pub(super) fn quantize(node: &mut CwBvhNode, aabb: &Aabb, boxes: &[Option<Aabb>;
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use obvhs::BvhBuildParams;
     use obvhs::aabb::Aabb;
     use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 
-    /// Boxes of random sizes at random places (a fixed LCG: the same boxes every run).
-    fn boxes(n: usize, seed: u64) -> Vec<Aabb> {
+    /// Boxes of random sizes at random places (a fixed LCG: the same boxes every run);
+    /// also the refit tests' input.
+    pub(in crate::bvh) fn boxes(n: usize, seed: u64) -> Vec<Aabb> {
         let mut s = seed;
         let mut next = move || {
             s = s

@@ -109,25 +109,8 @@ fn node(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bvh::convert::tests::boxes;
     use obvhs::BvhBuildParams;
-
-    /// Boxes of random sizes at random places (a fixed LCG).
-    fn boxes(n: usize, seed: u64) -> Vec<Aabb> {
-        let mut s = seed;
-        let mut next = move || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 40) as f32 / (1u64 << 24) as f32
-        };
-        (0..n)
-            .map(|_| {
-                let c = glam::Vec3A::new(next(), next(), next()) * 100.0;
-                let h = glam::Vec3A::new(next(), next(), next()) * 2.0 + 0.01;
-                Aabb::new(c - h, c + h)
-            })
-            .collect()
-    }
 
     #[test]
     fn refitting_to_the_built_bounds_gives_back_the_tree() {
