@@ -32,7 +32,7 @@ mod walk;
 
 use std::sync::{Arc, Mutex};
 
-use crate::bvh::{build_cwbvh, refit};
+use crate::bvh::{build_cwbvh_with_cost, refit};
 use obvhs::{BvhBuildParams, cwbvh::CwBvh};
 
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
@@ -323,9 +323,7 @@ impl TopLevel {
         // add to the build's peak.
         drop(self.take_spares());
         // Favour build speed (PLOC, light reinsertion): most frames refit it.
-        let mut bvh = build_cwbvh(bounds, BvhBuildParams::very_fast_build());
-        // Refitting to its own bounds gives back the same tree, and its cost.
-        let built_cost = refit(&mut bvh, bounds).unwrap_or(f32::INFINITY);
+        let (bvh, built_cost) = build_cwbvh_with_cost(bounds, BvhBuildParams::very_fast_build());
         let bvh = Arc::new(bvh);
         self.kept = Some(Kept {
             bvh: bvh.clone(),

@@ -4,14 +4,19 @@
 //! primitives), the same child order by octant, the same quantisation and the same
 //! node layout — so the tree is node for node obvhs's (a test compares them), but each
 //! pass runs over subtrees in parallel where obvhs recurses on one thread (a third of a
-//! top-level build at a million entities).
+//! top-level build at a million entities), keeping 16 bytes per internal node where
+//! obvhs keeps 56 per node.
 //!
 //! Three passes, each a recursion split with `rayon::join` above [`SPLIT`] primitives:
-//! the cost table (bottom-up; values in atomics, each written by one task), the number
-//! of CWBVH nodes under each node (bottom-up), and the emission (top-down). obvhs lays
-//! nodes out depth first — a node's internal children together, then each child's
-//! subtree in turn — so with the counts, every subtree's slice of the node and
-//! primitive arrays is known before it is written, and the tasks write disjoint slices.
+//! the cost table (bottom-up: a node's seven costs are computed from its children's and
+//! returned to its parent, never stored; only the seven choices they lead to are kept,
+//! a byte each), the number of CWBVH nodes under each node (bottom-up), and the
+//! emission (top-down), which also sums the tree's surface-area cost as a refit would.
+//! What the passes keep of an internal node (16 bytes) sits at the index of its pair
+//! of children, so leaves take no room and no index is needed. obvhs lays nodes out
+//! depth first — a node's internal children together, then each child's subtree in
+//! turn — so with the counts, every subtree's slice of the node and primitive arrays
+//! is known before it is written, and the tasks write disjoint slices.
 //! Nothing depends on the thread count.
 
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering::Relaxed};
@@ -41,226 +46,212 @@ enum Kind {
     Distribute = 2,
 }
 
-/// One entry of the cost table: obvhs's `Decision`.
+/// One entry of the cost table (obvhs's `Decision`) without its cost: what a CWBVH
+/// node made from this BVH2 node, with `i + 1` child slots to fill, does with it.
 #[derive(Clone, Copy, Debug)]
-struct Decision {
-    cost: f32,
+struct Choice {
     kind: Kind,
     left: u8,
     right: u8,
 }
 
-impl Decision {
+impl Choice {
+    /// A BVH2 leaf's choice (one primitive, the same for every count).
+    const LEAF: Choice = Choice {
+        kind: Kind::Leaf,
+        left: 0,
+        right: 0,
+    };
+
+    /// In one byte: kind in the top two bits, then the left and right counts in three
+    /// bits each (`u8::MAX`, no count, as 7).
     fn pack(self) -> u64 {
-        (u64::from(self.cost.to_bits()) << 32)
-            | (self.kind as u64) << 16
-            | u64::from(self.left) << 8
-            | u64::from(self.right)
+        let count = |c: u8| u64::from(c.min(7));
+        (self.kind as u64) << 6 | count(self.left) << 3 | count(self.right)
     }
 
-    fn unpack(v: u64) -> Decision {
-        Decision {
-            cost: f32::from_bits((v >> 32) as u32),
-            kind: match (v >> 16) & 0xff {
+    fn unpack(byte: u64) -> Choice {
+        let count = |c: u64| if c & 7 == 7 { u8::MAX } else { (c & 7) as u8 };
+        Choice {
+            kind: match (byte >> 6) & 3 {
                 0 => Kind::Leaf,
                 1 => Kind::Internal,
                 _ => Kind::Distribute,
             },
-            left: (v >> 8) as u8,
-            right: v as u8,
+            left: count(byte >> 3),
+            right: count(byte),
         }
     }
 }
 
+/// One row of obvhs's cost table: the cost of the subtree for each number of child
+/// slots (1 to 7) it may fill. Rows flow up the cost pass (a parent's row needs only its
+/// children's); only the choices are stored.
+type Costs = [f32; 7];
+
+/// What the passes store of an internal BVH2 node.
+#[derive(Default)]
+struct Row {
+    /// Its seven choices, a byte each.
+    choices: AtomicU64,
+    /// Primitives under it.
+    prims: AtomicU32,
+    /// CWBVH nodes under the CWBVH node made from it (itself excluded).
+    below: AtomicU32,
+}
+
 struct Converter<'a> {
     bvh2: &'a Bvh2,
-    /// Per BVH2 node, its place among the internal nodes (`NONE` for a leaf, whose
-    /// seven decisions are all the same leaf: computed, not stored).
-    rank: Vec<u32>,
-    /// Seven decisions per internal BVH2 node.
-    decisions: Vec<AtomicU64>,
-    /// Primitives under each BVH2 node.
-    prims: Vec<AtomicU32>,
-    /// CWBVH nodes under the CWBVH node made from each BVH2 node (itself excluded).
-    below: Vec<AtomicU32>,
+    /// One row per internal BVH2 node, at the index of its pair of children: obvhs
+    /// keeps siblings together at `2k + 1` and `2k + 2` (below the root at 0), so pair
+    /// `k` has one parent and the table needs no index of its own. Leaves are not in
+    /// it (one primitive, choices all [`Choice::LEAF`], nothing below).
+    rows: Vec<Row>,
     max_prims_per_leaf: u32,
 }
 
-/// obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, true, false)`, in parallel. The
-/// BVH2 must have one primitive per leaf (as obvhs requires).
-pub fn bvh2_to_cwbvh(bvh2: &Bvh2, max_prims_per_leaf: u32) -> CwBvh {
+/// obvhs's `bvh2_to_cwbvh(bvh2, max_prims_per_leaf, true, false)`, in parallel, with
+/// the tree's surface-area cost as [`refit`](super::refit) reports it. The BVH2 must
+/// have one primitive per leaf (as obvhs requires).
+pub fn convert(bvh2: &Bvh2, max_prims_per_leaf: u32) -> (CwBvh, f32) {
     if bvh2.nodes.is_empty() {
-        return CwBvh::default();
+        return (CwBvh::default(), 0.0);
     }
     let n = bvh2.nodes.len();
     use rayon::prelude::*;
     // Small trees stay on this thread: no task is worth its dispatch there.
     let small = bvh2.primitive_indices.len() as u32 <= SPLIT;
-    let zeroed = |len: usize| -> Vec<AtomicU32> {
-        if small {
-            (0..len).map(|_| AtomicU32::new(0)).collect()
-        } else {
-            (0..len)
-                .into_par_iter()
-                .map(|_| AtomicU32::new(0))
-                .collect()
-        }
-    };
-    // Internal nodes numbered in node order: counted per block, then numbered.
-    const BLOCK: usize = 1 << 16;
-    let internal = |nodes: &[obvhs::bvh2::node::Bvh2Node]| {
-        nodes.iter().filter(|n| !n.is_leaf()).count() as u32
-    };
-    let counts: Vec<u32> = bvh2.nodes.par_chunks(BLOCK).map(internal).collect();
-    let mut rank = vec![NONE; n];
-    let mut first = Vec::with_capacity(counts.len());
-    let mut total_internal = 0u32;
-    for c in counts {
-        first.push(total_internal);
-        total_internal += c;
-    }
-    rank.par_chunks_mut(BLOCK)
-        .zip(bvh2.nodes.par_chunks(BLOCK))
-        .zip(first)
-        .for_each(|((rank, nodes), mut next)| {
-            for (r, node) in rank.iter_mut().zip(nodes) {
-                if !node.is_leaf() {
-                    *r = next;
-                    next += 1;
-                }
-            }
-        });
-    let decisions = total_internal as usize * 7;
+    let pairs = n / 2;
     let c = Converter {
         bvh2,
-        rank,
-        decisions: if small {
-            (0..decisions).map(|_| AtomicU64::new(0)).collect()
+        rows: if small {
+            (0..pairs).map(|_| Row::default()).collect()
         } else {
-            (0..decisions)
-                .into_par_iter()
-                .map(|_| AtomicU64::new(0))
-                .collect()
+            (0..pairs).into_par_iter().map(|_| Row::default()).collect()
         },
-        prims: zeroed(n),
-        below: zeroed(n),
         max_prims_per_leaf,
     };
-    c.cost(0, if small { SPLIT_DEPTH } else { 0 });
+    let (_, prims) = c.cost(0, if small { SPLIT_DEPTH } else { 0 });
     let total = 1 + c.count_below(0) as usize;
     let mut nodes = vec![CwBvhNode::default(); total];
-    let mut primitive_indices = vec![0u32; c.prims[0].load(Relaxed) as usize];
+    let mut primitive_indices = vec![0u32; prims as usize];
     let (root, rest) = nodes.split_at_mut(1);
-    root[0] = c.emit(0, 1, 0, rest, &mut primitive_indices);
-    CwBvh {
+    let cost;
+    (root[0], cost) = c.emit(0, 1, 0, rest, &mut primitive_indices);
+    let total_aabb = *bvh2.nodes[0].aabb();
+    let bvh = CwBvh {
         nodes,
         primitive_indices,
-        total_aabb: *bvh2.nodes[0].aabb(),
+        total_aabb,
         exact_node_aabbs: None,
         uses_spatial_splits: bvh2.uses_spatial_splits,
-    }
+    };
+    (bvh, cost / total_aabb.half_area().max(f32::MIN_POSITIVE))
 }
 
 impl Converter<'_> {
+    /// The row of `node`, or `None` for a leaf.
     #[inline]
-    fn decision(&self, node: usize, i: usize) -> Decision {
-        match self.rank[node] {
-            NONE => Self::leaf(self.bvh2.nodes[node].aabb().half_area()),
-            r => Decision::unpack(self.decisions[r as usize * 7 + i].load(Relaxed)),
+    fn row(&self, node: usize) -> Option<&Row> {
+        let node = &self.bvh2.nodes[node];
+        if node.is_leaf() {
+            return None;
+        }
+        let first = node.first_index as usize;
+        assert!(first % 2 == 1, "BVH2 siblings at odd and even indices");
+        Some(&self.rows[first / 2])
+    }
+
+    /// Choice `i` of `node`.
+    #[inline]
+    fn choice(&self, node: usize, i: usize) -> Choice {
+        match self.row(node) {
+            None => Choice::LEAF,
+            Some(row) => Choice::unpack(row.choices.load(Relaxed) >> (8 * i)),
         }
     }
 
-    /// A BVH2 leaf's decision (one primitive, the same for every count).
+    /// Primitives under `node`.
     #[inline]
-    fn leaf(half_area: f32) -> Decision {
-        Decision {
-            cost: half_area * PRIM_COST,
-            kind: Kind::Leaf,
-            left: 0,
-            right: 0,
-        }
+    fn prims(&self, node: usize) -> u32 {
+        self.row(node).map_or(1, |r| r.prims.load(Relaxed))
     }
 
-    /// Sets decision `i` of internal node `node`.
-    fn set(&self, node: usize, i: usize, d: Decision) {
-        let r = self.rank[node] as usize;
-        self.decisions[r * 7 + i].store(d.pack(), Relaxed);
+    /// CWBVH nodes under the CWBVH node made from `node`.
+    #[inline]
+    fn below(&self, node: usize) -> u32 {
+        self.row(node).map_or(0, |r| r.below.load(Relaxed))
     }
 
-    /// The cost table of the subtree at `node` (obvhs's `calculate_cost_impl`);
-    /// returns its primitive count.
-    fn cost(&self, node_index: usize, depth: u32) -> u32 {
+    /// The cost table of the subtree at `node` (obvhs's `calculate_cost_impl`): stores
+    /// its choices and primitive count, returns its costs and primitive count.
+    fn cost(&self, node_index: usize, depth: u32) -> (Costs, u32) {
         let node = &self.bvh2.nodes[node_index];
         let half_area = node.aabb().half_area();
         let first = node.first_index as usize;
-        let num_primitives = if node.prim_count != 0 {
+        if node.prim_count != 0 {
             assert_eq!(node.prim_count, 1, "one primitive per BVH2 leaf");
-            1
+            return ([half_area * PRIM_COST; 7], 1);
+        }
+        let ((left_costs, a), (right_costs, b)) = if depth < SPLIT_DEPTH {
+            rayon::join(
+                || self.cost(first, depth + 1),
+                || self.cost(first + 1, depth + 1),
+            )
         } else {
-            let (a, b) = if depth < SPLIT_DEPTH {
-                rayon::join(
-                    || self.cost(first, depth + 1),
-                    || self.cost(first + 1, depth + 1),
-                )
-            } else {
-                (self.cost(first, depth + 1), self.cost(first + 1, depth + 1))
-            };
-            let num_primitives = a + b;
-            let cost_leaf = if num_primitives <= self.max_prims_per_leaf {
-                num_primitives as f32 * half_area * PRIM_COST
-            } else {
-                f32::INFINITY
-            };
-            let (mut cost_distribute, mut left, mut right) = (f32::INFINITY, u8::MAX, u8::MAX);
-            for k in 0..7 {
-                let c = self.decision(first, k).cost + self.decision(first + 1, 6 - k).cost;
+            (self.cost(first, depth + 1), self.cost(first + 1, depth + 1))
+        };
+        let num_primitives = a + b;
+        let cost_leaf = if num_primitives <= self.max_prims_per_leaf {
+            num_primitives as f32 * half_area * PRIM_COST
+        } else {
+            f32::INFINITY
+        };
+        let (mut cost_distribute, mut left, mut right) = (f32::INFINITY, u8::MAX, u8::MAX);
+        for k in 0..7 {
+            let c = left_costs[k] + right_costs[6 - k];
+            if c < cost_distribute {
+                cost_distribute = c;
+                left = k as u8;
+                right = 6 - k as u8;
+            }
+        }
+        let cost_internal = cost_distribute + half_area;
+        let (kind, cost) = if cost_leaf < cost_internal {
+            (Kind::Leaf, cost_leaf)
+        } else {
+            (Kind::Internal, cost_internal)
+        };
+        let mut costs = [cost; 7];
+        let mut prev = Choice { kind, left, right };
+        let mut packed = prev.pack();
+        for i in 1..7 {
+            let mut cost_distribute = costs[i - 1];
+            let (mut left, mut right) = (u8::MAX, u8::MAX);
+            for k in 0..i {
+                let c = left_costs[k] + right_costs[i - k - 1];
                 if c < cost_distribute {
                     cost_distribute = c;
                     left = k as u8;
-                    right = 6 - k as u8;
+                    right = (i - k - 1) as u8;
                 }
             }
-            let cost_internal = cost_distribute + half_area;
-            let (kind, cost) = if cost_leaf < cost_internal {
-                (Kind::Leaf, cost_leaf)
-            } else {
-                (Kind::Internal, cost_internal)
-            };
-            let mut prev = Decision {
-                cost,
-                kind,
-                left,
-                right,
-            };
-            self.set(node_index, 0, prev);
-            for i in 1..7 {
-                let mut cost_distribute = prev.cost;
-                let (mut left, mut right) = (u8::MAX, u8::MAX);
-                for k in 0..i {
-                    let c = self.decision(first, k).cost + self.decision(first + 1, i - k - 1).cost;
-                    if c < cost_distribute {
-                        cost_distribute = c;
-                        left = k as u8;
-                        right = (i - k - 1) as u8;
-                    }
-                }
-                let d = if left != u8::MAX {
-                    Decision {
-                        cost: cost_distribute,
-                        kind: Kind::Distribute,
-                        left,
-                        right,
-                    }
-                } else {
-                    prev
+            if left != u8::MAX {
+                costs[i] = cost_distribute;
+                prev = Choice {
+                    kind: Kind::Distribute,
+                    left,
+                    right,
                 };
-                self.set(node_index, i, d);
-                prev = d;
+            } else {
+                costs[i] = costs[i - 1];
             }
-            num_primitives
-        };
-        self.prims[node_index].store(num_primitives, Relaxed);
-        num_primitives
+            packed |= prev.pack() << (8 * i);
+        }
+        let row = self.row(node_index).expect("an internal node");
+        row.choices.store(packed, Relaxed);
+        row.prims.store(num_primitives, Relaxed);
+        (costs, num_primitives)
     }
 
     /// The children a CWBVH node made from BVH2 node `node` gets (obvhs's
@@ -272,12 +263,12 @@ impl Converter<'_> {
             *count += 1;
             return;
         }
-        let d = self.decision(node_index, i);
+        let d = self.choice(node_index, i);
         for (child, k) in [
             (node.first_index as usize, d.left),
             (node.first_index as usize + 1, d.right),
         ] {
-            if self.decision(child, k as usize).kind == Kind::Distribute {
+            if self.choice(child, k as usize).kind == Kind::Distribute {
                 self.children(child, k as usize, out, count);
             } else {
                 out[*count] = child as u32;
@@ -292,36 +283,36 @@ impl Converter<'_> {
         let mut count = 0;
         self.children(node_index, 0, &mut children, &mut count);
         let p = self.bvh2.nodes[node_index].aabb().center();
-        let mut cost = [[f32::MAX; 8]; 8];
-        for (s, d) in (0..8).map(|s| {
-            let sign = |bit: usize| if s & bit != 0 { -1.0 } else { 1.0 };
-            (s, Vec3A::new(sign(0b100), sign(0b010), sign(0b001)))
-        }) {
-            for c in 0..count {
-                let v = self.bvh2.nodes[children[c] as usize].aabb().center() - p;
-                cost[c][s] = d.dot(v);
+        // obvhs assigns greedily: of the pairs (child, slot) still free, the one of least
+        // cost `d · v` (the first in child-major order among equals), until none is left
+        // below `f32::MAX`. Here each pair is one integer key ordered as (cost, child,
+        // slot), so each round is a branch-free minimum over 64 keys, and a taken pair
+        // retires its child's and its slot's keys. Costs not below `f32::MAX` (and NaN)
+        // are never taken, as there; -0 is +0, as `<` sees them.
+        let mut keys = [u64::MAX; 64];
+        for c in 0..count {
+            let v = self.bvh2.nodes[children[c] as usize].aabb().center() - p;
+            for s in 0..8 {
+                let sign = |bit: usize| if s & bit != 0 { -1.0 } else { 1.0 };
+                let d = Vec3A::new(sign(0b100), sign(0b010), sign(0b001));
+                let cost = d.dot(v) + 0.0;
+                if cost < f32::MAX {
+                    keys[c * 8 + s] = (u64::from(ordered_bits(cost)) << 6) | (c * 8 + s) as u64;
+                }
             }
         }
         let mut assignment = [usize::MAX; 8];
-        let mut filled = [false; 8];
         loop {
-            let (mut min_cost, mut min_slot, mut min_index) = (f32::MAX, usize::MAX, usize::MAX);
-            for c in 0..count {
-                if assignment[c] == usize::MAX {
-                    for s in 0..8 {
-                        if !filled[s] && cost[c][s] < min_cost {
-                            min_cost = cost[c][s];
-                            min_slot = s;
-                            min_index = c;
-                        }
-                    }
-                }
-            }
-            if min_slot == usize::MAX {
+            let min = keys.iter().copied().fold(u64::MAX, u64::min);
+            if min == u64::MAX {
                 break;
             }
-            filled[min_slot] = true;
-            assignment[min_index] = min_slot;
+            let (c, s) = ((min as usize >> 3) & 7, min as usize & 7);
+            assignment[c] = s;
+            for k in 0..8 {
+                keys[c * 8 + k] = u64::MAX;
+                keys[k * 8 + s] = u64::MAX;
+            }
         }
         let mut slots = [NONE; 8];
         for c in 0..count {
@@ -331,7 +322,7 @@ impl Converter<'_> {
     }
 
     fn is_internal_child(&self, child: u32) -> bool {
-        self.decision(child as usize, 0).kind == Kind::Internal
+        self.choice(child as usize, 0).kind == Kind::Internal
     }
 
     /// CWBVH nodes under the node made from `node_index`, stored in `below`.
@@ -344,7 +335,7 @@ impl Converter<'_> {
             .copied()
             .filter(|&c| self.is_internal_child(c))
             .collect();
-        let below: u32 = if self.prims[node_index].load(Relaxed) > SPLIT {
+        let below: u32 = if self.prims(node_index) > SPLIT {
             use rayon::prelude::*;
             internal
                 .par_iter()
@@ -356,7 +347,9 @@ impl Converter<'_> {
                 .map(|&c| 1 + self.count_below(c as usize))
                 .sum()
         };
-        self.below[node_index].store(below, Relaxed);
+        if let Some(row) = self.row(node_index) {
+            row.below.store(below, Relaxed);
+        }
         below
     }
 
@@ -374,8 +367,10 @@ impl Converter<'_> {
     }
 
     /// The node made from `node_index`, whose internal children go at `child_base` and
-    /// its primitives at `prim_base`; writes what lies under it into `below` (the
-    /// nodes from `child_base` on) and `prims` (from `prim_base` on).
+    /// its primitives at `prim_base`, with the surface-area cost of its subtree as
+    /// [`refit`](super::refit) sums it (the same terms in the same order, so the same
+    /// bits); writes what lies under it into `below` (the nodes from `child_base` on)
+    /// and `prims` (from `prim_base` on).
     fn emit(
         &self,
         node_index: usize,
@@ -383,7 +378,7 @@ impl Converter<'_> {
         prim_base: u32,
         below: &mut [CwBvhNode],
         prims: &mut [u32],
-    ) -> CwBvhNode {
+    ) -> (CwBvhNode, f32) {
         let aabb = self.bvh2.nodes[node_index].aabb();
         let slots = self.ordered_children(node_index);
         let mut node = CwBvhNode {
@@ -392,13 +387,15 @@ impl Converter<'_> {
             ..CwBvhNode::default()
         };
         let mut boxes = [None; 8];
+        let mut leaf_costs = [None; 8];
         let mut internal = Vec::with_capacity(8);
         let mut num_primitives = 0u32;
         for (i, &child) in slots.iter().enumerate() {
             if child == NONE {
                 continue;
             }
-            boxes[i] = Some(*self.bvh2.nodes[child as usize].aabb());
+            let b = *self.bvh2.nodes[child as usize].aabb();
+            boxes[i] = Some(b);
             if self.is_internal_child(child) {
                 node.imask |= 1 << i;
                 node.child_meta[i] = (24 + i as u8) | 0b0010_0000;
@@ -407,6 +404,7 @@ impl Converter<'_> {
                 let mut at = num_primitives as usize;
                 self.leaf_prims(child as usize, prims, &mut at);
                 let count = at as u32 - num_primitives;
+                leaf_costs[i] = Some(PRIM_COST * count as f32 * b.half_area());
                 node.child_meta[i] = num_primitives as u8
                     | match count {
                         1 => 0b0010_0000,
@@ -425,8 +423,8 @@ impl Converter<'_> {
         let mut next_prim = prim_base + num_primitives;
         let mut jobs = Vec::with_capacity(k);
         for &child in &internal {
-            let n_below = self.below[child as usize].load(Relaxed) as usize;
-            let n_prims = self.prims[child as usize].load(Relaxed) as usize;
+            let n_below = self.below(child as usize) as usize;
+            let n_prims = self.prims(child as usize) as usize;
             let (mine, r) = rest.split_at_mut(n_below);
             let (my_prims, pr) = prims_rest.split_at_mut(n_prims);
             jobs.push((child, next_child, next_prim, mine, my_prims));
@@ -439,16 +437,42 @@ impl Converter<'_> {
             |(child, cb, pb, mine, my_prims): (u32, u32, u32, &mut [CwBvhNode], &mut [u32])| {
                 self.emit(child as usize, cb, pb, mine, my_prims)
             };
-        if self.prims[node_index].load(Relaxed) > SPLIT {
+        let mut costs = [0.0f32; 8];
+        if self.prims(node_index) > SPLIT {
             use rayon::prelude::*;
-            let made: Vec<CwBvhNode> = jobs.into_par_iter().map(run).collect();
-            block.copy_from_slice(&made);
+            let made: Vec<(CwBvhNode, f32)> = jobs.into_par_iter().map(run).collect();
+            for ((slot, cost), (made, c)) in block.iter_mut().zip(&mut costs).zip(made) {
+                (*slot, *cost) = (made, c);
+            }
         } else {
-            for (slot, job) in block.iter_mut().zip(jobs) {
-                *slot = run(job);
+            for ((slot, cost), job) in block.iter_mut().zip(&mut costs).zip(jobs) {
+                (*slot, *cost) = run(job);
             }
         }
-        node
+        // Slot by slot: a leaf's cost, or the next internal child's subtree.
+        let mut internal_costs = costs[..k].iter();
+        let mut cost = 0.0f32;
+        for (i, b) in boxes.iter().enumerate() {
+            if b.is_some() {
+                cost += match leaf_costs[i] {
+                    Some(c) => c,
+                    None => internal_costs.next().copied().unwrap_or(0.0),
+                };
+            }
+        }
+        (node, aabb.half_area() + cost)
+    }
+}
+
+/// The bits of `x` as an integer in the order of the floats (negatives below
+/// positives): sign-magnitude to offset binary.
+#[inline]
+fn ordered_bits(x: f32) -> u32 {
+    let b = x.to_bits();
+    if b & 0x8000_0000 != 0 {
+        !b
+    } else {
+        b | 0x8000_0000
     }
 }
 
@@ -528,7 +552,7 @@ pub(super) mod tests {
                     );
                 }
                 for max_prims in 1..=3 {
-                    let ours = super::bvh2_to_cwbvh(&bvh2, max_prims);
+                    let ours = super::convert(&bvh2, max_prims).0;
                     let theirs =
                         obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh(&bvh2, max_prims, true, false);
                     assert_eq!(

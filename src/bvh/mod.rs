@@ -83,8 +83,15 @@ pub fn build_cwbvh(aabbs: &[Aabb], params: BvhBuildParams) -> CwBvh {
     build(aabbs, params).1
 }
 
-/// [`build_cwbvh`], with the BVH2 it converted.
-fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
+/// [`build_cwbvh`], with the tree's surface-area cost as [`refit`] reports it (summed by
+/// the conversion, so the caller needs no refit to learn it).
+pub fn build_cwbvh_with_cost(aabbs: &[Aabb], params: BvhBuildParams) -> (CwBvh, f32) {
+    let (_, bvh, cost) = build(aabbs, params);
+    (bvh, cost)
+}
+
+/// [`build_cwbvh_with_cost`], with the BVH2 it converted.
+fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh, f32) {
     let build = |pair_only: bool| {
         let (mut bvh2, degenerate) = ploc_with(aabbs, &params, pair_only);
         // Reinsertion searches the tree from the root for each node it moves, pruning by
@@ -97,10 +104,10 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
                 return None;
             }
         }
-        let cwbvh = convert::bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3));
-        (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh))
+        let (cwbvh, cost) = convert::convert(&bvh2, params.max_prims_per_leaf.clamp(1, 3));
+        (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh, cost))
     };
-    let (bvh2, cwbvh) = build(false)
+    let (bvh2, cwbvh, cost) = build(false)
         .or_else(|| build(true))
         .expect("pairing alone builds a balanced tree");
     // obvhs's own checks, as its `build_cwbvh` runs them in debug builds (they walk every
@@ -109,7 +116,7 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh) {
         bvh2.validate(aabbs, false, false);
         cwbvh.validate(aabbs, false);
     }
-    (bvh2, cwbvh)
+    (bvh2, cwbvh, cost)
 }
 
 /// [`ploc`] with `params`' search distance.
@@ -213,12 +220,24 @@ fn ploc<const SEARCH_DISTANCE: usize>(
         aabbs.iter().enumerate().map(morton).collect()
     };
     mortons.par_sort_unstable_by_key(|m| m.code);
-    let leaf = |m: &Morton| Bvh2Node::new(aabbs[m.index as usize], 1, m.index as u32);
-    let mut current: Vec<Bvh2Node> = if prim_count > 100_000 {
-        mortons.par_iter().map(leaf).collect()
-    } else {
-        mortons.iter().map(leaf).collect()
+    // The clusters live at the front of the node array, whose back the passes fill
+    // downwards: with `count` clusters left the written nodes start at `2 count - 1`, so
+    // the two never meet (nor do a pass's reads and writes: see `merge_pass`), the last
+    // cluster is the root at 0, and no array of clusters of its own is needed.
+    let leaf = |(node, m): (&mut Bvh2Node, &Morton)| {
+        *node = Bvh2Node::new(aabbs[m.index as usize], 1, m.index as u32)
     };
+    if prim_count > 100_000 {
+        bvh.nodes[..prim_count]
+            .par_iter_mut()
+            .zip(mortons.par_iter())
+            .for_each(leaf);
+    } else {
+        bvh.nodes[..prim_count]
+            .iter_mut()
+            .zip(&mortons)
+            .for_each(leaf);
+    }
     drop(mortons);
 
     let threads = rayon::current_num_threads();
@@ -240,19 +259,15 @@ fn ploc<const SEARCH_DISTANCE: usize>(
             true
         } else {
             find_merges::<SEARCH_DISTANCE>(
-                &current[..count],
+                &bvh.nodes[..count],
                 &mut merge[..count],
                 &mut cache,
                 threads,
                 depth < params.search_depth_threshold,
             );
             let before = count;
-            count = merge_pass::<SEARCH_DISTANCE>(
-                &mut current[..before],
-                &merge[..before],
-                &mut bvh.nodes,
-                &mut insert_index,
-            );
+            count =
+                merge_pass::<SEARCH_DISTANCE>(&mut bvh.nodes, &merge[..before], &mut insert_index);
             depth += 1;
             work += before;
             let merged = before - count;
@@ -265,15 +280,16 @@ fn ploc<const SEARCH_DISTANCE: usize>(
         if stalled && count > 1 {
             // Pair the clusters in Morton order: (0, 1), (2, 3), … (in place: pair k
             // lands at k, after both of its clusters were read).
+            let nodes = &mut bvh.nodes;
             for k in 0..count.div_ceil(2) {
-                current[k] = if 2 * k + 1 < count {
-                    let (left, right) = (current[2 * k], current[2 * k + 1]);
+                nodes[k] = if 2 * k + 1 < count {
+                    let (left, right) = (nodes[2 * k], nodes[2 * k + 1]);
                     insert_index -= 2;
-                    bvh.nodes[insert_index] = left;
-                    bvh.nodes[insert_index + 1] = right;
+                    nodes[insert_index] = left;
+                    nodes[insert_index + 1] = right;
                     Bvh2Node::new(left.aabb().union(right.aabb()), 0, insert_index as u32)
                 } else {
-                    current[2 * k]
+                    nodes[2 * k]
                 };
             }
             count = count.div_ceil(2);
@@ -281,7 +297,6 @@ fn ploc<const SEARCH_DISTANCE: usize>(
         }
     }
     debug_assert_eq!(insert_index, 1);
-    bvh.nodes[0] = current[0];
     bvh.max_depth = DEFAULT_MAX_STACK_DEPTH.max(depth + 1);
     bvh.children_are_ordered_after_parents = true;
     (bvh, degenerate)
@@ -352,13 +367,18 @@ fn find_merges<const SEARCH_DISTANCE: usize>(
     }
 }
 
-/// Merges the clusters that agree on each other (parents replace them in order, with
-/// the clusters kept; children stored downwards from `insert_index`). Returns the
-/// number of clusters left at the front of `clusters`.
+/// Merges the clusters that agree on each other: the clusters are the first
+/// `merge.len()` nodes; parents replace them in order at the front, with the clusters
+/// kept, and the children are stored downwards from `insert_index`. Returns the number
+/// of clusters left at the front.
+///
+/// With `b` clusters the written nodes start at `2b - 1`. After `m` merges, at least
+/// `2m` clusters have been read and the next children go to `2b - 1 - 2m` and up: past
+/// every unread cluster while any is left (`2m < b`), and past the `index + 1 - m`
+/// parents and kept clusters compacted at the front.
 fn merge_pass<const SEARCH_DISTANCE: usize>(
-    clusters: &mut [Bvh2Node],
-    merge: &[i8],
     nodes: &mut [Bvh2Node],
+    merge: &[i8],
     insert_index: &mut usize,
 ) -> usize {
     // obvhs writes the next pass's clusters to a second array; here they are compacted
@@ -369,30 +389,32 @@ fn merge_pass<const SEARCH_DISTANCE: usize>(
     const RING: usize = 64;
     const { assert!(SEARCH_DISTANCE < RING) };
     let mut held = [Bvh2Node::default(); RING];
-    let count = clusters.len();
+    let count = merge.len();
     let mut next_idx = 0;
     let mut index = 0;
     while index < count {
         let index_offset = merge[index] as i64;
         let best_index = (index as i64 + index_offset) as usize;
         if best_index as i64 + merge[best_index] as i64 != index as i64 {
-            clusters[next_idx] = clusters[index];
+            nodes[next_idx] = nodes[index];
             next_idx += 1;
             index += 1;
             continue;
         }
         if best_index > index {
-            held[index % RING] = clusters[index];
+            held[index % RING] = nodes[index];
             index += 1;
             continue;
         }
-        let left = clusters[index];
+        let left = nodes[index];
         let right = held[best_index % RING];
         *insert_index -= 2;
+        // Past the unread clusters and the compacted ones (see above).
+        debug_assert!(*insert_index >= count || index + 1 == count);
+        debug_assert!(*insert_index > next_idx);
         nodes[*insert_index] = left;
         nodes[*insert_index + 1] = right;
-        clusters[next_idx] =
-            Bvh2Node::new(left.aabb().union(right.aabb()), 0, *insert_index as u32);
+        nodes[next_idx] = Bvh2Node::new(left.aabb().union(right.aabb()), 0, *insert_index as u32);
         next_idx += 1;
         if SEARCH_DISTANCE == 1 && index_offset == 1 {
             index += 2;
@@ -580,13 +602,20 @@ mod tests {
     /// once, a PLOC tree of depth within `2 log2 n + 16` (O(log n): once degenerate, a
     /// pass that does not merge a quarter is followed by a pairing pass), a BVH2 after
     /// reinsertion (which may deepen it where the SAH asks) that obvhs's recursive
-    /// conversion takes, and a CWBVH that obvhs's traversal stack holds.
+    /// conversion takes, a CWBVH that obvhs's traversal stack holds, and the cost a
+    /// refit reports, to the bit.
     fn check_build(aabbs: &[Aabb], params: BvhBuildParams, secs: f32) -> CwBvh {
         let n = aabbs.len();
         let start = Instant::now();
-        let (bvh2, cwbvh) = build(aabbs, params);
+        let (bvh2, cwbvh, cost) = build(aabbs, params);
         let took = start.elapsed();
         assert!(took.as_secs_f32() < secs, "{n} boxes took {took:?}");
+        let refitted = refit(&mut cwbvh.clone(), aabbs);
+        assert_eq!(
+            refitted.map(f32::to_bits),
+            Some(cost.to_bits()),
+            "{n} boxes"
+        );
         let mut seen = vec![false; n];
         for &i in &cwbvh.primitive_indices {
             assert!(!mem::replace(&mut seen[i as usize], true), "{i} twice");
