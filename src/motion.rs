@@ -221,21 +221,39 @@ pub const MAX_STEPS: u32 = 32;
 /// constant velocities start from at time 0) and `motion`.
 #[inline]
 pub fn transform_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
-    let Some(keys) = &motion.keys else {
-        return velocity_at(base, motion, t);
+    parts_at(
+        base,
+        motion.velocity,
+        motion.angular_velocity,
+        motion.keys.as_deref(),
+        t,
+    )
+}
+
+/// [`transform_at`] of a motion given by its parts.
+#[inline]
+fn parts_at(
+    base: &Transform,
+    velocity: Vec3,
+    angular_velocity: Vec3,
+    keys: Option<&Keys>,
+    t: f32,
+) -> Transform {
+    let Some(keys) = keys else {
+        return velocity_at(base, velocity, angular_velocity, t);
     };
     let translation = match &keys.translation {
         Some(track) => track.eval(t),
         None => base.translation,
-    } + motion.velocity * t;
+    } + velocity * t;
     let rotation = match &keys.rotation {
         Some(track) => track.eval(t),
         None => base.rotation,
     };
-    let rotation = if motion.angular_velocity == Vec3::ZERO {
+    let rotation = if angular_velocity == Vec3::ZERO {
         rotation
     } else {
-        (Quat::from_scaled_axis(motion.angular_velocity * t) * rotation).normalize()
+        (Quat::from_scaled_axis(angular_velocity * t) * rotation).normalize()
     };
     let scale = match &keys.scale {
         Some(track) => track.eval(t),
@@ -250,14 +268,14 @@ pub fn transform_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
 
 /// [`transform_at`] of a motion without keys.
 #[inline]
-fn velocity_at(base: &Transform, motion: &Motion, t: f32) -> Transform {
-    let rotation = if motion.angular_velocity == Vec3::ZERO {
+fn velocity_at(base: &Transform, velocity: Vec3, angular_velocity: Vec3, t: f32) -> Transform {
+    let rotation = if angular_velocity == Vec3::ZERO {
         base.rotation
     } else {
-        (Quat::from_scaled_axis(motion.angular_velocity * t) * base.rotation).normalize()
+        (Quat::from_scaled_axis(angular_velocity * t) * base.rotation).normalize()
     };
     Transform {
-        translation: base.translation + motion.velocity * t,
+        translation: base.translation + velocity * t,
         rotation,
         scale: base.scale,
     }
@@ -333,16 +351,13 @@ pub fn swept_world_bounds(placement: &Placement, local: &Aabb, t0: f32, t1: f32)
         Placement::Static { object_from_world } => {
             transform_aabb(&object_from_world.inverse(), local)
         }
-        Placement::Moving {
-            base,
-            motion,
-            parent,
-        } => {
-            let b = swept_bounds(local, base, motion, t0, t1);
-            match parent {
-                Some(p) => swept_world_bounds(p, &b, t0, t1),
-                None => b,
-            }
+        Placement::Moving { .. } => {
+            let (base, motion) = placement.parts().expect("a moving placement");
+            swept_bounds(local, &base, &motion, t0, t1)
+        }
+        Placement::Child(c) => {
+            let b = swept_bounds(local, &c.base, &c.motion, t0, t1);
+            swept_world_bounds(&c.parent, &b, t0, t1)
         }
     }
 }
@@ -356,16 +371,40 @@ pub enum Placement {
         /// World → object.
         object_from_world: Affine3A,
     },
-    /// Moves during the shutter: evaluated per ray with [`transform_at`], then, for an
-    /// entity placed relative to a parent, by the parent's placement at the same time.
+    /// Moves during the shutter, in world space: its authored transform (at time 0) and
+    /// its motion, field by field, evaluated per ray with [`transform_at`]. Inline, not
+    /// as a `Transform` and a `Motion`, because the tag then fits in the transform's
+    /// padding: 80 bytes instead of 96, a sixth of a million moving spheres' instances.
     Moving {
-        /// Authored transform (at time 0; in the parent's space if there is one).
-        base: Transform,
-        /// Velocities and keyframes (in the parent's space if there is one).
-        motion: Motion,
-        /// Where the parent is over the shutter, for an entity placed relative to one.
-        parent: Option<Arc<Placement>>,
+        /// Authored orientation.
+        rotation: Quat,
+        /// Authored translation.
+        translation: Vec3,
+        /// Authored scale.
+        scale: Vec3,
+        /// [`Motion::velocity`].
+        velocity: Vec3,
+        /// [`Motion::angular_velocity`].
+        angular_velocity: Vec3,
+        /// [`Motion::keys`].
+        keys: Option<Arc<Keys>>,
     },
+    /// Placed relative to a parent (moving during the shutter, or under a parent that
+    /// does): its transform and motion in the parent's space, composed with the
+    /// parent's placement at the same time.
+    Child(Arc<Child>),
+}
+
+/// A placement relative to a parent ([`Placement::Child`]).
+#[derive(Clone, Debug)]
+pub struct Child {
+    /// Transform in the parent's space (at time 0, or at the shutter's open if it does
+    /// not move itself).
+    pub base: Transform,
+    /// Motion in the parent's space.
+    pub motion: Motion,
+    /// Where the parent is over the shutter.
+    pub parent: Arc<Placement>,
 }
 
 impl Placement {
@@ -392,25 +431,84 @@ impl Placement {
             Some(m) if !moves => transform_at(base, m, t0),
             _ => *base,
         };
-        match (moves, parent.map(|p| &**p)) {
+        match (moves, parent) {
             (false, None) => Placement::fixed(&at_open),
-            (true, None) => Placement::Moving {
-                base: *base,
-                motion: motion.cloned().unwrap_or_default(),
-                parent: None,
-            },
-            (false, Some(Placement::Static { object_from_world })) => Placement::Static {
-                object_from_world: at_open.object_from_world() * *object_from_world,
-            },
-            (moves, Some(_)) => Placement::Moving {
+            (true, None) => Placement::moving(base, motion.unwrap_or(&Motion::default())),
+            (false, Some(p)) if matches!(**p, Placement::Static { .. }) => {
+                let Placement::Static { object_from_world } = **p else {
+                    unreachable!("matched as static")
+                };
+                Placement::Static {
+                    object_from_world: at_open.object_from_world() * object_from_world,
+                }
+            }
+            (moves, Some(p)) => Placement::Child(Arc::new(Child {
                 base: at_open,
                 motion: match motion {
                     Some(m) if moves => m.clone(),
                     _ => Motion::default(),
                 },
-                parent: parent.cloned(),
-            },
+                parent: p.clone(),
+            })),
         }
+    }
+
+    /// An entity with authored transform `base` moving by `motion`, in world space.
+    pub fn moving(base: &Transform, motion: &Motion) -> Placement {
+        Placement::Moving {
+            rotation: base.rotation,
+            translation: base.translation,
+            scale: base.scale,
+            velocity: motion.velocity,
+            angular_velocity: motion.angular_velocity,
+            keys: motion.keys.clone(),
+        }
+    }
+
+    /// The authored transform and motion of a [`Placement::Moving`].
+    pub fn parts(&self) -> Option<(Transform, Motion)> {
+        match self {
+            Placement::Moving {
+                rotation,
+                translation,
+                scale,
+                velocity,
+                angular_velocity,
+                keys,
+            } => Some((
+                Transform {
+                    translation: *translation,
+                    rotation: *rotation,
+                    scale: *scale,
+                },
+                Motion {
+                    velocity: *velocity,
+                    angular_velocity: *angular_velocity,
+                    keys: keys.clone(),
+                },
+            )),
+            _ => None,
+        }
+    }
+
+    /// The transform of a [`Placement::Moving`] at `time` ([`transform_at`] of its
+    /// parts, without copying its keys).
+    #[inline(always)]
+    fn moving_at(
+        rotation: Quat,
+        translation: Vec3,
+        scale: Vec3,
+        velocity: Vec3,
+        angular_velocity: Vec3,
+        keys: &Option<Arc<Keys>>,
+        time: f32,
+    ) -> Transform {
+        let base = Transform {
+            translation,
+            rotation,
+            scale,
+        };
+        parts_at(&base, velocity, angular_velocity, keys.as_deref(), time)
     }
 
     /// World → object at `time`.
@@ -420,12 +518,24 @@ impl Placement {
             Placement::Static {
                 object_from_world, ..
             } => *object_from_world,
-            Placement::Moving {
-                base,
-                motion,
-                parent: None,
-            } => transform_at(base, motion, time).object_from_world(),
-            Placement::Moving { .. } => self.object_from_world_composed(time),
+            &Placement::Moving {
+                rotation,
+                translation,
+                scale,
+                velocity,
+                angular_velocity,
+                ref keys,
+            } => Self::moving_at(
+                rotation,
+                translation,
+                scale,
+                velocity,
+                angular_velocity,
+                keys,
+                time,
+            )
+            .object_from_world(),
+            Placement::Child(_) => self.object_from_world_composed(time),
         }
     }
 
@@ -435,16 +545,10 @@ impl Placement {
     fn object_from_world_composed(&self, time: f32) -> Affine3A {
         match self {
             Placement::Static { object_from_world } => *object_from_world,
-            Placement::Moving {
-                base,
-                motion,
-                parent,
-            } => {
-                let ofw = transform_at(base, motion, time).object_from_world();
-                match parent {
-                    None => ofw,
-                    Some(p) => ofw * p.object_from_world_composed(time),
-                }
+            Placement::Moving { .. } => self.object_from_world(time),
+            Placement::Child(c) => {
+                let ofw = transform_at(&c.base, &c.motion, time).object_from_world();
+                ofw * c.parent.object_from_world_composed(time)
             }
         }
     }
@@ -458,20 +562,12 @@ impl Placement {
             Placement::Static { object_from_world } => {
                 (*object_from_world, object_from_world.inverse())
             }
-            Placement::Moving {
-                base,
-                motion,
-                parent,
-            } => {
-                let t = transform_at(base, motion, time);
+            Placement::Moving { .. } => self.matrices(time),
+            Placement::Child(c) => {
+                let t = transform_at(&c.base, &c.motion, time);
                 let (ofw, wfo) = (t.object_from_world(), t.world_from_object());
-                match parent {
-                    None => (ofw, wfo),
-                    Some(p) => {
-                        let (p_ofw, p_wfo) = p.matrices_composed(time);
-                        (ofw * p_ofw, p_wfo * wfo)
-                    }
-                }
+                let (p_ofw, p_wfo) = c.parent.matrices_composed(time);
+                (ofw * p_ofw, p_wfo * wfo)
             }
         }
     }
@@ -484,7 +580,7 @@ impl Placement {
 
     /// Whether the placement changes during the shutter.
     pub fn is_moving(&self) -> bool {
-        matches!(self, Placement::Moving { .. })
+        !matches!(self, Placement::Static { .. })
     }
 
     /// (world → object, object → world) at `time`.
@@ -494,15 +590,26 @@ impl Placement {
             Placement::Static { object_from_world } => {
                 (*object_from_world, object_from_world.inverse())
             }
-            Placement::Moving {
-                base,
-                motion,
-                parent: None,
+            &Placement::Moving {
+                rotation,
+                translation,
+                scale,
+                velocity,
+                angular_velocity,
+                ref keys,
             } => {
-                let t = transform_at(base, motion, time);
+                let t = Self::moving_at(
+                    rotation,
+                    translation,
+                    scale,
+                    velocity,
+                    angular_velocity,
+                    keys,
+                    time,
+                );
                 (t.object_from_world(), t.world_from_object())
             }
-            Placement::Moving { .. } => self.matrices_composed(time),
+            Placement::Child(_) => self.matrices_composed(time),
         }
     }
 }

@@ -65,6 +65,13 @@ pub trait Entries: Sync {
     fn placement(&self, i: usize) -> Placement;
     /// Material index and object id of entry `i`.
     fn ids(&self, i: usize) -> (u32, u32);
+    /// Reads a word of each thing the methods above read of entry `i`, and returns
+    /// them mixed: done for a few entries at once before they are copied, it brings
+    /// their cache lines in together instead of one entry's after another's (the
+    /// copies into leaf order read the entries in random order).
+    fn touch(&self, _i: usize) -> u32 {
+        0
+    }
 }
 
 impl Entries for [Instance] {
@@ -335,6 +342,10 @@ impl TopLevel {
     }
 }
 
+/// Entries touched together ahead of their copies ([`Entries::touch`]): as many as
+/// the processor's out-of-order window holds the reads of.
+const TOUCH: usize = 8;
+
 /// `(0..n).map(f)` collected, in parallel when `n` is large enough to repay rayon's
 /// dispatch (a frame of a few entities must not pay tens of microseconds for it).
 fn tabulate<U: Send>(n: usize, f: impl Fn(usize) -> U + Sync + Send) -> Vec<U> {
@@ -415,7 +426,7 @@ impl Geometry {
                 Placement::Static {
                     object_from_world, ..
                 } => Some(plane::world_equation(object_from_world, p.shape)),
-                Placement::Moving { .. } => None,
+                Placement::Moving { .. } | Placement::Child(_) => None,
             })
             .collect();
         if bounds.is_empty() {
@@ -460,6 +471,11 @@ impl Geometry {
             shape: impl Fn(&Shape) -> S + Sync,
         ) -> Vec<Placed<S>> {
             tabulate_into(into, of_kind.len(), |k| {
+                if k % TOUCH == 0 {
+                    let batch = &of_kind[k..of_kind.len().min(k + TOUCH)];
+                    let touched = batch.iter().fold(0, |a, &i| a ^ entries.touch(i as usize));
+                    std::hint::black_box(touched);
+                }
                 let i = of_kind[k] as usize;
                 let (material, object) = entries.ids(i);
                 Placed {
@@ -780,7 +796,7 @@ fn sphere4(p: &Placed<f32>, w: &Ray4) -> Option<(Vec4, u32)> {
             let (o, d) = w.transformed(object_from_world);
             Some(sphere::intersect4(o, d, p.shape, w.t))
         }
-        Placement::Moving { .. } => None,
+        Placement::Moving { .. } | Placement::Child(_) => None,
     }
 }
 

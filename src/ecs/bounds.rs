@@ -2,7 +2,6 @@
 
 use super::components::{Motion, Pose, Shape, Transform, WorldBounds};
 use crate::math::{Aabb, MAX_WORLD, Vec3A, transform_aabb};
-use crate::motion::Placement;
 use crate::motion::{swept_bounds, swept_world_bounds, transform_at};
 
 /// Writes [`WorldBounds`] from each entity's shape and placement (its [`Pose`] where it
@@ -31,17 +30,7 @@ pub fn compute_bounds(world: &mut hecs::World, t0: f32, t1: f32) -> Option<hecs:
                 return false;
             };
             bounds.0 = match (pose, motion) {
-                (Some(pose), _) => match &pose.0 {
-                    Placement::Static { object_from_world } => {
-                        transform_aabb(&object_from_world.inverse(), &local)
-                    }
-                    Placement::Moving {
-                        base,
-                        motion,
-                        parent: None,
-                    } => swept_bounds(&local, base, motion, t0, t1),
-                    p => swept_world_bounds(p, &local, t0, t1),
-                },
+                (Some(pose), _) => swept_world_bounds(&pose.0, &local, t0, t1),
                 // As `Placement::of` places an entity without a parent.
                 (None, Some(m)) if !m.is_static() && t1 > t0 => {
                     swept_bounds(&local, base, m, t0, t1)

@@ -276,4 +276,20 @@ impl Entries for Rows<'_> {
         let (c, r) = self.locate(i);
         (c.material[r].0, c.order[r].0 + 1)
     }
+    #[inline]
+    fn touch(&self, i: usize) -> u32 {
+        let (c, r) = self.locate(i);
+        let t = &c.transform[r];
+        let moving = c.motion.map_or(0, |m| m[r].velocity.x.to_bits());
+        let posed = c
+            .pose
+            .map_or(0, |p| matches!(p[r].0, Placement::Static { .. }) as u32);
+        (matches!(c.shape[r], Shape::Sphere { .. }) as u32)
+            ^ t.translation.x.to_bits()
+            ^ t.scale.z.to_bits()
+            ^ moving
+            ^ posed
+            ^ c.material[r].0
+            ^ c.order[r].0
+    }
 }

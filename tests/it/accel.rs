@@ -82,7 +82,7 @@ pub fn brute_force(geom: &Geometry, r: &Ray) -> Option<SceneHit> {
                 let eq = plane::world_equation(object_from_world, p.shape);
                 plane::intersect_world(eq, r.origin, r.dir, t_max)
             }
-            Placement::Moving { .. } => {
+            Placement::Moving { .. } | Placement::Child(_) => {
                 let (o, d) = to_object(&p.placement);
                 plane::intersect(o, d, p.shape, t_max)
             }
@@ -396,9 +396,10 @@ fn a_full_turn_between_two_keys_is_followed() {
         "Scene(version: 1, render: (fps: 1), camera: (shutter: (open: 0, close: 1)), entities: [(name: \"bar\", shape: Box(), motion: (rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: (0, 0, 360))])))])",
     );
     let snap = s.snapshot(0).unwrap();
-    let Placement::Moving { base, motion, .. } = &snap.geometry.cuboids[0].placement else {
+    let Some((base, motion)) = snap.geometry.cuboids[0].placement.parts() else {
         panic!("a keyed rotation moves");
     };
+    let (base, motion) = (&base, &motion);
     // Half-way through, the bar has turned 180° about Z: +X maps to -X.
     let x = transform_at(base, motion, 0.5)
         .world_from_object()

@@ -205,11 +205,7 @@ fn moving_instance_is_where_motion_puts_it_at_ray_time() {
     use kinescope::motion::Motion;
     let inst = Instance {
         shape: Shape::Sphere { radius: 1.0 },
-        placement: Placement::Moving {
-            base: Transform::IDENTITY,
-            motion: Motion::linear(Vec3::new(2., 0., 0.)),
-            parent: None,
-        },
+        placement: Placement::moving(&Transform::IDENTITY, &Motion::linear(Vec3::new(2., 0., 0.))),
         material: 0,
         object: 1,
     };
