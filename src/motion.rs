@@ -491,24 +491,29 @@ impl Placement {
         }
     }
 
-    /// The transform of a [`Placement::Moving`] at `time` ([`transform_at`] of its
-    /// parts, without copying its keys).
+    /// The transform at `time` of a [`Placement::Moving`] ([`transform_at`] of its
+    /// parts, without copying its keys); the identity for other placements, which
+    /// do not call it.
     #[inline(always)]
-    fn moving_at(
-        rotation: Quat,
-        translation: Vec3,
-        scale: Vec3,
-        velocity: Vec3,
-        angular_velocity: Vec3,
-        keys: &Option<Arc<Keys>>,
-        time: f32,
-    ) -> Transform {
-        let base = Transform {
-            translation,
-            rotation,
-            scale,
-        };
-        parts_at(&base, velocity, angular_velocity, keys.as_deref(), time)
+    fn moving_at(&self, time: f32) -> Transform {
+        match self {
+            &Placement::Moving {
+                rotation,
+                translation,
+                scale,
+                velocity,
+                angular_velocity,
+                ref keys,
+            } => {
+                let base = Transform {
+                    translation,
+                    rotation,
+                    scale,
+                };
+                parts_at(&base, velocity, angular_velocity, keys.as_deref(), time)
+            }
+            _ => Transform::IDENTITY,
+        }
     }
 
     /// World → object at `time`.
@@ -518,23 +523,7 @@ impl Placement {
             Placement::Static {
                 object_from_world, ..
             } => *object_from_world,
-            &Placement::Moving {
-                rotation,
-                translation,
-                scale,
-                velocity,
-                angular_velocity,
-                ref keys,
-            } => Self::moving_at(
-                rotation,
-                translation,
-                scale,
-                velocity,
-                angular_velocity,
-                keys,
-                time,
-            )
-            .object_from_world(),
+            Placement::Moving { .. } => self.moving_at(time).object_from_world(),
             Placement::Child(_) => self.object_from_world_composed(time),
         }
     }
@@ -590,23 +579,8 @@ impl Placement {
             Placement::Static { object_from_world } => {
                 (*object_from_world, object_from_world.inverse())
             }
-            &Placement::Moving {
-                rotation,
-                translation,
-                scale,
-                velocity,
-                angular_velocity,
-                ref keys,
-            } => {
-                let t = Self::moving_at(
-                    rotation,
-                    translation,
-                    scale,
-                    velocity,
-                    angular_velocity,
-                    keys,
-                    time,
-                );
+            Placement::Moving { .. } => {
+                let t = self.moving_at(time);
                 (t.object_from_world(), t.world_from_object())
             }
             Placement::Child(_) => self.matrices_composed(time),
