@@ -88,6 +88,11 @@ pub enum Command {
         /// example `10000,1000000`).
         #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with_all = ["quick", "from"])]
         entities: Option<Vec<usize>>,
+        /// Instead of measuring, write the ray-pass scenes' world-space triangles, each
+        /// pass's rays and Kinescope's hits into this folder, for a peer renderer to
+        /// trace (benches/peers/embree/README.md gives the format).
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["json", "markdown", "svg", "from", "threads", "entities"])]
+        dump: Option<PathBuf>,
     },
     /// Work with the manifests of an output folder.
     #[command(subcommand)]
@@ -348,7 +353,17 @@ where
             from,
             threads,
             entities,
+            dump,
         }) => {
+            if let Some(dir) = dump {
+                for (folder, tris, rays) in crate::bench::dump(&dir, quick)? {
+                    say(format_args!(
+                        "wrote {}: {tris} triangles, {rays} rays\n",
+                        folder.display()
+                    ));
+                }
+                return Ok(());
+            }
             let report = match from {
                 Some(path) => crate::bench::read_json(&path)?,
                 None => crate::bench::run(&crate::bench::BenchOptions {

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 mod chart;
+mod dump;
 
 pub use chart::{svg, write_svg};
 
@@ -411,6 +412,27 @@ fn world_triangles(snap: &FrameSnapshot) -> Vec<Triangle> {
         }
     }
     tris
+}
+
+/// `kinescope bench --dump DIR`: writes the ray-pass scenes (`instanced/`, `one-mesh/`)
+/// with their triangles, rays and Kinescope's hits into `dir` (see `dump.rs` for the
+/// format); returns the folders written with their triangle and ray counts.
+pub fn dump(dir: &Path, quick: bool) -> Result<Vec<(PathBuf, usize, usize)>> {
+    let subdiv = if quick { 3 } else { 5 };
+    let (pw, ph) = if quick { (320, 180) } else { (1920, 1080) };
+    let mut written = Vec::new();
+    for (instanced, slug) in [(true, "instanced"), (false, "one-mesh")] {
+        let mut stage = icosphere_field(subdiv, instanced, 640, 360, 1)?;
+        let settings = stage.settings().clone();
+        let (snap, _) = stage.run_frame(0, &settings)?;
+        let sets = ray_sets(&snap, pw, ph);
+        let tris = world_triangles(&snap);
+        let out = dir.join(slug);
+        dump::dump_scene(&out, &snap.geometry, &tris, &sets)?;
+        let rays = sets.camera.len() + sets.bounce.len() + sets.shadow.len();
+        written.push((out, tris.len(), rays));
+    }
+    Ok(written)
 }
 
 /// A trivially parallel loop: its speed-up tells how much of the second core is there.

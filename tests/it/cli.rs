@@ -503,3 +503,112 @@ fn render_takes_a_glb_file_and_its_animation_by_name() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("frames:    1..50 (49 at 24 fps)"), "{text}");
 }
+
+/// Reads little-endian 32-bit words.
+fn words(bytes: &[u8]) -> Vec<[u8; 4]> {
+    bytes
+        .chunks_exact(4)
+        .map(|w| w.try_into().expect("four bytes"))
+        .collect()
+}
+
+#[test]
+fn bench_dumps_triangles_rays_and_hits_that_a_peer_traces_to_the_same_answers() {
+    use kinescope::math::{Vec3A, bvh_ray};
+    use obvhs::BvhBuildParams;
+    use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+    use obvhs::triangle::Triangle;
+    let tmp = tempfile::tempdir().unwrap();
+    let written = kinescope::bench::dump(tmp.path(), true).unwrap();
+    assert_eq!(written.len(), 2);
+    let (dir, n_tris, n_rays) = &written[1];
+    assert_eq!(*dir, tmp.path().join("one-mesh"));
+    let read = |name: &str| std::fs::read(dir.join(name)).unwrap();
+    let f = |w: [u8; 4]| f32::from_le_bytes(w);
+    let u = |w: [u8; 4]| u32::from_le_bytes(w);
+    let tri_words = words(&read("triangles.bin"));
+    assert_eq!(tri_words.len(), n_tris * 9);
+    let tris: Vec<Triangle> = tri_words
+        .chunks_exact(9)
+        .map(|t| {
+            let v = |k: usize| Vec3A::new(f(t[k]), f(t[k + 1]), f(t[k + 2]));
+            Triangle {
+                v0: v(0),
+                v1: v(3),
+                v2: v(6),
+            }
+        })
+        .collect();
+    // An independent tracer over the dumped triangles alone: obvhs's own BVH.
+    let bvh = build_cwbvh_from_tris(
+        &tris,
+        BvhBuildParams::fast_build(),
+        &mut std::time::Duration::default(),
+    );
+    let rays = |name: &str| -> Vec<(obvhs::ray::Ray, f32)> {
+        words(&read(name))
+            .chunks_exact(8)
+            .map(|r| {
+                let o = Vec3A::new(f(r[0]), f(r[1]), f(r[2]));
+                let d = Vec3A::new(f(r[3]), f(r[4]), f(r[5]));
+                (bvh_ray(o, d, f(r[6])), f(r[6]))
+            })
+            .collect()
+    };
+    let mut total = 0;
+    for pass in ["camera", "bounce"] {
+        let rays = rays(&format!("{pass}.rays"));
+        let hits = words(&read(&format!("{pass}.hits")));
+        assert_eq!(hits.len(), 2 * rays.len(), "{pass}");
+        total += rays.len();
+        let (mut hit, mut differ) = (0, 0);
+        for ((ray, _), h) in rays.iter().zip(hits.chunks_exact(2)) {
+            let (t, prim) = (f(h[0]), u(h[1]));
+            let mut peer = obvhs::ray::RayHit::none();
+            let found = bvh.ray_traverse(*ray, &mut peer, |r, i| {
+                tris[bvh.primitive_indices[i] as usize].intersect(r)
+            });
+            if prim == u32::MAX {
+                differ += usize::from(found);
+                assert_eq!(t, f32::INFINITY);
+                continue;
+            }
+            hit += 1;
+            // The named triangle is hit at the recorded distance.
+            let own = tris[prim as usize].intersect(ray);
+            assert!((own - t).abs() <= 1e-4 * t.max(1.0), "{pass}: {own} vs {t}");
+            differ += usize::from(!found || (peer.t - t).abs() > 1e-4 * t.max(1.0));
+        }
+        assert!(hit > rays.len() / 4, "{pass}: {hit} hits of {}", rays.len());
+        assert!(
+            differ * 1000 <= rays.len(),
+            "{pass}: {differ} of {}",
+            rays.len()
+        );
+    }
+    let shadow = rays("shadow.rays");
+    let occluded = words(&read("shadow.hits"));
+    assert_eq!(occluded.len(), shadow.len());
+    total += shadow.len();
+    let (mut blocked, mut differ) = (0, 0);
+    for ((ray, _), o) in shadow.iter().zip(&occluded) {
+        let peer = !bvh.ray_traverse_miss(*ray, |r, i| {
+            tris[bvh.primitive_indices[i] as usize].intersect(r)
+        });
+        let ours = u(*o) == 1;
+        assert!(u(*o) <= 1);
+        blocked += usize::from(ours);
+        differ += usize::from(ours != peer);
+    }
+    assert!(
+        blocked > 0 && blocked < shadow.len(),
+        "{blocked} of {}",
+        shadow.len()
+    );
+    assert!(
+        differ * 1000 <= shadow.len(),
+        "shadow: {differ} of {}",
+        shadow.len()
+    );
+    assert_eq!(total, *n_rays);
+}

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Equal-work comparison with Embree 3: builds Kinescope and the C peer, dumps the bench's
+# ray-pass scenes (the same world-space triangles and rays `kinescope bench` traces), has
+# the peer build Embree's BVH over them and trace the same rays (checking its hits
+# against Kinescope's), then runs `kinescope bench` for Kinescope's figures on those
+# rays. Not part of `cargo test`. Needs a C compiler and Debian's libembree-dev
+# (installed here with apt-get when missing and run as root).
+#
+#   bash benches/peers/embree/run.sh            # about a minute and a half on 2 cores
+set -euo pipefail
+cd "$(dirname "$0")/../../.."
+
+if [ ! -f /usr/include/embree3/rtcore.h ]; then
+    if command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+        apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libembree-dev
+    else
+        echo "error: Embree 3 headers not found: install libembree-dev (Debian, Ubuntu)" >&2
+        exit 1
+    fi
+fi
+out=target/peers/embree
+mkdir -p "$out"
+cargo build --release --locked
+cc -O3 -march=x86-64 -Wall -o "$out/peer" benches/peers/embree/peer.c -lembree3 -lm
+target/release/kinescope bench --dump "$out/dump"
+echo
+echo "Embree $(dpkg-query -W -f '${Version}' libembree3-3 2>/dev/null || echo 3), one thread:"
+for scene in instanced one-mesh; do
+    "$out/peer" "$out/dump/$scene"
+done
+echo
+echo "Kinescope, one thread (the ray passes of kinescope bench, the same rays):"
+target/release/kinescope bench --threads 2 | sed -n '/^ray passes/,/^$/p'
