@@ -431,17 +431,16 @@ impl Placement {
             Some(m) if !moves => transform_at(base, m, t0),
             _ => *base,
         };
+        if let (false, Some(Placement::Static { object_from_world })) =
+            (moves, parent.map(|p| &**p))
+        {
+            return Placement::Static {
+                object_from_world: at_open.object_from_world() * *object_from_world,
+            };
+        }
         match (moves, parent) {
             (false, None) => Placement::fixed(&at_open),
             (true, None) => Placement::moving(base, motion.unwrap_or(&Motion::default())),
-            (false, Some(p)) if matches!(**p, Placement::Static { .. }) => {
-                let Placement::Static { object_from_world } = **p else {
-                    unreachable!("matched as static")
-                };
-                Placement::Static {
-                    object_from_world: at_open.object_from_world() * object_from_world,
-                }
-            }
             (moves, Some(p)) => Placement::Child(Arc::new(Child {
                 base: at_open,
                 motion: match motion {

@@ -15,12 +15,12 @@
 //!
 //! The camera packets of the bench are the camera rays in groups of consecutive rays.
 
-use std::io::Write;
 use std::path::Path;
 
 use crate::accel::{Geometry, Kind, Occluder};
 use crate::error::{Error, Result};
 use crate::math::Ray;
+use crate::output::write_atomic;
 
 use super::RaySets;
 
@@ -52,13 +52,6 @@ pub fn nearest(geom: &Geometry, first: &[u32], r: &Ray) -> (f32, u32) {
     }
 }
 
-fn write(path: &Path, bytes: &[u8]) -> Result<()> {
-    let fail = |e: std::io::Error| Error::Usage(format!("{}: {e}", path.display()));
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(fail)?);
-    f.write_all(bytes).map_err(fail)?;
-    f.flush().map_err(fail)
-}
-
 fn rays_bytes(rays: &[Ray]) -> Vec<u8> {
     let mut out = Vec::with_capacity(rays.len() * 32);
     for r in rays {
@@ -78,7 +71,7 @@ pub fn dump_scene(
     triangles: &[obvhs::triangle::Triangle],
     sets: &RaySets,
 ) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::Usage(format!("{}: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut tris = Vec::with_capacity(triangles.len() * 36);
     for t in triangles {
         for v in [t.v0, t.v1, t.v2] {
@@ -87,23 +80,23 @@ pub fn dump_scene(
             }
         }
     }
-    write(&dir.join("triangles.bin"), &tris)?;
+    write_atomic(&dir.join("triangles.bin"), &tris)?;
     let first = first_triangles(geom);
     for (name, rays) in [("camera", &sets.camera), ("bounce", &sets.bounce)] {
-        write(&dir.join(format!("{name}.rays")), &rays_bytes(rays))?;
+        write_atomic(&dir.join(format!("{name}.rays")), &rays_bytes(rays))?;
         let mut hits = Vec::with_capacity(rays.len() * 8);
         for r in rays.iter() {
             let (t, prim) = nearest(geom, &first, r);
             hits.extend_from_slice(&t.to_le_bytes());
             hits.extend_from_slice(&prim.to_le_bytes());
         }
-        write(&dir.join(format!("{name}.hits")), &hits)?;
+        write_atomic(&dir.join(format!("{name}.hits")), &hits)?;
     }
-    write(&dir.join("shadow.rays"), &rays_bytes(&sets.shadow))?;
+    write_atomic(&dir.join("shadow.rays"), &rays_bytes(&sets.shadow))?;
     let mut cache = Occluder::NONE;
     let mut hits = Vec::with_capacity(sets.shadow.len() * 4);
     for r in &sets.shadow {
         hits.extend_from_slice(&u32::from(geom.occluded(r, &mut cache)).to_le_bytes());
     }
-    write(&dir.join("shadow.hits"), &hits)
+    write_atomic(&dir.join("shadow.hits"), &hits)
 }
