@@ -408,7 +408,7 @@ impl Geometry {
             .into_iter()
             .filter_map(|p| match p.shape {
                 Shape::Plane { normal } => Some(Placed {
-                    shape: normal,
+                    shape: normal.into(),
                     placement: p.placement,
                     material: p.material,
                     object: p.object,
@@ -494,11 +494,11 @@ impl Geometry {
             _ => 0.0,
         });
         g.cuboids = fill(Vec::new(), cuboids, entries, |s| match s {
-            Shape::Cuboid { min, max } => [*min, *max],
+            Shape::Cuboid { min, max } => [(*min).into(), (*max).into()],
             _ => [Vec3A::ZERO; 2],
         });
         g.triangles = fill(Vec::new(), triangles, entries, |s| match s {
-            Shape::Triangle { v } => *v,
+            Shape::Triangle { v } => v.map(Vec3A::from),
             _ => [Vec3A::ZERO; 3],
         });
         // Meshes carry their `Arc`: filter, so no placeholder mesh is needed.

@@ -100,6 +100,9 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh, f32) {
         // bvh2/reinsertion.rs `find_reinsertion`): such trees keep PLOC's shape.
         if !pair_only && !degenerate {
             ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+            // Its map from nodes to parents (4 bytes a node, 8 MB at a million
+            // primitives) is not needed by the conversion.
+            bvh2.parents = Vec::new();
             if bvh2_depth(&bvh2) > MAX_BVH2_DEPTH {
                 return None;
             }

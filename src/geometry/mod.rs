@@ -12,10 +12,14 @@ pub mod triangle;
 
 use std::sync::Arc;
 
-use crate::math::{Aabb, Vec2, Vec3A};
+use crate::math::{Aabb, Vec2, Vec3, Vec3A};
 pub use mesh::Mesh;
 
 /// A shape in its object space. Closed set: the renderer `match`es on it.
+///
+/// Every renderable entity carries one, so its fields are packed `Vec3`s (40 bytes in
+/// all, not the 64 that 16-byte-aligned vectors would take: 24 MB at a million
+/// entities); the frame's arrays hold the aligned forms the intersection code reads.
 #[derive(Clone, Debug)]
 pub enum Shape {
     /// Sphere of `radius` centred on the origin.
@@ -26,19 +30,19 @@ pub enum Shape {
     /// Infinite plane through the origin with unit `normal`. Kept out of the BVH.
     Plane {
         /// Unit normal.
-        normal: Vec3A,
+        normal: Vec3,
     },
     /// A single triangle (double-sided).
     Triangle {
         /// Corners, counter-clockwise seen from the front.
-        v: [Vec3A; 3],
+        v: [Vec3; 3],
     },
     /// Axis-aligned box between `min` and `max` in object space.
     Cuboid {
         /// Lower corner.
-        min: Vec3A,
+        min: Vec3,
         /// Upper corner.
-        max: Vec3A,
+        max: Vec3,
     },
     /// A triangle mesh with its own object-space BVH, shared by every instance.
     Mesh(Arc<Mesh>),
@@ -52,8 +56,8 @@ impl Shape {
                 Some(Aabb::new(Vec3A::splat(-*radius), Vec3A::splat(*radius)))
             }
             Shape::Plane { .. } => None,
-            Shape::Triangle { v } => Some(Aabb::from_points(v)),
-            Shape::Cuboid { min, max } => Some(Aabb::new(*min, *max)),
+            Shape::Triangle { v } => Some(Aabb::from_points(&v.map(Vec3A::from))),
+            Shape::Cuboid { min, max } => Some(Aabb::new((*min).into(), (*max).into())),
             Shape::Mesh(m) => Some(m.bounds),
         }
     }
@@ -99,4 +103,16 @@ pub struct LocalSurface {
     /// An authored unit tangent (object space) with its handedness in `w` (±1), for
     /// normal maps; zero when the shape has none (the tangent then follows `dpdu`).
     pub tangent: glam::Vec4,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A million renderable entities carry a million shapes: the packed layout saves
+    /// 24 MB at that size, and this keeps it from growing back unnoticed.
+    #[test]
+    fn a_shape_takes_forty_bytes() {
+        assert_eq!(std::mem::size_of::<Shape>(), 40);
+    }
 }

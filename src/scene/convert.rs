@@ -622,7 +622,7 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
             radius: c.length("shape.radius", *radius)?,
         },
         ShapeDesc::Plane { normal } => Shape::Plane {
-            normal: c.direction("shape.normal", *normal)?,
+            normal: c.direction("shape.normal", *normal)?.into(),
         },
         ShapeDesc::Triangle { a, b, c: cc } => {
             let v = [
@@ -633,7 +633,9 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
             if triangle::normal(v[0], v[1], v[2]).is_none() {
                 return Err(c.err("shape", "triangle is degenerate (zero area)"));
             }
-            Shape::Triangle { v }
+            Shape::Triangle {
+                v: v.map(Vec3::from),
+            }
         }
         ShapeDesc::Box { min, max } => {
             let (lo, hi) = (c.coord("shape.min", *min)?, c.coord("shape.max", *max)?);
@@ -643,7 +645,10 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
                     format!("box max {max:?} must exceed min {min:?} on every axis"),
                 ));
             }
-            Shape::Cuboid { min: lo, max: hi }
+            Shape::Cuboid {
+                min: lo.into(),
+                max: hi.into(),
+            }
         }
         ShapeDesc::Mesh {
             positions,

@@ -187,8 +187,8 @@ fn rotated_box_presents_its_edge() {
     // A unit cube rotated 45° about Y shows its vertical edge at distance sqrt(2)/2.
     let inst = instance(
         Shape::Cuboid {
-            min: Vec3A::splat(-0.5),
-            max: Vec3A::splat(0.5),
+            min: Vec3::splat(-0.5),
+            max: Vec3::splat(0.5),
         },
         Transform {
             rotation: Quat::from_rotation_y(45f32.to_radians()),
@@ -290,12 +290,7 @@ fn placed_planes_hit_where_their_transform_puts_them() {
     let geom = kinescope::accel::Geometry::build(
         vec![],
         &[],
-        vec![instance(
-            Shape::Plane {
-                normal: v(0., 1., 0.),
-            },
-            t,
-        )],
+        vec![instance(Shape::Plane { normal: Vec3::Y }, t)],
     );
     let n = v(-0.5, 3f32.sqrt() / 2.0, 0.0);
     let rays = [

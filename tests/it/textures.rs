@@ -3,7 +3,7 @@
 
 use kinescope::accel::{Geometry, Instance};
 use kinescope::geometry::Shape;
-use kinescope::math::{Aabb, Ray, Vec2, Vec3A};
+use kinescope::math::{Aabb, Ray, Vec2, Vec3, Vec3A};
 use kinescope::motion::Placement;
 use kinescope::shading::image::{Image, Wrap, srgb_to_linear};
 use kinescope::transform::Transform;
@@ -53,7 +53,7 @@ fn uv_at_known_points_of_every_shape() {
     assert!((s.uv.x - 0.5).abs() < 1e-4);
     // Plane y = 0: uv are coordinates in its tangent frame (x, -z).
     let s = surface_at(
-        Shape::Plane { normal: Vec3A::Y },
+        Shape::Plane { normal: Vec3::Y },
         Vec3A::new(2., 1., -3.),
         -Vec3A::Y,
     );
@@ -61,8 +61,8 @@ fn uv_at_known_points_of_every_shape() {
     // Box: per face, u × v = outward normal and v = +Y on side faces. On +X, u runs
     // along -Z: (0.5, 0.2, -0.1) has u = 0.5 - (-0.1), v = 0.2 - (-0.5).
     let cube = || Shape::Cuboid {
-        min: Vec3A::splat(-0.5),
-        max: Vec3A::splat(0.5),
+        min: Vec3::splat(-0.5),
+        max: Vec3::splat(0.5),
     };
     let s = surface_at(cube(), Vec3A::new(3., 0.2, -0.1), -Vec3A::X);
     assert!(close2(s.uv, Vec2::new(0.6, 0.7)), "{:?}", s.uv);
@@ -87,7 +87,7 @@ fn uv_at_known_points_of_every_shape() {
     }
     // Triangle: barycentrics of the second and third corners.
     let tri = Shape::Triangle {
-        v: [Vec3A::ZERO, Vec3A::X, Vec3A::Y],
+        v: [Vec3::ZERO, Vec3::X, Vec3::Y],
     };
     let s = surface_at(tri, Vec3A::new(0.2, 0.3, 1.), -Vec3A::Z);
     assert!(close2(s.uv, Vec2::new(0.2, 0.3)), "{:?}", s.uv);
