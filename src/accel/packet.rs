@@ -150,8 +150,10 @@ pub(super) fn mesh_hit4(
 #[inline]
 fn mesh_intersect4(mesh: &Mesh, rays: &mut Ray4) -> [u32; 4] {
     let mut tri = [u32::MAX; 4];
-    traverse4(&mesh.bvh, rays, |i, rays, _| {
-        mesh.triangle4(i, rays, &mut tri)
+    mesh.bvh.traverse4(rays, |first, blocks, rays, _| {
+        for block in first..first + blocks {
+            mesh.block4(block, rays, &mut tri);
+        }
     });
     tri
 }

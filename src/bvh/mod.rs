@@ -45,8 +45,10 @@ use rayon::prelude::*;
 
 mod convert;
 mod refit;
+mod wide;
 
 pub use refit::refit;
+pub use wide::{Bvh4, LEAF_SIZE, Node4};
 
 /// A PLOC pass over at least `MIN_STALL_COUNT` clusters that merges fewer than one in
 /// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build
@@ -93,20 +95,7 @@ pub fn build_cwbvh_with_cost(aabbs: &[Aabb], params: BvhBuildParams) -> (CwBvh, 
 /// [`build_cwbvh_with_cost`], with the BVH2 it converted.
 fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh, f32) {
     let build = |pair_only: bool| {
-        let (mut bvh2, degenerate) = ploc_with(aabbs, &params, pair_only);
-        // Reinsertion searches the tree from the root for each node it moves, pruning by
-        // area; on the overlapping boxes that make PLOC stall (nested around a corner)
-        // nothing prunes, and it turns quadratic (obvhs 0.4.0
-        // bvh2/reinsertion.rs `find_reinsertion`): such trees keep PLOC's shape.
-        if !pair_only && !degenerate {
-            ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
-            // Its map from nodes to parents (4 bytes a node, 8 MB at a million
-            // primitives) is not needed by the conversion.
-            bvh2.parents = Vec::new();
-            if bvh2_depth(&bvh2) > MAX_BVH2_DEPTH {
-                return None;
-            }
-        }
+        let bvh2 = bvh2(aabbs, &params, pair_only)?;
         let (cwbvh, cost) = convert::convert(&bvh2, params.max_prims_per_leaf.clamp(1, 3));
         (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh, cost))
     };
@@ -120,6 +109,39 @@ fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh, f32) {
         cwbvh.validate(aabbs, false);
     }
     (bvh2, cwbvh, cost)
+}
+
+/// The same PLOC and reinsertion as [`build_cwbvh`], collapsed into a [`Bvh4`] with
+/// leaves of at most [`LEAF_SIZE`] primitives (`params.max_prims_per_leaf` is not
+/// used). A BVH2 deeper than [`MAX_BVH2_DEPTH`] is rebuilt by pairing, as there.
+pub fn build_bvh4(aabbs: &[Aabb], params: BvhBuildParams) -> Bvh4 {
+    let bvh2 = bvh2(aabbs, &params, false)
+        .or_else(|| bvh2(aabbs, &params, true))
+        .expect("pairing alone builds a balanced tree");
+    if cfg!(debug_assertions) && aabbs.len() <= 100_000 {
+        bvh2.validate(aabbs, false, false);
+    }
+    Bvh4::collapse(&bvh2)
+}
+
+/// PLOC over `aabbs`, then reinsertion unless the input proved degenerate; `None` when
+/// reinsertion made the tree deeper than [`MAX_BVH2_DEPTH`] (pairing alone never does).
+fn bvh2(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> Option<Bvh2> {
+    let (mut bvh2, degenerate) = ploc_with(aabbs, params, pair_only);
+    // Reinsertion searches the tree from the root for each node it moves, pruning by
+    // area; on the overlapping boxes that make PLOC stall (nested around a corner)
+    // nothing prunes, and it turns quadratic (obvhs 0.4.0
+    // bvh2/reinsertion.rs `find_reinsertion`): such trees keep PLOC's shape.
+    if !pair_only && !degenerate {
+        ReinsertionOptimizer::default().run(&mut bvh2, params.reinsertion_batch_ratio, None);
+        // Its map from nodes to parents (4 bytes a node, 8 MB at a million
+        // primitives) is not needed by the conversions.
+        bvh2.parents = Vec::new();
+        if bvh2_depth(&bvh2) > MAX_BVH2_DEPTH {
+            return None;
+        }
+    }
+    Some(bvh2)
 }
 
 /// [`ploc`] with `params`' search distance.
@@ -573,6 +595,80 @@ mod tests {
         }
         out.push(sphere);
         out
+    }
+
+    /// The four-wide trees of every input (ordinary ones, coincident boxes, one to five
+    /// boxes): each primitive in exactly one leaf block, every child box holding the
+    /// boxes of all the primitives below it, two to four children per node (one only at
+    /// a root over at most a block), leaf blocks full but for their last lanes, and no
+    /// deeper than the BVH2 it came from.
+    #[test]
+    fn bvh4_trees_hold_every_primitive_once_inside_their_boxes() {
+        let mut inputs = ordinary_inputs();
+        inputs.push(vec![Aabb::new(Vec3A::ZERO, Vec3A::ONE); 5_000]);
+        for n in 1..=5 {
+            inputs.push(inputs[5][..n].to_vec());
+        }
+        for aabbs in &inputs {
+            let params = BvhBuildParams::medium_build();
+            let bvh = build_bvh4(aabbs, params);
+            let mut seen = vec![0u32; aabbs.len()];
+            let mut blocks_seen = vec![false; bvh.blocks.len()];
+            for block in &bvh.blocks {
+                let filled = block.iter().take_while(|&&p| p != u32::MAX).count();
+                assert!(filled > 0 && block[filled..].iter().all(|&p| p == u32::MAX));
+                for &p in &block[..filled] {
+                    seen[p as usize] += 1;
+                }
+            }
+            assert!(seen.iter().all(|&k| k == 1), "every primitive once");
+            // Each child's box against the primitives below it, walked from the root.
+            let mut stack = vec![0u32];
+            while let Some(n) = stack.pop() {
+                let node = &bvh.nodes[n as usize];
+                let children = node.mask.count_ones();
+                assert!(
+                    node.mask == (1 << children) - 1,
+                    "children in the low lanes"
+                );
+                assert!(
+                    (2..=4).contains(&children) || (n == 0 && aabbs.len() <= LEAF_SIZE),
+                    "{children} children"
+                );
+                for lane in 0..children as usize {
+                    let lo = Vec3A::new(node.lo[0][lane], node.lo[1][lane], node.lo[2][lane]);
+                    let hi = Vec3A::new(node.hi[0][lane], node.hi[1][lane], node.hi[2][lane]);
+                    let mut below: Vec<u32> = Vec::new();
+                    let mut todo = vec![node.child[lane]];
+                    while let Some(c) = todo.pop() {
+                        if c & (1 << 31) == 0 {
+                            let inner = &bvh.nodes[c as usize];
+                            todo.extend(&inner.child[..inner.mask.count_ones() as usize]);
+                        } else {
+                            let (first, count) = Bvh4::leaf_blocks(c);
+                            for b in first..first + count {
+                                if c == node.child[lane] {
+                                    assert!(!mem::replace(&mut blocks_seen[b as usize], true));
+                                }
+                                below.extend(
+                                    bvh.blocks[b as usize].iter().filter(|&&p| p != u32::MAX),
+                                );
+                            }
+                        }
+                    }
+                    for &p in &below {
+                        let b = aabbs[p as usize];
+                        assert!(b.min.cmpge(lo).all() && b.max.cmple(hi).all(), "box {p}");
+                    }
+                    if node.child[lane] & (1 << 31) == 0 {
+                        stack.push(node.child[lane]);
+                    }
+                }
+            }
+            assert!(blocks_seen.iter().all(|&b| b), "every block in one leaf");
+            let bvh2 = bvh2(aabbs, &params, false).unwrap();
+            assert!(bvh.depth() <= bvh2_depth(&bvh2), "{} levels", bvh.depth());
+        }
     }
 
     /// On ordinary inputs the build is obvhs's, node for node: the pairing pass never

@@ -1,9 +1,12 @@
-//! Triangle meshes with their own object-space BVH (obvhs CWBVH), built once when the mesh
-//! is loaded and shared by every instance and every frame. Triangles are stored in BVH
-//! leaf order, so traversal indexes them directly with no indirection.
+//! Triangle meshes with their own object-space BVH (a four-wide [`Bvh4`]), built once
+//! when the mesh is loaded and shared by every instance and every frame. Each leaf is a
+//! block of up to four triangles pre-laid for the intersection ([`Tri4`]: a corner and
+//! two edges per triangle, a SIMD lane each), so one ray tests a leaf's triangles at
+//! once; triangles are stored in block order, so a hit's triangle index reads its
+//! vertices and attributes directly.
 
-use crate::bvh::build_cwbvh;
-use obvhs::{BvhBuildParams, cwbvh::CwBvh};
+use crate::bvh::{Bvh4, LEAF_SIZE, build_bvh4};
+use obvhs::BvhBuildParams;
 
 use super::{LocalHit, LocalSurface, triangle};
 use crate::math::{Aabb, Ray4, Vec2, Vec3A, Vec4, dot4};
@@ -23,8 +26,10 @@ pub struct Mesh {
     pub tangents: Vec<glam::Vec4>,
     /// Vertex indices per triangle, in BVH leaf order.
     pub triangles: Vec<[u32; 3]>,
-    /// The object-space BVH over `triangles`.
-    pub bvh: CwBvh,
+    /// The object-space BVH over `triangles`; its leaves name blocks of `tris`.
+    pub bvh: Bvh4,
+    /// The triangles in intersection form, one block per BVH leaf block.
+    tris: Vec<Tri4>,
     /// Object-space bounds.
     pub bounds: Aabb,
 }
@@ -148,20 +153,35 @@ impl Mesh {
             }
             aabbs.push(Aabb::from_points(&[a, b, c]));
         }
-        let bvh = build_cwbvh(&aabbs, BvhBuildParams::medium_build());
-        let triangles = bvh
-            .primitive_indices
+        let bvh = build_bvh4(&aabbs, BvhBuildParams::medium_build());
+        // Triangles in block order; each block's lanes name them in that order.
+        let mut ordered = Vec::with_capacity(triangles.len());
+        let tris = bvh
+            .blocks
             .iter()
-            .map(|&i| triangles[i as usize])
+            .map(|block| {
+                let ids = block.map(|i| {
+                    if i == u32::MAX {
+                        return None;
+                    }
+                    ordered.push(triangles[i as usize]);
+                    Some((ordered.len() - 1) as u32)
+                });
+                Tri4::new(ids.map(|id| {
+                    id.map(|id| (id, ordered[id as usize].map(|k| positions[k as usize])))
+                }))
+            })
             .collect();
-        let bounds = bvh.total_aabb;
+        debug_assert_eq!(ordered.len(), triangles.len());
+        let bounds = bvh.bounds;
         Ok(Mesh {
             positions,
             normals,
             uvs,
             tangents: Vec::new(),
-            triangles,
+            triangles: ordered,
             bvh,
+            tris,
             bounds,
         })
     }
@@ -215,44 +235,53 @@ impl Mesh {
     /// Nearest hit in `(0, t_max)`; `sub` is the triangle index (BVH order).
     #[inline]
     pub fn intersect(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
-        let ray = crate::math::bvh_ray(o, d, t_max);
-        let mut hit = obvhs::ray::RayHit::none();
-        if !self.bvh.ray_traverse(ray, &mut hit, |r, i| {
-            let [a, b, c] = self.corners(i);
-            triangle::intersect_t(r.origin, r.direction, a, b, c, r.tmax)
-        }) {
-            return None;
-        }
-        Some(self.hit_record(hit.primitive_id, o, d, hit.t))
+        let ray = Ray1::new(o, d);
+        let mut best = (f32::INFINITY, u32::MAX);
+        let found = self
+            .bvh
+            .traverse::<false>(o, d, t_max, |first, blocks, mut t| {
+                let mut hit = f32::INFINITY;
+                for tri in &self.tris[first as usize..(first + blocks) as usize] {
+                    if let Some((h, id)) = tri.nearest(&ray, t) {
+                        (t, hit, best) = (h, h, (h, id));
+                    }
+                }
+                hit
+            });
+        found.then(|| self.hit_record(best.1, o, d, best.0))
     }
 
     /// The first triangle found that is hit in `(0, t_max)` (any hit, not the nearest:
     /// traversal stops there).
     #[inline]
     pub fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
-        let ray = crate::math::bvh_ray(o, d, t_max);
+        let ray = Ray1::new(o, d);
         let mut found = None;
-        let miss = self.bvh.ray_traverse_miss(ray, |r, i| {
-            let [a, b, c] = self.corners(i);
-            let t = triangle::intersect_t(r.origin, r.direction, a, b, c, r.tmax);
-            if t < r.tmax {
-                found = Some(i as u32);
+        self.bvh.traverse::<true>(o, d, t_max, |first, blocks, t| {
+            for tri in &self.tris[first as usize..(first + blocks) as usize] {
+                let lanes = tri.hits(&ray, t);
+                if lanes != 0 {
+                    found = Some(tri.id[lanes.trailing_zeros() as usize]);
+                    return 0.0;
+                }
             }
-            t
+            f32::INFINITY
         });
-        if miss { None } else { found }
+        found
     }
 
     /// Calls `f` with the corners of every triangle hit in `(0, t_max)`, in the BVH's
     /// traversal order (one traversal that accepts no hit, so visits them all).
     #[inline]
     pub fn for_each_crossing(&self, o: Vec3A, d: Vec3A, t_max: f32, mut f: impl FnMut([Vec3A; 3])) {
-        let ray = crate::math::bvh_ray(o, d, t_max);
-        self.bvh.ray_traverse_miss(ray, |r, i| {
-            let v = self.corners(i);
-            let [a, b, c] = v;
-            if triangle::intersect_t(r.origin, r.direction, a, b, c, r.tmax) < r.tmax {
-                f(v);
+        let ray = Ray1::new(o, d);
+        self.bvh.traverse::<true>(o, d, t_max, |first, blocks, t| {
+            for tri in &self.tris[first as usize..(first + blocks) as usize] {
+                let mut lanes = tri.hits(&ray, t);
+                while lanes != 0 {
+                    f(self.corners(tri.id[lanes.trailing_zeros() as usize] as usize));
+                    lanes &= lanes - 1;
+                }
             }
             f32::INFINITY
         });
@@ -308,43 +337,156 @@ impl Mesh {
         s
     }
 
-    /// Triangle `i` against the four rays in SIMD lanes: the single-ray test
-    /// ([`triangle::intersect_t`]) with the same operations in the same order per lane, so
-    /// a packet finds the same distances. Shortens `rays.t` and records `i` in `prim` for
-    /// the lanes it hits.
+    /// The triangles of leaf block `block` against the four rays in SIMD lanes, one
+    /// triangle at a time: the single-ray test ([`triangle::intersect_t`]) with the same
+    /// operations in the same order per lane, so a packet finds the same distances.
+    /// Shortens `rays.t` and records the triangle index in `prim` for the lanes a
+    /// triangle hits.
     #[inline(always)]
-    pub(crate) fn triangle4(&self, i: u32, rays: &mut Ray4, prim: &mut [u32; 4]) {
-        let [a, b, c] = self.corners(i as usize);
-        let e1 = splat(a - b);
-        let e2 = splat(c - a);
-        let n = cross(e1, e2);
-        let cv = [
-            Vec4::splat(a.x) - rays.o[0],
-            Vec4::splat(a.y) - rays.o[1],
-            Vec4::splat(a.z) - rays.o[2],
-        ];
-        let r = cross(rays.d, cv);
-        let inv_det = Vec4::ONE / dot4(n, rays.d);
-        let u = dot4(r, e2) * inv_det;
-        let v = dot4(r, e1) * inv_det;
-        let w = Vec4::ONE - u - v;
-        let t = dot4(n, cv) * inv_det;
-        // As in the single-ray test: all three sign bits clear (so -0 is outside).
-        let inside = !(u.is_negative_bitmask() | v.is_negative_bitmask() | w.is_negative_bitmask());
-        let hit = (t.cmpgt(Vec4::ZERO) & t.cmplt(rays.t) & inv_det.is_finite_mask()).bitmask()
-            & inside
-            & 0xf;
-        if hit == 0 {
-            return;
-        }
-        let mask = BVec4A::new(hit & 1 != 0, hit & 2 != 0, hit & 4 != 0, hit & 8 != 0);
-        rays.t = Vec4::select(mask, t, rays.t);
-        for (lane, p) in prim.iter_mut().enumerate() {
-            if hit & (1 << lane) != 0 {
-                *p = i;
+    pub(crate) fn block4(&self, block: u32, rays: &mut Ray4, prim: &mut [u32; 4]) {
+        let tri = &self.tris[block as usize];
+        for k in 0..LEAF_SIZE {
+            let i = tri.id[k];
+            if i == u32::MAX {
+                continue;
+            }
+            let lane = |v: &[Vec4; 3]| {
+                [
+                    Vec4::splat(v[0][k]),
+                    Vec4::splat(v[1][k]),
+                    Vec4::splat(v[2][k]),
+                ]
+            };
+            let (a, e1, e2) = (lane(&tri.v0), lane(&tri.e1), lane(&tri.e2));
+            let n = cross(e1, e2);
+            let cv = [a[0] - rays.o[0], a[1] - rays.o[1], a[2] - rays.o[2]];
+            let r = cross(rays.d, cv);
+            let inv_det = Vec4::ONE / dot4(n, rays.d);
+            let u = dot4(r, e2) * inv_det;
+            let v = dot4(r, e1) * inv_det;
+            let w = Vec4::ONE - u - v;
+            let t = dot4(n, cv) * inv_det;
+            // As in the single-ray test: all three sign bits clear (so -0 is outside).
+            let inside =
+                !(u.is_negative_bitmask() | v.is_negative_bitmask() | w.is_negative_bitmask());
+            let hit = (t.cmpgt(Vec4::ZERO) & t.cmplt(rays.t) & inv_det.is_finite_mask()).bitmask()
+                & inside
+                & 0xf;
+            if hit == 0 {
+                continue;
+            }
+            rays.t = Vec4::select(lanes(hit), t, rays.t);
+            for (lane, p) in prim.iter_mut().enumerate() {
+                if hit & (1 << lane) != 0 {
+                    *p = i;
+                }
             }
         }
     }
+}
+
+/// A ray's origin and direction in every lane, for tests against four triangles.
+struct Ray1 {
+    o: [Vec4; 3],
+    d: [Vec4; 3],
+}
+
+impl Ray1 {
+    #[inline(always)]
+    fn new(o: Vec3A, d: Vec3A) -> Ray1 {
+        Ray1 {
+            o: splat(o),
+            d: splat(d),
+        }
+    }
+}
+
+/// Up to four triangles laid out for the intersection (Embree's `Triangle4`): per lane a
+/// corner `v0` and the edges `v0 − v1` and `v2 − v0`, as [`triangle::intersect_t`]
+/// computes them, so the lanes give its distances bit for bit. An empty lane has zero
+/// edges, which no ray hits (its determinant is zero).
+#[derive(Clone, Copy, Debug)]
+struct Tri4 {
+    v0: [Vec4; 3],
+    e1: [Vec4; 3],
+    e2: [Vec4; 3],
+    /// Per lane, the triangle's index in `Mesh::triangles` (`u32::MAX`: empty).
+    id: [u32; 4],
+}
+
+impl Tri4 {
+    /// The block of the given lanes' triangles (index and corners).
+    fn new(lanes: [Option<(u32, [Vec3A; 3])>; 4]) -> Tri4 {
+        let mut tri = Tri4 {
+            v0: [Vec4::ZERO; 3],
+            e1: [Vec4::ZERO; 3],
+            e2: [Vec4::ZERO; 3],
+            id: [u32::MAX; 4],
+        };
+        for (k, lane) in lanes.iter().enumerate() {
+            let Some((id, [a, b, c])) = *lane else {
+                continue;
+            };
+            let (e1, e2) = (a - b, c - a);
+            for axis in 0..3 {
+                tri.v0[axis][k] = a[axis];
+                tri.e1[axis][k] = e1[axis];
+                tri.e2[axis][k] = e2[axis];
+            }
+            tri.id[k] = id;
+        }
+        tri
+    }
+
+    /// Per lane, the distance of the ray's hit and (bit k for lane k) the lanes hit in
+    /// `(0, t_max)`.
+    #[inline(always)]
+    fn distances(&self, r: &Ray1, t_max: f32) -> (Vec4, u32) {
+        let n = cross(self.e1, self.e2);
+        let c = [
+            self.v0[0] - r.o[0],
+            self.v0[1] - r.o[1],
+            self.v0[2] - r.o[2],
+        ];
+        let rc = cross(r.d, c);
+        let inv_det = Vec4::ONE / dot4(n, r.d);
+        let u = dot4(rc, self.e2) * inv_det;
+        let v = dot4(rc, self.e1) * inv_det;
+        let w = Vec4::ONE - u - v;
+        let t = dot4(n, c) * inv_det;
+        let inside = !(u.is_negative_bitmask() | v.is_negative_bitmask() | w.is_negative_bitmask());
+        let hit = (t.cmpgt(Vec4::ZERO) & t.cmplt(Vec4::splat(t_max)) & inv_det.is_finite_mask())
+            .bitmask()
+            & inside
+            & 0xf;
+        (t, hit)
+    }
+
+    /// The lanes whose triangles the ray hits in `(0, t_max)`.
+    #[inline(always)]
+    fn hits(&self, r: &Ray1, t_max: f32) -> u32 {
+        self.distances(r, t_max).1
+    }
+
+    /// The nearest hit in `(0, t_max)`: its distance and triangle (the lowest lane of
+    /// equals, as a test of the lanes in order would keep).
+    #[inline(always)]
+    fn nearest(&self, r: &Ray1, t_max: f32) -> Option<(f32, u32)> {
+        let (t, hit) = self.distances(r, t_max);
+        if hit == 0 {
+            return None;
+        }
+        let t = Vec4::select(lanes(hit), t, Vec4::INFINITY);
+        let best = t.min_element();
+        let lane = (t.cmpeq(Vec4::splat(best)).bitmask() & hit).trailing_zeros();
+        Some((best, self.id[lane as usize]))
+    }
+}
+
+/// The lanes of bit mask `bits` (bit k for lane k) as a SIMD mask.
+#[inline(always)]
+fn lanes(bits: u32) -> BVec4A {
+    BVec4A::new(bits & 1 != 0, bits & 2 != 0, bits & 4 != 0, bits & 8 != 0)
 }
 
 #[inline(always)]

@@ -87,11 +87,8 @@ fn a_million_coincident_triangles_load_quickly_into_a_shallow_bvh() {
     let mesh = kinescope::scene::obj::parse(Path::new("repeated.obj"), &text).expect("loads");
     eprintln!("{n} repeated faces: loaded in {:?}", start.elapsed());
     assert_eq!(mesh.triangles.len(), n);
-    let depth = cwbvh_depth(&mesh.bvh);
-    assert!(
-        depth <= log2(n) && depth <= MAX_CWBVH_DEPTH,
-        "mesh BVH depth {depth} for {n} faces"
-    );
+    let depth = mesh.bvh.depth();
+    assert!(depth <= log2(n), "mesh BVH depth {depth} for {n} faces");
     let o = Vec3A::new(0.25, 0.25, 2.0);
     let hit = mesh.intersect(o, Vec3A::NEG_Z, f32::INFINITY).expect("hit");
     assert!((hit.t - 2.0).abs() < 1e-6, "t = {}", hit.t);
@@ -127,8 +124,11 @@ fn a_hundred_thousand_vertex_polygon_loads_quickly_into_a_shallow_bvh() {
         "{} triangles",
         mesh.triangles.len()
     );
-    let depth = cwbvh_depth(&mesh.bvh);
-    assert!(depth <= log2(n), "mesh BVH depth {depth} for a {n}-gon");
+    // Logarithmic, not a chain (which would be thousands deep): the four-wide tree
+    // opens its largest boxes first, and around the shared vertex those nest, so it
+    // keeps more levels than a balanced tree would (20 here, against 17).
+    let depth = mesh.bvh.depth();
+    assert!(depth <= 2 * log2(n), "mesh BVH depth {depth} for a {n}-gon");
     for (x, y) in [(0.05, 0.2), (0.5, -0.3), (-0.9, 0.1), (0.1, 0.99)] {
         let hit = mesh.intersect(Vec3A::new(x, y, 1.5), Vec3A::NEG_Z, f32::INFINITY);
         let t = hit.unwrap_or_else(|| panic!("({x}, {y}) missed")).t;

@@ -323,3 +323,174 @@ fn placed_planes_hit_where_their_transform_puts_them() {
     }
     assert!(packet[..3].iter().all(|h| h.is_some()) && packet[3].is_none());
 }
+
+/// A small deterministic generator (xorshift64*), so the mesh test needs no RNG crate.
+struct Xorshift(u64);
+
+impl Xorshift {
+    fn unit(&mut self) -> f32 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.unit()
+    }
+}
+
+/// A mesh's four-wide BVH, its triangle blocks and its packets find what testing every
+/// triangle finds: the same nearest distance to the bit (with a triangle at that
+/// distance), an occluder exactly when something is hit, and every crossing once. The
+/// mesh mixes a flat grid of shared-edge quads (boxes of zero thickness), a fan
+/// around one vertex and a random soup; the rays include axis-parallel ones, rays along
+/// the grid's plane and rays through its vertices.
+#[test]
+fn a_mesh_bvh_finds_what_testing_every_triangle_finds() {
+    let mut rng = Xorshift(0x9E37_79B9_7F4A_7C15);
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    // A 12 x 12 grid of quads in z = 0 over [-3, 3]².
+    let n = 12;
+    for j in 0..=n {
+        for i in 0..=n {
+            positions.push(v(-3.0 + 0.5 * i as f32, -3.0 + 0.5 * j as f32, 0.0));
+        }
+    }
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    for j in 0..n {
+        for i in 0..n {
+            triangles.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+            triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+        }
+    }
+    // A fan of 40 slivers around (0, 0, 1).
+    let hub = positions.len() as u32;
+    positions.push(v(0.0, 0.0, 1.0));
+    for k in 0..=40 {
+        let a = k as f32 / 40.0 * std::f32::consts::PI;
+        positions.push(v(2.0 * a.cos(), 1.0, 1.0 + 2.0 * a.sin()));
+    }
+    for k in 0..40 {
+        triangles.push([hub, hub + 1 + k, hub + 2 + k]);
+    }
+    // A soup of 1,500 random triangles in [-4, 4]³.
+    for _ in 0..1500 {
+        let c = v(rng.range(-4., 4.), rng.range(-4., 4.), rng.range(-4., 4.));
+        let s = rng.range(0.05, 0.8);
+        let base = positions.len() as u32;
+        for _ in 0..3 {
+            positions.push(c + v(rng.range(-s, s), rng.range(-s, s), rng.range(-s, s)));
+        }
+        triangles.push([base, base + 1, base + 2]);
+    }
+    let mesh =
+        kinescope::geometry::Mesh::new(positions, vec![], vec![], triangles).expect("a valid mesh");
+    let corners = |i: usize| mesh.triangles[i].map(|k| mesh.positions[k as usize]);
+    let brute = |o: Vec3A, d: Vec3A, t_max: f32| -> Vec<(f32, usize)> {
+        (0..mesh.triangles.len())
+            .filter_map(|i| {
+                let [a, b, c] = corners(i);
+                let t = triangle::intersect_t(o, d, a, b, c, t_max);
+                (t < t_max).then_some((t, i))
+            })
+            .collect()
+    };
+
+    let mut rays = Vec::new();
+    for k in 0..3000 {
+        let o = v(rng.range(-6., 6.), rng.range(-6., 6.), rng.range(-6., 6.));
+        let d = match k % 6 {
+            // Axis-parallel: two components zero.
+            0 => [Vec3A::X, Vec3A::NEG_Y, Vec3A::Z][k / 6 % 3],
+            // Through a grid vertex.
+            1 => {
+                let target = v(
+                    -3.0 + 0.5 * (k / 6 % 13) as f32,
+                    -3.0 + 0.5 * (k / 78 % 13) as f32,
+                    0.0,
+                );
+                target - o
+            }
+            // In the grid's plane.
+            2 => v(rng.range(-1., 1.), rng.range(-1., 1.), 0.0),
+            _ => v(rng.range(-1., 1.), rng.range(-1., 1.), rng.range(-1., 1.)),
+        };
+        let o = if k % 6 == 2 { v(o.x, o.y, 0.0) } else { o };
+        let t_max = if k % 5 == 0 { rng.range(1., 8.) } else { INF };
+        rays.push((o, d, t_max));
+    }
+    let (mut hits, mut crossings) = (0, 0);
+    for &(o, d, t_max) in &rays {
+        let all = brute(o, d, t_max);
+        let nearest = all.iter().map(|h| h.0).fold(INF, f32::min);
+        let found = mesh.intersect(o, d, t_max);
+        assert_eq!(
+            found.map(|h| h.t.to_bits()),
+            (nearest < INF).then_some(nearest.to_bits()),
+            "nearest hit of ({o}, {d}, {t_max})"
+        );
+        if let Some(h) = found {
+            hits += 1;
+            let [a, b, c] = corners(h.sub as usize);
+            assert_eq!(
+                triangle::intersect_t(o, d, a, b, c, t_max),
+                h.t,
+                "its triangle"
+            );
+        }
+        let occluder = mesh.occluder(o, d, t_max);
+        assert_eq!(
+            occluder.is_some(),
+            !all.is_empty(),
+            "occluder of ({o}, {d}, {t_max})"
+        );
+        if let Some(i) = occluder {
+            assert!(all.iter().any(|h| h.1 == i as usize), "a real occluder");
+        }
+        let mut seen = Vec::new();
+        mesh.for_each_crossing(o, d, t_max, |v| seen.push(v.map(|p| p.to_array())));
+        let mut expected: Vec<_> = all
+            .iter()
+            .map(|h| corners(h.1).map(|p| p.to_array()))
+            .collect();
+        let key = |v: &[[f32; 3]; 3]| v.map(|p| p.map(f32::to_bits));
+        seen.sort_by_key(key);
+        expected.sort_by_key(key);
+        assert_eq!(seen, expected, "crossings of ({o}, {d}, {t_max})");
+        crossings += seen.len();
+    }
+    // The rays do meet the mesh, often several times.
+    assert!(
+        hits > 1000 && crossings > 2000,
+        "{hits} hits, {crossings} crossings"
+    );
+
+    // Packets through the production path, against the same mesh's single rays.
+    let geom = frame_of(
+        instance(
+            Shape::Mesh(std::sync::Arc::new(mesh.clone())),
+            Transform::IDENTITY,
+        ),
+        10.0,
+    );
+    for quad in rays.chunks_exact(4) {
+        let rays: [Ray; 4] = std::array::from_fn(|k| {
+            let (o, d, t_max) = quad[k];
+            Ray {
+                t_max,
+                ..Ray::new(o, d, 0.0)
+            }
+        });
+        let packet = geom.intersect4(&rays);
+        for (r, p) in rays.iter().zip(packet) {
+            let single = mesh.intersect(r.origin, r.dir, r.t_max);
+            assert_eq!(
+                p.map(|h| h.local.t.to_bits()),
+                single.map(|h| h.t.to_bits()),
+                "packet lane {r:?}"
+            );
+        }
+    }
+}

@@ -1,0 +1,538 @@
+//! A four-wide BVH laid out for the CPU (Embree's BVH4, tinybvh's `BVH4_CPU`): each node
+//! holds its four children's boxes as plain floats in SoA form, one SIMD lane per child,
+//! so one ray tests all four children with a few SSE operations and no decoding (obvhs's
+//! CWBVH quantises its eight child boxes to bytes, which suits GPUs, and each visit
+//! decodes them). Leaves are blocks of up to [`LEAF_SIZE`] primitives that the caller
+//! tests together, one primitive per lane (a mesh's `Tri4`).
+//!
+//! The tree is collapsed from the BVH2 that PLOC and reinsertion build
+//! ([`super::build_bvh4`]): each node starts from its BVH2 node's two children and opens
+//! the one of largest surface area until it has four; a subtree of at most `LEAF_SIZE`
+//! primitives becomes a leaf. Nodes are stored parent first, a node's inner children
+//! next to each other.
+//!
+//! Traversal is ordered (nearest child first, the others pushed farthest first with
+//! their entry distances, so a popped node beyond the current hit is skipped) and its
+//! slab test is conservative: the exit distance is widened by `(1 + 2γ₃)` (Ize, "Robust
+//! BVH Ray Traversal", JCGT 2013), so a primitive on a box's face is never culled by
+//! rounding. The stack holds [`STACK`] entries and spills to the heap beyond that (which
+//! a tree of sane depth never needs), so no entry is ever dropped.
+
+use glam::{BVec4A, Vec3A, Vec4};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::node::Bvh2Node;
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use crate::math::Ray4;
+
+/// The most primitives a leaf holds: one block, a lane each.
+pub const LEAF_SIZE: usize = 4;
+
+/// A child code with this bit set is a leaf: its block range is packed below.
+const LEAF: u32 = 1 << 31;
+/// Bits of a leaf code below the block count (less one).
+const COUNT_SHIFT: u32 = 27;
+/// The largest first block a leaf code can name.
+const MAX_BLOCK: u32 = (1 << COUNT_SHIFT) - 1;
+
+/// Entries of the fixed traversal stack: a node pushes at most three, so 64 entries
+/// hold 21 levels of pending siblings.
+const STACK: usize = 64;
+
+/// `1 + 2γ₃` rounded up: the slab test's exit distances carry at most three roundings
+/// (Ize 2013; γₙ = nε / (1 − nε), ε = 2⁻²⁴).
+const ROBUST: f32 = 1.000_000_4;
+
+/// Four children's boxes in SIMD lanes and what each child is.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+pub struct Node4 {
+    /// Lower corners: x, y and z, one lane per child.
+    pub lo: [Vec4; 3],
+    /// Upper corners, likewise.
+    pub hi: [Vec4; 3],
+    /// Per child: an inner node's index, or a leaf's packed block range
+    /// ([`Bvh4::leaf_blocks`]).
+    pub child: [u32; 4],
+    /// Bit k set for the children that exist (a node has two to four).
+    pub mask: u32,
+}
+
+impl Node4 {
+    const EMPTY: Node4 = Node4 {
+        lo: [Vec4::ZERO; 3],
+        hi: [Vec4::ZERO; 3],
+        child: [u32::MAX; 4],
+        mask: 0,
+    };
+
+    fn set(&mut self, lane: usize, b: &Aabb, child: u32) {
+        for axis in 0..3 {
+            self.lo[axis][lane] = b.min[axis];
+            self.hi[axis][lane] = b.max[axis];
+        }
+        self.child[lane] = child;
+        self.mask |= 1 << lane;
+    }
+}
+
+/// A four-wide BVH over primitives `0..n`, whose leaves are blocks of primitive
+/// indices.
+#[derive(Clone, Debug, Default)]
+pub struct Bvh4 {
+    /// Nodes, the root first (none for no primitives).
+    pub nodes: Vec<Node4>,
+    /// Leaf blocks in traversal order: each block's primitives, `u32::MAX` in the lanes
+    /// it leaves empty. Every primitive is in exactly one block.
+    pub blocks: Vec<[u32; LEAF_SIZE]>,
+    /// Bounds of all primitives.
+    pub bounds: Aabb,
+}
+
+/// The traversal stack: `fixed[..sp]` on top of `spill` (used only when `fixed` is
+/// full), entries `(child code, entry distance)`.
+struct Stack {
+    fixed: [(u32, f32); STACK],
+    sp: usize,
+    spill: Vec<(u32, f32)>,
+}
+
+impl Stack {
+    #[inline(always)]
+    fn new() -> Stack {
+        Stack {
+            fixed: [(0, 0.0); STACK],
+            sp: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, entry: (u32, f32)) {
+        // `>=`, not `==`: then the store below needs no bounds check.
+        if self.sp >= STACK {
+            self.spill.extend_from_slice(&self.fixed);
+            self.sp = 0;
+        }
+        self.fixed[self.sp] = entry;
+        self.sp += 1;
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<(u32, f32)> {
+        if self.sp > 0 {
+            self.sp -= 1;
+            Some(self.fixed[self.sp])
+        } else {
+            self.spill.pop()
+        }
+    }
+}
+
+impl Bvh4 {
+    /// The four-wide form of `bvh2` (any BVH2: its leaves may hold several primitives,
+    /// up to `16 · LEAF_SIZE` each).
+    pub fn collapse(bvh2: &Bvh2) -> Bvh4 {
+        let nodes2 = &bvh2.nodes;
+        let Some(root) = nodes2.first() else {
+            return Bvh4::default();
+        };
+        // Primitives under each BVH2 node.
+        let count: Vec<AtomicU32> = (0..nodes2.len()).map(|_| AtomicU32::new(0)).collect();
+        count_below(nodes2, 0, &count, 0);
+        let count: Vec<u32> = count.into_iter().map(AtomicU32::into_inner).collect();
+        let is_leaf =
+            |n: u32| nodes2[n as usize].is_leaf() || count[n as usize] as usize <= LEAF_SIZE;
+
+        let mut out = Bvh4 {
+            nodes: Vec::with_capacity(nodes2.len() / 3 + 1),
+            blocks: Vec::with_capacity(nodes2.len() / 4 + 1),
+            bounds: *root.aabb(),
+        };
+        out.nodes.push(Node4::EMPTY);
+        // (BVH2 node, the Node4 that takes its children).
+        let mut work = vec![(0u32, 0usize)];
+        while let Some((n, at)) = work.pop() {
+            let mut kids = [n; 4];
+            let mut k = 1;
+            if !is_leaf(n) {
+                let first = nodes2[n as usize].first_index;
+                kids[..2].copy_from_slice(&[first, first + 1]);
+                k = 2;
+                while k < 4 {
+                    // Open the inner child of largest area (the first of equals).
+                    let mut best = None;
+                    let mut best_area = f32::NEG_INFINITY;
+                    for (i, &c) in kids[..k].iter().enumerate() {
+                        let area = nodes2[c as usize].aabb().half_area();
+                        if !is_leaf(c) && area > best_area {
+                            best = Some(i);
+                            best_area = area;
+                        }
+                    }
+                    let Some(b) = best else {
+                        break;
+                    };
+                    let first = nodes2[kids[b] as usize].first_index;
+                    kids[b] = first;
+                    kids[k] = first + 1;
+                    k += 1;
+                }
+            }
+            let mut node = Node4::EMPTY;
+            for (lane, &c) in kids[..k].iter().enumerate() {
+                let code = if is_leaf(c) {
+                    out.leaf(bvh2, c)
+                } else {
+                    out.nodes.push(Node4::EMPTY);
+                    work.push((c, out.nodes.len() - 1));
+                    (out.nodes.len() - 1) as u32
+                };
+                node.set(lane, nodes2[c as usize].aabb(), code);
+            }
+            out.nodes[at] = node;
+        }
+        out
+    }
+
+    /// Appends the blocks of the primitives under BVH2 node `n` (in the BVH2's order:
+    /// a BVH2 leaf's own range, or the leaves of a subtree of at most `LEAF_SIZE`
+    /// primitives) and returns their leaf code.
+    fn leaf(&mut self, bvh2: &Bvh2, n: u32) -> u32 {
+        let node = &bvh2.nodes[n as usize];
+        let first = self.blocks.len() as u32;
+        if node.is_leaf() {
+            let range = node.first_index as usize..(node.first_index + node.prim_count) as usize;
+            let prims = &bvh2.primitive_indices[range];
+            let blocks = prims.len().div_ceil(LEAF_SIZE) as u32;
+            assert!(
+                (1..=16).contains(&blocks) && first <= MAX_BLOCK,
+                "a BVH4 leaf of {} primitives at block {first}",
+                prims.len()
+            );
+            for chunk in prims.chunks(LEAF_SIZE) {
+                let mut block = [u32::MAX; LEAF_SIZE];
+                block[..chunk.len()].copy_from_slice(chunk);
+                self.blocks.push(block);
+            }
+            return LEAF | (blocks - 1) << COUNT_SHIFT | first;
+        }
+        // A subtree of at most LEAF_SIZE primitives, so of fewer than 2 · LEAF_SIZE
+        // nodes: walked on a fixed stack.
+        let mut block = [u32::MAX; LEAF_SIZE];
+        let mut filled = 0;
+        let mut stack = [0u32; 2 * LEAF_SIZE];
+        stack[0] = n;
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let node = &bvh2.nodes[stack[sp] as usize];
+            if node.is_leaf() {
+                for k in 0..node.prim_count {
+                    block[filled] = bvh2.primitive_indices[(node.first_index + k) as usize];
+                    filled += 1;
+                }
+            } else {
+                stack[sp] = node.first_index + 1;
+                stack[sp + 1] = node.first_index;
+                sp += 2;
+            }
+        }
+        assert!(first <= MAX_BLOCK, "a BVH4 leaf at block {first}");
+        self.blocks.push(block);
+        LEAF | first
+    }
+
+    /// The first block and the number of blocks of a leaf code.
+    #[inline(always)]
+    pub fn leaf_blocks(code: u32) -> (u32, u32) {
+        (code & MAX_BLOCK, ((code & !LEAF) >> COUNT_SHIFT) + 1)
+    }
+
+    /// Levels of nodes (1 for a root with only leaves; 0 for no primitives).
+    pub fn depth(&self) -> usize {
+        let mut depth = vec![0u32; self.nodes.len()];
+        let mut deepest = 0;
+        for (n, node) in self.nodes.iter().enumerate() {
+            let d = depth[n].max(1);
+            deepest = deepest.max(d);
+            for lane in 0..4 {
+                let c = node.child[lane];
+                if node.mask & (1 << lane) != 0 && c & LEAF == 0 {
+                    assert!(c as usize > n, "a BVH4 child before its parent");
+                    depth[c as usize] = d + 1;
+                }
+            }
+        }
+        deepest as usize
+    }
+
+    /// Walks the leaves that the ray from `o` along `d` may reach in `(0, t_max)`,
+    /// nearest first, calling `leaf(first_block, blocks, t)` for each: it tests the
+    /// leaf's primitives up to `t` and returns the distance of a hit it accepts
+    /// (infinity for none). For the nearest hit (`ANY = false`) each accepted hit
+    /// shortens the walk; for any hit (`ANY = true`) the first ends it. True if a hit
+    /// was accepted.
+    #[inline(always)]
+    pub fn traverse<const ANY: bool>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+        mut leaf: impl FnMut(u32, u32, f32) -> f32,
+    ) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        // +0.0 for -0.0, so an axis-parallel ray's inverse is +∞, as in `math::bvh_ray`.
+        let inv = (d + Vec3A::ZERO).recip();
+        let o = [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)];
+        let inv = [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)];
+        let mut t = t_max;
+        let mut found = false;
+        let mut stack = Stack::new();
+        let mut code = 0u32;
+        loop {
+            if code & LEAF == 0 {
+                let node = &self.nodes[code as usize];
+                let (near, mask) = slab(node, &o, &inv, t);
+                if mask != 0 {
+                    if mask.is_power_of_two() {
+                        code = node.child[mask.trailing_zeros() as usize];
+                        continue;
+                    }
+                    code = push_sorted(node, near, mask, &mut stack);
+                    continue;
+                }
+            } else {
+                let (first, blocks) = Self::leaf_blocks(code);
+                let h = leaf(first, blocks, t);
+                if ANY {
+                    if h < f32::INFINITY {
+                        return true;
+                    }
+                } else if h < t {
+                    t = h;
+                    found = true;
+                }
+            }
+            // The next pending child that the ray may still reach before its hit.
+            loop {
+                match stack.pop() {
+                    Some((c, near)) if ANY || near <= t => {
+                        code = c;
+                        break;
+                    }
+                    Some(_) => {}
+                    None => return found,
+                }
+            }
+        }
+    }
+
+    /// [`Bvh4::traverse`] for four rays as a packet: calls `leaf(first_block, blocks,
+    /// rays, lanes)` for the leaves that the rays of `lanes` (bit k for ray k) may reach
+    /// before their current `rays.t`, which `leaf` may shorten. A lane whose `t` is
+    /// negative takes no part. A node's leaves are tested as soon as it is, nearest
+    /// first; its inner children are pushed, farthest first.
+    #[inline(always)]
+    pub fn traverse4(&self, rays: &mut Ray4, mut leaf: impl FnMut(u32, u32, &mut Ray4, u32)) {
+        if self.nodes.is_empty() {
+            return;
+        }
+        let mut stack = Stack::new();
+        let mut code = 0u32;
+        loop {
+            let node = &self.nodes[code as usize];
+            // Per inner child, the nearest entry of the lanes that reach it; the leaves
+            // reached, nearest first, with their lanes.
+            let mut near = [f32::INFINITY; 4];
+            let mut inner = 0u32;
+            let mut leaves = [(0.0f32, 0u32, 0u32); 4];
+            let mut n_leaves = 0;
+            let mut m = node.mask;
+            while m != 0 {
+                let c = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
+                let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
+                let (entry, hit) = slab4(rays, lo, hi);
+                let lanes = hit.bitmask();
+                if lanes == 0 {
+                    continue;
+                }
+                let nearest = Vec4::select(hit, entry, Vec4::INFINITY).min_element();
+                if node.child[c] & LEAF == 0 {
+                    near[c] = nearest;
+                    inner |= 1 << c;
+                } else {
+                    let mut j = n_leaves;
+                    while j > 0 && leaves[j - 1].0 > nearest {
+                        leaves[j] = leaves[j - 1];
+                        j -= 1;
+                    }
+                    leaves[j] = (nearest, node.child[c], lanes);
+                    n_leaves += 1;
+                }
+            }
+            for &(_, c, lanes) in &leaves[..n_leaves] {
+                let (first, blocks) = Self::leaf_blocks(c);
+                leaf(first, blocks, rays, lanes);
+            }
+            if inner != 0 {
+                code = if inner.is_power_of_two() {
+                    node.child[inner.trailing_zeros() as usize]
+                } else {
+                    push_sorted(node, Vec4::from_array(near), inner, &mut stack)
+                };
+                continue;
+            }
+            // The next pending node that some lane may still reach before its hit.
+            loop {
+                match stack.pop() {
+                    Some((c, entry)) if Vec4::splat(entry).cmple(rays.t).any() => {
+                        code = c;
+                        break;
+                    }
+                    Some(_) => {}
+                    None => return,
+                }
+            }
+        }
+    }
+}
+
+/// Levels of the BVH2 below which [`count_below`] runs on one thread.
+const PARALLEL_LEVELS: u32 = 10;
+
+/// Stores in `count` the number of primitives under each node of the subtree at `n` (a
+/// node at `depth`), and returns the subtree's: its top levels in parallel, each subtree
+/// below them in one walk that needs no recursion (a pre-order list, reversed, puts
+/// children before parents).
+fn count_below(nodes2: &[Bvh2Node], n: u32, count: &[AtomicU32], depth: u32) -> u32 {
+    let node = &nodes2[n as usize];
+    let total = if node.is_leaf() {
+        node.prim_count
+    } else if depth < PARALLEL_LEVELS {
+        let (a, b) = rayon::join(
+            || count_below(nodes2, node.first_index, count, depth + 1),
+            || count_below(nodes2, node.first_index + 1, count, depth + 1),
+        );
+        a + b
+    } else {
+        let mut order = Vec::new();
+        let mut stack = vec![n];
+        while let Some(m) = stack.pop() {
+            order.push(m);
+            let node = &nodes2[m as usize];
+            if !node.is_leaf() {
+                stack.push(node.first_index + 1);
+                stack.push(node.first_index);
+            }
+        }
+        for &m in order.iter().rev() {
+            let node = &nodes2[m as usize];
+            let c = if node.is_leaf() {
+                node.prim_count
+            } else {
+                count[node.first_index as usize].load(Ordering::Relaxed)
+                    + count[node.first_index as usize + 1].load(Ordering::Relaxed)
+            };
+            count[m as usize].store(c, Ordering::Relaxed);
+        }
+        return count[n as usize].load(Ordering::Relaxed);
+    };
+    count[n as usize].store(total, Ordering::Relaxed);
+    total
+}
+
+/// The slab test of one ray (origin and inverse direction splatted) against a node's four
+/// boxes: each child's entry distance and the children the segment `(0, t)` may reach.
+#[inline(always)]
+fn slab(node: &Node4, o: &[Vec4; 3], inv: &[Vec4; 3], t: f32) -> (Vec4, u32) {
+    let t0x = (node.lo[0] - o[0]) * inv[0];
+    let t1x = (node.hi[0] - o[0]) * inv[0];
+    let t0y = (node.lo[1] - o[1]) * inv[1];
+    let t1y = (node.hi[1] - o[1]) * inv[1];
+    let t0z = (node.lo[2] - o[2]) * inv[2];
+    let t1z = (node.hi[2] - o[2]) * inv[2];
+    let near = t0x
+        .min(t1x)
+        .max(t0y.min(t1y))
+        .max(t0z.min(t1z).max(Vec4::ZERO));
+    let far = (t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * Vec4::splat(ROBUST))
+        .min(Vec4::splat(t));
+    (near, near.cmple(far).bitmask() & node.mask)
+}
+
+/// The slab test of four rays against one box: their entry distances and which lanes
+/// may reach it before their `t`.
+#[inline(always)]
+fn slab4(rays: &Ray4, lo: [f32; 3], hi: [f32; 3]) -> (Vec4, BVec4A) {
+    let t0x = (Vec4::splat(lo[0]) - rays.o[0]) * rays.inv[0];
+    let t1x = (Vec4::splat(hi[0]) - rays.o[0]) * rays.inv[0];
+    let t0y = (Vec4::splat(lo[1]) - rays.o[1]) * rays.inv[1];
+    let t1y = (Vec4::splat(hi[1]) - rays.o[1]) * rays.inv[1];
+    let t0z = (Vec4::splat(lo[2]) - rays.o[2]) * rays.inv[2];
+    let t1z = (Vec4::splat(hi[2]) - rays.o[2]) * rays.inv[2];
+    let near = t0x
+        .min(t1x)
+        .max(t0y.min(t1y))
+        .max(t0z.min(t1z).max(Vec4::ZERO));
+    let far = (t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * Vec4::splat(ROBUST)).min(rays.t);
+    (near, near.cmple(far))
+}
+
+/// Of the children in `mask` (two or more), pushes all but the nearest, farthest first,
+/// and returns the nearest's code; equal distances keep lane order.
+#[inline(always)]
+fn push_sorted(node: &Node4, near: Vec4, mut mask: u32, stack: &mut Stack) -> u32 {
+    let near = near.to_array();
+    let mut hits = [(0.0f32, 0u32); 4];
+    let mut n = 0;
+    while mask != 0 {
+        let c = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        // Insertion into the sorted prefix (at most three moves).
+        let mut j = n;
+        while j > 0 && hits[j - 1].0 > near[c] {
+            hits[j] = hits[j - 1];
+            j -= 1;
+        }
+        hits[j] = (near[c], node.child[c]);
+        n += 1;
+    }
+    for &h in hits[1..n].iter().rev() {
+        stack.push((h.1, h.0));
+    }
+    hits[0].1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Past its fixed entries the stack spills to the heap and still pops every entry, in
+    /// the order pushed, reversed.
+    #[test]
+    fn the_stack_spills_and_keeps_every_entry() {
+        let mut stack = Stack::new();
+        for k in 0..5 * STACK as u32 + 3 {
+            stack.push((k, k as f32));
+        }
+        for k in (0..5 * STACK as u32 + 3).rev() {
+            assert_eq!(stack.pop(), Some((k, k as f32)));
+        }
+        assert_eq!(stack.pop(), None);
+    }
+
+    /// Leaf codes name the blocks they were given.
+    #[test]
+    fn leaf_codes_round_trip() {
+        for (first, count) in [(0, 1), (7, 4), (MAX_BLOCK, 16), (123_456, 9)] {
+            let code = LEAF | (count - 1) << COUNT_SHIFT | first;
+            assert_eq!(Bvh4::leaf_blocks(code), (first, count));
+        }
+    }
+}
