@@ -160,15 +160,15 @@ impl Mesh {
             .blocks
             .iter()
             .map(|block| {
-                let ids = block.map(|i| {
-                    if i == u32::MAX {
-                        return None;
-                    }
-                    ordered.push(triangles[i as usize]);
-                    Some((ordered.len() - 1) as u32)
-                });
-                Tri4::new(ids.map(|id| {
-                    id.map(|id| (id, ordered[id as usize].map(|k| positions[k as usize])))
+                Tri4::new(block.map(|i| {
+                    (i != u32::MAX).then(|| {
+                        let tri = triangles[i as usize];
+                        ordered.push(tri);
+                        (
+                            (ordered.len() - 1) as u32,
+                            tri.map(|k| positions[k as usize]),
+                        )
+                    })
                 }))
             })
             .collect();
