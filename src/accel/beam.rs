@@ -10,7 +10,7 @@
 //! pyramid's planes, with slack), so every ray gets exactly the answer a full traversal
 //! would give.
 
-use obvhs::cwbvh::CwBvh;
+use crate::bvh::Bvh4;
 
 use crate::math::{Aabb, Vec3A};
 
@@ -178,38 +178,42 @@ impl Candidates {
     }
 }
 
-/// Collects into `out` the primitives of `bvh` in leaves whose (quantised, conservative)
-/// bounds overlap `beam` and that pass `keep` (leaves hold up to three primitives, so
-/// `keep` tests each one's own bounds); false if there are more than fit (or the stack overflows).
+/// Collects into `out` the primitives of `bvh` (a tree of single-primitive leaves) whose
+/// bounds overlap `beam` and that pass `keep`; false if there are more than fit.
 pub(crate) fn gather(
-    bvh: &CwBvh,
+    bvh: &Bvh4,
     beam: &Beam,
     out: &mut Candidates,
     keep: impl Fn(usize) -> bool,
 ) -> bool {
     const STACK: usize = 96;
+    if bvh.nodes.is_empty() {
+        return true;
+    }
     let mut stack = [0u32; STACK];
     let mut top = 1;
     // Node 0 is the root.
     while top > 0 {
         top -= 1;
         let node = &bvh.nodes[stack[top] as usize];
-        for child in 0..8 {
-            if node.is_child_empty(child) || !beam.overlaps(&node.child_aabb(child)) {
+        for child in 0..4 {
+            if node.mask & (1 << child) == 0 || !beam.overlaps(&node.child_aabb(child)) {
                 continue;
             }
-            if node.is_leaf(child) {
-                let (start, count) = node.child_primitives(child);
+            let code = node.child[child];
+            if Bvh4::is_leaf(code) {
+                let (start, count) = Bvh4::leaf_range(code);
                 for id in start..start + count {
                     if keep(id as usize) && !out.push(id) {
                         return false;
                     }
                 }
             } else {
+                // A full stack gives up (the caller then traces each ray on its own).
                 if top == STACK {
                     return false;
                 }
-                stack[top] = node.child_node_index(child);
+                stack[top] = code;
                 top += 1;
             }
         }

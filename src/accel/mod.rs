@@ -1,10 +1,9 @@
-//! Acceleration: the per-frame top-level BVH (obvhs CWBVH) over instance bounds swept
-//! over the shutter, and the ray queries against it. The only module that names obvhs
-//! traversal; the renderer asks it questions (nearest hit, is this light visible, the
-//! surface here) and does not know how they are answered.
+//! Acceleration: the per-frame top-level BVH (a four-wide [`Bvh4`] of single-instance
+//! leaves) over instance bounds swept over the shutter, and the ray queries against it.
+//! The renderer asks it questions (nearest hit, is this light visible, the surface here)
+//! and does not know how they are answered.
 //!
-//! obvhs's built-in TLAS/BLAS traversal does not move rays into instance space, so the
-//! top-level closure here does: it takes the ray into the instance's object space at the
+//! The top-level leaf test takes the ray into the instance's object space at the
 //! ray's time (through the inverse transform), then intersects the shape there, which for
 //! meshes means traversing the mesh's own object-space BVH (built once, see
 //! `geometry::mesh`). Object-space directions are not renormalised, so `t` is the same
@@ -18,7 +17,8 @@
 //!   (small frames slab-test their few bounds at once, others traverse the BVH);
 //! - `closest.rs`: nearest hits; `shadow.rs`: occlusion, the shadow cache and
 //!   [`Visibility`] (beams, see `beam.rs`, and SIMD lanes behind one call);
-//! - `packet.rs`: four rays through a CWBVH; `surface.rs`: the world-space surface at a hit.
+//! - `packet.rs`: four rays against a mesh instance; `surface.rs`: the world-space surface
+//!   at a hit.
 //!
 //! Depends on `geometry` (the shapes' kernels), `motion` (placements) and `math`; nothing
 //! here reads the frame snapshot, materials or lights.
@@ -32,8 +32,8 @@ mod walk;
 
 use std::sync::{Arc, Mutex};
 
-use crate::bvh::{build_cwbvh_with_cost, refit};
-use obvhs::{BvhBuildParams, cwbvh::CwBvh};
+use crate::bvh::{Bvh4, build_bvh4_single};
+use obvhs::BvhBuildParams;
 
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
 use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4};
@@ -201,15 +201,12 @@ pub struct Geometry {
     plane_eqs: Vec<Option<Vec4>>,
     /// BVH leaf slot to primitive.
     pub leaves: Vec<Leaf>,
-    /// World bounds (swept over the shutter) per entry, in the order the build was given
-    /// them ([`Geometry::slot_bounds`] finds a slot's).
-    bounds: Vec<Aabb>,
     /// For frames of at most [`FLAT`] leaves, which rays test without the BVH: their
     /// bounds padded against rounding (empty otherwise).
     flat: FlatBounds,
     /// Top-level BVH over the leaves (None when there are none), shared with the
     /// [`TopLevel`] that keeps it for the next frame.
-    pub top: Option<Arc<CwBvh>>,
+    pub top: Option<Arc<Bvh4>>,
     /// Per material, what shadow rays crossing it keep (`None`: it blocks them); empty
     /// when no material lets shadow rays through.
     filters: Vec<Option<ShadowFilter>>,
@@ -225,7 +222,8 @@ pub struct Geometry {
 /// allocation of a million instances is faulted in page by page (a tenth of a
 /// refitting frame at 1M), while these pages are already there. Only refitting frames
 /// take them; a frame that rebuilds its tree lets them go first, so they never add to
-/// the build's peak memory.
+/// the build's peak memory. The bounds a frame's tree was refitted to come back as soon
+/// as it is (the tree holds its own boxes).
 #[derive(Debug, Default)]
 pub struct Spares {
     spheres: Vec<Placed<f32>>,
@@ -241,11 +239,9 @@ impl Drop for Geometry {
         // Emptied here, on the thread that drops the frame, not in the next build.
         self.spheres.clear();
         self.leaves.clear();
-        self.bounds.clear();
         if let Ok(mut spares) = recycle.lock() {
             spares.spheres = std::mem::take(&mut self.spheres);
             spares.leaves = std::mem::take(&mut self.leaves);
-            spares.bounds = std::mem::take(&mut self.bounds);
         }
     }
 }
@@ -267,7 +263,7 @@ pub struct TopLevel {
 
 #[derive(Clone, Debug)]
 struct Kept {
-    bvh: Arc<CwBvh>,
+    bvh: Arc<Bvh4>,
     /// Primitives it was built over.
     len: usize,
     /// Its surface-area cost when built.
@@ -293,6 +289,13 @@ pub enum TreeUpdate {
 /// since it was built is rebuilt.
 pub const REBUILD_GROWTH: f32 = 0.15;
 
+/// Frames of more bounded primitives than this fold the top level's subtrees of up to
+/// three primitives into single leaves ([`Bvh4::collapse_single`]): a third fewer nodes
+/// (a million instances' tree takes 29 MB instead of 60), for testing up to three
+/// instances where their leaf's box is crossed. Smaller frames keep every instance's
+/// own box: their trees are small, and the box tests are cheaper than instance tests.
+pub const FOLD_ABOVE: usize = 1 << 16;
+
 impl TopLevel {
     /// An empty vector for the frame's bounds: the last frame's, when it has been
     /// dropped.
@@ -303,38 +306,51 @@ impl TopLevel {
             .unwrap_or_default()
     }
 
-    /// The spare arrays, taken (empty when the last frame is still alive).
+    /// The spare arrays of the last frame, taken (empty when it is still alive).
     fn take_spares(&self) -> Spares {
         self.spares
             .lock()
-            .map(|mut s| std::mem::take(&mut *s))
+            .map(|mut s| Spares {
+                spheres: std::mem::take(&mut s.spheres),
+                leaves: std::mem::take(&mut s.leaves),
+                bounds: Vec::new(),
+            })
             .unwrap_or_default()
     }
 
-    /// The tree over `bounds`: the kept one refitted, or a new one.
-    fn tree(&mut self, bounds: &[Aabb]) -> Arc<CwBvh> {
+    /// The tree over `bounds`: the kept one refitted (and `bounds` kept, emptied, for
+    /// the next frame), or a new one (and `bounds` freed as soon as it is built on).
+    fn tree(&mut self, mut bounds: Vec<Aabb>) -> Arc<Bvh4> {
         if let Some(k) = &mut self.kept
             && k.len == bounds.len()
         {
             // In place when the last frame's snapshot has let go of it.
-            let bvh = Arc::make_mut(&mut k.bvh);
-            if let Some(cost) = refit(bvh, bounds) {
-                let growth = cost / k.built_cost.max(f32::MIN_POSITIVE);
-                if growth <= 1.0 + REBUILD_GROWTH {
-                    self.last = TreeUpdate::Refit { growth };
-                    return k.bvh.clone();
+            let cost = Arc::make_mut(&mut k.bvh).refit(&bounds);
+            let growth = cost / k.built_cost.max(f32::MIN_POSITIVE);
+            if growth <= 1.0 + REBUILD_GROWTH {
+                self.last = TreeUpdate::Refit { growth };
+                bounds.clear();
+                if let Ok(mut s) = self.spares.lock() {
+                    s.bounds = bounds;
                 }
+                return k.bvh.clone();
             }
         }
         // The spares are not needed by a frame that rebuilds (it is rare) and would only
         // add to the build's peak.
         drop(self.take_spares());
+        if let Ok(mut s) = self.spares.lock() {
+            s.bounds = Vec::new();
+        }
+        let len = bounds.len();
         // Favour build speed (PLOC, light reinsertion): most frames refit it.
-        let (bvh, built_cost) = build_cwbvh_with_cost(bounds, BvhBuildParams::very_fast_build());
+        let fold = if len > FOLD_ABOVE { 3 } else { 1 };
+        let bvh = build_bvh4_single(bounds, BvhBuildParams::very_fast_build(), fold);
+        let built_cost = bvh.cost();
         let bvh = Arc::new(bvh);
         self.kept = Some(Kept {
             bvh: bvh.clone(),
-            len: bounds.len(),
+            len,
             built_cost,
         });
         self.last = TreeUpdate::Built;
@@ -434,11 +450,11 @@ impl Geometry {
             return g;
         }
         let recycle = top.spares.clone();
-        let tree = top.tree(&bounds);
+        let tree = top.tree(bounds);
         let spares = top.take_spares();
         g.recycle = Some(recycle);
         let top = tree;
-        let order = &top.primitive_indices;
+        let order = &top.prims;
         let kind = |shape: &Shape| match shape {
             Shape::Cuboid { .. } => Kind::Cuboid,
             Shape::Triangle { .. } => Kind::Triangle,
@@ -448,7 +464,7 @@ impl Geometry {
         };
         // Kinds in entry order first (a sequential read of the entries), so the passes
         // below in leaf order only touch each entry once, for its own kind.
-        let by_entry: Vec<Kind> = tabulate(bounds.len(), |i| kind(entries.shape(i)));
+        let by_entry: Vec<Kind> = tabulate(order.len(), |i| kind(entries.shape(i)));
         // Per kind, the entries of that kind in leaf order.
         let mut of_kind: [Vec<u32>; 4] = Default::default();
         g.leaves = spares.leaves;
@@ -459,10 +475,9 @@ impl Geometry {
             Leaf::new(k, list.len() - 1)
         }));
         if order.len() <= FLAT {
-            let in_slots: Vec<Aabb> = order.iter().map(|&i| bounds[i as usize]).collect();
-            g.flat = FlatBounds::new(&in_slots);
+            let slots: Vec<u32> = (0..order.len() as u32).collect();
+            g.flat = FlatBounds::new(&top.leaf_boxes(&slots));
         }
-        g.bounds = bounds;
         // Each kind's array in leaf order, copied in parallel (an indexed collect).
         fn fill<S: Send, E: Entries + ?Sized>(
             into: Vec<Placed<S>>,
@@ -522,14 +537,11 @@ impl Geometry {
         g
     }
 
-    /// World bounds (swept over the shutter) of the primitive in leaf slot `slot`.
-    #[inline]
-    pub fn slot_bounds(&self, slot: usize) -> &Aabb {
-        let entry = self
-            .top
-            .as_ref()
-            .map_or(slot, |t| t.primitive_indices[slot] as usize);
-        &self.bounds[entry]
+    /// World bounds (swept over the shutter) of the primitive in leaf slot `slot`, as
+    /// the top-level tree holds them: a search of the tree, for tests and inspection.
+    pub fn slot_bounds(&self, slot: usize) -> Option<Aabb> {
+        let top = self.top.as_ref()?;
+        (slot < self.leaves.len()).then(|| top.leaf_boxes(&[slot as u32])[0])
     }
 
     /// Number of bounded primitives (BVH leaves).

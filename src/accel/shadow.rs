@@ -146,13 +146,11 @@ impl Geometry {
             .collect();
         let n = self.leaves.len() as u32;
         self.filtering = Filtering {
-            bounds: if slots.len() <= FEW_FILTERS {
-                slots
-                    .iter()
-                    .map(|&s| padded(self.slot_bounds(s as usize)))
-                    .collect()
-            } else {
-                Vec::new()
+            bounds: match &self.top {
+                Some(top) if slots.len() <= FEW_FILTERS => {
+                    top.leaf_boxes(&slots).iter().map(padded).collect()
+                }
+                _ => Vec::new(),
             },
             slots,
             planes: (0..self.planes.len() as u32)
@@ -408,9 +406,7 @@ impl Geometry {
             }
         }
         if let Some(top) = &self.top
-            && !beam::gather(top, beam, &mut out, |id| {
-                !skip(self.material(id as u32)) && beam.overlaps(self.slot_bounds(id))
-            })
+            && !beam::gather(top, beam, &mut out, |id| !skip(self.material(id as u32)))
         {
             return None;
         }

@@ -6,8 +6,7 @@
 //! and rays in SIMD lanes respectively.
 
 use super::Geometry;
-use super::packet::traverse4;
-use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4, bvh_ray};
+use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4};
 
 /// Frames with at most this many bounded primitives skip the top-level BVH: each ray
 /// slab-tests their bounds (all at once, in SIMD lanes), which costs less than setting up
@@ -127,13 +126,20 @@ impl Geometry {
         let Some(top) = &self.top else {
             return false;
         };
-        let bray = bvh_ray(r.origin, r.dir, t_max);
-        if ANY {
-            !top.ray_traverse_miss(bray, |_, i| leaf(i, t_max))
-        } else {
-            let mut hit = obvhs::ray::RayHit::none();
-            top.ray_traverse(bray, &mut hit, |br, i| leaf(i, br.tmax))
-        }
+        top.traverse::<ANY>(r.origin, r.dir, t_max, |first, n, mut t| {
+            let mut best = f32::INFINITY;
+            for slot in first..first + n {
+                let h = leaf(slot as usize, t);
+                if h < t {
+                    if ANY {
+                        return h;
+                    }
+                    t = h;
+                    best = h;
+                }
+            }
+            best
+        })
     }
 
     /// [`Geometry::walk`] for the nearest hits of four rays as a packet: calls
@@ -151,7 +157,11 @@ impl Geometry {
                 }
             }
         } else if let Some(top) = &self.top {
-            traverse4(top, rays, leaf);
+            top.traverse4(rays, |first, n, rays, lanes| {
+                for slot in first..first + n {
+                    leaf(slot, rays, lanes);
+                }
+            });
         }
     }
 }

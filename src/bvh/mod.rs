@@ -1,6 +1,9 @@
-//! BVH construction: obvhs 0.4's `build_cwbvh` pipeline (PLOC → parallel reinsertion →
-//! BVH2-to-CWBVH conversion, cwbvh/builder.rs:95-123), with a PLOC that cannot stall
-//! and the conversion run in parallel ([`convert`]: obvhs's tree, node for node).
+//! BVH construction: obvhs 0.4's PLOC and parallel reinsertion (the first two steps of
+//! its `build_cwbvh`, cwbvh/builder.rs:95-123), with a PLOC that cannot stall, then the
+//! BVH2 collapsed into the four-wide [`Bvh4`] that Kinescope traverses (meshes with
+//! blocks of four triangles, the top level with single instances; see `wide`). obvhs's
+//! own CWBVH conversion and traversal are no longer used: the four-wide layout traces
+//! faster on the CPU (docs/PERFORMANCE.md).
 //!
 //! **The cause, in obvhs 0.4.0.** PLOC merges two clusters only when each is the
 //! other's best neighbour (ploc/mod.rs:427), and it breaks ties towards the later
@@ -12,43 +15,33 @@
 //! the last pair agrees: one merge per pass of the loop at ploc/mod.rs:394-497, so n
 //! passes of O(n) work (quadratic) and a BVH2 that is a chain of depth n. Runs where the
 //! pair cost falls monotonically (boxes nested around a corner, as the triangles of a
-//! fan-triangulated polygon; geometrically spaced boxes) stall the same way. The chain
-//! then overflows the thread stack in the conversion, which recurses once per level:
-//! `calculate_cost_impl` (cwbvh/bvh2_to_cwbvh.rs:220), `convert_to_cwbvh_impl` (:75),
-//! `get_children` (:346), `count_primitives` (:197), and in the debug-build checks
-//! `Bvh2::validate_impl` (bvh2/mod.rs:913) and `CwBvh::validate_impl` /
-//! `calculate_max_depth` (cwbvh/mod.rs:796, 911). A CWBVH of more levels than the
-//! 32-entry traversal stack (cwbvh/mod.rs:60) would also lose nodes when traversed:
-//! `StackStack::push` on a full stack overwrites its top (faststack.rs:302).
+//! fan-triangulated polygon; geometrically spaced boxes) stall the same way. Such a
+//! chain also defeats every depth-bounded walk (obvhs's recursive conversion and
+//! checks, fixed traversal stacks).
 //!
-//! **The work-around.** [`build_cwbvh`] runs the same PLOC (same Morton sort, costs and
-//! tie rule), so ordinary inputs get obvhs's tree node for node (a test checks it), and
+//! **The work-around.** [`bvh2`] runs the same PLOC (same Morton sort, costs and tie
+//! rule), so ordinary inputs get obvhs's tree node for node (a test checks it), and
 //! follows a stalled pass with one that pairs the clusters in Morton order, halving
 //! their number. A pass stalls when it merges fewer than one cluster in [`STALL`]; once a
 //! pass has stalled, or the build has gone over an ordinary build's budget of work and
 //! passes, when it merges fewer than one in `DEGENERATE_STALL`. So the merging is
 //! O(n) work per budget and O(log n) passes deep, the whole build O(n log n). Reinsertion
 //! may deepen the tree where the SAH asks (it prefers chains for geometric spacing): a
-//! BVH2 deeper than [`MAX_BVH2_DEPTH`] (the recursion the conversion may do) or a CWBVH
-//! deeper than [`MAX_CWBVH_DEPTH`] is rebuilt by pairing alone, a balanced tree of depth
-//! ⌈log2 n⌉ + 1. Nothing here recurses.
+//! BVH2 deeper than [`MAX_BVH2_DEPTH`] is rebuilt by pairing alone, a balanced tree of
+//! depth ⌈log2 n⌉ + 1. Nothing here recurses.
 
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::bvh2::{Bvh2, DEFAULT_MAX_STACK_DEPTH};
-use obvhs::cwbvh::CwBvh;
 use obvhs::ploc::morton::morton_encode_u64_unorm;
 use obvhs::ploc::{PlocSearchDistance, SortPrecision};
 use rayon::prelude::*;
 
-mod convert;
-mod refit;
 mod wide;
 
-pub use refit::refit;
-pub use wide::{Bvh4, LEAF_SIZE, Node4};
+pub use wide::{Bvh4, LEAF_SIZE, Node4, PRIM_COST};
 
 /// A PLOC pass over at least `MIN_STALL_COUNT` clusters that merges fewer than one in
 /// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build
@@ -67,61 +60,36 @@ const DEGENERATE_STALL: usize = 4;
 const WORK_BUDGET: usize = 8;
 const PASS_BUDGET: usize = DEFAULT_MAX_STACK_DEPTH;
 
-/// The deepest BVH2 handed to obvhs's recursive conversion (one stack frame per level,
-/// a few hundred bytes each): deeper ones are rebuilt balanced.
+/// The deepest BVH2 kept after reinsertion (obvhs's debug checks recurse once per
+/// level, and deep trees trace slowly): deeper ones are rebuilt balanced.
 pub const MAX_BVH2_DEPTH: usize = 256;
 
-/// Levels of CWBVH nodes that obvhs's traversal can walk: its stack holds 32 entries
-/// (cwbvh/mod.rs:60), at most one per level above the current node, and `push` on a
-/// full stack overwrites the top (our packet and beam walks spill or give up instead).
-/// A deeper tree is rebuilt balanced.
-pub const MAX_CWBVH_DEPTH: usize = 30;
-
-/// obvhs's `build_cwbvh(primitives, params, ..)` (cwbvh/builder.rs:95) on `aabbs`, with a
-/// PLOC that cannot stall: the same tree on ordinary inputs, O(n log n) time and a
-/// bounded depth on any input. `params.pre_split` is ignored, as in obvhs; the Morton
-/// codes are 64-bit whatever `params.sort_precision` (Kinescope asks for 64).
-pub fn build_cwbvh(aabbs: &[Aabb], params: BvhBuildParams) -> CwBvh {
-    build(aabbs, params).1
-}
-
-/// [`build_cwbvh`], with the tree's surface-area cost as [`refit`] reports it (summed by
-/// the conversion, so the caller needs no refit to learn it).
-pub fn build_cwbvh_with_cost(aabbs: &[Aabb], params: BvhBuildParams) -> (CwBvh, f32) {
-    let (_, bvh, cost) = build(aabbs, params);
-    (bvh, cost)
-}
-
-/// [`build_cwbvh_with_cost`], with the BVH2 it converted.
-fn build(aabbs: &[Aabb], params: BvhBuildParams) -> (Bvh2, CwBvh, f32) {
-    let build = |pair_only: bool| {
-        let bvh2 = bvh2(aabbs, &params, pair_only)?;
-        let (cwbvh, cost) = convert::convert(&bvh2, params.max_prims_per_leaf.clamp(1, 3));
-        (pair_only || cwbvh_depth(&cwbvh) <= MAX_CWBVH_DEPTH).then_some((bvh2, cwbvh, cost))
-    };
-    let (bvh2, cwbvh, cost) = build(false)
-        .or_else(|| build(true))
-        .expect("pairing alone builds a balanced tree");
-    // obvhs's own checks, as its `build_cwbvh` runs them in debug builds (they walk every
-    // node into hash sets: skipped on large inputs to keep debug builds usable).
-    if cfg!(debug_assertions) && aabbs.len() <= 100_000 {
-        bvh2.validate(aabbs, false, false);
-        cwbvh.validate(aabbs, false);
-    }
-    (bvh2, cwbvh, cost)
-}
-
-/// The same PLOC and reinsertion as [`build_cwbvh`], collapsed into a [`Bvh4`] with
+/// PLOC and reinsertion over `aabbs` (obvhs's, that cannot stall), collapsed into a [`Bvh4`] with
 /// leaves of at most [`LEAF_SIZE`] primitives (`params.max_prims_per_leaf` is not
 /// used). A BVH2 deeper than [`MAX_BVH2_DEPTH`] is rebuilt by pairing, as there.
 pub fn build_bvh4(aabbs: &[Aabb], params: BvhBuildParams) -> Bvh4 {
-    let bvh2 = bvh2(aabbs, &params, false)
-        .or_else(|| bvh2(aabbs, &params, true))
+    Bvh4::collapse(&checked_bvh2(aabbs, &params))
+}
+
+/// [`build_bvh4`] with leaves of single primitives, subtrees of up to `fold` folded
+/// into one leaf ([`Bvh4::collapse_single`]): the top level's tree over instances. It
+/// takes the bounds and frees them once the BVH2 is built, before the collapse: the tree
+/// keeps each leaf's box in its lane, and a million bounds are 32 MB.
+pub fn build_bvh4_single(aabbs: Vec<Aabb>, params: BvhBuildParams, fold: usize) -> Bvh4 {
+    let bvh2 = checked_bvh2(&aabbs, &params);
+    drop(aabbs);
+    Bvh4::collapse_single(&bvh2, fold)
+}
+
+/// [`bvh2`], rebuilt by pairing when too deep, with obvhs's checks in debug builds.
+fn checked_bvh2(aabbs: &[Aabb], params: &BvhBuildParams) -> Bvh2 {
+    let bvh2 = bvh2(aabbs, params, false)
+        .or_else(|| bvh2(aabbs, params, true))
         .expect("pairing alone builds a balanced tree");
     if cfg!(debug_assertions) && aabbs.len() <= 100_000 {
         bvh2.validate(aabbs, false, false);
     }
-    Bvh4::collapse(&bvh2)
+    bvh2
 }
 
 /// PLOC over `aabbs`, then reinsertion unless the input proved degenerate; `None` when
@@ -154,25 +122,6 @@ fn ploc_with(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> (Bvh2,
         PlocSearchDistance::High => ploc::<24>(aabbs, params, pair_only),
         PlocSearchDistance::VeryHigh => ploc::<32>(aabbs, params, pair_only),
     }
-}
-
-/// Levels of nodes in `bvh` (1 for a root with only leaves; 0 for an empty BVH), in one
-/// pass without recursion: obvhs's conversion places a node's children after it.
-pub fn cwbvh_depth(bvh: &CwBvh) -> usize {
-    let mut depth = vec![0u32; bvh.nodes.len()];
-    let mut deepest = 0;
-    for (n, node) in bvh.nodes.iter().enumerate() {
-        let d = depth[n].max(1);
-        deepest = deepest.max(d);
-        for child in 0..8 {
-            if !node.is_child_empty(child) && !node.is_leaf(child) {
-                let c = node.child_node_index(child) as usize;
-                assert!(c > n, "a CWBVH child before its parent");
-                depth[c] = d + 1;
-            }
-        }
-    }
-    deepest as usize
 }
 
 /// Levels of nodes in `bvh` (1 for a single leaf), counted without recursion.
@@ -645,7 +594,7 @@ mod tests {
                             let inner = &bvh.nodes[c as usize];
                             todo.extend(&inner.child[..inner.mask.count_ones() as usize]);
                         } else {
-                            let (first, count) = Bvh4::leaf_blocks(c);
+                            let (first, count) = Bvh4::leaf_range(c);
                             for b in first..first + count {
                                 if c == node.child[lane] {
                                     assert!(!mem::replace(&mut blocks_seen[b as usize], true));
@@ -671,7 +620,7 @@ mod tests {
         }
     }
 
-    /// On ordinary inputs the build is obvhs's, node for node: the pairing pass never
+    /// On ordinary inputs the BVH2 is obvhs's, node for node: the pairing pass never
     /// triggers and the PLOC is the same.
     #[test]
     fn ordinary_inputs_get_obvhs_s_tree() {
@@ -680,19 +629,31 @@ mod tests {
                 BvhBuildParams::very_fast_build(),
                 BvhBuildParams::medium_build(),
             ] {
-                let ours = build_cwbvh(&aabbs, params);
-                let theirs = obvhs::cwbvh::builder::build_cwbvh(
+                let ours = bvh2(&aabbs, &params, false).unwrap();
+                let mut theirs = obvhs::ploc::PlocBuilder::with_capacity(aabbs.len()).build(
+                    params.ploc_search_distance,
                     &aabbs,
-                    params,
-                    &mut std::time::Duration::default(),
+                    (0..aabbs.len() as u32).collect::<Vec<_>>(),
+                    params.sort_precision,
+                    params.search_depth_threshold,
+                );
+                ReinsertionOptimizer::default().run(
+                    &mut theirs,
+                    params.reinsertion_batch_ratio,
+                    None,
                 );
                 assert!(
                     ours.primitive_indices == theirs.primitive_indices,
                     "{} boxes",
                     aabbs.len()
                 );
-                assert!(ours.nodes == theirs.nodes, "{} boxes", aabbs.len());
-                assert_eq!(ours.total_aabb, theirs.total_aabb);
+                let nodes = |b: &Bvh2| -> Vec<(Aabb, u32, u32)> {
+                    b.nodes
+                        .iter()
+                        .map(|n| (*n.aabb(), n.prim_count, n.first_index))
+                        .collect()
+                };
+                assert!(nodes(&ours) == nodes(&theirs), "{} boxes", aabbs.len());
             }
         }
     }
@@ -700,34 +661,36 @@ mod tests {
     /// Builds over `aabbs` and checks the result: a build in `secs`, every primitive
     /// once, a PLOC tree of depth within `2 log2 n + 16` (O(log n): once degenerate, a
     /// pass that does not merge a quarter is followed by a pairing pass), a BVH2 after
-    /// reinsertion (which may deepen it where the SAH asks) that obvhs's recursive
-    /// conversion takes, a CWBVH that obvhs's traversal stack holds, and the cost a
-    /// refit reports, to the bit.
-    fn check_build(aabbs: &[Aabb], params: BvhBuildParams, secs: f32) -> CwBvh {
+    /// reinsertion (which may deepen it where the SAH asks) within [`MAX_BVH2_DEPTH`],
+    /// four-wide trees no deeper, and the cost a refit to the same bounds reports, to
+    /// the bit.
+    fn check_build(aabbs: &[Aabb], params: BvhBuildParams, secs: f32) {
         let n = aabbs.len();
         let start = Instant::now();
-        let (bvh2, cwbvh, cost) = build(aabbs, params);
+        let bvh2 = checked_bvh2(aabbs, &params);
+        let wide = Bvh4::collapse(&bvh2);
+        let single = Bvh4::collapse_single(&bvh2, 3);
         let took = start.elapsed();
         assert!(took.as_secs_f32() < secs, "{n} boxes took {took:?}");
-        let refitted = refit(&mut cwbvh.clone(), aabbs);
-        assert_eq!(
-            refitted.map(f32::to_bits),
-            Some(cost.to_bits()),
-            "{n} boxes"
-        );
-        let mut seen = vec![false; n];
-        for &i in &cwbvh.primitive_indices {
-            assert!(!mem::replace(&mut seen[i as usize], true), "{i} twice");
+        for bvh in [&wide, &single] {
+            assert_eq!(
+                bvh.clone().refit(aabbs).to_bits(),
+                bvh.cost().to_bits(),
+                "{n} boxes"
+            );
+            let mut seen = vec![false; n];
+            let prims = bvh.blocks.iter().flatten().chain(&bvh.prims);
+            for &i in prims.filter(|&&i| i != u32::MAX) {
+                assert!(!mem::replace(&mut seen[i as usize], true), "{i} twice");
+            }
+            assert!(seen.iter().all(|&s| s), "a primitive is missing");
         }
-        assert!(seen.iter().all(|&s| s), "a primitive is missing");
         let log2 = (n as f64).log2().ceil() as usize;
         let depth = bvh2_depth(&ploc_with(aabbs, &params, false).0);
         assert!(depth <= 2 * log2 + 16, "{n} boxes: PLOC depth {depth}");
         let depth = bvh2_depth(&bvh2);
         assert!(depth <= MAX_BVH2_DEPTH, "{n} boxes: BVH2 depth {depth}");
-        let depth = cwbvh_depth(&cwbvh);
-        assert!(depth <= MAX_CWBVH_DEPTH, "{n} boxes: CWBVH depth {depth}");
-        cwbvh
+        assert!(wide.depth() <= depth && single.depth() <= depth);
     }
 
     /// Identical boxes (coincident spheres, a repeated face): obvhs's PLOC merges one

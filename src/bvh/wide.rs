@@ -53,7 +53,7 @@ pub struct Node4 {
     /// Upper corners, likewise.
     pub hi: [Vec4; 3],
     /// Per child: an inner node's index, or a leaf's packed block range
-    /// ([`Bvh4::leaf_blocks`]).
+    /// ([`Bvh4::leaf_range`]).
     pub child: [u32; 4],
     /// Bit k set for the children that exist (a node has two to four).
     pub mask: u32,
@@ -67,6 +67,26 @@ impl Node4 {
         mask: 0,
     };
 
+    /// The box of child `lane`.
+    #[inline]
+    pub fn child_aabb(&self, lane: usize) -> Aabb {
+        Aabb::new(
+            Vec3A::new(self.lo[0][lane], self.lo[1][lane], self.lo[2][lane]),
+            Vec3A::new(self.hi[0][lane], self.hi[1][lane], self.hi[2][lane]),
+        )
+    }
+
+    /// The union of the children's boxes.
+    fn union(&self) -> Aabb {
+        let mut b = Aabb::empty();
+        for lane in 0..4 {
+            if self.mask & (1 << lane) != 0 {
+                b = b.union(&self.child_aabb(lane));
+            }
+        }
+        b
+    }
+
     fn set(&mut self, lane: usize, b: &Aabb, child: u32) {
         for axis in 0..3 {
             self.lo[axis][lane] = b.min[axis];
@@ -77,18 +97,30 @@ impl Node4 {
     }
 }
 
-/// A four-wide BVH over primitives `0..n`, whose leaves are blocks of primitive
-/// indices.
+/// A four-wide BVH over primitives `0..n`. Its leaves are either blocks of up to
+/// [`LEAF_SIZE`] primitives ([`Bvh4::collapse`], for a mesh's triangles: a leaf code
+/// names a run of `blocks`) or single primitives, each in its own child lane with its
+/// own box ([`Bvh4::collapse_single`], for the top level's instances, which cost too
+/// much to test without their boxes: a leaf code names a run of `prims`).
 #[derive(Clone, Debug, Default)]
 pub struct Bvh4 {
-    /// Nodes, the root first (none for no primitives).
+    /// Nodes, the root first (none for no primitives); a node's children come after it,
+    /// its inner children next to each other.
     pub nodes: Vec<Node4>,
     /// Leaf blocks in traversal order: each block's primitives, `u32::MAX` in the lanes
-    /// it leaves empty. Every primitive is in exactly one block.
+    /// it leaves empty. Every primitive is in exactly one block. Empty for a tree of
+    /// single-primitive leaves.
     pub blocks: Vec<[u32; LEAF_SIZE]>,
+    /// For a tree of single-primitive leaves, the primitives in leaf order (each once);
+    /// empty for a tree of blocks.
+    pub prims: Vec<u32>,
     /// Bounds of all primitives.
     pub bounds: Aabb,
 }
+
+/// The surface-area cost of a primitive test, against 1 for entering a node: the weight
+/// [`Bvh4::cost`] gives each primitive of a leaf (obvhs's conversion cost's).
+pub const PRIM_COST: f32 = 0.3;
 
 /// The traversal stack: `fixed[..sp]` on top of `spill` (used only when `fixed` is
 /// full), entries `(child code, entry distance)`.
@@ -131,25 +163,116 @@ impl Stack {
 }
 
 impl Bvh4 {
-    /// The four-wide form of `bvh2` (any BVH2: its leaves may hold several primitives,
-    /// up to `16 · LEAF_SIZE` each).
+    /// The four-wide form of `bvh2` with leaves of blocks: each subtree of at most
+    /// [`LEAF_SIZE`] primitives becomes one block (any BVH2: its leaves may hold several
+    /// primitives, up to `16 · LEAF_SIZE` each).
     pub fn collapse(bvh2: &Bvh2) -> Bvh4 {
-        let nodes2 = &bvh2.nodes;
-        let Some(root) = nodes2.first() else {
+        if bvh2.nodes.is_empty() {
             return Bvh4::default();
-        };
+        }
         // Primitives under each BVH2 node.
+        let nodes2 = &bvh2.nodes;
         let count: Vec<AtomicU32> = (0..nodes2.len()).map(|_| AtomicU32::new(0)).collect();
         count_below(nodes2, 0, &count, 0);
         let count: Vec<u32> = count.into_iter().map(AtomicU32::into_inner).collect();
         let is_leaf =
             |n: u32| nodes2[n as usize].is_leaf() || count[n as usize] as usize <= LEAF_SIZE;
-
         let mut out = Bvh4 {
-            nodes: Vec::with_capacity(nodes2.len() / 3 + 1),
             blocks: Vec::with_capacity(nodes2.len() / 4 + 1),
-            bounds: *root.aabb(),
+            ..Bvh4::default()
         };
+        out.collapse_into(bvh2, is_leaf, |_| false, Bvh4::leaf);
+        out
+    }
+
+    /// The four-wide form of `bvh2` with leaves of single primitives, each in its own
+    /// lane with its own box, except that a subtree of at most `fold` primitives that
+    /// its parent does not open becomes one leaf (`fold` ≤ 3; 1 folds nothing). Folding
+    /// removes the nodes that would hold only two or three leaves, a third of them: it
+    /// trades the boxes of up to three primitives for testing them all.
+    pub fn collapse_single(bvh2: &Bvh2, fold: usize) -> Bvh4 {
+        if bvh2.nodes.is_empty() {
+            return Bvh4::default();
+        }
+        let nodes2 = &bvh2.nodes;
+        let fold = fold.clamp(1, 3) as u32;
+        // Primitives under BVH2 node `n` if at most `fold`.
+        let small = |n: u32| -> Option<u32> {
+            let node = &nodes2[n as usize];
+            if node.is_leaf() {
+                return (node.prim_count <= fold).then_some(node.prim_count);
+            }
+            let mut total = 0;
+            let mut stack = [n; 4];
+            let mut sp = 1;
+            while sp > 0 {
+                sp -= 1;
+                let node = &nodes2[stack[sp] as usize];
+                if node.is_leaf() {
+                    total += node.prim_count;
+                } else if sp + 2 <= stack.len() {
+                    stack[sp] = node.first_index;
+                    stack[sp + 1] = node.first_index + 1;
+                    sp += 2;
+                } else {
+                    return None;
+                }
+                if total > fold {
+                    return None;
+                }
+            }
+            (total <= fold && total > 0).then_some(total)
+        };
+        let mut out = Bvh4 {
+            prims: Vec::with_capacity(bvh2.primitive_indices.len()),
+            ..Bvh4::default()
+        };
+        let is_leaf = |n: u32| nodes2[n as usize].is_leaf();
+        // `fold` applies to the children a node keeps, not to the ones it opens.
+        let keeps = |n: u32| fold > 1 && small(n).is_some();
+        out.collapse_into(bvh2, is_leaf, keeps, |out, bvh2, n| {
+            let first = out.prims.len() as u32;
+            // A BVH2 leaf, or a subtree of at most three primitives: two inner nodes.
+            let mut stack = [n; 4];
+            let mut sp = 1;
+            while sp > 0 {
+                sp -= 1;
+                let node = &bvh2.nodes[stack[sp] as usize];
+                if node.is_leaf() {
+                    let range =
+                        node.first_index as usize..(node.first_index + node.prim_count) as usize;
+                    out.prims.extend_from_slice(&bvh2.primitive_indices[range]);
+                } else {
+                    stack[sp] = node.first_index + 1;
+                    stack[sp + 1] = node.first_index;
+                    sp += 2;
+                }
+            }
+            let count = out.prims.len() as u32 - first;
+            assert!(
+                (1..=16).contains(&count) && first <= MAX_BLOCK,
+                "a BVH4 leaf of {count} primitives at {first}"
+            );
+            LEAF | (count - 1) << COUNT_SHIFT | first
+        });
+        out
+    }
+
+    /// Collapses `bvh2` into `self` (empty): `is_leaf(n)` says whether BVH2 node `n`
+    /// becomes a leaf (and is never opened), `folds(n)` whether an inner node that its
+    /// parent keeps as a child becomes a leaf, and `leaf(self, bvh2, n)` appends the
+    /// primitives under `n` and returns their leaf code.
+    fn collapse_into(
+        &mut self,
+        bvh2: &Bvh2,
+        is_leaf: impl Fn(u32) -> bool,
+        folds: impl Fn(u32) -> bool,
+        leaf: impl Fn(&mut Bvh4, &Bvh2, u32) -> u32,
+    ) {
+        let nodes2 = &bvh2.nodes;
+        let out = self;
+        out.bounds = *nodes2[0].aabb();
+        out.nodes.reserve(nodes2.len() / 3 + 1);
         out.nodes.push(Node4::EMPTY);
         // (BVH2 node, the Node4 that takes its children).
         let mut work = vec![(0u32, 0usize)];
@@ -182,8 +305,8 @@ impl Bvh4 {
             }
             let mut node = Node4::EMPTY;
             for (lane, &c) in kids[..k].iter().enumerate() {
-                let code = if is_leaf(c) {
-                    out.leaf(bvh2, c)
+                let code = if is_leaf(c) || folds(c) {
+                    leaf(out, bvh2, c)
                 } else {
                     out.nodes.push(Node4::EMPTY);
                     work.push((c, out.nodes.len() - 1));
@@ -193,7 +316,6 @@ impl Bvh4 {
             }
             out.nodes[at] = node;
         }
-        out
     }
 
     /// Appends the blocks of the primitives under BVH2 node `n` (in the BVH2's order:
@@ -244,10 +366,119 @@ impl Bvh4 {
         LEAF | first
     }
 
-    /// The first block and the number of blocks of a leaf code.
+    /// True if child code `code` is a leaf's (else it is an inner node's index).
     #[inline(always)]
-    pub fn leaf_blocks(code: u32) -> (u32, u32) {
+    pub fn is_leaf(code: u32) -> bool {
+        code & LEAF != 0
+    }
+
+    /// The first block (or primitive, in a tree of single-primitive leaves) and the
+    /// number of them of a leaf code.
+    #[inline(always)]
+    pub fn leaf_range(code: u32) -> (u32, u32) {
         (code & MAX_BLOCK, ((code & !LEAF) >> COUNT_SHIFT) + 1)
+    }
+
+    /// The primitives of the leaf with code `code`.
+    #[inline]
+    pub fn leaf_prims(&self, code: u32) -> impl Iterator<Item = u32> + '_ {
+        let (first, n) = Self::leaf_range(code);
+        let (first, n) = (first as usize, n as usize);
+        let blocks = self.blocks.get(first..first + n).unwrap_or(&[]);
+        let prims = if self.prims.is_empty() {
+            &[]
+        } else {
+            &self.prims[first..first + n]
+        };
+        blocks
+            .iter()
+            .flatten()
+            .copied()
+            .filter(|&p| p != u32::MAX)
+            .chain(prims.iter().copied())
+    }
+
+    /// In a tree of single-primitive leaves, the box of the leaf holding each of `slots`
+    /// (positions in [`Bvh4::prims`], ascending): the primitive's own bounds, as built
+    /// or refitted, when its leaf holds only it (PLOC's always do). One pass over the
+    /// nodes.
+    pub fn leaf_boxes(&self, slots: &[u32]) -> Vec<Aabb> {
+        debug_assert!(slots.is_sorted());
+        let mut out = vec![Aabb::empty(); slots.len()];
+        for node in &self.nodes {
+            for lane in 0..4 {
+                let code = node.child[lane];
+                if node.mask & (1 << lane) == 0 || code & LEAF == 0 {
+                    continue;
+                }
+                let (first, n) = Self::leaf_range(code);
+                for slot in first..first + n {
+                    if let Ok(i) = slots.binary_search(&slot) {
+                        out[i] = node.child_aabb(lane);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The tree's surface-area cost relative to its root's area: the expected cost of a
+    /// ray through the root, 1 per node entered and [`PRIM_COST`] per primitive tested
+    /// (obvhs's conversion cost, from the nodes' boxes). Summed in node order, so the
+    /// same tree always gives the same figure.
+    pub fn cost(&self) -> f32 {
+        let mut cost = self.bounds.half_area();
+        for node in &self.nodes {
+            let d = [
+                node.hi[0] - node.lo[0],
+                node.hi[1] - node.lo[1],
+                node.hi[2] - node.lo[2],
+            ];
+            let area = (d[0] * d[1] + d[1] * d[2] + d[2] * d[0]).to_array();
+            for (lane, (&c, &area)) in node.child.iter().zip(&area).enumerate() {
+                if node.mask & (1 << lane) == 0 {
+                    continue;
+                }
+                cost += if c & LEAF == 0 {
+                    area
+                } else {
+                    PRIM_COST * self.leaf_prims(c).count() as f32 * area
+                };
+            }
+        }
+        cost / self.bounds.half_area().max(f32::MIN_POSITIVE)
+    }
+
+    /// Refits the tree to `aabbs` (its primitives' new bounds, indexed as when it was
+    /// built): the same nodes, children and leaves, each child box recomputed from its
+    /// primitives' or its node's children's, in one pass from the last node to the
+    /// root (children come after their parents). A refit to the bounds it was built on
+    /// gives back the tree bit for bit. Returns the refitted tree's [`Bvh4::cost`].
+    ///
+    /// # Panics
+    /// If a primitive of the tree has no entry in `aabbs`.
+    pub fn refit(&mut self, aabbs: &[Aabb]) -> f32 {
+        let mut nodes = std::mem::take(&mut self.nodes);
+        for n in (0..nodes.len()).rev() {
+            let (head, tail) = nodes.split_at_mut(n + 1);
+            let node = &mut head[n];
+            for lane in 0..4 {
+                if node.mask & (1 << lane) == 0 {
+                    continue;
+                }
+                let c = node.child[lane];
+                let b = if c & LEAF == 0 {
+                    tail[c as usize - n - 1].union()
+                } else {
+                    self.leaf_prims(c)
+                        .fold(Aabb::empty(), |b, p| b.union(&aabbs[p as usize]))
+                };
+                node.set(lane, &b, c);
+            }
+        }
+        self.bounds = nodes.first().map_or(Aabb::empty(), Node4::union);
+        self.nodes = nodes;
+        self.cost()
     }
 
     /// Levels of nodes (1 for a root with only leaves; 0 for no primitives).
@@ -306,7 +537,7 @@ impl Bvh4 {
                     continue;
                 }
             } else {
-                let (first, blocks) = Self::leaf_blocks(code);
+                let (first, blocks) = Self::leaf_range(code);
                 let h = leaf(first, blocks, t);
                 if ANY {
                     if h < f32::INFINITY {
@@ -377,7 +608,7 @@ impl Bvh4 {
                 }
             }
             for &(_, c, lanes) in &leaves[..n_leaves] {
-                let (first, blocks) = Self::leaf_blocks(c);
+                let (first, blocks) = Self::leaf_range(c);
                 leaf(first, blocks, rays, lanes);
             }
             if inner != 0 {
@@ -512,6 +743,165 @@ fn push_sorted(node: &Node4, near: Vec4, mut mask: u32, stack: &mut Stack) -> u3
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bvh::build_bvh4_single;
+    use obvhs::BvhBuildParams;
+
+    /// Entry distance of the ray `(o, d)` into `b`, if it crosses it ahead of `o`.
+    fn crossing(b: &Aabb, o: Vec3A, d: Vec3A) -> Option<f32> {
+        let inv = d.recip();
+        let (t0, t1) = ((b.min - o) * inv, (b.max - o) * inv);
+        let near = t0.min(t1).max_element().max(0.0);
+        let far = t0.max(t1).min_element();
+        (near <= far).then_some(near)
+    }
+
+    /// The boxes the ray crosses, by testing all of them.
+    fn brute_force(boxes: &[Aabb], (o, d): (Vec3A, Vec3A)) -> Vec<u32> {
+        (0..boxes.len() as u32)
+            .filter(|&i| crossing(&boxes[i as usize], o, d).is_some())
+            .collect()
+    }
+
+    /// The boxes that the ray crosses among the leaves a single-ray walk visits, and
+    /// the same for each lane of a packet walk (the leaf test accepts nothing, so
+    /// every leaf a ray may reach must be visited).
+    fn visits(bvh: &Bvh4, boxes: &[Aabb], rays: [(Vec3A, Vec3A); 4]) -> [[Vec<u32>; 4]; 2] {
+        let prims = |first: u32, n: u32| (first..first + n).map(|s| bvh.prims[s as usize]);
+        let single = rays.map(|(o, d)| {
+            let mut seen = Vec::new();
+            bvh.traverse::<false>(o, d, f32::INFINITY, |first, n, _| {
+                seen.extend(
+                    prims(first, n).filter(|&i| crossing(&boxes[i as usize], o, d).is_some()),
+                );
+                f32::INFINITY
+            });
+            seen.sort_unstable();
+            seen
+        });
+        let mut packet: [Vec<u32>; 4] = Default::default();
+        let mut r4 = Ray4::new(rays.map(|(o, d)| (o, d, f32::INFINITY)));
+        bvh.traverse4(&mut r4, |first, n, _, lanes| {
+            for (k, &(o, d)) in rays.iter().enumerate() {
+                if lanes & (1 << k) != 0 {
+                    packet[k].extend(
+                        prims(first, n).filter(|&i| crossing(&boxes[i as usize], o, d).is_some()),
+                    );
+                }
+            }
+        });
+        for p in &mut packet {
+            p.sort_unstable();
+        }
+        [single, packet]
+    }
+
+    /// Random small boxes in a 20-unit cube.
+    fn random_boxes(n: usize, seed: u32) -> Vec<Aabb> {
+        let mut x = seed;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x >> 8) as f32 / (1u32 << 24) as f32 * 20.0 - 10.0
+        };
+        (0..n)
+            .map(|_| {
+                let c = Vec3A::new(next(), next(), next());
+                let h = Vec3A::new(next(), next(), next()).abs() * 0.05;
+                Aabb::new(c - h, c + h)
+            })
+            .collect()
+    }
+
+    fn tree(boxes: &[Aabb], fold: usize) -> Bvh4 {
+        build_bvh4_single(boxes.to_vec(), BvhBuildParams::very_fast_build(), fold)
+    }
+
+    /// A tree deeper than the fixed stack (nested levels, each eight times the size of
+    /// the one inside it, with groups of boxes across the axis at every level): rays
+    /// along the axis reach every box, single and in packets, with and without folding.
+    #[test]
+    fn walks_reach_every_box_a_ray_crosses_even_past_the_stack() {
+        let mut boxes = Vec::new();
+        for level in 0..14 {
+            let s = 8f32.powi(level);
+            for group in 1..=7 {
+                for j in 0..32 {
+                    let z = s * (group as f32 + 0.02 * j as f32);
+                    boxes.push(Aabb::new(
+                        Vec3A::new(-s, -s, z),
+                        Vec3A::new(s, s, z + 0.01 * s),
+                    ));
+                }
+            }
+        }
+        let rays: [(Vec3A, Vec3A); 4] = std::array::from_fn(|k| {
+            let e = 1e-3 * (k as f32 + 1.0);
+            (Vec3A::new(e, -e, 0.0), Vec3A::new(e * 1e-3, 0.0, 1.0))
+        });
+        for fold in [1, 3] {
+            let bvh = tree(&boxes, fold);
+            let all: Vec<u32> = (0..boxes.len() as u32).collect();
+            for walk in visits(&bvh, &boxes, rays) {
+                for seen in walk {
+                    assert_eq!(seen, all, "fold {fold}");
+                }
+            }
+        }
+    }
+
+    /// On random boxes, both walks find exactly the boxes that testing every one finds,
+    /// for trees as built and refitted to moved boxes; a refit to the built boxes gives
+    /// back the tree bit for bit, and folding leaves every primitive in one leaf.
+    #[test]
+    fn walks_and_refits_agree_with_brute_force() {
+        let boxes = random_boxes(3000, 0x9E37_79B9);
+        let moved: Vec<Aabb> = boxes
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let shift = Vec3A::new((i % 7) as f32 * 0.03, -0.02, (i % 3) as f32 * 0.05);
+                Aabb::new(b.min + shift, b.max + shift * 1.5)
+            })
+            .collect();
+        let mut x = 0x1234_5677u32;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x >> 8) as f32 / (1u32 << 24) as f32 * 20.0 - 10.0
+        };
+        for fold in [1, 3] {
+            let built = tree(&boxes, fold);
+            let mut prims = built.prims.clone();
+            prims.sort_unstable();
+            assert_eq!(prims, (0..boxes.len() as u32).collect::<Vec<_>>());
+            let mut same = built.clone();
+            assert_eq!(same.refit(&boxes).to_bits(), built.cost().to_bits());
+            assert_eq!(format!("{:?}", same.nodes), format!("{:?}", built.nodes));
+            let mut refitted = built.clone();
+            let cost = refitted.refit(&moved);
+            assert!(cost.is_finite() && cost >= 1.0, "{cost}");
+            for (bvh, boxes) in [(&built, &boxes), (&refitted, &moved)] {
+                for _ in 0..100 {
+                    let o = Vec3A::new(next(), next(), next()) * 2.0;
+                    let target = Vec3A::new(next(), next(), next()) * 0.3;
+                    let rays: [(Vec3A, Vec3A); 4] = std::array::from_fn(|k| {
+                        (
+                            o,
+                            target - o + Vec3A::new(0.02 * k as f32, 0.0, -0.01 * k as f32),
+                        )
+                    });
+                    let expected = rays.map(|r| brute_force(boxes, r));
+                    let [single, packet] = visits(bvh, boxes, rays);
+                    assert_eq!(single, expected, "fold {fold}");
+                    assert_eq!(packet, expected, "fold {fold}");
+                }
+            }
+        }
+        // Folding removes the nodes of two or three leaves.
+        assert!(tree(&boxes, 3).nodes.len() < tree(&boxes, 1).nodes.len() * 3 / 4);
+    }
 
     /// Past its fixed entries the stack spills to the heap and still pops every entry, in
     /// the order pushed, reversed.
@@ -532,7 +922,7 @@ mod tests {
     fn leaf_codes_round_trip() {
         for (first, count) in [(0, 1), (7, 4), (MAX_BLOCK, 16), (123_456, 9)] {
             let code = LEAF | (count - 1) << COUNT_SHIFT | first;
-            assert_eq!(Bvh4::leaf_blocks(code), (first, count));
+            assert_eq!(Bvh4::leaf_range(code), (first, count));
         }
     }
 }

@@ -257,8 +257,8 @@ fn static_entities_get_tight_bounds_and_static_placements() {
     );
     let snap = s.snapshot(5).unwrap();
     let top = snap.geometry.top.as_ref().unwrap();
-    assert_eq!(top.total_aabb.min, Vec3A::new(-1., 0., 1.));
-    assert_eq!(top.total_aabb.max, Vec3A::new(3., 4., 5.));
+    assert_eq!(top.bounds.min, Vec3A::new(-1., 0., 1.));
+    assert_eq!(top.bounds.max, Vec3A::new(3., 4., 5.));
     assert!(matches!(
         snap.geometry.spheres[0].placement,
         Placement::Static { .. }
@@ -564,7 +564,7 @@ fn small_frames_without_a_top_level_bvh_match_brute_force() {
         let geom = &snap.geometry;
         assert_eq!(geom.bounded_len(), n);
         for k in 0..3000 {
-            let b = geom.slot_bounds(k % n);
+            let b = geom.slot_bounds(k % n).unwrap();
             // Aim at a point in (or just around) the bounds, often on their faces.
             let mut target = b.min
                 + (b.max - b.min)

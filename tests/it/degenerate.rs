@@ -8,7 +8,6 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use kinescope::bvh::{MAX_CWBVH_DEPTH, cwbvh_depth};
 use kinescope::math::{Ray, Vec3A};
 
 use crate::util::{make, render, scene};
@@ -45,11 +44,8 @@ fn a_hundred_thousand_coincident_spheres_build_shallow_and_render() {
     let geom = &snap.geometry;
     assert_eq!(geom.bounded_len(), n);
     let top = geom.top.as_ref().expect("a top-level BVH");
-    let depth = cwbvh_depth(top);
-    assert!(
-        depth <= log2(n) && depth <= MAX_CWBVH_DEPTH,
-        "top-level depth {depth} for {n} spheres"
-    );
+    let depth = top.depth();
+    assert!(depth <= log2(n), "top-level depth {depth} for {n} spheres");
     let ray = Ray::new(Vec3A::new(0.0, 0.0, 5.0), Vec3A::NEG_Z, snap.time_open);
     let hit = geom.intersect(&ray).expect("the spheres are hit");
     assert!((hit.local.t - 4.0).abs() < 1e-5, "t = {}", hit.local.t);

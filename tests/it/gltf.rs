@@ -364,7 +364,7 @@ fn a_child_blurs_along_its_parents_animation() {
             "{t}: {c}"
         );
     }
-    let b = *snap.geometry.slot_bounds(0);
+    let b = snap.geometry.slot_bounds(0).unwrap();
     assert!(b.min.x <= -2.5 && b.max.x >= 2.5, "swept bounds {b:?}");
     let (film, _) = render(&mut stage, 0);
     // (The scene's "rig.gltf/paint" replaced the file's: white under white ambient.)

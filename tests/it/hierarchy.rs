@@ -106,7 +106,7 @@ fn swept_bounds_of_composed_motion_hold_every_sampled_pose() {
         ));
         let snap = scene(&text).snapshot(0).unwrap();
         let hand = &snap.geometry.cuboids[0];
-        let bounds = *snap.geometry.slot_bounds(0);
+        let bounds = snap.geometry.slot_bounds(0).unwrap();
         let [lo, hi] = hand.shape;
         for k in 0..=400 {
             let t = k as f32 / 400.0;
@@ -343,13 +343,16 @@ fn lights_carried_by_entities_follow_their_parents() {
     assert!((normal - -Vec3A::Y).length() < 1e-5);
     let surface = &snap.geometry.meshes[0];
     assert_eq!(surface.object, 5, "the surface follows the listed entities");
-    let b = *snap.geometry.slot_bounds(
-        snap.geometry
-            .leaves
-            .iter()
-            .position(|l| l.kind() == kinescope::accel::Kind::Mesh)
-            .unwrap(),
-    );
+    let b = snap
+        .geometry
+        .slot_bounds(
+            snap.geometry
+                .leaves
+                .iter()
+                .position(|l| l.kind() == kinescope::accel::Kind::Mesh)
+                .unwrap(),
+        )
+        .unwrap();
     assert!(
         (b.min - Vec3A::new(1.75, 3.0, -0.5)).abs().max_element() < 1e-4,
         "{b:?}"

@@ -6,6 +6,7 @@
 use std::sync::atomic::AtomicBool;
 
 use kinescope::accel::{Geometry, Instance, ShadowFilter, TopLevel, TreeUpdate};
+use kinescope::bvh::Bvh4;
 use kinescope::geometry::Shape;
 use kinescope::math::{Aabb, Ray, Vec3A};
 use kinescope::motion::Placement;
@@ -164,8 +165,8 @@ fn filtered_shadows_multiply_the_same_whatever_the_tree() {
     );
     let fresh = build_kept(&column(true), &mut TopLevel::default());
     assert_ne!(
-        refitted.top.as_ref().unwrap().primitive_indices,
-        fresh.top.as_ref().unwrap().primitive_indices
+        refitted.top.as_ref().unwrap().prims,
+        fresh.top.as_ref().unwrap().prims
     );
     let swapped = column(true);
     let answers = [
@@ -211,22 +212,24 @@ fn a_refitted_tree_finds_what_a_new_tree_finds() {
     assert!(growth > 1.0 && growth < 1.15, "{growth}");
     let fresh = build(&moved, &(0..n as usize).collect::<Vec<_>>());
     assert_ne!(
-        refitted.top.as_ref().unwrap().primitive_indices,
-        fresh.top.as_ref().unwrap().primitive_indices,
+        refitted.top.as_ref().unwrap().prims,
+        fresh.top.as_ref().unwrap().prims,
         "the kept tree is not the one a new build makes"
     );
-    // Every ball's bounds lie inside the refitted leaf boxes, and rays find the same.
+    // Every ball's bounds (as the moved instances give them) lie inside the refitted
+    // leaf boxes, and rays find the same.
     let bvh = refitted.top.as_ref().unwrap();
     let mut covered = 0;
     for node in &bvh.nodes {
-        for c in 0..8 {
-            if node.is_child_empty(c) || !node.is_leaf(c) {
+        for c in 0..4 {
+            let code = node.child[c];
+            if node.mask & (1 << c) == 0 || !Bvh4::is_leaf(code) {
                 continue;
             }
-            let (first, count) = node.child_primitives(c);
+            let (first, count) = Bvh4::leaf_range(code);
             let leaf = node.child_aabb(c);
             for p in first..first + count {
-                let b = refitted.slot_bounds(p as usize);
+                let b = moved[bvh.prims[p as usize] as usize].1;
                 assert!(
                     leaf.min.cmple(b.min).all() && leaf.max.cmpge(b.max).all(),
                     "{b:?} outside {leaf:?}"
@@ -351,8 +354,8 @@ fn a_sequence_that_refits_matches_its_frames_rendered_alone() {
         let alone = scene(&text).snapshot(frame).unwrap();
         if frame == 3 {
             assert_ne!(
-                kept.geometry.top.as_ref().unwrap().primitive_indices,
-                alone.geometry.top.as_ref().unwrap().primitive_indices,
+                kept.geometry.top.as_ref().unwrap().prims,
+                alone.geometry.top.as_ref().unwrap().prims,
                 "frame 3 traced through a different tree"
             );
         }
