@@ -500,11 +500,12 @@ impl Bvh4 {
     }
 
     /// Walks the leaves that the ray from `o` along `d` may reach in `(0, t_max)`,
-    /// nearest first, calling `leaf(first_block, blocks, t)` for each: it tests the
+    /// calling `leaf(first, n, t)` for each (its blocks or primitives): it tests the
     /// leaf's primitives up to `t` and returns the distance of a hit it accepts
-    /// (infinity for none). For the nearest hit (`ANY = false`) each accepted hit
-    /// shortens the walk; for any hit (`ANY = true`) the first ends it. True if a hit
-    /// was accepted.
+    /// (infinity for none). For the nearest hit (`ANY = false`) leaves come nearest
+    /// first and each accepted hit shortens the walk; for any hit (`ANY = true`) the
+    /// first ends it, and children are not sorted (7 % faster shadow rays on the bench
+    /// meshes). True if a hit was accepted.
     #[inline(always)]
     pub fn traverse<const ANY: bool>(
         &self,
@@ -533,7 +534,11 @@ impl Bvh4 {
                         code = node.child[mask.trailing_zeros() as usize];
                         continue;
                     }
-                    code = push_sorted(node, near, mask, &mut stack);
+                    code = if ANY {
+                        push_unsorted(node, mask, &mut stack)
+                    } else {
+                        push_sorted(node, near, mask, &mut stack)
+                    };
                     continue;
                 }
             } else {
@@ -713,6 +718,21 @@ fn slab4(rays: &Ray4, lo: [f32; 3], hi: [f32; 3]) -> (Vec4, BVec4A) {
         .max(t0z.min(t1z).max(Vec4::ZERO));
     let far = (t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * Vec4::splat(ROBUST)).min(rays.t);
     (near, near.cmple(far))
+}
+
+/// Of the children in `mask` (two or more), pushes all but the first and returns its
+/// code: for any-hit walks, where the order does not matter and sorting costs more
+/// than it saves.
+#[inline(always)]
+fn push_unsorted(node: &Node4, mut mask: u32, stack: &mut Stack) -> u32 {
+    let first = mask.trailing_zeros() as usize;
+    mask &= mask - 1;
+    while mask != 0 {
+        let c = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        stack.push((node.child[c], 0.0));
+    }
+    node.child[first]
 }
 
 /// Of the children in `mask` (two or more), pushes all but the nearest, farthest first,
