@@ -451,30 +451,22 @@ impl Bvh4 {
 
     /// Refits the tree to `aabbs` (its primitives' new bounds, indexed as when it was
     /// built): the same nodes, children and leaves, each child box recomputed from its
-    /// primitives' or its node's children's, in one pass from the last node to the
-    /// root (children come after their parents). A refit to the bounds it was built on
-    /// gives back the tree bit for bit. Returns the refitted tree's [`Bvh4::cost`].
+    /// primitives' or its node's children's. The subtrees of the top levels refit in
+    /// parallel, each of the rest in one pass from its last node to its first
+    /// (children come after their parents). A refit to the bounds it was built on gives
+    /// back the tree bit for bit. Returns the refitted tree's [`Bvh4::cost`].
     ///
     /// # Panics
     /// If a primitive of the tree has no entry in `aabbs`.
     pub fn refit(&mut self, aabbs: &[Aabb]) -> f32 {
         let mut nodes = std::mem::take(&mut self.nodes);
-        for n in (0..nodes.len()).rev() {
-            let (head, tail) = nodes.split_at_mut(n + 1);
-            let node = &mut head[n];
-            for lane in 0..4 {
-                if node.mask & (1 << lane) == 0 {
-                    continue;
-                }
-                let c = node.child[lane];
-                let b = if c & LEAF == 0 {
-                    tail[c as usize - n - 1].union()
-                } else {
-                    self.leaf_prims(c)
-                        .fold(Aabb::empty(), |b, p| b.union(&aabbs[p as usize]))
-                };
-                node.set(lane, &b, c);
-            }
+        if let Some((root, below)) = nodes.split_first_mut() {
+            let this = &*self;
+            let leaf_box = |code: u32| {
+                this.leaf_prims(code)
+                    .fold(Aabb::empty(), |b, p| b.union(&aabbs[p as usize]))
+            };
+            refit_subtree(root, below, 1, &leaf_box);
         }
         self.bounds = nodes.first().map_or(Aabb::empty(), Node4::union);
         self.nodes = nodes;
@@ -636,6 +628,90 @@ impl Bvh4 {
                 }
             }
         }
+    }
+}
+
+/// Subtrees of fewer nodes than this refit on one thread.
+const REFIT_SPLIT: usize = 4096;
+
+/// Refits `node` and its descendants `below` (the nodes from index `base` on). The
+/// collapse places a node's inner children in one block at the start of its
+/// descendants, followed by each inner child's own descendants, the last child's first
+/// (its work list is a stack): so each child's subtree is a run of `below`, and large
+/// subtrees refit their children's runs in parallel.
+fn refit_subtree(
+    node: &mut Node4,
+    below: &mut [Node4],
+    base: usize,
+    leaf_box: &(impl Fn(u32) -> Aabb + Sync),
+) {
+    if below.len() < REFIT_SPLIT {
+        // Children after parents: the last node first.
+        for n in (0..below.len()).rev() {
+            let (head, tail) = below.split_at_mut(n + 1);
+            refit_node(&mut head[n], tail, base + n + 1, leaf_box);
+        }
+    } else {
+        let k = (0..4)
+            .filter(|&l| node.mask & (1 << l) != 0 && node.child[l] & LEAF == 0)
+            .count();
+        let end = base + below.len();
+        let (block, mut rest) = below.split_at_mut(k);
+        // Where each inner child's descendants start (its own block), in the order
+        // their runs follow the block: the last child's first.
+        let starts: Vec<Option<usize>> = block
+            .iter()
+            .rev()
+            .map(|c| {
+                (0..4)
+                    .filter(|&l| c.mask & (1 << l) != 0 && c.child[l] & LEAF == 0)
+                    .map(|l| c.child[l] as usize)
+                    .min()
+            })
+            .collect();
+        let mut jobs = Vec::with_capacity(k);
+        let mut at = base + k;
+        for (i, child) in block.iter_mut().rev().enumerate() {
+            let len = match starts[i] {
+                None => 0,
+                Some(start) => {
+                    assert_eq!(start, at, "a BVH4 not laid out as collapsed");
+                    starts[i + 1..]
+                        .iter()
+                        .flatten()
+                        .next()
+                        .copied()
+                        .unwrap_or(end)
+                        - at
+                }
+            };
+            let (run, r) = std::mem::take(&mut rest).split_at_mut(len);
+            rest = r;
+            jobs.push((child, run, at));
+            at += len;
+        }
+        use rayon::prelude::*;
+        jobs.into_par_iter()
+            .for_each(|(child, run, at)| refit_subtree(child, run, at, leaf_box));
+    }
+    refit_node(node, below, base, leaf_box);
+}
+
+/// Sets `node`'s child boxes: its leaves' from `leaf_box`, its inner children's from
+/// their (refitted) nodes, which are in `after` (the nodes from index `base` on).
+#[inline]
+fn refit_node(node: &mut Node4, after: &[Node4], base: usize, leaf_box: &impl Fn(u32) -> Aabb) {
+    for lane in 0..4 {
+        if node.mask & (1 << lane) == 0 {
+            continue;
+        }
+        let c = node.child[lane];
+        let b = if c & LEAF == 0 {
+            after[c as usize - base].union()
+        } else {
+            leaf_box(c)
+        };
+        node.set(lane, &b, c);
     }
 }
 
@@ -867,6 +943,50 @@ mod tests {
                     assert_eq!(seen, all, "fold {fold}");
                 }
             }
+        }
+    }
+
+    /// Trees large enough to refit their top levels in parallel get the boxes of one
+    /// pass over every node from the last to the first, to the bit.
+    #[test]
+    fn parallel_refits_match_one_pass() {
+        let boxes = random_boxes(40_000, 0x2545_F491);
+        let moved: Vec<Aabb> = boxes
+            .iter()
+            .enumerate()
+            .map(|(i, b)| {
+                let shift = Vec3A::new((i % 5) as f32 * 0.1, 0.07, -((i % 11) as f32) * 0.02);
+                Aabb::new(b.min + shift, b.max + shift * 1.25)
+            })
+            .collect();
+        for fold in [1, 3] {
+            let built = tree(&boxes, fold);
+            assert!(
+                built.nodes.len() > 2 * REFIT_SPLIT,
+                "{} nodes",
+                built.nodes.len()
+            );
+            let mut parallel = built.clone();
+            let cost = parallel.refit(&moved);
+            let mut one_pass = built.clone();
+            let leaf_box = |code: u32| {
+                built
+                    .leaf_prims(code)
+                    .fold(Aabb::empty(), |b, p| b.union(&moved[p as usize]))
+            };
+            for n in (0..one_pass.nodes.len()).rev() {
+                let (head, tail) = one_pass.nodes.split_at_mut(n + 1);
+                refit_node(&mut head[n], tail, n + 1, &leaf_box);
+            }
+            assert_eq!(
+                format!("{:?}", parallel.nodes),
+                format!("{:?}", one_pass.nodes)
+            );
+            one_pass.bounds = one_pass.nodes[0].union();
+            assert_eq!(cost.to_bits(), one_pass.cost().to_bits());
+            let mut same = built.clone();
+            same.refit(&boxes);
+            assert_eq!(format!("{:?}", same.nodes), format!("{:?}", built.nodes));
         }
     }
 
