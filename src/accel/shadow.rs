@@ -61,7 +61,7 @@ impl PrimQuery<'_> for Crossings<'_> {
     type Out = Vec3A;
     #[inline(always)]
     fn run<S: LeafShape>(self, p: &Placed<S>) -> Vec3A {
-        let (object_from_world, _) = p.placement.matrices(self.r.time);
+        let object_from_world = p.placement.object_from_world(self.r.time);
         let o = object_from_world.transform_point3a(self.r.origin);
         let d = object_from_world.transform_vector3a(self.r.dir);
         let to_world = object_from_world.matrix3.transpose();

@@ -116,25 +116,33 @@ pub struct Bvh4 {
     pub prims: Vec<u32>,
     /// Bounds of all primitives.
     pub bounds: Aabb,
+    /// Levels of nodes (as [`Bvh4::depth`] counts them), which size the traversal stack.
+    levels: u32,
 }
 
 /// The surface-area cost of a primitive test, against 1 for entering a node: the weight
 /// [`Bvh4::cost`] gives each primitive of a leaf (obvhs's conversion cost's).
 pub const PRIM_COST: f32 = 0.3;
 
+/// Trees of at most this many levels traverse on a stack of [`SHALLOW_STACK`] entries
+/// (three pending siblings a level), which is cheaper to set up than [`STACK`]'s (a
+/// frame's top level over a few instances is walked several times a sample).
+const SHALLOW_LEVELS: u32 = 5;
+const SHALLOW_STACK: usize = 16;
+
 /// The traversal stack: `fixed[..sp]` on top of `spill` (used only when `fixed` is
 /// full), entries `(child code, entry distance)`.
-struct Stack {
-    fixed: [(u32, f32); STACK],
+struct Stack<const N: usize> {
+    fixed: [(u32, f32); N],
     sp: usize,
     spill: Vec<(u32, f32)>,
 }
 
-impl Stack {
+impl<const N: usize> Stack<N> {
     #[inline(always)]
-    fn new() -> Stack {
+    fn new() -> Stack<N> {
         Stack {
-            fixed: [(0, 0.0); STACK],
+            fixed: [(0, 0.0); N],
             sp: 0,
             spill: Vec::new(),
         }
@@ -143,7 +151,7 @@ impl Stack {
     #[inline(always)]
     fn push(&mut self, entry: (u32, f32)) {
         // `>=`, not `==`: then the store below needs no bounds check.
-        if self.sp >= STACK {
+        if self.sp >= N {
             self.spill.extend_from_slice(&self.fixed);
             self.sp = 0;
         }
@@ -275,8 +283,9 @@ impl Bvh4 {
         out.nodes.reserve(nodes2.len() / 3 + 1);
         out.nodes.push(Node4::EMPTY);
         // (BVH2 node, the Node4 that takes its children).
-        let mut work = vec![(0u32, 0usize)];
-        while let Some((n, at)) = work.pop() {
+        let mut work = vec![(0u32, 0usize, 1u32)];
+        while let Some((n, at, level)) = work.pop() {
+            out.levels = out.levels.max(level);
             let mut kids = [n; 4];
             let mut k = 1;
             if !is_leaf(n) {
@@ -309,7 +318,7 @@ impl Bvh4 {
                     leaf(out, bvh2, c)
                 } else {
                     out.nodes.push(Node4::EMPTY);
-                    work.push((c, out.nodes.len() - 1));
+                    work.push((c, out.nodes.len() - 1, level + 1));
                     (out.nodes.len() - 1) as u32
                 };
                 node.set(lane, nodes2[c as usize].aabb(), code);
@@ -504,6 +513,22 @@ impl Bvh4 {
         o: Vec3A,
         d: Vec3A,
         t_max: f32,
+        leaf: impl FnMut(u32, u32, f32) -> f32,
+    ) -> bool {
+        if self.levels <= SHALLOW_LEVELS {
+            self.traverse_on::<ANY, SHALLOW_STACK>(o, d, t_max, leaf)
+        } else {
+            self.traverse_on::<ANY, STACK>(o, d, t_max, leaf)
+        }
+    }
+
+    /// [`Bvh4::traverse`] on a fixed stack of `N` entries.
+    #[inline(always)]
+    fn traverse_on<const ANY: bool, const N: usize>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
         mut leaf: impl FnMut(u32, u32, f32) -> f32,
     ) -> bool {
         if self.nodes.is_empty() {
@@ -515,7 +540,7 @@ impl Bvh4 {
         let inv = [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)];
         let mut t = t_max;
         let mut found = false;
-        let mut stack = Stack::new();
+        let mut stack = Stack::<N>::new();
         let mut code = 0u32;
         loop {
             if code & LEAF == 0 {
@@ -565,11 +590,25 @@ impl Bvh4 {
     /// negative takes no part. A node's leaves are tested as soon as it is, nearest
     /// first; its inner children are pushed, farthest first.
     #[inline(always)]
-    pub fn traverse4(&self, rays: &mut Ray4, mut leaf: impl FnMut(u32, u32, &mut Ray4, u32)) {
+    pub fn traverse4(&self, rays: &mut Ray4, leaf: impl FnMut(u32, u32, &mut Ray4, u32)) {
+        if self.levels <= SHALLOW_LEVELS {
+            self.traverse4_on::<SHALLOW_STACK>(rays, leaf)
+        } else {
+            self.traverse4_on::<STACK>(rays, leaf)
+        }
+    }
+
+    /// [`Bvh4::traverse4`] on a fixed stack of `N` entries.
+    #[inline(always)]
+    fn traverse4_on<const N: usize>(
+        &self,
+        rays: &mut Ray4,
+        mut leaf: impl FnMut(u32, u32, &mut Ray4, u32),
+    ) {
         if self.nodes.is_empty() {
             return;
         }
-        let mut stack = Stack::new();
+        let mut stack = Stack::<N>::new();
         let mut code = 0u32;
         loop {
             let node = &self.nodes[code as usize];
@@ -800,7 +839,7 @@ fn slab4(rays: &Ray4, lo: [f32; 3], hi: [f32; 3]) -> (Vec4, BVec4A) {
 /// code: for any-hit walks, where the order does not matter and sorting costs more
 /// than it saves.
 #[inline(always)]
-fn push_unsorted(node: &Node4, mut mask: u32, stack: &mut Stack) -> u32 {
+fn push_unsorted<const N: usize>(node: &Node4, mut mask: u32, stack: &mut Stack<N>) -> u32 {
     let first = mask.trailing_zeros() as usize;
     mask &= mask - 1;
     while mask != 0 {
@@ -814,7 +853,12 @@ fn push_unsorted(node: &Node4, mut mask: u32, stack: &mut Stack) -> u32 {
 /// Of the children in `mask` (two or more), pushes all but the nearest, farthest first,
 /// and returns the nearest's code; equal distances keep lane order.
 #[inline(always)]
-fn push_sorted(node: &Node4, near: Vec4, mut mask: u32, stack: &mut Stack) -> u32 {
+fn push_sorted<const N: usize>(
+    node: &Node4,
+    near: Vec4,
+    mut mask: u32,
+    stack: &mut Stack<N>,
+) -> u32 {
     let near = near.to_array();
     let mut hits = [(0.0f32, 0u32); 4];
     let mut n = 0;
@@ -1047,14 +1091,18 @@ mod tests {
     /// the order pushed, reversed.
     #[test]
     fn the_stack_spills_and_keeps_every_entry() {
-        let mut stack = Stack::new();
-        for k in 0..5 * STACK as u32 + 3 {
-            stack.push((k, k as f32));
+        fn check<const N: usize>() {
+            let mut stack = Stack::<N>::new();
+            for k in 0..5 * N as u32 + 3 {
+                stack.push((k, k as f32));
+            }
+            for k in (0..5 * N as u32 + 3).rev() {
+                assert_eq!(stack.pop(), Some((k, k as f32)));
+            }
+            assert_eq!(stack.pop(), None);
         }
-        for k in (0..5 * STACK as u32 + 3).rev() {
-            assert_eq!(stack.pop(), Some((k, k as f32)));
-        }
-        assert_eq!(stack.pop(), None);
+        check::<STACK>();
+        check::<SHALLOW_STACK>();
     }
 
     /// Leaf codes name the blocks they were given.
