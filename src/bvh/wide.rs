@@ -22,7 +22,6 @@ use glam::{BVec4A, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::node::Bvh2Node;
-use std::sync::atomic::{AtomicU32, Ordering};
 
 use crate::math::Ray4;
 
@@ -178,13 +177,9 @@ impl Bvh4 {
         if bvh2.nodes.is_empty() {
             return Bvh4::default();
         }
-        // Primitives under each BVH2 node.
         let nodes2 = &bvh2.nodes;
-        let count: Vec<AtomicU32> = (0..nodes2.len()).map(|_| AtomicU32::new(0)).collect();
-        count_below(nodes2, 0, &count, 0);
-        let count: Vec<u32> = count.into_iter().map(AtomicU32::into_inner).collect();
         let is_leaf =
-            |n: u32| nodes2[n as usize].is_leaf() || count[n as usize] as usize <= LEAF_SIZE;
+            |n: u32| nodes2[n as usize].is_leaf() || at_most(nodes2, n, LEAF_SIZE as u32).is_some();
         let mut out = Bvh4 {
             blocks: Vec::with_capacity(nodes2.len() / 4 + 1),
             ..Bvh4::default()
@@ -204,40 +199,13 @@ impl Bvh4 {
         }
         let nodes2 = &bvh2.nodes;
         let fold = fold.clamp(1, 3) as u32;
-        // Primitives under BVH2 node `n` if at most `fold`.
-        let small = |n: u32| -> Option<u32> {
-            let node = &nodes2[n as usize];
-            if node.is_leaf() {
-                return (node.prim_count <= fold).then_some(node.prim_count);
-            }
-            let mut total = 0;
-            let mut stack = [n; 4];
-            let mut sp = 1;
-            while sp > 0 {
-                sp -= 1;
-                let node = &nodes2[stack[sp] as usize];
-                if node.is_leaf() {
-                    total += node.prim_count;
-                } else if sp + 2 <= stack.len() {
-                    stack[sp] = node.first_index;
-                    stack[sp + 1] = node.first_index + 1;
-                    sp += 2;
-                } else {
-                    return None;
-                }
-                if total > fold {
-                    return None;
-                }
-            }
-            (total <= fold && total > 0).then_some(total)
-        };
         let mut out = Bvh4 {
             prims: Vec::with_capacity(bvh2.primitive_indices.len()),
             ..Bvh4::default()
         };
         let is_leaf = |n: u32| nodes2[n as usize].is_leaf();
         // `fold` applies to the children a node keeps, not to the ones it opens.
-        let keeps = |n: u32| fold > 1 && small(n).is_some();
+        let keeps = |n: u32| fold > 1 && at_most(nodes2, n, fold).is_some();
         out.collapse_into(bvh2, is_leaf, keeps, |out, bvh2, n| {
             let first = out.prims.len() as u32;
             // A BVH2 leaf, or a subtree of at most three primitives: two inner nodes.
@@ -754,48 +722,31 @@ fn refit_node(node: &mut Node4, after: &[Node4], base: usize, leaf_box: &impl Fn
     }
 }
 
-/// Levels of the BVH2 below which [`count_below`] runs on one thread.
-const PARALLEL_LEVELS: u32 = 10;
-
-/// Stores in `count` the number of primitives under each node of the subtree at `n` (a
-/// node at `depth`), and returns the subtree's: its top levels in parallel, each subtree
-/// below them in one walk that needs no recursion (a pre-order list, reversed, puts
-/// children before parents).
-fn count_below(nodes2: &[Bvh2Node], n: u32, count: &[AtomicU32], depth: u32) -> u32 {
-    let node = &nodes2[n as usize];
-    let total = if node.is_leaf() {
-        node.prim_count
-    } else if depth < PARALLEL_LEVELS {
-        let (a, b) = rayon::join(
-            || count_below(nodes2, node.first_index, count, depth + 1),
-            || count_below(nodes2, node.first_index + 1, count, depth + 1),
-        );
-        a + b
-    } else {
-        let mut order = Vec::new();
-        let mut stack = vec![n];
-        while let Some(m) = stack.pop() {
-            order.push(m);
-            let node = &nodes2[m as usize];
-            if !node.is_leaf() {
-                stack.push(node.first_index + 1);
-                stack.push(node.first_index);
-            }
+/// The number of primitives under BVH2 node `n`, if at most `limit` (at most 8): a walk
+/// that stops as soon as more are pending, so it reads at most `2 · limit` nodes.
+#[inline]
+fn at_most(nodes2: &[Bvh2Node], n: u32, limit: u32) -> Option<u32> {
+    let mut total = 0;
+    let mut stack = [n; 8];
+    let mut sp = 1;
+    while sp > 0 {
+        sp -= 1;
+        let node = &nodes2[stack[sp] as usize];
+        if node.is_leaf() {
+            total += node.prim_count;
+        } else if sp + 2 <= (limit as usize).min(stack.len()) {
+            // Each pending node holds a primitive at least.
+            stack[sp] = node.first_index;
+            stack[sp + 1] = node.first_index + 1;
+            sp += 2;
+        } else {
+            return None;
         }
-        for &m in order.iter().rev() {
-            let node = &nodes2[m as usize];
-            let c = if node.is_leaf() {
-                node.prim_count
-            } else {
-                count[node.first_index as usize].load(Ordering::Relaxed)
-                    + count[node.first_index as usize + 1].load(Ordering::Relaxed)
-            };
-            count[m as usize].store(c, Ordering::Relaxed);
+        if total + sp as u32 > limit {
+            return None;
         }
-        return count[n as usize].load(Ordering::Relaxed);
-    };
-    count[n as usize].store(total, Ordering::Relaxed);
-    total
+    }
+    Some(total)
 }
 
 /// The slab test of one ray (origin and inverse direction splatted) against a node's four
