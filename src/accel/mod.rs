@@ -292,8 +292,9 @@ pub const REBUILD_GROWTH: f32 = 0.15;
 /// Frames of more bounded primitives than this fold the top level's subtrees of up to
 /// three primitives into single leaves ([`Bvh4::collapse_single`]): a third fewer nodes
 /// (a million instances' tree takes 29 MB instead of 60), for testing up to three
-/// instances where their leaf's box is crossed. Smaller frames keep every instance's
-/// own box: their trees are small, and the box tests are cheaper than instance tests.
+/// instances where their leaf's box is crossed; and they free their bounds while the
+/// tree is collapsed. Smaller frames keep every instance's own box (their trees are
+/// small, and box tests are cheaper than instance tests) and their bounds' pages.
 pub const FOLD_ABOVE: usize = 1 << 16;
 
 impl TopLevel {
@@ -343,9 +344,15 @@ impl TopLevel {
             s.bounds = Vec::new();
         }
         let len = bounds.len();
-        // Favour build speed (PLOC, light reinsertion): most frames refit it.
-        let fold = if len > FOLD_ABOVE { 3 } else { 1 };
-        let bvh = build_bvh4_single(bounds, BvhBuildParams::very_fast_build(), fold);
+        // Favour build speed (PLOC, light reinsertion): most frames refit it. Large
+        // frames trade the next frame's page faults on its bounds for a lower peak.
+        let large = len > FOLD_ABOVE;
+        let fold = if large { 3 } else { 1 };
+        let (bvh, bounds) =
+            build_bvh4_single(bounds, BvhBuildParams::very_fast_build(), fold, large);
+        if let Ok(mut s) = self.spares.lock() {
+            s.bounds = bounds;
+        }
         let built_cost = bvh.cost();
         let bvh = Arc::new(bvh);
         self.kept = Some(Kept {

@@ -72,13 +72,24 @@ pub fn build_bvh4(aabbs: &[Aabb], params: BvhBuildParams) -> Bvh4 {
 }
 
 /// [`build_bvh4`] with leaves of single primitives, subtrees of up to `fold` folded
-/// into one leaf ([`Bvh4::collapse_single`]): the top level's tree over instances. It
-/// takes the bounds and frees them once the BVH2 is built, before the collapse: the tree
-/// keeps each leaf's box in its lane, and a million bounds are 32 MB.
-pub fn build_bvh4_single(aabbs: Vec<Aabb>, params: BvhBuildParams, fold: usize) -> Bvh4 {
+/// into one leaf ([`Bvh4::collapse_single`]): the top level's tree over instances.
+/// With `free`, the bounds are freed once the BVH2 is built, before the collapse (the
+/// tree keeps each leaf's box in its lane, and a million bounds are 32 MB off the
+/// build's peak) and an empty vector comes back; without it, they come back emptied,
+/// their pages kept for the next frame's.
+pub fn build_bvh4_single(
+    mut aabbs: Vec<Aabb>,
+    params: BvhBuildParams,
+    fold: usize,
+    free: bool,
+) -> (Bvh4, Vec<Aabb>) {
     let bvh2 = checked_bvh2(&aabbs, &params);
-    drop(aabbs);
-    Bvh4::collapse_single(&bvh2, fold)
+    if free {
+        aabbs = Vec::new();
+    } else {
+        aabbs.clear();
+    }
+    (Bvh4::collapse_single(&bvh2, fold), aabbs)
 }
 
 /// [`bvh2`], rebuilt by pairing when too deep, with obvhs's checks in debug builds.

@@ -905,7 +905,13 @@ mod tests {
     }
 
     fn tree(boxes: &[Aabb], fold: usize) -> Bvh4 {
-        build_bvh4_single(boxes.to_vec(), BvhBuildParams::very_fast_build(), fold)
+        build_bvh4_single(
+            boxes.to_vec(),
+            BvhBuildParams::very_fast_build(),
+            fold,
+            true,
+        )
+        .0
     }
 
     /// A tree deeper than the fixed stack (nested levels, each eight times the size of
