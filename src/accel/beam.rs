@@ -178,8 +178,10 @@ impl Candidates {
     }
 }
 
-/// Collects into `out` the primitives of `bvh` (a tree of single-primitive leaves) whose
-/// bounds overlap `beam` and that pass `keep`; false if there are more than fit.
+/// Collects into `out` the primitives of `bvh` (a [`Bvh4::collapse_single`] tree) whose
+/// leaf boxes overlap `beam` and that pass `keep` (a leaf's box is its primitive's own
+/// bounds unless the tree folds several into it, which only adds candidates); false if
+/// there are more than fit.
 pub(crate) fn gather(
     bvh: &Bvh4,
     beam: &Beam,

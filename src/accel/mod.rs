@@ -1,5 +1,6 @@
 //! Acceleration: the per-frame top-level BVH (a four-wide [`Bvh4`] of single-instance
-//! leaves) over instance bounds swept over the shutter, and the ray queries against it.
+//! leaves, folded in threes in large frames) over instance bounds swept over the
+//! shutter, and the ray queries against it.
 //! The renderer asks it questions (nearest hit, is this light visible, the surface here)
 //! and does not know how they are answered.
 //!
@@ -221,9 +222,10 @@ pub struct Geometry {
 /// The largest arrays of a dropped frame, emptied, for the next frame to fill: a fresh
 /// allocation of a million instances is faulted in page by page (a tenth of a
 /// refitting frame at 1M), while these pages are already there. Only refitting frames
-/// take them; a frame that rebuilds its tree lets them go first, so they never add to
-/// the build's peak memory. The bounds a frame's tree was refitted to come back as soon
-/// as it is (the tree holds its own boxes).
+/// take the sphere and leaf arrays; a frame that rebuilds its tree lets them go first,
+/// so they never add to the build's peak memory. The bounds come back as soon as the
+/// tree has been refitted or built over them (the tree holds its own boxes), except
+/// from a large rebuild ([`FOLD_ABOVE`]), which frees them.
 #[derive(Debug, Default)]
 pub struct Spares {
     spheres: Vec<Placed<f32>>,
@@ -257,7 +259,8 @@ pub struct TopLevel {
     kept: Option<Kept>,
     /// What the last frame did.
     pub last: TreeUpdate,
-    /// The arrays the last frame returns when it is dropped.
+    /// The arrays the last frame returns when it is dropped, and the bounds the last
+    /// tree was made over.
     spares: Arc<Mutex<Spares>>,
 }
 
@@ -298,8 +301,8 @@ pub const REBUILD_GROWTH: f32 = 0.15;
 pub const FOLD_ABOVE: usize = 1 << 16;
 
 impl TopLevel {
-    /// An empty vector for the frame's bounds: the last frame's, when it has been
-    /// dropped.
+    /// An empty vector for the frame's bounds: the last frame's, when its tree kept
+    /// them.
     pub fn bounds_vec(&self) -> Vec<Aabb> {
         self.spares
             .lock()
@@ -319,8 +322,9 @@ impl TopLevel {
             .unwrap_or_default()
     }
 
-    /// The tree over `bounds`: the kept one refitted (and `bounds` kept, emptied, for
-    /// the next frame), or a new one (and `bounds` freed as soon as it is built on).
+    /// The tree over `bounds`: the kept one refitted, or a new one. `bounds` is kept,
+    /// emptied, for the next frame, except by a rebuild of more than [`FOLD_ABOVE`]
+    /// primitives, which frees it as soon as its BVH2 is built.
     fn tree(&mut self, mut bounds: Vec<Aabb>) -> Arc<Bvh4> {
         if let Some(k) = &mut self.kept
             && k.len == bounds.len()
@@ -545,7 +549,8 @@ impl Geometry {
     }
 
     /// World bounds (swept over the shutter) of the primitive in leaf slot `slot`, as
-    /// the top-level tree holds them: a search of the tree, for tests and inspection.
+    /// the top-level tree holds them (its leaf's box: the union of several above
+    /// [`FOLD_ABOVE`] primitives): a search of the tree, for tests and inspection.
     pub fn slot_bounds(&self, slot: usize) -> Option<Aabb> {
         let top = self.top.as_ref()?;
         (slot < self.leaves.len()).then(|| top.leaf_boxes(&[slot as u32])[0])

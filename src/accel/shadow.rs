@@ -45,7 +45,8 @@ pub(super) struct Filtering {
     /// Leaf slots of bounded filtering primitives, ascending (rays multiply their
     /// crossings in object order).
     slots: Vec<u32>,
-    /// Their bounds, padded against rounding.
+    /// Their bounds (their leaves' boxes in the top-level tree: a superset of several
+    /// where it folds them), padded against rounding.
     bounds: Vec<Aabb>,
     /// Indices of filtering planes.
     planes: Vec<u32>,

@@ -2,21 +2,27 @@
 //! holds its four children's boxes as plain floats in SoA form, one SIMD lane per child,
 //! so one ray tests all four children with a few SSE operations and no decoding (obvhs's
 //! CWBVH quantises its eight child boxes to bytes, which suits GPUs, and each visit
-//! decodes them). Leaves are blocks of up to [`LEAF_SIZE`] primitives that the caller
-//! tests together, one primitive per lane (a mesh's `Tri4`).
+//! decodes them). Leaves are either blocks of up to [`LEAF_SIZE`] primitives that the
+//! caller tests together, one primitive per lane (a mesh's `Tri4`), or single primitives
+//! in their own lanes (the top level's instances; subtrees of up to three folded into
+//! one leaf on request).
 //!
 //! The tree is collapsed from the BVH2 that PLOC and reinsertion build
 //! ([`super::build_bvh4`]): each node starts from its BVH2 node's two children and opens
 //! the one of largest surface area until it has four; a subtree of at most `LEAF_SIZE`
-//! primitives becomes a leaf. Nodes are stored parent first, a node's inner children
-//! next to each other.
+//! primitives becomes a leaf of blocks, and with single primitives only the BVH2's
+//! leaves do (or the subtrees folded). Nodes are stored parent first, a node's inner
+//! children next to each other; large trees collapse their lower subtrees in parallel
+//! into exactly that layout.
 //!
-//! Traversal is ordered (nearest child first, the others pushed farthest first with
-//! their entry distances, so a popped node beyond the current hit is skipped) and its
-//! slab test is conservative: the exit distance is widened by `(1 + 2γ₃)` (Ize, "Robust
-//! BVH Ray Traversal", JCGT 2013), so a primitive on a box's face is never culled by
-//! rounding. The stack holds [`STACK`] entries and spills to the heap beyond that (which
-//! a tree of sane depth never needs), so no entry is ever dropped.
+//! Nearest-hit traversal is ordered (nearest child first, the others pushed farthest
+//! first with their entry distances, so a popped node beyond the current hit is skipped);
+//! any-hit traversal pushes children unsorted. The slab test is conservative: the exit
+//! distance is widened by `(1 + 2γ₃)` (Ize, "Robust BVH Ray Traversal", JCGT 2013), so a
+//! primitive on a box's face is never culled by rounding. The stack holds
+//! [`SHALLOW_STACK`] entries for trees of at most [`SHALLOW_LEVELS`] levels and [`STACK`]
+//! beyond, and spills to the heap past that (which a tree of sane depth never needs), so
+//! no entry is ever dropped.
 
 use glam::{BVec4A, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
@@ -54,7 +60,8 @@ pub struct Node4 {
     /// Per child: an inner node's index, or a leaf's packed block range
     /// ([`Bvh4::leaf_range`]).
     pub child: [u32; 4],
-    /// Bit k set for the children that exist (a node has two to four).
+    /// Bit k set for the children that exist (a node has two to four; the root of a
+    /// one-primitive tree has one).
     pub mask: u32,
 }
 
@@ -99,19 +106,20 @@ impl Node4 {
 /// A four-wide BVH over primitives `0..n`. Its leaves are either blocks of up to
 /// [`LEAF_SIZE`] primitives ([`Bvh4::collapse`], for a mesh's triangles: a leaf code
 /// names a run of `blocks`) or single primitives, each in its own child lane with its
-/// own box ([`Bvh4::collapse_single`], for the top level's instances, which cost too
-/// much to test without their boxes: a leaf code names a run of `prims`).
+/// own box, but for the subtrees folded into one leaf ([`Bvh4::collapse_single`], for the
+/// top level's instances, which cost too much to test without their boxes: a leaf code
+/// names a run of `prims`).
 #[derive(Clone, Debug, Default)]
 pub struct Bvh4 {
     /// Nodes, the root first (none for no primitives); a node's children come after it,
     /// its inner children next to each other.
     pub nodes: Vec<Node4>,
     /// Leaf blocks in traversal order: each block's primitives, `u32::MAX` in the lanes
-    /// it leaves empty. Every primitive is in exactly one block. Empty for a tree of
-    /// single-primitive leaves.
+    /// it leaves empty. Every primitive is in exactly one block. Empty for a tree made
+    /// by [`Bvh4::collapse_single`].
     pub blocks: Vec<[u32; LEAF_SIZE]>,
-    /// For a tree of single-primitive leaves, the primitives in leaf order (each once);
-    /// empty for a tree of blocks.
+    /// For a tree made by [`Bvh4::collapse_single`], the primitives in leaf order (each
+    /// once); empty for a tree of blocks.
     pub prims: Vec<u32>,
     /// Bounds of all primitives.
     pub bounds: Aabb,
@@ -174,6 +182,11 @@ impl Bvh4 {
     /// [`LEAF_SIZE`] primitives becomes one block (any BVH2: its leaves may hold several
     /// primitives, up to `16 · LEAF_SIZE` each).
     pub fn collapse(bvh2: &Bvh2) -> Bvh4 {
+        Self::collapse_as(bvh2, bvh2.primitive_indices.len() >= PARALLEL_PRIMS)
+    }
+
+    /// [`Bvh4::collapse`], in parallel or on one thread.
+    fn collapse_as(bvh2: &Bvh2, parallel: bool) -> Bvh4 {
         if bvh2.nodes.is_empty() {
             return Bvh4::default();
         }
@@ -184,7 +197,7 @@ impl Bvh4 {
             blocks: Vec::with_capacity(nodes2.len() / 4 + 1),
             ..Bvh4::default()
         };
-        out.collapse_into(bvh2, is_leaf, |_| false, Bvh4::leaf);
+        out.collapse_into(bvh2, parallel, is_leaf, |_| false, Bvh4::leaf);
         out
     }
 
@@ -193,7 +206,17 @@ impl Bvh4 {
     /// its parent does not open becomes one leaf (`fold` ≤ 3; 1 folds nothing). Folding
     /// removes the nodes that would hold only two or three leaves, a third of them: it
     /// trades the boxes of up to three primitives for testing them all.
+    ///
+    /// It runs on one thread: collapsed in parallel, a million instances' tree built
+    /// 20 ms sooner (of 250–350) but its parts, allocated on the workers' heaps, raised
+    /// the frame's peak memory by 2–6 MiB, and the million-instance bench sits just under
+    /// its 400 MiB budget.
     pub fn collapse_single(bvh2: &Bvh2, fold: usize) -> Bvh4 {
+        Self::collapse_single_as(bvh2, fold, false)
+    }
+
+    /// [`Bvh4::collapse_single`], in parallel or on one thread.
+    fn collapse_single_as(bvh2: &Bvh2, fold: usize, parallel: bool) -> Bvh4 {
         if bvh2.nodes.is_empty() {
             return Bvh4::default();
         }
@@ -206,7 +229,7 @@ impl Bvh4 {
         let is_leaf = |n: u32| nodes2[n as usize].is_leaf();
         // `fold` applies to the children a node keeps, not to the ones it opens.
         let keeps = |n: u32| fold > 1 && at_most(nodes2, n, fold).is_some();
-        out.collapse_into(bvh2, is_leaf, keeps, |out, bvh2, n| {
+        out.collapse_into(bvh2, parallel, is_leaf, keeps, |out, bvh2, n| {
             let first = out.prims.len() as u32;
             // A BVH2 leaf, or a subtree of at most three primitives: two inner nodes.
             let mut stack = [n; 4];
@@ -237,22 +260,91 @@ impl Bvh4 {
     /// Collapses `bvh2` into `self` (empty): `is_leaf(n)` says whether BVH2 node `n`
     /// becomes a leaf (and is never opened), `folds(n)` whether an inner node that its
     /// parent keeps as a child becomes a leaf, and `leaf(self, bvh2, n)` appends the
-    /// primitives under `n` and returns their leaf code.
+    /// primitives under `n` and returns their leaf code. With `parallel`, the subtrees
+    /// below the top [`SPLIT_LEVEL`] levels collapse in parallel, each on its own, and
+    /// are spliced in where the one-thread walk reaches them: the result is that
+    /// walk's, node for node.
     fn collapse_into(
         &mut self,
         bvh2: &Bvh2,
-        is_leaf: impl Fn(u32) -> bool,
-        folds: impl Fn(u32) -> bool,
-        leaf: impl Fn(&mut Bvh4, &Bvh2, u32) -> u32,
+        parallel: bool,
+        is_leaf: impl Fn(u32) -> bool + Sync,
+        folds: impl Fn(u32) -> bool + Sync,
+        leaf: impl Fn(&mut Bvh4, &Bvh2, u32) -> u32 + Sync,
+    ) {
+        // Room for the nodes of PLOC's trees (0.47 n with single-primitive leaves, far
+        // fewer with blocks), so that the array is rarely grown; untouched capacity
+        // costs no memory.
+        self.nodes.reserve(bvh2.primitive_indices.len() / 2 + 1);
+        let (is_leaf, folds, leaf) = (&is_leaf, &folds, &leaf);
+        if !parallel {
+            self.walk(bvh2, 0, None, is_leaf, folds, leaf, &mut |_, _, _, _| {});
+            return;
+        }
+        // The top levels alone, to learn which subtrees they leave, in the order the
+        // walk reaches them; those subtrees in parallel; then the top levels again,
+        // each subtree spliced in as the walk reaches it.
+        let mut deferred = Vec::new();
+        Bvh4::default().walk(
+            bvh2,
+            0,
+            Some(SPLIT_LEVEL),
+            is_leaf,
+            folds,
+            leaf,
+            &mut |_, _, n, _| deferred.push(n),
+        );
+        use rayon::prelude::*;
+        let parts: Vec<(u32, Bvh4)> = deferred
+            .par_iter()
+            .map(|&n| {
+                let mut part = Bvh4::default();
+                part.walk(bvh2, n, None, is_leaf, folds, leaf, &mut |_, _, _, _| {});
+                (n, part)
+            })
+            .collect();
+        let mut parts = parts.into_iter();
+        self.walk(
+            bvh2,
+            0,
+            Some(SPLIT_LEVEL),
+            is_leaf,
+            folds,
+            leaf,
+            &mut |out, at, n, level| {
+                let (m, part) = parts.next().expect("a part for every subtree left");
+                assert_eq!(m, n, "the walks reach the subtrees in the same order");
+                out.splice(at, level, part);
+            },
+        );
+        assert!(parts.next().is_none(), "every subtree spliced in");
+    }
+
+    /// The one-thread collapse of the BVH2 subtree at `root2` into `self` (empty); with
+    /// `defer`, the inner nodes it reaches at that level are not collapsed but handed to
+    /// `deferred(self, node index, BVH2 node, level)`.
+    #[allow(clippy::too_many_arguments)]
+    fn walk(
+        &mut self,
+        bvh2: &Bvh2,
+        root2: u32,
+        defer: Option<u32>,
+        is_leaf: &impl Fn(u32) -> bool,
+        folds: &impl Fn(u32) -> bool,
+        leaf: &impl Fn(&mut Bvh4, &Bvh2, u32) -> u32,
+        deferred: &mut impl FnMut(&mut Bvh4, usize, u32, u32),
     ) {
         let nodes2 = &bvh2.nodes;
         let out = self;
-        out.bounds = *nodes2[0].aabb();
-        out.nodes.reserve(nodes2.len() / 3 + 1);
+        out.bounds = *nodes2[root2 as usize].aabb();
         out.nodes.push(Node4::EMPTY);
-        // (BVH2 node, the Node4 that takes its children).
-        let mut work = vec![(0u32, 0usize, 1u32)];
+        // (BVH2 node, the Node4 that takes its children, its level).
+        let mut work = vec![(root2, 0usize, 1u32)];
         while let Some((n, at, level)) = work.pop() {
+            if defer == Some(level) {
+                deferred(out, at, n, level);
+                continue;
+            }
             out.levels = out.levels.max(level);
             let mut kids = [n; 4];
             let mut k = 1;
@@ -293,6 +385,39 @@ impl Bvh4 {
             }
             out.nodes[at] = node;
         }
+    }
+
+    /// Puts the collapsed subtree `part` (its root the node at index `at`, at `level`) in
+    /// place: its root at `at`, its other nodes, blocks and primitives appended, their
+    /// codes moved to where they now are.
+    fn splice(&mut self, at: usize, level: u32, part: Bvh4) {
+        // Part node i > 0 becomes node base + i - 1.
+        let base = self.nodes.len() as u32;
+        let offset = self.blocks.len() as u32 + self.prims.len() as u32;
+        let moved = |mut node: Node4| {
+            for lane in 0..4 {
+                let c = node.child[lane];
+                if node.mask & (1 << lane) == 0 {
+                    continue;
+                }
+                node.child[lane] = if c & LEAF == 0 {
+                    base + c - 1
+                } else {
+                    let first = (c & MAX_BLOCK) + offset;
+                    assert!(first <= MAX_BLOCK, "a BVH4 leaf at block {first}");
+                    (c & !MAX_BLOCK) | first
+                };
+            }
+            node
+        };
+        let mut nodes = part.nodes.into_iter();
+        if let Some(root) = nodes.next() {
+            self.nodes[at] = moved(root);
+        }
+        self.nodes.extend(nodes.map(moved));
+        self.blocks.extend(part.blocks);
+        self.prims.extend(part.prims);
+        self.levels = self.levels.max(level - 1 + part.levels);
     }
 
     /// Appends the blocks of the primitives under BVH2 node `n` (in the BVH2's order:
@@ -375,9 +500,10 @@ impl Bvh4 {
             .chain(prims.iter().copied())
     }
 
-    /// In a tree of single-primitive leaves, the box of the leaf holding each of `slots`
-    /// (positions in [`Bvh4::prims`], ascending): the primitive's own bounds, as built
-    /// or refitted, when its leaf holds only it (PLOC's always do). One pass over the
+    /// In a tree made by [`Bvh4::collapse_single`], the box of the leaf holding each of
+    /// `slots` (positions in [`Bvh4::prims`], ascending): the primitive's own bounds, as
+    /// built or refitted, when its leaf holds only it (PLOC's leaves do, unless folded),
+    /// else the union of its leaf's. One pass over the
     /// nodes.
     pub fn leaf_boxes(&self, slots: &[u32]) -> Vec<Aabb> {
         debug_assert!(slots.is_sorted());
@@ -637,6 +763,11 @@ impl Bvh4 {
         }
     }
 }
+
+/// Trees over at least this many primitives collapse in parallel below their top
+/// [`SPLIT_LEVEL`] levels (up to 4^(SPLIT_LEVEL - 1) subtrees).
+const PARALLEL_PRIMS: usize = 1 << 15;
+const SPLIT_LEVEL: u32 = 4;
 
 /// Subtrees of fewer nodes than this refit on one thread.
 const REFIT_SPLIT: usize = 4096;
@@ -944,6 +1075,30 @@ mod tests {
                     assert_eq!(seen, all, "fold {fold}");
                 }
             }
+        }
+    }
+
+    /// The parallel collapse gives the one-thread collapse's tree, node for node, block
+    /// for block, in both leaf forms.
+    #[test]
+    fn parallel_collapses_are_the_one_thread_collapse() {
+        let boxes = random_boxes(60_000, 0x68E3_1DA5);
+        let bvh2 = super::super::checked_bvh2(&boxes, &BvhBuildParams::medium_build());
+        let same = |a: &Bvh4, b: &Bvh4| {
+            assert_eq!(format!("{:?}", a.nodes), format!("{:?}", b.nodes));
+            assert_eq!(a.blocks, b.blocks);
+            assert_eq!(a.prims, b.prims);
+            assert_eq!((a.levels, a.bounds), (b.levels, b.bounds));
+            assert_eq!(a.levels as usize, a.depth());
+        };
+        let parallel = Bvh4::collapse_as(&bvh2, true);
+        assert!(parallel.nodes.len() > 1000 && parallel.levels > SPLIT_LEVEL);
+        same(&parallel, &Bvh4::collapse_as(&bvh2, false));
+        for fold in [1, 3] {
+            same(
+                &Bvh4::collapse_single_as(&bvh2, fold, true),
+                &Bvh4::collapse_single_as(&bvh2, fold, false),
+            );
         }
     }
 
