@@ -638,6 +638,7 @@ mod tests {
         for aabbs in ordinary_inputs() {
             for params in [
                 BvhBuildParams::very_fast_build(),
+                BvhBuildParams::fast_build(),
                 BvhBuildParams::medium_build(),
             ] {
                 let ours = bvh2(&aabbs, &params, false).unwrap();

@@ -153,7 +153,10 @@ impl Mesh {
             }
             aabbs.push(Aabb::from_points(&[a, b, c]));
         }
-        let bvh = build_bvh4(&aabbs, BvhBuildParams::medium_build());
+        // obvhs's "fast" PLOC (search distance 6, light reinsertion): on the bench's 1.3M
+        // triangles it builds in 400-415 ms against "medium"'s 490-520 and traces as fast
+        // (docs/PERFORMANCE.md).
+        let bvh = build_bvh4(&aabbs, BvhBuildParams::fast_build());
         // Triangles in block order; each block's lanes name them in that order.
         let mut ordered = Vec::with_capacity(triangles.len());
         let tris = bvh
