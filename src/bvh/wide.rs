@@ -1017,21 +1017,35 @@ mod tests {
         [single, packet]
     }
 
-    /// Random small boxes in a 20-unit cube.
-    fn random_boxes(n: usize, seed: u32) -> Vec<Aabb> {
+    /// A xorshift stream of numbers in [-10, 10).
+    fn xorshift(seed: u32) -> impl FnMut() -> f32 {
         let mut x = seed;
-        let mut next = move || {
+        move || {
             x ^= x << 13;
             x ^= x >> 17;
             x ^= x << 5;
             (x >> 8) as f32 / (1u32 << 24) as f32 * 20.0 - 10.0
-        };
+        }
+    }
+
+    /// Random small boxes in a 20-unit cube.
+    fn random_boxes(n: usize, seed: u32) -> Vec<Aabb> {
+        let mut next = xorshift(seed);
         (0..n)
             .map(|_| {
                 let c = Vec3A::new(next(), next(), next());
                 let h = Vec3A::new(next(), next(), next()).abs() * 0.05;
                 Aabb::new(c - h, c + h)
             })
+            .collect()
+    }
+
+    /// `boxes` moved by `shift(i)`, their upper corners by `grow` times that.
+    fn moved(boxes: &[Aabb], shift: impl Fn(usize) -> Vec3A, grow: f32) -> Vec<Aabb> {
+        boxes
+            .iter()
+            .enumerate()
+            .map(|(i, b)| Aabb::new(b.min + shift(i), b.max + shift(i) * grow))
             .collect()
     }
 
@@ -1107,14 +1121,11 @@ mod tests {
     #[test]
     fn parallel_refits_match_one_pass() {
         let boxes = random_boxes(40_000, 0x2545_F491);
-        let moved: Vec<Aabb> = boxes
-            .iter()
-            .enumerate()
-            .map(|(i, b)| {
-                let shift = Vec3A::new((i % 5) as f32 * 0.1, 0.07, -((i % 11) as f32) * 0.02);
-                Aabb::new(b.min + shift, b.max + shift * 1.25)
-            })
-            .collect();
+        let moved = moved(
+            &boxes,
+            |i| Vec3A::new((i % 5) as f32 * 0.1, 0.07, -((i % 11) as f32) * 0.02),
+            1.25,
+        );
         for fold in [1, 3] {
             let built = tree(&boxes, fold);
             assert!(
@@ -1152,21 +1163,12 @@ mod tests {
     #[test]
     fn walks_and_refits_agree_with_brute_force() {
         let boxes = random_boxes(3000, 0x9E37_79B9);
-        let moved: Vec<Aabb> = boxes
-            .iter()
-            .enumerate()
-            .map(|(i, b)| {
-                let shift = Vec3A::new((i % 7) as f32 * 0.03, -0.02, (i % 3) as f32 * 0.05);
-                Aabb::new(b.min + shift, b.max + shift * 1.5)
-            })
-            .collect();
-        let mut x = 0x1234_5677u32;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            (x >> 8) as f32 / (1u32 << 24) as f32 * 20.0 - 10.0
-        };
+        let moved = moved(
+            &boxes,
+            |i| Vec3A::new((i % 7) as f32 * 0.03, -0.02, (i % 3) as f32 * 0.05),
+            1.5,
+        );
+        let mut next = xorshift(0x1234_5677);
         for fold in [1, 3] {
             let built = tree(&boxes, fold);
             let mut prims = built.prims.clone();
