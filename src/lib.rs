@@ -9,7 +9,8 @@
 //! The renderer sees only the immutable [`frame::FrameSnapshot`]; the World is private to
 //! the [`ecs::Stage`]. A [`job::Job`] says what to render, and
 //! [`pipeline::render_sequence`] holds the only frame loop.
-#![forbid(unsafe_code)]
+// No unsafe code, but for the one audited call in `cpu` (which says why it is sound).
+#![deny(unsafe_code)]
 #![warn(missing_docs)]
 
 pub mod accel;
@@ -17,6 +18,7 @@ pub mod bench;
 pub mod bvh;
 pub mod camera;
 pub mod cli;
+pub mod cpu;
 pub mod ecs;
 pub mod encode;
 pub mod error;

@@ -4,6 +4,7 @@
 //! frames and the robust offset of ray origins that keeps secondary rays from hitting the
 //! surface they leave.
 
+use crate::simd::Wide;
 pub use glam::{Affine3A, Mat3A, Quat, Vec2, Vec3, Vec3A, Vec4};
 pub use obvhs::aabb::Aabb;
 
@@ -60,17 +61,37 @@ impl Ray {
     }
 }
 
-/// Four rays in SoA form (lanes are rays).
+/// Rays in SoA form, one per lane of `L` ([`Ray4`]; eight in `crate::cpu`).
 #[derive(Clone, Copy, Debug)]
-pub struct Ray4 {
+pub struct RayPacket<L> {
     /// Origins per axis.
-    pub o: [Vec4; 3],
+    pub o: [L; 3],
     /// Directions per axis.
-    pub d: [Vec4; 3],
+    pub d: [L; 3],
     /// Inverse directions per axis.
-    pub(crate) inv: [Vec4; 3],
+    pub(crate) inv: [L; 3],
     /// Nearest hit so far per lane (initially the rays' `t_max`).
-    pub t: Vec4,
+    pub t: L,
+}
+
+/// Four rays in SoA form (lanes are rays).
+pub type Ray4 = RayPacket<Vec4>;
+
+impl<L: Wide> RayPacket<L> {
+    /// Packs `L::LANES` rays (origin, direction, t_max), as [`Ray4::new`].
+    #[inline(always)]
+    pub fn of(rays: &[Ray]) -> RayPacket<L> {
+        debug_assert_eq!(rays.len(), L::LANES);
+        let o = [0, 1, 2].map(|a| L::gather(|k| rays[k].origin[a]));
+        // +0.0 for -0.0, as for single rays (see `math::bvh_ray`).
+        let d = [0, 1, 2].map(|a| L::gather(|k| rays[k].dir[a] + 0.0));
+        RayPacket {
+            o,
+            d,
+            inv: d.map(|d| L::splat(1.0) / d),
+            t: L::gather(|k| rays[k].t_max),
+        }
+    }
 }
 
 impl Ray4 {
@@ -107,21 +128,23 @@ impl Ray4 {
             t,
         }
     }
+}
 
-    /// The four rays in the space `m` maps to (origins and directions), with the
-    /// operations of glam's `transform_point3a` and `transform_vector3a` per lane.
+impl<L: Wide> RayPacket<L> {
+    /// The rays in the space `m` maps to (origins and directions), with the operations
+    /// of glam's `transform_point3a` and `transform_vector3a` per lane.
     #[inline(always)]
-    pub fn transformed(&self, m: &Affine3A) -> ([Vec4; 3], [Vec4; 3]) {
+    pub fn transformed(&self, m: &Affine3A) -> ([L; 3], [L; 3]) {
         let [x, y, z] = [m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis];
-        let apply = |v: &[Vec4; 3], c: usize| {
-            Vec4::splat(x[c]) * v[0] + Vec4::splat(y[c]) * v[1] + Vec4::splat(z[c]) * v[2]
+        let apply = |v: &[L; 3], c: usize| {
+            L::splat(x[c]) * v[0] + L::splat(y[c]) * v[1] + L::splat(z[c]) * v[2]
         };
         let t = m.translation;
         (
             [
-                apply(&self.o, 0) + Vec4::splat(t.x),
-                apply(&self.o, 1) + Vec4::splat(t.y),
-                apply(&self.o, 2) + Vec4::splat(t.z),
+                apply(&self.o, 0) + L::splat(t.x),
+                apply(&self.o, 1) + L::splat(t.y),
+                apply(&self.o, 2) + L::splat(t.z),
             ],
             [apply(&self.d, 0), apply(&self.d, 1), apply(&self.d, 2)],
         )

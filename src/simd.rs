@@ -190,3 +190,143 @@ impl F32Lanes for Vec4 {
         Vec4::new(f(self.x), f(self.y), f(self.z), f(self.w))
     }
 }
+
+/// The float lanes of a ray packet, one ray per lane: [`Vec4`] (four rays, SSE2) or
+/// eight rays in one AVX2 register (`crate::cpu`). Packet kernels (the slab test, the triangle test) are written once
+/// over this trait. As with [`F32Lanes`], every operation is one exact IEEE operation per
+/// lane, so each lane of an eight-ray packet computes the bits a four-ray packet (and a
+/// single ray) computes; comparisons give lane bits (bit k for lane k).
+pub trait Wide:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+{
+    /// How many lanes.
+    const LANES: usize;
+    /// All lanes' bits.
+    const ALL: u32 = (1 << Self::LANES) - 1;
+
+    /// `v` in every lane.
+    fn splat(v: f32) -> Self;
+
+    /// Lane `k` set to `f(k)` for each lane.
+    fn gather(f: impl Fn(usize) -> f32) -> Self;
+
+    /// Lane `k`.
+    fn lane(&self, k: usize) -> f32;
+
+    /// Sets lane `k` to `v`.
+    fn set_lane(&mut self, k: usize, v: f32);
+
+    /// Per lane `if self < o { self } else { o }` (SSE's `minps`: `o` for a NaN).
+    fn min(self, o: Self) -> Self;
+
+    /// Per lane `if self > o { self } else { o }` (SSE's `maxps`: `o` for a NaN).
+    fn max(self, o: Self) -> Self;
+
+    /// `|self|` per lane (the sign bit cleared).
+    fn abs(self) -> Self;
+
+    /// Lanes where `self <= o`.
+    fn le(self, o: Self) -> u32;
+
+    /// Lanes where `self < o`.
+    fn lt(self, o: Self) -> u32;
+
+    /// Lanes where `self > o`.
+    fn gt(self, o: Self) -> u32;
+
+    /// Lanes whose sign bit is set (so `-0.0` and negative NaNs too).
+    fn negative(self) -> u32;
+
+    /// Lanes that are finite.
+    fn finite(self) -> u32;
+
+    /// Per lane: `a` in the lanes of `bits`, else `b`.
+    fn select(bits: u32, a: Self, b: Self) -> Self;
+
+    /// The smallest of the lanes in `bits` (infinity for none).
+    #[inline(always)]
+    fn min_of(self, bits: u32) -> f32 {
+        let mut m = f32::INFINITY;
+        for k in 0..Self::LANES {
+            if bits & (1 << k) != 0 && self.lane(k) < m {
+                m = self.lane(k);
+            }
+        }
+        m
+    }
+}
+
+impl Wide for Vec4 {
+    const LANES: usize = 4;
+
+    #[inline(always)]
+    fn splat(v: f32) -> Vec4 {
+        Vec4::splat(v)
+    }
+
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> f32) -> Vec4 {
+        Vec4::new(f(0), f(1), f(2), f(3))
+    }
+
+    #[inline(always)]
+    fn lane(&self, k: usize) -> f32 {
+        self[k]
+    }
+
+    #[inline(always)]
+    fn set_lane(&mut self, k: usize, v: f32) {
+        self[k] = v;
+    }
+
+    #[inline(always)]
+    fn min(self, o: Vec4) -> Vec4 {
+        Vec4::min(self, o)
+    }
+
+    #[inline(always)]
+    fn max(self, o: Vec4) -> Vec4 {
+        Vec4::max(self, o)
+    }
+
+    #[inline(always)]
+    fn abs(self) -> Vec4 {
+        Vec4::abs(self)
+    }
+
+    #[inline(always)]
+    fn le(self, o: Vec4) -> u32 {
+        self.cmple(o).bitmask()
+    }
+
+    #[inline(always)]
+    fn lt(self, o: Vec4) -> u32 {
+        self.cmplt(o).bitmask()
+    }
+
+    #[inline(always)]
+    fn gt(self, o: Vec4) -> u32 {
+        self.cmpgt(o).bitmask()
+    }
+
+    #[inline(always)]
+    fn negative(self) -> u32 {
+        self.is_negative_bitmask()
+    }
+
+    #[inline(always)]
+    fn finite(self) -> u32 {
+        self.is_finite_mask().bitmask()
+    }
+
+    #[inline(always)]
+    fn select(bits: u32, a: Vec4, b: Vec4) -> Vec4 {
+        let m = BVec4A::new(bits & 1 != 0, bits & 2 != 0, bits & 4 != 0, bits & 8 != 0);
+        Vec4::select(m, a, b)
+    }
+
+    #[inline(always)]
+    fn min_of(self, bits: u32) -> f32 {
+        Wide::select(bits, self, Vec4::INFINITY).min_element()
+    }
+}

@@ -3,11 +3,12 @@
 //! tests them), then the walk over the bounded primitives.
 
 use super::{
-    Best4, Geometry, LeafShape, Placed, PrimId, PrimQuery, SceneHit, hit_one, nearer, plane,
+    Best, Geometry, LeafShape, Placed, PrimId, PrimQuery, SceneHit, hit_one, nearer, plane,
     to_object,
 };
 use crate::geometry::LocalHit;
-use crate::math::{Ray, Ray4};
+use crate::math::{Ray, Ray4, RayPacket};
+use crate::simd::Wide;
 
 impl Geometry {
     /// Nearest hit of `r` in `(0, t_max)` with the primitive in leaf slot `slot`.
@@ -107,7 +108,7 @@ impl Geometry {
         let mut objects = [u32::MAX; 4];
         let n = self.leaves.len() as u32;
         for (i, eq) in self.plane_eqs.iter().enumerate() {
-            let mut out = Best4 {
+            let mut out = Best {
                 prim: n + i as u32,
                 object: self.planes[i].object,
                 best: &mut best,
@@ -142,7 +143,7 @@ impl Geometry {
             rays: &'a [Ray; 4],
             w: &'a mut Ray4,
             lanes: u32,
-            out: Best4<'a>,
+            out: Best<'a>,
         }
         impl PrimQuery<'_> for Hit4<'_> {
             type Out = ();
@@ -152,13 +153,8 @@ impl Geometry {
                 S::hit4(p, self.rays, self.w, self.lanes, &mut self.out)
             }
         }
-        self.walk4(&mut world, |slot, w, lanes| {
-            let out = Best4 {
-                prim: slot,
-                object: u32::MAX,
-                best: &mut best,
-                objects: &mut objects,
-            };
+        self.walk_packet(&mut world, |slot, w, lanes| {
+            let out = Best::leaf(slot, &mut best, &mut objects);
             self.on_leaf(
                 slot as usize,
                 Hit4 {
@@ -169,6 +165,75 @@ impl Geometry {
                 },
             );
         });
+        best
+    }
+
+    /// The nearest hits of eight rays: the hits of [`Geometry::intersect4`] on each
+    /// half. Where the CPU has AVX2 ([`crate::cpu`]) the eight are traced as one packet,
+    /// one 256-bit register per lane set; elsewhere as two packets of four.
+    pub fn intersect8(&self, rays: &[Ray; 8]) -> [Option<SceneHit>; 8] {
+        crate::cpu::intersect8(self, rays)
+    }
+
+    /// The nearest hits of the `L::LANES` rays `rays` traced as one packet of lanes `L`
+    /// (the body of `crate::cpu`'s AVX2 version).
+    #[inline(always)]
+    pub(crate) fn intersect_wide<L: Wide, const N: usize>(
+        &self,
+        rays: &[Ray; N],
+    ) -> [Option<SceneHit>; N] {
+        const { assert!(N <= 8) };
+        debug_assert_eq!(N, L::LANES);
+        let mut world = RayPacket::<L>::of(rays);
+        let mut best: [Option<SceneHit>; N] = [None; N];
+        let mut objects = [u32::MAX; N];
+        let n = self.leaves.len() as u32;
+        for i in 0..self.planes.len() {
+            let mut out = Best {
+                prim: n + i as u32,
+                object: self.planes[i].object,
+                best: &mut best,
+                objects: &mut objects,
+            };
+            for (k, r) in rays.iter().enumerate() {
+                if let Some(h) = self.hit_plane(i, r, world.t.lane(k))
+                    && out.beats(k, h.t)
+                {
+                    out.set(k, h, &mut world);
+                }
+            }
+        }
+        /// The leaf's hits of the packet's lanes, as its kind tests wide packets.
+        struct HitWide<'a, L> {
+            rays: &'a [Ray],
+            w: &'a mut RayPacket<L>,
+            lanes: u32,
+            out: Best<'a>,
+        }
+        impl<L: Wide> PrimQuery<'_> for HitWide<'_, L> {
+            type Out = ();
+            #[inline(always)]
+            fn run<S: LeafShape>(mut self, p: &Placed<S>) {
+                self.out.object = p.object;
+                S::hit_wide(p, self.rays, self.w, self.lanes, &mut self.out)
+            }
+        }
+        self.walk_packet(
+            &mut world,
+            #[inline(always)]
+            |slot, w, lanes| {
+                let out = Best::leaf(slot, &mut best, &mut objects);
+                self.on_leaf(
+                    slot as usize,
+                    HitWide {
+                        rays,
+                        w,
+                        lanes,
+                        out,
+                    },
+                );
+            },
+        );
         best
     }
 }

@@ -37,8 +37,9 @@ use crate::bvh::{Bvh4, build_bvh4_single};
 use obvhs::BvhBuildParams;
 
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
-use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4};
+use crate::math::{Aabb, Ray, Ray4, RayPacket, Vec3A, Vec4};
 use crate::motion::Placement;
+use crate::simd::Wide;
 pub use shadow::{ShadowFilter, Visibility};
 pub use surface::Surface;
 pub use walk::FLAT;
@@ -702,8 +703,21 @@ trait LeafShape: Sized {
     /// before `w.t`: shortens `w.t` and records the hits in `out`. The default takes the
     /// rays one at a time.
     #[inline(always)]
-    fn hit4(p: &Placed<Self>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best4) {
-        hit4_by_ray(p, rays, w, lanes, out)
+    fn hit4(p: &Placed<Self>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best) {
+        hit_by_ray(p, rays, w, lanes, out)
+    }
+
+    /// [`LeafShape::hit4`] for wider packets (the eight-ray AVX2 packets of
+    /// `crate::cpu`); by default one ray at a time.
+    #[inline(always)]
+    fn hit_wide<L: Wide>(
+        p: &Placed<Self>,
+        rays: &[Ray],
+        w: &mut RayPacket<L>,
+        lanes: u32,
+        out: &mut Best,
+    ) {
+        hit_by_ray(p, rays, w, lanes, out)
     }
 
     /// The rays of `pending` (bit k for ray k, `w` the rays as a packet) that `p` blocks,
@@ -717,18 +731,29 @@ trait LeafShape: Sized {
 
 /// The nearest hits of a packet so far, and the leaf being tested, into which
 /// [`LeafShape::hit4`] records what it finds.
-pub(super) struct Best4<'a> {
+pub(super) struct Best<'a> {
     /// The leaf slot being tested.
     pub(super) prim: PrimId,
     /// Its object id.
     pub(super) object: u32,
     /// Per lane, the nearest hit so far.
-    pub(super) best: &'a mut [Option<SceneHit>; 4],
+    pub(super) best: &'a mut [Option<SceneHit>],
     /// Per lane, the object id of that hit (`u32::MAX` for none).
-    pub(super) objects: &'a mut [u32; 4],
+    pub(super) objects: &'a mut [u32],
 }
 
-impl Best4<'_> {
+impl<'a> Best<'a> {
+    /// For the hits of leaf slot `slot` (its object id set by the shape's query).
+    #[inline(always)]
+    fn leaf(slot: PrimId, best: &'a mut [Option<SceneHit>], objects: &'a mut [u32]) -> Best<'a> {
+        Best {
+            prim: slot,
+            object: u32::MAX,
+            best,
+            objects,
+        }
+    }
+
     /// Whether lane `k` hitting the leaf at `t` (no farther than the lane's best: the
     /// packet's `t` is kept just past it) replaces the best: see [`nearer`].
     #[inline(always)]
@@ -737,11 +762,11 @@ impl Best4<'_> {
         nearer(t, self.object, best, self.objects[k])
     }
 
-    /// Lane `k` hits the leaf at `local`, which [`Best4::beats`] the lane's best: records
+    /// Lane `k` hits the leaf at `local`, which [`Best::beats`] the lane's best: records
     /// it and keeps the lane's range just past it.
     #[inline(always)]
-    fn set(&mut self, k: usize, local: LocalHit, w: &mut Ray4) {
-        w.t[k] = local.t.next_up();
+    fn set<L: Wide>(&mut self, k: usize, local: LocalHit, w: &mut RayPacket<L>) {
+        w.t.set_lane(k, local.t.next_up());
         self.objects[k] = self.object;
         self.best[k] = Some(SceneHit {
             prim: self.prim,
@@ -761,16 +786,16 @@ pub(super) fn nearer(t: f32, object: u32, best_t: f32, best_object: u32) -> bool
 
 /// [`LeafShape::hit4`] one ray at a time (out of line, as [`hit_one`]).
 #[inline(never)]
-fn hit4_by_ray<S: LeafShape>(
+fn hit_by_ray<S: LeafShape, L: Wide>(
     p: &Placed<S>,
-    rays: &[Ray; 4],
-    w: &mut Ray4,
+    rays: &[Ray],
+    w: &mut RayPacket<L>,
     lanes: u32,
-    out: &mut Best4,
+    out: &mut Best,
 ) {
     for (k, r) in rays.iter().enumerate() {
         if lanes & (1 << k) != 0
-            && let Some(h) = hit_one(p, r, w.t[k])
+            && let Some(h) = hit_one(p, r, w.t.lane(k))
             && out.beats(k, h.t)
         {
             out.set(k, h, w);
@@ -852,9 +877,9 @@ impl LeafShape for f32 {
 
     /// An unmoving sphere: the four rays at once, in SIMD lanes.
     #[inline(always)]
-    fn hit4(p: &Placed<f32>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best4) {
+    fn hit4(p: &Placed<f32>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best) {
         let Some((t, hit)) = sphere4(p, w) else {
-            return hit4_by_ray(p, rays, w, lanes, out);
+            return hit_by_ray(p, rays, w, lanes, out);
         };
         for k in 0..4 {
             if hit & lanes & (1 << k) != 0 && out.beats(k, t[k]) {
@@ -952,8 +977,19 @@ impl LeafShape for Arc<Mesh> {
 
     /// The four rays through the mesh's BVH as a packet (see `packet.rs`).
     #[inline(always)]
-    fn hit4(p: &Placed<Self>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best4) {
-        packet::mesh_hit4(p, rays, w, lanes, out)
+    fn hit4(p: &Placed<Self>, rays: &[Ray; 4], w: &mut Ray4, lanes: u32, out: &mut Best) {
+        packet::mesh_hit(p, rays, w, lanes, out)
+    }
+
+    #[inline(always)]
+    fn hit_wide<L: Wide>(
+        p: &Placed<Self>,
+        rays: &[Ray],
+        w: &mut RayPacket<L>,
+        lanes: u32,
+        out: &mut Best,
+    ) {
+        packet::mesh_hit(p, rays, w, lanes, out)
     }
 }
 

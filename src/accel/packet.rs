@@ -1,51 +1,68 @@
-//! Packets of four rays against a mesh instance: the rays into the mesh's object space,
-//! then through its four-wide BVH together ([`Bvh4::traverse4`](crate::bvh::Bvh4)), each
-//! block of four triangles tested against the four rays (`Mesh::block4`). Camera rays
+//! Packets of rays (four, or eight on AVX2) against a mesh instance: the rays into the mesh's object space,
+//! then through its four-wide BVH together ([`Bvh4::traverse_packet`](crate::bvh::Bvh4)), each
+//! block of four triangles tested against the packet's rays (`Mesh::block_packet`). Camera rays
 //! of neighbouring pixels are coherent, so the four mostly visit the same nodes.
 //!
 //! The lane kernels (triangle, sphere, world-space plane) repeat the single-ray tests'
 //! operations in the same order, so a packet finds the same distances as single rays.
 
-use super::{Best4, Placed, to_object};
+use super::{Best, Placed, to_object};
 use crate::geometry::Mesh;
-use crate::math::{Ray, Ray4, Vec3A};
+use crate::math::{Ray, RayPacket, Vec3A};
+use crate::motion::Placement;
+use crate::simd::Wide;
 
 /// The nearest hits of the rays of `lanes` with mesh instance `p`, for
-/// `LeafShape::hit4`: the lanes into the mesh's object space (each at its own time), then
-/// through its BVH as a packet; lanes that do not reach this leaf sit out with a negative
-/// range.
+/// `LeafShape::hit4` and `hit8`: the lanes into the mesh's object space (each at its own
+/// time), then through its BVH as a packet; lanes that do not reach this leaf sit out
+/// with a negative range.
 #[inline(always)]
-pub(super) fn mesh_hit4(
+pub(super) fn mesh_hit<L: Wide>(
     p: &Placed<std::sync::Arc<Mesh>>,
-    rays: &[Ray; 4],
-    w: &mut Ray4,
+    rays: &[Ray],
+    w: &mut RayPacket<L>,
     lanes: u32,
-    out: &mut Best4,
+    out: &mut Best,
 ) {
-    let obj: [(Vec3A, Vec3A); 4] = std::array::from_fn(|k| to_object(&p.placement, &rays[k]));
-    let mut local = Ray4::new(std::array::from_fn(|k| {
-        let t = if lanes & (1 << k) != 0 { w.t[k] } else { -1.0 };
-        (obj[k].0, obj[k].1, t)
-    }));
+    // Unmoving instances take the packet across in lanes, moving ones ray by ray (each
+    // at its own time): the same operations per lane either way.
+    let (o, d) = match &p.placement {
+        Placement::Static { object_from_world } => w.transformed(object_from_world),
+        _ => {
+            let mut obj = [(Vec3A::ZERO, Vec3A::ZERO); 8];
+            for k in 0..L::LANES {
+                obj[k] = to_object(&p.placement, &rays[k]);
+            }
+            (
+                [0, 1, 2].map(|a| L::gather(|k| obj[k].0[a])),
+                [0, 1, 2].map(|a| L::gather(|k| obj[k].1[a])),
+            )
+        }
+    };
+    // (+0.0 for -0.0 in the walk, as for single rays; the hit record takes `d` as is.)
+    let walk_d = d.map(|d| d + L::splat(0.0));
+    let mut local = RayPacket {
+        o,
+        d: walk_d,
+        inv: walk_d.map(|d| L::splat(1.0) / d),
+        t: L::select(lanes, w.t, L::splat(-1.0)),
+    };
     let mesh = &p.shape;
-    let tri = mesh_intersect4(mesh, &mut local);
-    for k in 0..4 {
-        if tri[k] != u32::MAX && out.beats(k, local.t[k]) {
-            let (o, d) = obj[k];
-            out.set(k, mesh.hit_record(tri[k], o, d, local.t[k]), w);
+    let mut tri = [u32::MAX; 8];
+    mesh.bvh.traverse_packet(
+        &mut local,
+        #[inline(always)]
+        |first, blocks, rays, _| {
+            for block in first..first + blocks {
+                mesh.block_packet(block, rays, &mut tri[..L::LANES]);
+            }
+        },
+    );
+    for (k, &tri) in tri[..L::LANES].iter().enumerate() {
+        if tri != u32::MAX && out.beats(k, local.t.lane(k)) {
+            let lane = |v: &[L; 3]| Vec3A::new(v[0].lane(k), v[1].lane(k), v[2].lane(k));
+            let (o, d) = (lane(&o), lane(&d));
+            out.set(k, mesh.hit_record(tri, o, d, local.t.lane(k)), w);
         }
     }
-}
-
-/// Nearest hits of four object-space rays with `mesh`: shortens `rays.t` and returns the
-/// triangle hit per lane (`u32::MAX` for none).
-#[inline]
-fn mesh_intersect4(mesh: &Mesh, rays: &mut Ray4) -> [u32; 4] {
-    let mut tri = [u32::MAX; 4];
-    mesh.bvh.traverse4(rays, |first, blocks, rays, _| {
-        for block in first..first + blocks {
-            mesh.block4(block, rays, &mut tri);
-        }
-    });
-    tri
 }

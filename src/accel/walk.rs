@@ -2,11 +2,12 @@
 //! leaf test (obvhs's `traverse_macro` idea: one skeleton, the leaf block a parameter):
 //! frames of at most [`FLAT`] leaves slab-test their few padded bounds at once, larger
 //! ones traverse the top-level BVH. Written once for single rays ([`Geometry::walk`]) and
-//! once for packets of four ([`Geometry::walk4`]); the two small-frame tests put boxes
+//! once for packets ([`Geometry::walk_packet`]); the two small-frame tests put boxes
 //! and rays in SIMD lanes respectively.
 
 use super::Geometry;
-use crate::math::{Aabb, Ray, Ray4, Vec3A, Vec4};
+use crate::math::{Aabb, Ray, RayPacket, Vec3A, Vec4};
+use crate::simd::Wide;
 
 /// Frames with at most this many bounded primitives skip the top-level BVH: each ray
 /// slab-tests their bounds (all at once, in SIMD lanes), which costs less than setting up
@@ -73,10 +74,10 @@ impl FlatBounds {
 /// Lanes (bit k for ray k) of `rays` whose segment `(0, t)` may touch the box `b` grown
 /// by `grow` per lane: the test of [`FlatBounds::may_hit`], lane by lane.
 #[inline(always)]
-fn may_hit4(rays: &Ray4, b: &Aabb, grow: Vec4) -> u32 {
+fn may_hit_packet<L: Wide>(rays: &RayPacket<L>, b: &Aabb, grow: L) -> u32 {
     let t = |lo: f32, hi: f32, axis: usize| {
-        let t0 = (Vec4::splat(lo) - grow - rays.o[axis]) * rays.inv[axis];
-        let t1 = (Vec4::splat(hi) + grow - rays.o[axis]) * rays.inv[axis];
+        let t0 = (L::splat(lo) - grow - rays.o[axis]) * rays.inv[axis];
+        let t1 = (L::splat(hi) + grow - rays.o[axis]) * rays.inv[axis];
         (t0.min(t1), t0.max(t1))
     };
     let (n0, f0) = t(b.min.x, b.max.x, 0);
@@ -84,8 +85,8 @@ fn may_hit4(rays: &Ray4, b: &Aabb, grow: Vec4) -> u32 {
     let (n2, f2) = t(b.min.z, b.max.z, 2);
     let near = n0.max(n1).max(n2);
     let far = f0.min(f1).min(f2);
-    let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(rays.t);
-    !miss.bitmask() & 0xf
+    let miss = near.gt(far) | far.le(L::splat(0.0)) | rays.t.le(near);
+    !miss & L::ALL
 }
 
 impl Geometry {
@@ -142,26 +143,34 @@ impl Geometry {
         })
     }
 
-    /// [`Geometry::walk`] for the nearest hits of four rays as a packet: calls
+    /// [`Geometry::walk`] for the nearest hits of a packet of rays: calls
     /// `leaf(slot, rays, lanes)` for the leaves that the rays of `lanes` (bit k for ray k)
     /// may reach before their current `rays.t`, which `leaf` may shorten.
     #[inline(always)]
-    pub(super) fn walk4(&self, rays: &mut Ray4, mut leaf: impl FnMut(u32, &mut Ray4, u32)) {
+    pub(super) fn walk_packet<L: Wide>(
+        &self,
+        rays: &mut RayPacket<L>,
+        mut leaf: impl FnMut(u32, &mut RayPacket<L>, u32),
+    ) {
         if self.leaves.len() <= FLAT {
             let [ox, oy, oz] = rays.o;
-            let grow = Vec4::splat(1e-5) * ox.abs().max(oy.abs()).max(oz.abs());
+            let grow = L::splat(1e-5) * ox.abs().max(oy.abs()).max(oz.abs());
             for (slot, b) in self.flat.boxes.iter().enumerate() {
-                let lanes = may_hit4(rays, b, grow);
+                let lanes = may_hit_packet(rays, b, grow);
                 if lanes != 0 {
                     leaf(slot as u32, rays, lanes);
                 }
             }
         } else if let Some(top) = &self.top {
-            top.traverse4(rays, |first, n, rays, lanes| {
-                for slot in first..first + n {
-                    leaf(slot, rays, lanes);
-                }
-            });
+            top.traverse_packet(
+                rays,
+                #[inline(always)]
+                |first, n, rays, lanes| {
+                    for slot in first..first + n {
+                        leaf(slot, rays, lanes);
+                    }
+                },
+            );
         }
     }
 }

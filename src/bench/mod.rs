@@ -372,32 +372,49 @@ pub fn ray_passes(
         });
     }
     // Camera rays four at a time (neighbouring pixels of a row, as the renderer traces
-    // them), against the same raw obvhs single-ray figure.
-    let (packets, packet_hits) = {
-        let start = Instant::now();
-        let mut hits = 0u64;
-        for q in sets.camera.chunks_exact(4) {
-            let rays: &[Ray; 4] = q.try_into().expect("chunks of four");
-            hits += geom.intersect4(rays).iter().filter(|h| h.is_some()).count() as u64;
-        }
-        let n = sets.camera.len() / 4 * 4;
-        (n as f64 / start.elapsed().as_secs_f64() / 1e6, hits)
-    };
-    debug_assert!({
-        let single = sets.camera[..sets.camera.len() / 4 * 4]
+    // them), and eight at a time as Embree's packets (AVX2 where the CPU has it), against
+    // the same raw obvhs single-ray figure.
+    let x4 = packet_pass(geom, &sets.camera, |q: &[Ray; 4]| geom.intersect4(q));
+    let x8 = packet_pass(geom, &sets.camera, |q: &[Ray; 8]| geom.intersect8(q));
+    let kinds = [
+        "camera x4".to_string(),
+        format!("camera x8 {}", crate::cpu::simd().name()),
+    ];
+    for (kind, (rays, mrays)) in kinds.into_iter().zip([x4, x8]) {
+        out.push(PassResult {
+            scene: name.into(),
+            kind,
+            rays,
+            kinescope_mrays: mrays,
+            obvhs_mrays: out[0].obvhs_mrays,
+        });
+    }
+    out
+}
+
+/// Traces `rays` in packets of `N` consecutive rays with `trace`: the rays traced and
+/// the rate in Mrays/s (checked, in debug builds, to hit as often as single rays).
+fn packet_pass<const N: usize>(
+    geom: &Geometry,
+    rays: &[Ray],
+    trace: impl Fn(&[Ray; N]) -> [Option<crate::accel::SceneHit>; N],
+) -> (u64, f64) {
+    let n = rays.len() / N * N;
+    let start = Instant::now();
+    let mut hits = 0u64;
+    for q in rays[..n].chunks_exact(N) {
+        let q: &[Ray; N] = q.try_into().expect("chunks of N");
+        hits += trace(q).iter().filter(|h| h.is_some()).count() as u64;
+    }
+    let rate = n as f64 / start.elapsed().as_secs_f64() / 1e6;
+    debug_assert_eq!(
+        hits,
+        rays[..n]
             .iter()
             .filter(|r| geom.intersect(r).is_some())
-            .count() as u64;
-        single == packet_hits
-    });
-    out.push(PassResult {
-        scene: name.into(),
-        kind: "camera x4".into(),
-        rays: (sets.camera.len() / 4 * 4) as u64,
-        kinescope_mrays: packets,
-        obvhs_mrays: out[0].obvhs_mrays,
-    });
-    out
+            .count() as u64
+    );
+    (n as u64, rate)
 }
 
 /// World-space triangles of a snapshot whose instances are all static meshes.

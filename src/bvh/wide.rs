@@ -24,12 +24,13 @@
 //! beyond, and spills to the heap past that (which a tree of sane depth never needs), so
 //! no entry is ever dropped.
 
-use glam::{BVec4A, Vec3A, Vec4};
+use glam::{Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::node::Bvh2Node;
 
-use crate::math::Ray4;
+use crate::math::RayPacket;
+use crate::simd::Wide;
 
 /// The most primitives a leaf holds: one block, a lane each.
 pub const LEAF_SIZE: usize = 4;
@@ -678,26 +679,30 @@ impl Bvh4 {
         }
     }
 
-    /// [`Bvh4::traverse`] for four rays as a packet: calls `leaf(first_block, blocks,
+    /// [`Bvh4::traverse`] for a packet of rays ([`Ray4`](crate::math::Ray4), or eight): calls `leaf(first_block, blocks,
     /// rays, lanes)` for the leaves that the rays of `lanes` (bit k for ray k) may reach
     /// before their current `rays.t`, which `leaf` may shorten. A lane whose `t` is
     /// negative takes no part. A node's leaves are tested as soon as it is, nearest
     /// first; its inner children are pushed, farthest first.
     #[inline(always)]
-    pub fn traverse4(&self, rays: &mut Ray4, leaf: impl FnMut(u32, u32, &mut Ray4, u32)) {
+    pub fn traverse_packet<L: Wide>(
+        &self,
+        rays: &mut RayPacket<L>,
+        leaf: impl FnMut(u32, u32, &mut RayPacket<L>, u32),
+    ) {
         if self.levels <= SHALLOW_LEVELS {
-            self.traverse4_on::<SHALLOW_STACK>(rays, leaf)
+            self.traverse_packet_on::<L, SHALLOW_STACK>(rays, leaf)
         } else {
-            self.traverse4_on::<STACK>(rays, leaf)
+            self.traverse_packet_on::<L, STACK>(rays, leaf)
         }
     }
 
-    /// [`Bvh4::traverse4`] on a fixed stack of `N` entries.
+    /// [`Bvh4::traverse_packet`] on a fixed stack of `N` entries.
     #[inline(always)]
-    fn traverse4_on<const N: usize>(
+    fn traverse_packet_on<L: Wide, const N: usize>(
         &self,
-        rays: &mut Ray4,
-        mut leaf: impl FnMut(u32, u32, &mut Ray4, u32),
+        rays: &mut RayPacket<L>,
+        mut leaf: impl FnMut(u32, u32, &mut RayPacket<L>, u32),
     ) {
         if self.nodes.is_empty() {
             return;
@@ -718,12 +723,11 @@ impl Bvh4 {
                 m &= m - 1;
                 let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
                 let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
-                let (entry, hit) = slab4(rays, lo, hi);
-                let lanes = hit.bitmask();
+                let (entry, lanes) = slab_packet(rays, lo, hi);
                 if lanes == 0 {
                     continue;
                 }
-                let nearest = Vec4::select(hit, entry, Vec4::INFINITY).min_element();
+                let nearest = entry.min_of(lanes);
                 if node.child[c] & LEAF == 0 {
                     near[c] = nearest;
                     inner |= 1 << c;
@@ -752,7 +756,7 @@ impl Bvh4 {
             // The next pending node that some lane may still reach before its hit.
             loop {
                 match stack.pop() {
-                    Some((c, entry)) if Vec4::splat(entry).cmple(rays.t).any() => {
+                    Some((c, entry)) if L::splat(entry).le(rays.t) != 0 => {
                         code = c;
                         break;
                     }
@@ -899,22 +903,22 @@ fn slab(node: &Node4, o: &[Vec4; 3], inv: &[Vec4; 3], t: f32) -> (Vec4, u32) {
     (near, near.cmple(far).bitmask() & node.mask)
 }
 
-/// The slab test of four rays against one box: their entry distances and which lanes
-/// may reach it before their `t`.
+/// The slab test of a packet's rays against one box: their entry distances and which
+/// lanes may reach it before their `t`.
 #[inline(always)]
-fn slab4(rays: &Ray4, lo: [f32; 3], hi: [f32; 3]) -> (Vec4, BVec4A) {
-    let t0x = (Vec4::splat(lo[0]) - rays.o[0]) * rays.inv[0];
-    let t1x = (Vec4::splat(hi[0]) - rays.o[0]) * rays.inv[0];
-    let t0y = (Vec4::splat(lo[1]) - rays.o[1]) * rays.inv[1];
-    let t1y = (Vec4::splat(hi[1]) - rays.o[1]) * rays.inv[1];
-    let t0z = (Vec4::splat(lo[2]) - rays.o[2]) * rays.inv[2];
-    let t1z = (Vec4::splat(hi[2]) - rays.o[2]) * rays.inv[2];
+fn slab_packet<L: Wide>(rays: &RayPacket<L>, lo: [f32; 3], hi: [f32; 3]) -> (L, u32) {
+    let t0x = (L::splat(lo[0]) - rays.o[0]) * rays.inv[0];
+    let t1x = (L::splat(hi[0]) - rays.o[0]) * rays.inv[0];
+    let t0y = (L::splat(lo[1]) - rays.o[1]) * rays.inv[1];
+    let t1y = (L::splat(hi[1]) - rays.o[1]) * rays.inv[1];
+    let t0z = (L::splat(lo[2]) - rays.o[2]) * rays.inv[2];
+    let t1z = (L::splat(hi[2]) - rays.o[2]) * rays.inv[2];
     let near = t0x
         .min(t1x)
         .max(t0y.min(t1y))
-        .max(t0z.min(t1z).max(Vec4::ZERO));
-    let far = (t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * Vec4::splat(ROBUST)).min(rays.t);
-    (near, near.cmple(far))
+        .max(t0z.min(t1z).max(L::splat(0.0)));
+    let far = (t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * L::splat(ROBUST)).min(rays.t);
+    (near, near.le(far))
 }
 
 /// Of the children in `mask` (two or more), pushes all but the first and returns its
@@ -966,6 +970,7 @@ fn push_sorted<const N: usize>(
 mod tests {
     use super::*;
     use crate::bvh::build_bvh4_single;
+    use crate::math::Ray4;
     use obvhs::BvhBuildParams;
 
     /// Entry distance of the ray `(o, d)` into `b`, if it crosses it ahead of `o`.
@@ -1002,7 +1007,7 @@ mod tests {
         });
         let mut packet: [Vec<u32>; 4] = Default::default();
         let mut r4 = Ray4::new(rays.map(|(o, d)| (o, d, f32::INFINITY)));
-        bvh.traverse4(&mut r4, |first, n, _, lanes| {
+        bvh.traverse_packet(&mut r4, |first, n, _, lanes| {
             for (k, &(o, d)) in rays.iter().enumerate() {
                 if lanes & (1 << k) != 0 {
                     packet[k].extend(

@@ -9,7 +9,8 @@ use crate::bvh::{Bvh4, LEAF_SIZE, build_bvh4};
 use obvhs::BvhBuildParams;
 
 use super::{LocalHit, LocalSurface, triangle};
-use crate::math::{Aabb, Ray4, Vec2, Vec3A, Vec4, dot4};
+use crate::math::{Aabb, RayPacket, Vec2, Vec3A, Vec4, dot4};
+use crate::simd::Wide;
 use glam::BVec4A;
 
 /// An indexed triangle mesh in object space.
@@ -346,39 +347,35 @@ impl Mesh {
     /// Shortens `rays.t` and records the triangle index in `prim` for the lanes a
     /// triangle hits.
     #[inline(always)]
-    pub(crate) fn block4(&self, block: u32, rays: &mut Ray4, prim: &mut [u32; 4]) {
+    pub(crate) fn block_packet<L: Wide>(
+        &self,
+        block: u32,
+        rays: &mut RayPacket<L>,
+        prim: &mut [u32],
+    ) {
         let tri = &self.tris[block as usize];
         for k in 0..LEAF_SIZE {
             let i = tri.id[k];
             if i == u32::MAX {
                 continue;
             }
-            let lane = |v: &[Vec4; 3]| {
-                [
-                    Vec4::splat(v[0][k]),
-                    Vec4::splat(v[1][k]),
-                    Vec4::splat(v[2][k]),
-                ]
-            };
+            let lane = |v: &[Vec4; 3]| [L::splat(v[0][k]), L::splat(v[1][k]), L::splat(v[2][k])];
             let (a, e1, e2) = (lane(&tri.v0), lane(&tri.e1), lane(&tri.e2));
-            let n = cross(e1, e2);
+            let n = cross_l(e1, e2);
             let cv = [a[0] - rays.o[0], a[1] - rays.o[1], a[2] - rays.o[2]];
-            let r = cross(rays.d, cv);
-            let inv_det = Vec4::ONE / dot4(n, rays.d);
-            let u = dot4(r, e2) * inv_det;
-            let v = dot4(r, e1) * inv_det;
-            let w = Vec4::ONE - u - v;
-            let t = dot4(n, cv) * inv_det;
+            let r = cross_l(rays.d, cv);
+            let inv_det = L::splat(1.0) / dot_l(n, rays.d);
+            let u = dot_l(r, e2) * inv_det;
+            let v = dot_l(r, e1) * inv_det;
+            let w = L::splat(1.0) - u - v;
+            let t = dot_l(n, cv) * inv_det;
             // As in the single-ray test: all three sign bits clear (so -0 is outside).
-            let inside =
-                !(u.is_negative_bitmask() | v.is_negative_bitmask() | w.is_negative_bitmask());
-            let hit = (t.cmpgt(Vec4::ZERO) & t.cmplt(rays.t) & inv_det.is_finite_mask()).bitmask()
-                & inside
-                & 0xf;
+            let inside = !(u.negative() | v.negative() | w.negative());
+            let hit = t.gt(L::splat(0.0)) & t.lt(rays.t) & inv_det.finite() & inside & L::ALL;
             if hit == 0 {
                 continue;
             }
-            rays.t = Vec4::select(lanes(hit), t, rays.t);
+            rays.t = L::select(hit, t, rays.t);
             for (lane, p) in prim.iter_mut().enumerate() {
                 if hit & (1 << lane) != 0 {
                     *p = i;
@@ -445,13 +442,13 @@ impl Tri4 {
     /// `(0, t_max)`.
     #[inline(always)]
     fn distances(&self, r: &Ray1, t_max: f32) -> (Vec4, u32) {
-        let n = cross(self.e1, self.e2);
+        let n = cross_l(self.e1, self.e2);
         let c = [
             self.v0[0] - r.o[0],
             self.v0[1] - r.o[1],
             self.v0[2] - r.o[2],
         ];
-        let rc = cross(r.d, c);
+        let rc = cross_l(r.d, c);
         let inv_det = Vec4::ONE / dot4(n, r.d);
         let u = dot4(rc, self.e2) * inv_det;
         let v = dot4(rc, self.e1) * inv_det;
@@ -493,12 +490,18 @@ fn lanes(bits: u32) -> BVec4A {
 }
 
 #[inline(always)]
-fn cross(a: [Vec4; 3], b: [Vec4; 3]) -> [Vec4; 3] {
+fn cross_l<L: Wide>(a: [L; 3], b: [L; 3]) -> [L; 3] {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],
         a[0] * b[1] - a[1] * b[0],
     ]
+}
+
+/// `a·b` lane by lane (lanes as rays).
+#[inline(always)]
+fn dot_l<L: Wide>(a: [L; 3], b: [L; 3]) -> L {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 #[inline(always)]

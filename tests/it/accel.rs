@@ -621,11 +621,14 @@ fn beams_keep_huge_boxes_that_reach_in() {
     assert!(!beam.overlaps(&outside));
 }
 
-/// Packets of four rays find exactly the distances single rays find (the triangle test is
+/// Packets of four rays, and of eight in both versions (AVX2 where this CPU has it, and
+/// the portable one), find exactly the distances single rays find (the triangle test is
 /// the same arithmetic lane by lane), on a large moving scene (top-level BVH), on small
-/// ones (no top-level BVH), and on a mesh, for coherent and for unrelated rays.
+/// ones (no top-level BVH), and on moving and unmoving meshes, for coherent and for
+/// unrelated rays.
 #[test]
-fn packets_of_four_match_single_rays() {
+fn packets_match_single_rays() {
+    use kinescope::cpu::{Simd, intersect8_with};
     use kinescope::geometry::generate::icosphere;
     let mesh = {
         let m = icosphere(3);
@@ -659,15 +662,16 @@ fn packets_of_four_match_single_rays() {
             let origin = Vec3A::new(r.range(-14., 14.), r.range(-14., 14.), r.range(-14., 14.));
             let target = Vec3A::new(r.range(-4., 4.), r.range(-4., 4.), r.range(-4., 4.));
             let time = r.range(snap.time_open, snap.time_close);
-            let rays: [Ray; 4] = std::array::from_fn(|lane| {
+            let rays: [Ray; 8] = std::array::from_fn(|lane| {
                 if k % 2 == 0 {
                     // Coherent: one origin, directions a pixel or so apart.
-                    let jitter = Vec3A::new(lane as f32 * 0.01, (lane / 2) as f32 * 0.01, 0.0);
+                    let jitter =
+                        Vec3A::new((lane % 4) as f32 * 0.01, (lane / 2) as f32 * 0.01, 0.0);
                     Ray::new(origin, target - origin + jitter, time)
                 } else {
                     let o = Vec3A::new(r.range(-14., 14.), r.range(-14., 14.), r.range(-14., 14.));
                     let mut ray = Ray::new(o, target - o, r.range(snap.time_open, snap.time_close));
-                    ray.t_max = if lane == 3 {
+                    ray.t_max = if lane % 4 == 3 {
                         r.range(1.0, 20.0)
                     } else {
                         f32::INFINITY
@@ -675,16 +679,21 @@ fn packets_of_four_match_single_rays() {
                     ray
                 }
             });
-            let packet = geom.intersect4(&rays);
-            for (ray, p) in rays.iter().zip(packet) {
+            let half = |h: usize| -> [Ray; 4] { std::array::from_fn(|i| rays[4 * h + i]) };
+            let fours = [geom.intersect4(&half(0)), geom.intersect4(&half(1))];
+            let avx2 = intersect8_with(Simd::Avx2, geom, &rays);
+            let portable = intersect8_with(Simd::Portable, geom, &rays);
+            for (lane, ray) in rays.iter().enumerate() {
                 let single = geom.intersect(ray);
-                assert_eq!(p.map(|h| h.local.t), single.map(|h| h.local.t), "{ray:?}");
-                if let (Some(a), Some(b)) = (p, single) {
-                    rays_hit += 1;
-                    if a.prim != b.prim || a.local.sub != b.local.sub {
-                        prim_ties += 1;
-                    } else {
-                        assert_eq!((a.local.b1, a.local.b2), (b.local.b1, b.local.b2));
+                for p in [fours[lane / 4][lane % 4], avx2[lane], portable[lane]] {
+                    assert_eq!(p.map(|h| h.local.t), single.map(|h| h.local.t), "{ray:?}");
+                    if let (Some(a), Some(b)) = (p, single) {
+                        rays_hit += 1;
+                        if a.prim != b.prim || a.local.sub != b.local.sub {
+                            prim_ties += 1;
+                        } else {
+                            assert_eq!((a.local.b1, a.local.b2), (b.local.b1, b.local.b2));
+                        }
                     }
                 }
             }

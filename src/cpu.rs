@@ -1,0 +1,324 @@
+//! What the CPU can do, checked at run time, and the one module with `unsafe` code.
+//!
+//! The crate is built for baseline x86-64 (SSE2: four-lane packets, [`Vec4`]). Where the
+//! CPU has AVX2, [`Geometry::intersect8`] traces eight rays as one packet whose lanes are
+//! 256-bit registers ([`Avx`], private to this module). Two kinds of `unsafe` make that
+//! possible, and both are sound for the same reason:
+//!
+//! - `intersect8_avx2` is compiled with `#[target_feature(enable = "avx2")]`, so Rust
+//!   makes calling it `unsafe`: AVX2 instructions on a CPU without AVX2 are undefined
+//!   behaviour. It is called only after `is_x86_feature_detected!("avx2")` said yes.
+//! - [`Avx`]'s operations call AVX intrinsics from functions that are not themselves
+//!   compiled for AVX (trait methods cannot be), so each call is `unsafe`. `Avx` is
+//!   private: the only code that makes or touches an `Avx` value is the packet walk that
+//!   `intersect8_avx2` instantiates with it, which runs only on CPUs with AVX2. Its
+//!   methods are `#[inline(always)]`, so inside that function each is one instruction.
+//!
+//! Every operation is the exact IEEE operation the four-lane code does per lane (no
+//! fused multiply-adds), so the AVX2 packets, the portable packets of four and single
+//! rays find the same distances bit for bit. `KINESCOPE_SIMD=portable` in the
+//! environment turns the AVX2 version off (for comparisons); the tests run both.
+#![allow(unsafe_code)]
+
+use std::ops::{Add, Div, Mul, Sub};
+use std::sync::OnceLock;
+
+use glam::Vec4;
+
+use crate::accel::{Geometry, SceneHit};
+use crate::math::Ray;
+
+/// The packet width the CPU offers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// 128-bit SSE2 registers (every x86-64 CPU), or whatever the target has.
+    Portable,
+    /// 256-bit AVX2 registers.
+    Avx2,
+}
+
+impl Simd {
+    /// Its name, as `kinescope bench` reports it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Simd::Portable => "portable",
+            Simd::Avx2 => "avx2",
+        }
+    }
+}
+
+/// What this CPU offers (checked once), unless `KINESCOPE_SIMD=portable`.
+pub fn simd() -> Simd {
+    static SIMD: OnceLock<Simd> = OnceLock::new();
+    *SIMD.get_or_init(|| {
+        if std::env::var_os("KINESCOPE_SIMD").is_some_and(|v| v == "portable") {
+            return Simd::Portable;
+        }
+        detect()
+    })
+}
+
+#[cfg(target_arch = "x86_64")]
+fn detect() -> Simd {
+    if std::arch::is_x86_feature_detected!("avx2") {
+        Simd::Avx2
+    } else {
+        Simd::Portable
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn detect() -> Simd {
+    Simd::Portable
+}
+
+/// The nearest hits of eight rays, in the version `simd` names where the CPU has it
+/// (else the portable one): one eight-lane packet with AVX2, two packets of four
+/// without.
+pub fn intersect8_with(simd: Simd, geom: &Geometry, rays: &[Ray; 8]) -> [Option<SceneHit>; 8] {
+    #[cfg(target_arch = "x86_64")]
+    if simd == Simd::Avx2 && detect() == Simd::Avx2 {
+        // SAFETY: `detect` found AVX2 on this CPU, all `intersect8_avx2` needs.
+        return unsafe { intersect8_avx2(geom, rays) };
+    }
+    let _ = simd;
+    let half = |k: usize| -> [Ray; 4] { std::array::from_fn(|i| rays[4 * k + i]) };
+    let (a, b) = (geom.intersect4(&half(0)), geom.intersect4(&half(1)));
+    std::array::from_fn(|i| if i < 4 { a[i] } else { b[i - 4] })
+}
+
+/// [`intersect8_with`] in the best version this CPU offers ([`simd`]).
+#[inline]
+pub fn intersect8(geom: &Geometry, rays: &[Ray; 8]) -> [Option<SceneHit>; 8] {
+    intersect8_with(simd(), geom, rays)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn intersect8_avx2(geom: &Geometry, rays: &[Ray; 8]) -> [Option<SceneHit>; 8] {
+    geom.intersect_wide::<avx::Avx, 8>(rays)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx {
+    use super::*;
+    use crate::simd::Wide;
+    use std::arch::x86_64::*;
+
+    /// Eight `f32` lanes in one AVX register. Made and used only inside
+    /// `intersect8_avx2` (see the module's safety note).
+    #[derive(Clone, Copy, Debug)]
+    pub(super) struct Avx(__m256);
+
+    impl Avx {
+        #[inline(always)]
+        fn lanes(self) -> [f32; 8] {
+            // SAFETY: `__m256` and `[f32; 8]` have the same size, and every bit
+            // pattern is valid for both.
+            unsafe { std::mem::transmute::<__m256, [f32; 8]>(self.0) }
+        }
+
+        #[inline(always)]
+        fn bits<const P: i32>(self, o: Avx) -> u32 {
+            // SAFETY: AVX is present where `Avx` exists (the module's note).
+            unsafe { _mm256_movemask_ps(_mm256_cmp_ps::<P>(self.0, o.0)) as u32 }
+        }
+    }
+
+    macro_rules! avx_op {
+        ($trait:ident, $method:ident, $f:ident) => {
+            impl $trait for Avx {
+                type Output = Avx;
+                #[inline(always)]
+                fn $method(self, o: Avx) -> Avx {
+                    // SAFETY: AVX is present where `Avx` exists (the module's note).
+                    Avx(unsafe { $f(self.0, o.0) })
+                }
+            }
+        };
+    }
+    avx_op!(Add, add, _mm256_add_ps);
+    avx_op!(Sub, sub, _mm256_sub_ps);
+    avx_op!(Mul, mul, _mm256_mul_ps);
+    avx_op!(Div, div, _mm256_div_ps);
+
+    // SAFETY (every block below): AVX and AVX2 are present where `Avx` exists (the
+    // module's note).
+    impl Wide for Avx {
+        const LANES: usize = 8;
+
+        #[inline(always)]
+        fn splat(v: f32) -> Avx {
+            Avx(unsafe { _mm256_set1_ps(v) })
+        }
+
+        #[inline(always)]
+        fn gather(f: impl Fn(usize) -> f32) -> Avx {
+            let a: [f32; 8] = std::array::from_fn(f);
+            // SAFETY: as in `lanes`.
+            Avx(unsafe { std::mem::transmute::<[f32; 8], __m256>(a) })
+        }
+
+        #[inline(always)]
+        fn lane(&self, k: usize) -> f32 {
+            self.lanes()[k]
+        }
+
+        #[inline(always)]
+        fn set_lane(&mut self, k: usize, v: f32) {
+            let mut a = self.lanes();
+            a[k] = v;
+            // SAFETY: as in `lanes`.
+            self.0 = unsafe { std::mem::transmute::<[f32; 8], __m256>(a) };
+        }
+
+        #[inline(always)]
+        fn min(self, o: Avx) -> Avx {
+            // `minps`: `o` where either is NaN, as SSE's (and `Vec4::min`).
+            Avx(unsafe { _mm256_min_ps(self.0, o.0) })
+        }
+
+        #[inline(always)]
+        fn max(self, o: Avx) -> Avx {
+            Avx(unsafe { _mm256_max_ps(self.0, o.0) })
+        }
+
+        #[inline(always)]
+        fn abs(self) -> Avx {
+            Avx(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
+        }
+
+        #[inline(always)]
+        fn le(self, o: Avx) -> u32 {
+            self.bits::<_CMP_LE_OQ>(o)
+        }
+
+        #[inline(always)]
+        fn lt(self, o: Avx) -> u32 {
+            self.bits::<_CMP_LT_OQ>(o)
+        }
+
+        #[inline(always)]
+        fn gt(self, o: Avx) -> u32 {
+            self.bits::<_CMP_GT_OQ>(o)
+        }
+
+        #[inline(always)]
+        fn negative(self) -> u32 {
+            unsafe { _mm256_movemask_ps(self.0) as u32 }
+        }
+
+        #[inline(always)]
+        fn finite(self) -> u32 {
+            // glam's `is_finite_mask`: |x| < infinity.
+            self.abs().lt(Avx::splat(f32::INFINITY))
+        }
+
+        #[inline(always)]
+        fn select(bits: u32, a: Avx, b: Avx) -> Avx {
+            unsafe {
+                let lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+                let m = _mm256_and_si256(_mm256_set1_epi32(bits as i32), lane_bit);
+                let m = _mm256_cmpeq_epi32(m, lane_bit);
+                Avx(_mm256_blendv_ps(b.0, a.0, _mm256_castsi256_ps(m)))
+            }
+        }
+
+        #[inline(always)]
+        fn min_of(self, bits: u32) -> f32 {
+            // As `Vec4::min_element` on each half (the same lanes pairwise), then the
+            // smaller of the two.
+            let m = Avx::select(bits, self, Avx::splat(f32::INFINITY));
+            unsafe {
+                let lo = Vec4::from(_mm256_castps256_ps128(m.0));
+                let hi = Vec4::from(_mm256_extractf128_ps::<1>(m.0));
+                lo.min(hi).min_element()
+            }
+        }
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::avx::Avx;
+    use super::*;
+    use crate::simd::Wide;
+
+    /// Every lane operation of the AVX2 lanes gives, lane by lane, the bits of the
+    /// four-lane (SSE2) one on each half, special values included.
+    #[test]
+    fn avx_lanes_equal_sse_lanes() {
+        if detect() != Simd::Avx2 {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.5,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+            f32::MIN_POSITIVE / 4.0,
+            3.0e38,
+            -7.25,
+            0.1,
+        ];
+        let mut state = 0x2545_f491u32;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            special[state as usize % special.len()]
+        };
+        let bits = |v: Vec4| v.to_array().map(f32::to_bits);
+        for _ in 0..4000 {
+            let (a, b): ([f32; 8], [f32; 8]) = (
+                std::array::from_fn(|_| next()),
+                std::array::from_fn(|_| next()),
+            );
+            let mask = (a[0].to_bits() ^ b[7].to_bits()) & 0xff;
+            let (x, y) = (Avx::gather(|k| a[k]), Avx::gather(|k| b[k]));
+            let half = |v: &[f32; 8], h: usize| Vec4::gather(|k| v[4 * h + k]);
+            let lanes = |v: Avx| -> [u32; 8] { std::array::from_fn(|k| v.lane(k).to_bits()) };
+            let pair = |f: &dyn Fn(Vec4, Vec4) -> Vec4| -> [u32; 8] {
+                let (lo, hi) = (f(half(&a, 0), half(&b, 0)), f(half(&a, 1), half(&b, 1)));
+                std::array::from_fn(|k| if k < 4 { bits(lo)[k] } else { bits(hi)[k - 4] })
+            };
+            let pair_bits = |f: &dyn Fn(Vec4, Vec4) -> u32| -> u32 {
+                f(half(&a, 0), half(&b, 0)) | f(half(&a, 1), half(&b, 1)) << 4
+            };
+            assert_eq!(lanes(x + y), pair(&|p, q| p + q));
+            assert_eq!(lanes(x - y), pair(&|p, q| p - q));
+            assert_eq!(lanes(x * y), pair(&|p, q| p * q));
+            assert_eq!(lanes(x / y), pair(&|p, q| p / q));
+            assert_eq!(lanes(x.min(y)), pair(&|p, q| Wide::min(p, q)));
+            assert_eq!(lanes(x.max(y)), pair(&|p, q| Wide::max(p, q)));
+            assert_eq!(lanes(x.abs()), pair(&|p, _| Wide::abs(p)));
+            assert_eq!(x.le(y), pair_bits(&|p, q| p.le(q)));
+            assert_eq!(x.lt(y), pair_bits(&|p, q| p.lt(q)));
+            assert_eq!(x.gt(y), pair_bits(&|p, q| p.gt(q)));
+            assert_eq!(x.negative(), pair_bits(&|p, _| p.negative()));
+            assert_eq!(x.finite(), pair_bits(&|p, _| p.finite()));
+            let (lo_mask, hi_mask) = (mask & 0xf, mask >> 4);
+            let selected: [u32; 8] = {
+                let (lo, hi) = (
+                    <Vec4 as Wide>::select(lo_mask, half(&a, 0), half(&b, 0)),
+                    <Vec4 as Wide>::select(hi_mask, half(&a, 1), half(&b, 1)),
+                );
+                std::array::from_fn(|k| if k < 4 { bits(lo)[k] } else { bits(hi)[k - 4] })
+            };
+            assert_eq!(lanes(Avx::select(mask, x, y)), selected);
+            // The smallest selected lane (NaN lanes aside; either zero of ±0).
+            let clean: [f32; 8] = a.map(|v| if v.is_nan() { 2.0 } else { v });
+            let m = Avx::gather(|k| clean[k]).min_of(mask);
+            let expect = (0..8)
+                .filter(|k| mask & (1 << k) != 0)
+                .map(|k| clean[k])
+                .fold(f32::INFINITY, f32::min);
+            assert_eq!(m, expect, "{clean:?} {mask:#x}");
+        }
+    }
+}
