@@ -93,6 +93,32 @@ pub fn intersect8(geom: &Geometry, rays: &[Ray; 8]) -> [Option<SceneHit>; 8] {
     intersect8_with(simd(), geom, rays)
 }
 
+/// Which of eight shadow rays something opaque blocks (bit k for ray k), in the version
+/// `simd` names where the CPU has it: one eight-lane packet with AVX2, two packets of
+/// four without (see [`Geometry::occluded8`]).
+pub fn occluded8_with(simd: Simd, geom: &Geometry, rays: &[Ray; 8]) -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if simd == Simd::Avx2 && detect() == Simd::Avx2 {
+        // SAFETY: `detect` found AVX2 on this CPU, all `occluded8_avx2` needs.
+        return unsafe { occluded8_avx2(geom, rays) };
+    }
+    let _ = simd;
+    let half = |k: usize| -> [Ray; 4] { std::array::from_fn(|i| rays[4 * k + i]) };
+    geom.occluded4(&half(0)) | geom.occluded4(&half(1)) << 4
+}
+
+/// [`occluded8_with`] in the best version this CPU offers ([`simd`]).
+#[inline]
+pub fn occluded8(geom: &Geometry, rays: &[Ray; 8]) -> u32 {
+    occluded8_with(simd(), geom, rays)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn occluded8_avx2(geom: &Geometry, rays: &[Ray; 8]) -> u32 {
+    geom.occluded_wide::<avx::Avx, 8>(rays)
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn intersect8_avx2(geom: &Geometry, rays: &[Ray; 8]) -> [Option<SceneHit>; 8] {

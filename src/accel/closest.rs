@@ -175,6 +175,18 @@ impl Geometry {
         crate::cpu::intersect8(self, rays)
     }
 
+    /// Which of four shadow rays something opaque blocks (bit k for `rays[k]`): the
+    /// answers of [`Geometry::occluded`], the rays traced as one packet.
+    pub fn occluded4(&self, rays: &[Ray; 4]) -> u32 {
+        self.occluded_wide::<glam::Vec4, 4>(rays)
+    }
+
+    /// [`Geometry::occluded4`] for eight rays: one packet where the CPU has AVX2
+    /// ([`crate::cpu`]), two of four elsewhere.
+    pub fn occluded8(&self, rays: &[Ray; 8]) -> u32 {
+        crate::cpu::occluded8(self, rays)
+    }
+
     /// The nearest hits of the `L::LANES` rays `rays` traced as one packet of lanes `L`
     /// (the body of `crate::cpu`'s AVX2 version).
     #[inline(always)]

@@ -774,6 +774,19 @@ trait LeafShape: Sized {
         hit_by_ray(p, rays, w, lanes, out)
     }
 
+    /// The lanes of `pending` (of `rays`, `w` the packet) that `p` blocks in `(0, t)`
+    /// (each lane's `t` in `w`): by default one ray at a time.
+    #[inline(always)]
+    fn blocks_wide<L: Wide>(p: &Placed<Self>, rays: &[Ray], w: &RayPacket<L>, pending: u32) -> u32 {
+        let mut blocked = 0;
+        for (k, r) in rays.iter().enumerate() {
+            if pending & (1 << k) != 0 && Self::occluder_of(p, r, w.t.lane(k)).is_some() {
+                blocked |= 1 << k;
+            }
+        }
+        blocked
+    }
+
     /// [`LeafShape::hit4`] for wider packets (the eight-ray AVX2 packets of
     /// `crate::cpu`); by default one ray at a time.
     #[inline(always)]
@@ -1057,6 +1070,11 @@ impl LeafShape for Arc<Mesh> {
         out: &mut Best,
     ) {
         packet::mesh_hit(p, rays, w, lanes, out)
+    }
+
+    #[inline(always)]
+    fn blocks_wide<L: Wide>(p: &Placed<Self>, rays: &[Ray], w: &RayPacket<L>, pending: u32) -> u32 {
+        packet::mesh_blocked(p, rays, w, pending)
     }
 }
 

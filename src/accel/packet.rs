@@ -24,29 +24,7 @@ pub(super) fn mesh_hit<L: Wide>(
     lanes: u32,
     out: &mut Best,
 ) {
-    // Unmoving instances take the packet across in lanes, moving ones ray by ray (each
-    // at its own time): the same operations per lane either way.
-    let (o, d) = match &p.placement {
-        Placement::Static { object_from_world } => w.transformed(object_from_world),
-        _ => {
-            let mut obj = [(Vec3A::ZERO, Vec3A::ZERO); 8];
-            for k in 0..L::LANES {
-                obj[k] = to_object(&p.placement, &rays[k]);
-            }
-            (
-                [0, 1, 2].map(|a| L::gather(|k| obj[k].0[a])),
-                [0, 1, 2].map(|a| L::gather(|k| obj[k].1[a])),
-            )
-        }
-    };
-    // (+0.0 for -0.0 in the walk, as for single rays; the hit record takes `d` as is.)
-    let walk_d = d.map(|d| d + L::splat(0.0));
-    let mut local = RayPacket {
-        o,
-        d: walk_d,
-        inv: walk_d.map(|d| L::splat(1.0) / d),
-        t: L::select(lanes, w.t, L::splat(-1.0)),
-    };
+    let (mut local, o, d) = to_mesh(p, rays, w, lanes);
     let mesh = &p.shape;
     let mut tri = [u32::MAX; 8];
     mesh.bvh.traverse_packet(
@@ -65,4 +43,53 @@ pub(super) fn mesh_hit<L: Wide>(
             out.set(k, mesh.hit_record(tri, o, d, local.t.lane(k)), w);
         }
     }
+}
+
+/// The lanes of `lanes` (of `rays`, `w` as a packet) that mesh instance `p` blocks in
+/// `(0, t)`, for `LeafShape::blocks_wide`.
+#[inline(always)]
+pub(super) fn mesh_blocked<L: Wide>(
+    p: &Placed<std::sync::Arc<Mesh>>,
+    rays: &[Ray],
+    w: &RayPacket<L>,
+    lanes: u32,
+) -> u32 {
+    let (mut local, _, _) = to_mesh(p, rays, w, lanes);
+    p.shape.blocked_packet(&mut local)
+}
+
+/// The packet `w` of `rays` in the object space of mesh instance `p` (lanes outside
+/// `lanes` sitting out with a negative range), with the origins and directions as
+/// transformed (the directions before the walk's `+0.0`).
+#[inline(always)]
+fn to_mesh<L: Wide>(
+    p: &Placed<std::sync::Arc<Mesh>>,
+    rays: &[Ray],
+    w: &RayPacket<L>,
+    lanes: u32,
+) -> (RayPacket<L>, [L; 3], [L; 3]) {
+    // Unmoving instances take the packet across in lanes, moving ones ray by ray (each
+    // at its own time): the same operations per lane either way.
+    let (o, d) = match &p.placement {
+        Placement::Static { object_from_world } => w.transformed(object_from_world),
+        _ => {
+            let mut obj = [(Vec3A::ZERO, Vec3A::ZERO); 8];
+            for k in 0..L::LANES {
+                obj[k] = to_object(&p.placement, &rays[k]);
+            }
+            (
+                [0, 1, 2].map(|a| L::gather(|k| obj[k].0[a])),
+                [0, 1, 2].map(|a| L::gather(|k| obj[k].1[a])),
+            )
+        }
+    };
+    // (+0.0 for -0.0 in the walk, as for single rays; the hit record takes `d` as is.)
+    let walk_d = d.map(|d| d + L::splat(0.0));
+    let local = RayPacket {
+        o,
+        d: walk_d,
+        inv: walk_d.map(|d| L::splat(1.0) / d),
+        t: L::select(lanes, w.t, L::splat(-1.0)),
+    };
+    (local, o, d)
 }

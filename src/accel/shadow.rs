@@ -15,8 +15,9 @@
 use super::beam::{self, Beam, Candidates};
 use super::walk::padded;
 use super::{Geometry, LeafShape, NO_PRIM, Occluder, Placed, PrimId, PrimQuery, plane, to_object};
-use crate::math::{Aabb, Ray, Ray4, Vec3A};
+use crate::math::{Aabb, Ray, Ray4, RayPacket, Vec3A};
 use crate::shading::material::fresnel_dielectric;
+use crate::simd::Wide;
 
 /// What a shadow ray keeps crossing one interface of a material that filters shadows
 /// (Whitted's and POV-Ray's transmitted shadow rays: attenuated, not bent).
@@ -291,6 +292,59 @@ impl Geometry {
         if blocked {
             *cache = found;
         }
+        blocked
+    }
+
+    /// The lanes of `rays` (bit k for `rays[k]`) that something opaque blocks: the
+    /// answers of [`Geometry::occluded`] ray by ray, the rays traced as one packet of
+    /// lanes `L` (no shadow cache: coherent rays share the walk instead). A blocked lane
+    /// leaves the walk, which ends when all have.
+    #[inline(always)]
+    pub(crate) fn occluded_wide<L: Wide, const N: usize>(&self, rays: &[Ray; N]) -> u32 {
+        debug_assert_eq!(N, L::LANES);
+        let filtering = !self.filters.is_empty();
+        let n = self.leaves.len() as u32;
+        let mut blocked = 0u32;
+        for i in 0..self.planes.len() {
+            if filtering && self.filter_of(n + i as u32).is_some() {
+                continue;
+            }
+            for (k, r) in rays.iter().enumerate() {
+                if blocked & (1 << k) == 0 && self.hit_plane(i, r, r.t_max).is_some() {
+                    blocked |= 1 << k;
+                }
+            }
+        }
+        let all = L::ALL;
+        if blocked == all {
+            return blocked;
+        }
+        let mut w = RayPacket::<L>::of(rays);
+        w.t = L::select(blocked, L::splat(-1.0), w.t);
+        /// The lanes a leaf blocks, as its kind tests packets.
+        struct BlocksWide<'a, L>(&'a [Ray], &'a RayPacket<L>, u32);
+        impl<L: Wide> PrimQuery<'_> for BlocksWide<'_, L> {
+            type Out = u32;
+            #[inline(always)]
+            fn run<S: LeafShape>(self, p: &Placed<S>) -> u32 {
+                S::blocks_wide(p, self.0, self.1, self.2)
+            }
+        }
+        self.walk_packet(
+            &mut w,
+            #[inline(always)]
+            |slot, w, lanes| {
+                let pending = lanes & !blocked;
+                if pending == 0 || (filtering && self.filter_of(slot).is_some()) {
+                    return;
+                }
+                let b = self.on_leaf(slot as usize, BlocksWide(rays, w, pending));
+                if b != 0 {
+                    blocked |= b;
+                    w.t = L::select(b, L::splat(-1.0), w.t);
+                }
+            },
+        );
         blocked
     }
 

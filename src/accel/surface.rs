@@ -3,9 +3,9 @@
 //! transpose.
 
 use super::{Geometry, LeafShape, Placed, PrimQuery, SceneHit, StillFrame};
-use crate::motion::Placement;
 use crate::geometry::LocalSurface;
 use crate::math::{Affine3A, Mat3A, Ray, Vec2, Vec3A};
+use crate::motion::Placement;
 
 /// The surface at a hit, in world space.
 #[derive(Clone, Copy, Debug)]
@@ -57,8 +57,7 @@ impl Geometry {
             #[inline(always)]
             fn run<S: LeafShape>(self, p: &Placed<S>) -> Self::Out {
                 let At(r, hit, detail, still) = self;
-                let (object_from_world, world_from_object, scale) = match (&p.placement, still)
-                {
+                let (object_from_world, world_from_object, scale) = match (&p.placement, still) {
                     (Placement::Static { object_from_world }, Some(f)) => {
                         (*object_from_world, f.world_from_object, f.normal_scale)
                     }

@@ -372,48 +372,72 @@ pub fn ray_passes(
         });
     }
     // Camera rays four at a time (neighbouring pixels of a row, as the renderer traces
-    // them), and eight at a time as Embree's packets (AVX2 where the CPU has it), against
-    // the same raw obvhs single-ray figure.
-    let x4 = packet_pass(geom, &sets.camera, |q: &[Ray; 4]| geom.intersect4(q));
-    let x8 = packet_pass(geom, &sets.camera, |q: &[Ray; 8]| geom.intersect8(q));
-    let kinds = [
-        "camera x4".to_string(),
-        format!("camera x8 {}", crate::cpu::simd().name()),
+    // them), and eight at a time as Embree's packets (AVX2 where the CPU has it); shadow
+    // rays likewise (those of neighbouring hits); each against the same raw obvhs
+    // single-ray figure.
+    let count =
+        |h: &[Option<crate::accel::SceneHit>]| h.iter().filter(|h| h.is_some()).count() as u32;
+    let hit = |r: &Ray| geom.intersect(r).is_some();
+    let blocked = |r: &Ray| geom.occluded(r, &mut { Occluder::NONE });
+    let simd = crate::cpu::simd().name();
+    let passes = [
+        (
+            "camera x4".to_string(),
+            0,
+            packet_pass(&sets.camera, |q: &[Ray; 4]| count(&geom.intersect4(q)), hit),
+        ),
+        (
+            format!("camera x8 {simd}"),
+            0,
+            packet_pass(&sets.camera, |q: &[Ray; 8]| count(&geom.intersect8(q)), hit),
+        ),
+        (
+            "shadow x4".to_string(),
+            2,
+            packet_pass(
+                &sets.shadow,
+                |q: &[Ray; 4]| geom.occluded4(q).count_ones(),
+                blocked,
+            ),
+        ),
+        (
+            format!("shadow x8 {simd}"),
+            2,
+            packet_pass(
+                &sets.shadow,
+                |q: &[Ray; 8]| geom.occluded8(q).count_ones(),
+                blocked,
+            ),
+        ),
     ];
-    for (kind, (rays, mrays)) in kinds.into_iter().zip([x4, x8]) {
+    for (kind, single, (rays, mrays)) in passes {
         out.push(PassResult {
             scene: name.into(),
             kind,
             rays,
             kinescope_mrays: mrays,
-            obvhs_mrays: out[0].obvhs_mrays,
+            obvhs_mrays: out[single].obvhs_mrays,
         });
     }
     out
 }
 
-/// Traces `rays` in packets of `N` consecutive rays with `trace`: the rays traced and
-/// the rate in Mrays/s (checked, in debug builds, to hit as often as single rays).
+/// Traces `rays` in packets of `N` consecutive rays with `trace`, which counts the
+/// packet's hits: the rays traced and the rate in Mrays/s (checked, in debug builds, to
+/// count as many hits as `single` ray by ray).
 fn packet_pass<const N: usize>(
-    geom: &Geometry,
     rays: &[Ray],
-    trace: impl Fn(&[Ray; N]) -> [Option<crate::accel::SceneHit>; N],
+    trace: impl Fn(&[Ray; N]) -> u32,
+    single: impl Fn(&Ray) -> bool,
 ) -> (u64, f64) {
     let n = rays.len() / N * N;
     let start = Instant::now();
     let mut hits = 0u64;
     for q in rays[..n].chunks_exact(N) {
-        let q: &[Ray; N] = q.try_into().expect("chunks of N");
-        hits += trace(q).iter().filter(|h| h.is_some()).count() as u64;
+        hits += trace(q.try_into().expect("chunks of N")) as u64;
     }
     let rate = n as f64 / start.elapsed().as_secs_f64() / 1e6;
-    debug_assert_eq!(
-        hits,
-        rays[..n]
-            .iter()
-            .filter(|r| geom.intersect(r).is_some())
-            .count() as u64
-    );
+    debug_assert_eq!(hits, rays[..n].iter().filter(|r| single(r)).count() as u64);
     (n as u64, rate)
 }
 

@@ -341,6 +341,30 @@ impl Mesh {
         s
     }
 
+    /// The lanes of `rays` (object space; lanes with a negative `t` take no part) that
+    /// some triangle blocks in `(0, t)`: an any-hit walk of the packet, each blocked
+    /// lane leaving it (its `t` set to -1).
+    #[inline(always)]
+    pub(crate) fn blocked_packet<L: Wide>(&self, rays: &mut RayPacket<L>) -> u32 {
+        let mut blocked = 0;
+        self.bvh.traverse_packet(
+            rays,
+            #[inline(always)]
+            |first, blocks, rays, _| {
+                for block in first..first + blocks {
+                    let mut tri = [u32::MAX; 8];
+                    self.block_packet(block, rays, &mut tri[..L::LANES]);
+                    let hit = (0..L::LANES).fold(0, |b, k| b | ((tri[k] != u32::MAX) as u32) << k);
+                    if hit != 0 {
+                        blocked |= hit;
+                        rays.t = L::select(hit, L::splat(-1.0), rays.t);
+                    }
+                }
+            },
+        );
+        blocked
+    }
+
     /// The triangles of leaf block `block` against the four rays in SIMD lanes, one
     /// triangle at a time: the single-ray test ([`triangle::intersect_t`]) with the same
     /// operations in the same order per lane, so a packet finds the same distances.

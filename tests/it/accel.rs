@@ -623,12 +623,13 @@ fn beams_keep_huge_boxes_that_reach_in() {
 
 /// Packets of four rays, and of eight in both versions (AVX2 where this CPU has it, and
 /// the portable one), find exactly the distances single rays find (the triangle test is
-/// the same arithmetic lane by lane), on a large moving scene (top-level BVH), on small
-/// ones (no top-level BVH), and on moving and unmoving meshes, for coherent and for
-/// unrelated rays.
+/// the same arithmetic lane by lane), and block exactly the shadow rays single rays
+/// find blocked, on a large moving scene (top-level BVH), on small ones (no top-level
+/// BVH), and on moving and unmoving meshes, for coherent and for unrelated rays.
 #[test]
 fn packets_match_single_rays() {
-    use kinescope::cpu::{Simd, intersect8_with};
+    use kinescope::accel::Occluder;
+    use kinescope::cpu::{Simd, intersect8_with, occluded8_with};
     use kinescope::geometry::generate::icosphere;
     let mesh = {
         let m = icosphere(3);
@@ -653,8 +654,15 @@ fn packets_match_single_rays() {
         )
     };
     let mut r = Rng::new(31);
-    let (mut rays_hit, mut prim_ties) = (0u32, 0u32);
-    for text in [random_scene(400, 3), random_scene(3, 4), mesh] {
+    // Every tenth entity glass (shadow rays pass it: filtered, not blocked).
+    let glassy = random_scene(200, 5)
+        .replace(
+            "entities: [",
+            "materials: [(name: \"glass\", transparency: 1.0, ior: 1.5)], entities: [",
+        )
+        .replace("0\", shape:", "0\", material: \"glass\", shape:");
+    let (mut rays_hit, mut prim_ties, mut blocked) = (0u32, 0u32, 0u32);
+    for text in [random_scene(400, 3), random_scene(3, 4), mesh, glassy] {
         let mut s = scene(&text);
         let snap = s.snapshot(1).unwrap();
         let geom = &snap.geometry;
@@ -680,6 +688,22 @@ fn packets_match_single_rays() {
                 }
             });
             let half = |h: usize| -> [Ray; 4] { std::array::from_fn(|i| rays[4 * h + i]) };
+            // As shadow rays (any hit), each ending somewhere along its way.
+            let shadow: [Ray; 8] = std::array::from_fn(|lane| Ray {
+                t_max: r.range(0.5, 30.0),
+                ..rays[lane]
+            });
+            let shadow_half = |h: usize| -> [Ray; 4] { std::array::from_fn(|i| shadow[4 * h + i]) };
+            let single: u32 = (0..8).fold(0, |b, k| {
+                b | (geom.occluded(&shadow[k], &mut Occluder::NONE.clone()) as u32) << k
+            });
+            blocked += single.count_ones();
+            assert_eq!(
+                geom.occluded4(&shadow_half(0)) | geom.occluded4(&shadow_half(1)) << 4,
+                single
+            );
+            assert_eq!(occluded8_with(Simd::Avx2, geom, &shadow), single);
+            assert_eq!(occluded8_with(Simd::Portable, geom, &shadow), single);
             let fours = [geom.intersect4(&half(0)), geom.intersect4(&half(1))];
             let avx2 = intersect8_with(Simd::Avx2, geom, &rays);
             let portable = intersect8_with(Simd::Portable, geom, &rays);
@@ -700,6 +724,7 @@ fn packets_match_single_rays() {
         }
     }
     assert!(rays_hit > 10_000, "hits {rays_hit}");
+    assert!(blocked > 10_000, "blocked {blocked}");
     assert!(
         prim_ties * 1000 < rays_hit,
         "ties {prim_ties} of {rays_hit}"
