@@ -271,7 +271,7 @@ mod tests {
     use crate::simd::Wide;
 
     /// Every lane operation of the AVX2 lanes gives, lane by lane, the bits of the
-    /// four-lane (SSE2) one on each half, special values included.
+    /// four-lane (SSE2) one on each half, special values included (any NaN for a NaN).
     #[test]
     fn avx_lanes_equal_sse_lanes() {
         if detect() != Simd::Avx2 {
@@ -299,7 +299,16 @@ mod tests {
             state ^= state << 5;
             special[state as usize % special.len()]
         };
-        let bits = |v: Vec4| v.to_array().map(f32::to_bits);
+        // Bits, NaNs as one NaN (the compiler may swap an addition's operands, which
+        // picks the other NaN's sign and payload: Rust does not specify them).
+        let canon = |x: f32| {
+            if x.is_nan() {
+                f32::NAN.to_bits()
+            } else {
+                x.to_bits()
+            }
+        };
+        let bits = |v: Vec4| v.to_array().map(canon);
         for _ in 0..4000 {
             let (a, b): ([f32; 8], [f32; 8]) = (
                 std::array::from_fn(|_| next()),
@@ -308,7 +317,7 @@ mod tests {
             let mask = (a[0].to_bits() ^ b[7].to_bits()) & 0xff;
             let (x, y) = (Avx::gather(|k| a[k]), Avx::gather(|k| b[k]));
             let half = |v: &[f32; 8], h: usize| Vec4::gather(|k| v[4 * h + k]);
-            let lanes = |v: Avx| -> [u32; 8] { std::array::from_fn(|k| v.lane(k).to_bits()) };
+            let lanes = |v: Avx| -> [u32; 8] { std::array::from_fn(|k| canon(v.lane(k))) };
             let pair = |f: &dyn Fn(Vec4, Vec4) -> Vec4| -> [u32; 8] {
                 let (lo, hi) = (f(half(&a, 0), half(&b, 0)), f(half(&a, 1), half(&b, 1)));
                 std::array::from_fn(|k| if k < 4 { bits(lo)[k] } else { bits(hi)[k - 4] })

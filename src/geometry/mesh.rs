@@ -365,7 +365,7 @@ impl Mesh {
         blocked
     }
 
-    /// The triangles of leaf block `block` against the four rays in SIMD lanes, one
+    /// The triangles of leaf block `block` against the packet's rays in SIMD lanes, one
     /// triangle at a time: the single-ray test ([`triangle::intersect_t`]) with the same
     /// operations in the same order per lane, so a packet finds the same distances.
     /// Shortens `rays.t` and records the triangle index in `prim` for the lanes a

@@ -1,8 +1,8 @@
 /* Embree 3 peer for Kinescope's ray passes: loads a folder written by
  * `kinescope bench --dump DIR` (format in README.md beside this file), builds Embree's
  * BVH over the same world-space triangles with its default quality, traces the same
- * rays one at a time (camera, bounce, shadow) and the camera rays in packets of 8 on
- * one thread, checks its hits against Kinescope's, and prints Mrays/s.
+ * rays one at a time (camera, bounce, shadow) and the camera and shadow rays in
+ * packets of 8 on one thread, checks its hits against Kinescope's, and prints Mrays/s.
  *
  *   cc -O3 -march=x86-64 -o peer peer.c -lembree3 && ./peer DIR/one-mesh
  */
@@ -90,6 +90,22 @@ static void setup(RTCRayHit *rh, const Ray *r) {
     rh->hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh->hit.primID = RTC_INVALID_GEOMETRY_ID;
     rh->hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+}
+
+/* Lane j of an 8-ray packet from a dumped ray. */
+static void setup8(struct RTCRay8 *p, int j, const Ray *r) {
+    p->org_x[j] = r->o[0];
+    p->org_y[j] = r->o[1];
+    p->org_z[j] = r->o[2];
+    p->dir_x[j] = r->d[0];
+    p->dir_y[j] = r->d[1];
+    p->dir_z[j] = r->d[2];
+    p->tnear[j] = 0.0f;
+    p->tfar[j] = r->tmax;
+    p->time[j] = 0.0f;
+    p->mask[j] = 0xffffffffu;
+    p->id[j] = 0;
+    p->flags[j] = 0;
 }
 
 /* Agreement of nearest hits: the same triangle at the same distance; a different
@@ -190,20 +206,8 @@ int main(int argc, char **argv) {
                     RTCRayHit8 rh;
                     int valid[8];
                     for (int j = 0; j < 8; j++) {
-                        const Ray *r = &rays[i + j];
                         valid[j] = -1;
-                        rh.ray.org_x[j] = r->o[0];
-                        rh.ray.org_y[j] = r->o[1];
-                        rh.ray.org_z[j] = r->o[2];
-                        rh.ray.dir_x[j] = r->d[0];
-                        rh.ray.dir_y[j] = r->d[1];
-                        rh.ray.dir_z[j] = r->d[2];
-                        rh.ray.tnear[j] = 0.0f;
-                        rh.ray.tfar[j] = r->tmax;
-                        rh.ray.time[j] = 0.0f;
-                        rh.ray.mask[j] = 0xffffffffu;
-                        rh.ray.id[j] = 0;
-                        rh.ray.flags[j] = 0;
+                        setup8(&rh.ray, j, &rays[i + j]);
                         rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
                         rh.hit.primID[j] = RTC_INVALID_GEOMETRY_ID;
                         rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
@@ -263,6 +267,34 @@ int main(int argc, char **argv) {
     }
     report(scene_name, "shadow", m, best, &a);
     if (a.differ * 1000 > m) status = 1;
+
+    /* Shadow rays in packets of 8 consecutive rays (those of neighbouring hits). */
+    size_t p = m / 8 * 8;
+    double pbest = INFINITY;
+    for (int round = 0; round < ROUNDS; round++) {
+        double t0 = now();
+        for (size_t i = 0; i < p; i += 8) {
+            struct RTCRay8 r8;
+            int valid[8];
+            for (int j = 0; j < 8; j++) {
+                valid[j] = -1;
+                setup8(&r8, j, &rays[i + j]);
+            }
+            rtcInitIntersectContext(&ctx);
+            ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+            rtcOccluded8(valid, scene, &ctx, &r8);
+            for (int j = 0; j < 8; j++) blocked[i + j] = r8.tfar[j] == -INFINITY;
+        }
+        double dt = now() - t0;
+        if (dt < pbest) pbest = dt;
+    }
+    Agree pa = {0};
+    for (size_t i = 0; i < p; i++) {
+        if (blocked[i] == (occl[i] != 0)) pa.same++;
+        else pa.differ++;
+    }
+    report(scene_name, "shadow x8", p, pbest, &pa);
+    if (pa.differ * 1000 > p) status = 1;
     if (status) fprintf(stderr, "error: more than 0.1 %% of the hits differ from Kinescope's\n");
     rtcReleaseScene(scene);
     rtcReleaseDevice(dev);
