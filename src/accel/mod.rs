@@ -37,7 +37,7 @@ use crate::bvh::{Bvh4, build_bvh4_single};
 use obvhs::BvhBuildParams;
 
 use crate::geometry::{LocalHit, LocalSurface, Mesh, Shape, aabox, plane, sphere, triangle};
-use crate::math::{Aabb, Affine3A, Ray, Ray4, RayPacket, Vec3A, Vec4};
+use crate::math::{Aabb, Ray, Ray4, RayPacket, Vec3A, Vec4};
 use crate::motion::Placement;
 use crate::simd::Wide;
 pub use shadow::{ShadowFilter, Visibility};
@@ -215,55 +215,9 @@ pub struct Geometry {
     /// The primitives of filtering materials (leaf slots, then planes), with the padded
     /// bounds of the bounded ones: shadow rays that miss them all pass unattenuated.
     filtering: shadow::Filtering,
-    /// Per kind (the [`Kind`]s, then planes), per primitive of that kind, what a hit on
-    /// an unmoving one needs and its placement does not hold: inverted once per frame
-    /// here rather than at every hit. Empty for a kind with no unmoving primitive.
-    still: [Vec<StillFrame>; 5],
     /// Where this frame's largest arrays go when it is dropped, for the next frame's
     /// build to fill again (see [`Spares`]).
     recycle: Option<Arc<Mutex<Spares>>>,
-}
-
-/// The object → world side of an unmoving primitive's placement (which holds world →
-/// object, the matrix rays need), for the surface at its hits.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct StillFrame {
-    /// Object → world.
-    pub(super) world_from_object: Affine3A,
-    /// The normal matrix's mean scale, `|det|^(1/3)` of world → object's transposed 3x3:
-    /// world curvature is object curvature times this.
-    pub(super) normal_scale: f32,
-}
-
-impl StillFrame {
-    /// The frame of `placement` if it does not move.
-    fn of(placement: &Placement) -> Option<StillFrame> {
-        match placement {
-            Placement::Static { object_from_world } => Some(StillFrame {
-                world_from_object: object_from_world.inverse(),
-                normal_scale: object_from_world
-                    .matrix3
-                    .transpose()
-                    .determinant()
-                    .abs()
-                    .cbrt(),
-            }),
-            Placement::Moving { .. } | Placement::Child(_) => None,
-        }
-    }
-
-    /// The frames of `placed` (a placeholder for the moving ones), or none if all move.
-    fn table<S: Sync>(placed: &[Placed<S>]) -> Vec<StillFrame> {
-        if !placed.iter().any(|p| !p.placement.is_moving()) {
-            return Vec::new();
-        }
-        tabulate(placed.len(), |k| {
-            StillFrame::of(&placed[k].placement).unwrap_or(StillFrame {
-                world_from_object: Affine3A::IDENTITY,
-                normal_scale: 0.0,
-            })
-        })
-    }
 }
 
 /// The largest arrays of a dropped frame, emptied, for the next frame to fill: a fresh
@@ -505,7 +459,6 @@ impl Geometry {
             .collect();
         if bounds.is_empty() {
             top.last = TreeUpdate::None;
-            g.still[4] = StillFrame::table(&g.planes);
             return g;
         }
         let recycle = top.spares.clone();
@@ -593,27 +546,7 @@ impl Geometry {
         .flatten()
         .collect();
         g.top = Some(top);
-        g.still = [
-            StillFrame::table(&g.spheres),
-            StillFrame::table(&g.cuboids),
-            StillFrame::table(&g.triangles),
-            StillFrame::table(&g.meshes),
-            StillFrame::table(&g.planes),
-        ];
         g
-    }
-
-    /// The object → world frame of primitive `prim` if it does not move.
-    #[inline(always)]
-    pub(super) fn still_frame(&self, prim: PrimId) -> Option<&StillFrame> {
-        let i = prim as usize;
-        match i.checked_sub(self.leaves.len()) {
-            Some(plane) => self.still[4].get(plane),
-            None => {
-                let leaf = self.leaves[i];
-                self.still[leaf.kind() as usize].get(leaf.index())
-            }
-        }
     }
 
     /// World bounds (swept over the shutter) of the primitive in leaf slot `slot`, as

@@ -2,10 +2,9 @@
 //! uv and tangents) taken to world space at the ray's time, normals by the inverse
 //! transpose.
 
-use super::{Geometry, LeafShape, Placed, PrimQuery, SceneHit, StillFrame};
+use super::{Geometry, LeafShape, Placed, PrimQuery, SceneHit};
 use crate::geometry::LocalSurface;
 use crate::math::{Affine3A, Mat3A, Ray, Vec2, Vec3A};
-use crate::motion::Placement;
 
 /// The surface at a hit, in world space.
 #[derive(Clone, Copy, Debug)]
@@ -31,8 +30,8 @@ pub struct Surface {
     /// Material index.
     pub material: u32,
     /// How fast the normal turns along the surface (one over the radius of curvature, in
-    /// world units: the object's over the transform's mean scale; 0 where flat or where
-    /// the shape does not say): for the spread of reflected ray differentials.
+    /// object units; 0 where flat or where the shape does not say): for the spread of
+    /// reflected ray differentials.
     pub curvature: f32,
 }
 
@@ -48,29 +47,14 @@ impl Geometry {
     /// read neither, see [`Material::reads_uv`](crate::shading::Material::reads_uv)).
     #[inline]
     pub fn surface_for(&self, r: &Ray, hit: &SceneHit, detail: bool) -> Surface {
-        /// The object-space surface with the matrices of the primitive at the ray's time
-        /// (an unmoving one's object → world from the frame's table, `still`) and the
-        /// normal matrix's mean scale.
-        struct At<'a>(&'a Ray, &'a SceneHit, bool, Option<&'a StillFrame>);
+        /// The object-space surface with the matrices of the primitive at the ray's time.
+        struct At<'a>(&'a Ray, &'a SceneHit, bool);
         impl PrimQuery<'_> for At<'_> {
-            type Out = (LocalSurface, Affine3A, Affine3A, u32, f32, f32);
+            type Out = (LocalSurface, Affine3A, Affine3A, u32, f32);
             #[inline(always)]
             fn run<S: LeafShape>(self, p: &Placed<S>) -> Self::Out {
-                let At(r, hit, detail, still) = self;
-                let (object_from_world, world_from_object, scale) = match (&p.placement, still) {
-                    (Placement::Static { object_from_world }, Some(f)) => {
-                        (*object_from_world, f.world_from_object, f.normal_scale)
-                    }
-                    (placement, _) => {
-                        let (ofw, wfo) = placement.matrices(r.time);
-                        let scale = if p.shape.curvature() != 0.0 {
-                            ofw.matrix3.transpose().determinant().abs().cbrt()
-                        } else {
-                            0.0
-                        };
-                        (ofw, wfo, scale)
-                    }
-                };
+                let At(r, hit, detail) = self;
+                let (object_from_world, world_from_object) = p.placement.matrices(r.time);
                 let o = object_from_world.transform_point3a(r.origin);
                 let d = object_from_world.transform_vector3a(r.dir);
                 let s = p.shape.surface(o, d, &hit.local, detail);
@@ -80,13 +64,11 @@ impl Geometry {
                     world_from_object,
                     p.material,
                     p.shape.curvature(),
-                    scale,
                 )
             }
         }
-        let still = self.still_frame(hit.prim);
-        let (s, object_from_world, world_from_object, material, curvature, scale) =
-            self.on_prim(hit.prim, At(r, hit, detail, still));
+        let (s, object_from_world, world_from_object, material, curvature) =
+            self.on_prim(hit.prim, At(r, hit, detail));
 
         let normal_matrix = object_from_world.matrix3.transpose();
         let n_geom = (normal_matrix * s.n_geom).normalize();
@@ -111,12 +93,7 @@ impl Geometry {
             },
             normal_to_world: normal_matrix,
             material,
-            // (Zero for flat shapes, whatever the scale.)
-            curvature: if curvature != 0.0 {
-                curvature * scale
-            } else {
-                0.0
-            },
+            curvature,
         }
     }
 }

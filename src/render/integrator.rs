@@ -307,9 +307,11 @@ fn surface_diff(s: &crate::accel::Surface, n_s: Vec3A, d: &RayDiff) -> SurfaceDi
     };
     let dpdx = meet(d.rx_origin, d.rx_dir);
     let dpdy = meet(d.ry_origin, d.ry_dir);
-    // The normal turns with the point over a curved surface (by its world curvature).
+    // The normal turns with the point over a curved surface (world curvature: the
+    // object's over the transform's mean scale, `|det|^(1/3)`, the normal matrix's
+    // reciprocal).
     let (dndx, dndy) = if s.curvature != 0.0 {
-        let k = s.curvature;
+        let k = s.curvature * s.normal_to_world.determinant().abs().cbrt();
         let turn = |dp: Vec3A| (dp - n_s * n_s.dot(dp)) * k;
         (turn(dpdx), turn(dpdy))
     } else {
