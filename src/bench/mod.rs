@@ -759,8 +759,8 @@ pub fn table(r: &BenchReport) -> String {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
-        "ray passes, 1 thread          {:>8} {:>10} {:>14} {:>8}",
-        "kind", "rays", "kinescope Mr/s", "obvhs"
+        "{:<24} {:<15} {:>9} {:>14} {:>8}",
+        "ray passes, 1 thread", "kind", "rays", "kinescope Mr/s", "obvhs"
     );
     for p in &r.passes {
         let raw = p.obvhs_mrays.map_or("-".to_string(), |v| format!("{v:.2}"));
@@ -769,7 +769,7 @@ pub fn table(r: &BenchReport) -> String {
         });
         let _ = writeln!(
             s,
-            "{:<29} {:>8} {:>10} {:>14.2} {:>8}{}",
+            "{:<24} {:<15} {:>9} {:>14.2} {:>8}{}",
             p.scene, p.kind, p.rays, p.kinescope_mrays, raw, ratio
         );
     }
