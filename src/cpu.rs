@@ -1,18 +1,21 @@
-//! What the CPU can do, checked at run time, and the one module with `unsafe` code.
+//! What the CPU can do, checked at run time, and the library's one module with `unsafe`
+//! code.
 //!
-//! The crate is built for baseline x86-64 (SSE2: four-lane packets, [`Vec4`]). Where the
-//! CPU has AVX2, [`Geometry::intersect8`] traces eight rays as one packet whose lanes are
-//! 256-bit registers ([`Avx`], private to this module). Two kinds of `unsafe` make that
+//! The crate is built for baseline x86-64 (SSE2: four-lane packets, `glam::Vec4`). Where
+//! the CPU has AVX2, [`Geometry::intersect8`] and [`Geometry::occluded8`] trace eight
+//! rays as one packet whose lanes are 256-bit registers (`Avx`, private to this module). Two kinds of `unsafe` make that
 //! possible, and both are sound for the same reason:
 //!
-//! - `intersect8_avx2` is compiled with `#[target_feature(enable = "avx2")]`, so Rust
-//!   makes calling it `unsafe`: AVX2 instructions on a CPU without AVX2 are undefined
-//!   behaviour. It is called only after `is_x86_feature_detected!("avx2")` said yes.
-//! - [`Avx`]'s operations call AVX intrinsics from functions that are not themselves
+//! - `intersect8_avx2` and `occluded8_avx2` are compiled with
+//!   `#[target_feature(enable = "avx2")]`, so Rust makes calling them `unsafe`: AVX2
+//!   instructions on a CPU without AVX2 are undefined behaviour. They are called only
+//!   after `is_x86_feature_detected!("avx2")` said yes.
+//! - `Avx`'s operations call AVX intrinsics from functions that are not themselves
 //!   compiled for AVX (trait methods cannot be), so each call is `unsafe`. `Avx` is
-//!   private: the only code that makes or touches an `Avx` value is the packet walk that
-//!   `intersect8_avx2` instantiates with it, which runs only on CPUs with AVX2. Its
-//!   methods are `#[inline(always)]`, so inside that function each is one instruction.
+//!   private to this module, and in it `Avx` values are made only by the packet walks
+//!   that `intersect8_avx2` and `occluded8_avx2` instantiate with it (and by the unit
+//!   test, after the same check), which run only on CPUs with AVX2. Its methods are
+//!   `#[inline(always)]`, so inside those functions each is a few instructions.
 //!
 //! Every operation is the exact IEEE operation the four-lane code does per lane (no
 //! fused multiply-adds), so the AVX2 packets, the portable packets of four and single
@@ -20,10 +23,7 @@
 //! environment turns the AVX2 version off (for comparisons); the tests run both.
 #![allow(unsafe_code)]
 
-use std::ops::{Add, Div, Mul, Sub};
 use std::sync::OnceLock;
-
-use glam::Vec4;
 
 use crate::accel::{Geometry, SceneHit};
 use crate::math::Ray;
@@ -127,12 +127,13 @@ fn intersect8_avx2(geom: &Geometry, rays: &[Ray; 8]) -> [Option<SceneHit>; 8] {
 
 #[cfg(target_arch = "x86_64")]
 mod avx {
-    use super::*;
     use crate::simd::Wide;
+    use glam::Vec4;
     use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Sub};
 
     /// Eight `f32` lanes in one AVX register. Made and used only inside
-    /// `intersect8_avx2` (see the module's safety note).
+    /// `intersect8_avx2` and `occluded8_avx2` (see the module's safety note).
     #[derive(Clone, Copy, Debug)]
     pub(super) struct Avx(__m256);
 
@@ -269,6 +270,7 @@ mod tests {
     use super::avx::Avx;
     use super::*;
     use crate::simd::Wide;
+    use glam::Vec4;
 
     /// Every lane operation of the AVX2 lanes gives, lane by lane, the bits of the
     /// four-lane (SSE2) one on each half, special values included (any NaN for a NaN).
@@ -309,12 +311,13 @@ mod tests {
             }
         };
         let bits = |v: Vec4| v.to_array().map(canon);
-        for _ in 0..4000 {
+        for round in 0..4096u32 {
             let (a, b): ([f32; 8], [f32; 8]) = (
                 std::array::from_fn(|_| next()),
                 std::array::from_fn(|_| next()),
             );
-            let mask = (a[0].to_bits() ^ b[7].to_bits()) & 0xff;
+            // Every lane mask, in turn.
+            let mask = round & 0xff;
             let (x, y) = (Avx::gather(|k| a[k]), Avx::gather(|k| b[k]));
             let half = |v: &[f32; 8], h: usize| Vec4::gather(|k| v[4 * h + k]);
             let lanes = |v: Avx| -> [u32; 8] { std::array::from_fn(|k| canon(v.lane(k))) };

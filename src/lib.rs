@@ -9,7 +9,8 @@
 //! The renderer sees only the immutable [`frame::FrameSnapshot`]; the World is private to
 //! the [`ecs::Stage`]. A [`job::Job`] says what to render, and
 //! [`pipeline::render_sequence`] holds the only frame loop.
-// No unsafe code, but for the one audited call in `cpu` (which says why it is sound).
+// No unsafe code outside `cpu`, the one audited module that needs it (its header says
+// why each use is sound).
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 

@@ -135,20 +135,29 @@ impl<L: Wide> RayPacket<L> {
     /// of glam's `transform_point3a` and `transform_vector3a` per lane.
     #[inline(always)]
     pub fn transformed(&self, m: &Affine3A) -> ([L; 3], [L; 3]) {
-        let [x, y, z] = [m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis];
-        let apply = |v: &[L; 3], c: usize| {
-            L::splat(x[c]) * v[0] + L::splat(y[c]) * v[1] + L::splat(z[c]) * v[2]
-        };
-        let t = m.translation;
-        (
-            [
-                apply(&self.o, 0) + L::splat(t.x),
-                apply(&self.o, 1) + L::splat(t.y),
-                apply(&self.o, 2) + L::splat(t.z),
-            ],
-            [apply(&self.d, 0), apply(&self.d, 1), apply(&self.d, 2)],
-        )
+        transform_lanes(m, &self.o, &self.d)
     }
+}
+
+/// Points `o` and vectors `d` (per axis, lanes as rays) in the space `m` maps to, with
+/// the operations of glam's `transform_point3a` and `transform_vector3a` per lane.
+#[inline(always)]
+pub fn transform_lanes<L: Wide>(m: &Affine3A, o: &[L; 3], d: &[L; 3]) -> ([L; 3], [L; 3]) {
+    /// Component `c` of the matrix `axes` times `v`.
+    #[inline(always)]
+    fn apply<L: Wide>(axes: &[Vec3A; 3], v: &[L; 3], c: usize) -> L {
+        L::splat(axes[0][c]) * v[0] + L::splat(axes[1][c]) * v[1] + L::splat(axes[2][c]) * v[2]
+    }
+    let axes = [m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis];
+    let t = m.translation;
+    (
+        [
+            apply(&axes, o, 0) + L::splat(t.x),
+            apply(&axes, o, 1) + L::splat(t.y),
+            apply(&axes, o, 2) + L::splat(t.z),
+        ],
+        [apply(&axes, d, 0), apply(&axes, d, 1), apply(&axes, d, 2)],
+    )
 }
 
 /// `a·b` lane by lane for three-component vectors in SoA form (lanes as rays).

@@ -1,5 +1,6 @@
-//! Nearest hits: of one ray ([`Geometry::intersect`]) and of four rays traced as a packet
-//! ([`Geometry::intersect4`]), which find the same distances. Planes first (every ray
+//! Nearest hits: of one ray ([`Geometry::intersect`]) and of four or eight rays traced as
+//! a packet ([`Geometry::intersect4`], [`Geometry::intersect8`]), which find the same
+//! distances. Planes first (every ray
 //! tests them), then the walk over the bounded primitives.
 
 use super::{

@@ -18,7 +18,7 @@
 //!   (small frames slab-test their few bounds at once, others traverse the BVH);
 //! - `closest.rs`: nearest hits; `shadow.rs`: occlusion, the shadow cache and
 //!   [`Visibility`] (beams, see `beam.rs`, and SIMD lanes behind one call);
-//! - `packet.rs`: four rays against a mesh instance; `surface.rs`: the world-space surface
+//! - `packet.rs`: packets of rays against a mesh instance; `surface.rs`: the world-space surface
 //!   at a hit.
 //!
 //! Depends on `geometry` (the shapes' kernels), `motion` (placements) and `math`; nothing

@@ -1,19 +1,20 @@
-//! Packets of rays (four, or eight on AVX2) against a mesh instance: the rays into the mesh's object space,
-//! then through its four-wide BVH together ([`Bvh4::traverse_packet`](crate::bvh::Bvh4)), each
-//! block of four triangles tested against the packet's rays (`Mesh::block_packet`). Camera rays
-//! of neighbouring pixels are coherent, so the four mostly visit the same nodes.
+//! Packets of rays (four, or eight on AVX2) against a mesh instance: the rays into the
+//! mesh's object space, then through its four-wide BVH together
+//! ([`Bvh4::traverse_packet`](crate::bvh::Bvh4)), each block of four triangles tested
+//! against the packet's rays (`Mesh::block_packet`). Camera rays of neighbouring pixels
+//! are coherent, so a packet's rays mostly visit the same nodes.
 //!
 //! The lane kernels (triangle, sphere, world-space plane) repeat the single-ray tests'
 //! operations in the same order, so a packet finds the same distances as single rays.
 
 use super::{Best, Placed, to_object};
 use crate::geometry::Mesh;
-use crate::math::{Ray, RayPacket, Vec3A};
+use crate::math::{Ray, RayPacket, Vec3A, transform_lanes};
 use crate::motion::Placement;
 use crate::simd::Wide;
 
 /// The nearest hits of the rays of `lanes` with mesh instance `p`, for
-/// `LeafShape::hit4` and `hit8`: the lanes into the mesh's object space (each at its own
+/// `LeafShape::hit4` and `hit_wide`: the lanes into the mesh's object space (each at its own
 /// time), then through its BVH as a packet; lanes that do not reach this leaf sit out
 /// with a negative range.
 #[inline(always)]
@@ -60,7 +61,8 @@ pub(super) fn mesh_blocked<L: Wide>(
 
 /// The packet `w` of `rays` in the object space of mesh instance `p` (lanes outside
 /// `lanes` sitting out with a negative range), with the origins and directions as
-/// transformed (the directions before the walk's `+0.0`).
+/// `to_object` gives them ray by ray (the directions from the rays as given, before the
+/// walk's `+0.0`, as the single-ray hit record takes them).
 #[inline(always)]
 fn to_mesh<L: Wide>(
     p: &Placed<std::sync::Arc<Mesh>>,
@@ -71,7 +73,10 @@ fn to_mesh<L: Wide>(
     // Unmoving instances take the packet across in lanes, moving ones ray by ray (each
     // at its own time): the same operations per lane either way.
     let (o, d) = match &p.placement {
-        Placement::Static { object_from_world } => w.transformed(object_from_world),
+        Placement::Static { object_from_world } => {
+            let d = [0, 1, 2].map(|a| L::gather(|k| rays[k].dir[a]));
+            transform_lanes(object_from_world, &w.o, &d)
+        }
         _ => {
             let mut obj = [(Vec3A::ZERO, Vec3A::ZERO); 8];
             for k in 0..L::LANES {

@@ -654,16 +654,36 @@ fn packets_match_single_rays() {
         )
     };
     let mut r = Rng::new(31);
-    // Every tenth entity glass (shadow rays pass it: filtered, not blocked).
-    let glassy = random_scene(200, 5)
+    // A fifth of the entities (of every kind) and the ground glass: shadow rays pass
+    // them (filtered, not blocked). The same scene opaque, with the same rays, blocks more.
+    let opaque = random_scene(200, 5);
+    let glassy = opaque
         .replace(
             "entities: [",
             "materials: [(name: \"glass\", transparency: 1.0, ior: 1.5)], entities: [",
         )
-        .replace("0\", shape:", "0\", material: \"glass\", shape:");
-    let (mut rays_hit, mut prim_ties, mut blocked) = (0u32, 0u32, 0u32);
-    for text in [random_scene(400, 3), random_scene(3, 4), mesh, glassy] {
-        let mut s = scene(&text);
+        .replace("0\", shape:", "0\", material: \"glass\", shape:")
+        .replace("3\", shape:", "3\", material: \"glass\", shape:")
+        .replace(
+            "\"ground\", shape:",
+            "\"ground\", material: \"glass\", shape:",
+        );
+    eprintln!("eight-ray packets here: {}", kinescope::cpu::simd().name());
+    let (mut rays_hit, mut prim_ties) = (0u32, 0u32);
+    let mut blocked = [0u32; 5];
+    let texts = [
+        random_scene(400, 3),
+        random_scene(3, 4),
+        mesh,
+        opaque,
+        glassy,
+    ];
+    for (scene_i, text) in texts.iter().enumerate() {
+        // The last two scenes see the same rays.
+        if scene_i >= 3 {
+            r = Rng::new(32);
+        }
+        let mut s = scene(text);
         let snap = s.snapshot(1).unwrap();
         let geom = &snap.geometry;
         for k in 0..3000 {
@@ -697,7 +717,7 @@ fn packets_match_single_rays() {
             let single: u32 = (0..8).fold(0, |b, k| {
                 b | (geom.occluded(&shadow[k], &mut Occluder::NONE.clone()) as u32) << k
             });
-            blocked += single.count_ones();
+            blocked[scene_i] += single.count_ones();
             assert_eq!(
                 geom.occluded4(&shadow_half(0)) | geom.occluded4(&shadow_half(1)) << 4,
                 single
@@ -724,7 +744,11 @@ fn packets_match_single_rays() {
         }
     }
     assert!(rays_hit > 10_000, "hits {rays_hit}");
-    assert!(blocked > 10_000, "blocked {blocked}");
+    assert!(blocked.iter().all(|&b| b > 1000), "blocked {blocked:?}");
+    assert!(
+        blocked[4] < blocked[3],
+        "glass blocks no fewer: {blocked:?}"
+    );
     assert!(
         prim_ties * 1000 < rays_hit,
         "ties {prim_ties} of {rays_hit}"

@@ -204,7 +204,7 @@ int main(int argc, char **argv) {
                 double t0 = now();
                 for (size_t i = 0; i < p; i += 8) {
                     RTCRayHit8 rh;
-                    int valid[8];
+                    RTC_ALIGN(32) int valid[8];
                     for (int j = 0; j < 8; j++) {
                         valid[j] = -1;
                         setup8(&rh.ray, j, &rays[i + j]);
@@ -275,7 +275,7 @@ int main(int argc, char **argv) {
         double t0 = now();
         for (size_t i = 0; i < p; i += 8) {
             struct RTCRay8 r8;
-            int valid[8];
+            RTC_ALIGN(32) int valid[8];
             for (int j = 0; j < 8; j++) {
                 valid[j] = -1;
                 setup8(&r8, j, &rays[i + j]);
