@@ -3,30 +3,39 @@
 //!
 //! The crate is built for baseline x86-64 (SSE2: four-lane packets, `glam::Vec4`). Where
 //! the CPU has AVX2, [`Geometry::intersect8`] and [`Geometry::occluded8`] trace eight
-//! rays as one packet whose lanes are 256-bit registers (`Avx`, private to this module). Two kinds of `unsafe` make that
-//! possible, and both are sound for the same reason:
+//! rays as one packet whose lanes are 256-bit registers (`Avx`, private to this module),
+//! and a mesh's single-ray walks ([`Mesh::intersect`], [`Mesh::occluder`]) test its
+//! eight-wide nodes' boxes in them. Two kinds of `unsafe` make that possible, and both
+//! are sound for the same reason:
 //!
-//! - `intersect8_avx2` and `occluded8_avx2` are compiled with
+//! - `intersect8_avx2`, `occluded8_avx2`, `mesh_intersect_avx2` and
+//!   `mesh_occluder_avx2` are compiled with
 //!   `#[target_feature(enable = "avx2")]`, so Rust makes calling them `unsafe`: AVX2
 //!   instructions on a CPU without AVX2 are undefined behaviour. They are called only
 //!   after `is_x86_feature_detected!("avx2")` said yes.
 //! - `Avx`'s operations call AVX intrinsics from functions that are not themselves
 //!   compiled for AVX (trait methods cannot be), so each call is `unsafe`. `Avx` is
-//!   private to this module, and in it `Avx` values are made only by the packet walks
-//!   that `intersect8_avx2` and `occluded8_avx2` instantiate with it (and by the unit
-//!   test, after the same check), which run only on CPUs with AVX2. Its methods are
-//!   `#[inline(always)]`, so inside those functions each is a few instructions.
+//!   private to this module, and in it `Avx` values are made only by the walks that
+//!   those four functions instantiate with it (and by the unit tests, after the same
+//!   check), which run only on CPUs with AVX2. Its methods are `#[inline(always)]`, so
+//!   inside those functions each is a few instructions. `Avx::load` reads eight floats
+//!   from a slice it has checked holds them.
 //!
 //! Every operation is the exact IEEE operation the four-lane code does per lane (no
 //! fused multiply-adds), so the AVX2 packets, the portable packets of four and single
-//! rays find the same distances bit for bit. `KINESCOPE_SIMD=portable` in the
+//! rays find the same distances bit for bit, and a mesh's walk in AVX2 lanes visits the
+//! nodes the portable walk does, in the same order. `KINESCOPE_SIMD=portable` in the
 //! environment turns the AVX2 version off (for comparisons); the tests run both.
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
 
+use glam::Vec3A;
+
 use crate::accel::{Geometry, SceneHit};
+use crate::geometry::{LocalHit, Mesh};
 use crate::math::Ray;
+use crate::simd::Pair;
 
 /// The packet width the CPU offers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -113,6 +122,41 @@ pub fn occluded8(geom: &Geometry, rays: &[Ray; 8]) -> u32 {
     occluded8_with(simd(), geom, rays)
 }
 
+/// [`Mesh::intersect`]: the walk in AVX2 lanes where [`simd`] says so, else in
+/// [`Pair`]s.
+#[inline]
+pub(crate) fn mesh_intersect(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+    #[cfg(target_arch = "x86_64")]
+    if simd() == Simd::Avx2 {
+        // SAFETY: `simd` says AVX2 only where `detect` found it on this CPU.
+        return unsafe { mesh_intersect_avx2(mesh, o, d, t_max) };
+    }
+    mesh.intersect_lanes::<Pair>(o, d, t_max)
+}
+
+/// [`Mesh::occluder`], as [`mesh_intersect`] chooses.
+#[inline]
+pub(crate) fn mesh_occluder(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
+    #[cfg(target_arch = "x86_64")]
+    if simd() == Simd::Avx2 {
+        // SAFETY: as in `mesh_intersect`.
+        return unsafe { mesh_occluder_avx2(mesh, o, d, t_max) };
+    }
+    mesh.occluder_lanes::<Pair>(o, d, t_max)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn mesh_intersect_avx2(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+    mesh.intersect_lanes::<avx::Avx>(o, d, t_max)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn mesh_occluder_avx2(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
+    mesh.occluder_lanes::<avx::Avx>(o, d, t_max)
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn occluded8_avx2(geom: &Geometry, rays: &[Ray; 8]) -> u32 {
@@ -177,6 +221,13 @@ mod avx {
         #[inline(always)]
         fn splat(v: f32) -> Avx {
             Avx(unsafe { _mm256_set1_ps(v) })
+        }
+
+        #[inline(always)]
+        fn load(s: &[f32]) -> Avx {
+            let s: &[f32; 8] = s[..8].try_into().expect("eight lanes");
+            // SAFETY: `s` holds eight floats; the load needs no alignment.
+            Avx(unsafe { _mm256_loadu_ps(s.as_ptr()) })
         }
 
         #[inline(always)]
@@ -321,6 +372,9 @@ mod tests {
             let (x, y) = (Avx::gather(|k| a[k]), Avx::gather(|k| b[k]));
             let half = |v: &[f32; 8], h: usize| Vec4::gather(|k| v[4 * h + k]);
             let lanes = |v: Avx| -> [u32; 8] { std::array::from_fn(|k| canon(v.lane(k))) };
+            assert_eq!(lanes(Avx::load(&a)), lanes(x));
+            assert_eq!(lanes_of(Pair::load(&a)), lanes(x));
+            assert_eq!(lanes_of(Pair::gather(|k| a[k])), lanes(x));
             let pair = |f: &dyn Fn(Vec4, Vec4) -> Vec4| -> [u32; 8] {
                 let (lo, hi) = (f(half(&a, 0), half(&b, 0)), f(half(&a, 1), half(&b, 1)));
                 std::array::from_fn(|k| if k < 4 { bits(lo)[k] } else { bits(hi)[k - 4] })
@@ -349,6 +403,18 @@ mod tests {
                 std::array::from_fn(|k| if k < 4 { bits(lo)[k] } else { bits(hi)[k - 4] })
             };
             assert_eq!(lanes(Avx::select(mask, x, y)), selected);
+            // The portable eight lanes, likewise.
+            let (p, q) = (Pair::load(&a), Pair::load(&b));
+            assert_eq!(lanes_of(p - q), lanes(x - y));
+            assert_eq!(lanes_of(p * q), lanes(x * y));
+            assert_eq!(lanes_of(Wide::min(p, q)), lanes(x.min(y)));
+            assert_eq!(lanes_of(Wide::max(p, q)), lanes(x.max(y)));
+            assert_eq!(p.le(q), x.le(y));
+            assert_eq!(p.lt(q), x.lt(y));
+            assert_eq!(p.gt(q), x.gt(y));
+            assert_eq!(p.negative(), x.negative());
+            assert_eq!(p.finite(), x.finite());
+            assert_eq!(lanes_of(Pair::select(mask, p, q)), selected);
             // The smallest selected lane (NaN lanes aside; either zero of ±0).
             let clean: [f32; 8] = a.map(|v| if v.is_nan() { 2.0 } else { v });
             let m = Avx::gather(|k| clean[k]).min_of(mask);
@@ -358,5 +424,60 @@ mod tests {
                 .fold(f32::INFINITY, f32::min);
             assert_eq!(m, expect, "{clean:?} {mask:#x}");
         }
+    }
+
+    /// The lanes of a [`Pair`], NaNs as one NaN.
+    fn lanes_of(v: Pair) -> [u32; 8] {
+        std::array::from_fn(|k| {
+            let x = v.lane(k);
+            if x.is_nan() {
+                f32::NAN.to_bits()
+            } else {
+                x.to_bits()
+            }
+        })
+    }
+
+    /// A mesh's single-ray walks in AVX2 lanes and in [`Pair`]s find the same nearest
+    /// hits (distance, triangle and barycentrics, to the bit) and the same occluders,
+    /// for rays from outside and inside, hitting and missing, long and short: the
+    /// node's lanes differ, the walk does not.
+    #[test]
+    fn mesh_walks_agree_in_both_lane_types() {
+        if detect() != Simd::Avx2 {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let data = crate::geometry::generate::icosphere(4);
+        let mesh = Mesh::new(data.positions, data.normals, data.uvs, data.triangles).unwrap();
+        let mut state = 0x9e37_79b9u32;
+        let mut unit = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as f32 / u32::MAX as f32
+        };
+        let mut point = |r: f32| Vec3A::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 2.0 * r;
+        let (mut hits, mut blocked) = (0, 0);
+        for i in 0..20_000 {
+            // From outside towards a point near the sphere, or from inside it.
+            let o = if i % 4 == 3 { point(0.5) } else { point(3.0) };
+            let d = point(1.2) - o;
+            let t_max = if i % 5 == 0 { 0.5 } else { f32::INFINITY };
+            let portable = mesh.intersect_lanes::<Pair>(o, d, t_max);
+            // SAFETY: `detect` found AVX2.
+            let avx = unsafe { mesh_intersect_avx2(&mesh, o, d, t_max) };
+            let bits = |h: Option<LocalHit>| h.map(|h| [h.t, h.b1, h.b2].map(f32::to_bits));
+            assert_eq!(bits(avx), bits(portable), "ray {i}");
+            assert_eq!(avx.map(|h| h.sub), portable.map(|h| h.sub), "ray {i}");
+            hits += portable.is_some() as u32;
+            let portable = mesh.occluder_lanes::<Pair>(o, d, t_max);
+            // SAFETY: as above.
+            let avx = unsafe { mesh_occluder_avx2(&mesh, o, d, t_max) };
+            assert_eq!(avx, portable, "ray {i}");
+            blocked += portable.is_some() as u32;
+        }
+        assert!(hits > 5_000 && hits < 19_000, "{hits} hits");
+        assert_eq!(blocked, hits, "a shadow ray is blocked where a ray hits");
     }
 }

@@ -207,6 +207,12 @@ pub trait Wide:
     /// `v` in every lane.
     fn splat(v: f32) -> Self;
 
+    /// Lanes `s[0..LANES]`.
+    ///
+    /// # Panics
+    /// If `s` is shorter.
+    fn load(s: &[f32]) -> Self;
+
     /// Lane `k` set to `f(k)` for each lane.
     fn gather(f: impl Fn(usize) -> f32) -> Self;
 
@@ -262,6 +268,11 @@ impl Wide for Vec4 {
     #[inline(always)]
     fn splat(v: f32) -> Vec4 {
         Vec4::splat(v)
+    }
+
+    #[inline(always)]
+    fn load(s: &[f32]) -> Vec4 {
+        Vec4::from_slice(s)
     }
 
     #[inline(always)]
@@ -328,5 +339,113 @@ impl Wide for Vec4 {
     #[inline(always)]
     fn min_of(self, bits: u32) -> f32 {
         Wide::select(bits, self, Vec4::INFINITY).min_element()
+    }
+}
+
+/// Eight lanes in two SSE registers (lanes 0–3, then 4–7): the portable form of an
+/// eight-wide node's lanes. Each operation is [`Vec4`]'s on each half.
+#[derive(Clone, Copy, Debug)]
+pub struct Pair(pub Vec4, pub Vec4);
+
+macro_rules! pair_ops {
+    ($($trait:ident $method:ident;)*) => {$(
+        impl $trait for Pair {
+            type Output = Pair;
+            #[inline(always)]
+            fn $method(self, o: Pair) -> Pair {
+                Pair(self.0.$method(o.0), self.1.$method(o.1))
+            }
+        }
+    )*};
+}
+
+pair_ops!(Add add; Sub sub; Mul mul; Div div;);
+
+impl Wide for Pair {
+    const LANES: usize = 8;
+
+    #[inline(always)]
+    fn splat(v: f32) -> Pair {
+        Pair(Vec4::splat(v), Vec4::splat(v))
+    }
+
+    #[inline(always)]
+    fn load(s: &[f32]) -> Pair {
+        Pair(Vec4::from_slice(&s[..4]), Vec4::from_slice(&s[4..8]))
+    }
+
+    #[inline(always)]
+    fn gather(f: impl Fn(usize) -> f32) -> Pair {
+        Pair(
+            Vec4::new(f(0), f(1), f(2), f(3)),
+            Vec4::new(f(4), f(5), f(6), f(7)),
+        )
+    }
+
+    #[inline(always)]
+    fn lane(&self, k: usize) -> f32 {
+        if k < 4 { self.0[k] } else { self.1[k - 4] }
+    }
+
+    #[inline(always)]
+    fn set_lane(&mut self, k: usize, v: f32) {
+        if k < 4 {
+            self.0[k] = v;
+        } else {
+            self.1[k - 4] = v;
+        }
+    }
+
+    #[inline(always)]
+    fn min(self, o: Pair) -> Pair {
+        Pair(Vec4::min(self.0, o.0), Vec4::min(self.1, o.1))
+    }
+
+    #[inline(always)]
+    fn max(self, o: Pair) -> Pair {
+        Pair(Vec4::max(self.0, o.0), Vec4::max(self.1, o.1))
+    }
+
+    #[inline(always)]
+    fn abs(self) -> Pair {
+        Pair(self.0.abs(), self.1.abs())
+    }
+
+    #[inline(always)]
+    fn le(self, o: Pair) -> u32 {
+        Wide::le(self.0, o.0) | Wide::le(self.1, o.1) << 4
+    }
+
+    #[inline(always)]
+    fn lt(self, o: Pair) -> u32 {
+        Wide::lt(self.0, o.0) | Wide::lt(self.1, o.1) << 4
+    }
+
+    #[inline(always)]
+    fn gt(self, o: Pair) -> u32 {
+        Wide::gt(self.0, o.0) | Wide::gt(self.1, o.1) << 4
+    }
+
+    #[inline(always)]
+    fn negative(self) -> u32 {
+        self.0.negative() | self.1.negative() << 4
+    }
+
+    #[inline(always)]
+    fn finite(self) -> u32 {
+        self.0.finite() | self.1.finite() << 4
+    }
+
+    #[inline(always)]
+    fn select(bits: u32, a: Pair, b: Pair) -> Pair {
+        Pair(
+            Wide::select(bits, a.0, b.0),
+            Wide::select(bits >> 4, a.1, b.1),
+        )
+    }
+
+    #[inline(always)]
+    fn min_of(self, bits: u32) -> f32 {
+        self.0.min_of(bits & 0xf).min(self.1.min_of(bits >> 4))
     }
 }

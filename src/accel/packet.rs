@@ -1,6 +1,6 @@
 //! Packets of rays (four, or eight on AVX2) against a mesh instance: the rays into the
-//! mesh's object space, then through its four-wide BVH together
-//! ([`Bvh4::traverse_packet`](crate::bvh::Bvh4)), each block of four triangles tested
+//! mesh's object space, then through its eight-wide BVH together
+//! ([`Bvh::traverse_packet`](crate::bvh::Bvh)), each block of four triangles tested
 //! against the packet's rays (`Mesh::block_packet`). Camera rays of neighbouring pixels
 //! are coherent, so a packet's rays mostly visit the same nodes.
 //!

@@ -1,9 +1,9 @@
 //! BVH construction: obvhs 0.4's PLOC and parallel reinsertion (the first two steps of
 //! its `build_cwbvh`, cwbvh/builder.rs:95-123), with a PLOC that cannot stall, then the
-//! BVH2 collapsed into the four-wide [`Bvh4`] that Kinescope traverses (meshes with
-//! blocks of four triangles, the top level with single instances; see `wide`). obvhs's
-//! own CWBVH conversion and traversal are no longer used: the four-wide layout traces
-//! faster on the CPU (docs/PERFORMANCE.md).
+//! BVH2 collapsed into the wide [`Bvh`] that Kinescope traverses (eight-wide for meshes,
+//! with blocks of four triangles; four-wide for the top level, with single instances;
+//! see `wide`). obvhs's own CWBVH conversion and traversal are no longer used: the
+//! wide layout traces faster on the CPU (docs/PERFORMANCE.md).
 //!
 //! **The cause, in obvhs 0.4.0.** PLOC merges two clusters only when each is the
 //! other's best neighbour (ploc/mod.rs:427), and it breaks ties towards the later
@@ -41,7 +41,7 @@ use rayon::prelude::*;
 
 mod wide;
 
-pub use wide::{Bvh4, LEAF_SIZE, Node4, PRIM_COST};
+pub use wide::{Bvh, Bvh4, Bvh8, LEAF_SIZE, Node, Node4, Node8, PRIM_COST};
 
 /// A PLOC pass over at least `MIN_STALL_COUNT` clusters that merges fewer than one in
 /// `STALL` of them is followed by a pairing pass; once a pass has stalled or the build
@@ -64,14 +64,15 @@ const PASS_BUDGET: usize = DEFAULT_MAX_STACK_DEPTH;
 /// level, and deep trees trace slowly): deeper ones are rebuilt balanced.
 pub const MAX_BVH2_DEPTH: usize = 256;
 
-/// PLOC and reinsertion over `aabbs` (obvhs's, that cannot stall), collapsed into a [`Bvh4`] with
-/// leaves of at most [`LEAF_SIZE`] primitives (`params.max_prims_per_leaf` is not
-/// used). A BVH2 deeper than [`MAX_BVH2_DEPTH`] is rebuilt by pairing, as there.
-pub fn build_bvh4(aabbs: &[Aabb], params: BvhBuildParams) -> Bvh4 {
-    Bvh4::collapse(&checked_bvh2(aabbs, &params))
+/// PLOC and reinsertion over `aabbs` (obvhs's, that cannot stall), collapsed into a
+/// `W`-wide [`Bvh`] with leaves of at most [`LEAF_SIZE`] primitives
+/// (`params.max_prims_per_leaf` is not used). A BVH2 deeper than [`MAX_BVH2_DEPTH`] is
+/// rebuilt by pairing, as there.
+pub fn build_bvh<const W: usize>(aabbs: &[Aabb], params: BvhBuildParams) -> Bvh<W> {
+    Bvh::collapse(&checked_bvh2(aabbs, &params))
 }
 
-/// [`build_bvh4`] with leaves of single primitives, subtrees of up to `fold` folded
+/// [`build_bvh`] with leaves of single primitives, subtrees of up to `fold` folded
 /// into one leaf ([`Bvh4::collapse_single`]): the top level's tree over instances.
 /// With `free`, the bounds are freed once the BVH2 is built, before the collapse (the
 /// tree keeps each leaf's box in its lane, and a million bounds are 32 MB off the
@@ -557,21 +558,29 @@ mod tests {
         out
     }
 
-    /// The four-wide trees of every input (ordinary ones, coincident boxes, one to five
-    /// boxes): each primitive in exactly one leaf block, every child box holding the
-    /// boxes of all the primitives below it, two to four children per node (one only at
-    /// a root over at most a block), leaf blocks full but for their last lanes, and no
-    /// deeper than the BVH2 it came from.
+    /// The four- and eight-wide trees of every input (ordinary ones, coincident boxes,
+    /// one to five boxes): each primitive in exactly one leaf block, every child box
+    /// holding the boxes of all the primitives below it, two to `W` children per node
+    /// (one only at a root over at most a block), leaf blocks full but for their last
+    /// lanes, and no deeper than the BVH2 it came from.
     #[test]
-    fn bvh4_trees_hold_every_primitive_once_inside_their_boxes() {
+    fn wide_trees_hold_every_primitive_once_inside_their_boxes() {
         let mut inputs = ordinary_inputs();
         inputs.push(vec![Aabb::new(Vec3A::ZERO, Vec3A::ONE); 5_000]);
         for n in 1..=5 {
             inputs.push(inputs[5][..n].to_vec());
         }
         for aabbs in &inputs {
+            check_wide::<4>(aabbs);
+            check_wide::<8>(aabbs);
+        }
+    }
+
+    /// [`wide_trees_hold_every_primitive_once_inside_their_boxes`] for one width.
+    fn check_wide<const W: usize>(aabbs: &[Aabb]) {
+        {
             let params = BvhBuildParams::medium_build();
-            let bvh = build_bvh4(aabbs, params);
+            let bvh = build_bvh::<W>(aabbs, params);
             let mut seen = vec![0u32; aabbs.len()];
             let mut blocks_seen = vec![false; bvh.blocks.len()];
             for block in &bvh.blocks {
@@ -592,7 +601,7 @@ mod tests {
                     "children in the low lanes"
                 );
                 assert!(
-                    (2..=4).contains(&children) || (n == 0 && aabbs.len() <= LEAF_SIZE),
+                    (2..=W as u32).contains(&children) || (n == 0 && aabbs.len() <= LEAF_SIZE),
                     "{children} children"
                 );
                 for lane in 0..children as usize {
@@ -605,7 +614,7 @@ mod tests {
                             let inner = &bvh.nodes[c as usize];
                             todo.extend(&inner.child[..inner.mask.count_ones() as usize]);
                         } else {
-                            let (first, count) = Bvh4::leaf_range(c);
+                            let (first, count) = Bvh::<W>::leaf_range(c);
                             for b in first..first + count {
                                 if c == node.child[lane] {
                                     assert!(!mem::replace(&mut blocks_seen[b as usize], true));
@@ -684,6 +693,12 @@ mod tests {
         let single = Bvh4::collapse_single(&bvh2, 3);
         let took = start.elapsed();
         assert!(took.as_secs_f32() < secs, "{n} boxes took {took:?}");
+        let eight = Bvh8::collapse(&bvh2);
+        assert_eq!(
+            eight.clone().refit(aabbs).to_bits(),
+            eight.cost().to_bits(),
+            "{n} boxes"
+        );
         for bvh in [&wide, &single] {
             assert_eq!(
                 bvh.clone().refit(aabbs).to_bits(),

@@ -1,15 +1,17 @@
-//! A four-wide BVH laid out for the CPU (Embree's BVH4, tinybvh's `BVH4_CPU`): each node
-//! holds its four children's boxes as plain floats in SoA form, one SIMD lane per child,
-//! so one ray tests all four children with a few SSE operations and no decoding (obvhs's
-//! CWBVH quantises its eight child boxes to bytes, which suits GPUs, and each visit
-//! decodes them). Leaves are either blocks of up to [`LEAF_SIZE`] primitives that the
-//! caller tests together, one primitive per lane (a mesh's `Tri4`), or single primitives
-//! in their own lanes (the top level's instances; subtrees of up to three folded into
-//! one leaf on request).
+//! A `W`-wide BVH laid out for the CPU (Embree's BVH4 and BVH8, tinybvh's `BVH4_CPU` and
+//! `BVH8_CPU`): each node holds its `W` children's boxes as plain floats in SoA form, one
+//! SIMD lane per child, so one ray tests all its children with a few SIMD operations and
+//! no decoding (obvhs's CWBVH quantises its eight child boxes to bytes, which suits GPUs,
+//! and each visit decodes them). Four-wide trees ([`Bvh4`]) serve the top level, in SSE
+//! lanes; eight-wide ones ([`Bvh8`]) serve meshes, in AVX2 lanes or two SSE registers
+//! ([`Pair`]), which visit the same nodes in the same order. Leaves are either blocks of
+//! up to [`LEAF_SIZE`] primitives that the caller tests together, one primitive per lane
+//! (a mesh's `Tri4`), or single primitives in their own lanes (the top level's
+//! instances; subtrees of up to three folded into one leaf on request).
 //!
 //! The tree is collapsed from the BVH2 that PLOC and reinsertion build
-//! ([`super::build_bvh4`]): each node starts from its BVH2 node's two children and opens
-//! the one of largest surface area until it has four; a subtree of at most `LEAF_SIZE`
+//! ([`super::build_bvh`]): each node starts from its BVH2 node's two children and opens
+//! the one of largest surface area until it has `W`; a subtree of at most `LEAF_SIZE`
 //! primitives becomes a leaf of blocks, and with single primitives only the BVH2's
 //! leaves do (or the subtrees folded). Nodes are stored parent first, a node's inner
 //! children next to each other; large trees collapse their lower subtrees in parallel
@@ -20,11 +22,14 @@
 //! any-hit traversal pushes children unsorted. The slab test is conservative: the exit
 //! distance is widened by `(1 + 2γ₃)` (Ize, "Robust BVH Ray Traversal", JCGT 2013), so a
 //! primitive on a box's face is never culled by rounding. The stack holds
-//! [`SHALLOW_STACK`] entries for trees of at most [`SHALLOW_LEVELS`] levels and [`STACK`]
-//! beyond, and spills to the heap past that (which a tree of sane depth never needs), so
-//! no entry is ever dropped.
+//! [`SHALLOW_STACK`] entries for four-wide trees of at most [`SHALLOW_LEVELS`] levels and
+//! [`STACK`] beyond ([`SHALLOW_STACK8`] and [`STACK8`] for eight-wide ones), and spills
+//! to the heap past that (which a tree of sane depth never needs), so no entry is ever
+//! dropped.
 
 use glam::{Vec3A, Vec4};
+
+use crate::simd::Pair;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::node::Bvh2Node;
@@ -42,35 +47,41 @@ const COUNT_SHIFT: u32 = 27;
 /// The largest first block a leaf code can name.
 const MAX_BLOCK: u32 = (1 << COUNT_SHIFT) - 1;
 
-/// Entries of the fixed traversal stack: a node pushes at most three, so 64 entries
-/// hold 21 levels of pending siblings.
+/// Entries of the fixed traversal stack: a four-wide node pushes at most three, so 64
+/// entries hold 21 levels of pending siblings; an eight-wide one seven, so 96 hold 13.
 const STACK: usize = 64;
+const STACK8: usize = 96;
 
 /// `1 + 2γ₃` rounded up: the slab test's exit distances carry at most three roundings
 /// (Ize 2013; γₙ = nε / (1 − nε), ε = 2⁻²⁴).
 const ROBUST: f32 = 1.000_000_4;
 
-/// Four children's boxes in SIMD lanes and what each child is.
+/// `W` children's boxes in SIMD lanes and what each child is.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
-pub struct Node4 {
+pub struct Node<const W: usize> {
     /// Lower corners: x, y and z, one lane per child.
-    pub lo: [Vec4; 3],
+    pub lo: [[f32; W]; 3],
     /// Upper corners, likewise.
-    pub hi: [Vec4; 3],
+    pub hi: [[f32; W]; 3],
     /// Per child: an inner node's index, or a leaf's packed block range
-    /// ([`Bvh4::leaf_range`]).
-    pub child: [u32; 4],
-    /// Bit k set for the children that exist (a node has two to four; the root of a
+    /// ([`Bvh::leaf_range`]).
+    pub child: [u32; W],
+    /// Bit k set for the children that exist (a node has two to `W`; the root of a
     /// one-primitive tree has one).
     pub mask: u32,
 }
 
-impl Node4 {
-    const EMPTY: Node4 = Node4 {
-        lo: [Vec4::ZERO; 3],
-        hi: [Vec4::ZERO; 3],
-        child: [u32::MAX; 4],
+/// A node of four children (two cache lines).
+pub type Node4 = Node<4>;
+/// A node of eight children (four cache lines).
+pub type Node8 = Node<8>;
+
+impl<const W: usize> Node<W> {
+    const EMPTY: Node<W> = Node {
+        lo: [[0.0; W]; 3],
+        hi: [[0.0; W]; 3],
+        child: [u32::MAX; W],
         mask: 0,
     };
 
@@ -86,7 +97,7 @@ impl Node4 {
     /// The union of the children's boxes.
     fn union(&self) -> Aabb {
         let mut b = Aabb::empty();
-        for lane in 0..4 {
+        for lane in 0..W {
             if self.mask & (1 << lane) != 0 {
                 b = b.union(&self.child_aabb(lane));
             }
@@ -104,32 +115,50 @@ impl Node4 {
     }
 }
 
-/// A four-wide BVH over primitives `0..n`. Its leaves are either blocks of up to
-/// [`LEAF_SIZE`] primitives ([`Bvh4::collapse`], for a mesh's triangles: a leaf code
+/// A `W`-wide BVH over primitives `0..n`. Its leaves are either blocks of up to
+/// [`LEAF_SIZE`] primitives ([`Bvh::collapse`], for a mesh's triangles: a leaf code
 /// names a run of `blocks`) or single primitives, each in its own child lane with its
-/// own box, but for the subtrees folded into one leaf ([`Bvh4::collapse_single`], for the
+/// own box, but for the subtrees folded into one leaf ([`Bvh::collapse_single`], for the
 /// top level's instances, which cost too much to test without their boxes: a leaf code
 /// names a run of `prims`).
-#[derive(Clone, Debug, Default)]
-pub struct Bvh4 {
+#[derive(Clone, Debug)]
+pub struct Bvh<const W: usize> {
     /// Nodes, the root first (none for no primitives); a node's children come after it,
     /// its inner children next to each other.
-    pub nodes: Vec<Node4>,
+    pub nodes: Vec<Node<W>>,
     /// Leaf blocks in traversal order: each block's primitives, `u32::MAX` in the lanes
     /// it leaves empty. Every primitive is in exactly one block. Empty for a tree made
-    /// by [`Bvh4::collapse_single`].
+    /// by [`Bvh::collapse_single`].
     pub blocks: Vec<[u32; LEAF_SIZE]>,
-    /// For a tree made by [`Bvh4::collapse_single`], the primitives in leaf order (each
+    /// For a tree made by [`Bvh::collapse_single`], the primitives in leaf order (each
     /// once); empty for a tree of blocks.
     pub prims: Vec<u32>,
     /// Bounds of all primitives.
     pub bounds: Aabb,
-    /// Levels of nodes (as [`Bvh4::depth`] counts them), which size the traversal stack.
+    /// Levels of nodes (as [`Bvh::depth`] counts them), which size the traversal stack.
     levels: u32,
 }
 
+/// A four-wide BVH: the top level's, over instances.
+pub type Bvh4 = Bvh<4>;
+/// An eight-wide BVH: a mesh's, over its triangle blocks (a third fewer levels than
+/// four-wide, so a third fewer dependent cache misses for rays that leave the cache).
+pub type Bvh8 = Bvh<8>;
+
+impl<const W: usize> Default for Bvh<W> {
+    fn default() -> Bvh<W> {
+        Bvh {
+            nodes: Vec::new(),
+            blocks: Vec::new(),
+            prims: Vec::new(),
+            bounds: Aabb::empty(),
+            levels: 0,
+        }
+    }
+}
+
 /// The surface-area cost of a primitive test, against 1 for entering a node: the weight
-/// [`Bvh4::cost`] gives each primitive of a leaf (obvhs's conversion cost's).
+/// [`Bvh::cost`] gives each primitive of a leaf (obvhs's conversion cost's).
 pub const PRIM_COST: f32 = 0.3;
 
 /// Trees of at most this many levels traverse on a stack of [`SHALLOW_STACK`] entries
@@ -137,6 +166,7 @@ pub const PRIM_COST: f32 = 0.3;
 /// frame's top level over a few instances is walked several times a sample).
 const SHALLOW_LEVELS: u32 = 5;
 const SHALLOW_STACK: usize = 16;
+const SHALLOW_STACK8: usize = 36;
 
 /// The traversal stack: `fixed[..sp]` on top of `spill` (used only when `fixed` is
 /// full), entries `(child code, entry distance)`.
@@ -178,31 +208,31 @@ impl<const N: usize> Stack<N> {
     }
 }
 
-impl Bvh4 {
-    /// The four-wide form of `bvh2` with leaves of blocks: each subtree of at most
+impl<const W: usize> Bvh<W> {
+    /// The `W`-wide form of `bvh2` with leaves of blocks: each subtree of at most
     /// [`LEAF_SIZE`] primitives becomes one block (any BVH2: its leaves may hold several
     /// primitives, up to `16 · LEAF_SIZE` each).
-    pub fn collapse(bvh2: &Bvh2) -> Bvh4 {
+    pub fn collapse(bvh2: &Bvh2) -> Bvh<W> {
         Self::collapse_as(bvh2, bvh2.primitive_indices.len() >= PARALLEL_PRIMS)
     }
 
-    /// [`Bvh4::collapse`], in parallel or on one thread.
-    fn collapse_as(bvh2: &Bvh2, parallel: bool) -> Bvh4 {
+    /// [`Bvh::collapse`], in parallel or on one thread.
+    fn collapse_as(bvh2: &Bvh2, parallel: bool) -> Bvh<W> {
         if bvh2.nodes.is_empty() {
-            return Bvh4::default();
+            return Bvh::default();
         }
         let nodes2 = &bvh2.nodes;
         let is_leaf =
             |n: u32| nodes2[n as usize].is_leaf() || at_most(nodes2, n, LEAF_SIZE as u32).is_some();
-        let mut out = Bvh4 {
+        let mut out = Bvh {
             blocks: Vec::with_capacity(nodes2.len() / 4 + 1),
-            ..Bvh4::default()
+            ..Bvh::default()
         };
-        out.collapse_into(bvh2, parallel, is_leaf, |_| false, Bvh4::leaf);
+        out.collapse_into(bvh2, parallel, is_leaf, |_| false, Bvh::leaf);
         out
     }
 
-    /// The four-wide form of `bvh2` with leaves of single primitives, each in its own
+    /// The `W`-wide form of `bvh2` with leaves of single primitives, each in its own
     /// lane with its own box, except that a subtree of at most `fold` primitives that
     /// its parent does not open becomes one leaf (`fold` ≤ 3; 1 folds nothing). Folding
     /// removes the nodes that would hold only two or three leaves, a third of them: it
@@ -212,20 +242,20 @@ impl Bvh4 {
     /// 20 ms sooner (of 250–350) but its parts, allocated on the workers' heaps, raised
     /// the frame's peak memory by 2–6 MiB, and the million-instance bench sits just under
     /// its 400 MiB budget.
-    pub fn collapse_single(bvh2: &Bvh2, fold: usize) -> Bvh4 {
+    pub fn collapse_single(bvh2: &Bvh2, fold: usize) -> Bvh<W> {
         Self::collapse_single_as(bvh2, fold, false)
     }
 
-    /// [`Bvh4::collapse_single`], in parallel or on one thread.
-    fn collapse_single_as(bvh2: &Bvh2, fold: usize, parallel: bool) -> Bvh4 {
+    /// [`Bvh::collapse_single`], in parallel or on one thread.
+    fn collapse_single_as(bvh2: &Bvh2, fold: usize, parallel: bool) -> Bvh<W> {
         if bvh2.nodes.is_empty() {
-            return Bvh4::default();
+            return Bvh::default();
         }
         let nodes2 = &bvh2.nodes;
         let fold = fold.clamp(1, 3) as u32;
-        let mut out = Bvh4 {
+        let mut out = Bvh {
             prims: Vec::with_capacity(bvh2.primitive_indices.len()),
-            ..Bvh4::default()
+            ..Bvh::default()
         };
         let is_leaf = |n: u32| nodes2[n as usize].is_leaf();
         // `fold` applies to the children a node keeps, not to the ones it opens.
@@ -271,7 +301,7 @@ impl Bvh4 {
         parallel: bool,
         is_leaf: impl Fn(u32) -> bool + Sync,
         folds: impl Fn(u32) -> bool + Sync,
-        leaf: impl Fn(&mut Bvh4, &Bvh2, u32) -> u32 + Sync,
+        leaf: impl Fn(&mut Bvh<W>, &Bvh2, u32) -> u32 + Sync,
     ) {
         // Room for the nodes of PLOC's trees (0.47 n with single-primitive leaves, far
         // fewer with blocks), so that the array is rarely grown; untouched capacity
@@ -286,7 +316,7 @@ impl Bvh4 {
         // walk reaches them; those subtrees in parallel; then the top levels again,
         // each subtree spliced in as the walk reaches it.
         let mut deferred = Vec::new();
-        Bvh4::default().walk(
+        Bvh::default().walk(
             bvh2,
             0,
             Some(SPLIT_LEVEL),
@@ -296,10 +326,10 @@ impl Bvh4 {
             &mut |_, _, n, _| deferred.push(n),
         );
         use rayon::prelude::*;
-        let parts: Vec<(u32, Bvh4)> = deferred
+        let parts: Vec<(u32, Bvh<W>)> = deferred
             .par_iter()
             .map(|&n| {
-                let mut part = Bvh4::default();
+                let mut part = Bvh::default();
                 part.walk(bvh2, n, None, is_leaf, folds, leaf, &mut |_, _, _, _| {});
                 (n, part)
             })
@@ -332,14 +362,14 @@ impl Bvh4 {
         defer: Option<u32>,
         is_leaf: &impl Fn(u32) -> bool,
         folds: &impl Fn(u32) -> bool,
-        leaf: &impl Fn(&mut Bvh4, &Bvh2, u32) -> u32,
-        deferred: &mut impl FnMut(&mut Bvh4, usize, u32, u32),
+        leaf: &impl Fn(&mut Bvh<W>, &Bvh2, u32) -> u32,
+        deferred: &mut impl FnMut(&mut Bvh<W>, usize, u32, u32),
     ) {
         let nodes2 = &bvh2.nodes;
         let out = self;
         out.bounds = *nodes2[root2 as usize].aabb();
-        out.nodes.push(Node4::EMPTY);
-        // (BVH2 node, the Node4 that takes its children, its level).
+        out.nodes.push(Node::EMPTY);
+        // (BVH2 node, the node that takes its children, its level).
         let mut work = vec![(root2, 0usize, 1u32)];
         while let Some((n, at, level)) = work.pop() {
             if defer == Some(level) {
@@ -347,13 +377,13 @@ impl Bvh4 {
                 continue;
             }
             out.levels = out.levels.max(level);
-            let mut kids = [n; 4];
+            let mut kids = [n; W];
             let mut k = 1;
             if !is_leaf(n) {
                 let first = nodes2[n as usize].first_index;
                 kids[..2].copy_from_slice(&[first, first + 1]);
                 k = 2;
-                while k < 4 {
+                while k < W {
                     // Open the inner child of largest area (the first of equals).
                     let mut best = None;
                     let mut best_area = f32::NEG_INFINITY;
@@ -373,12 +403,12 @@ impl Bvh4 {
                     k += 1;
                 }
             }
-            let mut node = Node4::EMPTY;
+            let mut node = Node::EMPTY;
             for (lane, &c) in kids[..k].iter().enumerate() {
                 let code = if is_leaf(c) || folds(c) {
                     leaf(out, bvh2, c)
                 } else {
-                    out.nodes.push(Node4::EMPTY);
+                    out.nodes.push(Node::EMPTY);
                     work.push((c, out.nodes.len() - 1, level + 1));
                     (out.nodes.len() - 1) as u32
                 };
@@ -391,12 +421,12 @@ impl Bvh4 {
     /// Puts the collapsed subtree `part` (its root the node at index `at`, at `level`) in
     /// place: its root at `at`, its other nodes, blocks and primitives appended, their
     /// codes moved to where they now are.
-    fn splice(&mut self, at: usize, level: u32, part: Bvh4) {
+    fn splice(&mut self, at: usize, level: u32, part: Bvh<W>) {
         // Part node i > 0 becomes node base + i - 1.
         let base = self.nodes.len() as u32;
         let offset = self.blocks.len() as u32 + self.prims.len() as u32;
-        let moved = |mut node: Node4| {
-            for lane in 0..4 {
+        let moved = |mut node: Node<W>| {
+            for lane in 0..W {
                 let c = node.child[lane];
                 if node.mask & (1 << lane) == 0 {
                     continue;
@@ -501,8 +531,8 @@ impl Bvh4 {
             .chain(prims.iter().copied())
     }
 
-    /// In a tree made by [`Bvh4::collapse_single`], the box of the leaf holding each of
-    /// `slots` (positions in [`Bvh4::prims`], ascending): the primitive's own bounds, as
+    /// In a tree made by [`Bvh::collapse_single`], the box of the leaf holding each of
+    /// `slots` (positions in [`Bvh::prims`], ascending): the primitive's own bounds, as
     /// built or refitted, when its leaf holds only it (PLOC's leaves do, unless folded),
     /// else the union of its leaf's. One pass over the
     /// nodes.
@@ -510,7 +540,7 @@ impl Bvh4 {
         debug_assert!(slots.is_sorted());
         let mut out = vec![Aabb::empty(); slots.len()];
         for node in &self.nodes {
-            for lane in 0..4 {
+            for lane in 0..W {
                 let code = node.child[lane];
                 if node.mask & (1 << lane) == 0 || code & LEAF == 0 {
                     continue;
@@ -533,16 +563,12 @@ impl Bvh4 {
     pub fn cost(&self) -> f32 {
         let mut cost = self.bounds.half_area();
         for node in &self.nodes {
-            let d = [
-                node.hi[0] - node.lo[0],
-                node.hi[1] - node.lo[1],
-                node.hi[2] - node.lo[2],
-            ];
-            let area = (d[0] * d[1] + d[1] * d[2] + d[2] * d[0]).to_array();
-            for (lane, (&c, &area)) in node.child.iter().zip(&area).enumerate() {
+            for (lane, &c) in node.child.iter().enumerate() {
                 if node.mask & (1 << lane) == 0 {
                     continue;
                 }
+                let d = [0, 1, 2].map(|axis| node.hi[axis][lane] - node.lo[axis][lane]);
+                let area = d[0] * d[1] + d[1] * d[2] + d[2] * d[0];
                 cost += if c & LEAF == 0 {
                     area
                 } else {
@@ -558,7 +584,7 @@ impl Bvh4 {
     /// primitives' or its node's children's. The subtrees of the top levels refit in
     /// parallel, each of the rest in one pass from its last node to its first
     /// (children come after their parents). A refit to the bounds it was built on gives
-    /// back the tree bit for bit. Returns the refitted tree's [`Bvh4::cost`].
+    /// back the tree bit for bit. Returns the refitted tree's [`Bvh::cost`].
     ///
     /// # Panics
     /// If a primitive of the tree has no entry in `aabbs`.
@@ -572,7 +598,7 @@ impl Bvh4 {
             };
             refit_subtree(root, below, 1, &leaf_box);
         }
-        self.bounds = nodes.first().map_or(Aabb::empty(), Node4::union);
+        self.bounds = nodes.first().map_or(Aabb::empty(), Node::union);
         self.nodes = nodes;
         self.cost()
     }
@@ -584,7 +610,7 @@ impl Bvh4 {
         for (n, node) in self.nodes.iter().enumerate() {
             let d = depth[n].max(1);
             deepest = deepest.max(d);
-            for lane in 0..4 {
+            for lane in 0..W {
                 let c = node.child[lane];
                 if node.mask & (1 << lane) != 0 && c & LEAF == 0 {
                     assert!(c as usize > n, "a BVH4 child before its parent");
@@ -602,24 +628,29 @@ impl Bvh4 {
     /// first and each accepted hit shortens the walk; for any hit (`ANY = true`) the
     /// first ends it, and children are not sorted (7 % faster shadow rays on the bench
     /// meshes). True if a hit was accepted.
+    /// The walk with the node's lanes in `L` (`W` of them: [`Vec4`] for four, [`Pair`]
+    /// or AVX2's register for eight). Every lane type gives the same walk.
     #[inline(always)]
-    pub fn traverse<const ANY: bool>(
+    pub fn traverse_lanes<const ANY: bool, L: Wide>(
         &self,
         o: Vec3A,
         d: Vec3A,
         t_max: f32,
         leaf: impl FnMut(u32, u32, f32) -> f32,
     ) -> bool {
-        if self.levels <= SHALLOW_LEVELS {
-            self.traverse_on::<ANY, SHALLOW_STACK>(o, d, t_max, leaf)
-        } else {
-            self.traverse_on::<ANY, STACK>(o, d, t_max, leaf)
+        debug_assert_eq!(L::LANES, W);
+        // Three pending siblings a level for four-wide trees, seven for eight-wide.
+        match (W, self.levels <= SHALLOW_LEVELS) {
+            (4, true) => self.traverse_on::<ANY, L, SHALLOW_STACK>(o, d, t_max, leaf),
+            (4, false) => self.traverse_on::<ANY, L, STACK>(o, d, t_max, leaf),
+            (_, true) => self.traverse_on::<ANY, L, SHALLOW_STACK8>(o, d, t_max, leaf),
+            (_, false) => self.traverse_on::<ANY, L, STACK8>(o, d, t_max, leaf),
         }
     }
 
-    /// [`Bvh4::traverse`] on a fixed stack of `N` entries.
+    /// [`Bvh::traverse`] on a fixed stack of `N` entries.
     #[inline(always)]
-    fn traverse_on<const ANY: bool, const N: usize>(
+    fn traverse_on<const ANY: bool, L: Wide, const N: usize>(
         &self,
         o: Vec3A,
         d: Vec3A,
@@ -631,8 +662,8 @@ impl Bvh4 {
         }
         // +0.0 for -0.0, so an axis-parallel ray's inverse is +∞, as in `math::bvh_ray`.
         let inv = (d + Vec3A::ZERO).recip();
-        let o = [Vec4::splat(o.x), Vec4::splat(o.y), Vec4::splat(o.z)];
-        let inv = [Vec4::splat(inv.x), Vec4::splat(inv.y), Vec4::splat(inv.z)];
+        let o = [L::splat(o.x), L::splat(o.y), L::splat(o.z)];
+        let inv = [L::splat(inv.x), L::splat(inv.y), L::splat(inv.z)];
         let mut t = t_max;
         let mut found = false;
         let mut stack = Stack::<N>::new();
@@ -640,7 +671,7 @@ impl Bvh4 {
         loop {
             if code & LEAF == 0 {
                 let node = &self.nodes[code as usize];
-                let (near, mask) = slab(node, &o, &inv, t);
+                let (near, mask) = slab::<L, W>(node, &o, &inv, t);
                 if mask != 0 {
                     if mask.is_power_of_two() {
                         code = node.child[mask.trailing_zeros() as usize];
@@ -649,7 +680,7 @@ impl Bvh4 {
                     code = if ANY {
                         push_unsorted(node, mask, &mut stack)
                     } else {
-                        push_sorted(node, near, mask, &mut stack)
+                        push_sorted(node, |c| near.lane(c), mask, &mut stack)
                     };
                     continue;
                 }
@@ -679,7 +710,7 @@ impl Bvh4 {
         }
     }
 
-    /// [`Bvh4::traverse`] for a packet of rays ([`Ray4`](crate::math::Ray4), or eight): calls `leaf(first_block, blocks,
+    /// [`Bvh::traverse`] for a packet of rays ([`Ray4`](crate::math::Ray4), or eight): calls `leaf(first_block, blocks,
     /// rays, lanes)` for the leaves that the rays of `lanes` (bit k for ray k) may reach
     /// before their current `rays.t`, which `leaf` may shorten. A lane whose `t` is
     /// negative takes no part. A node's leaves are tested as soon as it is, nearest
@@ -690,14 +721,15 @@ impl Bvh4 {
         rays: &mut RayPacket<L>,
         leaf: impl FnMut(u32, u32, &mut RayPacket<L>, u32),
     ) {
-        if self.levels <= SHALLOW_LEVELS {
-            self.traverse_packet_on::<L, SHALLOW_STACK>(rays, leaf)
-        } else {
-            self.traverse_packet_on::<L, STACK>(rays, leaf)
+        match (W, self.levels <= SHALLOW_LEVELS) {
+            (4, true) => self.traverse_packet_on::<L, SHALLOW_STACK>(rays, leaf),
+            (4, false) => self.traverse_packet_on::<L, STACK>(rays, leaf),
+            (_, true) => self.traverse_packet_on::<L, SHALLOW_STACK8>(rays, leaf),
+            (_, false) => self.traverse_packet_on::<L, STACK8>(rays, leaf),
         }
     }
 
-    /// [`Bvh4::traverse_packet`] on a fixed stack of `N` entries.
+    /// [`Bvh::traverse_packet`] on a fixed stack of `N` entries.
     #[inline(always)]
     fn traverse_packet_on<L: Wide, const N: usize>(
         &self,
@@ -713,9 +745,9 @@ impl Bvh4 {
             let node = &self.nodes[code as usize];
             // Per inner child, the nearest entry of the lanes that reach it; the leaves
             // reached, nearest first, with their lanes.
-            let mut near = [f32::INFINITY; 4];
+            let mut near = [f32::INFINITY; W];
             let mut inner = 0u32;
-            let mut leaves = [(0.0f32, 0u32, 0u32); 4];
+            let mut leaves = [(0.0f32, 0u32, 0u32); W];
             let mut n_leaves = 0;
             let mut m = node.mask;
             while m != 0 {
@@ -749,7 +781,7 @@ impl Bvh4 {
                 code = if inner.is_power_of_two() {
                     node.child[inner.trailing_zeros() as usize]
                 } else {
-                    push_sorted(node, Vec4::from_array(near), inner, &mut stack)
+                    push_sorted(node, |c| near[c], inner, &mut stack)
                 };
                 continue;
             }
@@ -768,6 +800,35 @@ impl Bvh4 {
     }
 }
 
+impl Bvh4 {
+    /// [`Bvh::traverse_lanes`] in SSE lanes.
+    #[inline(always)]
+    pub fn traverse<const ANY: bool>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+        leaf: impl FnMut(u32, u32, f32) -> f32,
+    ) -> bool {
+        self.traverse_lanes::<ANY, Vec4>(o, d, t_max, leaf)
+    }
+}
+
+impl Bvh8 {
+    /// [`Bvh::traverse_lanes`] in two SSE registers a row of lanes (the portable form;
+    /// `crate::cpu` walks in AVX2 lanes where the CPU has them).
+    #[inline(always)]
+    pub fn traverse<const ANY: bool>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+        leaf: impl FnMut(u32, u32, f32) -> f32,
+    ) -> bool {
+        self.traverse_lanes::<ANY, Pair>(o, d, t_max, leaf)
+    }
+}
+
 /// Trees over at least this many primitives collapse in parallel below their top
 /// [`SPLIT_LEVEL`] levels (up to 4^(SPLIT_LEVEL - 1) subtrees).
 const PARALLEL_PRIMS: usize = 1 << 15;
@@ -781,9 +842,9 @@ const REFIT_SPLIT: usize = 4096;
 /// descendants, followed by each inner child's own descendants, the last child's first
 /// (its work list is a stack): so each child's subtree is a run of `below`, and large
 /// subtrees refit their children's runs in parallel.
-fn refit_subtree(
-    node: &mut Node4,
-    below: &mut [Node4],
+fn refit_subtree<const W: usize>(
+    node: &mut Node<W>,
+    below: &mut [Node<W>],
     base: usize,
     leaf_box: &(impl Fn(u32) -> Aabb + Sync),
 ) {
@@ -794,7 +855,7 @@ fn refit_subtree(
             refit_node(&mut head[n], tail, base + n + 1, leaf_box);
         }
     } else {
-        let k = (0..4)
+        let k = (0..W)
             .filter(|&l| node.mask & (1 << l) != 0 && node.child[l] & LEAF == 0)
             .count();
         let end = base + below.len();
@@ -805,7 +866,7 @@ fn refit_subtree(
             .iter()
             .rev()
             .map(|c| {
-                (0..4)
+                (0..W)
                     .filter(|&l| c.mask & (1 << l) != 0 && c.child[l] & LEAF == 0)
                     .map(|l| c.child[l] as usize)
                     .min()
@@ -842,8 +903,13 @@ fn refit_subtree(
 /// Sets `node`'s child boxes: its leaves' from `leaf_box`, its inner children's from
 /// their (refitted) nodes, which are in `after` (the nodes from index `base` on).
 #[inline]
-fn refit_node(node: &mut Node4, after: &[Node4], base: usize, leaf_box: &impl Fn(u32) -> Aabb) {
-    for lane in 0..4 {
+fn refit_node<const W: usize>(
+    node: &mut Node<W>,
+    after: &[Node<W>],
+    base: usize,
+    leaf_box: &impl Fn(u32) -> Aabb,
+) {
+    for lane in 0..W {
         if node.mask & (1 << lane) == 0 {
             continue;
         }
@@ -884,23 +950,24 @@ fn at_most(nodes2: &[Bvh2Node], n: u32, limit: u32) -> Option<u32> {
     Some(total)
 }
 
-/// The slab test of one ray (origin and inverse direction splatted) against a node's four
-/// boxes: each child's entry distance and the children the segment `(0, t)` may reach.
+/// The slab test of one ray (origin and inverse direction splatted) against a node's
+/// `W` boxes, in lanes `L` (`W` of them): each child's entry distance and the children
+/// the segment `(0, t)` may reach.
 #[inline(always)]
-fn slab(node: &Node4, o: &[Vec4; 3], inv: &[Vec4; 3], t: f32) -> (Vec4, u32) {
-    let t0x = (node.lo[0] - o[0]) * inv[0];
-    let t1x = (node.hi[0] - o[0]) * inv[0];
-    let t0y = (node.lo[1] - o[1]) * inv[1];
-    let t1y = (node.hi[1] - o[1]) * inv[1];
-    let t0z = (node.lo[2] - o[2]) * inv[2];
-    let t1z = (node.hi[2] - o[2]) * inv[2];
+fn slab<L: Wide, const W: usize>(node: &Node<W>, o: &[L; 3], inv: &[L; 3], t: f32) -> (L, u32) {
+    let t0x = (L::load(&node.lo[0]) - o[0]) * inv[0];
+    let t1x = (L::load(&node.hi[0]) - o[0]) * inv[0];
+    let t0y = (L::load(&node.lo[1]) - o[1]) * inv[1];
+    let t1y = (L::load(&node.hi[1]) - o[1]) * inv[1];
+    let t0z = (L::load(&node.lo[2]) - o[2]) * inv[2];
+    let t1z = (L::load(&node.hi[2]) - o[2]) * inv[2];
     let near = t0x
         .min(t1x)
         .max(t0y.min(t1y))
-        .max(t0z.min(t1z).max(Vec4::ZERO));
-    let far = (t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * Vec4::splat(ROBUST))
-        .min(Vec4::splat(t));
-    (near, near.cmple(far).bitmask() & node.mask)
+        .max(t0z.min(t1z).max(L::splat(0.0)));
+    let far =
+        (t0x.max(t1x).min(t0y.max(t1y)).min(t0z.max(t1z)) * L::splat(ROBUST)).min(L::splat(t));
+    (near, near.le(far) & node.mask)
 }
 
 /// The slab test of a packet's rays against one box: their entry distances and which
@@ -925,7 +992,11 @@ fn slab_packet<L: Wide>(rays: &RayPacket<L>, lo: [f32; 3], hi: [f32; 3]) -> (L, 
 /// code: for any-hit walks, where the order does not matter and sorting costs more
 /// than it saves.
 #[inline(always)]
-fn push_unsorted<const N: usize>(node: &Node4, mut mask: u32, stack: &mut Stack<N>) -> u32 {
+fn push_unsorted<const W: usize, const N: usize>(
+    node: &Node<W>,
+    mut mask: u32,
+    stack: &mut Stack<N>,
+) -> u32 {
     let first = mask.trailing_zeros() as usize;
     mask &= mask - 1;
     while mask != 0 {
@@ -937,27 +1008,28 @@ fn push_unsorted<const N: usize>(node: &Node4, mut mask: u32, stack: &mut Stack<
 }
 
 /// Of the children in `mask` (two or more), pushes all but the nearest, farthest first,
-/// and returns the nearest's code; equal distances keep lane order.
+/// and returns the nearest's code; equal distances keep lane order. `near(c)` is child
+/// `c`'s entry distance.
 #[inline(always)]
-fn push_sorted<const N: usize>(
-    node: &Node4,
-    near: Vec4,
+fn push_sorted<const W: usize, const N: usize>(
+    node: &Node<W>,
+    near: impl Fn(usize) -> f32,
     mut mask: u32,
     stack: &mut Stack<N>,
 ) -> u32 {
-    let near = near.to_array();
-    let mut hits = [(0.0f32, 0u32); 4];
+    let mut hits = [(0.0f32, 0u32); W];
     let mut n = 0;
     while mask != 0 {
         let c = mask.trailing_zeros() as usize;
         mask &= mask - 1;
         // Insertion into the sorted prefix (at most three moves).
         let mut j = n;
-        while j > 0 && hits[j - 1].0 > near[c] {
+        let d = near(c);
+        while j > 0 && hits[j - 1].0 > d {
             hits[j] = hits[j - 1];
             j -= 1;
         }
-        hits[j] = (near[c], node.child[c]);
+        hits[j] = (d, node.child[c]);
         n += 1;
     }
     for &h in hits[1..n].iter().rev() {

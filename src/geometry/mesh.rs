@@ -1,11 +1,11 @@
-//! Triangle meshes with their own object-space BVH (a four-wide [`Bvh4`]), built once
+//! Triangle meshes with their own object-space BVH (an eight-wide [`Bvh8`]), built once
 //! when the mesh is loaded and shared by every instance and every frame. Each leaf is a
 //! block of up to four triangles pre-laid for the intersection ([`Tri4`]: a corner and
 //! two edges per triangle, a SIMD lane each), so one ray tests a leaf's triangles at
 //! once; triangles are stored in block order, so a hit's triangle index reads its
 //! vertices and attributes directly.
 
-use crate::bvh::{Bvh4, LEAF_SIZE, build_bvh4};
+use crate::bvh::{Bvh8, LEAF_SIZE, build_bvh};
 use obvhs::BvhBuildParams;
 
 use super::{LocalHit, LocalSurface, triangle};
@@ -28,7 +28,7 @@ pub struct Mesh {
     /// Vertex indices per triangle, in BVH leaf order.
     pub triangles: Vec<[u32; 3]>,
     /// The object-space BVH over `triangles`; its leaves name blocks of `tris`.
-    pub bvh: Bvh4,
+    pub bvh: Bvh8,
     /// The triangles in intersection form, one block per BVH leaf block.
     tris: Vec<Tri4>,
     /// Object-space bounds.
@@ -157,7 +157,7 @@ impl Mesh {
         // obvhs's "fast" PLOC (search distance 6, light reinsertion): on the bench's 1.3M
         // triangles it builds in 400-415 ms against "medium"'s 490-520 and traces as fast
         // (docs/PERFORMANCE.md).
-        let bvh = build_bvh4(&aabbs, BvhBuildParams::fast_build());
+        let bvh = build_bvh::<8>(&aabbs, BvhBuildParams::fast_build());
         // Triangles in block order; each block's lanes name them in that order.
         let mut ordered = Vec::with_capacity(triangles.len());
         let tris = bvh
@@ -236,14 +236,27 @@ impl Mesh {
         }
     }
 
-    /// Nearest hit in `(0, t_max)`; `sub` is the triangle index (BVH order).
+    /// Nearest hit in `(0, t_max)`; `sub` is the triangle index (BVH order). The walk
+    /// tests a node's eight boxes in AVX2 lanes where the CPU has them
+    /// ([`crate::cpu`]), else in two SSE registers: the same walk either way.
     #[inline]
     pub fn intersect(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
+        crate::cpu::mesh_intersect(self, o, d, t_max)
+    }
+
+    /// [`Mesh::intersect`] with the nodes' lanes in `L`.
+    #[inline(always)]
+    pub(crate) fn intersect_lanes<L: Wide>(
+        &self,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+    ) -> Option<LocalHit> {
         let ray = Ray1::new(o, d);
         let mut best = (f32::INFINITY, u32::MAX);
         let found = self
             .bvh
-            .traverse::<false>(o, d, t_max, |first, blocks, mut t| {
+            .traverse_lanes::<false, L>(o, d, t_max, |first, blocks, mut t| {
                 let mut hit = f32::INFINITY;
                 for tri in &self.tris[first as usize..(first + blocks) as usize] {
                     if let Some((h, id)) = tri.nearest(&ray, t) {
@@ -256,21 +269,28 @@ impl Mesh {
     }
 
     /// The first triangle found that is hit in `(0, t_max)` (any hit, not the nearest:
-    /// traversal stops there).
+    /// traversal stops there), walked as [`Mesh::intersect`] is.
     #[inline]
     pub fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
+        crate::cpu::mesh_occluder(self, o, d, t_max)
+    }
+
+    /// [`Mesh::occluder`] with the nodes' lanes in `L`.
+    #[inline(always)]
+    pub(crate) fn occluder_lanes<L: Wide>(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
         let ray = Ray1::new(o, d);
         let mut found = None;
-        self.bvh.traverse::<true>(o, d, t_max, |first, blocks, t| {
-            for tri in &self.tris[first as usize..(first + blocks) as usize] {
-                let lanes = tri.hits(&ray, t);
-                if lanes != 0 {
-                    found = Some(tri.id[lanes.trailing_zeros() as usize]);
-                    return 0.0;
+        self.bvh
+            .traverse_lanes::<true, L>(o, d, t_max, |first, blocks, t| {
+                for tri in &self.tris[first as usize..(first + blocks) as usize] {
+                    let lanes = tri.hits(&ray, t);
+                    if lanes != 0 {
+                        found = Some(tri.id[lanes.trailing_zeros() as usize]);
+                        return 0.0;
+                    }
                 }
-            }
-            f32::INFINITY
-        });
+                f32::INFINITY
+            });
         found
     }
 
@@ -384,8 +404,7 @@ impl Mesh {
                 continue;
             }
             let lane = |v: &[Vec4; 3]| [L::splat(v[0][k]), L::splat(v[1][k]), L::splat(v[2][k])];
-            let (a, e1, e2) = (lane(&tri.v0), lane(&tri.e1), lane(&tri.e2));
-            let n = cross_l(e1, e2);
+            let (a, e1, e2, n) = (lane(&tri.v0), lane(&tri.e1), lane(&tri.e2), lane(&tri.n));
             let cv = [a[0] - rays.o[0], a[1] - rays.o[1], a[2] - rays.o[2]];
             let r = cross_l(rays.d, cv);
             let inv_det = L::splat(1.0) / dot_l(n, rays.d);
@@ -426,14 +445,17 @@ impl Ray1 {
 }
 
 /// Up to four triangles laid out for the intersection (Embree's `Triangle4`): per lane a
-/// corner `v0` and the edges `v0 − v1` and `v2 − v0`, as [`triangle::intersect_t`]
-/// computes them, so the lanes give its distances bit for bit. An empty lane has zero
+/// corner `v0`, the edges `v0 − v1` and `v2 − v0` and their cross product, as
+/// [`triangle::intersect_t`] computes them, so the lanes give its distances bit for bit. An empty lane has zero
 /// edges, which no ray hits (its determinant is zero).
 #[derive(Clone, Copy, Debug)]
 struct Tri4 {
     v0: [Vec4; 3],
     e1: [Vec4; 3],
     e2: [Vec4; 3],
+    /// The normals `e1 × e2`, as the test computes them (stored: a packet would
+    /// otherwise compute each triangle's in every lane, and a single ray each block's).
+    n: [Vec4; 3],
     /// Per lane, the triangle's index in `Mesh::triangles` (`u32::MAX`: empty).
     id: [u32; 4],
 }
@@ -445,6 +467,7 @@ impl Tri4 {
             v0: [Vec4::ZERO; 3],
             e1: [Vec4::ZERO; 3],
             e2: [Vec4::ZERO; 3],
+            n: [Vec4::ZERO; 3],
             id: [u32::MAX; 4],
         };
         for (k, lane) in lanes.iter().enumerate() {
@@ -452,10 +475,12 @@ impl Tri4 {
                 continue;
             };
             let (e1, e2) = (a - b, c - a);
+            let n = e1.cross(e2);
             for axis in 0..3 {
                 tri.v0[axis][k] = a[axis];
                 tri.e1[axis][k] = e1[axis];
                 tri.e2[axis][k] = e2[axis];
+                tri.n[axis][k] = n[axis];
             }
             tri.id[k] = id;
         }
@@ -466,7 +491,7 @@ impl Tri4 {
     /// `(0, t_max)`.
     #[inline(always)]
     fn distances(&self, r: &Ray1, t_max: f32) -> (Vec4, u32) {
-        let n = cross_l(self.e1, self.e2);
+        let n = self.n;
         let c = [
             self.v0[0] - r.o[0],
             self.v0[1] - r.o[1],
