@@ -377,35 +377,52 @@ impl<const W: usize> Bvh<W> {
                 continue;
             }
             out.levels = out.levels.max(level);
+            // The children so far, whether each is a leaf, and the area of each that
+            // may be opened (-∞ for leaves): each looked up once, as it joins.
             let mut kids = [n; W];
+            let mut leafy = [true; W];
+            let mut area = [f32::NEG_INFINITY; W];
             let mut k = 1;
+            let join = |i: usize,
+                        c: u32,
+                        kids: &mut [u32; W],
+                        leafy: &mut [bool; W],
+                        area: &mut [f32; W]| {
+                kids[i] = c;
+                leafy[i] = is_leaf(c);
+                area[i] = if leafy[i] {
+                    f32::NEG_INFINITY
+                } else {
+                    nodes2[c as usize].aabb().half_area()
+                };
+            };
             if !is_leaf(n) {
                 let first = nodes2[n as usize].first_index;
-                kids[..2].copy_from_slice(&[first, first + 1]);
+                join(0, first, &mut kids, &mut leafy, &mut area);
+                join(1, first + 1, &mut kids, &mut leafy, &mut area);
                 k = 2;
                 while k < W {
                     // Open the inner child of largest area (the first of equals).
                     let mut best = None;
                     let mut best_area = f32::NEG_INFINITY;
-                    for (i, &c) in kids[..k].iter().enumerate() {
-                        let area = nodes2[c as usize].aabb().half_area();
-                        if !is_leaf(c) && area > best_area {
+                    for (i, &a) in area[..k].iter().enumerate() {
+                        if a > best_area {
                             best = Some(i);
-                            best_area = area;
+                            best_area = a;
                         }
                     }
                     let Some(b) = best else {
                         break;
                     };
                     let first = nodes2[kids[b] as usize].first_index;
-                    kids[b] = first;
-                    kids[k] = first + 1;
+                    join(b, first, &mut kids, &mut leafy, &mut area);
+                    join(k, first + 1, &mut kids, &mut leafy, &mut area);
                     k += 1;
                 }
             }
             let mut node = Node::EMPTY;
             for (lane, &c) in kids[..k].iter().enumerate() {
-                let code = if is_leaf(c) || folds(c) {
+                let code = if leafy[lane] || folds(c) {
                     leaf(out, bvh2, c)
                 } else {
                     out.nodes.push(Node::EMPTY);

@@ -158,25 +158,38 @@ impl Mesh {
         // triangles it builds in 400-415 ms against "medium"'s 490-520 and traces as fast
         // (docs/PERFORMANCE.md).
         let bvh = build_bvh::<8>(&aabbs, BvhBuildParams::fast_build());
-        // Triangles in block order; each block's lanes name them in that order.
-        let mut ordered = Vec::with_capacity(triangles.len());
-        let tris = bvh
+        // Triangles in block order; each block's lanes name them in that order. The
+        // blocks are laid out in parallel, each from where the blocks before it end.
+        let ordered: Vec<[u32; 3]> = bvh
             .blocks
             .iter()
-            .map(|block| {
+            .flatten()
+            .filter(|&&i| i != u32::MAX)
+            .map(|&i| triangles[i as usize])
+            .collect();
+        debug_assert_eq!(ordered.len(), triangles.len());
+        let mut starts = Vec::with_capacity(bvh.blocks.len());
+        let mut end = 0u32;
+        for block in &bvh.blocks {
+            starts.push(end);
+            end += block.iter().filter(|&&i| i != u32::MAX).count() as u32;
+        }
+        use rayon::prelude::*;
+        let tris = bvh
+            .blocks
+            .par_iter()
+            .zip(&starts)
+            .map(|(block, &start)| {
+                let mut next = start;
                 Tri4::new(block.map(|i| {
                     (i != u32::MAX).then(|| {
+                        next += 1;
                         let tri = triangles[i as usize];
-                        ordered.push(tri);
-                        (
-                            (ordered.len() - 1) as u32,
-                            tri.map(|k| positions[k as usize]),
-                        )
+                        (next - 1, tri.map(|k| positions[k as usize]))
                     })
                 }))
             })
             .collect();
-        debug_assert_eq!(ordered.len(), triangles.len());
         let bounds = bvh.bounds;
         Ok(Mesh {
             positions,
