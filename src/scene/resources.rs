@@ -321,17 +321,76 @@ pub(super) fn mesh_key(
 ) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
-    let bits = |v: &[f32], h: &mut std::collections::hash_map::DefaultHasher| {
-        for x in v {
-            x.to_bits().hash(h);
+    // The values' bytes a kilobyte per write: one write per value made an inline mesh
+    // named by many entities (each entity's copy is hashed) cost more to key than to
+    // build.
+    fn words(mut v: impl Iterator<Item = u32>, h: &mut impl Hasher) {
+        let mut buf = [0u8; 1024];
+        loop {
+            let mut n = 0;
+            for w in v.by_ref().take(buf.len() / 4) {
+                buf[n..n + 4].copy_from_slice(&w.to_le_bytes());
+                n += 4;
+            }
+            if n == 0 {
+                break;
+            }
+            h.write(&buf[..n]);
         }
-    };
+    }
     positions.len().hash(&mut h);
-    bits(positions.as_flattened(), &mut h);
-    triangles.hash(&mut h);
+    words(positions.as_flattened().iter().map(|x| x.to_bits()), &mut h);
+    triangles.len().hash(&mut h);
+    words(triangles.as_flattened().iter().copied(), &mut h);
     normals.len().hash(&mut h);
-    bits(normals.as_flattened(), &mut h);
+    words(normals.as_flattened().iter().map(|x| x.to_bits()), &mut h);
     uvs.len().hash(&mut h);
-    bits(uvs.as_flattened(), &mut h);
+    words(uvs.as_flattened().iter().map(|x| x.to_bits()), &mut h);
     h.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mesh_key;
+
+    /// Equal contents give equal keys; a change to any one value, or a value moved from
+    /// one attribute to the next, gives another key.
+    #[test]
+    fn mesh_keys_follow_every_value() {
+        let positions: Vec<[f32; 3]> = (0..700).map(|i| [i as f32, 0.5, -(i as f32)]).collect();
+        let triangles: Vec<[u32; 3]> = (0..698).map(|i| [i, i + 1, i + 2]).collect();
+        let normals = vec![[0.0, 1.0, 0.0]; 700];
+        let uvs = vec![[0.25, 0.75]; 700];
+        let key = |p: &[[f32; 3]], t: &[[u32; 3]], n: &[[f32; 3]], u: &[[f32; 2]]| {
+            mesh_key(p, t, n, u)
+        };
+        let base = key(&positions, &triangles, &normals, &uvs);
+        assert_eq!(base, key(&positions.clone(), &triangles.clone(), &normals, &uvs));
+        // The last position (past the first kilobyte's write), a triangle, a normal's
+        // sign, a uv.
+        let mut p = positions.clone();
+        p[699][2] = -698.0;
+        let mut t = triangles.clone();
+        t[697][2] = 0;
+        let mut n = normals.clone();
+        n[3][0] = -0.0;
+        let mut u = uvs.clone();
+        u[699][1] = 0.5;
+        let changed = [
+            key(&p, &triangles, &normals, &uvs),
+            key(&positions, &t, &normals, &uvs),
+            key(&positions, &triangles, &n, &uvs),
+            key(&positions, &triangles, &normals, &u),
+            key(&positions, &triangles, &normals, &[]),
+            key(&positions[..699], &triangles, &normals, &uvs),
+        ];
+        for (i, k) in changed.iter().enumerate() {
+            assert_ne!(*k, base, "change {i}");
+        }
+        // The same values split differently between normals and nothing.
+        assert_ne!(
+            key(&positions, &triangles, &normals, &[]),
+            key(&positions, &triangles, &[], &[])
+        );
+    }
 }
