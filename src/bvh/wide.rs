@@ -580,12 +580,16 @@ impl<const W: usize> Bvh<W> {
     pub fn cost(&self) -> f32 {
         let mut cost = self.bounds.half_area();
         for node in &self.nodes {
-            for (lane, &c) in node.child.iter().enumerate() {
+            // The children's half areas, all lanes at once.
+            let d: [[f32; W]; 3] = std::array::from_fn(|axis| {
+                std::array::from_fn(|l| node.hi[axis][l] - node.lo[axis][l])
+            });
+            let areas: [f32; W] =
+                std::array::from_fn(|l| d[0][l] * d[1][l] + d[1][l] * d[2][l] + d[2][l] * d[0][l]);
+            for (lane, (&c, &area)) in node.child.iter().zip(&areas).enumerate() {
                 if node.mask & (1 << lane) == 0 {
                     continue;
                 }
-                let d = [0, 1, 2].map(|axis| node.hi[axis][lane] - node.lo[axis][lane]);
-                let area = d[0] * d[1] + d[1] * d[2] + d[2] * d[0];
                 cost += if c & LEAF == 0 {
                     area
                 } else {

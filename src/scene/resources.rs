@@ -361,11 +361,13 @@ mod tests {
         let triangles: Vec<[u32; 3]> = (0..698).map(|i| [i, i + 1, i + 2]).collect();
         let normals = vec![[0.0, 1.0, 0.0]; 700];
         let uvs = vec![[0.25, 0.75]; 700];
-        let key = |p: &[[f32; 3]], t: &[[u32; 3]], n: &[[f32; 3]], u: &[[f32; 2]]| {
-            mesh_key(p, t, n, u)
-        };
+        let key =
+            |p: &[[f32; 3]], t: &[[u32; 3]], n: &[[f32; 3]], u: &[[f32; 2]]| mesh_key(p, t, n, u);
         let base = key(&positions, &triangles, &normals, &uvs);
-        assert_eq!(base, key(&positions.clone(), &triangles.clone(), &normals, &uvs));
+        assert_eq!(
+            base,
+            key(&positions.clone(), &triangles.clone(), &normals, &uvs)
+        );
         // The last position (past the first kilobyte's write), a triangle, a normal's
         // sign, a uv.
         let mut p = positions.clone();
