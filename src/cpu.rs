@@ -145,6 +145,59 @@ pub(crate) fn mesh_occluder(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Opti
     mesh.occluder_lanes::<Pair>(o, d, t_max)
 }
 
+/// [`Mesh::nearest_from`] in the lanes [`mesh_intersect`] chooses: a packet's subtree
+/// walked by one of its rays.
+#[inline]
+pub(crate) fn mesh_nearest_from(
+    mesh: &Mesh,
+    start: u32,
+    o: Vec3A,
+    d: Vec3A,
+    t_max: f32,
+) -> Option<(f32, u32)> {
+    #[cfg(target_arch = "x86_64")]
+    if simd() == Simd::Avx2 {
+        // SAFETY: as in `mesh_intersect`.
+        return unsafe { mesh_nearest_from_avx2(mesh, start, o, d, t_max) };
+    }
+    mesh.nearest_from::<Pair>(start, o, d, t_max)
+}
+
+/// [`Mesh::occluder_from`], as [`mesh_nearest_from`] chooses.
+#[inline]
+pub(crate) fn mesh_occluder_from(
+    mesh: &Mesh,
+    start: u32,
+    o: Vec3A,
+    d: Vec3A,
+    t_max: f32,
+) -> Option<u32> {
+    #[cfg(target_arch = "x86_64")]
+    if simd() == Simd::Avx2 {
+        // SAFETY: as in `mesh_intersect`.
+        return unsafe { mesh_occluder_from_avx2(mesh, start, o, d, t_max) };
+    }
+    mesh.occluder_from::<Pair>(start, o, d, t_max)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn mesh_nearest_from_avx2(
+    mesh: &Mesh,
+    start: u32,
+    o: Vec3A,
+    d: Vec3A,
+    t_max: f32,
+) -> Option<(f32, u32)> {
+    mesh.nearest_from::<avx::Avx>(start, o, d, t_max)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn mesh_occluder_from_avx2(mesh: &Mesh, start: u32, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
+    mesh.occluder_from::<avx::Avx>(start, o, d, t_max)
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn mesh_intersect_avx2(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {

@@ -28,15 +28,7 @@ pub(super) fn mesh_hit<L: Wide>(
     let (mut local, o, d) = to_mesh(p, rays, w, lanes);
     let mesh = &p.shape;
     let mut tri = [u32::MAX; 8];
-    mesh.bvh.traverse_packet(
-        &mut local,
-        #[inline(always)]
-        |first, blocks, rays, _| {
-            for block in first..first + blocks {
-                mesh.block_packet(block, rays, &mut tri[..L::LANES]);
-            }
-        },
-    );
+    mesh.nearest_packet(&mut local, &mut tri[..L::LANES]);
     for (k, &tri) in tri[..L::LANES].iter().enumerate() {
         if tri != u32::MAX && out.beats(k, local.t.lane(k)) {
             let lane = |v: &[L; 3]| Vec3A::new(v[0].lane(k), v[1].lane(k), v[2].lane(k));

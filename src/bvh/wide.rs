@@ -169,25 +169,26 @@ const SHALLOW_STACK: usize = 16;
 const SHALLOW_STACK8: usize = 36;
 
 /// The traversal stack: `fixed[..sp]` on top of `spill` (used only when `fixed` is
-/// full), entries `(child code, entry distance)`.
-struct Stack<const N: usize> {
-    fixed: [(u32, f32); N],
+/// full), entries `(child code, entry distance)` (and for packets the lanes that reach
+/// the child).
+struct Stack<const N: usize, E = (u32, f32)> {
+    fixed: [E; N],
     sp: usize,
-    spill: Vec<(u32, f32)>,
+    spill: Vec<E>,
 }
 
-impl<const N: usize> Stack<N> {
+impl<const N: usize, E: Copy + Default> Stack<N, E> {
     #[inline(always)]
-    fn new() -> Stack<N> {
+    fn new() -> Stack<N, E> {
         Stack {
-            fixed: [(0, 0.0); N],
+            fixed: [E::default(); N],
             sp: 0,
             spill: Vec::new(),
         }
     }
 
     #[inline(always)]
-    fn push(&mut self, entry: (u32, f32)) {
+    fn push(&mut self, entry: E) {
         // `>=`, not `==`: then the store below needs no bounds check.
         if self.sp >= N {
             self.spill.extend_from_slice(&self.fixed);
@@ -198,7 +199,7 @@ impl<const N: usize> Stack<N> {
     }
 
     #[inline(always)]
-    fn pop(&mut self) -> Option<(u32, f32)> {
+    fn pop(&mut self) -> Option<E> {
         if self.sp > 0 {
             self.sp -= 1;
             Some(self.fixed[self.sp])
@@ -659,13 +660,27 @@ impl<const W: usize> Bvh<W> {
         t_max: f32,
         leaf: impl FnMut(u32, u32, f32) -> f32,
     ) -> bool {
+        self.traverse_from::<ANY, L>(0, o, d, t_max, leaf)
+    }
+
+    /// [`Bvh::traverse_lanes`] below node `start` (0 for the root): the subtree a
+    /// packet walk hands to its rays one at a time once few of them are left in it.
+    #[inline(always)]
+    pub fn traverse_from<const ANY: bool, L: Wide>(
+        &self,
+        start: u32,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+        leaf: impl FnMut(u32, u32, f32) -> f32,
+    ) -> bool {
         debug_assert_eq!(L::LANES, W);
         // Three pending siblings a level for four-wide trees, seven for eight-wide.
         match (W, self.levels <= SHALLOW_LEVELS) {
-            (4, true) => self.traverse_on::<ANY, L, SHALLOW_STACK>(o, d, t_max, leaf),
-            (4, false) => self.traverse_on::<ANY, L, STACK>(o, d, t_max, leaf),
-            (_, true) => self.traverse_on::<ANY, L, SHALLOW_STACK8>(o, d, t_max, leaf),
-            (_, false) => self.traverse_on::<ANY, L, STACK8>(o, d, t_max, leaf),
+            (4, true) => self.traverse_on::<ANY, L, SHALLOW_STACK>(start, o, d, t_max, leaf),
+            (4, false) => self.traverse_on::<ANY, L, STACK>(start, o, d, t_max, leaf),
+            (_, true) => self.traverse_on::<ANY, L, SHALLOW_STACK8>(start, o, d, t_max, leaf),
+            (_, false) => self.traverse_on::<ANY, L, STACK8>(start, o, d, t_max, leaf),
         }
     }
 
@@ -673,6 +688,7 @@ impl<const W: usize> Bvh<W> {
     #[inline(always)]
     fn traverse_on<const ANY: bool, L: Wide, const N: usize>(
         &self,
+        start: u32,
         o: Vec3A,
         d: Vec3A,
         t_max: f32,
@@ -688,7 +704,7 @@ impl<const W: usize> Bvh<W> {
         let mut t = t_max;
         let mut found = false;
         let mut stack = Stack::<N>::new();
-        let mut code = 0u32;
+        let mut code = start;
         loop {
             if code & LEAF == 0 {
                 let node = &self.nodes[code as usize];
@@ -740,80 +756,125 @@ impl<const W: usize> Bvh<W> {
     pub fn traverse_packet<L: Wide>(
         &self,
         rays: &mut RayPacket<L>,
-        leaf: impl FnMut(u32, u32, &mut RayPacket<L>, u32),
+        mut leaf: impl FnMut(u32, u32, &mut RayPacket<L>, u32),
+    ) {
+        self.traverse_hybrid(
+            rays,
+            0,
+            &mut (),
+            #[inline(always)]
+            |_, first, blocks, rays, lanes| leaf(first, blocks, rays, lanes),
+            #[inline(always)]
+            |_, _, _, _| unreachable!("a switch at 0 lanes never hands a subtree over"),
+        );
+    }
+
+    /// [`Bvh::traverse_packet`] that hands a subtree to its rays one at a time once at
+    /// most `switch` of the packet's lanes reach it (Embree's hybrid traversal; `switch`
+    /// 0: never): `single(state, code, lanes, rays)` walks node `code` for each ray of
+    /// `lanes` (with [`Bvh::traverse_from`]), shortening their `rays.t`, as `leaf(state,
+    /// first_block, blocks, rays, lanes)` does for the packet. A few rays left in a
+    /// subtree would otherwise pay for every lane at each of its nodes.
+    #[inline(always)]
+    pub fn traverse_hybrid<L: Wide, S: ?Sized>(
+        &self,
+        rays: &mut RayPacket<L>,
+        switch: u32,
+        state: &mut S,
+        leaf: impl FnMut(&mut S, u32, u32, &mut RayPacket<L>, u32),
+        single: impl FnMut(&mut S, u32, u32, &mut RayPacket<L>),
     ) {
         match (W, self.levels <= SHALLOW_LEVELS) {
-            (4, true) => self.traverse_packet_on::<L, SHALLOW_STACK>(rays, leaf),
-            (4, false) => self.traverse_packet_on::<L, STACK>(rays, leaf),
-            (_, true) => self.traverse_packet_on::<L, SHALLOW_STACK8>(rays, leaf),
-            (_, false) => self.traverse_packet_on::<L, STACK8>(rays, leaf),
+            (4, true) => {
+                self.traverse_packet_on::<L, S, SHALLOW_STACK>(rays, switch, state, leaf, single)
+            }
+            (4, false) => self.traverse_packet_on::<L, S, STACK>(rays, switch, state, leaf, single),
+            (_, true) => {
+                self.traverse_packet_on::<L, S, SHALLOW_STACK8>(rays, switch, state, leaf, single)
+            }
+            (_, false) => {
+                self.traverse_packet_on::<L, S, STACK8>(rays, switch, state, leaf, single)
+            }
         }
     }
 
-    /// [`Bvh::traverse_packet`] on a fixed stack of `N` entries.
+    /// [`Bvh::traverse_hybrid`] on a fixed stack of `N` entries.
     #[inline(always)]
-    fn traverse_packet_on<L: Wide, const N: usize>(
+    fn traverse_packet_on<L: Wide, S: ?Sized, const N: usize>(
         &self,
         rays: &mut RayPacket<L>,
-        mut leaf: impl FnMut(u32, u32, &mut RayPacket<L>, u32),
+        switch: u32,
+        state: &mut S,
+        mut leaf: impl FnMut(&mut S, u32, u32, &mut RayPacket<L>, u32),
+        mut single: impl FnMut(&mut S, u32, u32, &mut RayPacket<L>),
     ) {
         if self.nodes.is_empty() {
             return;
         }
-        let mut stack = Stack::<N>::new();
+        let mut stack = Stack::<N, (u32, f32, u32)>::new();
         let mut code = 0u32;
+        // The lanes that may reach node `code`.
+        let mut active = L::splat(0.0).le(rays.t);
         loop {
-            let node = &self.nodes[code as usize];
-            // Per inner child, the nearest entry of the lanes that reach it; the leaves
-            // reached, nearest first, with their lanes.
-            let mut near = [f32::INFINITY; W];
-            let mut inner = 0u32;
-            let mut leaves = [(0.0f32, 0u32, 0u32); W];
-            let mut n_leaves = 0;
-            let mut m = node.mask;
-            while m != 0 {
-                let c = m.trailing_zeros() as usize;
-                m &= m - 1;
-                let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
-                let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
-                let (entry, lanes) = slab_packet(rays, lo, hi);
-                if lanes == 0 {
+            if active.count_ones() <= switch {
+                single(state, code, active, rays);
+            } else {
+                let node = &self.nodes[code as usize];
+                // Per inner child, the nearest entry of the lanes that reach it and
+                // those lanes; the leaves reached, nearest first, with their lanes.
+                let mut near = [(f32::INFINITY, 0u32); W];
+                let mut inner = 0u32;
+                let mut leaves = [(0.0f32, 0u32, 0u32); W];
+                let mut n_leaves = 0;
+                let mut m = node.mask;
+                while m != 0 {
+                    let c = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
+                    let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
+                    let (entry, lanes) = slab_packet(rays, lo, hi);
+                    let lanes = lanes & active;
+                    if lanes == 0 {
+                        continue;
+                    }
+                    let nearest = entry.min_of(lanes);
+                    if node.child[c] & LEAF == 0 {
+                        near[c] = (nearest, lanes);
+                        inner |= 1 << c;
+                    } else {
+                        let mut j = n_leaves;
+                        while j > 0 && leaves[j - 1].0 > nearest {
+                            leaves[j] = leaves[j - 1];
+                            j -= 1;
+                        }
+                        leaves[j] = (nearest, node.child[c], lanes);
+                        n_leaves += 1;
+                    }
+                }
+                for &(_, c, lanes) in &leaves[..n_leaves] {
+                    let (first, blocks) = Self::leaf_range(c);
+                    leaf(state, first, blocks, rays, lanes);
+                }
+                if inner != 0 {
+                    (code, active) = if inner.is_power_of_two() {
+                        let c = inner.trailing_zeros() as usize;
+                        (node.child[c], near[c].1)
+                    } else {
+                        push_sorted_lanes(node, &near, inner, &mut stack)
+                    };
                     continue;
                 }
-                let nearest = entry.min_of(lanes);
-                if node.child[c] & LEAF == 0 {
-                    near[c] = nearest;
-                    inner |= 1 << c;
-                } else {
-                    let mut j = n_leaves;
-                    while j > 0 && leaves[j - 1].0 > nearest {
-                        leaves[j] = leaves[j - 1];
-                        j -= 1;
-                    }
-                    leaves[j] = (nearest, node.child[c], lanes);
-                    n_leaves += 1;
-                }
-            }
-            for &(_, c, lanes) in &leaves[..n_leaves] {
-                let (first, blocks) = Self::leaf_range(c);
-                leaf(first, blocks, rays, lanes);
-            }
-            if inner != 0 {
-                code = if inner.is_power_of_two() {
-                    node.child[inner.trailing_zeros() as usize]
-                } else {
-                    push_sorted(node, |c| near[c], inner, &mut stack)
-                };
-                continue;
             }
             // The next pending node that some lane may still reach before its hit.
             loop {
                 match stack.pop() {
-                    Some((c, entry)) if L::splat(entry).le(rays.t) != 0 => {
-                        code = c;
-                        break;
+                    Some((c, entry, lanes)) => {
+                        let live = lanes & L::splat(entry).le(rays.t);
+                        if live != 0 {
+                            (code, active) = (c, live);
+                            break;
+                        }
                     }
-                    Some(_) => {}
                     None => return,
                 }
             }
@@ -1057,6 +1118,36 @@ fn push_sorted<const W: usize, const N: usize>(
         stack.push((h.1, h.0));
     }
     hits[0].1
+}
+
+/// [`push_sorted`] for a packet: of the children in `mask` (two or more), with their
+/// nearest entries and lanes in `near`, pushes all but the nearest, farthest first, and
+/// returns the nearest's code and lanes.
+#[inline(always)]
+fn push_sorted_lanes<const W: usize, const N: usize>(
+    node: &Node<W>,
+    near: &[(f32, u32); W],
+    mut mask: u32,
+    stack: &mut Stack<N, (u32, f32, u32)>,
+) -> (u32, u32) {
+    let mut hits = [(0.0f32, 0u32, 0u32); W];
+    let mut n = 0;
+    while mask != 0 {
+        let c = mask.trailing_zeros() as usize;
+        mask &= mask - 1;
+        let mut j = n;
+        let (d, lanes) = near[c];
+        while j > 0 && hits[j - 1].0 > d {
+            hits[j] = hits[j - 1];
+            j -= 1;
+        }
+        hits[j] = (d, node.child[c], lanes);
+        n += 1;
+    }
+    for &(d, c, lanes) in hits[1..n].iter().rev() {
+        stack.push((c, d, lanes));
+    }
+    (hits[0].1, hits[0].2)
 }
 
 #[cfg(test)]

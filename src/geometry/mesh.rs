@@ -265,20 +265,34 @@ impl Mesh {
         d: Vec3A,
         t_max: f32,
     ) -> Option<LocalHit> {
+        self.nearest_from::<L>(0, o, d, t_max)
+            .map(|(t, tri)| self.hit_record(tri, o, d, t))
+    }
+
+    /// The nearest hit in `(0, t_max)` below BVH node `start` (0: the whole mesh): its
+    /// distance and triangle, with the nodes' lanes in `L`.
+    #[inline(always)]
+    pub(crate) fn nearest_from<L: Wide>(
+        &self,
+        start: u32,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+    ) -> Option<(f32, u32)> {
         let ray = Ray1::new(o, d);
         let mut best = (f32::INFINITY, u32::MAX);
-        let found = self
-            .bvh
-            .traverse_lanes::<false, L>(o, d, t_max, |first, blocks, mut t| {
-                let mut hit = f32::INFINITY;
-                for tri in &self.tris[first as usize..(first + blocks) as usize] {
-                    if let Some((h, id)) = tri.nearest(&ray, t) {
-                        (t, hit, best) = (h, h, (h, id));
+        let found =
+            self.bvh
+                .traverse_from::<false, L>(start, o, d, t_max, |first, blocks, mut t| {
+                    let mut hit = f32::INFINITY;
+                    for tri in &self.tris[first as usize..(first + blocks) as usize] {
+                        if let Some((h, id)) = tri.nearest(&ray, t) {
+                            (t, hit, best) = (h, h, (h, id));
+                        }
                     }
-                }
-                hit
-            });
-        found.then(|| self.hit_record(best.1, o, d, best.0))
+                    hit
+                });
+        found.then_some(best)
     }
 
     /// The first triangle found that is hit in `(0, t_max)` (any hit, not the nearest:
@@ -291,10 +305,22 @@ impl Mesh {
     /// [`Mesh::occluder`] with the nodes' lanes in `L`.
     #[inline(always)]
     pub(crate) fn occluder_lanes<L: Wide>(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
+        self.occluder_from::<L>(0, o, d, t_max)
+    }
+
+    /// [`Mesh::occluder_lanes`] below BVH node `start`.
+    #[inline(always)]
+    pub(crate) fn occluder_from<L: Wide>(
+        &self,
+        start: u32,
+        o: Vec3A,
+        d: Vec3A,
+        t_max: f32,
+    ) -> Option<u32> {
         let ray = Ray1::new(o, d);
         let mut found = None;
         self.bvh
-            .traverse_lanes::<true, L>(o, d, t_max, |first, blocks, t| {
+            .traverse_from::<true, L>(start, o, d, t_max, |first, blocks, t| {
                 for tri in &self.tris[first as usize..(first + blocks) as usize] {
                     let lanes = tri.hits(&ray, t);
                     if lanes != 0 {
@@ -374,25 +400,76 @@ impl Mesh {
         s
     }
 
+    /// The nearest hits of the rays of `rays` (object space; lanes with a negative `t`
+    /// take no part) in `(0, t)`: each hit lane's `t` shortened to its hit and its
+    /// triangle in `tri`. A subtree that at most a quarter of the lanes reach is
+    /// walked by those rays one at a time.
+    #[inline(always)]
+    pub(crate) fn nearest_packet<L: Wide>(&self, rays: &mut RayPacket<L>, tri: &mut [u32]) {
+        self.nearest_packet_with(rays, tri, switch(L::LANES));
+    }
+
+    /// [`Mesh::nearest_packet`] switching to single rays at `switch` lanes.
+    #[inline(always)]
+    fn nearest_packet_with<L: Wide>(&self, rays: &mut RayPacket<L>, tri: &mut [u32], switch: u32) {
+        self.bvh.traverse_hybrid(
+            rays,
+            switch,
+            tri,
+            #[inline(always)]
+            |tri, first, blocks, rays, _| {
+                for block in first..first + blocks {
+                    self.block_packet(block, rays, tri);
+                }
+            },
+            #[inline(always)]
+            |tri, code, lanes, rays| {
+                for_each_lane(lanes, rays, |k, o, d, t| {
+                    crate::cpu::mesh_nearest_from(self, code, o, d, t).map(|(h, id)| {
+                        tri[k] = id;
+                        h
+                    })
+                });
+            },
+        );
+    }
+
     /// The lanes of `rays` (object space; lanes with a negative `t` take no part) that
     /// some triangle blocks in `(0, t)`: an any-hit walk of the packet, each blocked
-    /// lane leaving it (its `t` set to -1).
+    /// lane leaving it (its `t` set to -1); subtrees handed to single rays as in
+    /// [`Mesh::nearest_packet`].
     #[inline(always)]
     pub(crate) fn blocked_packet<L: Wide>(&self, rays: &mut RayPacket<L>) -> u32 {
+        self.blocked_packet_with(rays, switch(L::LANES))
+    }
+
+    /// [`Mesh::blocked_packet`] switching to single rays at `switch` lanes.
+    #[inline(always)]
+    fn blocked_packet_with<L: Wide>(&self, rays: &mut RayPacket<L>, switch: u32) -> u32 {
         let mut blocked = 0;
-        self.bvh.traverse_packet(
+        self.bvh.traverse_hybrid(
             rays,
+            switch,
+            &mut blocked,
             #[inline(always)]
-            |first, blocks, rays, _| {
+            |blocked, first, blocks, rays, _| {
                 for block in first..first + blocks {
                     let mut tri = [u32::MAX; 8];
                     self.block_packet(block, rays, &mut tri[..L::LANES]);
                     let hit = (0..L::LANES).fold(0, |b, k| b | ((tri[k] != u32::MAX) as u32) << k);
                     if hit != 0 {
-                        blocked |= hit;
+                        *blocked |= hit;
                         rays.t = L::select(hit, L::splat(-1.0), rays.t);
                     }
                 }
+            },
+            #[inline(always)]
+            |blocked, code, lanes, rays| {
+                for_each_lane(lanes, rays, |k, o, d, t| {
+                    let hit = crate::cpu::mesh_occluder_from(self, code, o, d, t).is_some();
+                    *blocked |= (hit as u32) << k;
+                    hit.then_some(-1.0)
+                });
             },
         );
         blocked
@@ -545,6 +622,34 @@ impl Tri4 {
     }
 }
 
+/// Calls `f(k, origin, direction, t)` for each ray `k` of `lanes` in `rays`, setting its
+/// `t` to what `f` returns (if anything): a subtree's walk ray by ray.
+#[inline(always)]
+fn for_each_lane<L: Wide>(
+    mut lanes: u32,
+    rays: &mut RayPacket<L>,
+    mut f: impl FnMut(usize, Vec3A, Vec3A, f32) -> Option<f32>,
+) {
+    let lane = |v: &[L; 3], k: usize| Vec3A::new(v[0].lane(k), v[1].lane(k), v[2].lane(k));
+    while lanes != 0 {
+        let k = lanes.trailing_zeros() as usize;
+        lanes &= lanes - 1;
+        if let Some(t) = f(k, lane(&rays.o, k), lane(&rays.d, k), rays.t.lane(k)) {
+            rays.t.set_lane(k, t);
+        }
+    }
+}
+
+/// A packet of `lanes` rays hands a subtree to its rays one at a time once at most a
+/// quarter of them reach it (two of eight; one of four). Measured on the bench's
+/// 1.31M-triangle mesh (docs/PERFORMANCE.md): at two of eight, camera packets take 12 %
+/// fewer instructions and shadow packets 23 % fewer; handing over sooner saves more
+/// instructions but loses more to the nodes each ray then fetches alone.
+#[inline(always)]
+fn switch(lanes: usize) -> u32 {
+    lanes as u32 / 4
+}
+
 /// The lanes of bit mask `bits` (bit k for lane k) as a SIMD mask.
 #[inline(always)]
 fn lanes(bits: u32) -> BVec4A {
@@ -569,4 +674,88 @@ fn dot_l<L: Wide>(a: [L; 3], b: [L; 3]) -> L {
 #[inline(always)]
 fn splat(v: Vec3A) -> [Vec4; 3] {
     [Vec4::splat(v.x), Vec4::splat(v.y), Vec4::splat(v.z)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Ray;
+    use crate::simd::Pair;
+
+    /// Packets of four and eight rays find the single rays' nearest distances and
+    /// blocked lanes whatever the lane count at which they hand subtrees to single rays
+    /// (0: never; the packet's width: from the root), for coherent rays (which keep
+    /// together deep into the tree) and unrelated ones (which part at once).
+    #[test]
+    fn packets_agree_with_single_rays_at_every_switch() {
+        fn check<L: Wide>(mesh: &Mesh, unit: &mut impl FnMut() -> f32) -> (u32, u32) {
+            let (mut hits, mut blocked) = (0, 0);
+            let point = |r: f32, unit: &mut dyn FnMut() -> f32| {
+                Vec3A::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 2.0 * r
+            };
+            for i in 0..600 {
+                let o = point(3.0, unit);
+                let aim = point(0.8, unit);
+                let rays: Vec<Ray> = (0..L::LANES)
+                    .map(|k| {
+                        let (o, d) = if i % 2 == 0 {
+                            let jitter = Vec3A::new((k % 4) as f32, (k / 4) as f32, 0.0) * 0.004;
+                            (o, aim - o + jitter)
+                        } else {
+                            let o = point(3.0, unit);
+                            (o, point(0.8, unit) - o)
+                        };
+                        let mut ray = Ray::new(o, d, 0.0);
+                        if k % 3 == 2 {
+                            ray.t_max = 0.2 + unit() * 0.8;
+                        }
+                        ray
+                    })
+                    .collect();
+                let single: Vec<Option<(f32, u32)>> = rays
+                    .iter()
+                    .map(|r| mesh.nearest_from::<Pair>(0, r.origin, r.dir + 0.0, r.t_max))
+                    .collect();
+                let occluded = rays.iter().enumerate().fold(0, |b, (k, r)| {
+                    let hit = mesh.occluder_from::<Pair>(0, r.origin, r.dir + 0.0, r.t_max);
+                    b | (hit.is_some() as u32) << k
+                });
+                for switch in 0..=L::LANES as u32 {
+                    let mut packet = RayPacket::<L>::of(&rays);
+                    let mut tri = [u32::MAX; 8];
+                    mesh.nearest_packet_with(&mut packet, &mut tri[..L::LANES], switch);
+                    for (k, s) in single.iter().enumerate() {
+                        let got = (tri[k] != u32::MAX).then(|| packet.t.lane(k));
+                        assert_eq!(got, s.map(|s| s.0), "ray {i} lane {k} switch {switch}");
+                    }
+                    let mut packet = RayPacket::<L>::of(&rays);
+                    assert_eq!(
+                        mesh.blocked_packet_with(&mut packet, switch),
+                        occluded,
+                        "ray {i} switch {switch}"
+                    );
+                }
+                hits += single.iter().filter(|s| s.is_some()).count() as u32;
+                blocked += occluded.count_ones();
+            }
+            (hits, blocked)
+        }
+        let data = crate::geometry::generate::icosphere(4);
+        let mesh = Mesh::new(data.positions, data.normals, data.uvs, data.triangles).unwrap();
+        let mut state = 0x2545_f491u32;
+        let mut unit = move || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as f32 / u32::MAX as f32
+        };
+        for (lanes, (hits, blocked)) in [
+            (4, check::<Vec4>(&mesh, &mut unit)),
+            (8, check::<Pair>(&mesh, &mut unit)),
+        ] {
+            let rays = 600 * lanes;
+            assert!(hits > rays / 3 && hits < rays, "{hits} of {rays} hit");
+            assert_eq!(blocked, hits, "a ray is blocked where it hits");
+        }
+    }
 }
