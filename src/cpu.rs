@@ -8,8 +8,8 @@
 //! eight-wide nodes' boxes in them. Two kinds of `unsafe` make that possible, and both
 //! are sound for the same reason:
 //!
-//! - `intersect8_avx2`, `occluded8_avx2`, `mesh_intersect_avx2` and
-//!   `mesh_occluder_avx2` are compiled with
+//! - `intersect8_avx2`, `occluded8_avx2`, `mesh_nearest_from_avx2` and
+//!   `mesh_occluder_from_avx2` are compiled with
 //!   `#[target_feature(enable = "avx2")]`, so Rust makes calling them `unsafe`: AVX2
 //!   instructions on a CPU without AVX2 are undefined behaviour. They are called only
 //!   after `is_x86_feature_detected!("avx2")` said yes.
@@ -33,7 +33,7 @@ use std::sync::OnceLock;
 use glam::Vec3A;
 
 use crate::accel::{Geometry, SceneHit};
-use crate::geometry::{LocalHit, Mesh};
+use crate::geometry::Mesh;
 use crate::math::Ray;
 use crate::simd::Pair;
 
@@ -122,31 +122,9 @@ pub fn occluded8(geom: &Geometry, rays: &[Ray; 8]) -> u32 {
     occluded8_with(simd(), geom, rays)
 }
 
-/// [`Mesh::intersect`]: the walk in AVX2 lanes where [`simd`] says so, else in
+/// [`Mesh::nearest_from`] (from node 0 for [`Mesh::intersect`], from a packet's subtree
+/// for one of its rays): the walk in AVX2 lanes where [`simd`] says so, else in
 /// [`Pair`]s.
-#[inline]
-pub(crate) fn mesh_intersect(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
-    #[cfg(target_arch = "x86_64")]
-    if simd() == Simd::Avx2 {
-        // SAFETY: `simd` says AVX2 only where `detect` found it on this CPU.
-        return unsafe { mesh_intersect_avx2(mesh, o, d, t_max) };
-    }
-    mesh.intersect_lanes::<Pair>(o, d, t_max)
-}
-
-/// [`Mesh::occluder`], as [`mesh_intersect`] chooses.
-#[inline]
-pub(crate) fn mesh_occluder(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
-    #[cfg(target_arch = "x86_64")]
-    if simd() == Simd::Avx2 {
-        // SAFETY: as in `mesh_intersect`.
-        return unsafe { mesh_occluder_avx2(mesh, o, d, t_max) };
-    }
-    mesh.occluder_lanes::<Pair>(o, d, t_max)
-}
-
-/// [`Mesh::nearest_from`] in the lanes [`mesh_intersect`] chooses: a packet's subtree
-/// walked by one of its rays.
 #[inline]
 pub(crate) fn mesh_nearest_from(
     mesh: &Mesh,
@@ -157,13 +135,14 @@ pub(crate) fn mesh_nearest_from(
 ) -> Option<(f32, u32)> {
     #[cfg(target_arch = "x86_64")]
     if simd() == Simd::Avx2 {
-        // SAFETY: as in `mesh_intersect`.
+        // SAFETY: `simd` says AVX2 only where `detect` found it on this CPU.
         return unsafe { mesh_nearest_from_avx2(mesh, start, o, d, t_max) };
     }
     mesh.nearest_from::<Pair>(start, o, d, t_max)
 }
 
-/// [`Mesh::occluder_from`], as [`mesh_nearest_from`] chooses.
+/// [`Mesh::occluder_from`] (for [`Mesh::occluder`] too), as [`mesh_nearest_from`]
+/// chooses.
 #[inline]
 pub(crate) fn mesh_occluder_from(
     mesh: &Mesh,
@@ -174,7 +153,7 @@ pub(crate) fn mesh_occluder_from(
 ) -> Option<u32> {
     #[cfg(target_arch = "x86_64")]
     if simd() == Simd::Avx2 {
-        // SAFETY: as in `mesh_intersect`.
+        // SAFETY: as in `mesh_nearest_from`.
         return unsafe { mesh_occluder_from_avx2(mesh, start, o, d, t_max) };
     }
     mesh.occluder_from::<Pair>(start, o, d, t_max)
@@ -196,18 +175,6 @@ fn mesh_nearest_from_avx2(
 #[target_feature(enable = "avx2")]
 fn mesh_occluder_from_avx2(mesh: &Mesh, start: u32, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
     mesh.occluder_from::<avx::Avx>(start, o, d, t_max)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn mesh_intersect_avx2(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
-    mesh.intersect_lanes::<avx::Avx>(o, d, t_max)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn mesh_occluder_avx2(mesh: &Mesh, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
-    mesh.occluder_lanes::<avx::Avx>(o, d, t_max)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -373,6 +340,7 @@ mod avx {
 mod tests {
     use super::avx::Avx;
     use super::*;
+    use crate::geometry::LocalHit;
     use crate::simd::Wide;
     use glam::Vec4;
 
@@ -517,16 +485,17 @@ mod tests {
             let o = if i % 4 == 3 { point(0.5) } else { point(3.0) };
             let d = point(1.2) - o;
             let t_max = if i % 5 == 0 { 0.5 } else { f32::INFINITY };
-            let portable = mesh.intersect_lanes::<Pair>(o, d, t_max);
+            let record = |h: Option<(f32, u32)>| h.map(|(t, tri)| mesh.hit_record(tri, o, d, t));
+            let portable = record(mesh.nearest_from::<Pair>(0, o, d, t_max));
             // SAFETY: `detect` found AVX2.
-            let avx = unsafe { mesh_intersect_avx2(&mesh, o, d, t_max) };
+            let avx = record(unsafe { mesh_nearest_from_avx2(&mesh, 0, o, d, t_max) });
             let bits = |h: Option<LocalHit>| h.map(|h| [h.t, h.b1, h.b2].map(f32::to_bits));
             assert_eq!(bits(avx), bits(portable), "ray {i}");
             assert_eq!(avx.map(|h| h.sub), portable.map(|h| h.sub), "ray {i}");
             hits += portable.is_some() as u32;
-            let portable = mesh.occluder_lanes::<Pair>(o, d, t_max);
+            let portable = mesh.occluder_from::<Pair>(0, o, d, t_max);
             // SAFETY: as above.
-            let avx = unsafe { mesh_occluder_avx2(&mesh, o, d, t_max) };
+            let avx = unsafe { mesh_occluder_from_avx2(&mesh, 0, o, d, t_max) };
             assert_eq!(avx, portable, "ray {i}");
             blocked += portable.is_some() as u32;
         }

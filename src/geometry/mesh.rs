@@ -254,18 +254,7 @@ impl Mesh {
     /// ([`crate::cpu`]), else in two SSE registers: the same walk either way.
     #[inline]
     pub fn intersect(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<LocalHit> {
-        crate::cpu::mesh_intersect(self, o, d, t_max)
-    }
-
-    /// [`Mesh::intersect`] with the nodes' lanes in `L`.
-    #[inline(always)]
-    pub(crate) fn intersect_lanes<L: Wide>(
-        &self,
-        o: Vec3A,
-        d: Vec3A,
-        t_max: f32,
-    ) -> Option<LocalHit> {
-        self.nearest_from::<L>(0, o, d, t_max)
+        crate::cpu::mesh_nearest_from(self, 0, o, d, t_max)
             .map(|(t, tri)| self.hit_record(tri, o, d, t))
     }
 
@@ -299,16 +288,11 @@ impl Mesh {
     /// traversal stops there), walked as [`Mesh::intersect`] is.
     #[inline]
     pub fn occluder(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
-        crate::cpu::mesh_occluder(self, o, d, t_max)
+        crate::cpu::mesh_occluder_from(self, 0, o, d, t_max)
     }
 
-    /// [`Mesh::occluder`] with the nodes' lanes in `L`.
-    #[inline(always)]
-    pub(crate) fn occluder_lanes<L: Wide>(&self, o: Vec3A, d: Vec3A, t_max: f32) -> Option<u32> {
-        self.occluder_from::<L>(0, o, d, t_max)
-    }
-
-    /// [`Mesh::occluder_lanes`] below BVH node `start`.
+    /// [`Mesh::occluder`] below BVH node `start` (0: the whole mesh), with the nodes'
+    /// lanes in `L`.
     #[inline(always)]
     pub(crate) fn occluder_from<L: Wide>(
         &self,
