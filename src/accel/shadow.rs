@@ -51,6 +51,13 @@ pub(super) struct Filtering {
     bounds: Vec<Aabb>,
     /// Indices of filtering planes.
     planes: Vec<u32>,
+    /// Bit `prim` set for every filtering primitive (leaf slots, then planes): the
+    /// occlusion walks' test, without looking up the material.
+    bits: Vec<u64>,
+    /// When all the filtering primitives fit in one [`Batch`] of the few-filters path:
+    /// that batch's primitives, in its order, with their filters (the same for every
+    /// ray, so made once per frame); else empty.
+    order: Vec<(PrimId, ShadowFilter)>,
 }
 
 /// What the crossings of a world ray with one filtering primitive let through.
@@ -133,6 +140,16 @@ const FEW_FILTERS: usize = 64;
 /// whose attenuation is not a number).
 const DARK: f32 = 1e-4;
 
+/// What a shadow ray keeps, `kept`, or zero if that is below [`DARK`] (or not a number).
+#[inline]
+fn visible(kept: Vec3A) -> Vec3A {
+    if kept.max_element() >= DARK {
+        kept
+    } else {
+        Vec3A::ZERO
+    }
+}
+
 impl Geometry {
     /// Sets what shadow rays keep crossing each material (indexed as instances'
     /// `material`; `None` for those that block them, the default for all).
@@ -158,7 +175,45 @@ impl Geometry {
             planes: (0..self.planes.len() as u32)
                 .filter(|&i| self.filter_of(n + i).is_some())
                 .collect(),
+            bits: Vec::new(),
+            order: Vec::new(),
         };
+        let mut bits = vec![0u64; (self.len()).div_ceil(64)];
+        let prims = self.filtering.slots.iter().copied();
+        for prim in prims.chain(self.filtering.planes.iter().map(|&i| n + i)) {
+            bits[prim as usize / 64] |= 1 << (prim % 64);
+        }
+        self.filtering.bits = bits;
+        if self.filtering.slots.len() <= FEW_FILTERS {
+            let mut batch = Batch::after(0);
+            self.offer_few(&mut batch);
+            if batch.rest().is_none() {
+                let items = batch.items[..batch.len].iter();
+                let order = items.filter_map(|&(_, prim)| Some((prim, self.filter_of(prim)?)));
+                self.filtering.order = order.collect();
+            }
+        }
+    }
+
+    /// Offers every filtering primitive to `batch` (the path for at most
+    /// [`FEW_FILTERS`] bounded ones): planes first, then leaf slots ascending.
+    fn offer_few(&self, batch: &mut Batch) {
+        let f = &self.filtering;
+        let n = self.leaves.len() as u32;
+        for &i in &f.planes {
+            batch.offer(self.planes[i as usize].object, n + i);
+        }
+        for &slot in &f.slots {
+            batch.offer(self.object(slot), slot);
+        }
+    }
+
+    /// Whether primitive `prim` filters shadow rays (rather than blocking them).
+    #[inline(always)]
+    fn filters_shadows(&self, prim: PrimId) -> bool {
+        let bits = &self.filtering.bits;
+        bits.get(prim as usize / 64)
+            .is_some_and(|w| w >> (prim % 64) & 1 != 0)
     }
 
     /// What shadow rays keep crossing primitive `prim`, if it lets them through.
@@ -195,19 +250,24 @@ impl Geometry {
             return Vec3A::ONE;
         }
         let f = &self.filtering;
-        let n = self.leaves.len() as u32;
         let mut kept = Vec3A::ONE;
+        if !f.order.is_empty() {
+            // One batch, the same for every ray.
+            for &(prim, filter) in &f.order {
+                kept *= self.on_prim(prim, Crossings { r, filter });
+            }
+            return visible(kept);
+        }
+        let n = self.leaves.len() as u32;
         let mut after = 0;
         loop {
             let mut batch = Batch::after(after);
-            for &i in &f.planes {
-                batch.offer(self.planes[i as usize].object, n + i);
-            }
             if f.slots.len() <= FEW_FILTERS {
-                for &slot in &f.slots {
-                    batch.offer(self.object(slot), slot);
-                }
+                self.offer_few(&mut batch);
             } else {
+                for &i in &f.planes {
+                    batch.offer(self.planes[i as usize].object, n + i);
+                }
                 // Visit every leaf the ray reaches, accepting none.
                 self.walk::<false>(r, r.t_max, |slot, _| {
                     if self.filter_of(slot as PrimId).is_some() {
@@ -226,11 +286,7 @@ impl Geometry {
                 None => break,
             }
         }
-        if kept.max_element() >= DARK {
-            kept
-        } else {
-            Vec3A::ZERO
-        }
+        visible(kept)
     }
 
     /// False if `r` misses every filtering primitive's bounds (when there are few).
@@ -259,10 +315,9 @@ impl Geometry {
         if cache.prim != NO_PRIM && self.hits_cached(*cache, r) {
             return true;
         }
-        let filtering = !self.filters.is_empty();
         let n = self.leaves.len() as u32;
         for i in 0..self.planes.len() {
-            if filtering && self.filter_of(n + i as u32).is_some() {
+            if self.filters_shadows(n + i as u32) {
                 continue;
             }
             if self.hit_plane(i, r, r.t_max).is_some() {
@@ -275,7 +330,7 @@ impl Geometry {
         }
         let mut found = Occluder::NONE;
         let blocked = self.walk::<true>(r, r.t_max, |slot, t| {
-            if filtering && self.filter_of(slot as PrimId).is_some() {
+            if self.filters_shadows(slot as PrimId) {
                 return f32::INFINITY;
             }
             match self.occluder(slot as PrimId, r, t) {
@@ -302,11 +357,10 @@ impl Geometry {
     #[inline(always)]
     pub(crate) fn occluded_wide<L: Wide, const N: usize>(&self, rays: &[Ray; N]) -> u32 {
         debug_assert_eq!(N, L::LANES);
-        let filtering = !self.filters.is_empty();
         let n = self.leaves.len() as u32;
         let mut blocked = 0u32;
         for i in 0..self.planes.len() {
-            if filtering && self.filter_of(n + i as u32).is_some() {
+            if self.filters_shadows(n + i as u32) {
                 continue;
             }
             for (k, r) in rays.iter().enumerate() {
@@ -335,7 +389,7 @@ impl Geometry {
             #[inline(always)]
             |slot, w, lanes| {
                 let pending = lanes & !blocked;
-                if pending == 0 || (filtering && self.filter_of(slot).is_some()) {
+                if pending == 0 || self.filters_shadows(slot) {
                     return;
                 }
                 let b = self.on_leaf(slot as usize, BlocksWide(rays, w, pending));

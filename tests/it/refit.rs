@@ -118,11 +118,9 @@ fn build_kept(balls: &[(Instance, Aabb)], top: &mut TopLevel) -> Geometry {
     Geometry::build_with(bounds, Vec::new(), top, &inst[..])
 }
 
-#[test]
-fn filtered_shadows_multiply_the_same_whatever_the_tree() {
-    // More glass than one traversal's batch takes and than are tested one by one, of
-    // tints that round differently in different orders.
-    let filters = vec![
+/// Tints that round differently when multiplied in different orders.
+fn uneven_filters() -> Vec<Option<ShadowFilter>> {
+    vec![
         None,
         Some(ShadowFilter {
             tint: Vec3A::new(0.997, 0.993, 0.991),
@@ -136,9 +134,21 @@ fn filtered_shadows_multiply_the_same_whatever_the_tree() {
             tint: Vec3A::new(0.999, 0.9971, 0.9937),
             eta: 1.07,
         }),
-    ];
+    ]
+}
+
+/// What `g` lets through along `rays`, bit for bit.
+fn kept_bits(mut g: Geometry, rays: &[Ray]) -> Vec<[u32; 3]> {
+    g.set_shadow_filters(uneven_filters());
+    rays.iter()
+        .map(|ray| g.filtered(ray).to_array().map(f32::to_bits))
+        .collect()
+}
+
+/// Shadow rays up the column of [`column`].
+fn up_the_column() -> Vec<Ray> {
     let mut r = Rng::new(9);
-    let rays: Vec<Ray> = (0..60)
+    (0..60)
         .map(|_| {
             let origin = Vec3A::new(r.range(-0.3, 0.3), -5.0, r.range(-0.3, 0.3));
             let dir = Vec3A::new(r.range(-0.002, 0.002), 1.0, r.range(-0.002, 0.002));
@@ -147,13 +157,14 @@ fn filtered_shadows_multiply_the_same_whatever_the_tree() {
                 ..Ray::new(origin, dir.normalize(), 0.0)
             }
         })
-        .collect();
-    let kept = |mut g: Geometry| -> Vec<[u32; 3]> {
-        g.set_shadow_filters(filters.clone());
-        rays.iter()
-            .map(|ray| g.filtered(ray).to_array().map(f32::to_bits))
-            .collect()
-    };
+        .collect()
+}
+
+#[test]
+fn filtered_shadows_multiply_the_same_whatever_the_tree() {
+    // More glass than one traversal's batch takes and than are tested one by one.
+    let rays = up_the_column();
+    let kept = |g: Geometry| kept_bits(g, &rays);
     // The pairs' order in the tree built before they swap is the reverse of a new one's.
     let mut top = TopLevel::default();
     build_kept(&column(false), &mut top);
@@ -181,6 +192,35 @@ fn filtered_shadows_multiply_the_same_whatever_the_tree() {
     assert_eq!(answers[0], answers[1], "refitted and new trees");
     assert_eq!(answers[1], answers[2], "reversed entries");
     assert_eq!(answers[1], answers[3], "shuffled entries");
+}
+
+#[test]
+fn few_filtered_shadows_multiply_the_same_in_any_entry_order() {
+    // Few enough glass balls for one batch (multiplied in an order fixed once per
+    // frame), and the same with more balls out of the rays' way (batch after batch per
+    // ray): the rays cross the same balls, so all must keep the same bits.
+    let rays = up_the_column();
+    let few: Vec<_> = column(true).into_iter().take(12).collect();
+    let mut more = few.clone();
+    more.extend((0..8).map(|k| {
+        ball(
+            Vec3A::new(40.0 + 3.0 * k as f32, 0.0, 0.0),
+            1.0,
+            1 + k % 3,
+            200 - k,
+        )
+    }));
+    let mut answers = Vec::new();
+    for balls in [&few, &more] {
+        for order in orders(balls.len()) {
+            answers.push(kept_bits(build(balls, &order), &rays));
+        }
+    }
+    let first = f32::from_bits(answers[0][0][0]);
+    assert!(first > 0.05 && first < 0.99, "{first}");
+    for (k, a) in answers.iter().enumerate() {
+        assert_eq!(*a, answers[0], "answer {k}");
+    }
 }
 
 /// Moving balls: at time `t`, ball `k` has moved along its own direction.
