@@ -10,17 +10,22 @@ use crate::math::{Aabb, Ray, RayPacket, Vec3A, Vec4};
 use crate::simd::Wide;
 
 /// Frames with at most this many bounded primitives skip the top-level BVH: each ray
-/// slab-tests their bounds (all at once, in SIMD lanes), which costs less than setting up
-/// a traversal.
-pub const FLAT: usize = 4;
+/// slab-tests their bounds (four at once, in SIMD lanes), which costs less than setting
+/// up a traversal.
+pub const FLAT: usize = 8;
+
+/// Packets of rays walk without the BVH up to this many bounded primitives (each box is
+/// tested against the whole packet, one after another).
+const FLAT_PACKET: usize = 4;
 
 /// The padded bounds of a small frame's (at most [`FLAT`]) leaves, as boxes for packets
-/// and in SoA form (lanes as boxes) so that one ray slab-tests all of them at once.
+/// and in SoA form (lanes as boxes, four to a group) so that one ray slab-tests four at
+/// once.
 #[derive(Clone, Debug, Default)]
 pub(super) struct FlatBounds {
     boxes: Vec<Aabb>,
-    min: [Vec4; 3],
-    max: [Vec4; 3],
+    min: [[Vec4; 3]; 2],
+    max: [[Vec4; 3]; 2],
     /// Bit k set for the boxes that exist.
     lanes: u32,
 }
@@ -36,14 +41,22 @@ pub(super) fn padded(b: &Aabb) -> Aabb {
 impl FlatBounds {
     /// The padded form of `bounds` (at most [`FLAT`] boxes).
     pub(super) fn new(bounds: &[Aabb]) -> FlatBounds {
-        const { assert!(FLAT <= 4) };
+        const { assert!(FLAT <= 8) };
         let boxes: Vec<Aabb> = bounds.iter().map(padded).collect();
-        let axis = |f: &dyn Fn(&Aabb) -> f32| {
-            Vec4::from_array(std::array::from_fn(|k| boxes.get(k).map_or(0.0, f)))
+        let axis = |g: usize, f: &dyn Fn(&Aabb) -> f32| {
+            Vec4::from_array(std::array::from_fn(|k| boxes.get(4 * g + k).map_or(0.0, f)))
+        };
+        let group = |g: usize, lo: bool| {
+            let pick = |b: &Aabb| if lo { b.min } else { b.max };
+            [
+                axis(g, &|b| pick(b).x),
+                axis(g, &|b| pick(b).y),
+                axis(g, &|b| pick(b).z),
+            ]
         };
         FlatBounds {
-            min: [axis(&|b| b.min.x), axis(&|b| b.min.y), axis(&|b| b.min.z)],
-            max: [axis(&|b| b.max.x), axis(&|b| b.max.y), axis(&|b| b.max.z)],
+            min: [group(0, true), group(1, true)],
+            max: [group(0, false), group(1, false)],
             lanes: (1 << boxes.len()) - 1,
             boxes,
         }
@@ -52,22 +65,30 @@ impl FlatBounds {
     /// Which boxes the segment `(0, t_max)` of the ray from `o` with inverse direction
     /// `inv` may touch (bit k for box k), each box grown further by `grow` (1e-5 of the
     /// origin's largest coordinate: far origins round more), and the distance at which it
-    /// enters each; all boxes at once, in SIMD lanes.
+    /// enters each; four boxes at once, in SIMD lanes.
     #[inline(always)]
-    fn may_hit(&self, o: Vec3A, inv: Vec3A, t_max: f32, grow: f32) -> (u32, Vec4) {
+    fn may_hit(&self, o: Vec3A, inv: Vec3A, t_max: f32, grow: f32) -> (u32, [Vec4; 2]) {
         let g = Vec4::splat(grow);
-        let slab = |axis: usize, o: f32, inv: f32| {
-            let t0 = (self.min[axis] - g - Vec4::splat(o)) * Vec4::splat(inv);
-            let t1 = (self.max[axis] + g - Vec4::splat(o)) * Vec4::splat(inv);
-            (t0.min(t1), t0.max(t1))
+        let group = |k: usize| {
+            let slab = |axis: usize, o: f32, inv: f32| {
+                let t0 = (self.min[k][axis] - g - Vec4::splat(o)) * Vec4::splat(inv);
+                let t1 = (self.max[k][axis] + g - Vec4::splat(o)) * Vec4::splat(inv);
+                (t0.min(t1), t0.max(t1))
+            };
+            let (n0, f0) = slab(0, o.x, inv.x);
+            let (n1, f1) = slab(1, o.y, inv.y);
+            let (n2, f2) = slab(2, o.z, inv.z);
+            let near = n0.max(n1).max(n2);
+            let far = f0.min(f1).min(f2);
+            let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(Vec4::splat(t_max));
+            (!miss.bitmask() & 0xf, near)
         };
-        let (n0, f0) = slab(0, o.x, inv.x);
-        let (n1, f1) = slab(1, o.y, inv.y);
-        let (n2, f2) = slab(2, o.z, inv.z);
-        let near = n0.max(n1).max(n2);
-        let far = f0.min(f1).min(f2);
-        let miss = near.cmpgt(far) | far.cmple(Vec4::ZERO) | near.cmpge(Vec4::splat(t_max));
-        (!miss.bitmask() & self.lanes, near)
+        let (hit0, near0) = group(0);
+        if self.lanes <= 0xf {
+            return (hit0 & self.lanes, [near0, Vec4::INFINITY]);
+        }
+        let (hit1, near1) = group(1);
+        ((hit0 | hit1 << 4) & self.lanes, [near0, near1])
     }
 }
 
@@ -114,7 +135,7 @@ impl Geometry {
                     if leaf(i, t_max) < f32::INFINITY {
                         return true;
                     }
-                } else if near[i] < t {
+                } else if near[i / 4][i % 4] < t {
                     let h = leaf(i, t);
                     if h < t {
                         t = h;
@@ -152,7 +173,7 @@ impl Geometry {
         rays: &mut RayPacket<L>,
         mut leaf: impl FnMut(u32, &mut RayPacket<L>, u32),
     ) {
-        if self.leaves.len() <= FLAT {
+        if self.leaves.len() <= FLAT_PACKET {
             let [ox, oy, oz] = rays.o;
             let grow = L::splat(1e-5) * ox.abs().max(oy.abs()).max(oz.abs());
             for (slot, b) in self.flat.boxes.iter().enumerate() {
