@@ -186,7 +186,8 @@ impl Geometry {
         self.filtering.bits = bits;
         if self.filtering.slots.len() <= FEW_FILTERS {
             let mut batch = Batch::after(0);
-            self.offer_few(&mut batch);
+            self.offer_planes(&mut batch);
+            self.offer_slots(&mut batch);
             if batch.rest().is_none() {
                 let items = batch.items[..batch.len].iter();
                 let order = items.filter_map(|&(_, prim)| Some((prim, self.filter_of(prim)?)));
@@ -195,15 +196,18 @@ impl Geometry {
         }
     }
 
-    /// Offers every filtering primitive to `batch` (the path for at most
-    /// [`FEW_FILTERS`] bounded ones): planes first, then leaf slots ascending.
-    fn offer_few(&self, batch: &mut Batch) {
-        let f = &self.filtering;
+    /// Offers every filtering plane to `batch`.
+    fn offer_planes(&self, batch: &mut Batch) {
         let n = self.leaves.len() as u32;
-        for &i in &f.planes {
+        for &i in &self.filtering.planes {
             batch.offer(self.planes[i as usize].object, n + i);
         }
-        for &slot in &f.slots {
+    }
+
+    /// Offers every bounded filtering primitive to `batch`, by leaf slot (the path for
+    /// at most [`FEW_FILTERS`] of them).
+    fn offer_slots(&self, batch: &mut Batch) {
+        for &slot in &self.filtering.slots {
             batch.offer(self.object(slot), slot);
         }
     }
@@ -258,16 +262,13 @@ impl Geometry {
             }
             return visible(kept);
         }
-        let n = self.leaves.len() as u32;
         let mut after = 0;
         loop {
             let mut batch = Batch::after(after);
+            self.offer_planes(&mut batch);
             if f.slots.len() <= FEW_FILTERS {
-                self.offer_few(&mut batch);
+                self.offer_slots(&mut batch);
             } else {
-                for &i in &f.planes {
-                    batch.offer(self.planes[i as usize].object, n + i);
-                }
                 // Visit every leaf the ray reaches, accepting none.
                 self.walk::<false>(r, r.t_max, |slot, _| {
                     if self.filter_of(slot as PrimId).is_some() {
