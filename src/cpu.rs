@@ -21,6 +21,14 @@
 //!   inside those functions each is a few instructions. `Avx::load` reads eight floats
 //!   from a slice it has checked holds them.
 //!
+//! Code that those four functions instantiate must not hold an `Avx` operation in a
+//! closure bound with `let`: such a closure is compiled without AVX, so the intrinsics
+//! in it stay calls, and the spills around them cost far more than their instruction
+//! count shows (one in the small-frame packet test slowed eight-ray packets by about a
+//! fifth). Use a nested `#[inline(always)]` function, or a closure passed straight as an
+//! argument with `#[inline(always)]` on it. `benches/peers/embree/run.sh` checks the
+//! release binary for out-of-line AVX intrinsics.
+//!
 //! Every operation is the exact IEEE operation the four-lane code does per lane (no
 //! fused multiply-adds), so the AVX2 packets, the portable packets of four and single
 //! rays find the same distances bit for bit, and a mesh's walk in AVX2 lanes visits the

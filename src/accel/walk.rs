@@ -96,14 +96,18 @@ impl FlatBounds {
 /// by `grow` per lane: the test of [`FlatBounds::may_hit`], lane by lane.
 #[inline(always)]
 fn may_hit_packet<L: Wide>(rays: &RayPacket<L>, b: &Aabb, grow: L) -> u32 {
-    let t = |lo: f32, hi: f32, axis: usize| {
+    // A function, not a closure: a closure is not inlined into the AVX2 instantiations
+    // (`cpu.rs`), and compiled without their target features it called each intrinsic
+    // out of line.
+    #[inline(always)]
+    fn t<L: Wide>(rays: &RayPacket<L>, grow: L, lo: f32, hi: f32, axis: usize) -> (L, L) {
         let t0 = (L::splat(lo) - grow - rays.o[axis]) * rays.inv[axis];
         let t1 = (L::splat(hi) + grow - rays.o[axis]) * rays.inv[axis];
         (t0.min(t1), t0.max(t1))
-    };
-    let (n0, f0) = t(b.min.x, b.max.x, 0);
-    let (n1, f1) = t(b.min.y, b.max.y, 1);
-    let (n2, f2) = t(b.min.z, b.max.z, 2);
+    }
+    let (n0, f0) = t(rays, grow, b.min.x, b.max.x, 0);
+    let (n1, f1) = t(rays, grow, b.min.y, b.max.y, 1);
+    let (n2, f2) = t(rays, grow, b.min.z, b.max.z, 2);
     let near = n0.max(n1).max(n2);
     let far = f0.min(f1).min(f2);
     let miss = near.gt(far) | far.le(L::splat(0.0)) | rays.t.le(near);

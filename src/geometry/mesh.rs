@@ -408,12 +408,17 @@ impl Mesh {
             },
             #[inline(always)]
             |tri, code, lanes, rays| {
-                for_each_lane(lanes, rays, |k, o, d, t| {
-                    crate::cpu::mesh_nearest_from(self, code, o, d, t).map(|(h, id)| {
-                        tri[k] = id;
-                        h
-                    })
-                });
+                for_each_lane(
+                    lanes,
+                    rays,
+                    #[inline(always)]
+                    |k, o, d, t| {
+                        crate::cpu::mesh_nearest_from(self, code, o, d, t).map(|(h, id)| {
+                            tri[k] = id;
+                            h
+                        })
+                    },
+                );
             },
         );
     }
@@ -449,11 +454,16 @@ impl Mesh {
             },
             #[inline(always)]
             |blocked, code, lanes, rays| {
-                for_each_lane(lanes, rays, |k, o, d, t| {
-                    let hit = crate::cpu::mesh_occluder_from(self, code, o, d, t).is_some();
-                    *blocked |= (hit as u32) << k;
-                    hit.then_some(-1.0)
-                });
+                for_each_lane(
+                    lanes,
+                    rays,
+                    #[inline(always)]
+                    |k, o, d, t| {
+                        let hit = crate::cpu::mesh_occluder_from(self, code, o, d, t).is_some();
+                        *blocked |= (hit as u32) << k;
+                        hit.then_some(-1.0)
+                    },
+                );
             },
         );
         blocked
