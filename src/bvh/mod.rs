@@ -30,6 +30,8 @@
 //! BVH2 deeper than [`MAX_BVH2_DEPTH`] is rebuilt by pairing alone, a balanced tree of
 //! depth ⌈log2 n⌉ + 1. Nothing here recurses.
 
+use std::borrow::Cow;
+
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
@@ -69,7 +71,49 @@ pub const MAX_BVH2_DEPTH: usize = 256;
 /// (`params.max_prims_per_leaf` is not used). A BVH2 deeper than [`MAX_BVH2_DEPTH`] is
 /// rebuilt by pairing, as there.
 pub fn build_bvh<const W: usize>(aabbs: &[Aabb], params: BvhBuildParams) -> Bvh<W> {
-    Bvh::collapse(&checked_bvh2(aabbs, &params))
+    let tree = ploc_reinserted(aabbs, &params, false);
+    collapse_shallow(tree, &params, |_| Cow::Borrowed(aabbs), Bvh::collapse)
+}
+
+/// `collapse(bvh2)`, or the collapse of the balanced pairing tree over the same boxes
+/// (`boxes(bvh2)`) when `bvh2` is deeper than [`MAX_BVH2_DEPTH`]. The collapsed tree's
+/// levels bound the BVH2's depth (below), so only a tree of more than 36 eight-wide
+/// levels (84 four-wide) pays for walking the BVH2 to measure it: on the bench's 1.3M
+/// triangles that walk, its nodes scattered in memory, took 55–110 ms of a 350–450 ms
+/// build, and the tree has 8 levels.
+fn collapse_shallow<'a, const W: usize>(
+    bvh2: Bvh2,
+    params: &BvhBuildParams,
+    boxes: impl Fn(&Bvh2) -> Cow<'a, [Aabb]>,
+    collapse: impl Fn(&Bvh2) -> Bvh<W>,
+) -> Bvh<W> {
+    let wide = collapse(&bvh2);
+    // A node's children lie at most W - 1 BVH2 levels below it (it opens W - 2 of its
+    // BVH2 node's descendants, each one level deeper at most), so a node at wide level
+    // L lies at most (W - 1)(L - 1) below the root, its children (W - 1) L; a leaf's
+    // subtree of at most LEAF_SIZE primitives adds at most LEAF_SIZE - 1 levels.
+    let bound = (W - 1) * wide.levels() as usize + LEAF_SIZE;
+    if bound <= MAX_BVH2_DEPTH || bvh2_depth(&bvh2) <= MAX_BVH2_DEPTH {
+        if cfg!(debug_assertions) && bvh2.primitive_indices.len() <= VALIDATE_MAX {
+            debug_validate(&bvh2, &boxes(&bvh2));
+        }
+        return wide;
+    }
+    let aabbs = boxes(&bvh2);
+    let balanced = ploc_reinserted(&aabbs, params, true);
+    debug_validate(&balanced, &aabbs);
+    collapse(&balanced)
+}
+
+/// The primitives' boxes as PLOC's leaves hold them, one primitive a leaf, each in its
+/// own box (reinsertion moves leaves but keeps them).
+fn leaf_boxes(bvh2: &Bvh2) -> Vec<Aabb> {
+    let mut boxes = vec![Aabb::empty(); bvh2.primitive_indices.len()];
+    for node in bvh2.nodes.iter().filter(|n| n.is_leaf()) {
+        assert_eq!(node.prim_count, 1, "PLOC's leaves hold one primitive");
+        boxes[bvh2.primitive_indices[node.first_index as usize] as usize] = node.aabb;
+    }
+    boxes
 }
 
 /// [`build_bvh`] with leaves of single primitives, subtrees of up to `fold` folded
@@ -77,36 +121,61 @@ pub fn build_bvh<const W: usize>(aabbs: &[Aabb], params: BvhBuildParams) -> Bvh<
 /// With `free`, the bounds are freed once the BVH2 is built, before the collapse (the
 /// tree keeps each leaf's box in its lane, and a million bounds are 32 MB off the
 /// build's peak) and an empty vector comes back; without it, they come back emptied,
-/// their pages kept for the next frame's.
+/// their pages kept for the next frame's. A tree too deep is rebuilt from its leaves'
+/// boxes.
 pub fn build_bvh4_single(
     mut aabbs: Vec<Aabb>,
     params: BvhBuildParams,
     fold: usize,
     free: bool,
 ) -> (Bvh4, Vec<Aabb>) {
-    let bvh2 = checked_bvh2(&aabbs, &params);
+    let bvh2 = ploc_reinserted(&aabbs, &params, false);
     if free {
         aabbs = Vec::new();
     } else {
         aabbs.clear();
     }
-    (Bvh4::collapse_single(&bvh2, fold), aabbs)
+    let tree = collapse_shallow(
+        bvh2,
+        &params,
+        |b| Cow::Owned(leaf_boxes(b)),
+        |b| Bvh4::collapse_single(b, fold),
+    );
+    (tree, aabbs)
 }
 
 /// [`bvh2`], rebuilt by pairing when too deep, with obvhs's checks in debug builds.
+#[cfg(test)]
 fn checked_bvh2(aabbs: &[Aabb], params: &BvhBuildParams) -> Bvh2 {
     let bvh2 = bvh2(aabbs, params, false)
         .or_else(|| bvh2(aabbs, params, true))
         .expect("pairing alone builds a balanced tree");
-    if cfg!(debug_assertions) && aabbs.len() <= 100_000 {
-        bvh2.validate(aabbs, false, false);
-    }
+    debug_validate(&bvh2, aabbs);
     bvh2
 }
 
-/// PLOC over `aabbs`, then reinsertion unless the input proved degenerate; `None` when
-/// reinsertion made the tree deeper than [`MAX_BVH2_DEPTH`] (pairing alone never does).
+/// The most primitives whose trees [`debug_validate`] checks.
+const VALIDATE_MAX: usize = 100_000;
+
+/// obvhs's checks of `bvh2` over `aabbs`, in debug builds and for small trees (they
+/// recurse once per level: `bvh2` must be at most [`MAX_BVH2_DEPTH`] deep).
+fn debug_validate(bvh2: &Bvh2, aabbs: &[Aabb]) {
+    if cfg!(debug_assertions) && aabbs.len() <= VALIDATE_MAX {
+        bvh2.validate(aabbs, false, false);
+    }
+}
+
+/// [`ploc_reinserted`], `None` when reinsertion made the tree deeper than
+/// [`MAX_BVH2_DEPTH`] (pairing alone never does).
+#[cfg(test)]
 fn bvh2(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> Option<Bvh2> {
+    let bvh2 = ploc_reinserted(aabbs, params, pair_only);
+    (pair_only || bvh2_depth(&bvh2) <= MAX_BVH2_DEPTH).then_some(bvh2)
+}
+
+/// PLOC over `aabbs`, then reinsertion unless the input proved degenerate (or
+/// `pair_only`).
+fn ploc_reinserted(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> Bvh2 {
     let (mut bvh2, degenerate) = ploc_with(aabbs, params, pair_only);
     // Reinsertion searches the tree from the root for each node it moves, pruning by
     // area; on the overlapping boxes that make PLOC stall (nested around a corner)
@@ -117,11 +186,8 @@ fn bvh2(aabbs: &[Aabb], params: &BvhBuildParams, pair_only: bool) -> Option<Bvh2
         // Its map from nodes to parents (4 bytes a node, 8 MB at a million
         // primitives) is not needed by the conversions.
         bvh2.parents = Vec::new();
-        if bvh2_depth(&bvh2) > MAX_BVH2_DEPTH {
-            return None;
-        }
     }
-    Some(bvh2)
+    bvh2
 }
 
 /// [`ploc`] with `params`' search distance.
@@ -694,6 +760,19 @@ mod tests {
         let took = start.elapsed();
         assert!(took.as_secs_f32() < secs, "{n} boxes took {took:?}");
         let eight = Bvh8::collapse(&bvh2);
+        // The mesh and top-level builds, which check the depth on the collapsed tree:
+        // the same trees.
+        same_tree(&build_bvh::<8>(aabbs, params), &eight);
+        let (top, _) = build_bvh4_single(aabbs.to_vec(), params, 3, true);
+        same_tree(&top, &single);
+        assert_eq!(top.prims, single.prims);
+        assert_eq!(
+            leaf_boxes(&bvh2)
+                .iter()
+                .map(|b| (b.min, b.max))
+                .collect::<Vec<_>>(),
+            aabbs.iter().map(|b| (b.min, b.max)).collect::<Vec<_>>(),
+        );
         assert_eq!(
             eight.clone().refit(aabbs).to_bits(),
             eight.cost().to_bits(),
@@ -783,6 +862,74 @@ mod tests {
             ] {
                 check_build(&aabbs, params, 2.0);
             }
+        }
+    }
+
+    fn same_tree<const W: usize>(a: &Bvh<W>, b: &Bvh<W>) {
+        assert_eq!(format!("{:?}", a.nodes), format!("{:?}", b.nodes));
+        assert_eq!((&a.blocks, a.levels()), (&b.blocks, b.levels()));
+    }
+
+    /// Boxes along x and their BVH2 as a chain `depth` deep: each inner node a leaf
+    /// beside the rest (the shape reinsertion could leave on hostile input).
+    fn chain(depth: usize) -> (Vec<Aabb>, Bvh2) {
+        let n = depth;
+        let aabbs: Vec<Aabb> = (0..n)
+            .map(|i| {
+                let x = i as f32;
+                Aabb::new(Vec3A::new(x, 0.0, 0.0), Vec3A::new(x + 1.0, 1.0, 1.0))
+            })
+            .collect();
+        let mut nodes = Vec::new();
+        for k in 0..n - 1 {
+            // Node 2k: the leaf of box k (2k + 1) and the rest of the chain (2k + 2).
+            let rest = Aabb::new(aabbs[k].min, aabbs[n - 1].max);
+            nodes.push(Bvh2Node::new(rest, 0, 2 * k as u32 + 1));
+            nodes.push(Bvh2Node::new(aabbs[k], 1, k as u32));
+        }
+        nodes.push(Bvh2Node::new(aabbs[n - 1], 1, n as u32 - 1));
+        let bvh2 = Bvh2 {
+            nodes,
+            primitive_indices: (0..n as u32).collect(),
+            max_depth: depth + 1,
+            ..Bvh2::default()
+        };
+        assert_eq!(bvh2_depth(&bvh2), depth);
+        (aabbs, bvh2)
+    }
+
+    /// A BVH2 deeper than MAX_BVH2_DEPTH is collapsed from the balanced pairing tree
+    /// instead; one within it is collapsed as it is. A chain's collapse takes seven of
+    /// its levels a node (the most the bound allows), so the deepest chain allowed is
+    /// just inside the bound that spares the walk, and one level more just outside.
+    #[test]
+    fn trees_too_deep_are_collapsed_balanced() {
+        let params = BvhBuildParams::fast_build();
+        let bound = |b: &Bvh8| b.levels() as usize * 7 + LEAF_SIZE;
+        for depth in [MAX_BVH2_DEPTH + 1, 400] {
+            let (aabbs, deep) = chain(depth);
+            assert!(bound(&Bvh8::collapse(&deep)) > MAX_BVH2_DEPTH);
+            let balanced = ploc_reinserted(&aabbs, &params, true);
+            let got = collapse_shallow(
+                deep.clone(),
+                &params,
+                |_| Cow::Borrowed(&aabbs),
+                Bvh8::collapse,
+            );
+            same_tree(&got, &Bvh8::collapse(&balanced));
+            assert!(got.levels() <= 4, "{} levels", got.levels());
+            // The top level's, from the leaves' boxes.
+            let single = |b: &Bvh2| Bvh4::collapse_single(b, 3);
+            let got = collapse_shallow(deep, &params, |b| Cow::Owned(leaf_boxes(b)), single);
+            same_tree(&got, &single(&balanced));
+            assert_eq!(got.prims, single(&balanced).prims);
+        }
+        for depth in [40, MAX_BVH2_DEPTH] {
+            let (aabbs, shallow) = chain(depth);
+            let as_is = Bvh8::collapse(&shallow);
+            assert!(bound(&as_is) <= MAX_BVH2_DEPTH);
+            let got = collapse_shallow(shallow, &params, |_| Cow::Borrowed(&aabbs), Bvh8::collapse);
+            same_tree(&got, &as_is);
         }
     }
 

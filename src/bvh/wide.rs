@@ -625,6 +625,11 @@ impl<const W: usize> Bvh<W> {
         self.cost()
     }
 
+    /// Levels of nodes as the collapse counted them ([`Bvh::depth`], without a walk).
+    pub fn levels(&self) -> u32 {
+        self.levels
+    }
+
     /// Levels of nodes (1 for a root with only leaves; 0 for no primitives).
     pub fn depth(&self) -> usize {
         let mut depth = vec![0u32; self.nodes.len()];
