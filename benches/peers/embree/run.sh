@@ -23,9 +23,13 @@ mkdir -p "$out"
 cargo build --release --locked
 # AVX intrinsics left as calls (a closure in an AVX2 walk, see src/cpu.rs) slow the
 # eight-wide paths by a fifth or more: say so before measuring them.
-if command -v nm >/dev/null && nm -C target/release/kinescope | grep -q 'core_arch::x86::avx'; then
-    echo "warning: out-of-line AVX intrinsics in target/release/kinescope:" >&2
-    nm -C target/release/kinescope | grep 'core_arch::x86::avx' >&2
+# (All of nm's output read, not `grep -q`: under pipefail nm's SIGPIPE would hide a match.)
+if command -v nm >/dev/null; then
+    avx=$(nm -C target/release/kinescope | grep 'core_arch::x86::avx' || true)
+    if [ -n "$avx" ]; then
+        echo "warning: out-of-line AVX intrinsics in target/release/kinescope:" >&2
+        echo "$avx" >&2
+    fi
 fi
 cc -O3 -march=x86-64 -Wall -o "$out/peer" benches/peers/embree/peer.c -lembree3 -lm
 target/release/kinescope bench --dump "$out/dump"
