@@ -23,11 +23,12 @@
 //!
 //! Code that those four functions instantiate must not hold an `Avx` operation in a
 //! closure bound with `let`: such a closure is compiled without AVX, so the intrinsics
-//! in it stay calls, and the spills around them cost far more than their instruction
-//! count shows (one in the small-frame packet test slowed eight-ray packets by about a
-//! fifth). Use a nested `#[inline(always)]` function, or a closure passed straight as an
-//! argument with `#[inline(always)]` on it. `benches/peers/embree/run.sh` checks the
-//! release binary for out-of-line AVX intrinsics.
+//! in it may stay calls (unless the closure happens to be inlined first), and the
+//! spills around them cost far more than their instruction count shows (one in the
+//! small-frame packet test slowed eight-ray packets by about a fifth). Use a nested
+//! `#[inline(always)]` function, or a closure passed straight as an argument with
+//! `#[inline(always)]` on it. `benches/peers/embree/run.sh` checks the release binary
+//! for out-of-line AVX intrinsics.
 //!
 //! Every operation is the exact IEEE operation the four-lane code does per lane (no
 //! fused multiply-adds), so the AVX2 packets, the portable packets of four and single

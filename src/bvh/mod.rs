@@ -19,7 +19,7 @@
 //! chain also defeats every depth-bounded walk (obvhs's recursive conversion and
 //! checks, fixed traversal stacks).
 //!
-//! **The work-around.** [`bvh2`] runs the same PLOC (same Morton sort, costs and tie
+//! **The work-around.** [`ploc`] runs the same PLOC (same Morton sort, costs and tie
 //! rule), so ordinary inputs get obvhs's tree node for node (a test checks it), and
 //! follows a stalled pass with one that pairs the clusters in Morton order, halving
 //! their number. A pass stalls when it merges fewer than one cluster in [`STALL`]; once a
@@ -94,12 +94,19 @@ fn collapse_shallow<'a, const W: usize>(
     // subtree of at most LEAF_SIZE primitives adds at most LEAF_SIZE - 1 levels.
     let bound = (W - 1) * wide.levels() as usize + LEAF_SIZE;
     if bound <= MAX_BVH2_DEPTH || bvh2_depth(&bvh2) <= MAX_BVH2_DEPTH {
+        // (The size test first, too: the top level's boxes are made for the check. As
+        // they are its leaves' own boxes, the check there is of the tree's shape and
+        // nesting; `check_build` compares them with the input boxes.)
         if cfg!(debug_assertions) && bvh2.primitive_indices.len() <= VALIDATE_MAX {
             debug_validate(&bvh2, &boxes(&bvh2));
         }
         return wide;
     }
+    // The deep tree and its collapse go before the rebuild: a hostile top level keeps
+    // the peak of an ordinary build.
+    drop(wide);
     let aabbs = boxes(&bvh2);
+    drop(bvh2);
     let balanced = ploc_reinserted(&aabbs, params, true);
     debug_validate(&balanced, &aabbs);
     collapse(&balanced)
@@ -898,6 +905,55 @@ mod tests {
         (aabbs, bvh2)
     }
 
+    /// A spine `spine` nodes deep, each with a side subtree of six primitives (two
+    /// leaves of three) whose box is larger than the rest of the spine's, and a last
+    /// leaf: the collapse opens each side subtree before going down the spine, so its
+    /// levels are several times fewer than the BVH2's over seven, and the bound from
+    /// them over-counts the depth (spine + 2).
+    fn comb(spine: usize) -> (Vec<Aabb>, Bvh2) {
+        let cube =
+            |x0: f32, x1: f32, h: f32| Aabb::new(Vec3A::new(x0, 0.0, 0.0), Vec3A::new(x1, h, h));
+        let mut aabbs = Vec::new();
+        let mut leaf = |b: Aabb, n: u32| {
+            let node = Bvh2Node::new(b, n, aabbs.len() as u32);
+            aabbs.extend(std::iter::repeat_n(b, n as usize));
+            node
+        };
+        // Spine node k at `at`; its children (side k, spine node k + 1) at `side` and
+        // `side + 1`, the side's two leaves after them. Side k spans x in [k, k + 1] and
+        // is (spine - k)² high; the rest of the spine, (spine - k - 1)² high and
+        // spine - k long, has the smaller area.
+        let mut nodes = vec![Bvh2Node::default()];
+        let mut at = 0;
+        for k in 0..spine {
+            let (x, h) = (k as f32, ((spine - k) as f32).powi(2));
+            let side = nodes.len();
+            nodes[at] = Bvh2Node::new(Aabb::empty(), 0, side as u32);
+            nodes.push(Bvh2Node::new(Aabb::empty(), 0, side as u32 + 2));
+            nodes.push(Bvh2Node::default());
+            nodes.push(leaf(cube(x, x + 0.5, h), 3));
+            nodes.push(leaf(cube(x + 0.5, x + 1.0, h), 3));
+            at = side + 1;
+        }
+        nodes[at] = leaf(cube(spine as f32, spine as f32 + 1.0, 1.0), 1);
+        // Inner boxes from their children, which come after them.
+        for i in (0..nodes.len()).rev() {
+            if !nodes[i].is_leaf() {
+                let c = nodes[i].first_index as usize;
+                nodes[i].aabb = nodes[c].aabb.union(&nodes[c + 1].aabb);
+            }
+        }
+        let n = aabbs.len();
+        let bvh2 = Bvh2 {
+            nodes,
+            primitive_indices: (0..n as u32).collect(),
+            max_depth: spine + 3,
+            ..Bvh2::default()
+        };
+        assert_eq!(bvh2_depth(&bvh2), spine + 2);
+        (aabbs, bvh2)
+    }
+
     /// A BVH2 deeper than MAX_BVH2_DEPTH is collapsed from the balanced pairing tree
     /// instead; one within it is collapsed as it is. A chain's collapse takes seven of
     /// its levels a node (the most the bound allows), so the deepest chain allowed is
@@ -924,6 +980,13 @@ mod tests {
             same_tree(&got, &single(&balanced));
             assert_eq!(got.prims, single(&balanced).prims);
         }
+        // Within the depth, though the bound from the levels says it may not be: the
+        // walk measures it, and the tree is kept.
+        let (aabbs, comb) = comb(MAX_BVH2_DEPTH - 2);
+        let as_is = Bvh8::collapse(&comb);
+        assert!(bound(&as_is) > MAX_BVH2_DEPTH, "{} levels", as_is.levels());
+        let got = collapse_shallow(comb, &params, |_| Cow::Borrowed(&aabbs), Bvh8::collapse);
+        same_tree(&got, &as_is);
         for depth in [40, MAX_BVH2_DEPTH] {
             let (aabbs, shallow) = chain(depth);
             let as_is = Bvh8::collapse(&shallow);

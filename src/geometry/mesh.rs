@@ -487,8 +487,17 @@ impl Mesh {
             if i == u32::MAX {
                 continue;
             }
-            let lane = |v: &[Vec4; 3]| [L::splat(v[0][k]), L::splat(v[1][k]), L::splat(v[2][k])];
-            let (a, e1, e2, n) = (lane(&tri.v0), lane(&tri.e1), lane(&tri.e2), lane(&tri.n));
+            // A function, not a closure (see `cpu.rs`: the AVX2 walks instantiate this).
+            #[inline(always)]
+            fn lane<L: Wide>(v: &[Vec4; 3], k: usize) -> [L; 3] {
+                [L::splat(v[0][k]), L::splat(v[1][k]), L::splat(v[2][k])]
+            }
+            let (a, e1, e2, n) = (
+                lane::<L>(&tri.v0, k),
+                lane::<L>(&tri.e1, k),
+                lane::<L>(&tri.e2, k),
+                lane::<L>(&tri.n, k),
+            );
             let cv = [a[0] - rays.o[0], a[1] - rays.o[1], a[2] - rays.o[2]];
             let r = cross_l(rays.d, cv);
             let inv_det = L::splat(1.0) / dot_l(n, rays.d);

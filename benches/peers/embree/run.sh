@@ -25,8 +25,11 @@ cargo build --release --locked
 # eight-wide paths by a fifth or more: say so before measuring them.
 # (All of nm's output read, not `grep -q`: under pipefail nm's SIGPIPE would hide a match.)
 if command -v nm >/dev/null; then
-    avx=$(nm -C target/release/kinescope | grep 'core_arch::x86::avx' || true)
-    if [ -n "$avx" ]; then
+    syms=$(nm -C target/release/kinescope 2>/dev/null || true)
+    avx=$(echo "$syms" | grep 'core_arch::x86::avx' || true)
+    if [ -z "$syms" ]; then
+        echo "warning: no symbols in target/release/kinescope: out-of-line AVX intrinsics not checked" >&2
+    elif [ -n "$avx" ]; then
         echo "warning: out-of-line AVX intrinsics in target/release/kinescope:" >&2
         echo "$avx" >&2
     fi
