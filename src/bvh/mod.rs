@@ -88,12 +88,7 @@ fn collapse_shallow<'a, const W: usize>(
     collapse: impl Fn(&Bvh2) -> Bvh<W>,
 ) -> Bvh<W> {
     let wide = collapse(&bvh2);
-    // A node's children lie at most W - 1 BVH2 levels below it (it opens W - 2 of its
-    // BVH2 node's descendants, each one level deeper at most), so a node at wide level
-    // L lies at most (W - 1)(L - 1) below the root, its children (W - 1) L; a leaf's
-    // subtree of at most LEAF_SIZE primitives adds at most LEAF_SIZE - 1 levels.
-    let bound = (W - 1) * wide.levels() as usize + LEAF_SIZE;
-    if bound <= MAX_BVH2_DEPTH || bvh2_depth(&bvh2) <= MAX_BVH2_DEPTH {
+    if depth_bound(&wide) <= MAX_BVH2_DEPTH || bvh2_depth(&bvh2) <= MAX_BVH2_DEPTH {
         // (The size test first, too: the top level's boxes are made for the check. As
         // they are its leaves' own boxes, the check there is of the tree's shape and
         // nesting; `check_build` compares them with the input boxes.)
@@ -110,6 +105,15 @@ fn collapse_shallow<'a, const W: usize>(
     let balanced = ploc_reinserted(&aabbs, params, true);
     debug_validate(&balanced, &aabbs);
     collapse(&balanced)
+}
+
+/// The most levels the BVH2 that collapsed into `wide` can have. A node's children lie
+/// at most W - 1 BVH2 levels below it (it opens W - 2 of its BVH2 node's descendants,
+/// each one level deeper at most), so a node at wide level L lies at most
+/// (W - 1)(L - 1) below the root, its children (W - 1) L; a leaf's subtree of at most
+/// LEAF_SIZE primitives adds at most LEAF_SIZE - 1 levels.
+fn depth_bound<const W: usize>(wide: &Bvh<W>) -> usize {
+    (W - 1) * wide.levels() as usize + LEAF_SIZE
 }
 
 /// The primitives' boxes as PLOC's leaves hold them, one primitive a leaf, each in its
@@ -961,7 +965,7 @@ mod tests {
     #[test]
     fn trees_too_deep_are_collapsed_balanced() {
         let params = BvhBuildParams::fast_build();
-        let bound = |b: &Bvh8| b.levels() as usize * 7 + LEAF_SIZE;
+        let bound = depth_bound::<8>;
         for depth in [MAX_BVH2_DEPTH + 1, 400] {
             let (aabbs, deep) = chain(depth);
             assert!(bound(&Bvh8::collapse(&deep)) > MAX_BVH2_DEPTH);
