@@ -4,12 +4,13 @@
 //! The crate is built for baseline x86-64 (SSE2: four-lane packets, `glam::Vec4`). Where
 //! the CPU has AVX2, [`Geometry::intersect8`] and [`Geometry::occluded8`] trace eight
 //! rays as one packet whose lanes are 256-bit registers (`Avx`, private to this module),
-//! and a mesh's single-ray walks ([`Mesh::intersect`], [`Mesh::occluder`]) test its
-//! eight-wide nodes' boxes in them. Two kinds of `unsafe` make that possible, and both
+//! a mesh's single-ray walks ([`Mesh::intersect`], [`Mesh::occluder`]) test its
+//! eight-wide nodes' boxes in them, and the camera's sample scrambles ([`with_u32x4`])
+//! run in SSE4.1's and SSSE3's integer instructions. Two kinds of `unsafe` make that possible, and both
 //! are sound for the same reason:
 //!
-//! - `intersect8_avx2`, `occluded8_avx2`, `mesh_nearest_from_avx2` and
-//!   `mesh_occluder_from_avx2` are compiled with
+//! - `intersect8_avx2`, `occluded8_avx2`, `mesh_nearest_from_avx2`,
+//!   `mesh_occluder_from_avx2` and `with_u32x4_avx2` are compiled with
 //!   `#[target_feature(enable = "avx2")]`, so Rust makes calling them `unsafe`: AVX2
 //!   instructions on a CPU without AVX2 are undefined behaviour. They are called only
 //!   after `is_x86_feature_detected!("avx2")` said yes.
@@ -19,7 +20,10 @@
 //!   those four functions instantiate with it (and by the unit tests, after the same
 //!   check), which run only on CPUs with AVX2. Its methods are `#[inline(always)]`, so
 //!   inside those functions each is a few instructions. `Avx::load` reads eight floats
-//!   from a slice it has checked holds them.
+//!   from a slice it has checked holds them. `U32x4Avx2`, four integer lanes that use
+//!   SSE4.1's multiply-low and SSSE3's byte shuffle (both implied by AVX2), is the same
+//!   case: its values are made only by the work `with_u32x4_avx2` runs (the camera's
+//!   sample scrambles) and by the unit tests after the check.
 //!
 //! Code that those four functions instantiate must not hold an `Avx` operation in a
 //! closure bound with `let`: such a closure is compiled without AVX, so the intrinsics
@@ -44,7 +48,9 @@ use glam::Vec3A;
 use crate::accel::{Geometry, SceneHit};
 use crate::geometry::Mesh;
 use crate::math::Ray;
-use crate::simd::Pair;
+use crate::sampling::lanes::U32x4;
+use crate::simd::{Pair, U32Lanes};
+use glam::Vec4;
 
 /// The packet width the CPU offers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -168,6 +174,38 @@ pub(crate) fn mesh_occluder_from(
     mesh.occluder_from::<Pair>(start, o, d, t_max)
 }
 
+/// Work over four `u32` lanes that [`with_u32x4`] runs in the best form of them the CPU
+/// has (the camera's sample scrambles): `run` is written once, over the lane type `L`,
+/// and gets its lanes from [`U32x4`] values by `L::from`. It must be
+/// `#[inline(always)]`, so that it is compiled inside the AVX2 function that calls it.
+pub trait OnU32x4 {
+    /// What the work returns.
+    type Out;
+
+    /// Does the work with lanes of type `L`.
+    fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Self::Out;
+}
+
+/// Runs `job` with four `u32` lanes in SSE4.1's and SSSE3's instructions (a multiply-low
+/// and a byte shuffle, which SSE2 spells in five to fifteen instructions) where [`simd`]
+/// says AVX2 (which implies both), else in [`U32x4`]'s SSE2 form. Integer arithmetic is
+/// exact, so both give the same bits.
+#[inline]
+pub fn with_u32x4<J: OnU32x4>(job: J) -> J::Out {
+    #[cfg(target_arch = "x86_64")]
+    if simd() == Simd::Avx2 {
+        // SAFETY: `simd` says AVX2 only where `detect` found it on this CPU.
+        return unsafe { with_u32x4_avx2(job) };
+    }
+    job.run::<U32x4>()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn with_u32x4_avx2<J: OnU32x4>(job: J) -> J::Out {
+    job.run::<avx::U32x4Avx2>()
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn mesh_nearest_from_avx2(
@@ -203,7 +241,6 @@ mod avx {
     use crate::simd::Wide;
     use glam::Vec4;
     use std::arch::x86_64::*;
-    use std::ops::{Add, Div, Mul, Sub};
 
     /// Eight `f32` lanes in one AVX register. Made and used only inside
     /// `intersect8_avx2` and `occluded8_avx2` (see the module's safety note).
@@ -225,22 +262,109 @@ mod avx {
         }
     }
 
-    macro_rules! avx_op {
-        ($trait:ident, $method:ident, $f:ident) => {
-            impl $trait for Avx {
-                type Output = Avx;
+    /// Four `u32` lanes in an SSE register, operated on with SSE4.1's multiply-low and
+    /// SSSE3's byte shuffle as well as SSE2 (AVX2 implies both). Made and used only
+    /// inside `with_u32x4_avx2` (and the unit tests, after the same check).
+    #[derive(Clone, Copy, Debug)]
+    pub(super) struct U32x4Avx2(__m128i);
+
+    impl From<crate::sampling::lanes::U32x4> for U32x4Avx2 {
+        #[inline(always)]
+        fn from(v: crate::sampling::lanes::U32x4) -> U32x4Avx2 {
+            let [a, b, c, d] = v.to_array().map(|x| x as i32);
+            // SAFETY: SSE2 is part of every x86-64 CPU.
+            U32x4Avx2(unsafe { _mm_setr_epi32(a, b, c, d) })
+        }
+    }
+
+    impl U32x4Avx2 {
+        /// The lanes.
+        #[cfg(test)]
+        pub(super) fn to_array(self) -> [u32; 4] {
+            // SAFETY: `__m128i` and `[u32; 4]` have the same size, and every bit pattern
+            // is valid for both.
+            unsafe { std::mem::transmute::<__m128i, [u32; 4]>(self.0) }
+        }
+    }
+
+    /// `impl $trait for $ty` by the intrinsic `$f` on the wrapped registers.
+    macro_rules! lane_op {
+        ($ty:ident, $trait:ident, $method:ident, $f:ident) => {
+            impl std::ops::$trait for $ty {
+                type Output = $ty;
                 #[inline(always)]
-                fn $method(self, o: Avx) -> Avx {
-                    // SAFETY: AVX is present where `Avx` exists (the module's note).
-                    Avx(unsafe { $f(self.0, o.0) })
+                fn $method(self, o: $ty) -> $ty {
+                    // SAFETY: the instruction set of `$f` is present where `$ty` exists
+                    // (SSE2 on every x86-64 CPU; AVX: the module's note).
+                    $ty(unsafe { $f(self.0, o.0) })
                 }
             }
         };
     }
-    avx_op!(Add, add, _mm256_add_ps);
-    avx_op!(Sub, sub, _mm256_sub_ps);
-    avx_op!(Mul, mul, _mm256_mul_ps);
-    avx_op!(Div, div, _mm256_div_ps);
+    lane_op!(U32x4Avx2, BitXor, bitxor, _mm_xor_si128);
+    lane_op!(U32x4Avx2, BitAnd, bitand, _mm_and_si128);
+    lane_op!(U32x4Avx2, BitOr, bitor, _mm_or_si128);
+
+    // SAFETY (every block below): SSE2 is part of every x86-64 CPU, and SSE4.1 and
+    // SSSE3 are present where `U32x4Avx2` exists (the module's note).
+    impl crate::simd::U32Lanes for U32x4Avx2 {
+        type Float = Vec4;
+
+        #[inline(always)]
+        fn splat(v: u32) -> U32x4Avx2 {
+            U32x4Avx2(unsafe { _mm_set1_epi32(v as i32) })
+        }
+
+        #[inline(always)]
+        fn wrapping_add(self, o: U32x4Avx2) -> U32x4Avx2 {
+            U32x4Avx2(unsafe { _mm_add_epi32(self.0, o.0) })
+        }
+
+        #[inline(always)]
+        fn mul_lo(self, c: u32) -> U32x4Avx2 {
+            U32x4Avx2(unsafe { _mm_mullo_epi32(self.0, _mm_set1_epi32(c as i32)) })
+        }
+
+        #[inline(always)]
+        fn shl<const N: i32>(self) -> U32x4Avx2 {
+            U32x4Avx2(unsafe { _mm_slli_epi32::<N>(self.0) })
+        }
+
+        #[inline(always)]
+        fn shr<const N: i32>(self) -> U32x4Avx2 {
+            U32x4Avx2(unsafe { _mm_srli_epi32::<N>(self.0) })
+        }
+
+        /// Nibbles reversed by a byte-shuffle lookup, then bytes reordered (as
+        /// `U32x4`'s SSSE3 form).
+        #[inline(always)]
+        fn reverse_bits(self) -> U32x4Avx2 {
+            unsafe {
+                let rev_nibble = _mm_setr_epi8(
+                    0x0, 0x8, 0x4, 0xc, 0x2, 0xa, 0x6, 0xe, 0x1, 0x9, 0x5, 0xd, 0x3, 0xb, 0x7, 0xf,
+                );
+                let order = _mm_setr_epi8(3, 2, 1, 0, 7, 6, 5, 4, 11, 10, 9, 8, 15, 14, 13, 12);
+                let nibbles = _mm_set1_epi32(0x0f0f_0f0f);
+                let lo = _mm_and_si128(self.0, nibbles);
+                let hi = _mm_and_si128(_mm_srli_epi32::<4>(self.0), nibbles);
+                let bytes = _mm_or_si128(
+                    _mm_slli_epi16::<4>(_mm_shuffle_epi8(rev_nibble, lo)),
+                    _mm_shuffle_epi8(rev_nibble, hi),
+                );
+                U32x4Avx2(_mm_shuffle_epi8(bytes, order))
+            }
+        }
+
+        #[inline(always)]
+        fn to_f32_exact(self) -> Vec4 {
+            Vec4::from(unsafe { _mm_cvtepi32_ps(self.0) })
+        }
+    }
+
+    lane_op!(Avx, Add, add, _mm256_add_ps);
+    lane_op!(Avx, Sub, sub, _mm256_sub_ps);
+    lane_op!(Avx, Mul, mul, _mm256_mul_ps);
+    lane_op!(Avx, Div, div, _mm256_div_ps);
 
     // SAFETY (every block below): AVX and AVX2 are present where `Avx` exists (the
     // module's note).
@@ -466,6 +590,70 @@ mod tests {
                 x.to_bits()
             }
         })
+    }
+
+    /// Every primitive of the AVX2-era integer lanes gives the bits of plain `u32`
+    /// arithmetic lane by lane, on random lanes and edge patterns (zero, all ones, single
+    /// bits, the top of the range).
+    #[test]
+    fn integer_lanes_equal_scalar_arithmetic() {
+        use super::avx::U32x4Avx2;
+        if detect() != Simd::Avx2 {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        for (v, s) in crate::sampling::sampler::tests::lane_patterns(100_000) {
+            let x = U32x4Avx2::from(U32x4::new(v));
+            let each = |f: &dyn Fn(u32) -> u32| v.map(f);
+            assert_eq!(x.to_array(), v);
+            assert_eq!(U32x4Avx2::splat(s).to_array(), [s; 4]);
+            assert_eq!(x.reverse_bits().to_array(), each(&|a| a.reverse_bits()));
+            assert_eq!(x.mul_lo(s | 1).to_array(), each(&|a| a.wrapping_mul(s | 1)));
+            assert_eq!(x.mul_lo(s).to_array(), each(&|a| a.wrapping_mul(s)));
+            let sum = x.wrapping_add(U32x4Avx2::splat(s));
+            assert_eq!(sum.to_array(), each(&|a| a.wrapping_add(s)));
+            assert_eq!((x ^ U32x4Avx2::splat(s)).to_array(), each(&|a| a ^ s));
+            assert_eq!((x & U32x4Avx2::splat(s)).to_array(), each(&|a| a & s));
+            assert_eq!((x | U32x4Avx2::splat(s)).to_array(), each(&|a| a | s));
+            assert_eq!(x.shl::<6>().to_array(), each(&|a| a << 6));
+            assert_eq!(x.shr::<15>().to_array(), each(&|a| a >> 15));
+            let small = x.shr::<8>().to_f32_exact().to_array().map(f32::to_bits);
+            assert_eq!(small, each(&|a| ((a >> 8) as f32).to_bits()));
+        }
+    }
+
+    /// The camera's sample points (the scrambled Sobol points of four pixels' pairs of
+    /// dimensions) are the same bits in the AVX2-era lanes as in the SSE2 ones, for
+    /// many pixels, dimensions and sample indices: what the renderer draws does not
+    /// depend on which form `with_u32x4` picks.
+    #[test]
+    fn sample_points_equal_in_both_lane_forms() {
+        use super::avx::U32x4Avx2;
+        use crate::sampling::sampler::{Dimension4, Sampler};
+        if detect() != Simd::Avx2 {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let bits = |p: crate::sampling::lanes::Points4| {
+            (
+                p.x.to_array().map(f32::to_bits),
+                p.y.to_array().map(f32::to_bits),
+            )
+        };
+        for y in 0..40 {
+            let keys = Sampler::pixel_keys4(7 + y as u64, y, [4 * y, 4 * y + 1, 4 * y + 2, 9], y);
+            for dim in 0..3 {
+                let sse2 = Dimension4::of_pixels(keys, dim);
+                let avx = sse2.to_lanes::<U32x4Avx2>();
+                for i in (0..300).chain([u32::MAX - 1, u32::MAX, 1 << 20]) {
+                    assert_eq!(
+                        bits(avx.points(i)),
+                        bits(sse2.points(i)),
+                        "row {y} dim {dim} sample {i}"
+                    );
+                }
+            }
+        }
     }
 
     /// A mesh's single-ray walks in AVX2 lanes and in [`Pair`]s find the same nearest

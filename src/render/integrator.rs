@@ -17,15 +17,19 @@
 use std::f32::consts::FRAC_1_PI;
 
 use super::RayStats;
-use crate::accel::{Occluder, SceneHit};
+use crate::accel::{Occluder, SceneHit, Visibility};
+use crate::cpu::OnU32x4;
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, RayDiff, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
-use crate::sampling::lanes::Points4;
+use crate::sampling::lanes::{Points4, U32x4};
+use crate::sampling::sampler::SampleSet;
 use crate::sampling::warp::ggx_normal;
 use crate::shading::light::LightSample;
 use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
 use crate::shading::{Footprint, Light, Material};
+use crate::simd::U32Lanes;
+use glam::Vec4;
 
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
@@ -825,41 +829,84 @@ fn direct_area(
         own,
         &mut scratch.shadow_cache[i],
     );
-    let mut sum = Vec3A::ZERO;
-    // Four samples at a time: their points are scrambled side by side and their shadow
-    // rays asked together.
-    for j in (0..n).step_by(4) {
-        let count = (n - j).min(4) as usize;
-        let us = if count == 4 {
-            set.points4(j)
-        } else {
-            Points4::from_points(std::array::from_fn(|k| {
-                set.point((j + k as u32).min(n - 1))
-            }))
-        };
-        let samples: [LightSample; 4] = std::array::from_fn(|k| light.sample(sp.p_out, us.get(k)));
-        let mut cos = [0.0f32; 4];
-        let mut lanes = 0u32;
-        for k in 0..count {
-            if let Some(c) = sp.facing(&samples[k]) {
-                cos[k] = c;
-                lanes |= 1 << k;
-            }
-        }
-        scratch.stats.shadow += u64::from(lanes.count_ones());
-        let rays = samples.each_ref().map(|ls| sp.shadow_ray(ls));
-        let lit = visibility.unoccluded4(&rays, lanes);
-        for k in 0..count {
-            if lit & (1 << k) != 0 {
-                let mut c = lobes.reflected(sp, &samples[k], cos[k]);
-                if let Some(g) = glossy {
-                    c += g.light_sample(sp, &samples[k], n);
+    crate::cpu::with_u32x4(AreaSamples {
+        sp,
+        lobes,
+        glossy,
+        light,
+        set,
+        n,
+        visibility: &mut visibility,
+        stats: &mut scratch.stats,
+    })
+}
+
+/// The loop over an area light's samples in [`direct_area`], as
+/// [`with_u32x4`](crate::cpu::with_u32x4) runs it (the sample set's scrambles in the
+/// CPU's best form of four integer lanes).
+struct AreaSamples<'a, 'g> {
+    sp: &'a ShadingPoint<'a>,
+    lobes: &'a Lobes,
+    glossy: Option<&'a Glossy>,
+    light: &'a Light,
+    set: SampleSet,
+    n: u32,
+    visibility: &'a mut Visibility<'g>,
+    stats: &'a mut RayStats,
+}
+
+impl OnU32x4 for AreaSamples<'_, '_> {
+    type Out = Vec3A;
+
+    #[inline(always)]
+    fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Vec3A {
+        let AreaSamples {
+            sp,
+            lobes,
+            glossy,
+            light,
+            set,
+            n,
+            visibility,
+            stats,
+        } = self;
+        let mut sum = Vec3A::ZERO;
+        // Four samples at a time: their points are scrambled side by side and their
+        // shadow rays asked together.
+        for j in (0..n).step_by(4) {
+            let count = (n - j).min(4) as usize;
+            let us = if count == 4 {
+                set.points4_in::<L>(j)
+            } else {
+                Points4::from_points(std::array::from_fn(|k| {
+                    set.point((j + k as u32).min(n - 1))
+                }))
+            };
+            let samples: [LightSample; 4] =
+                std::array::from_fn(|k| light.sample(sp.p_out, us.get(k)));
+            let mut cos = [0.0f32; 4];
+            let mut lanes = 0u32;
+            for k in 0..count {
+                if let Some(c) = sp.facing(&samples[k]) {
+                    cos[k] = c;
+                    lanes |= 1 << k;
                 }
-                sum += c * visibility.filtered(&rays[k]);
+            }
+            stats.shadow += u64::from(lanes.count_ones());
+            let rays = samples.each_ref().map(|ls| sp.shadow_ray(ls));
+            let lit = visibility.unoccluded4(&rays, lanes);
+            for k in 0..count {
+                if lit & (1 << k) != 0 {
+                    let mut c = lobes.reflected(sp, &samples[k], cos[k]);
+                    if let Some(g) = glossy {
+                        c += g.light_sample(sp, &samples[k], n);
+                    }
+                    sum += c * visibility.filtered(&rays[k]);
+                }
             }
         }
+        sum / n as f32
     }
-    sum / n as f32
 }
 
 /// The specular part of a shading point: the weights of its reflected and refracted rays

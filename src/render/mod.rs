@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use rayon::prelude::*;
 
 use crate::camera::Camera;
+use crate::cpu::OnU32x4;
 use crate::error::{Error, Result};
 use crate::film::{Aovs, Film};
 use crate::frame::FrameSnapshot;
@@ -23,9 +24,10 @@ use crate::math::Ray4;
 use crate::math::{Ray, RayDiff, Vec2, Vec3, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::filter::FilterSampler;
-use crate::sampling::lanes::Points4;
-use crate::sampling::sampler::Dimension4;
+use crate::sampling::lanes::{Points4, U32x4};
+use crate::sampling::sampler::{Dimension, Dimension4};
 use crate::shading::Material;
+use crate::simd::U32Lanes;
 use glam::Vec4;
 pub use stats::RayStats;
 
@@ -541,9 +543,13 @@ fn pixel_samples(
         // A batch of samples' camera rays made in one loop, then traced: the scrambles
         // are long dependency chains, which overlap only when several samples' chains are
         // in flight together.
-        for (b, made) in batch[..count].iter_mut().enumerate() {
-            *made = camera_rays(snap, setup, &dims, first + b as u32);
-        }
+        crate::cpu::with_u32x4(CameraBatch {
+            snap,
+            setup,
+            dims: &dims,
+            first,
+            out: &mut batch[..count],
+        });
         for (b, made) in batch[..count].iter().enumerate() {
             let i = first + b as u32;
             let (rays, weights) = (&made.rays, made.weights);
@@ -601,18 +607,54 @@ fn pixel_samples(
     }
 }
 
-/// The camera's sample dimensions of four pixels, and the pixels' coordinates.
-struct CameraDims {
-    film: Dimension4,
-    lens: Option<Dimension4>,
-    time: Option<Dimension4>,
+/// The camera's sample dimensions of four pixels (in lanes `L`), and the pixels'
+/// coordinates.
+struct CameraDims<L = U32x4> {
+    film: Dimension<L>,
+    lens: Option<Dimension<L>>,
+    time: Option<Dimension<L>>,
     x_px: Vec4,
     y_px: Vec4,
 }
 
+/// The camera rays of a batch of samples of four pixels: samples `first..` into `out`,
+/// as [`crate::cpu::with_u32x4`] runs it (the sampler's scrambles in the CPU's best
+/// form of four integer lanes).
+struct CameraBatch<'a> {
+    snap: &'a FrameSnapshot,
+    setup: &'a CameraSetup<'a>,
+    dims: &'a CameraDims,
+    first: u32,
+    out: &'a mut [CameraRays],
+}
+
+impl OnU32x4 for CameraBatch<'_> {
+    type Out = ();
+
+    #[inline(always)]
+    fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) {
+        let d = self.dims;
+        let dims = CameraDims::<L> {
+            film: d.film.to_lanes(),
+            lens: d.lens.map(Dimension4::to_lanes),
+            time: d.time.map(Dimension4::to_lanes),
+            x_px: d.x_px,
+            y_px: d.y_px,
+        };
+        for (b, made) in self.out.iter_mut().enumerate() {
+            *made = camera_rays(self.snap, self.setup, &dims, self.first + b as u32);
+        }
+    }
+}
+
 /// The camera rays of sample `i` of the four pixels of `dims`.
 #[inline(always)]
-fn camera_rays(snap: &FrameSnapshot, setup: &CameraSetup, dims: &CameraDims, i: u32) -> CameraRays {
+fn camera_rays<L: U32Lanes<Float = Vec4>>(
+    snap: &FrameSnapshot,
+    setup: &CameraSetup,
+    dims: &CameraDims<L>,
+    i: u32,
+) -> CameraRays {
     let film_u = dims.film.points(i);
     let lens_u = dims.lens.map_or(Points4::ZERO, |d| d.points(i));
     let time = match dims.time.map(|d| d.points(i)) {

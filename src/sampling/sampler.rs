@@ -15,6 +15,7 @@
 use super::lanes::{Points4, U32x4};
 use crate::math::Vec2;
 use crate::simd::{F32Lanes, U32Lanes};
+use glam::Vec4;
 
 /// Per-camera-sample random number source; consumes dimensions in call order.
 #[derive(Clone, Copy, Debug)]
@@ -441,9 +442,22 @@ impl Dimension4 {
         Dimension::of_lanes(pixels, dimension)
     }
 
-    /// The point of sample `index` in each pixel's pair: the same values as
+    /// The same seeds in another form of four lanes (one that runs the same kernels in
+    /// other instructions, see [`crate::cpu::with_u32x4`]).
+    #[inline(always)]
+    pub fn to_lanes<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Dimension<L> {
+        Dimension {
+            pair_seed: L::from(self.pair_seed),
+            seed_x: L::from(self.seed_x),
+            seed_y: L::from(self.seed_y),
+        }
+    }
+}
+
+impl<L: U32Lanes<Float = Vec4>> Dimension<L> {
+    /// The point of sample `index` in each of four pixels' pairs: the same values as
     /// [`Dimension::point`].
-    #[inline]
+    #[inline(always)]
     pub fn points(&self, index: u32) -> Points4 {
         let (x, y) = self.point_lanes(index);
         Points4 { x, y }
@@ -488,7 +502,13 @@ impl SampleSet {
     /// together in SIMD lanes.
     #[inline]
     pub fn points4(&self, j: u32) -> Points4 {
-        let (x, y) = self.point_lanes(j, U32x4::new([0, 1, 2, 3]));
+        self.points4_in::<U32x4>(j)
+    }
+
+    /// [`SampleSet::points4`] computed in lanes `L` (see [`crate::cpu::with_u32x4`]).
+    #[inline(always)]
+    pub fn points4_in<L: U32Lanes<Float = Vec4> + From<U32x4>>(&self, j: u32) -> Points4 {
+        let (x, y) = self.point_lanes(j, L::from(U32x4::new([0, 1, 2, 3])));
         Points4 { x, y }
     }
 }
