@@ -5,9 +5,9 @@
 //! the CPU has AVX2, [`Geometry::intersect8`] and [`Geometry::occluded8`] trace eight
 //! rays as one packet whose lanes are 256-bit registers (`Avx`, private to this module),
 //! a mesh's single-ray walks ([`Mesh::intersect`], [`Mesh::occluder`]) test its
-//! eight-wide nodes' boxes in them, and the camera's sample scrambles ([`with_u32x4`])
-//! run in SSE4.1's and SSSE3's integer instructions. Two kinds of `unsafe` make that possible, and both
-//! are sound for the same reason:
+//! eight-wide nodes' boxes in them, and the sampler's scrambles for camera rays and area
+//! lights ([`with_u32x4`]) run in SSE4.1's and SSSE3's integer instructions. Two kinds of
+//! `unsafe` make that possible, and both are sound for the same reason:
 //!
 //! - `intersect8_avx2`, `occluded8_avx2`, `mesh_nearest_from_avx2`,
 //!   `mesh_occluder_from_avx2` and `with_u32x4_avx2` are compiled with
@@ -22,11 +22,11 @@
 //!   inside those functions each is a few instructions. `Avx::load` reads eight floats
 //!   from a slice it has checked holds them. `U32x4Avx2`, four integer lanes that use
 //!   SSE4.1's multiply-low and SSSE3's byte shuffle (both implied by AVX2), is the same
-//!   case: its values are made only by the work `with_u32x4_avx2` runs (the camera's
-//!   sample scrambles) and by the unit tests after the check.
+//!   case: its values are made only by the work `with_u32x4_avx2` runs (the sample
+//!   scrambles of camera rays and area lights) and by the unit tests after the check.
 //!
-//! Code that those four functions instantiate must not hold an `Avx` operation in a
-//! closure bound with `let`: such a closure is compiled without AVX, so the intrinsics
+//! Code that those five functions instantiate must not hold an `Avx` (or `U32x4Avx2`)
+//! operation in a closure bound with `let`: such a closure is compiled without AVX, so the intrinsics
 //! in it may stay calls (unless the closure happens to be inlined first), and the
 //! spills around them cost far more than their instruction count shows (one in the
 //! small-frame packet test slowed eight-ray packets by about a fifth). Use a nested
@@ -175,7 +175,7 @@ pub(crate) fn mesh_occluder_from(
 }
 
 /// Work over four `u32` lanes that [`with_u32x4`] runs in the best form of them the CPU
-/// has (the camera's sample scrambles): `run` is written once, over the lane type `L`,
+/// has (the sample scrambles of camera rays and area lights): `run` is written once, over the lane type `L`,
 /// and gets its lanes from [`U32x4`] values by `L::from`. It must be
 /// `#[inline(always)]`, so that it is compiled inside the AVX2 function that calls it.
 pub trait OnU32x4 {

@@ -10,7 +10,8 @@
 //!
 //! The hashes and scrambles are written once, over [`U32Lanes`]: the sampler uses them
 //! at width 1 (`u32`), the camera's four pixels and a light's four shadow samples at
-//! [`U32x4`], with the same bits per lane.
+//! [`U32x4`] (or, where the CPU has AVX2, at four lanes in SSE4.1's and SSSE3's
+//! instructions, see [`crate::cpu::with_u32x4`]), with the same bits per lane.
 
 use super::lanes::{Points4, U32x4};
 use crate::math::Vec2;
