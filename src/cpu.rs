@@ -5,52 +5,57 @@
 //! the CPU has AVX2, [`Geometry::intersect8`] and [`Geometry::occluded8`] trace eight
 //! rays as one packet whose lanes are 256-bit registers (`Avx`, private to this module),
 //! a mesh's single-ray walks ([`Mesh::intersect`], [`Mesh::occluder`]) test its
-//! eight-wide nodes' boxes in them, and the sampler's scrambles for camera rays and area
-//! lights ([`with_u32x4`]) run in SSE4.1's and SSSE3's integer instructions. Two kinds of
-//! `unsafe` make that possible, and both are sound for the same reason:
+//! eight-wide nodes' boxes in them, and the camera rays of a batch and an area light's
+//! sample loop (`with_u32x4`) run in a function compiled for AVX2, their sampler
+//! scrambles in SSE4.1's and SSSE3's integer instructions. Two kinds of `unsafe` make
+//! that possible, and both are sound for the same reason:
 //!
 //! - `intersect8_avx2`, `occluded8_avx2`, `mesh_nearest_from_avx2`,
 //!   `mesh_occluder_from_avx2` and `with_u32x4_avx2` are compiled with
 //!   `#[target_feature(enable = "avx2")]`, so Rust makes calling them `unsafe`: AVX2
 //!   instructions on a CPU without AVX2 are undefined behaviour. They are called only
-//!   after `is_x86_feature_detected!("avx2")` said yes.
+//!   after `is_x86_feature_detected!` said yes (to AVX2, SSE4.1 and SSSE3).
 //! - `Avx`'s operations call AVX intrinsics from functions that are not themselves
 //!   compiled for AVX (trait methods cannot be), so each call is `unsafe`. `Avx` is
-//!   private to this module, and in it `Avx` values are made only by the walks that
-//!   those four functions instantiate with it (and by the unit tests, after the same
-//!   check), which run only on CPUs with AVX2. Its methods are `#[inline(always)]`, so
-//!   inside those functions each is a few instructions. `Avx::load` reads eight floats
-//!   from a slice it has checked holds them. `U32x4Avx2`, four integer lanes that use
-//!   SSE4.1's multiply-low and SSSE3's byte shuffle (both implied by AVX2), is the same
-//!   case: its values are made only by the work `with_u32x4_avx2` runs (the sample
-//!   scrambles of camera rays and area lights) and by the unit tests after the check.
+//!   private to this module, and in it code at `Avx` is instantiated only by the four
+//!   walks above (`intersect8_avx2` to `mesh_occluder_from_avx2`) and by the unit
+//!   tests after the same check, so it runs only on CPUs with AVX2. Its methods are
+//!   `#[inline(always)]`, so inside those functions each is a few instructions.
+//!   `Avx::load` reads eight floats from a slice it has checked holds them.
+//!   `U32x4Avx2`, four integer lanes that use SSE4.1's multiply-low and SSSE3's byte
+//!   shuffle, is the same case: code at `U32x4Avx2` is instantiated only by
+//!   `with_u32x4_avx2` (which runs a job's `run::<U32x4Avx2>`) and by the unit tests,
+//!   and `detect` reports AVX2 only where SSE4.1 and SSSE3 are there too.
 //!
 //! Code that those five functions instantiate must not hold an `Avx` (or `U32x4Avx2`)
-//! operation in a closure bound with `let`: such a closure is compiled without AVX, so the intrinsics
-//! in it may stay calls (unless the closure happens to be inlined first), and the
-//! spills around them cost far more than their instruction count shows (one in the
-//! small-frame packet test slowed eight-ray packets by about a fifth). Use a nested
-//! `#[inline(always)]` function, or a closure passed straight as an argument with
-//! `#[inline(always)]` on it. `benches/peers/embree/run.sh` checks the release binary
-//! for out-of-line AVX intrinsics.
+//! operation in a closure bound with `let`: such a closure is compiled without AVX, so
+//! the intrinsics in it may stay calls (unless the closure happens to be inlined
+//! first), and the spills around them cost far more than their instruction count shows
+//! (one in the small-frame packet test slowed eight-ray packets by about a fifth). Use
+//! a nested `#[inline(always)]` function, a `match`, or a closure passed straight as an
+//! argument with `#[inline(always)]` on it. `benches/peers/embree/run.sh` checks the
+//! release binary for out-of-line AVX, SSE4.1 and SSSE3 intrinsics.
 //!
 //! Every operation is the exact IEEE operation the four-lane code does per lane (no
 //! fused multiply-adds), so the AVX2 packets, the portable packets of four and single
 //! rays find the same distances bit for bit, and a mesh's walk in AVX2 lanes visits the
-//! nodes the portable walk does, in the same order. `KINESCOPE_SIMD=portable` in the
-//! environment turns the AVX2 version off (for comparisons); the tests run both.
+//! nodes the portable walk does, in the same order. The integer lanes are exact. The
+//! float code of `with_u32x4`'s jobs (camera rays, light samples, shading of an area
+//! light's samples) is compiled for AVX2 too, and gives the same bits: AVX2 does not
+//! enable FMA, and Rust never fuses a multiply and an add on its own.
+//! `KINESCOPE_SIMD=portable` in the environment turns the AVX2 version off (for
+//! comparisons); the tests run both.
 #![allow(unsafe_code)]
 
 use std::sync::OnceLock;
 
-use glam::Vec3A;
+use glam::{Vec3A, Vec4};
 
 use crate::accel::{Geometry, SceneHit};
 use crate::geometry::Mesh;
 use crate::math::Ray;
 use crate::sampling::lanes::U32x4;
 use crate::simd::{Pair, U32Lanes};
-use glam::Vec4;
 
 /// The packet width the CPU offers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -84,7 +89,9 @@ pub fn simd() -> Simd {
 
 #[cfg(target_arch = "x86_64")]
 fn detect() -> Simd {
-    if std::arch::is_x86_feature_detected!("avx2") {
+    use std::arch::is_x86_feature_detected as has;
+    // AVX2 implies SSE4.1 and SSSE3 (which `with_u32x4`'s lanes use); checked anyway.
+    if has!("avx2") && has!("sse4.1") && has!("ssse3") {
         Simd::Avx2
     } else {
         Simd::Portable
@@ -175,10 +182,11 @@ pub(crate) fn mesh_occluder_from(
 }
 
 /// Work over four `u32` lanes that [`with_u32x4`] runs in the best form of them the CPU
-/// has (the sample scrambles of camera rays and area lights): `run` is written once, over the lane type `L`,
-/// and gets its lanes from [`U32x4`] values by `L::from`. It must be
-/// `#[inline(always)]`, so that it is compiled inside the AVX2 function that calls it.
-pub trait OnU32x4 {
+/// has (the camera rays of a batch, an area light's sample loop): `run` is written once,
+/// over the lane type `L`, and gets its lanes from [`U32x4`] values by `L::from`. It
+/// must be `#[inline(always)]`, so that it is compiled inside the AVX2 function that
+/// calls it.
+pub(crate) trait OnU32x4 {
     /// What the work returns.
     type Out;
 
@@ -186,12 +194,12 @@ pub trait OnU32x4 {
     fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Self::Out;
 }
 
-/// Runs `job` with four `u32` lanes in SSE4.1's and SSSE3's instructions (a multiply-low
-/// and a byte shuffle, which SSE2 spells in five to fifteen instructions) where [`simd`]
-/// says AVX2 (which implies both), else in [`U32x4`]'s SSE2 form. Integer arithmetic is
-/// exact, so both give the same bits.
+/// Runs `job` in a function compiled for AVX2, with four `u32` lanes in SSE4.1's and
+/// SSSE3's instructions (a multiply-low and a byte shuffle, for which SSE2 needs about
+/// six and twenty instructions), where [`simd`] says AVX2; else with [`U32x4`]'s SSE2
+/// form. Integer arithmetic is exact, so both give the same bits.
 #[inline]
-pub fn with_u32x4<J: OnU32x4>(job: J) -> J::Out {
+pub(crate) fn with_u32x4<J: OnU32x4>(job: J) -> J::Out {
     #[cfg(target_arch = "x86_64")]
     if simd() == Simd::Avx2 {
         // SAFETY: `simd` says AVX2 only where `detect` found it on this CPU.
@@ -242,8 +250,8 @@ mod avx {
     use glam::Vec4;
     use std::arch::x86_64::*;
 
-    /// Eight `f32` lanes in one AVX register. Made and used only inside
-    /// `intersect8_avx2` and `occluded8_avx2` (see the module's safety note).
+    /// Eight `f32` lanes in one AVX register. Made and used only inside the four AVX2
+    /// walks (see the module's safety note).
     #[derive(Clone, Copy, Debug)]
     pub(super) struct Avx(__m256);
 
@@ -263,8 +271,9 @@ mod avx {
     }
 
     /// Four `u32` lanes in an SSE register, operated on with SSE4.1's multiply-low and
-    /// SSSE3's byte shuffle as well as SSE2 (AVX2 implies both). Made and used only
-    /// inside `with_u32x4_avx2` (and the unit tests, after the same check).
+    /// SSSE3's byte shuffle as well as SSE2 (no AVX2 instruction: the name says where
+    /// it runs). Made and used only inside `with_u32x4_avx2` (and the unit tests, after
+    /// the same check).
     #[derive(Clone, Copy, Debug)]
     pub(super) struct U32x4Avx2(__m128i);
 
@@ -651,6 +660,54 @@ mod tests {
                         bits(sse2.points(i)),
                         "row {y} dim {dim} sample {i}"
                     );
+                }
+            }
+        }
+    }
+
+    /// An area light's sample sets (blocks of a power of two and shuffled sets of other
+    /// counts) give the same points in the AVX2-era lanes as in the SSE2 ones and as one
+    /// point at a time, and a job run through `with_u32x4_avx2` returns what it returns
+    /// at the SSE2 lanes.
+    #[test]
+    fn sample_sets_and_jobs_equal_in_both_lane_forms() {
+        use super::avx::U32x4Avx2;
+        use crate::sampling::lanes::Points4;
+        use crate::sampling::sampler::{Dimension, SampleSet};
+        if detect() != Simd::Avx2 {
+            eprintln!("no AVX2 on this CPU: nothing to compare");
+            return;
+        }
+        let bits = |p: Points4| {
+            (
+                p.x.to_array().map(f32::to_bits),
+                p.y.to_array().map(f32::to_bits),
+            )
+        };
+        struct Points(SampleSet, u32);
+        impl OnU32x4 for Points {
+            type Out = Points4;
+            #[inline(always)]
+            fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Points4 {
+                self.0.points4_in::<L>(self.1)
+            }
+        }
+        for seed in 0..30u32 {
+            for count in [4, 12, 64, 9, 7, 256] {
+                for index in [0, 1, 5, 63, 1000] {
+                    let set = Dimension::new(seed.wrapping_mul(0x9e37_79b9), 4).set(index, count);
+                    for j in (0..count.saturating_sub(3)).step_by(4) {
+                        let sse2 = set.points4(j);
+                        let avx = set.points4_in::<U32x4Avx2>(j);
+                        assert_eq!(bits(avx), bits(sse2), "seed {seed} count {count} j {j}");
+                        for k in 0..4 {
+                            let one = set.point(j + k as u32).to_array().map(f32::to_bits);
+                            assert_eq!(sse2.get(k).to_array().map(f32::to_bits), one);
+                        }
+                        // SAFETY: `detect` found AVX2.
+                        let job = unsafe { with_u32x4_avx2(Points(set, j)) };
+                        assert_eq!(bits(job), bits(Points(set, j).run::<U32x4>()));
+                    }
                 }
             }
         }

@@ -656,9 +656,13 @@ fn camera_rays<L: U32Lanes<Float = Vec4>>(
     i: u32,
 ) -> CameraRays {
     let film_u = dims.film.points(i);
-    let lens_u = dims.lens.map_or(Points4::ZERO, |d| d.points(i));
-    let time = match dims.time.map(|d| d.points(i)) {
-        Some(u) => Vec4::splat(setup.time_open) + Vec4::splat(setup.shutter) * u.x,
+    // `match`, not closures: this runs in `with_u32x4`'s AVX2 function (see `cpu.rs`).
+    let lens_u = match &dims.lens {
+        Some(d) => d.points(i),
+        None => Points4::ZERO,
+    };
+    let time = match &dims.time {
+        Some(d) => Vec4::splat(setup.time_open) + Vec4::splat(setup.shutter) * d.points(i).x,
         None => Vec4::splat(setup.time_open),
     };
     let (film_x, film_y, weights) = match setup.filter {

@@ -1,5 +1,7 @@
 //! Four 32-bit integer lanes for the sampler's scrambles: SSE2 registers on x86-64 (the
-//! baseline, so no runtime dispatch), plain arrays elsewhere. The compiler does not
+//! baseline; where the CPU has AVX2 the renderer's camera and area-light loops use
+//! `cpu.rs`'s SSE4.1 and SSSE3 form instead, see `cpu::with_u32x4`), plain
+//! arrays elsewhere. The compiler does not
 //! vectorise these hashes on its own (SSE2 has no 32-bit multiply-low, and its cost model
 //! prefers four scalar multiplies), but the bit reversals around them are four times
 //! cheaper in lanes, and they dominate. Every operation is exact integer arithmetic, so

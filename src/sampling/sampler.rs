@@ -11,7 +11,7 @@
 //! The hashes and scrambles are written once, over [`U32Lanes`]: the sampler uses them
 //! at width 1 (`u32`), the camera's four pixels and a light's four shadow samples at
 //! [`U32x4`] (or, where the CPU has AVX2, at four lanes in SSE4.1's and SSSE3's
-//! instructions, see [`crate::cpu::with_u32x4`]), with the same bits per lane.
+//! instructions, see `cpu::with_u32x4`), with the same bits per lane.
 
 use super::lanes::{Points4, U32x4};
 use crate::math::Vec2;
@@ -444,9 +444,9 @@ impl Dimension4 {
     }
 
     /// The same seeds in another form of four lanes (one that runs the same kernels in
-    /// other instructions, see [`crate::cpu::with_u32x4`]).
+    /// other instructions, see `cpu::with_u32x4`).
     #[inline(always)]
-    pub fn to_lanes<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Dimension<L> {
+    pub(crate) fn to_lanes<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Dimension<L> {
         Dimension {
             pair_seed: L::from(self.pair_seed),
             seed_x: L::from(self.seed_x),
@@ -506,9 +506,9 @@ impl SampleSet {
         self.points4_in::<U32x4>(j)
     }
 
-    /// [`SampleSet::points4`] computed in lanes `L` (see [`crate::cpu::with_u32x4`]).
+    /// [`SampleSet::points4`] computed in lanes `L` (see `cpu::with_u32x4`).
     #[inline(always)]
-    pub fn points4_in<L: U32Lanes<Float = Vec4> + From<U32x4>>(&self, j: u32) -> Points4 {
+    pub(crate) fn points4_in<L: U32Lanes<Float = Vec4> + From<U32x4>>(&self, j: u32) -> Points4 {
         let (x, y) = self.point_lanes(j, L::from(U32x4::new([0, 1, 2, 3])));
         Points4 { x, y }
     }

@@ -84,3 +84,50 @@ fn a_cancelled_render_stops_and_says_so() {
     assert!(matches!(r, Err(kinescope::Error::Cancelled)), "{r:?}");
     assert!(done.load(Ordering::Relaxed) < kinescope::render::tile_count(64, 36) as usize);
 }
+
+/// The real binary renders the same bytes with its AVX2 paths (where the CPU has them:
+/// eight-wide walks, the sampler's SSE4.1 and SSSE3 lanes for camera rays and area
+/// lights) as with `KINESCOPE_SIMD=portable`, on scenes with a lens, area lights, motion
+/// blur, meshes and glass: their float films and layers, bit for bit.
+#[test]
+fn avx2_and_portable_paths_render_the_same_bytes() {
+    let scenes = env!("CARGO_MANIFEST_DIR").to_string() + "/scenes/";
+    let tmp = tempfile::tempdir().unwrap();
+    for name in [
+        "depth_of_field",
+        "soft_shadows",
+        "motion_blur",
+        "showcase",
+        "focal_balls",
+    ] {
+        let scene = format!("{scenes}{name}.ron");
+        let render = |simd: Option<&str>| {
+            let out = tmp
+                .path()
+                .join(format!("{name}-{}", simd.unwrap_or("best")));
+            let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_kinescope"));
+            c.args([
+                "render", &scene, "--width", "48", "--height", "32", "--spp", "4",
+            ])
+            // Linear 32-bit float EXR: every bit of the film, not 8-bit sRGB.
+            .args(["--frame", "0", "--format", "exr", "--exr-float"])
+            .args(["--quiet", "--out"])
+            .arg(&out)
+            .env_remove("KINESCOPE_SIMD");
+            if let Some(v) = simd {
+                c.env("KINESCOPE_SIMD", v);
+            }
+            let o = c.output().expect("run kinescope");
+            assert!(
+                o.status.success(),
+                "{name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            std::fs::read(out.join("frame_0000.exr")).expect("the frame")
+        };
+        let best = render(None);
+        let portable = render(Some("portable"));
+        assert!(best.len() > 100, "{name}: an EXR");
+        assert!(best == portable, "{name}: AVX2 and portable frames differ");
+    }
+}
