@@ -49,13 +49,13 @@
 
 use std::sync::OnceLock;
 
-use glam::{Vec3A, Vec4};
+use glam::Vec3A;
 
 use crate::accel::{Geometry, SceneHit};
 use crate::geometry::Mesh;
 use crate::math::Ray;
-use crate::sampling::lanes::U32x4;
-use crate::simd::{Pair, U32Lanes};
+use crate::sampling::lanes::{Lanes4, U32x4};
+use crate::simd::Pair;
 
 /// The packet width the CPU offers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -191,7 +191,7 @@ pub(crate) trait OnU32x4 {
     type Out;
 
     /// Does the work with lanes of type `L`.
-    fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Self::Out;
+    fn run<L: Lanes4>(self) -> Self::Out;
 }
 
 /// Runs `job` in a function compiled for AVX2, with four `u32` lanes in SSE4.1's and
@@ -483,7 +483,7 @@ mod tests {
     use super::avx::Avx;
     use super::*;
     use crate::geometry::LocalHit;
-    use crate::simd::Wide;
+    use crate::simd::{U32Lanes, Wide};
     use glam::Vec4;
 
     /// Every lane operation of the AVX2 lanes gives, lane by lane, the bits of the
@@ -688,7 +688,7 @@ mod tests {
         impl OnU32x4 for Points {
             type Out = Points4;
             #[inline(always)]
-            fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Points4 {
+            fn run<L: Lanes4>(self) -> Points4 {
                 self.0.points4_in::<L>(self.1)
             }
         }

@@ -22,14 +22,12 @@ use crate::cpu::OnU32x4;
 use crate::frame::FrameSnapshot;
 use crate::math::{Ray, RayDiff, Vec2, Vec3A, offset_ray_origin};
 use crate::sampling::Sampler;
-use crate::sampling::lanes::{Points4, U32x4};
+use crate::sampling::lanes::{Lanes4, Points4};
 use crate::sampling::sampler::SampleSet;
 use crate::sampling::warp::ggx_normal;
 use crate::shading::light::LightSample;
 use crate::shading::material::{BumpFrame, fresnel_dielectric, reflect, refract};
 use crate::shading::{Footprint, Light, Material};
-use crate::simd::U32Lanes;
-use glam::Vec4;
 
 /// Per-tile mutable state: created once per tile, never per ray.
 pub struct Scratch {
@@ -859,7 +857,7 @@ impl OnU32x4 for AreaSamples<'_, '_> {
     type Out = Vec3A;
 
     #[inline(always)]
-    fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Vec3A {
+    fn run<L: Lanes4>(self) -> Vec3A {
         let AreaSamples {
             sp,
             lobes,

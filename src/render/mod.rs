@@ -24,7 +24,7 @@ use crate::math::Ray4;
 use crate::math::{Ray, RayDiff, Vec2, Vec3, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::filter::FilterSampler;
-use crate::sampling::lanes::{Points4, U32x4};
+use crate::sampling::lanes::{Lanes4, Points4, U32x4};
 use crate::sampling::sampler::{Dimension, Dimension4};
 use crate::shading::Material;
 use crate::simd::U32Lanes;
@@ -632,7 +632,7 @@ impl OnU32x4 for CameraBatch<'_> {
     type Out = ();
 
     #[inline(always)]
-    fn run<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) {
+    fn run<L: Lanes4>(self) {
         let d = self.dims;
         let dims = CameraDims::<L> {
             film: d.film.to_lanes(),

@@ -220,6 +220,13 @@ pub use imp::U32x4;
 #[cfg(not(target_arch = "x86_64"))]
 pub use portable::U32x4;
 
+/// Four `u32` lanes in any form that runs the sampler's kernels and takes its lanes
+/// from [`U32x4`]: [`U32x4`] itself, or `cpu.rs`'s SSE4.1 and SSSE3 form (see
+/// `cpu::with_u32x4`).
+pub trait Lanes4: crate::simd::U32Lanes<Float = Vec4> + From<U32x4> {}
+
+impl<L: crate::simd::U32Lanes<Float = Vec4> + From<U32x4>> Lanes4 for L {}
+
 /// Four points in `[0, 1)²`, lanes as points: `x[k], y[k]` is point `k`.
 #[derive(Clone, Copy, Debug)]
 pub struct Points4 {

@@ -13,7 +13,7 @@
 //! [`U32x4`] (or, where the CPU has AVX2, at four lanes in SSE4.1's and SSSE3's
 //! instructions, see `cpu::with_u32x4`), with the same bits per lane.
 
-use super::lanes::{Points4, U32x4};
+use super::lanes::{Lanes4, Points4, U32x4};
 use crate::math::Vec2;
 use crate::simd::{F32Lanes, U32Lanes};
 use glam::Vec4;
@@ -446,7 +446,7 @@ impl Dimension4 {
     /// The same seeds in another form of four lanes (one that runs the same kernels in
     /// other instructions, see `cpu::with_u32x4`).
     #[inline(always)]
-    pub(crate) fn to_lanes<L: U32Lanes<Float = Vec4> + From<U32x4>>(self) -> Dimension<L> {
+    pub(crate) fn to_lanes<L: Lanes4>(self) -> Dimension<L> {
         Dimension {
             pair_seed: L::from(self.pair_seed),
             seed_x: L::from(self.seed_x),
@@ -508,7 +508,7 @@ impl SampleSet {
 
     /// [`SampleSet::points4`] computed in lanes `L` (see `cpu::with_u32x4`).
     #[inline(always)]
-    pub(crate) fn points4_in<L: U32Lanes<Float = Vec4> + From<U32x4>>(&self, j: u32) -> Points4 {
+    pub(crate) fn points4_in<L: Lanes4>(&self, j: u32) -> Points4 {
         let (x, y) = self.point_lanes(j, L::from(U32x4::new([0, 1, 2, 3])));
         Points4 { x, y }
     }
