@@ -267,6 +267,13 @@ pub fn floor(x: f32) -> f32 {
     if t > x { t - 1.0 } else { t }
 }
 
+/// [`floor`] of each lane, the same bits lane by lane, in a few SSE2 instructions for
+/// all four (glam's floor, which would turn `-0.0` into `0.0`, with zeros kept).
+#[inline]
+pub fn floor4(x: Vec4) -> Vec4 {
+    Vec4::select(x.cmpeq(Vec4::ZERO), x, x.floor())
+}
+
 /// `(sin x, cos x)` from polynomials (Cephes' single-precision minimax coefficients)
 /// after a three-part reduction by π/2: within 3e-7 of the true values for |x| ≤ 100
 /// (samplers pass angles in [-π, 2π]; within 1e-6 out to ±10⁴, for textures).
@@ -335,6 +342,43 @@ mod sin_cos_tests {
             -1e-30,
         ] {
             assert_eq!(super::floor(v).to_bits(), v.floor().to_bits(), "{v}");
+        }
+    }
+
+    #[test]
+    fn floor4_is_floor_in_every_lane() {
+        let check = |v: [f32; 4]| {
+            let got = super::floor4(super::Vec4::from_array(v)).to_array();
+            for (g, x) in got.iter().zip(v) {
+                // The same bits, NaNs included (both give back the NaN).
+                assert_eq!(g.to_bits(), super::floor(x).to_bits(), "{x}");
+            }
+        };
+        let mut x = 7u32;
+        for _ in 0..250_000 {
+            let mut v = [0.0f32; 4];
+            for lane in &mut v {
+                x = crate::sampling::sampler::hash(x);
+                *lane = f32::from_bits(x);
+            }
+            check(v);
+        }
+        let edges = [
+            0.5f32,
+            -0.5,
+            -0.0,
+            0.0,
+            -1e-30,
+            8_388_607.5,
+            -8_388_607.5,
+            8_388_608.0,
+            -2_147_483_904.0,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        for w in edges.windows(4) {
+            check([w[0], w[1], w[2], w[3]]);
         }
     }
 

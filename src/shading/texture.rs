@@ -5,7 +5,7 @@ use std::sync::Arc;
 
 use super::image::{Image, Wrap};
 use super::noise::{fbm, turbulence};
-use crate::math::{Vec2, Vec3A, floor};
+use crate::math::{Vec2, Vec3A, Vec4, floor, floor4};
 
 /// A placement of an image in uv space: `uv' = uv * scale + offset`.
 #[derive(Clone, Debug, PartialEq)]
@@ -63,19 +63,13 @@ impl Footprint {
     };
 }
 
-/// `∫₀ˣ odd(t) dt` for the square wave `odd(t) = floor(t) mod 2` (1 on odd cells).
+/// `∫₀ˣ odd(t) dt` for the square wave `odd(t) = floor(t) mod 2` (1 on odd cells), in
+/// each lane.
 #[inline]
-fn odd_integral(x: f32) -> f32 {
+fn odd_integral4(x: Vec4) -> Vec4 {
     let half = x * 0.5;
-    let f = floor(half);
-    f + 2.0 * (half - f - 0.5).max(0.0)
-}
-
-/// The share of odd cells of a square wave of period 2 over `[x - r, x + r]`: its box
-/// filtered value (r > 0).
-#[inline]
-fn odd_share(x: f32, r: f32) -> f32 {
-    ((odd_integral(x + r) - odd_integral(x - r)) / (2.0 * r)).clamp(0.0, 1.0)
+    let f = floor4(half);
+    f + 2.0 * (half - f - 0.5).max(Vec4::ZERO)
 }
 
 /// A colour texture.
@@ -144,21 +138,35 @@ impl Texture {
         match self {
             Texture::Checker { even, odd, size } => {
                 let s = (uv + fp.shift) / *size;
-                // Half the extent per axis of the footprint's parallelogram.
+                // Half the extent per axis of the footprint's parallelogram; an axis
+                // without one (zero or not a number) is point sampled.
                 let r = ((fp.duv_dx.abs() + fp.duv_dy.abs()) / *size) * 0.5;
-                let cell = |x: f32, r: f32| r.is_nan() || r <= 0.0 || floor(x - r) == floor(x + r);
-                if cell(s.x, r.x) && cell(s.y, r.y) {
-                    return self.eval(uv + fp.shift, p);
+                let r = Vec2::new(
+                    if r.x > 0.0 { r.x } else { 0.0 },
+                    if r.y > 0.0 { r.y } else { 0.0 },
+                );
+                // The footprint's ends on both axes, floored in one go: `x - 0` is `x`,
+                // and where the ends share a square so does every point between them.
+                let ends = Vec4::new(s.x - r.x, s.x + r.x, s.y - r.y, s.y + r.y);
+                let f = floor4(ends).to_array();
+                if (r.x == 0.0 || f[0] == f[1]) && (r.y == 0.0 || f[2] == f[3]) {
+                    // Inside one square: its colour ([`Texture::eval`]'s parity).
+                    return if (f[0] as i64 ^ f[2] as i64) & 1 == 0 {
+                        *even
+                    } else {
+                        *odd
+                    };
                 }
                 // An odd square is odd in exactly one of its coordinates.
-                let share1 = |x: f32, r: f32| {
+                let oi = odd_integral4(ends).to_array();
+                let share1 = |lo: usize, r: f32| {
                     if r > 0.0 {
-                        odd_share(x, r)
+                        ((oi[lo + 1] - oi[lo]) / (2.0 * r)).clamp(0.0, 1.0)
                     } else {
-                        (floor(x) as i64 & 1) as f32
+                        (f[lo] as i64 & 1) as f32
                     }
                 };
-                let (a, b) = (share1(s.x, r.x), share1(s.y, r.y));
+                let (a, b) = (share1(0, r.x), share1(2, r.y));
                 let share = a + b - 2.0 * a * b;
                 even.lerp(*odd, share)
             }
@@ -249,6 +257,13 @@ mod tests {
         assert!((over(Vec2::new(1.0, 0.5), Vec2::X * 0.4, Vec2::Y * 0.2) - 0.5).abs() < 1e-6);
         // A quarter over the edge: [0.9, 1.3] is 1/4 even.
         assert!((over(Vec2::new(1.1, 0.5), Vec2::X * 0.4, Vec2::Y * 0.2) - 0.25).abs() < 1e-5);
+        // An axis without extent (zero, or not a number) is point sampled on its own.
+        for dy in [Vec2::ZERO, Vec2::new(0.0, f32::NAN)] {
+            let v = over(Vec2::new(1.1, 0.5), Vec2::X * 0.4, dy);
+            assert!((v - 0.25).abs() < 1e-5, "{dy}: {v}");
+            let v = over(Vec2::new(1.1, 1.5), Vec2::X * 0.4, dy);
+            assert!((v - 0.75).abs() < 1e-5, "{dy}: {v}");
+        }
         // Over a corner the four squares share equally.
         assert!((over(Vec2::new(1.0, 1.0), Vec2::X * 0.4, Vec2::Y * 0.4) - 0.5).abs() < 1e-6);
         // A box of whole periods is the mean, however it is placed; far out too.
