@@ -196,19 +196,55 @@ pub fn bvh_ray(origin: Vec3A, dir: Vec3A, t_max: f32) -> obvhs::ray::Ray {
 /// Ray Tracing Gems, 2019.)
 #[inline]
 pub fn offset_ray_origin(p: Vec3A, n: Vec3A) -> Vec3A {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
+    #[cfg(target_arch = "x86_64")]
+    if let Some(q) = offset_lanes(p, n) {
+        return q;
+    }
+    offset_scalar(p, n)
+}
+
+const OFFSET_ORIGIN: f32 = 1.0 / 32.0;
+const OFFSET_FLOAT_SCALE: f32 = 1.0 / 65536.0;
+const OFFSET_INT_SCALE: f32 = 256.0;
+
+/// [`offset_ray_origin`] one coordinate at a time.
+#[inline]
+fn offset_scalar(p: Vec3A, n: Vec3A) -> Vec3A {
     let offset = |p: f32, n: f32| -> f32 {
-        if p.abs() < ORIGIN {
-            p + FLOAT_SCALE * n
+        if p.abs() < OFFSET_ORIGIN {
+            p + OFFSET_FLOAT_SCALE * n
         } else {
-            let of_i = (INT_SCALE * n) as i32;
-            let of_i = if p < 0.0 { -of_i } else { of_i };
+            let of_i = (OFFSET_INT_SCALE * n) as i32;
+            let of_i = if p < 0.0 { of_i.wrapping_neg() } else { of_i };
             f32::from_bits((p.to_bits() as i32).wrapping_add(of_i) as u32)
         }
     };
     Vec3A::new(offset(p.x, n.x), offset(p.y, n.y), offset(p.z, n.z))
+}
+
+/// [`offset_scalar`] in SSE2 lanes, the same bits per coordinate, or `None` where a scaled
+/// normal component is out of `i32`'s range or not a number (`as` saturates those, the
+/// lanes' truncation does not).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn offset_lanes(p: Vec3A, n: Vec3A) -> Option<Vec3A> {
+    use safe_arch::*;
+    let scaled = n * OFFSET_INT_SCALE;
+    if scaled.abs().cmplt(Vec3A::splat(2_147_483_648.0)).bitmask() != 0b111 {
+        return None;
+    }
+    let of_i = truncate_m128_to_m128i(m128(scaled.into()));
+    let negative = cast_to_m128i_from_m128(m128(p.cmplt(Vec3A::ZERO).into()));
+    // `-of_i` where p < 0: (x ^ m) - m negates the lanes whose mask m is all ones.
+    let of_i = sub_i32_m128i(bitxor_m128i(of_i, negative), negative);
+    let bits = add_i32_m128i(cast_to_m128i_from_m128(m128(p.into())), of_i);
+    let far = Vec3A::from(cast_to_m128_from_m128i(bits).0);
+    let near = p + OFFSET_FLOAT_SCALE * n;
+    Some(Vec3A::select(
+        p.abs().cmplt(Vec3A::splat(OFFSET_ORIGIN)),
+        near,
+        far,
+    ))
 }
 
 /// A right-handed orthonormal basis `(t, b)` completing the unit vector `n`
@@ -343,6 +379,48 @@ mod sin_cos_tests {
         ] {
             assert_eq!(super::floor(v).to_bits(), v.floor().to_bits(), "{v}");
         }
+    }
+
+    #[test]
+    fn offset_origins_are_the_same_bits_in_lanes() {
+        use super::Vec3A;
+        let mut x = 11u32;
+        let mut next = || {
+            x = crate::sampling::sampler::hash(x);
+            x
+        };
+        let mut lanes = 0;
+        for i in 0..200_000 {
+            // Points of every magnitude and sign (and every bit pattern, now and then);
+            // unit normals, and now and then any bits.
+            let mut coord = || {
+                let b = next();
+                if i % 7 == 0 {
+                    f32::from_bits(b)
+                } else {
+                    (b as i32 as f32) * 2f32.powi((b % 40) as i32 - 45)
+                }
+            };
+            let p = Vec3A::new(coord(), coord(), coord());
+            let n = if i % 5 == 0 {
+                Vec3A::new(
+                    f32::from_bits(next()),
+                    f32::from_bits(next()),
+                    f32::from_bits(next()),
+                )
+            } else {
+                Vec3A::new(coord(), coord(), coord()).normalize_or_zero()
+            };
+            let want = super::offset_scalar(p, n).to_array().map(f32::to_bits);
+            if let Some(got) = super::offset_lanes(p, n) {
+                lanes += 1;
+                assert_eq!(got.to_array().map(f32::to_bits), want, "{p} {n}");
+            }
+            let got = super::offset_ray_origin(p, n).to_array().map(f32::to_bits);
+            assert_eq!(got, want, "{p} {n}");
+        }
+        // The lanes took every case but most of the normals of random bits (a fifth).
+        assert!(lanes > 160_000, "{lanes}");
     }
 
     #[test]

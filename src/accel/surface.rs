@@ -45,7 +45,7 @@ impl Geometry {
     /// The world-space surface at a hit of `r`; without `detail`, texture coordinates and
     /// their derivatives may be left at zero where they cost extra (for materials that
     /// read neither, see [`Material::reads_uv`](crate::shading::Material::reads_uv)).
-    #[inline]
+    #[inline(always)]
     pub fn surface_for(&self, r: &Ray, hit: &SceneHit, detail: bool) -> Surface {
         /// The object-space surface with the matrices of the primitive at the ray's time.
         struct At<'a>(&'a Ray, &'a SceneHit, bool);
