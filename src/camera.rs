@@ -177,7 +177,8 @@ impl Camera {
     /// samples and times at once, lanes as rays: the same kernel at four lanes, so the
     /// same rays bit for bit, in a quarter of the instructions. Also returns them as a
     /// packet for [`Geometry::intersect4_packet`](crate::accel::Geometry::intersect4_packet).
-    #[inline]
+    /// Inlined into the camera batch, which writes the rays in place.
+    #[inline(always)]
     pub fn generate_rays4(
         &self,
         film_x: Vec4,

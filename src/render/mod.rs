@@ -730,7 +730,15 @@ fn camera_diff(
     scale: f32,
 ) -> RayDiff {
     let t = made.time[k];
-    let camera = setup.still.unwrap_or_else(|| snap.camera.at(t));
+    // By reference: a camera is a dozen vectors.
+    let moved;
+    let camera = match &setup.still {
+        Some(c) => c,
+        None => {
+            moved = snap.camera.at(t);
+            &moved
+        }
+    };
     let film = Vec2::new(made.film_x[k], made.film_y[k]);
     let step = Vec2::new(setup.inv.x * scale, setup.inv.y * scale);
     let ray = &made.rays[k];
