@@ -20,7 +20,7 @@ use super::RayStats;
 use crate::accel::{Occluder, SceneHit, Visibility};
 use crate::cpu::OnU32x4;
 use crate::frame::FrameSnapshot;
-use crate::math::{Ray, RayDiff, Vec2, Vec3A, offset_ray_origin};
+use crate::math::{Ray, RayDiff, Vec2, Vec3A, Vec4, offset_ray_origin};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::{Lanes4, Points4};
 use crate::sampling::sampler::SampleSet;
@@ -301,19 +301,27 @@ impl<'a> ShadingPoint<'a> {
 fn surface_diff(s: &crate::accel::Surface, n_s: Vec3A, d: &RayDiff) -> SurfaceDiff {
     let n = s.n_geom;
     let plane = n.dot(s.p);
-    let meet = |o: Vec3A, dir: Vec3A| {
-        let t = (plane - n.dot(o)) / n.dot(dir);
+    // Both neighbours' distances to the plane in one division.
+    let t = Vec4::new(
+        plane - n.dot(d.rx_origin),
+        plane - n.dot(d.ry_origin),
+        1.0,
+        1.0,
+    ) / Vec4::new(n.dot(d.rx_dir), n.dot(d.ry_dir), 1.0, 1.0);
+    let meet = |o: Vec3A, dir: Vec3A, t: f32| {
         let q = o + dir * t - s.p;
         // Parallel to the plane (a grazing neighbour): no usable difference.
         if q.is_finite() { q } else { Vec3A::ZERO }
     };
-    let dpdx = meet(d.rx_origin, d.rx_dir);
-    let dpdy = meet(d.ry_origin, d.ry_dir);
+    let dpdx = meet(d.rx_origin, d.rx_dir, t.x);
+    let dpdy = meet(d.ry_origin, d.ry_dir, t.y);
     // The normal turns with the point over a curved surface (world curvature: the
     // object's over the transform's mean scale, `|det|^(1/3)`, the normal matrix's
     // reciprocal).
     let (dndx, dndy) = if s.curvature != 0.0 {
-        let k = s.curvature * s.normal_to_world.determinant().abs().cbrt();
+        // (Most placements keep volumes: no cube root for those.)
+        let det = s.normal_to_world.determinant().abs();
+        let k = s.curvature * if det == 1.0 { 1.0 } else { det.cbrt() };
         let turn = |dp: Vec3A| (dp - n_s * n_s.dot(dp)) * k;
         (turn(dpdx), turn(dpdy))
     } else {

@@ -137,10 +137,14 @@ impl Texture {
         }
         match self {
             Texture::Checker { even, odd, size } => {
-                let s = (uv + fp.shift) / *size;
-                // Half the extent per axis of the footprint's parallelogram; an axis
-                // without one (zero or not a number) is point sampled.
-                let r = ((fp.duv_dx.abs() + fp.duv_dy.abs()) / *size) * 0.5;
+                // The point and the extent per axis of the footprint's parallelogram in
+                // squares, in one division.
+                let (c, e) = (uv + fp.shift, fp.duv_dx.abs() + fp.duv_dy.abs());
+                let q = Vec4::new(c.x, c.y, e.x, e.y) / *size;
+                let s = Vec2::new(q.x, q.y);
+                // Half the extent; an axis without one (zero or not a number) is point
+                // sampled.
+                let r = Vec2::new(q.z, q.w) * 0.5;
                 let r = Vec2::new(
                     if r.x > 0.0 { r.x } else { 0.0 },
                     if r.y > 0.0 { r.y } else { 0.0 },
