@@ -339,7 +339,9 @@ impl CameraRig {
     pub fn mounted(mut self, parent: Option<crate::motion::Placement>) -> CameraRig {
         match parent {
             None => {}
-            Some(crate::motion::Placement::Static { object_from_world }) if !self.keyed() => {
+            Some(crate::motion::Placement::Static {
+                object_from_world, ..
+            }) if !self.keyed() => {
                 self.base = self.base.transformed(&object_from_world.inverse());
             }
             Some(p) => self.parent = Some(p),

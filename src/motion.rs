@@ -24,7 +24,7 @@
 
 use std::sync::Arc;
 
-use crate::math::{Aabb, Affine3A, Quat, Vec3, Vec3A, aabb_corners, transform_aabb};
+use crate::math::{Aabb, Affine3A, Mat3A, Quat, Vec3, Vec3A, aabb_corners, transform_aabb};
 use crate::transform::Transform;
 
 /// How a track interpolates between keys.
@@ -341,6 +341,22 @@ pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1
     Aabb::new(b.min - pad, b.max + pad)
 }
 
+/// The inverse of `m` given one over its matrix's determinant: glam's
+/// `Affine3A::inverse`, operation for operation (so the same bits), less its division.
+#[inline(always)]
+fn inverse_by(m: &Affine3A, inv_det: f32) -> Affine3A {
+    let a = &m.matrix3;
+    let inv = Vec3A::splat(inv_det);
+    let tmp0 = a.y_axis.cross(a.z_axis);
+    let tmp1 = a.z_axis.cross(a.x_axis);
+    let tmp2 = a.x_axis.cross(a.y_axis);
+    let matrix3 = Mat3A::from_cols(tmp0 * inv, tmp1 * inv, tmp2 * inv).transpose();
+    Affine3A {
+        matrix3,
+        translation: -(matrix3 * m.translation),
+    }
+}
+
 /// World-space bounds of an object with object-space bounds `local` at `placement` over
 /// `[t0, t1]`: [`swept_bounds`] in its own (parent's) space, then those bounds swept by
 /// the parent's placement, and so on up the chain. Conservative whenever each link is
@@ -348,9 +364,9 @@ pub fn swept_bounds(local: &Aabb, base: &Transform, motion: &Motion, t0: f32, t1
 /// of that box holds its image at every time).
 pub fn swept_world_bounds(placement: &Placement, local: &Aabb, t0: f32, t1: f32) -> Aabb {
     match placement {
-        Placement::Static { object_from_world } => {
-            transform_aabb(&object_from_world.inverse(), local)
-        }
+        Placement::Static {
+            object_from_world, ..
+        } => transform_aabb(&object_from_world.inverse(), local),
         Placement::Moving { .. } => {
             let (base, motion) = placement.parts().expect("a moving placement");
             swept_bounds(local, &base, &motion, t0, t1)
@@ -370,6 +386,9 @@ pub enum Placement {
     Static {
         /// World → object.
         object_from_world: Affine3A,
+        /// One over its matrix's determinant, so that its inverse (object → world, per
+        /// hit) needs no division: made only by [`Placement::fixed_matrix`].
+        inv_det: f32,
     },
     /// Moves during the shutter, in world space: its authored transform (at time 0) and
     /// its motion, field by field, evaluated per ray with [`transform_at`]. Inline, not
@@ -410,8 +429,16 @@ pub struct Child {
 impl Placement {
     /// A placement that does not move.
     pub fn fixed(t: &Transform) -> Placement {
+        Placement::fixed_matrix(t.object_from_world())
+    }
+
+    /// A placement that does not move, by its world → object matrix.
+    pub fn fixed_matrix(object_from_world: Affine3A) -> Placement {
+        let m = &object_from_world.matrix3;
         Placement::Static {
-            object_from_world: t.object_from_world(),
+            object_from_world,
+            // As glam's inverse divides, for the same bits.
+            inv_det: 1.0 / m.x_axis.dot(m.y_axis.cross(m.z_axis)),
         }
     }
 
@@ -431,12 +458,14 @@ impl Placement {
             Some(m) if !moves => transform_at(base, m, t0),
             _ => *base,
         };
-        if let (false, Some(Placement::Static { object_from_world })) =
-            (moves, parent.map(|p| &**p))
+        if let (
+            false,
+            Some(Placement::Static {
+                object_from_world, ..
+            }),
+        ) = (moves, parent.map(|p| &**p))
         {
-            return Placement::Static {
-                object_from_world: at_open.object_from_world() * *object_from_world,
-            };
+            return Placement::fixed_matrix(at_open.object_from_world() * *object_from_world);
         }
         match (moves, parent) {
             (false, None) => Placement::fixed(&at_open),
@@ -532,7 +561,9 @@ impl Placement {
     #[inline(never)]
     fn object_from_world_composed(&self, time: f32) -> Affine3A {
         match self {
-            Placement::Static { object_from_world } => *object_from_world,
+            Placement::Static {
+                object_from_world, ..
+            } => *object_from_world,
             Placement::Moving { .. } => self.object_from_world(time),
             Placement::Child(c) => {
                 let ofw = transform_at(&c.base, &c.motion, time).object_from_world();
@@ -547,9 +578,10 @@ impl Placement {
     #[inline(never)]
     fn matrices_composed(&self, time: f32) -> (Affine3A, Affine3A) {
         match self {
-            Placement::Static { object_from_world } => {
-                (*object_from_world, object_from_world.inverse())
-            }
+            Placement::Static {
+                object_from_world,
+                inv_det,
+            } => (*object_from_world, inverse_by(object_from_world, *inv_det)),
             Placement::Moving { .. } => self.matrices(time),
             Placement::Child(c) => {
                 let t = transform_at(&c.base, &c.motion, time);
@@ -575,9 +607,10 @@ impl Placement {
     #[inline]
     pub fn matrices(&self, time: f32) -> (Affine3A, Affine3A) {
         match self {
-            Placement::Static { object_from_world } => {
-                (*object_from_world, object_from_world.inverse())
-            }
+            Placement::Static {
+                object_from_world,
+                inv_det,
+            } => (*object_from_world, inverse_by(object_from_world, *inv_det)),
             Placement::Moving { .. } => {
                 let t = self.moving_at(time);
                 (t.object_from_world(), t.world_from_object())

@@ -65,7 +65,9 @@ fn to_mesh<L: Wide>(
     // Unmoving instances take the packet across in lanes, moving ones ray by ray (each
     // at its own time): the same operations per lane either way.
     let (o, d) = match &p.placement {
-        Placement::Static { object_from_world } => {
+        Placement::Static {
+            object_from_world, ..
+        } => {
             let d = [0, 1, 2].map(|a| L::gather(|k| rays[k].dir[a]));
             transform_lanes(object_from_world, &w.o, &d)
         }

@@ -742,9 +742,9 @@ impl Stage {
             .iter()
             .map(|(order, l, pose)| {
                 let placed = match &pose.0 {
-                    Placement::Static { object_from_world } => {
-                        PlacedLight::fixed(l.0.transformed(&object_from_world.inverse()))
-                    }
+                    Placement::Static {
+                        object_from_world, ..
+                    } => PlacedLight::fixed(l.0.transformed(&object_from_world.inverse())),
                     moving => PlacedLight {
                         light: l.0,
                         placement: Some(moving.clone()),

@@ -494,3 +494,40 @@ fn a_mesh_bvh_finds_what_testing_every_triangle_finds() {
         }
     }
 }
+
+#[test]
+fn a_still_placement_inverts_its_matrix_to_the_bit_as_glam_does() {
+    // The inverse a still placement gives for every hit (by a stored reciprocal
+    // determinant) is glam's, bit for bit, for rotations, scales, shears and mirrors.
+    let mut x = 0x9e37_79b9u32;
+    let mut rnd = || {
+        x ^= x << 13;
+        x ^= x >> 17;
+        x ^= x << 5;
+        (x as f32 / u32::MAX as f32) * 2.0 - 1.0
+    };
+    for i in 0..20_000 {
+        let m = if i % 3 == 0 {
+            Transform {
+                translation: Vec3::new(rnd() * 50.0, rnd() * 50.0, rnd() * 50.0),
+                rotation: Quat::from_xyzw(rnd(), rnd(), rnd(), rnd()).normalize(),
+                scale: Vec3::new(rnd() * 4.0, rnd() * 0.1 + 1.0, rnd() * 4.0 + 4.5),
+            }
+            .object_from_world()
+        } else {
+            // Any matrix, sheared and mirrored ones included.
+            kinescope::math::Affine3A::from_cols_array(&std::array::from_fn(|_| rnd() * 3.0))
+        };
+        let (ofw, wfo) = Placement::fixed_matrix(m).matrices(0.5);
+        assert_eq!(ofw, m);
+        let bits = |a: kinescope::math::Affine3A| a.to_cols_array().map(f32::to_bits);
+        assert_eq!(bits(wfo), bits(m.inverse()), "{m:?}");
+    }
+}
+
+#[test]
+fn a_placement_stays_eighty_bytes() {
+    // A million moving spheres hold one each: the stored reciprocal determinant of a still
+    // placement fits in the moving one's size.
+    assert_eq!(std::mem::size_of::<Placement>(), 80);
+}
