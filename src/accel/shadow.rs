@@ -54,6 +54,10 @@ pub(super) struct Filtering {
     /// Bit `prim` set for every filtering primitive (leaf slots, then planes): the
     /// occlusion walks' test, without looking up the material.
     bits: Vec<u64>,
+    /// In a frame of at most [`FLAT`](super::walk::FLAT) bounded primitives and no
+    /// filtering plane, bit k set for each filtering leaf slot k: rays whose box test
+    /// reaches none of these need no filtering. `None` otherwise.
+    flat_slots: Option<u32>,
     /// When all the filtering primitives fit in one [`Batch`] of the few-filters path:
     /// that batch's primitives, in its order, with their filters (the same for every
     /// ray, so made once per frame); else empty.
@@ -164,6 +168,11 @@ impl Geometry {
             .filter(|&s| self.filter_of(s).is_some())
             .collect();
         let n = self.leaves.len() as u32;
+        let planes: Vec<u32> = (0..self.planes.len() as u32)
+            .filter(|&i| self.filter_of(n + i).is_some())
+            .collect();
+        let flat_slots = (self.leaves.len() <= super::walk::FLAT && planes.is_empty())
+            .then(|| slots.iter().fold(0, |m, &s| m | 1 << s));
         self.filtering = Filtering {
             bounds: match &self.top {
                 Some(top) if slots.len() <= FEW_FILTERS => {
@@ -172,9 +181,8 @@ impl Geometry {
                 _ => Vec::new(),
             },
             slots,
-            planes: (0..self.planes.len() as u32)
-                .filter(|&i| self.filter_of(n + i).is_some())
-                .collect(),
+            planes,
+            flat_slots,
             bits: Vec::new(),
             order: Vec::new(),
         };
@@ -237,10 +245,16 @@ impl Geometry {
     /// with none). See [`Geometry::occluded`] for the cache.
     #[inline]
     pub fn transmittance(&self, r: &Ray, cache: &mut Occluder) -> Vec3A {
-        if self.occluded(r, cache) {
-            Vec3A::ZERO
-        } else {
-            self.filtered(r)
+        let (blocked, reach) = self.occluded_reach(r, cache);
+        if blocked {
+            return Vec3A::ZERO;
+        }
+        match reach {
+            // A small frame's box test already found the ray short of every filtering
+            // primitive (and no filtering plane lies across it).
+            Some(boxes) if self.filtering.flat_slots.is_some_and(|f| boxes & f == 0) => Vec3A::ONE,
+            _ if self.filters.is_empty() => Vec3A::ONE,
+            _ => self.filtered(r),
         }
     }
 
@@ -313,8 +327,15 @@ impl Geometry {
     /// light usually need a single test. The answer does not depend on the cache.
     #[inline]
     pub fn occluded(&self, r: &Ray, cache: &mut Occluder) -> bool {
+        self.occluded_reach(r, cache).0
+    }
+
+    /// [`Geometry::occluded`], and when it walked a small frame's boxes, the leaves the ray
+    /// may reach ([`Geometry::flat_reach`]).
+    #[inline(always)]
+    fn occluded_reach(&self, r: &Ray, cache: &mut Occluder) -> (bool, Option<u32>) {
         if cache.prim != NO_PRIM && self.hits_cached(*cache, r) {
-            return true;
+            return (true, None);
         }
         let n = self.leaves.len() as u32;
         for i in 0..self.planes.len() {
@@ -326,11 +347,11 @@ impl Geometry {
                     prim: n + i as u32,
                     sub: 0,
                 };
-                return true;
+                return (true, None);
             }
         }
         let mut found = Occluder::NONE;
-        let blocked = self.walk::<true>(r, r.t_max, |slot, t| {
+        let (blocked, reach) = self.walk_reach::<true>(r, r.t_max, |slot, t| {
             if self.filters_shadows(slot as PrimId) {
                 return f32::INFINITY;
             }
@@ -348,7 +369,7 @@ impl Geometry {
         if blocked {
             *cache = found;
         }
-        blocked
+        (blocked, reach)
     }
 
     /// The lanes of `rays` (bit k for `rays[k]`) that something opaque blocks: the

@@ -115,6 +115,18 @@ fn may_hit_packet<L: Wide>(rays: &RayPacket<L>, b: &Aabb, grow: L) -> u32 {
 }
 
 impl Geometry {
+    /// In a frame of at most [`FLAT`] bounded primitives, the leaf slots whose padded
+    /// boxes `r` may reach in `(0, t_max)` (bit k for slot k), with the distances at which
+    /// it enters them; `None` in a larger frame. A primitive outside the mask cannot meet
+    /// the ray in that range.
+    #[inline(always)]
+    pub(super) fn flat_reach(&self, r: &Ray, t_max: f32) -> Option<(u32, [Vec4; 2])> {
+        (self.leaves.len() <= FLAT).then(|| {
+            let grow = 1e-5 * r.origin.abs().max_element();
+            self.flat.may_hit(r.origin, r.dir.recip(), t_max, grow)
+        })
+    }
+
     /// Walks the bounded primitives that `r` may reach in `(0, t_max)`, calling
     /// `leaf(slot, t)` for each: it tests the primitive in leaf slot `slot` up to `t` and
     /// returns the distance of a hit it accepts (infinity for none). For the nearest hit
@@ -125,11 +137,22 @@ impl Geometry {
         &self,
         r: &Ray,
         t_max: f32,
-        mut leaf: impl FnMut(usize, f32) -> f32,
+        leaf: impl FnMut(usize, f32) -> f32,
     ) -> bool {
-        if self.leaves.len() <= FLAT {
-            let grow = 1e-5 * r.origin.abs().max_element();
-            let (mut boxes, near) = self.flat.may_hit(r.origin, r.dir.recip(), t_max, grow);
+        self.walk_reach::<ANY>(r, t_max, leaf).0
+    }
+
+    /// [`Geometry::walk`], also returning, in a frame of at most [`FLAT`] primitives, the
+    /// leaves the ray may reach ([`Geometry::flat_reach`]'s mask).
+    #[inline(always)]
+    pub(super) fn walk_reach<const ANY: bool>(
+        &self,
+        r: &Ray,
+        t_max: f32,
+        mut leaf: impl FnMut(usize, f32) -> f32,
+    ) -> (bool, Option<u32>) {
+        if let Some((reach, near)) = self.flat_reach(r, t_max) {
+            let mut boxes = reach;
             let mut t = t_max;
             let mut found = false;
             while boxes != 0 {
@@ -137,7 +160,7 @@ impl Geometry {
                 boxes &= boxes - 1;
                 if ANY {
                     if leaf(i, t_max) < f32::INFINITY {
-                        return true;
+                        return (true, Some(reach));
                     }
                 } else if near[i / 4][i % 4] < t {
                     let h = leaf(i, t);
@@ -147,12 +170,12 @@ impl Geometry {
                     }
                 }
             }
-            return found;
+            return (found, Some(reach));
         }
         let Some(top) = &self.top else {
-            return false;
+            return (false, None);
         };
-        top.traverse::<ANY>(r.origin, r.dir, t_max, |first, n, mut t| {
+        let found = top.traverse::<ANY>(r.origin, r.dir, t_max, |first, n, mut t| {
             let mut best = f32::INFINITY;
             for slot in first..first + n {
                 let h = leaf(slot as usize, t);
@@ -165,7 +188,8 @@ impl Geometry {
                 }
             }
             best
-        })
+        });
+        (found, None)
     }
 
     /// [`Geometry::walk`] for the nearest hits of a packet of rays: calls

@@ -455,3 +455,70 @@ fn a_refitting_frame_fills_the_arrays_the_last_frame_let_go_of() {
         assert!(matches!(want.shape, Shape::Sphere { radius } if radius == s.shape));
     }
 }
+
+#[test]
+fn a_small_frames_shadow_rays_keep_what_occlusion_and_filtering_say() {
+    // In a frame of at most `FLAT` primitives a shadow ray's one box test serves both
+    // questions (is it blocked, what does glass on the way let through): the answer is
+    // that of asking them apart, bit for bit, with and without a filtering plane, and in a
+    // larger frame too.
+    use kinescope::accel::{FLAT, Occluder};
+    let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+    for (n, plane) in [(6u32, false), (FLAT as u32, false), (5, true), (12, false)] {
+        let mut r = Rng::new(21 + n as u64);
+        let balls: Vec<(Instance, Aabb)> = (0..n)
+            .map(|k| {
+                let at = Vec3A::new(r.range(-3.0, 3.0), r.range(-3.0, 3.0), r.range(-3.0, 3.0));
+                ball(at, r.range(0.8, 1.8), k % 4, k + 1)
+            })
+            .collect();
+        let planes = if plane {
+            let t = Transform {
+                translation: kinescope::math::Vec3::new(0.0, -2.5, 0.0),
+                ..Transform::IDENTITY
+            };
+            vec![Instance {
+                shape: Shape::Plane {
+                    normal: kinescope::math::Vec3::Y,
+                },
+                placement: Placement::fixed(&t),
+                material: 2,
+                object: n + 1,
+            }]
+        } else {
+            Vec::new()
+        };
+        let (inst, bounds): (Vec<Instance>, Vec<Aabb>) = balls.into_iter().unzip();
+        let mut g = Geometry::build(inst, &bounds, planes);
+        g.set_shadow_filters(uneven_filters());
+        let (mut a, mut b) = (Occluder::NONE, Occluder::NONE);
+        let (mut blocked, mut filtered, mut clear) = (0, 0, 0);
+        for _ in 0..20_000 {
+            let origin = Vec3A::new(r.range(-5.0, 5.0), r.range(-5.0, 5.0), r.range(-5.0, 5.0));
+            let dir = Vec3A::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0));
+            let ray = Ray {
+                t_max: r.range(0.0, 12.0),
+                ..Ray::new(origin, dir.normalize_or(Vec3A::X), 0.0)
+            };
+            let apart = if g.occluded(&ray, &mut b) {
+                Vec3A::ZERO
+            } else {
+                g.filtered(&ray)
+            };
+            assert_eq!(
+                bits(g.transmittance(&ray, &mut a)),
+                bits(apart),
+                "{n} {plane} {ray:?}"
+            );
+            match apart {
+                v if v == Vec3A::ZERO => blocked += 1,
+                v if v == Vec3A::ONE => clear += 1,
+                _ => filtered += 1,
+            }
+        }
+        assert!(
+            blocked > 500 && filtered > 500 && clear > 500,
+            "{n} {plane}: {blocked} {filtered} {clear}"
+        );
+    }
+}
