@@ -480,6 +480,11 @@ fn shade_point(
         }
         return l;
     }
+    if m.mirror_map.is_none() && !(m.mirror.max_element() > 0.0) && !(m.transparency > 0.0) {
+        // Neither reflects nor refracts: `Specular::at` would give no rays (and draw no
+        // sample).
+        return l;
+    }
     let spec = Specular::at(sp, sampler);
     let min = settings.min_weight;
     let most = settings.clamp_indirect;

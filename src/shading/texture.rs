@@ -132,6 +132,16 @@ impl Texture {
     /// A zero footprint is [`Texture::eval`].
     #[inline]
     pub fn eval_over(&self, uv: Vec2, p: Vec3A, fp: &Footprint) -> Vec3A {
+        match self {
+            // The common case without a call.
+            Texture::Constant(c) => *c,
+            _ => self.eval_over_varying(uv, p, fp),
+        }
+    }
+
+    /// [`Texture::eval_over`] of a texture that varies.
+    #[inline(never)]
+    fn eval_over_varying(&self, uv: Vec2, p: Vec3A, fp: &Footprint) -> Vec3A {
         if *fp == Footprint::POINT {
             return self.eval(uv, p);
         }
