@@ -480,9 +480,8 @@ fn shade_point(
         }
         return l;
     }
-    if m.mirror_map.is_none() && !(m.mirror.max_element() > 0.0) && !(m.transparency > 0.0) {
-        // Neither reflects nor refracts: `Specular::at` would give no rays (and draw no
-        // sample).
+    if !m.may_spawn_rays() {
+        // `Specular::at` would give no rays (and draw no sample).
         return l;
     }
     let spec = Specular::at(sp, sampler);

@@ -181,6 +181,13 @@ impl Material {
             || self.emission_map.as_ref().is_some_and(filtered)
     }
 
+    /// True unless the material neither reflects nor refracts (no mirror, no mirror map,
+    /// no transparency): then its points spawn no secondary rays.
+    #[inline]
+    pub fn may_spawn_rays(&self) -> bool {
+        self.mirror_map.is_some() || self.mirror.max_element() > 0.0 || self.transparency > 0.0
+    }
+
     /// True if shading reads texture coordinates or their derivatives (a texture other
     /// than a constant, or a bump map).
     #[inline]
