@@ -303,8 +303,9 @@ pub fn floor(x: f32) -> f32 {
     if t > x { t - 1.0 } else { t }
 }
 
-/// [`floor`] of each lane, the same bits lane by lane, in a few SSE2 instructions for
-/// all four (glam's floor, which would turn `-0.0` into `0.0`, with zeros kept).
+/// [`floor`] of each lane, in a few SSE2 instructions for all four: glam's floor (which
+/// would turn `-0.0` into `0.0`) with zeros kept, so the same bits lane by lane (on
+/// x86-64 NaNs included; elsewhere a NaN may come back quietened).
 #[inline]
 pub fn floor4(x: Vec4) -> Vec4 {
     Vec4::select(x.cmpeq(Vec4::ZERO), x, x.floor())
@@ -382,6 +383,14 @@ mod sin_cos_tests {
     }
 
     #[test]
+    fn the_cube_root_of_one_is_one() {
+        // The curvature of differentials skips `cbrt` where a determinant is exactly 1,
+        // which keeps the bits only because libm gives exactly 1 there.
+        assert_eq!(1.0f32.cbrt().to_bits(), 1.0f32.to_bits());
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
     fn offset_origins_are_the_same_bits_in_lanes() {
         use super::Vec3A;
         let mut x = 11u32;
@@ -428,8 +437,11 @@ mod sin_cos_tests {
         let check = |v: [f32; 4]| {
             let got = super::floor4(super::Vec4::from_array(v)).to_array();
             for (g, x) in got.iter().zip(v) {
-                // The same bits, NaNs included (both give back the NaN).
-                assert_eq!(g.to_bits(), super::floor(x).to_bits(), "{x}");
+                // The same bits, NaNs included on x86-64 (both give back the NaN; other
+                // targets' rounding instruction may quieten a signalling one).
+                let want = super::floor(x);
+                let nans = !cfg!(target_arch = "x86_64") && g.is_nan() && want.is_nan();
+                assert!(g.to_bits() == want.to_bits() || nans, "{x}");
             }
         };
         let mut x = 7u32;

@@ -382,7 +382,9 @@ pub fn swept_world_bounds(placement: &Placement, local: &Aabb, t0: f32, t1: f32)
 #[derive(Clone, Debug)]
 pub enum Placement {
     /// Does not move during the frame's shutter: its world → object matrix precomputed,
-    /// the one rays need (object → world, needed once per hit, is its inverse).
+    /// the one rays need (object → world, needed once per hit, is its inverse). Made by
+    /// [`Placement::fixed`] or [`Placement::fixed_matrix`] (outside the crate only so).
+    #[non_exhaustive]
     Static {
         /// World → object.
         object_from_world: Affine3A,

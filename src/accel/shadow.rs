@@ -56,7 +56,8 @@ pub(super) struct Filtering {
     bits: Vec<u64>,
     /// In a frame of at most [`FLAT`](super::walk::FLAT) bounded primitives and no
     /// filtering plane, bit k set for each filtering leaf slot k: rays whose box test
-    /// reaches none of these need no filtering. `None` otherwise.
+    /// reaches none of these need no filtering. `None` otherwise, and when no material
+    /// filters at all (then nothing needs filtering anyway).
     flat_slots: Option<u32>,
     /// When all the filtering primitives fit in one [`Batch`] of the few-filters path:
     /// that batch's primitives, in its order, with their filters (the same for every
@@ -251,7 +252,7 @@ impl Geometry {
         }
         match reach {
             // A small frame's box test already found the ray short of every filtering
-            // primitive (and no filtering plane lies across it).
+            // primitive (and the frame has no filtering plane).
             Some(boxes) if self.filtering.flat_slots.is_some_and(|f| boxes & f == 0) => Vec3A::ONE,
             _ if self.filters.is_empty() => Vec3A::ONE,
             _ => self.filtered(r),

@@ -319,7 +319,7 @@ fn surface_diff(s: &crate::accel::Surface, n_s: Vec3A, d: &RayDiff) -> SurfaceDi
     // object's over the transform's mean scale, `|det|^(1/3)`, the normal matrix's
     // reciprocal).
     let (dndx, dndy) = if s.curvature != 0.0 {
-        // (Most placements keep volumes: no cube root for those.)
+        // (No cube root where the determinant is exactly 1: translations, axis swaps.)
         let det = s.normal_to_world.determinant().abs();
         let k = s.curvature * if det == 1.0 { 1.0 } else { det.cbrt() };
         let turn = |dp: Vec3A| (dp - n_s * n_s.dot(dp)) * k;

@@ -461,17 +461,23 @@ fn a_small_frames_shadow_rays_keep_what_occlusion_and_filtering_say() {
     // In a frame of at most `FLAT` primitives a shadow ray's one box test serves both
     // questions (is it blocked, what does glass on the way let through): the answer is
     // that of asking them apart, bit for bit, with and without a filtering plane, and in a
-    // larger frame too.
+    // larger frame too. The last ball, glass, moves over the shutter.
     use kinescope::accel::{FLAT, Occluder};
+    use kinescope::motion::Motion;
     let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
     for (n, plane) in [(6u32, false), (FLAT as u32, false), (5, true), (12, false)] {
         let mut r = Rng::new(21 + n as u64);
-        let balls: Vec<(Instance, Aabb)> = (0..n)
+        let mut balls: Vec<(Instance, Aabb)> = (0..n - 1)
             .map(|k| {
                 let at = Vec3A::new(r.range(-3.0, 3.0), r.range(-3.0, 3.0), r.range(-3.0, 3.0));
                 ball(at, r.range(0.8, 1.8), k % 4, k + 1)
             })
             .collect();
+        let (mut moving, _) = ball(Vec3A::ZERO, 1.0, 1, n);
+        let velocity = kinescope::math::Vec3::new(2.0, 0.5, 0.0);
+        moving.placement = Placement::moving(&Transform::IDENTITY, &Motion::linear(velocity));
+        let swept = Aabb::new(Vec3A::splat(-1.0), Vec3A::new(3.0, 1.5, 1.0));
+        balls.push((moving, swept));
         let planes = if plane {
             let t = Transform {
                 translation: kinescope::math::Vec3::new(0.0, -2.5, 0.0),
@@ -498,7 +504,7 @@ fn a_small_frames_shadow_rays_keep_what_occlusion_and_filtering_say() {
             let dir = Vec3A::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 1.0));
             let ray = Ray {
                 t_max: r.range(0.0, 12.0),
-                ..Ray::new(origin, dir.normalize_or(Vec3A::X), 0.0)
+                ..Ray::new(origin, dir.normalize_or(Vec3A::X), r.range(0.0, 1.0))
             };
             let apart = if g.occluded(&ray, &mut b) {
                 Vec3A::ZERO
