@@ -245,8 +245,7 @@ impl<'a> ShadingPoint<'a> {
             n_s = n_g;
         }
         // Differentials serve texture lookups here and the rays spawned from here.
-        let spawns = m.transparency > 0.0 || m.mirror.max_element() > 0.0;
-        let (fp, diff) = match diff.filter(|_| spawns || m.reads_uv()) {
+        let (fp, diff) = match diff.filter(|_| m.may_spawn_rays() || m.reads_uv()) {
             Some(d) => {
                 let sd = surface_diff(&s, n_s, d);
                 (footprint(&s, &sd, m.reads_uv()), Some(sd))
