@@ -31,6 +31,7 @@
 //! depth ⌈log2 n⌉ + 1. Nothing here recurses.
 
 use std::borrow::Cow;
+use std::mem;
 
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
@@ -430,10 +431,38 @@ fn find_merges<const SEARCH_DISTANCE: usize>(
     }
 }
 
+/// What cluster `index` does in a merge pass: kept as it is, held back as the earlier
+/// of a pair that agrees on each other, or merged with the earlier cluster `best`.
+enum Step {
+    Keep,
+    Hold,
+    Pair(usize),
+}
+
+#[inline(always)]
+fn step(merge: &[i8], index: usize) -> Step {
+    let best = (index as i64 + merge[index] as i64) as usize;
+    if best as i64 + merge[best] as i64 != index as i64 {
+        Step::Keep
+    } else if best > index {
+        Step::Hold
+    } else {
+        Step::Pair(best)
+    }
+}
+
+/// Entries of the ring that holds the earlier cluster of each pair until its partner,
+/// at most `SEARCH_DISTANCE` later, comes.
+const RING: usize = 64;
+
+/// Clusters from which a merge pass runs in parallel chunks.
+const PARALLEL_MERGE: usize = 1 << 16;
+
 /// Merges the clusters that agree on each other: the clusters are the first
 /// `merge.len()` nodes; parents replace them in order at the front, with the clusters
 /// kept, and the children are stored downwards from `insert_index`. Returns the number
-/// of clusters left at the front.
+/// of clusters left at the front. Large passes run in parallel chunks
+/// ([`merge_pass_chunked`]), with the one-thread pass's result, node for node.
 ///
 /// With `b` clusters the written nodes start at `2b - 1`. After `m` merges, at least
 /// `2m` clusters have been read and the next children go to `2b - 1 - 2m` and up: past
@@ -444,47 +473,146 @@ fn merge_pass<const SEARCH_DISTANCE: usize>(
     merge: &[i8],
     insert_index: &mut usize,
 ) -> usize {
+    let threads = rayon::current_num_threads();
+    if merge.len() < PARALLEL_MERGE || threads == 1 {
+        return merge_pass_serial::<SEARCH_DISTANCE>(nodes, merge, insert_index);
+    }
+    let chunk = merge.len().div_ceil(4 * threads);
+    merge_pass_chunked::<SEARCH_DISTANCE>(nodes, merge, insert_index, chunk)
+}
+
+/// [`merge_pass`] on one thread.
+fn merge_pass_serial<const SEARCH_DISTANCE: usize>(
+    nodes: &mut [Bvh2Node],
+    merge: &[i8],
+    insert_index: &mut usize,
+) -> usize {
     // obvhs writes the next pass's clusters to a second array; here they are compacted
     // into the same one (cluster `next_idx` is written only once clusters up to
     // `index >= next_idx` are read), with the earlier cluster of each pair held back in
-    // a ring until its partner, at most `SEARCH_DISTANCE` later, comes. The result is
-    // obvhs's, node for node, without a second array of clusters.
-    const RING: usize = 64;
+    // a ring. The result is obvhs's, node for node, without a second array of clusters.
     const { assert!(SEARCH_DISTANCE < RING) };
     let mut held = [Bvh2Node::default(); RING];
     let count = merge.len();
     let mut next_idx = 0;
-    let mut index = 0;
-    while index < count {
-        let index_offset = merge[index] as i64;
-        let best_index = (index as i64 + index_offset) as usize;
-        if best_index as i64 + merge[best_index] as i64 != index as i64 {
-            nodes[next_idx] = nodes[index];
-            next_idx += 1;
-            index += 1;
-            continue;
-        }
-        if best_index > index {
-            held[index % RING] = nodes[index];
-            index += 1;
-            continue;
-        }
-        let left = nodes[index];
-        let right = held[best_index % RING];
-        *insert_index -= 2;
-        // Past the unread clusters and the compacted ones (see above).
-        debug_assert!(*insert_index >= count || index + 1 == count);
-        debug_assert!(*insert_index > next_idx);
-        nodes[*insert_index] = left;
-        nodes[*insert_index + 1] = right;
-        nodes[next_idx] = Bvh2Node::new(left.aabb().union(right.aabb()), 0, *insert_index as u32);
-        next_idx += 1;
-        if SEARCH_DISTANCE == 1 && index_offset == 1 {
-            index += 2;
-        } else {
-            index += 1;
+    for index in 0..count {
+        match step(merge, index) {
+            Step::Keep => {
+                nodes[next_idx] = nodes[index];
+                next_idx += 1;
+            }
+            Step::Hold => held[index % RING] = nodes[index],
+            Step::Pair(best) => {
+                let left = nodes[index];
+                let right = held[best % RING];
+                *insert_index -= 2;
+                // Past the unread clusters and the compacted ones (see above).
+                debug_assert!(*insert_index >= count || index + 1 == count);
+                debug_assert!(*insert_index > next_idx);
+                nodes[*insert_index] = left;
+                nodes[*insert_index + 1] = right;
+                nodes[next_idx] =
+                    Bvh2Node::new(left.aabb().union(right.aabb()), 0, *insert_index as u32);
+                next_idx += 1;
+            }
         }
     }
+    next_idx
+}
+
+/// [`merge_pass_serial`] in chunks of `chunk` clusters, in parallel: a pair belongs to
+/// the chunk of its later cluster, which finds the earlier one (at most
+/// `SEARCH_DISTANCE` back, maybe in the chunk before) in its own ring or in a copy of the
+/// clusters before it taken before the pass. A count of each chunk's pairs tells where
+/// its children go (the one-thread pass's places), and each chunk compacts its clusters
+/// at its own front, moved down in order afterwards. The merges and node indices are the
+/// one-thread pass's; only a pass that pairs every cluster (its last children would land
+/// on the last cluster, which the one-thread pass reads first) runs on one thread.
+fn merge_pass_chunked<const SEARCH_DISTANCE: usize>(
+    nodes: &mut [Bvh2Node],
+    merge: &[i8],
+    insert_index: &mut usize,
+    chunk: usize,
+) -> usize {
+    const { assert!(SEARCH_DISTANCE < RING) };
+    let count = merge.len();
+    let chunks = count.div_ceil(chunk);
+    let range = |c: usize| c * chunk..((c + 1) * chunk).min(count);
+    let pairs: Vec<usize> = (0..chunks)
+        .into_par_iter()
+        .map(|c| {
+            range(c)
+                .filter(|&i| matches!(step(merge, i), Step::Pair(_)))
+                .count()
+        })
+        .collect();
+    let top = *insert_index;
+    let bottom = top - 2 * pairs.iter().sum::<usize>();
+    if bottom < count {
+        return merge_pass_serial::<SEARCH_DISTANCE>(nodes, merge, insert_index);
+    }
+    // The `SEARCH_DISTANCE` clusters before each chunk's first (where they exist).
+    let before: Vec<[Bvh2Node; SEARCH_DISTANCE]> = (0..chunks)
+        .map(|c| {
+            let start = c * chunk;
+            std::array::from_fn(|k| {
+                (start + k)
+                    .checked_sub(SEARCH_DISTANCE)
+                    .map_or_else(Bvh2Node::default, |i| nodes[i])
+            })
+        })
+        .collect();
+    // Each chunk's clusters, and its pairs' children, the first chunk's highest.
+    let (front, rest) = nodes.split_at_mut(count);
+    let mut back = &mut rest[bottom - count..top - count];
+    let mut jobs = Vec::with_capacity(chunks);
+    for (c, clusters) in front.chunks_mut(chunk).enumerate() {
+        let taken = mem::take(&mut back);
+        let (below, children) = taken.split_at_mut(taken.len() - 2 * pairs[c]);
+        back = below;
+        jobs.push((c, clusters, children, bottom + back.len()));
+    }
+    let kept: Vec<usize> = jobs
+        .into_par_iter()
+        .map(|(c, clusters, children, base)| {
+            let start = c * chunk;
+            let mut held = [Bvh2Node::default(); RING];
+            let (mut next, mut at) = (0, children.len());
+            for local in 0..clusters.len() {
+                let index = start + local;
+                match step(merge, index) {
+                    Step::Keep => {
+                        clusters[next] = clusters[local];
+                        next += 1;
+                    }
+                    Step::Hold => held[index % RING] = clusters[local],
+                    Step::Pair(best) => {
+                        let left = clusters[local];
+                        let right = if best >= start {
+                            held[best % RING]
+                        } else {
+                            before[c][best + SEARCH_DISTANCE - start]
+                        };
+                        at -= 2;
+                        children[at] = left;
+                        children[at + 1] = right;
+                        let parent = left.aabb().union(right.aabb());
+                        clusters[next] = Bvh2Node::new(parent, 0, (base + at) as u32);
+                        next += 1;
+                    }
+                }
+            }
+            debug_assert_eq!(at, 0);
+            next
+        })
+        .collect();
+    let mut next_idx = 0;
+    for (c, kept) in kept.into_iter().enumerate() {
+        let start = c * chunk;
+        nodes.copy_within(start..start + kept, next_idx);
+        next_idx += kept;
+    }
+    *insert_index = bottom;
     next_idx
 }
 
@@ -753,6 +881,86 @@ mod tests {
                 };
                 assert!(nodes(&ours) == nodes(&theirs), "{} boxes", aabbs.len());
             }
+        }
+    }
+
+    /// Merge passes in parallel chunks give the one-thread pass's nodes, bit for bit,
+    /// whatever the chunk size (one cluster, shorter than the search distance, longer),
+    /// over every pass of a build: random boxes in random order (pairs across chunk
+    /// edges at every distance) and the ordinary inputs in Morton order.
+    #[test]
+    fn chunked_merge_passes_are_the_one_thread_pass() {
+        fn run<const SD: usize>(aabbs: &[Aabb], shallow: bool) {
+            let n = aabbs.len();
+            let mut nodes = vec![Bvh2Node::default(); 2 * n - 1];
+            for (i, aabb) in aabbs.iter().enumerate() {
+                nodes[i] = Bvh2Node::new(*aabb, 1, i as u32);
+            }
+            let (mut count, mut insert) = (n, 2 * n - 1);
+            let mut merge = vec![0i8; n];
+            let mut cache = vec![SearchCache::<SD>::default(); 8];
+            let bits = |nodes: &[Bvh2Node]| -> Vec<[u32; 8]> {
+                let b = |v: Vec3A| v.to_array().map(f32::to_bits);
+                nodes
+                    .iter()
+                    .map(|n| {
+                        let (lo, hi) = (b(n.aabb().min), b(n.aabb().max));
+                        [
+                            lo[0],
+                            lo[1],
+                            lo[2],
+                            hi[0],
+                            hi[1],
+                            hi[2],
+                            n.prim_count,
+                            n.first_index,
+                        ]
+                    })
+                    .collect()
+            };
+            // The one-thread build, and one in chunks of each size: after every pass the
+            // clusters and the children written so far are the same, and so is the
+            // finished tree (stale nodes in between are overwritten by later passes).
+            let sizes = [1, 2, SD.max(2) - 1, SD + 1, 97, 1000];
+            let mut ours = vec![(nodes.clone(), insert); sizes.len()];
+            let mut chunked_passes = 0;
+            while count > 1 {
+                find_merges::<SD>(&nodes[..count], &mut merge[..count], &mut cache, 2, shallow);
+                let kept = merge_pass_serial::<SD>(&mut nodes, &merge[..count], &mut insert);
+                for ((ours, ours_insert), chunk) in ours.iter_mut().zip(sizes) {
+                    let ours_kept =
+                        merge_pass_chunked::<SD>(ours, &merge[..count], ours_insert, chunk);
+                    assert_eq!((ours_kept, *ours_insert), (kept, insert), "chunk {chunk}");
+                    let live = |n: &[Bvh2Node]| [bits(&n[..kept]), bits(&n[insert..])];
+                    assert!(live(ours) == live(&nodes), "{n} boxes, chunk {chunk}");
+                }
+                chunked_passes += usize::from(insert >= count);
+                assert!(kept < count, "a pass merges");
+                count = kept;
+            }
+            for (ours, _) in &ours {
+                assert!(bits(ours) == bits(&nodes), "{n} boxes");
+            }
+            assert!(chunked_passes > 0);
+        }
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let random: Vec<Aabb> = (0..3000)
+            .map(|_| {
+                let a = rng.point(100.0);
+                Aabb::new(a, a + rng.point(4.0))
+            })
+            .collect();
+        for aabbs in ordinary_inputs()
+            .iter()
+            .filter(|a| a.len() >= 200)
+            .chain([&random])
+        {
+            let aabbs = &aabbs[..aabbs.len().min(3000)];
+            run::<1>(aabbs, false);
+            run::<6>(aabbs, false);
+            run::<6>(aabbs, true);
+            run::<14>(aabbs, false);
+            run::<32>(aabbs, false);
         }
     }
 
