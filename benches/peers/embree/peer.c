@@ -56,6 +56,9 @@ static void *slurp(const char *dir, const char *name, size_t *size) {
     return buf;
 }
 
+/* Builds with all threads, of which the best and worst are printed. */
+#define BUILDS 5
+
 static RTCScene build(RTCDevice dev, const float *tris, size_t n, double *secs) {
     RTCScene scene = rtcNewScene(dev);
     RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -146,15 +149,22 @@ int main(int argc, char **argv) {
     float *tris = slurp(dir, "triangles.bin", &bytes);
     size_t n = bytes / 36;
 
-    /* Build with Embree's own threads (its default), then again on one thread. */
-    double build_all, build_one;
+    /* Build with Embree's own threads (its default) five times, the first of which
+       also starts its thread pool, then again on one thread. */
+    double build_one, build_best = 1e30, build_worst = 0;
     RTCDevice all = rtcNewDevice(NULL);
-    RTCScene s_all = build(all, tris, n, &build_all);
-    rtcReleaseScene(s_all);
+    for (int k = 0; k < BUILDS; k++) {
+        double secs;
+        RTCScene s_all = build(all, tris, n, &secs);
+        rtcReleaseScene(s_all);
+        build_best = secs < build_best ? secs : build_best;
+        build_worst = secs > build_worst ? secs : build_worst;
+    }
     RTCDevice dev = rtcNewDevice("threads=1");
     RTCScene scene = build(dev, tris, n, &build_one);
-    printf("%-12s build      %9zu tris  %.3f s (all threads), %.3f s (one thread)\n",
-           scene_name, n, build_all, build_one);
+    printf("%-12s build      %9zu tris  %.3f-%.3f s (all threads, %d builds), %.3f s (one "
+           "thread)\n",
+           scene_name, n, build_best, build_worst, BUILDS, build_one);
 
     RTCIntersectContext ctx;
     int status = 0;
