@@ -262,7 +262,7 @@ impl Geometry {
     /// The product of what each filtering interface crossed by `r` in `(0, r.t_max)`
     /// lets through (one with none); opaque surfaces are not looked at. Every filtering
     /// primitive the ray may meet lists its crossings once (a mesh in one traversal of its
-    /// BVH), and the primitives multiply in object order, [`BATCH`] at a time: the
+    /// BVH), and the primitives multiply in object order, `BATCH` at a time: the
     /// product (rounding included) does not depend on the order a tree visits them in.
     pub fn filtered(&self, r: &Ray) -> Vec3A {
         if self.filters.is_empty() || !self.may_cross_filter(r) {

@@ -19,7 +19,7 @@
 //! chain also defeats every depth-bounded walk (obvhs's recursive conversion and
 //! checks, fixed traversal stacks).
 //!
-//! **The work-around.** [`ploc`] runs the same PLOC (same Morton sort, costs and tie
+//! **The work-around.** `ploc` runs the same PLOC (same Morton sort, costs and tie
 //! rule), so ordinary inputs get obvhs's tree node for node (a test checks it), and
 //! follows a stalled pass with one that pairs the clusters in Morton order, halving
 //! their number. A pass stalls when it merges fewer than one cluster in [`STALL`]; once a

@@ -1,6 +1,6 @@
 //! Triangle meshes with their own object-space BVH (an eight-wide [`Bvh8`]), built once
 //! when the mesh is loaded and shared by every instance and every frame. Each leaf is a
-//! block of up to four triangles pre-laid for the intersection ([`Tri4`]: a corner and
+//! block of up to four triangles pre-laid for the intersection (`Tri4`: a corner and
 //! two edges per triangle, a SIMD lane each), so one ray tests a leaf's triangles at
 //! once; triangles are stored in block order, so a hit's triangle index reads its
 //! vertices and attributes directly.

@@ -11,7 +11,7 @@
 //! adds direct light from point and directional lights (`direct_point`) and from area
 //! lights (`direct_area`), then traces the rays of specular reflection and
 //! transmission (`specular_reflection`, `specular_transmission` make them). Visibility is one call into
-//! `accel` per light (`occluded`, or a [`Visibility`](crate::accel::Visibility) for an
+//! `accel` per light (`occluded`, or a [`Visibility`] for an
 //! area light's sample set); how it is accelerated is not this module's business.
 
 use std::f32::consts::FRAC_1_PI;
