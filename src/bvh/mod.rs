@@ -439,10 +439,12 @@ enum Step {
     Pair(usize),
 }
 
+/// (A cluster that found no neighbour, an offset of 0, which only costs that are all
+/// NaN or infinite give, is kept.)
 #[inline(always)]
 fn step(merge: &[i8], index: usize) -> Step {
     let best = (index as i64 + merge[index] as i64) as usize;
-    if best as i64 + merge[best] as i64 != index as i64 {
+    if best == index || best as i64 + merge[best] as i64 != index as i64 {
         Step::Keep
     } else if best > index {
         Step::Hold
@@ -479,6 +481,7 @@ fn merge_pass<const SEARCH_DISTANCE: usize>(
     }
     let chunk = merge.len().div_ceil(4 * threads);
     merge_pass_chunked::<SEARCH_DISTANCE>(nodes, merge, insert_index, chunk)
+        .unwrap_or_else(|| merge_pass_serial::<SEARCH_DISTANCE>(nodes, merge, insert_index))
 }
 
 /// [`merge_pass`] on one thread.
@@ -526,14 +529,15 @@ fn merge_pass_serial<const SEARCH_DISTANCE: usize>(
 /// clusters before it taken before the pass. A count of each chunk's pairs tells where
 /// its children go (the one-thread pass's places), and each chunk compacts its clusters
 /// at its own front, moved down in order afterwards. The merges and node indices are the
-/// one-thread pass's; only a pass that pairs every cluster (its last children would land
-/// on the last cluster, which the one-thread pass reads first) runs on one thread.
+/// one-thread pass's. `None`, with nothing changed, for a pass that pairs every cluster
+/// (its last children would land on the last cluster, which the one-thread pass reads
+/// first): that one is left to [`merge_pass_serial`].
 fn merge_pass_chunked<const SEARCH_DISTANCE: usize>(
     nodes: &mut [Bvh2Node],
     merge: &[i8],
     insert_index: &mut usize,
     chunk: usize,
-) -> usize {
+) -> Option<usize> {
     const { assert!(SEARCH_DISTANCE < RING) };
     let count = merge.len();
     let chunks = count.div_ceil(chunk);
@@ -549,7 +553,7 @@ fn merge_pass_chunked<const SEARCH_DISTANCE: usize>(
     let top = *insert_index;
     let bottom = top - 2 * pairs.iter().sum::<usize>();
     if bottom < count {
-        return merge_pass_serial::<SEARCH_DISTANCE>(nodes, merge, insert_index);
+        return None;
     }
     // The `SEARCH_DISTANCE` clusters before each chunk's first (where they exist).
     let before: Vec<[Bvh2Node; SEARCH_DISTANCE]> = (0..chunks)
@@ -613,7 +617,7 @@ fn merge_pass_chunked<const SEARCH_DISTANCE: usize>(
         next_idx += kept;
     }
     *insert_index = bottom;
-    next_idx
+    Some(next_idx)
 }
 
 /// obvhs's `SearchCache` (ploc/mod.rs:560-650): pair costs computed looking forwards,
@@ -855,39 +859,60 @@ mod tests {
                 BvhBuildParams::fast_build(),
                 BvhBuildParams::medium_build(),
             ] {
-                let ours = bvh2(&aabbs, &params, false).unwrap();
-                let mut theirs = obvhs::ploc::PlocBuilder::with_capacity(aabbs.len()).build(
-                    params.ploc_search_distance,
-                    &aabbs,
-                    (0..aabbs.len() as u32).collect::<Vec<_>>(),
-                    params.sort_precision,
-                    params.search_depth_threshold,
-                );
-                ReinsertionOptimizer::default().run(
-                    &mut theirs,
-                    params.reinsertion_batch_ratio,
-                    None,
-                );
-                assert!(
-                    ours.primitive_indices == theirs.primitive_indices,
-                    "{} boxes",
-                    aabbs.len()
-                );
-                let nodes = |b: &Bvh2| -> Vec<(Aabb, u32, u32)> {
-                    b.nodes
-                        .iter()
-                        .map(|n| (*n.aabb(), n.prim_count, n.first_index))
-                        .collect()
-                };
-                assert!(nodes(&ours) == nodes(&theirs), "{} boxes", aabbs.len());
+                same_as_obvhs(&aabbs, &params);
             }
         }
     }
 
+    /// So is a build large enough for parallel merge passes ([`PARALLEL_MERGE`]), on
+    /// two threads: a mesh's parameters over 100,000 small triangles.
+    #[test]
+    fn large_builds_on_two_threads_get_obvhs_s_tree() {
+        let mut rng = Rng(0x51_7cc1_b727_220a);
+        let aabbs: Vec<Aabb> = (0..100_000)
+            .map(|_| {
+                let a = rng.point(100.0);
+                triangle_box(a, a + rng.point(1.0), a + rng.point(1.0))
+            })
+            .collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| same_as_obvhs(&aabbs, &BvhBuildParams::fast_build()));
+    }
+
+    /// Asserts that our BVH2 over `aabbs` is obvhs's PLOC and reinsertion, node for node.
+    fn same_as_obvhs(aabbs: &[Aabb], params: &BvhBuildParams) {
+        let ours = bvh2(aabbs, params, false).unwrap();
+        let mut theirs = obvhs::ploc::PlocBuilder::with_capacity(aabbs.len()).build(
+            params.ploc_search_distance,
+            aabbs,
+            (0..aabbs.len() as u32).collect::<Vec<_>>(),
+            params.sort_precision,
+            params.search_depth_threshold,
+        );
+        ReinsertionOptimizer::default().run(&mut theirs, params.reinsertion_batch_ratio, None);
+        assert!(
+            ours.primitive_indices == theirs.primitive_indices,
+            "{} boxes",
+            aabbs.len()
+        );
+        let nodes = |b: &Bvh2| -> Vec<(Aabb, u32, u32)> {
+            b.nodes
+                .iter()
+                .map(|n| (*n.aabb(), n.prim_count, n.first_index))
+                .collect()
+        };
+        assert!(nodes(&ours) == nodes(&theirs), "{} boxes", aabbs.len());
+    }
+
     /// Merge passes in parallel chunks give the one-thread pass's nodes, bit for bit,
     /// whatever the chunk size (one cluster, shorter than the search distance, longer),
-    /// over every pass of a build: random boxes in random order (pairs across chunk
-    /// edges at every distance) and the ordinary inputs in Morton order.
+    /// over every pass of a build: random boxes and the ordinary inputs, each in the
+    /// order given (pairs across chunk edges at every distance), at every search
+    /// distance PLOC offers; only passes that pair every cluster are left to the
+    /// one-thread code.
     #[test]
     fn chunked_merge_passes_are_the_one_thread_pass() {
         fn run<const SD: usize>(aabbs: &[Aabb], shallow: bool) {
@@ -929,12 +954,20 @@ mod tests {
                 let kept = merge_pass_serial::<SD>(&mut nodes, &merge[..count], &mut insert);
                 for ((ours, ours_insert), chunk) in ours.iter_mut().zip(sizes) {
                     let ours_kept =
-                        merge_pass_chunked::<SD>(ours, &merge[..count], ours_insert, chunk);
+                        match merge_pass_chunked::<SD>(ours, &merge[..count], ours_insert, chunk) {
+                            Some(kept) => {
+                                chunked_passes += 1;
+                                kept
+                            }
+                            None => {
+                                assert_eq!(2 * kept, count, "left to one thread: all pair");
+                                merge_pass_serial::<SD>(ours, &merge[..count], ours_insert)
+                            }
+                        };
                     assert_eq!((ours_kept, *ours_insert), (kept, insert), "chunk {chunk}");
                     let live = |n: &[Bvh2Node]| [bits(&n[..kept]), bits(&n[insert..])];
                     assert!(live(ours) == live(&nodes), "{n} boxes, chunk {chunk}");
                 }
-                chunked_passes += usize::from(insert >= count);
                 assert!(kept < count, "a pass merges");
                 count = kept;
             }
@@ -957,9 +990,11 @@ mod tests {
         {
             let aabbs = &aabbs[..aabbs.len().min(3000)];
             run::<1>(aabbs, false);
+            run::<2>(aabbs, false);
             run::<6>(aabbs, false);
             run::<6>(aabbs, true);
             run::<14>(aabbs, false);
+            run::<24>(aabbs, false);
             run::<32>(aabbs, false);
         }
     }

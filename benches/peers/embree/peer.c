@@ -160,6 +160,9 @@ int main(int argc, char **argv) {
         build_best = secs < build_best ? secs : build_best;
         build_worst = secs > build_worst ? secs : build_worst;
     }
+    /* Embree sizes its task scheduler by the most threads any live device asks for:
+       while `all` lives, a device of one thread would build on all of them. */
+    rtcReleaseDevice(all);
     RTCDevice dev = rtcNewDevice("threads=1");
     RTCScene scene = build(dev, tris, n, &build_one);
     printf("%-12s build      %9zu tris  %.3f-%.3f s (all threads, %d builds), %.3f s (one "
@@ -308,7 +311,6 @@ int main(int argc, char **argv) {
     if (status) fprintf(stderr, "error: more than 0.1 %% of the hits differ from Kinescope's\n");
     rtcReleaseScene(scene);
     rtcReleaseDevice(dev);
-    rtcReleaseDevice(all);
     free(tris);
     free(blocked);
     free(occl);
