@@ -330,8 +330,12 @@ fn ploc<const SEARCH_DISTANCE: usize>(
                 depth < params.search_depth_threshold,
             );
             let before = count;
-            count =
-                merge_pass::<SEARCH_DISTANCE>(&mut bvh.nodes, &merge[..before], &mut insert_index);
+            count = merge_pass::<SEARCH_DISTANCE>(
+                &mut bvh.nodes,
+                &merge[..before],
+                &mut insert_index,
+                threads,
+            );
             depth += 1;
             work += before;
             let merged = before - count;
@@ -439,8 +443,9 @@ enum Step {
     Pair(usize),
 }
 
-/// (A cluster that found no neighbour, an offset of 0, which only costs that are all
-/// NaN or infinite give, is kept.)
+/// The [`Step`] of cluster `index` by the merge offsets `merge`. A cluster that found
+/// no neighbour (an offset of 0, which only costs that are all NaN or infinite give) is
+/// kept.
 #[inline(always)]
 fn step(merge: &[i8], index: usize) -> Step {
     let best = (index as i64 + merge[index] as i64) as usize;
@@ -463,8 +468,8 @@ const PARALLEL_MERGE: usize = 1 << 16;
 /// Merges the clusters that agree on each other: the clusters are the first
 /// `merge.len()` nodes; parents replace them in order at the front, with the clusters
 /// kept, and the children are stored downwards from `insert_index`. Returns the number
-/// of clusters left at the front. Large passes run in parallel chunks
-/// ([`merge_pass_chunked`]), with the one-thread pass's result, node for node.
+/// of clusters left at the front. Large passes run in parallel chunks on `threads`
+/// threads ([`merge_pass_chunked`]), with the one-thread pass's result, node for node.
 ///
 /// With `b` clusters the written nodes start at `2b - 1`. After `m` merges, at least
 /// `2m` clusters have been read and the next children go to `2b - 1 - 2m` and up: past
@@ -474,8 +479,8 @@ fn merge_pass<const SEARCH_DISTANCE: usize>(
     nodes: &mut [Bvh2Node],
     merge: &[i8],
     insert_index: &mut usize,
+    threads: usize,
 ) -> usize {
-    let threads = rayon::current_num_threads();
     if merge.len() < PARALLEL_MERGE || threads == 1 {
         return merge_pass_serial::<SEARCH_DISTANCE>(nodes, merge, insert_index);
     }
