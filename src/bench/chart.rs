@@ -440,6 +440,7 @@ mod tests {
             quick: true,
             cases,
             passes: Vec::new(),
+            builds: Vec::new(),
             probe_speedup: 0.0,
             showcase_speedup: 0.0,
         }

@@ -106,6 +106,27 @@ pub struct PassResult {
     pub obvhs_mrays: Option<f64>,
 }
 
+/// A mesh BVH built over the same triangles' boxes as the product builds it
+/// ([`build_bvh`](crate::bvh::build_bvh)`::<8>` with obvhs's fast parameters).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BuildResult {
+    /// Scene name.
+    pub scene: String,
+    /// Triangles.
+    pub triangles: usize,
+    /// Threads of the first builds.
+    pub threads: usize,
+    /// Fastest and slowest of [`BUILDS`] builds on `threads` threads, ms.
+    pub best_ms: f64,
+    /// Slowest of them, ms.
+    pub worst_ms: f64,
+    /// One build on one thread, ms.
+    pub one_thread_ms: f64,
+}
+
+/// Builds timed on all threads per [`BuildResult`] (as the Embree peer does).
+pub const BUILDS: usize = 5;
+
 /// Everything `kinescope bench` measured.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BenchReport {
@@ -121,6 +142,9 @@ pub struct BenchReport {
     pub cases: Vec<CaseResult>,
     /// Per-kind ray passes.
     pub passes: Vec<PassResult>,
+    /// Mesh BVH builds (none in reports written before they were measured).
+    #[serde(default)]
+    pub builds: Vec<BuildResult>,
     /// Scaling probe: a trivially parallel loop's speed-up on all threads vs one.
     pub probe_speedup: f64,
     /// The showcase's speed-up on all threads vs one.
@@ -441,6 +465,31 @@ fn packet_pass<const N: usize>(
     (n as u64, rate)
 }
 
+/// Times the mesh BVH over `triangles` as [`Mesh::new`](crate::geometry::Mesh::new)
+/// builds it: [`BUILDS`] builds on `job`'s pool, then one on one thread.
+fn time_builds(name: &str, triangles: &[Triangle], job: &Job) -> Result<BuildResult> {
+    let boxes: Vec<obvhs::aabb::Aabb> = triangles
+        .iter()
+        .map(|t| obvhs::aabb::Aabb::from_points(&[t.v0, t.v1, t.v2]))
+        .collect();
+    let build = || {
+        let start = Instant::now();
+        let tree = crate::bvh::build_bvh::<8>(&boxes, BvhBuildParams::fast_build());
+        // Freed outside the timing, as a mesh keeps its tree.
+        (ms(start.elapsed()), tree)
+    };
+    let times: Vec<f64> = (0..BUILDS).map(|_| job.install(build).0).collect();
+    let one = thread_pool(Some(NonZeroUsize::MIN))?;
+    Ok(BuildResult {
+        scene: name.into(),
+        triangles: triangles.len(),
+        threads: job.thread_count(),
+        best_ms: times.iter().copied().fold(f64::INFINITY, f64::min),
+        worst_ms: times.iter().copied().fold(0.0, f64::max),
+        one_thread_ms: one.install(build).0,
+    })
+}
+
 /// World-space triangles of a snapshot whose instances are all static meshes.
 fn world_triangles(snap: &FrameSnapshot) -> Vec<Triangle> {
     let mut tris = Vec::new();
@@ -536,6 +585,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
     let subdiv = if q { 3 } else { 5 };
     let mut cases = Vec::new();
     let mut passes = Vec::new();
+    let mut builds = Vec::new();
     for &n in sphere_counts {
         eprintln!("bench: {n} moving spheres");
         let start = Instant::now();
@@ -563,6 +613,10 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         let sets = ray_sets(&snap, pw, ph);
         let tris = world_triangles(&snap);
         passes.extend(ray_passes(name, &snap.geometry, &sets, Some(&tris)));
+        if !instanced {
+            eprintln!("bench: mesh BVH build");
+            builds.push(time_builds(name, &tris, &job)?);
+        }
     }
     if !only_spheres {
         eprintln!("bench: showcase");
@@ -588,6 +642,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         quick: q,
         cases,
         passes,
+        builds,
         probe_speedup: if only_spheres { 0.0 } else { probe(n_threads)? },
         showcase_speedup: if only_spheres {
             0.0
@@ -773,6 +828,27 @@ pub fn table(r: &BenchReport) -> String {
             p.scene, p.kind, p.rays, p.kinescope_mrays, raw, ratio
         );
     }
+    if !r.builds.is_empty() {
+        let _ = writeln!(s);
+        let _ = writeln!(
+            s,
+            "{:<24} {:>9} {:>26} {:>10}",
+            "mesh BVH build",
+            "tris",
+            format!("ms on {} threads", r.builds[0].threads),
+            "1 thread"
+        );
+        for b in &r.builds {
+            let _ = writeln!(
+                s,
+                "{:<24} {:>9} {:>26} {:>10.1}",
+                b.scene,
+                b.triangles,
+                format!("{:.1}-{:.1} ({BUILDS} builds)", b.best_ms, b.worst_ms),
+                b.one_thread_ms
+            );
+        }
+    }
     let _ = writeln!(s);
     let _ = writeln!(
         s,
@@ -780,4 +856,34 @@ pub fn table(r: &BenchReport) -> String {
         r.threads, r.showcase_speedup, r.probe_speedup
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The build row times real builds of the tree over the triangles given: the
+    /// fastest of the all-thread builds no slower than the slowest, on the job's
+    /// threads.
+    #[test]
+    fn build_rows_time_the_mesh_tree_on_the_jobs_threads() {
+        let tris: Vec<Triangle> = (0..2000)
+            .map(|i| {
+                let o = Vec3A::new((i % 50) as f32, (i / 50) as f32, (i % 7) as f32);
+                Triangle {
+                    v0: o,
+                    v1: o + Vec3A::X,
+                    v2: o + Vec3A::Y,
+                }
+            })
+            .collect();
+        let job = Job::new().threads(NonZeroUsize::new(2).unwrap()).unwrap();
+        let row = time_builds("grid", &tris, &job).unwrap();
+        assert_eq!(
+            (row.scene.as_str(), row.triangles, row.threads),
+            ("grid", 2000, 2)
+        );
+        assert!(row.best_ms > 0.0 && row.best_ms <= row.worst_ms, "{row:?}");
+        assert!(row.one_thread_ms > 0.0 && row.one_thread_ms.is_finite());
+    }
 }

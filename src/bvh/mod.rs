@@ -249,16 +249,26 @@ fn ploc<const SEARCH_DISTANCE: usize>(
     pair_only: bool,
 ) -> (Bvh2, bool) {
     let prim_count = aabbs.len();
-    let mut bvh = Bvh2::zeroed(prim_count);
-    bvh.reset_for_reuse(prim_count, Some((0..prim_count as u32).collect()));
     if prim_count == 0 {
-        return (bvh, false);
+        return (Bvh2::default(), false);
     }
-    let mut total = Aabb::empty();
-    for aabb in aabbs {
-        total.extend(aabb.min);
-        total.extend(aabb.max);
-    }
+    let parallel = prim_count > 100_000;
+    // Every corner, as obvhs extends its bounds (in chunks of a fixed size for large
+    // inputs, joined in order: the same box on any number of threads).
+    let bounds = |boxes: &[Aabb]| {
+        let mut total = Aabb::empty();
+        for aabb in boxes {
+            total.extend(aabb.min);
+            total.extend(aabb.max);
+        }
+        total
+    };
+    let total = if parallel {
+        let parts: Vec<Aabb> = aabbs.par_chunks(1 << 16).map(bounds).collect();
+        bounds(&parts)
+    } else {
+        bounds(aabbs)
+    };
 
     let nodes_count = 2 * prim_count - 1;
     let mut insert_index = nodes_count;
@@ -278,7 +288,7 @@ fn ploc<const SEARCH_DISTANCE: usize>(
             index: index as u64,
         }
     };
-    let mut mortons: Vec<Morton> = if prim_count > 100_000 {
+    let mut mortons: Vec<Morton> = if parallel {
         aabbs.par_iter().enumerate().map(morton).collect()
     } else {
         aabbs.iter().enumerate().map(morton).collect()
@@ -287,21 +297,30 @@ fn ploc<const SEARCH_DISTANCE: usize>(
     // The clusters live at the front of the node array, whose back the passes fill
     // downwards: with `count` clusters left the written nodes start at `2 count - 1`, so
     // the two never meet (nor do a pass's reads and writes: see `merge_pass`), the last
-    // cluster is the root at 0, and no array of clusters of its own is needed.
-    let leaf = |(node, m): (&mut Bvh2Node, &Morton)| {
-        *node = Bvh2Node::new(aabbs[m.index as usize], 1, m.index as u32)
-    };
-    if prim_count > 100_000 {
-        bvh.nodes[..prim_count]
-            .par_iter_mut()
-            .zip(mortons.par_iter())
-            .for_each(leaf);
+    // cluster is the root at 0, and no array of clusters of its own is needed. The
+    // array is written whole here, leaves and then placeholders that the passes
+    // overwrite, in parallel for large inputs: a zeroed allocation of recycled memory
+    // was cleared on one thread (18 ms of a 250 ms build at 1.3M boxes), and the
+    // placeholders take the pages' first-touch faults off the one-thread passes.
+    let leaf = |m: &Morton| Bvh2Node::new(aabbs[m.index as usize], 1, m.index as u32);
+    let (nodes, primitive_indices): (Vec<Bvh2Node>, Vec<u32>) = if parallel {
+        let placeholders = rayon::iter::repeat_n(Bvh2Node::default(), prim_count - 1);
+        (
+            mortons.par_iter().map(leaf).chain(placeholders).collect(),
+            (0..prim_count as u32).into_par_iter().collect(),
+        )
     } else {
-        bvh.nodes[..prim_count]
-            .iter_mut()
-            .zip(&mortons)
-            .for_each(leaf);
-    }
+        let placeholders = std::iter::repeat_n(Bvh2Node::default(), prim_count - 1);
+        (
+            mortons.iter().map(leaf).chain(placeholders).collect(),
+            (0..prim_count as u32).collect(),
+        )
+    };
+    let mut bvh = Bvh2 {
+        nodes,
+        primitive_indices,
+        ..Bvh2::default()
+    };
     drop(mortons);
 
     let threads = rayon::current_num_threads();
@@ -869,12 +888,13 @@ mod tests {
         }
     }
 
-    /// So is a build large enough for parallel merge passes ([`PARALLEL_MERGE`]), on
-    /// two threads: a mesh's parameters over 100,000 small triangles.
+    /// So is a build large enough for parallel merge passes ([`PARALLEL_MERGE`]) and
+    /// for the parallel bounds, leaves and placeholders (over 100,000 boxes), on two
+    /// threads: a mesh's parameters over 150,000 small triangles.
     #[test]
     fn large_builds_on_two_threads_get_obvhs_s_tree() {
         let mut rng = Rng(0x51_7cc1_b727_220a);
-        let aabbs: Vec<Aabb> = (0..100_000)
+        let aabbs: Vec<Aabb> = (0..150_000)
             .map(|_| {
                 let a = rng.point(100.0);
                 triangle_box(a, a + rng.point(1.0), a + rng.point(1.0))

@@ -327,10 +327,19 @@ impl<const W: usize> Bvh<W> {
             &mut |_, _, n, _| deferred.push(n),
         );
         use rayon::prelude::*;
+        let share = bvh2.primitive_indices.len() / deferred.len().max(1);
         let parts: Vec<(u32, Bvh<W>)> = deferred
             .par_iter()
             .map(|&n| {
-                let mut part = Bvh::default();
+                // Room for about twice a part's share of the nodes and blocks (PLOC's
+                // trees over triangles have about 0.1 nodes and 0.3 blocks a
+                // primitive), so that few parts grow their arrays: each growth copies
+                // one into fresh pages, two fifths of the build's page faults.
+                let mut part = Bvh {
+                    nodes: Vec::with_capacity(share / 4),
+                    blocks: Vec::with_capacity(share / 2),
+                    ..Bvh::default()
+                };
                 part.walk(bvh2, n, None, is_leaf, folds, leaf, &mut |_, _, _, _| {});
                 (n, part)
             })

@@ -326,7 +326,7 @@ fn watch_renders_then_rerenders_on_save_and_exits_after_n() {
 }
 
 fn sample_report() -> kinescope::bench::BenchReport {
-    use kinescope::bench::{BenchReport, CaseResult, PassResult};
+    use kinescope::bench::{BenchReport, BuildResult, CaseResult, PassResult};
     BenchReport {
         commit: "0123456789abcdef0123456789abcdef01234567".into(),
         cpu: "Test CPU".into(),
@@ -362,6 +362,14 @@ fn sample_report() -> kinescope::bench::BenchReport {
             kinescope_mrays: 3.1,
             obvhs_mrays: Some(3.2),
         }],
+        builds: vec![BuildResult {
+            scene: "icospheres (one mesh)".into(),
+            triangles: 20482,
+            threads: 2,
+            best_ms: 4.31,
+            worst_ms: 6.52,
+            one_thread_ms: 7.77,
+        }],
         probe_speedup: 1.9,
         showcase_speedup: 1.95,
     }
@@ -394,6 +402,21 @@ fn bench_rewrites_the_figures_of_a_markdown_file_from_its_json() {
         "{table}"
     );
     assert!(table.contains("spheres 1000"), "{table}");
+    assert!(
+        table.contains(
+            "mesh BVH build                tris            ms on 2 threads   1 thread\n\
+             icospheres (one mesh)        20482         4.3-6.5 (5 builds)        7.8\n"
+        ),
+        "{table}"
+    );
+    // A report from before the builds were measured still reads.
+    let mut old: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("r.json")).unwrap()).unwrap();
+    old.as_object_mut().unwrap().remove("builds");
+    std::fs::write(tmp.path().join("old.json"), old.to_string()).unwrap();
+    let read = kinescope::bench::read_json(&tmp.path().join("old.json")).unwrap();
+    assert_eq!(read.builds, []);
+    assert_eq!(read.passes, report.passes);
     let expected = format!(
         "# Figures\n\nintro: the `<!-- bench:begin -->` line starts it\n<!-- bench:begin -->\n```text\n{table}```\n<!-- bench:end -->\n\noutro\n"
     );

@@ -43,5 +43,6 @@ for scene in instanced one-mesh; do
     "$out/peer" "$out/dump/$scene"
 done
 echo
-echo "Kinescope, one thread (the ray passes of kinescope bench, the same rays):"
-target/release/kinescope bench --threads 2 | sed -n '/^ray passes/,/^$/p'
+echo "Kinescope (the ray passes of kinescope bench on one thread, the same rays; its mesh"
+echo "BVH over the same triangles on all threads and on one):"
+target/release/kinescope bench | sed -n -e '/^ray passes/,/^$/p' -e '/^mesh BVH build/,/^$/p'
