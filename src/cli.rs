@@ -81,7 +81,7 @@ pub enum Command {
         /// Take the results from a JSON file written by `--json` instead of measuring.
         #[arg(long, value_name = "FILE", conflicts_with_all = ["quick", "threads", "json"])]
         from: Option<PathBuf>,
-        /// Worker threads for frame renders [default: all cores].
+        /// Worker threads for frame renders and the mesh BVH build [default: all cores].
         #[arg(long)]
         threads: Option<NonZeroUsize>,
         /// Only the moving-sphere scenes, at these entity counts (comma-separated, for

@@ -34,7 +34,7 @@ pub struct BenchOptions {
     pub quick: bool,
     /// Write machine-readable results here.
     pub json: Option<PathBuf>,
-    /// Worker threads for the frame renders (default: all cores).
+    /// Worker threads for the frame renders and the mesh BVH build (default: all cores).
     pub threads: Option<NonZeroUsize>,
     /// Only the moving-sphere scenes, at these counts.
     pub entities: Option<Vec<usize>>,
@@ -134,7 +134,7 @@ pub struct BenchReport {
     pub commit: String,
     /// CPU model.
     pub cpu: String,
-    /// Threads used for frame renders.
+    /// Threads used for frame renders and the mesh BVH build.
     pub threads: usize,
     /// Whether `--quick` was used.
     pub quick: bool,
