@@ -106,17 +106,17 @@ pub struct PassResult {
     pub obvhs_mrays: Option<f64>,
 }
 
-/// A mesh BVH built over the same triangles' boxes as the product builds it
-/// ([`build_bvh`](crate::bvh::build_bvh)`::<8>` with obvhs's fast parameters).
+/// A mesh built as the product builds it ([`Mesh::new`](crate::geometry::Mesh::new):
+/// validation, the triangles' boxes, the eight-wide BVH and its triangle blocks).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BuildResult {
     /// Scene name.
     pub scene: String,
     /// Triangles.
     pub triangles: usize,
-    /// Threads of the first builds.
-    pub threads: usize,
-    /// Fastest and slowest of [`BUILDS`] builds on `threads` threads, ms.
+    /// Builds timed on the bench's threads.
+    pub builds: usize,
+    /// Fastest of them, ms.
     pub best_ms: f64,
     /// Slowest of them, ms.
     pub worst_ms: f64,
@@ -465,28 +465,36 @@ fn packet_pass<const N: usize>(
     (n as u64, rate)
 }
 
-/// Times the mesh BVH over `triangles` as [`Mesh::new`](crate::geometry::Mesh::new)
-/// builds it: [`BUILDS`] builds on `job`'s pool, then one on one thread.
-fn time_builds(name: &str, triangles: &[Triangle], job: &Job) -> Result<BuildResult> {
-    let boxes: Vec<obvhs::aabb::Aabb> = triangles
-        .iter()
-        .map(|t| obvhs::aabb::Aabb::from_points(&[t.v0, t.v1, t.v2]))
-        .collect();
-    let build = || {
+/// Times [`Mesh::new`](crate::geometry::Mesh::new) over `positions` and `triangles`
+/// (flat shaded, no texture coordinates): [`BUILDS`] builds on `job`'s pool, then one
+/// on one thread. Each build gets its own copy of the data, made before its clock
+/// starts; each mesh is freed after it stops.
+fn time_builds(
+    name: &str,
+    positions: &[Vec3A],
+    triangles: &[[u32; 3]],
+    job: &Job,
+) -> Result<BuildResult> {
+    let build = || -> Result<f64> {
+        let (p, t) = (positions.to_vec(), triangles.to_vec());
         let start = Instant::now();
-        let tree = crate::bvh::build_bvh::<8>(&boxes, BvhBuildParams::fast_build());
-        // Freed outside the timing, as a mesh keeps its tree.
-        (ms(start.elapsed()), tree)
+        let mesh = crate::geometry::Mesh::new(p, Vec::new(), Vec::new(), t)
+            .map_err(|e| Error::Internal(format!("the bench mesh: {e}")))?;
+        let time = ms(start.elapsed());
+        drop(mesh);
+        Ok(time)
     };
-    let times: Vec<f64> = (0..BUILDS).map(|_| job.install(build).0).collect();
+    let times = (0..BUILDS)
+        .map(|_| job.install(build))
+        .collect::<Result<Vec<f64>>>()?;
     let one = thread_pool(Some(NonZeroUsize::MIN))?;
     Ok(BuildResult {
         scene: name.into(),
         triangles: triangles.len(),
-        threads: job.thread_count(),
+        builds: times.len(),
         best_ms: times.iter().copied().fold(f64::INFINITY, f64::min),
         worst_ms: times.iter().copied().fold(0.0, f64::max),
-        one_thread_ms: one.install(build).0,
+        one_thread_ms: one.install(build)?,
     })
 }
 
@@ -614,8 +622,13 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         let tris = world_triangles(&snap);
         passes.extend(ray_passes(name, &snap.geometry, &sets, Some(&tris)));
         if !instanced {
+            // The mesh's own data; the rays and the snapshot go first, so that the
+            // builds do not raise the peak memory the rows after report.
+            let mesh = &snap.geometry.meshes[0].shape;
+            let (positions, triangles) = (mesh.positions.clone(), mesh.triangles.clone());
+            drop((sets, tris, snap, probe));
             eprintln!("bench: mesh BVH build");
-            builds.push(time_builds(name, &tris, &job)?);
+            builds.push(time_builds(name, &positions, &triangles, &job)?);
         }
     }
     if !only_spheres {
@@ -835,7 +848,7 @@ pub fn table(r: &BenchReport) -> String {
             "{:<24} {:>9} {:>26} {:>10}",
             "mesh BVH build",
             "tris",
-            format!("ms on {} threads", r.builds[0].threads),
+            format!("ms on {} threads", r.threads),
             "1 thread"
         );
         for b in &r.builds {
@@ -844,7 +857,7 @@ pub fn table(r: &BenchReport) -> String {
                 "{:<24} {:>9} {:>26} {:>10.1}",
                 b.scene,
                 b.triangles,
-                format!("{:.1}-{:.1} ({BUILDS} builds)", b.best_ms, b.worst_ms),
+                format!("{:.1}-{:.1} ({} builds)", b.best_ms, b.worst_ms, b.builds),
                 b.one_thread_ms
             );
         }
@@ -862,28 +875,23 @@ pub fn table(r: &BenchReport) -> String {
 mod tests {
     use super::*;
 
-    /// The build row times real builds of the tree over the triangles given: the
-    /// fastest of the all-thread builds no slower than the slowest, on the job's
-    /// threads.
+    /// The build row times real builds of a mesh: as many as it says, the fastest no
+    /// slower than the slowest; and bad data is an error, not a time.
     #[test]
-    fn build_rows_time_the_mesh_tree_on_the_jobs_threads() {
-        let tris: Vec<Triangle> = (0..2000)
-            .map(|i| {
-                let o = Vec3A::new((i % 50) as f32, (i / 50) as f32, (i % 7) as f32);
-                Triangle {
-                    v0: o,
-                    v1: o + Vec3A::X,
-                    v2: o + Vec3A::Y,
-                }
-            })
+    fn build_rows_time_real_mesh_builds() {
+        let positions: Vec<Vec3A> = (0..3000)
+            .map(|i| Vec3A::new((i % 50) as f32, (i / 50) as f32, (i % 7) as f32))
             .collect();
+        let triangles: Vec<[u32; 3]> = (0..2000u32).map(|i| [i, i + 1, i + 50]).collect();
         let job = Job::new().threads(NonZeroUsize::new(2).unwrap()).unwrap();
-        let row = time_builds("grid", &tris, &job).unwrap();
+        let row = time_builds("grid", &positions, &triangles, &job).unwrap();
         assert_eq!(
-            (row.scene.as_str(), row.triangles, row.threads),
-            ("grid", 2000, 2)
+            (row.scene.as_str(), row.triangles, row.builds),
+            ("grid", 2000, BUILDS)
         );
         assert!(row.best_ms > 0.0 && row.best_ms <= row.worst_ms, "{row:?}");
         assert!(row.one_thread_ms > 0.0 && row.one_thread_ms.is_finite());
+        let err = time_builds("bad", &positions[..10], &triangles, &job).unwrap_err();
+        assert!(err.to_string().contains("the bench mesh"), "{err}");
     }
 }

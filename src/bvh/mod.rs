@@ -300,28 +300,30 @@ fn ploc<const SEARCH_DISTANCE: usize>(
     // cluster is the root at 0, and no array of clusters of its own is needed. The
     // array is written whole here, leaves and then placeholders that the passes
     // overwrite, in parallel for large inputs: a zeroed allocation of recycled memory
-    // was cleared on one thread (18 ms of a 250 ms build at 1.3M boxes), and the
+    // was cleared on one thread (126 MB, 18 ms of a 250 ms build at 1.3M boxes), and the
     // placeholders take the pages' first-touch faults off the one-thread passes.
     let leaf = |m: &Morton| Bvh2Node::new(aabbs[m.index as usize], 1, m.index as u32);
-    let (nodes, primitive_indices): (Vec<Bvh2Node>, Vec<u32>) = if parallel {
-        let placeholders = rayon::iter::repeat_n(Bvh2Node::default(), prim_count - 1);
-        (
-            mortons.par_iter().map(leaf).chain(placeholders).collect(),
-            (0..prim_count as u32).into_par_iter().collect(),
-        )
+    let placeholders = prim_count - 1;
+    let mut nodes: Vec<Bvh2Node> = Vec::with_capacity(nodes_count);
+    if parallel {
+        nodes.par_extend(mortons.par_iter().map(leaf));
     } else {
-        let placeholders = std::iter::repeat_n(Bvh2Node::default(), prim_count - 1);
-        (
-            mortons.iter().map(leaf).chain(placeholders).collect(),
-            (0..prim_count as u32).collect(),
-        )
+        nodes.extend(mortons.iter().map(leaf));
+    }
+    // (The codes go before the placeholders' pages are touched: 16 bytes a box.)
+    drop(mortons);
+    let primitive_indices: Vec<u32> = if parallel {
+        nodes.par_extend(rayon::iter::repeat_n(Bvh2Node::default(), placeholders));
+        (0..prim_count as u32).into_par_iter().collect()
+    } else {
+        nodes.extend(std::iter::repeat_n(Bvh2Node::default(), placeholders));
+        (0..prim_count as u32).collect()
     };
     let mut bvh = Bvh2 {
         nodes,
         primitive_indices,
         ..Bvh2::default()
     };
-    drop(mortons);
 
     let threads = rayon::current_num_threads();
     let mut merge = vec![0i8; prim_count];
@@ -886,6 +888,20 @@ mod tests {
                 same_as_obvhs(&aabbs, &params);
             }
         }
+    }
+
+    /// No boxes build an empty tree; one box a lone leaf, as obvhs builds it.
+    #[test]
+    fn no_boxes_or_one_build_the_smallest_trees() {
+        let params = BvhBuildParams::fast_build();
+        let empty = build_bvh::<8>(&[], params);
+        assert!(empty.nodes.is_empty() && empty.blocks.is_empty());
+        let (bvh2, degenerate) = ploc_with(&[], &params, false);
+        assert!(bvh2.nodes.is_empty() && bvh2.primitive_indices.is_empty() && !degenerate);
+        let one = [Aabb::new(Vec3A::ZERO, Vec3A::ONE)];
+        let (bvh2, _) = ploc_with(&one, &params, false);
+        assert_eq!((bvh2.nodes.len(), bvh2.primitive_indices.len()), (1, 1));
+        same_as_obvhs(&one, &params);
     }
 
     /// So is a build large enough for parallel merge passes ([`PARALLEL_MERGE`]) and

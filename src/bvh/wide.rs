@@ -229,7 +229,14 @@ impl<const W: usize> Bvh<W> {
             blocks: Vec::with_capacity(nodes2.len() / 4 + 1),
             ..Bvh::default()
         };
-        out.collapse_into(bvh2, parallel, is_leaf, |_| false, Bvh::leaf);
+        // A part's room: about twice its share of the nodes and blocks (PLOC's trees
+        // over triangles have about 0.1 nodes and 0.3 blocks a primitive).
+        let room = |share: usize| Bvh {
+            nodes: Vec::with_capacity(share / 4),
+            blocks: Vec::with_capacity(share / 2),
+            ..Bvh::default()
+        };
+        out.collapse_into(bvh2, parallel, room, is_leaf, |_| false, Bvh::leaf);
         out
     }
 
@@ -261,7 +268,14 @@ impl<const W: usize> Bvh<W> {
         let is_leaf = |n: u32| nodes2[n as usize].is_leaf();
         // `fold` applies to the children a node keeps, not to the ones it opens.
         let keeps = |n: u32| fold > 1 && at_most(nodes2, n, fold).is_some();
-        out.collapse_into(bvh2, parallel, is_leaf, keeps, |out, bvh2, n| {
+        // A part's room: about twice its share of the nodes (0.47 a primitive with
+        // single-primitive leaves) and of the primitives.
+        let room = |share: usize| Bvh {
+            nodes: Vec::with_capacity(share),
+            prims: Vec::with_capacity(2 * share),
+            ..Bvh::default()
+        };
+        out.collapse_into(bvh2, parallel, room, is_leaf, keeps, |out, bvh2, n| {
             let first = out.prims.len() as u32;
             // A BVH2 leaf, or a subtree of at most three primitives: two inner nodes.
             let mut stack = [n; 4];
@@ -293,13 +307,17 @@ impl<const W: usize> Bvh<W> {
     /// becomes a leaf (and is never opened), `folds(n)` whether an inner node that its
     /// parent keeps as a child becomes a leaf, and `leaf(self, bvh2, n)` appends the
     /// primitives under `n` and returns their leaf code. With `parallel`, the subtrees
-    /// below the top [`SPLIT_LEVEL`] levels collapse in parallel, each on its own, and
-    /// are spliced in where the one-thread walk reaches them: the result is that
-    /// walk's, node for node.
+    /// below the top [`SPLIT_LEVEL`] levels collapse in parallel, each on its own into
+    /// `room(share)` (an empty tree with room for a part of `share` primitives, so
+    /// that few parts grow their arrays: each growth copies one into fresh pages, two
+    /// fifths of a mesh build's page faults), and are spliced in where the one-thread
+    /// walk reaches them: the result is that walk's, node for node.
+    #[allow(clippy::too_many_arguments)]
     fn collapse_into(
         &mut self,
         bvh2: &Bvh2,
         parallel: bool,
+        room: impl Fn(usize) -> Bvh<W> + Sync,
         is_leaf: impl Fn(u32) -> bool + Sync,
         folds: impl Fn(u32) -> bool + Sync,
         leaf: impl Fn(&mut Bvh<W>, &Bvh2, u32) -> u32 + Sync,
@@ -331,15 +349,7 @@ impl<const W: usize> Bvh<W> {
         let parts: Vec<(u32, Bvh<W>)> = deferred
             .par_iter()
             .map(|&n| {
-                // Room for about twice a part's share of the nodes and blocks (PLOC's
-                // trees over triangles have about 0.1 nodes and 0.3 blocks a
-                // primitive), so that few parts grow their arrays: each growth copies
-                // one into fresh pages, two fifths of the build's page faults.
-                let mut part = Bvh {
-                    nodes: Vec::with_capacity(share / 4),
-                    blocks: Vec::with_capacity(share / 2),
-                    ..Bvh::default()
-                };
+                let mut part = room(share);
                 part.walk(bvh2, n, None, is_leaf, folds, leaf, &mut |_, _, _, _| {});
                 (n, part)
             })

@@ -365,7 +365,7 @@ fn sample_report() -> kinescope::bench::BenchReport {
         builds: vec![BuildResult {
             scene: "icospheres (one mesh)".into(),
             triangles: 20482,
-            threads: 2,
+            builds: 5,
             best_ms: 4.31,
             worst_ms: 6.52,
             one_thread_ms: 7.77,
@@ -417,6 +417,9 @@ fn bench_rewrites_the_figures_of_a_markdown_file_from_its_json() {
     let read = kinescope::bench::read_json(&tmp.path().join("old.json")).unwrap();
     assert_eq!(read.builds, []);
     assert_eq!(read.passes, report.passes);
+    let old_table = kinescope::bench::table(&read);
+    assert!(!old_table.contains("mesh BVH build"), "{old_table}");
+    assert!(old_table.contains("scaling on 2 threads"), "{old_table}");
     let expected = format!(
         "# Figures\n\nintro: the `<!-- bench:begin -->` line starts it\n<!-- bench:begin -->\n```text\n{table}```\n<!-- bench:end -->\n\noutro\n"
     );

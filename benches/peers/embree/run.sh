@@ -3,7 +3,7 @@
 # ray-pass scenes (the same world-space triangles and rays `kinescope bench` traces), has
 # the peer build Embree's BVH over them and trace the same rays (checking its hits
 # against Kinescope's), then runs `kinescope bench` for Kinescope's figures on those
-# rays. Not part of `cargo test`. Needs a C compiler and Debian's libembree-dev
+# rays and its mesh build over the same triangles. Not part of `cargo test`. Needs a C compiler and Debian's libembree-dev
 # (installed here with apt-get when missing and run as root).
 #
 #   bash benches/peers/embree/run.sh            # about a minute and a half on 2 cores
