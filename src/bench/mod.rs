@@ -624,7 +624,12 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
         if !instanced {
             // The mesh's own data; the rays and the snapshot go first, so that the
             // builds do not raise the peak memory the rows after report.
-            let mesh = &snap.geometry.meshes[0].shape;
+            let mesh = &snap
+                .geometry
+                .meshes
+                .first()
+                .ok_or_else(|| Error::Internal(format!("{name}: the bench scene has no mesh")))?
+                .shape;
             let (positions, triangles) = (mesh.positions.clone(), mesh.triangles.clone());
             drop((sets, tris, snap, probe));
             eprintln!("bench: mesh BVH build");

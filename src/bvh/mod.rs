@@ -312,12 +312,13 @@ fn ploc<const SEARCH_DISTANCE: usize>(
     }
     // (The codes go before the placeholders' pages are touched: 16 bytes a box.)
     drop(mortons);
+    let indices = 0..prim_count as u32;
     let primitive_indices: Vec<u32> = if parallel {
         nodes.par_extend(rayon::iter::repeat_n(Bvh2Node::default(), placeholders));
-        (0..prim_count as u32).into_par_iter().collect()
+        indices.into_par_iter().collect()
     } else {
         nodes.extend(std::iter::repeat_n(Bvh2Node::default(), placeholders));
-        (0..prim_count as u32).collect()
+        indices.collect()
     };
     let mut bvh = Bvh2 {
         nodes,
