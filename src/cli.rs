@@ -87,7 +87,7 @@ pub enum Command {
         /// Only the moving-sphere scenes, at these entity counts (comma-separated, for
         /// example `10000,1000000`).
         #[arg(long, value_name = "LIST", value_delimiter = ',', conflicts_with_all = ["quick", "from"])]
-        entities: Option<Vec<usize>>,
+        entities: Option<Vec<NonZeroUsize>>,
         /// Instead of measuring, write the ray-pass scenes' world-space triangles, each
         /// pass's rays and Kinescope's hits into this folder, for a peer renderer to
         /// trace (benches/peers/embree/README.md gives the format).
@@ -104,6 +104,10 @@ pub enum Command {
         /// Print the summary as one JSON object.
         #[arg(long)]
         json: bool,
+        /// Check with imported glTF files playing this animation, as `render
+        /// --animation NAME` would.
+        #[arg(long, value_name = "NAME")]
+        animation: Option<String>,
     },
 }
 
@@ -222,7 +226,7 @@ pub struct WatchArgs {
     pub poll: bool,
     /// Stop after N completed renders (the first one included).
     #[arg(long, value_name = "N")]
-    pub exit_after: Option<u32>,
+    pub exit_after: Option<std::num::NonZeroU32>,
     /// Show every render in the browser as it refines, at http://ADDR/ (default
     /// 127.0.0.1:8787; port 0 picks a free one). Loopback only unless ADDR names another
     /// interface.
@@ -308,7 +312,7 @@ where
                 job: args.overrides.job()?,
                 scene: args.scene,
                 poll: args.poll,
-                exit_after: args.exit_after,
+                exit_after: args.exit_after.map(|n| n.get()),
                 limits: scene::ResourceLimits::from_env()?,
                 animation: args.overrides.animation.clone(),
                 load_hook: None,
@@ -370,7 +374,7 @@ where
                     quick,
                     json,
                     threads,
-                    entities,
+                    entities: entities.map(|e| e.into_iter().map(|n| n.get()).collect()),
                 })?,
             };
             if let Some(path) = markdown {
@@ -401,8 +405,12 @@ where
             ));
             Ok(())
         }
-        Some(Command::Check { scene, json }) => {
-            let result = check(&scene, json);
+        Some(Command::Check {
+            scene,
+            json,
+            animation,
+        }) => {
+            let result = check(&scene, json, animation.as_deref());
             if let Err(e) = &result
                 && json
             {
@@ -421,8 +429,8 @@ where
 }
 
 /// `kinescope check`.
-fn check(scene: &Path, json: bool) -> Result<()> {
-    let mut stage = load_scene(scene, None)?;
+fn check(scene: &Path, json: bool, animation: Option<&str>) -> Result<()> {
+    let mut stage = load_scene(scene, animation)?;
     // Fail where a render of the scene's frames would: the bounds of every entity over
     // its frames stay in the working range. Every frame, up to a budget of entity-frames
     // (then that many, evenly spaced, ends included).
@@ -725,6 +733,14 @@ fn render_with(
     }
     for (flag, path) in [("--gif", &opts.gif), ("--mp4", &opts.mp4)] {
         if let Some(p) = path {
+            // (The output folder may not exist yet: the render makes it.)
+            if p == &dir {
+                return Err(Error::Usage(format!(
+                    "{flag} {}: is the output folder the frames go in (name a file beside it)",
+                    p.display()
+                ))
+                .into());
+            }
             check_preview_path(flag, p)?;
         }
     }

@@ -141,6 +141,12 @@ impl Naming {
                     &name[name.len() - 4..]
                 ));
             }
+            // A folder may have a dot in its name, but not an image file's extension.
+            if let Some((_, ext)) = name.rsplit_once('.')
+                && OTHER_IMAGE_EXTENSIONS.contains(&ext.to_ascii_lowercase().as_str())
+            {
+                return Err(not_ours(out, ext));
+            }
             return Ok((Naming::folder(out), None));
         }
         let start = name.find('#').unwrap_or(0);
@@ -163,10 +169,7 @@ impl Naming {
                 && (2..=4).contains(&ext.len())
                 && ext.bytes().all(|b| b.is_ascii_alphabetic())
             {
-                return Err(format!(
-                    "`{}`: Kinescope writes .png and .exr files, not .{ext}",
-                    out.display()
-                ));
+                return Err(not_ours(out, ext));
             }
             (rest, None)
         };
@@ -232,6 +235,27 @@ impl Naming {
     pub fn path(&self, frame: u32, format: Format) -> PathBuf {
         self.dir.join(self.file_name(frame, format))
     }
+}
+
+/// Extensions of image and video files that Kinescope does not write as frames: an
+/// `--out` folder named like one is a mistake.
+const OTHER_IMAGE_EXTENSIONS: &[&str] = &[
+    "jpg", "jpeg", "tif", "tiff", "bmp", "gif", "webp", "tga", "hdr", "ppm", "avif", "jxl", "mp4",
+    "mov",
+];
+
+/// The error for `--out` naming a file of extension `ext`, which frames are not.
+fn not_ours(out: &Path, ext: &str) -> String {
+    let animation = matches!(ext.to_ascii_lowercase().as_str(), "gif" | "mp4" | "mov");
+    format!(
+        "`{}`: Kinescope writes frames as .png and .exr files, not .{ext}{}",
+        out.display(),
+        if animation {
+            " (for an animation of the frames, give --gif FILE or --mp4 FILE)"
+        } else {
+            ""
+        }
+    )
 }
 
 /// The path of frame `frame` in `dir`.

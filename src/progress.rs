@@ -222,7 +222,14 @@ impl Progress {
                 "event": "frame_done", "frame": r.frame, "index": index, "of": self.frames,
                 "files": files, "seconds": round3(r.total().as_secs_f64()),
                 "render_s": round3(r.render.as_secs_f64()), "rays": r.stats.total(),
+                "non_finite": r.stats.non_finite,
             })),
+        }
+        if let Some(w) = non_finite_warning(r) {
+            match self.mode {
+                Mode::Bar => self.bar.println(format!("warning: {w}")),
+                _ => crate::cli::warn(format_args!("warning: {w}")),
+            }
         }
     }
 
@@ -293,4 +300,17 @@ fn round3(x: f64) -> f64 {
 pub fn clock(secs: f64) -> String {
     let s = secs.max(0.0).round() as u64;
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+/// Why frame `r` may be darker than its scene asks, if it is: samples whose radiance was
+/// not finite (an overflow to infinity, or NaN) are left out of their pixels, as pbrt
+/// does, and this says how many.
+pub fn non_finite_warning(r: &FrameReport) -> Option<String> {
+    let n = r.stats.non_finite;
+    (n > 0).then(|| {
+        format!(
+            "frame {}: {n} of {} camera samples had a radiance that is not finite (an overflow or NaN) and were left out, which darkens their pixels: look for huge material, texture or light values",
+            r.frame, r.stats.camera
+        )
+    })
 }

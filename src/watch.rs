@@ -488,15 +488,18 @@ impl Running {
                         Target::Preview(file) => Box::new(PngFile::new(file)),
                         Target::Folder(dir) => Box::new(PngFolder::new(dir)),
                     };
-                    return Ok(
-                        render_sequence(stage, job, &mut *sink, Hooks::cancel_on(&c))?.len(),
-                    );
+                    return Ok(warned(render_sequence(
+                        stage,
+                        job,
+                        &mut *sink,
+                        Hooks::cancel_on(&c),
+                    )?));
                 };
                 let preview = matches!(target, Target::Preview(_));
                 let mut sink = LiveSink::new(live.clone(), generation, noticed, target);
                 let tick = || live.tile_done();
                 let hooks = live_hooks(live, generation, &c, &tick, preview);
-                Ok(render_sequence(stage, job, &mut sink, hooks)?.len())
+                Ok(warned(render_sequence(stage, job, &mut sink, hooks)?))
             };
             let work = std::panic::AssertUnwindSafe(|| -> Result<usize> {
                 let preview = job.preview(&stage)?;
@@ -932,4 +935,14 @@ pub fn run(
         }
         None => Watcher::new(opts, report)?.run(stop),
     }
+}
+
+/// The number of frames of `reports`, after warning of any whose samples were not finite.
+fn warned(reports: Vec<crate::pipeline::FrameReport>) -> usize {
+    for r in &reports {
+        if let Some(w) = crate::progress::non_finite_warning(r) {
+            crate::cli::warn(format_args!("warning: {w}"));
+        }
+    }
+    reports.len()
 }

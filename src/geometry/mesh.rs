@@ -40,8 +40,15 @@ pub struct Mesh {
 pub enum MeshError {
     /// No triangles at all.
     Empty,
-    /// A position or normal is NaN or infinite.
+    /// A position is NaN or infinite.
     NonFinite {
+        /// Vertex index.
+        vertex: usize,
+    },
+    /// A vertex's normal or tangent is zero, NaN or infinite.
+    BadDirection {
+        /// `normal` or `tangent`.
+        attribute: &'static str,
         /// Vertex index.
         vertex: usize,
     },
@@ -75,6 +82,10 @@ impl std::fmt::Display for MeshError {
         match self {
             MeshError::Empty => write!(f, "mesh has no triangles"),
             MeshError::NonFinite { vertex } => write!(f, "vertex {vertex} is not finite"),
+            MeshError::BadDirection { attribute, vertex } => write!(
+                f,
+                "the {attribute} of vertex {vertex} is not a direction (zero, NaN or infinite)"
+            ),
             MeshError::IndexOutOfRange {
                 triangle,
                 index,
@@ -126,7 +137,10 @@ impl Mesh {
             .iter()
             .position(|p| !p.is_finite() || *p == Vec3A::ZERO)
         {
-            return Err(MeshError::NonFinite { vertex });
+            return Err(MeshError::BadDirection {
+                attribute: "normal",
+                vertex,
+            });
         }
         // Huge normals are scaled down first (their squared length would overflow).
         let normals = normals
@@ -217,7 +231,10 @@ impl Mesh {
             .iter()
             .position(|t| !t.is_finite() || t.truncate().length_squared() == 0.0)
         {
-            return Err(MeshError::NonFinite { vertex });
+            return Err(MeshError::BadDirection {
+                attribute: "tangent",
+                vertex,
+            });
         }
         self.tangents = tangents
             .into_iter()

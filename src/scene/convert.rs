@@ -606,12 +606,17 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
     Ok(match d {
         ShapeDesc::Obj { path } => {
             let (file, bytes, key) = res.file(c, "shape.path", path, 0)?;
+            // (A mesh already read for this load, or the last, warned then.)
+            let mut noticed = Vec::new();
             let mesh = res
                 .meshes
                 .get_or_build(key, || {
-                    super::obj::parse(&file, &String::from_utf8_lossy(&bytes))
+                    let (mesh, w) = super::obj::parse(&file, &String::from_utf8_lossy(&bytes))?;
+                    noticed = w;
+                    Ok(mesh)
                 })
-                .map_err(|e| c.err("shape.path", e))?;
+                .map_err(|e: String| c.err("shape.path", e))?;
+            res.warnings.append(&mut noticed);
             Shape::Mesh(mesh)
         }
         ShapeDesc::Gltf { .. } => {
@@ -662,7 +667,15 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
                 c.coord(&format!("shape.positions[{i}]"), positions[i])?;
             }
             if let Some(i) = uvs.iter().position(|uv| !inside(uv)) {
-                c.coord(&format!("shape.uvs[{i}]"), [uvs[i][0], uvs[i][1], 0.0])?;
+                let uv = uvs[i];
+                return Err(c.err(
+                    &format!("shape.uvs[{i}]"),
+                    if uv.iter().all(|x| x.is_finite()) {
+                        format!("{uv:?} is outside the working range: components must be within ±{MAX_COORD:e}")
+                    } else {
+                        format!("must be finite, got {uv:?}")
+                    },
+                ));
             }
             let key = mesh_key(positions, triangles, normals, uvs);
             let mesh = res

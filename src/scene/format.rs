@@ -434,7 +434,7 @@ pub struct MaterialDesc {
     pub diffuse: TextureDesc,
     /// Blinn–Phong specular coefficient.
     ///
-    /// Default: `0.0`; unit: —; range: >= 0.
+    /// Default: `0.0`; unit: —; range: 0..=[`MAX_COEFFICIENT`].
     #[serde(default)]
     pub specular: f32,
     /// Texture multiplying `specular` (its channel mean).
@@ -459,7 +459,7 @@ pub struct MaterialDesc {
     pub bump: Option<BumpDesc>,
     /// Blinn–Phong exponent: larger is a smaller, sharper highlight.
     ///
-    /// Default: `32.0`; unit: —; range: > 0.
+    /// Default: `32.0`; unit: —; range: > 0 and <= [`MAX_SHININESS`].
     #[serde(default = "default_shininess")]
     pub shininess: f32,
     /// Mirror reflectance per channel.
@@ -519,7 +519,7 @@ pub struct MaterialDesc {
 pub struct MaterialKeysDesc {
     /// Keyed diffuse colour; the material's `diffuse` must be a constant `Rgb`.
     ///
-    /// Default: none; unit: reflectance; range: keys >= 0 per component.
+    /// Default: none; unit: reflectance; range: keys 0..=[`MAX_COEFFICIENT`] per component.
     pub diffuse: Option<TrackDesc>,
     /// Keyed mirror reflectance.
     ///
@@ -531,7 +531,7 @@ pub struct MaterialKeysDesc {
     pub emission: Option<TrackDesc>,
     /// Keyed Blinn–Phong specular coefficient.
     ///
-    /// Default: none; unit: —; range: keys >= 0.
+    /// Default: none; unit: —; range: keys 0..=[`MAX_COEFFICIENT`].
     pub specular: Option<ScalarTrackDesc>,
     /// Keyed roughness.
     ///
@@ -582,7 +582,7 @@ fn default_white() -> Rgb {
     [1.0; 3]
 }
 
-/// A colour texture. Every colour in it must be >= 0 per component.
+/// A colour texture. Every colour in it must be within 0..=[`MAX_COEFFICIENT`] per component.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum TextureDesc {
@@ -593,11 +593,11 @@ pub enum TextureDesc {
     Checker {
         /// Colour of even squares.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         even: Rgb,
         /// Colour of odd squares.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         odd: Rgb,
         /// Side of a square.
         ///
@@ -632,11 +632,11 @@ pub enum TextureDesc {
     Noise {
         /// Low colour.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         a: Rgb,
         /// High colour.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         b: Rgb,
         /// Features per object unit.
         ///
@@ -654,11 +654,11 @@ pub enum TextureDesc {
     Marble {
         /// Base colour.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         a: Rgb,
         /// Vein colour.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         b: Rgb,
         /// Vein frequency.
         ///
@@ -681,11 +681,11 @@ pub enum TextureDesc {
     Wood {
         /// Early-wood colour.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         a: Rgb,
         /// Ring colour.
         ///
-        /// Default: required; unit: —; range: >= 0 per component.
+        /// Default: required; unit: —; range: 0..=[`MAX_COEFFICIENT`] per component.
         b: Rgb,
         /// Rings per object unit.
         ///
@@ -1215,7 +1215,7 @@ pub enum ShapeDesc {
         normals: Vec<V3>,
         /// Per-vertex texture coordinates.
         ///
-        /// Default: `[]`; unit: —; range: none or one per position.
+        /// Default: `[]`; unit: uv units; range: none or one per position, components within ±[`MAX_COORD`].
         #[serde(default)]
         uvs: Vec<[f32; 2]>,
     },

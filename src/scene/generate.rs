@@ -18,20 +18,31 @@ pub(super) fn expand(path: &Path, entities: Vec<EntityDesc>) -> Result<Vec<Entit
     {
         return Ok(entities);
     }
-    let mut out = Vec::with_capacity(entities.len());
+    let ctx = |e: &EntityDesc| Ctx {
+        path,
+        context: format!("entity {}", quoted(&e.name)),
+    };
+    // The counts first, all of them: a scene whose generators make too many together is
+    // refused before any copy is made (the copies of two arrays of two million would
+    // take a gigabyte before the second's count were seen).
     let mut made = 0u32;
+    for e in &entities {
+        match (&e.array, &e.scatter) {
+            (Some(_), Some(_)) => {
+                return Err(ctx(e).err("scatter", "an entity is an array or a scatter, not both"));
+            }
+            (Some(a), None) => count(&ctx(e), "array.count", a.count, &mut made)?,
+            (None, Some(s)) => count(&ctx(e), "scatter.count", s.count, &mut made)?,
+            (None, None) => {}
+        }
+    }
+    let mut out = Vec::with_capacity(entities.len() + made as usize);
     for e in entities {
-        let c = Ctx {
-            path,
-            context: format!("entity {}", quoted(&e.name)),
-        };
+        let c = ctx(&e);
         match (&e.array, &e.scatter) {
             (None, None) => out.push(e),
-            (Some(_), Some(_)) => {
-                return Err(c.err("scatter", "an entity is an array or a scatter, not both"));
-            }
-            (Some(a), None) => {
-                count(&c, "array.count", a.count, &mut made)?;
+            // (An array and a scatter both were refused above.)
+            (Some(a), _) => {
                 c.vec3("array.step", a.step)?;
                 c.vec3("array.rotate_step", a.rotate_step)?;
                 let a = a.clone();
@@ -47,7 +58,6 @@ pub(super) fn expand(path: &Path, entities: Vec<EntityDesc>) -> Result<Vec<Entit
                 }
             }
             (None, Some(s)) => {
-                count(&c, "scatter.count", s.count, &mut made)?;
                 c.coord("scatter.min", s.min)?;
                 c.coord("scatter.max", s.max)?;
                 let turn = c.angles("scatter.rotate", s.rotate)?;

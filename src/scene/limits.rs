@@ -59,6 +59,13 @@ pub const MIN_OCTAVES: u32 = 1;
 /// Most octaves of a noise.
 pub const MAX_OCTAVES: u32 = 12;
 
+/// Largest specular coefficient, and largest component of a texture's colours (a
+/// diffuse colour, a map's): a real surface reflects at most 1, and with bright lights
+/// larger values overflow shading's arithmetic (whose samples would then be left out).
+pub const MAX_COEFFICIENT: f32 = 1000.0;
+/// Largest Blinn–Phong exponent (its highlight is a point long before).
+pub const MAX_SHININESS: f32 = 1.0e6;
+
 /// Smallest radius of a pixel filter, in pixels (a pixel's own half-width).
 pub const MIN_FILTER_RADIUS: f32 = 0.5;
 /// Largest radius of a pixel filter, in pixels.

@@ -132,6 +132,7 @@ impl Loader {
             images: Cache::new(&self.images),
             deps: Vec::new(),
             limits: self.limits,
+            warnings: Vec::new(),
         };
         let mut warnings = Vec::new();
         let built = build(
@@ -147,8 +148,10 @@ impl Loader {
             meshes,
             images,
             deps,
+            warnings: mut read,
             ..
         } = res;
+        self.warnings.append(&mut read);
         // Recorded on failure too: a watcher must notice a missing file appear.
         self.dependencies = deps;
         let stage = built?;
@@ -242,6 +245,7 @@ fn build(
         extras: mut imported,
         materials: imported_materials,
         warnings: mut notes,
+        files: imported_files,
         ..
     } = super::gltf::expand(&mut file, path, res, animation)?;
     warnings.append(&mut notes);
@@ -283,6 +287,37 @@ fn build(
         }
         materials.push(m);
         material_names.push(d.name.clone());
+    }
+    // A scene material named for an imported file's material replaces it: one named for
+    // a material the file does not have is a typo.
+    for d in &file.materials {
+        for f in &imported_files {
+            let Some(rest) = d
+                .name
+                .strip_prefix(f.as_str())
+                .and_then(|r| r.strip_prefix('/'))
+            else {
+                continue;
+            };
+            if imported_materials.iter().any(|(n, _)| *n == d.name) {
+                continue;
+            }
+            let theirs: Vec<String> = imported_materials
+                .iter()
+                .filter_map(|(n, _)| n.strip_prefix(f.as_str())?.strip_prefix('/'))
+                .map(quoted)
+                .collect();
+            let theirs = listed(theirs.into_iter());
+            return Err(Error::Invalid {
+                path: path.to_path_buf(),
+                context: format!("material {}", quoted(&d.name)),
+                field: "name".into(),
+                msg: format!(
+                    "would replace material {} of {f}, which has none of that name (it has: {theirs})",
+                    quoted(rest),
+                ),
+            });
+        }
     }
     // An imported file's materials, unless the scene defines one of the same name.
     let mut imported_count = 0;
@@ -569,18 +604,20 @@ fn first_duplicate(entities: &[EntityDesc]) -> Option<usize> {
 }
 
 fn list(materials: &[MaterialDesc]) -> String {
-    if materials.is_empty() {
+    listed(materials.iter().map(|m| quoted(&m.name)))
+}
+
+/// Names for a message: `"a", "b"`, the first few of many and how many more, or `none`.
+pub(super) fn listed(names: impl ExactSizeIterator<Item = String>) -> String {
+    let total = names.len();
+    if total == 0 {
         return "none".into();
     }
     // A few names, not thousands.
     const SHOWN: usize = 8;
-    let mut names: Vec<String> = materials
-        .iter()
-        .take(SHOWN)
-        .map(|m| quoted(&m.name))
-        .collect();
-    if materials.len() > SHOWN {
-        names.push(format!("and {} more", materials.len() - SHOWN));
+    let mut shown: Vec<String> = names.take(SHOWN).collect();
+    if total > SHOWN {
+        shown.push(format!("and {} more", total - SHOWN));
     }
-    names.join(", ")
+    shown.join(", ")
 }

@@ -8,7 +8,7 @@ use super::format::*;
 use super::resources::Resources;
 use super::validate::Ctx;
 use crate::error::Result;
-use crate::math::Vec2;
+use crate::math::{Vec2, Vec3A};
 use crate::shading::image::Wrap;
 use crate::shading::keys::image_maps;
 use crate::shading::texture::ImageMap;
@@ -62,13 +62,25 @@ fn octaves(c: &Ctx, field: &str, n: u32) -> Result<u32> {
     c.int_range(field, n, MIN_OCTAVES, MAX_OCTAVES)
 }
 
+/// A colour of a texture: each component within `0..=MAX_COEFFICIENT`.
+fn coefficient(c: &Ctx, field: &str, v: Rgb) -> Result<Vec3A> {
+    let col = c.color(field, v)?;
+    if col.max_element() > MAX_COEFFICIENT {
+        return Err(c.err(
+            field,
+            format!("components must be <= {MAX_COEFFICIENT}, got {v:?}"),
+        ));
+    }
+    Ok(col)
+}
+
 fn texture(c: &Ctx, field: &str, t: &TextureDesc, res: &mut Resources) -> Result<Texture> {
     let f = |name: &str| format!("{field}.{name}");
     Ok(match t {
-        TextureDesc::Rgb(r, g, b) => Texture::Constant(c.color(field, [*r, *g, *b])?),
+        TextureDesc::Rgb(r, g, b) => Texture::Constant(coefficient(c, field, [*r, *g, *b])?),
         TextureDesc::Checker { even, odd, size } => Texture::Checker {
-            even: c.color(&f("even"), *even)?,
-            odd: c.color(&f("odd"), *odd)?,
+            even: coefficient(c, &f("even"), *even)?,
+            odd: coefficient(c, &f("odd"), *odd)?,
             size: c.positive(&f("size"), *size)?,
         },
         TextureDesc::Image {
@@ -91,8 +103,8 @@ fn texture(c: &Ctx, field: &str, t: &TextureDesc, res: &mut Resources) -> Result
             scale,
             octaves: o,
         } => Texture::Noise {
-            a: c.color(&f("a"), *a)?,
-            b: c.color(&f("b"), *b)?,
+            a: coefficient(c, &f("a"), *a)?,
+            b: coefficient(c, &f("b"), *b)?,
             scale: c.positive(&f("scale"), *scale)?,
             octaves: octaves(c, &f("octaves"), *o)?,
         },
@@ -103,8 +115,8 @@ fn texture(c: &Ctx, field: &str, t: &TextureDesc, res: &mut Resources) -> Result
             turbulence,
             octaves: o,
         } => Texture::Marble {
-            a: c.color(&f("a"), *a)?,
-            b: c.color(&f("b"), *b)?,
+            a: coefficient(c, &f("a"), *a)?,
+            b: coefficient(c, &f("b"), *b)?,
             scale: c.positive(&f("scale"), *scale)?,
             turbulence: c.range(&f("turbulence"), *turbulence, 0.0, f32::MAX)?,
             octaves: octaves(c, &f("octaves"), *o)?,
@@ -115,8 +127,8 @@ fn texture(c: &Ctx, field: &str, t: &TextureDesc, res: &mut Resources) -> Result
             scale,
             turbulence,
         } => Texture::Wood {
-            a: c.color(&f("a"), *a)?,
-            b: c.color(&f("b"), *b)?,
+            a: coefficient(c, &f("a"), *a)?,
+            b: coefficient(c, &f("b"), *b)?,
             scale: c.positive(&f("scale"), *scale)?,
             turbulence: c.range(&f("turbulence"), *turbulence, 0.0, f32::MAX)?,
         },
@@ -164,6 +176,18 @@ fn bump(c: &Ctx, d: &BumpDesc, res: &mut Resources) -> Result<Bump> {
     })
 }
 
+/// A Blinn–Phong exponent: positive, at most `MAX_SHININESS`.
+fn shininess(c: &Ctx, v: f32) -> Result<f32> {
+    let v = c.positive("shininess", v)?;
+    if v > MAX_SHININESS {
+        return Err(c.err(
+            "shininess",
+            format!("must be <= {MAX_SHININESS:e}, got {v:e}"),
+        ));
+    }
+    Ok(v)
+}
+
 pub(super) fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Result<Material> {
     let c = Ctx {
         path,
@@ -201,8 +225,8 @@ pub(super) fn material(d: &MaterialDesc, path: &Path, res: &mut Resources) -> Re
             .map(|t| texture(&c, "emission_map", t, res))
             .transpose()?,
         bump: d.bump.as_ref().map(|b| bump(&c, b, res)).transpose()?,
-        specular: c.range("specular", d.specular, 0.0, f32::MAX)?,
-        shininess: c.positive("shininess", d.shininess)?,
+        specular: c.range("specular", d.specular, 0.0, MAX_COEFFICIENT)?,
+        shininess: shininess(&c, d.shininess)?,
         mirror,
         transparency: c.range("transparency", d.transparency, MIN_FRACTION, MAX_FRACTION)?,
         ior: c.positive("ior", d.ior)?,
@@ -277,11 +301,11 @@ pub(super) fn material_keys(
         }
     };
     Ok(Some(MaterialKeys {
-        diffuse: colors("animate.diffuse", &a.diffuse, f32::MAX)?,
+        diffuse: colors("animate.diffuse", &a.diffuse, MAX_COEFFICIENT)?,
         mirror: colors("animate.mirror", &a.mirror, MAX_FRACTION)?,
         emission: colors("animate.emission", &a.emission, f32::MAX)?,
         specular: numbers("animate.specular", &a.specular, &|f, v| {
-            c.range(f, v, 0.0, f32::MAX)
+            c.range(f, v, 0.0, MAX_COEFFICIENT)
         })?,
         roughness: numbers("animate.roughness", &a.roughness, &fraction)?,
         transparency: numbers("animate.transparency", &a.transparency, &fraction)?,

@@ -8,8 +8,10 @@ use crate::error::clip;
 use crate::geometry::Mesh;
 use crate::math::{Vec2, Vec3A};
 
-/// Parses OBJ `text` read from `path` (named in errors).
-pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
+/// Parses OBJ `text` read from `path` (named in errors), with warnings of what was
+/// dropped: degenerate triangles, and texture coordinates or normals that only some
+/// faces give.
+pub fn parse(path: &Path, text: &str) -> Result<(Mesh, Vec<String>), String> {
     // A byte-order mark would hide the first line's keyword.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let options = tobj::LoadOptions {
@@ -35,6 +37,23 @@ pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
     let all_uvs = models
         .iter()
         .all(|m| m.mesh.texcoords.len() / 2 == m.mesh.positions.len() / 3);
+    let mut warnings = Vec::new();
+    for (all, some, what) in [
+        (
+            all_uvs,
+            models.iter().any(|m| !m.mesh.texcoords.is_empty()),
+            "texture coordinates (vt): none are used, and textures fall back to the triangles' own coordinates",
+        ),
+        (
+            all_normals,
+            models.iter().any(|m| !m.mesh.normals.is_empty()),
+            "normals (vn): none are used, and the mesh is flat shaded",
+        ),
+    ] {
+        if some && !all {
+            warnings.push(format!("{}: only some faces give {what}", path.display()));
+        }
+    }
     for m in &models {
         let base = positions.len() as u32;
         let mesh = &m.mesh;
@@ -64,18 +83,32 @@ pub fn parse(path: &Path, text: &str) -> Result<Mesh, String> {
         );
     }
     // Degenerate triangles are common in modelled meshes: drop them rather than refuse.
+    let before = triangles.len();
     triangles.retain(|t: &[u32; 3]| {
         let [a, b, c] = t.map(|k| positions[k as usize]);
         crate::geometry::triangle::normal(a, b, c).is_some()
     });
+    let dropped = before - triangles.len();
+    if dropped > 0 && !triangles.is_empty() {
+        warnings.push(format!(
+            "{}: {dropped} of its {before} triangles are degenerate (zero area) and were left out",
+            path.display()
+        ));
+    }
     // Zero-length authored normals would make shading undefined: fall back to flat.
     if normals
         .iter()
         .any(|n: &Vec3A| n.length_squared() == 0.0 || !n.is_finite())
     {
         normals.clear();
+        warnings.push(format!(
+            "{}: a normal (vn) is zero or not finite: none are used, and the mesh is flat shaded",
+            path.display()
+        ));
     }
-    Mesh::new(positions, normals, uvs, triangles).map_err(|e| format!("{}: {e}", path.display()))
+    let mesh = Mesh::new(positions, normals, uvs, triangles)
+        .map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok((mesh, warnings))
 }
 
 /// The most characters of a file's token an error repeats: enough to find it, too few

@@ -158,6 +158,8 @@ pub(super) struct Resources<'a> {
     pub(super) deps: Vec<(PathBuf, Option<u64>)>,
     /// Size limits on files and images.
     pub(super) limits: ResourceLimits,
+    /// What the files' readers noticed and worked around (an OBJ's dropped triangles).
+    pub(super) warnings: Vec<String>,
 }
 
 /// Hash of a file's bytes (the same function the watcher uses to detect changes).
@@ -195,7 +197,7 @@ pub fn read_bounded(path: &Path, max: u64) -> std::io::Result<Vec<u8>> {
         Error::new(
             ErrorKind::FileTooLarge,
             format!(
-                "is {}; the limit for a referenced file is {} (raise it with {ENV_MAX_FILE_BYTES}=<bytes>)",
+                "is {}; the limit for a scene file or a file it references is {} (raise it with {ENV_MAX_FILE_BYTES}=<bytes>)",
                 human_bytes(size),
                 human_bytes(max)
             ),

@@ -139,12 +139,12 @@ impl Ctx<'_> {
             return Ok(v);
         }
         if hi == f32::MAX {
-            return Err(self.err(field, format!("must be >= {lo}, got {v}")));
+            return Err(self.err(field, format!("must be >= {lo}, got {}", number(v))));
         }
         if (lo..=hi).contains(&v) {
             Ok(v)
         } else {
-            Err(self.err(field, format!("must be in {lo}..={hi}, got {v}")))
+            Err(self.err(field, format!("must be in {lo}..={hi}, got {}", number(v))))
         }
     }
 
@@ -162,6 +162,16 @@ impl Ctx<'_> {
         } else {
             Err(self.err(field, format!("must be in {lo}..={hi}, got {v}")))
         }
+    }
+}
+
+/// `v` as an error message shows it: in scientific notation when plain digits would be
+/// long (1e38, not 39 digits).
+fn number(v: f32) -> String {
+    if v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 

@@ -524,10 +524,113 @@ fn render_takes_a_glb_file_and_its_animation_by_name() {
         err.contains("keys.glb: file: has no animation named \"Walk\" (it has: \"Animation\")"),
         "{err}"
     );
+    // `check` takes the same choice.
+    let out = kinescope(tmp.path(), &["check", "keys.glb", "--animation", "Walk"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("keys.glb: file: has no animation named \"Walk\" (it has: \"Animation\")"),
+        "{err}"
+    );
+    let out = kinescope(
+        tmp.path(),
+        &["check", "keys.glb", "--animation", "Animation"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A scene that imports no glTF file has no animation to choose.
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    for cmd in ["render", "check"] {
+        let out = kinescope(tmp.path(), &[cmd, "s.ron", "--animation", "Walk"]);
+        assert_eq!(out.status.code(), Some(1), "{cmd}");
+        assert_eq!(
+            String::from_utf8_lossy(&out.stderr),
+            "error: --animation \"Walk\": s.ron imports no glTF file, so it has no animation to play\n",
+            "{cmd}"
+        );
+    }
     // Its frames are the animation's: Blender's 1 to 49 at 24 fps.
     let out = kinescope(tmp.path(), &["check", "keys.glb"]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("frames:    1..50 (49 at 24 fps)"), "{text}");
+}
+
+/// Counts that must be at least one are refused as the command line is read.
+#[test]
+fn zero_counts_are_refused_on_the_command_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    for (args, flag) in [
+        (&["bench", "--entities", "0"][..], "--entities <LIST>"),
+        (&["bench", "--entities", "10,0"][..], "--entities <LIST>"),
+        (
+            &["watch", "s.ron", "--exit-after", "0"][..],
+            "--exit-after <N>",
+        ),
+    ] {
+        let out = kinescope(tmp.path(), args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.starts_with(&format!("error: invalid value '0' for '{flag}'")),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(
+        pngs(&tmp.path().join("out/s")).is_empty(),
+        "nothing rendered"
+    );
+}
+
+/// Samples whose radiance overflows are left out of their pixels, and the render says
+/// how many, naming the frame; a render without any says nothing of it.
+#[test]
+fn samples_that_are_not_finite_are_counted_in_a_warning() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A light of 3e38 on a ball of diffuse colour 1000: its irradiance times the
+    // colour overflows to infinity where the ball faces it (the floor's does not).
+    let text = SCENE
+        .replace("intensity: 20", "intensity: 3e38")
+        .replace("Rgb(0.8, 0.1, 0.1)", "Rgb(1000, 1000, 1000)");
+    assert_eq!(
+        text.matches("3e38").count() + text.matches("1000, 1000").count(),
+        2
+    );
+    std::fs::write(tmp.path().join("hot.ron"), &text).unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    let out = kinescope(
+        tmp.path(),
+        &["render", "hot.ron", "--quiet", "--frame", "0"],
+    );
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    let rest = err
+        .strip_prefix("warning: frame 0: ")
+        .unwrap_or_else(|| panic!("{err}"));
+    let (n, rest) = rest.split_once(" of ").expect("a count");
+    let n: u64 = n.parse().expect("a number");
+    let (m, rest) = rest.split_once(' ').expect("a total");
+    let m: u64 = m.parse().expect("a number");
+    assert!(n > 0 && n < m, "{n} of {m}");
+    assert_eq!(
+        rest,
+        "camera samples had a radiance that is not finite (an overflow or NaN) and were left out, which darkens their pixels: look for huge material, texture or light values\n"
+    );
+    // The JSON report carries the count.
+    let out = kinescope(tmp.path(), &["render", "hot.ron", "--json", "--frame", "0"]);
+    let done = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .find(|l| l.contains("\"frame_done\""))
+        .map(str::to_string)
+        .expect("a frame_done event");
+    let v: serde_json::Value = serde_json::from_str(&done).unwrap();
+    assert_eq!(v["non_finite"], n);
+    let out = kinescope(tmp.path(), &["render", "s.ron", "--quiet"]);
+    assert!(out.status.success());
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "");
 }
 
 /// Reads little-endian 32-bit words.

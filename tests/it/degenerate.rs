@@ -80,7 +80,9 @@ fn a_million_coincident_triangles_load_quickly_into_a_shallow_bvh() {
     let n = 1_000_000;
     let text = repeated_face_obj(n);
     let start = Instant::now();
-    let mesh = kinescope::scene::obj::parse(Path::new("repeated.obj"), &text).expect("loads");
+    let (mesh, warnings) =
+        kinescope::scene::obj::parse(Path::new("repeated.obj"), &text).expect("loads");
+    assert!(warnings.is_empty(), "{warnings:?}");
     eprintln!("{n} repeated faces: loaded in {:?}", start.elapsed());
     assert_eq!(mesh.triangles.len(), n);
     let depth = mesh.bvh.depth();
@@ -112,13 +114,24 @@ fn a_hundred_thousand_vertex_polygon_loads_quickly_into_a_shallow_bvh() {
     }
     text.push('\n');
     let start = Instant::now();
-    let mesh = kinescope::scene::obj::parse(Path::new("polygon.obj"), &text).expect("loads");
+    let (mesh, warnings) =
+        kinescope::scene::obj::parse(Path::new("polygon.obj"), &text).expect("loads");
     eprintln!("{n}-vertex polygon: loaded in {:?}", start.elapsed());
-    // A few slivers at the first vertex round to degenerate and are dropped.
+    // A few slivers at the first vertex round to degenerate and are dropped, and said to
+    // be.
     assert!(
         mesh.triangles.len() > n - 100,
         "{} triangles",
         mesh.triangles.len()
+    );
+    let dropped = n - 2 - mesh.triangles.len();
+    assert!(dropped > 0);
+    assert_eq!(
+        warnings,
+        [format!(
+            "polygon.obj: {dropped} of its {} triangles are degenerate (zero area) and were left out",
+            n - 2
+        )]
     );
     // Logarithmic, not a chain (which would be thousands deep): the four-wide tree
     // opens its largest boxes first, and around the shared vertex those nest, so it

@@ -343,6 +343,8 @@ fn constant(name: &str) -> Option<String> {
         "MAX_EXPOSURE" => limits::MAX_EXPOSURE.to_string(),
         "MIN_FILTER_RADIUS" => limits::MIN_FILTER_RADIUS.to_string(),
         "MAX_FILTER_RADIUS" => limits::MAX_FILTER_RADIUS.to_string(),
+        "MAX_COEFFICIENT" => limits::MAX_COEFFICIENT.to_string(),
+        "MAX_SHININESS" => limits::MAX_SHININESS.to_string(),
         _ => return None,
     })
 }
@@ -904,6 +906,9 @@ fn documented_ranges_are_what_the_loader_accepts() {
         "ShutterDesc.open",
         "MaterialDesc.mirror",
         "MaterialDesc.roughness",
+        "MaterialDesc.specular",
+        "MaterialDesc.shininess",
+        "TextureDesc::Checker.even",
         "LightDesc::Rect.samples",
         "TextureDesc::Noise.octaves",
         "SceneFile.version",

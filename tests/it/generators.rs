@@ -105,6 +105,16 @@ fn generated_names_are_in_messages() {
         load_error(&text),
         r#"test.ron: entity "b": array.count: the scene's generators make more than 2097152 entities together"#
     );
+    // The counts are all checked before any copy is made: the second generator's count
+    // is the error, though the first's step (checked as it is expanded) is bad too.
+    let text = with(
+        "",
+        r#"(name: "a", shape: Sphere(), array: (count: 2000000, step: (NaN, 0, 0))), (name: "b", shape: Sphere(), array: (count: 200000))"#,
+    );
+    assert_eq!(
+        load_error(&text),
+        r#"test.ron: entity "b": array.count: the scene's generators make more than 2097152 entities together"#
+    );
     // Children may name a copy as their parent.
     let text = with(
         "",

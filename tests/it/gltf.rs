@@ -377,6 +377,22 @@ fn a_child_blurs_along_its_parents_animation() {
     assert!((centre - 0.25).abs() < 0.03, "centre {centre}");
     assert!(end > 0.005 && end < 0.08, "end {end}");
     assert_eq!(outside, 0.0);
+    // A replacement named for a material the file does not have is a typo, and an
+    // error listing the file's.
+    let text = std::fs::read_to_string(&ron)
+        .unwrap()
+        .replace("rig.gltf/paint", "rig.gltf/Paint");
+    std::fs::write(&ron, text).unwrap();
+    let Err(e) = kinescope::load_file(&ron) else {
+        panic!("a replacement of no material loaded");
+    };
+    assert_eq!(
+        e.to_string(),
+        format!(
+            r#"{}: material "rig.gltf/Paint": name: would replace material "Paint" of rig.gltf, which has none of that name (it has: "paint")"#,
+            ron.display()
+        )
+    );
 }
 
 #[test]

@@ -482,7 +482,7 @@ fn devices_fifos_and_folders_are_refused_by_type_without_reading() {
         &["check", "s.ron"],
         None,
         &[("KINESCOPE_MAX_FILE_BYTES", "1K")],
-        "s.ron: entity \"m\": shape.path: big.obj: is 4 KiB; the limit for a referenced file is 1 KiB (raise it with KINESCOPE_MAX_FILE_BYTES=<bytes>)",
+        "s.ron: entity \"m\": shape.path: big.obj: is 4 KiB; the limit for a scene file or a file it references is 1 KiB (raise it with KINESCOPE_MAX_FILE_BYTES=<bytes>)",
     );
 }
 

@@ -512,7 +512,19 @@ fn patterns_and_formats_name_the_files() {
         ),
         (
             &["--out", "x/sc_####.jpg"][..],
-            "error: --out `x/sc_####.jpg`: Kinescope writes .png and .exr files, not .jpg\n",
+            "error: --out `x/sc_####.jpg`: Kinescope writes frames as .png and .exr files, not .jpg\n",
+        ),
+        (
+            &["--out", "x/shot.JPG"][..],
+            "error: --out `x/shot.JPG`: Kinescope writes frames as .png and .exr files, not .JPG\n",
+        ),
+        (
+            &["--out", "x/anim.gif"][..],
+            "error: --out `x/anim.gif`: Kinescope writes frames as .png and .exr files, not .gif (for an animation of the frames, give --gif FILE or --mp4 FILE)\n",
+        ),
+        (
+            &["--out", "x/new", "--gif", "x/new"][..],
+            "error: --gif x/new: is the output folder the frames go in (name a file beside it)\n",
         ),
         (
             &["--out", "x/##/a.exr"][..],

@@ -124,6 +124,59 @@ fn degenerate_triangles_are_rejected() {
 }
 
 #[test]
+fn a_mesh_s_bad_normal_or_uv_is_named_as_one() {
+    let mesh = |extra: &str| {
+        with_entity(&format!(
+            r#"(name: "m", shape: Mesh(positions: [(0, 0, 0), (1, 0, 0), (0, 1, 0)], triangles: [(0, 1, 2)]{extra}))"#
+        ))
+    };
+    assert_eq!(
+        load_error(&mesh(", normals: [(0, 0, 1), (0, 0, 1), (0, 0, 0)]")),
+        r#"test.ron: entity "m": shape: the normal of vertex 2 is not a direction (zero, NaN or infinite)"#
+    );
+    // A pair is shown as a pair.
+    assert_eq!(
+        load_error(&mesh(", uvs: [(0, 0), (NaN, 0), (1, 1)]")),
+        r#"test.ron: entity "m": shape.uvs[1]: must be finite, got [NaN, 0.0]"#
+    );
+    assert_eq!(
+        load_error(&mesh(", uvs: [(0, 0), (1e38, 0), (1, 1)]")),
+        r#"test.ron: entity "m": shape.uvs[1]: [1e38, 0.0] is outside the working range: components must be within ±1e6"#
+    );
+}
+
+#[test]
+fn absurd_material_coefficients_are_refused() {
+    let with_material = |m: &str| {
+        make(
+            "width: 8, height: 8",
+            "",
+            &format!(r#"(name: "m", {m})"#),
+            "",
+            r#"(name: "s", shape: Sphere(), material: "m")"#,
+        )
+    };
+    assert_eq!(
+        load_error(&with_material("specular: 1e38")),
+        r#"test.ron: material "m": specular: must be in 0..=1000, got 1e38"#
+    );
+    assert_eq!(
+        load_error(&with_material("shininess: 1e30")),
+        r#"test.ron: material "m": shininess: must be <= 1e6, got 1e30"#
+    );
+    assert_eq!(
+        load_error(&with_material("diffuse: Rgb(1e30, 0, 0)")),
+        r#"test.ron: material "m": diffuse: components must be <= 1000, got [1e30, 0.0, 0.0]"#
+    );
+    assert_eq!(
+        load_error(&with_material(
+            "diffuse: Checker(even: (1, 1, 1), odd: (2000, 0, 0))"
+        )),
+        r#"test.ron: material "m": diffuse.odd: components must be <= 1000, got [2000.0, 0.0, 0.0]"#
+    );
+}
+
+#[test]
 fn undefined_material_names_entity_and_lists_known_ones() {
     let e = load_error(&with_entity(
         r#"(name: "ball", shape: Sphere(radius: 1.0), material: "blue")"#,
@@ -249,6 +302,6 @@ fn fps_must_be_reasonable() {
     let e = load_error(&make("fps: 1e-39", "", "", "", ""));
     assert_eq!(
         e,
-        "test.ron: render: fps: must be in 0.001..=10000, got 0.000000000000000000000000000000000000001"
+        "test.ron: render: fps: must be in 0.001..=10000, got 1e-39"
     );
 }

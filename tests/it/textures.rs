@@ -509,3 +509,40 @@ fn an_emission_map_multiplies_the_emission_per_channel() {
         "{a} and {b}, against {even} and {odd}"
     );
 }
+
+/// An OBJ whose faces give texture coordinates or normals only in part loads without
+/// them, and the loader says so, naming the file; a whole set of them loads silently.
+#[test]
+fn obj_attributes_that_only_some_faces_give_are_dropped_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n";
+    let load = |obj: &str| {
+        std::fs::write(dir.path().join("m.obj"), obj).unwrap();
+        let path = dir.path().join("s.ron");
+        let ent = r#"(name: "m", shape: Obj(path: "m.obj"))"#;
+        std::fs::write(
+            &path,
+            make("width: 8, height: 8, samples: 1", "", "", "", ent),
+        )
+        .unwrap();
+        let mut loader = kinescope::scene::Loader::default();
+        loader.load_file(&path).unwrap();
+        loader.warnings
+    };
+    let whole = format!("{quad}f 1/1/1 2/2/1 3/3/1 4/4/1\n");
+    assert_eq!(load(&whole), Vec::<String>::new());
+    // A second face without `vt` and `vn`.
+    let part = format!("{quad}v 2 0 0\nf 1/1/1 2/2/1 3/3/1 4/4/1\nf 2 5 3\n");
+    let m = dir.path().join("m.obj").display().to_string();
+    assert_eq!(
+        load(&part),
+        [
+            format!(
+                "{m}: only some faces give texture coordinates (vt): none are used, and textures fall back to the triangles' own coordinates"
+            ),
+            format!(
+                "{m}: only some faces give normals (vn): none are used, and the mesh is flat shaded"
+            ),
+        ]
+    );
+}

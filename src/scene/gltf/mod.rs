@@ -57,6 +57,9 @@ pub(super) struct Imported {
     pub warnings: Vec<String>,
     /// First and last key time of the animations played, seconds.
     pub time_range: Option<(f32, f32)>,
+    /// Each imported file as the scene wrote its path (its materials' names start with
+    /// it and a slash).
+    pub files: Vec<String>,
 }
 
 /// Replaces every entity whose shape is `Gltf(..)` by a group with the file's node tree
@@ -70,6 +73,13 @@ pub(super) fn expand(
 ) -> Result<Imported> {
     let wants = |e: &EntityDesc| matches!(e.shape, Some(ShapeDesc::Gltf { .. }));
     if file.import.is_none() && !file.entities.iter().any(wants) {
+        if let Some(name) = animation {
+            return Err(crate::error::Error::Usage(format!(
+                "--animation {}: {} imports no glTF file, so it has no animation to play",
+                quoted(name),
+                path.display()
+            )));
+        }
         return Ok(Imported::default());
     }
     let mut taken: HashSet<String> = file.entities.iter().map(|e| e.name.clone()).collect();
@@ -805,11 +815,7 @@ impl<'a, 'r> Spawn<'a, 'r> {
                         format!(
                             "has no animation named {} (it has: {})",
                             quoted(w),
-                            if names.is_empty() {
-                                "none".into()
-                            } else {
-                                names.join(", ")
-                            }
+                            super::load::listed(names.into_iter())
                         ),
                     ));
                 }
@@ -1079,6 +1085,9 @@ impl<'a, 'r> Spawn<'a, 'r> {
     /// Converts the file's materials (once per file and load).
     fn materials(&mut self, done: &mut HashSet<String>) -> Result<()> {
         let doc = self.doc;
+        if !self.out.files.contains(&doc.rel) {
+            self.out.files.push(doc.rel.clone());
+        }
         for m in doc.document.materials() {
             let name = self.material_name(&m);
             if done.insert(name.clone()) {
