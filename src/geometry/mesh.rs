@@ -109,6 +109,10 @@ impl std::fmt::Display for MeshError {
     }
 }
 
+/// Triangles from which a mesh's checks, boxes and triangle order are made on all
+/// threads: on the bench's 1.31M triangles those took 50-55 ms of a 300 ms build on one.
+const PARALLEL_CHECK: usize = 100_000;
+
 impl Mesh {
     /// Validates the data and builds the object-space BVH.
     pub fn new(
@@ -120,8 +124,19 @@ impl Mesh {
         if triangles.is_empty() {
             return Err(MeshError::Empty);
         }
+        use rayon::prelude::*;
         let n = positions.len();
-        if let Some(vertex) = positions.iter().position(|p| !p.is_finite()) {
+        // Large meshes are checked on all threads; `position_first` finds the first
+        // offender whatever the thread count, so the error is the one-thread walk's.
+        let parallel = triangles.len() >= PARALLEL_CHECK;
+        let first = |bad: &(dyn Fn(usize) -> bool + Sync), len: usize| {
+            if parallel {
+                (0..len).into_par_iter().position_first(bad)
+            } else {
+                (0..len).position(bad)
+            }
+        };
+        if let Some(vertex) = first(&|i| !positions[i].is_finite(), n) {
             return Err(MeshError::NonFinite { vertex });
         }
         for (attribute, got) in [("normals", normals.len()), ("uvs", uvs.len())] {
@@ -133,54 +148,69 @@ impl Mesh {
                 });
             }
         }
-        if let Some(vertex) = normals
-            .iter()
-            .position(|p| !p.is_finite() || *p == Vec3A::ZERO)
-        {
+        let bad_normal = |i: usize| !normals[i].is_finite() || normals[i] == Vec3A::ZERO;
+        if let Some(vertex) = first(&bad_normal, normals.len()) {
             return Err(MeshError::BadDirection {
                 attribute: "normal",
                 vertex,
             });
         }
         // Huge normals are scaled down first (their squared length would overflow).
-        let normals = normals
-            .into_iter()
-            .map(|v| {
-                if v.length_squared().is_finite() {
-                    v.normalize()
-                } else {
-                    (v / v.abs().max_element()).normalize()
-                }
-            })
-            .collect();
-        let mut aabbs = Vec::with_capacity(triangles.len());
-        for (i, tri) in triangles.iter().enumerate() {
-            if let Some(&index) = tri.iter().find(|&&k| k as usize >= n) {
-                return Err(MeshError::IndexOutOfRange {
+        let unit = |v: Vec3A| {
+            if v.length_squared().is_finite() {
+                v.normalize()
+            } else {
+                (v / v.abs().max_element()).normalize()
+            }
+        };
+        let normals: Vec<Vec3A> = if parallel {
+            normals.into_par_iter().map(unit).collect()
+        } else {
+            normals.into_iter().map(unit).collect()
+        };
+        let corners = |tri: &[u32; 3]| tri.map(|k| positions[k as usize]);
+        let out_of_range = |tri: &[u32; 3]| tri.iter().find(|&&k| k as usize >= n).copied();
+        let bad_triangle = |i: usize| {
+            let tri = &triangles[i];
+            out_of_range(tri).is_some() || {
+                let [a, b, c] = corners(tri);
+                triangle::normal(a, b, c).is_none()
+            }
+        };
+        if let Some(i) = first(&bad_triangle, triangles.len()) {
+            return Err(match out_of_range(&triangles[i]) {
+                Some(index) => MeshError::IndexOutOfRange {
                     triangle: i,
                     index,
                     vertices: n,
-                });
-            }
-            let [a, b, c] = tri.map(|k| positions[k as usize]);
-            if triangle::normal(a, b, c).is_none() {
-                return Err(MeshError::Degenerate { triangle: i });
-            }
-            aabbs.push(Aabb::from_points(&[a, b, c]));
+                },
+                None => MeshError::Degenerate { triangle: i },
+            });
         }
+        let bounds = |tri: &[u32; 3]| Aabb::from_points(&corners(tri));
+        let aabbs: Vec<Aabb> = if parallel {
+            triangles.par_iter().map(bounds).collect()
+        } else {
+            triangles.iter().map(bounds).collect()
+        };
         // obvhs's "fast" PLOC (search distance 6, light reinsertion): on the bench's 1.3M
         // triangles it builds in 400-415 ms against "medium"'s 490-520 and traces as fast
         // (docs/PERFORMANCE.md).
         let bvh = build_bvh::<8>(&aabbs, BvhBuildParams::fast_build());
         // Triangles in block order; each block's lanes name them in that order. The
         // blocks are laid out in parallel, each from where the blocks before it end.
-        let ordered: Vec<[u32; 3]> = bvh
-            .blocks
-            .iter()
-            .flatten()
-            .filter(|&&i| i != u32::MAX)
-            .map(|&i| triangles[i as usize])
-            .collect();
+        let all = &triangles;
+        let in_block = |block: &[u32; LEAF_SIZE]| {
+            (*block)
+                .into_iter()
+                .filter(|&i| i != u32::MAX)
+                .map(move |i| all[i as usize])
+        };
+        let ordered: Vec<[u32; 3]> = if parallel {
+            bvh.blocks.par_iter().flat_map_iter(in_block).collect()
+        } else {
+            bvh.blocks.iter().flat_map(in_block).collect()
+        };
         debug_assert_eq!(ordered.len(), triangles.len());
         let mut starts = Vec::with_capacity(bvh.blocks.len());
         let mut end = 0u32;
@@ -188,7 +218,6 @@ impl Mesh {
             starts.push(end);
             end += block.iter().filter(|&&i| i != u32::MAX).count() as u32;
         }
-        use rayon::prelude::*;
         let tris = bvh
             .blocks
             .par_iter()
@@ -701,6 +730,83 @@ mod tests {
     use super::*;
     use crate::math::Ray;
     use crate::simd::Pair;
+
+    /// A grid of `side` by `side` quads, two triangles each, over a wavy surface.
+    fn grid(side: u32) -> (Vec<Vec3A>, Vec<[u32; 3]>) {
+        let v = side + 1;
+        let positions = (0..v * v)
+            .map(|k| {
+                let (x, z) = ((k % v) as f32, (k / v) as f32);
+                Vec3A::new(x, (x * 0.3).sin() + (z * 0.2).cos(), z)
+            })
+            .collect();
+        let mut triangles = Vec::new();
+        for j in 0..side {
+            for i in 0..side {
+                let k = j * v + i;
+                triangles.push([k, k + 1, k + v + 1]);
+                triangles.push([k, k + v + 1, k + v]);
+            }
+        }
+        (positions, triangles)
+    }
+
+    /// A mesh large enough to be checked and ordered on all threads keeps its triangles
+    /// in the blocks' order, and its errors name the first offender, as a small mesh's
+    /// one-thread checks do.
+    #[test]
+    fn large_meshes_are_checked_and_ordered_as_small_ones() {
+        let (p, t) = grid(230);
+        assert!(t.len() >= PARALLEL_CHECK, "{} triangles", t.len());
+        let mesh = Mesh::new(p.clone(), vec![], vec![], t.clone()).unwrap();
+        let in_blocks: Vec<[u32; 3]> = mesh
+            .bvh
+            .blocks
+            .iter()
+            .flatten()
+            .filter(|&&i| i != u32::MAX)
+            .map(|&i| t[i as usize])
+            .collect();
+        assert_eq!(mesh.triangles, in_blocks);
+        let new = |p: Vec<Vec3A>, n: Vec<Vec3A>, t: Vec<[u32; 3]>| {
+            Mesh::new(p, n, vec![], t).map(|_| ()).unwrap_err()
+        };
+        let mut bad = p.clone();
+        bad[40_000].y = f32::NAN;
+        bad[30_000].x = f32::INFINITY;
+        assert_eq!(
+            new(bad, vec![], t.clone()),
+            MeshError::NonFinite { vertex: 30_000 }
+        );
+        let mut normals = vec![Vec3A::Y; p.len()];
+        normals[45_000] = Vec3A::ZERO;
+        normals[20_000] = Vec3A::splat(f32::NAN);
+        assert_eq!(
+            new(p.clone(), normals, t.clone()),
+            MeshError::BadDirection {
+                attribute: "normal",
+                vertex: 20_000
+            }
+        );
+        // A triangle with a vertex out of range before a degenerate one, and the other
+        // way round.
+        let mut tris = t.clone();
+        tris[90_000] = [1, 1, 2];
+        tris[60_000][2] = u32::MAX;
+        assert_eq!(
+            new(p.clone(), vec![], tris.clone()),
+            MeshError::IndexOutOfRange {
+                triangle: 60_000,
+                index: u32::MAX,
+                vertices: p.len()
+            }
+        );
+        tris[50_000] = [7, 8, 7];
+        assert_eq!(
+            new(p.clone(), vec![], tris),
+            MeshError::Degenerate { triangle: 50_000 }
+        );
+    }
 
     /// Packets of four and eight rays find the single rays' nearest distances and
     /// blocked lanes whatever the lane count at which they hand subtrees to single rays
