@@ -710,6 +710,10 @@ fn render_with(
         .frames
         .clone()
         .unwrap_or_else(|| FrameList::range(settings.frames.clone()));
+    outputs
+        .naming
+        .single_file(&out, all.len())
+        .map_err(|e| Error::Usage(format!("--out {e}")))?;
     if (opts.gif.is_some() || opts.mp4.is_some()) && job.shard.is_some() {
         return Err(Error::Usage(
             "--gif and --mp4 need the whole sequence: make them in a run without shards (with --resume it renders only what the shards left)".into(),
@@ -935,7 +939,8 @@ fn render_frames(
 #[derive(Debug, Args, Default, Clone)]
 pub struct Overrides {
     /// Output folder (default: out/ and the scene file name without .ron), or for
-    /// `render` a file pattern with # for the frame digits: shots/sc010_####.exr.
+    /// `render` a file pattern with # for the frame digits (shots/sc010_####.exr), or
+    /// one .png or .exr file for a one-frame render (still.png).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// A transparent film: camera rays that miss add no colour, and images get an alpha

@@ -425,6 +425,15 @@ impl Sink for ManifestFolder {
             first.get_or_insert(path);
         }
         let (render_s, rays) = std::mem::take(&mut self.pending);
+        // A frame whose files this one just overwrote (one file named for every frame,
+        // `--out shot.png`, rendered again at another frame) is no longer on disk.
+        self.manifest.frames.retain(|&f, entry| {
+            f == frame
+                || !entry
+                    .files
+                    .iter()
+                    .any(|e| files.iter().any(|n| n.file == e.file))
+        });
         self.manifest.frames.insert(
             frame,
             FrameEntry {

@@ -105,6 +105,9 @@ pub struct Naming {
     prefix: String,
     digits: usize,
     suffix: String,
+    /// One file without a frame number (`--out shot.png`), for a one-frame render: its
+    /// name is the prefix and the extension.
+    single: bool,
 }
 
 impl Naming {
@@ -115,11 +118,14 @@ impl Naming {
             prefix: "frame_".into(),
             digits: 4,
             suffix: String::new(),
+            single: false,
         }
     }
 
-    /// The naming `--out` asks for: a pattern when the last component holds `#`, else a
-    /// folder; with the format its extension names (`.png` or `.exr`), if any.
+    /// The naming `--out` asks for: a pattern when the last component holds `#`, one
+    /// file when it ends in `.png` or `.exr` without `#` (for a one-frame render: see
+    /// [`Naming::single_file`]), else a folder; with the format its extension names, if
+    /// any.
     pub fn parse(out: &Path) -> std::result::Result<(Naming, Option<Format>), String> {
         let Some(name) = out.file_name().map(|n| n.to_string_lossy().into_owned()) else {
             return Ok((Naming::folder(out), None));
@@ -132,13 +138,34 @@ impl Naming {
             ));
         }
         let lower = name.to_ascii_lowercase();
+        let dir = out
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         if !name.contains('#') {
-            if lower.ends_with(".exr") || lower.ends_with(".png") {
-                return Err(format!(
-                    "`{}` names one file, and a sequence needs one per frame: write the frame number as # ({}_####{}) or give a folder",
-                    out.display(),
-                    &name[..name.len() - 4],
-                    &name[name.len() - 4..]
+            let format = if lower.ends_with(".exr") {
+                Some(Format::Exr)
+            } else if lower.ends_with(".png") {
+                Some(Format::Png)
+            } else {
+                None
+            };
+            if let Some(format) = format {
+                if name.len() == 4 {
+                    return Err(format!(
+                        "`{}` names no file before its extension",
+                        out.display()
+                    ));
+                }
+                return Ok((
+                    Naming {
+                        dir: dir.to_path_buf(),
+                        prefix: name[..name.len() - 4].to_string(),
+                        digits: 0,
+                        suffix: name[name.len() - 4..].to_string(),
+                        single: true,
+                    },
+                    Some(format),
                 ));
             }
             // A folder may have a dot in its name, but not an image file's extension.
@@ -173,18 +200,28 @@ impl Naming {
             }
             (rest, None)
         };
-        let dir = out
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
         Ok((
             Naming {
                 dir: dir.to_path_buf(),
                 prefix: name[..start].to_string(),
                 digits,
                 suffix: suffix.to_string(),
+                single: false,
             },
             format,
+        ))
+    }
+
+    /// For a naming of one file (`out`, as `--out shot.png` gave it), the error a
+    /// render of `frames` frames gets when that is more than one.
+    pub fn single_file(&self, out: &Path, frames: u64) -> std::result::Result<(), String> {
+        if !self.single || frames <= 1 {
+            return Ok(());
+        }
+        let (stem, ext) = (&self.prefix, &self.suffix);
+        Err(format!(
+            "`{}` names one file, and {frames} frames need one each: write the frame number as # ({stem}_####{ext}) or give a folder",
+            out.display(),
         ))
     }
 
@@ -198,6 +235,8 @@ impl Naming {
     pub fn manifest_prefix(&self) -> String {
         if *self == Naming::folder(&self.dir) {
             String::new()
+        } else if self.single {
+            format!("{}.", self.prefix)
         } else {
             format!("{}{}{}.", self.prefix, "#".repeat(self.digits), self.suffix)
         }
@@ -207,6 +246,11 @@ impl Naming {
     pub fn display(&self) -> String {
         if self.manifest_prefix().is_empty() {
             self.dir.display().to_string()
+        } else if self.single {
+            self.dir
+                .join(format!("{}{}", self.prefix, self.suffix))
+                .display()
+                .to_string()
         } else {
             self.dir
                 .join(format!(
@@ -222,6 +266,9 @@ impl Naming {
 
     /// The file name of `frame` in `format`.
     pub fn file_name(&self, frame: u32, format: Format) -> String {
+        if self.single {
+            return format!("{}.{}", self.prefix, format.extension());
+        }
         format!(
             "{}{frame:0digits$}{}.{}",
             self.prefix,

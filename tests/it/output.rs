@@ -508,7 +508,7 @@ fn patterns_and_formats_name_the_files() {
         ),
         (
             &["--out", "x/shot.exr"][..],
-            "error: --out `x/shot.exr` names one file, and a sequence needs one per frame: write the frame number as # (shot_####.exr) or give a folder\n",
+            "error: --out `x/shot.exr` names one file, and 3 frames need one each: write the frame number as # (shot_####.exr) or give a folder\n",
         ),
         (
             &["--out", "x/sc_####.jpg"][..],
@@ -570,6 +570,73 @@ fn patterns_and_formats_name_the_files() {
         stderr(&o).contains("`tiff`: the formats are png, png16 and exr"),
         "{}",
         stderr(&o)
+    );
+}
+
+/// `--out shot.png` for one frame writes that file (and `shot.exr` beside it for a
+/// second format), with a manifest that a resume reads; rendering another frame to the
+/// same file replaces its manifest entry.
+#[test]
+fn one_frame_goes_to_the_one_file_out_names() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(tmp.path().join("s.ron"), SCENE).unwrap();
+    let run = |args: &[&str]| {
+        let mut all = vec!["render", "s.ron", "--quiet"];
+        all.extend_from_slice(args);
+        let o = kinescope(tmp.path(), &all);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    };
+    run(&["--out", "one/shot.png", "--frame", "1"]);
+    assert_eq!(
+        files(&tmp.path().join("one")),
+        ["shot.manifest.json", "shot.png"]
+    );
+    // The same bytes as the frame in a folder.
+    run(&["--out", "dir", "--frame", "1"]);
+    let read = |p: &str| std::fs::read(tmp.path().join(p)).unwrap();
+    assert_eq!(read("one/shot.png"), read("dir/frame_0001.png"));
+    let frames = |p: &str| -> Vec<String> {
+        let m: serde_json::Value = serde_json::from_slice(&read(p)).unwrap();
+        m["frames"].as_object().unwrap().keys().cloned().collect()
+    };
+    assert_eq!(frames("one/shot.manifest.json"), ["1"]);
+    // A resume finds it done.
+    let o = kinescope(
+        tmp.path(),
+        &[
+            "render",
+            "s.ron",
+            "--out",
+            "one/shot.png",
+            "--frame",
+            "1",
+            "--resume",
+            "--json",
+        ],
+    );
+    assert!(o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains(r#""done":1,"event":"resume","of":1"#),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    // Another frame replaces the file and its entry.
+    run(&["--out", "one/shot.png", "--frame", "2"]);
+    assert_eq!(frames("one/shot.manifest.json"), ["2"]);
+    run(&["--out", "dir", "--frame", "2"]);
+    assert_eq!(read("one/shot.png"), read("dir/frame_0002.png"));
+    // Two formats: one file of each.
+    run(&[
+        "--out",
+        "two/shot.exr",
+        "--format",
+        "exr,png",
+        "--frame",
+        "0",
+    ]);
+    assert_eq!(
+        files(&tmp.path().join("two")),
+        ["shot.exr", "shot.manifest.json", "shot.png"]
     );
 }
 
