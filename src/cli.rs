@@ -292,16 +292,16 @@ where
             let s = stop.clone();
             // Ctrl-C: finish cleanly (the running tile batch stops, no temp file is left).
             let _ = ctrlc::set_handler(move || s.store(true, std::sync::atomic::Ordering::Relaxed));
-            if let Some(out) = &args.overrides.out
-                && out
-                    .file_name()
-                    .is_some_and(|n| n.to_string_lossy().contains('#'))
-            {
-                return Err(Error::Usage(format!(
-                    "--out {}: watch writes frame_NNNN.png files into a folder (patterns are for render)",
-                    out.display()
-                ))
-                .into());
+            if let Some(out) = &args.overrides.out {
+                let (naming, _) =
+                    Naming::parse(out).map_err(|e| Error::Usage(format!("--out {e}")))?;
+                if naming != Naming::folder(out) {
+                    return Err(Error::Usage(format!(
+                        "--out {}: watch writes frame_NNNN.png files into a folder (patterns and single files are for render)",
+                        out.display()
+                    ))
+                    .into());
+                }
             }
             let opts = crate::watch::WatchOptions {
                 out_dir: args
@@ -737,10 +737,12 @@ fn render_with(
     }
     for (flag, path) in [("--gif", &opts.gif), ("--mp4", &opts.mp4)] {
         if let Some(p) = path {
-            // (The output folder may not exist yet: the render makes it.)
-            if p == &dir {
+            // (The output folder may not exist yet: the render makes it, and its
+            // parents.)
+            let clean = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+            if clean(&dir).starts_with(clean(p)) {
                 return Err(Error::Usage(format!(
-                    "{flag} {}: is the output folder the frames go in (name a file beside it)",
+                    "{flag} {}: is the output folder the frames go in, or holds it (name a file beside it)",
                     p.display()
                 ))
                 .into());

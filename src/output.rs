@@ -193,8 +193,8 @@ impl Naming {
         } else {
             // Another image extension is a mistake, not part of the name.
             if let Some((_, ext)) = rest.rsplit_once('.')
-                && (2..=4).contains(&ext.len())
-                && ext.bytes().all(|b| b.is_ascii_alphabetic())
+                && (OTHER_IMAGE_EXTENSIONS.contains(&ext.to_ascii_lowercase().as_str())
+                    || (2..=4).contains(&ext.len()) && ext.bytes().all(|b| b.is_ascii_alphabetic()))
             {
                 return Err(not_ours(out, ext));
             }

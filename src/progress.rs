@@ -302,9 +302,10 @@ pub fn clock(secs: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
-/// Why frame `r` may be darker than its scene asks, if it is: samples whose radiance was
-/// not finite (an overflow to infinity, or NaN) are left out of their pixels, as pbrt
-/// does, and this says how many.
+/// Why frame `r` may be darker or noisier than its scene asks, if it is: samples whose
+/// radiance was not finite (an overflow to infinity, or NaN) are left out of their
+/// pixels (a pixel keeps the mean of the rest, and is black if none is left), and this
+/// says how many.
 pub fn non_finite_warning(r: &FrameReport) -> Option<String> {
     let n = r.stats.non_finite;
     (n > 0).then(|| {

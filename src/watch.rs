@@ -326,6 +326,9 @@ fn load(
     let result = loader
         .load_str(text, scene)
         .and_then(|stage| job.settings(&stage).map(|_| Box::new(stage)));
+    for w in &loader.warnings {
+        crate::cli::warn(format_args!("warning: {w}"));
+    }
     // The files this load referenced, found or not, as the load read them: watch them,
     // and remember exactly what was loaded (from the text and bytes used, never a fresh
     // read that a newer save may have changed).
@@ -483,23 +486,23 @@ impl Running {
         let handle = std::thread::spawn(move || {
             // One job into one target: with the live view, every pass goes to the page.
             let render = |stage: &mut Stage, job: &Job, target: Target| -> Result<usize> {
+                // (The preview's frames are the full render's, smaller: it warns once.)
+                let full = matches!(target, Target::Folder(_));
                 let Some(live) = &live else {
                     let mut sink: Box<dyn Sink> = match target {
                         Target::Preview(file) => Box::new(PngFile::new(file)),
                         Target::Folder(dir) => Box::new(PngFolder::new(dir)),
                     };
-                    return Ok(warned(render_sequence(
-                        stage,
-                        job,
-                        &mut *sink,
-                        Hooks::cancel_on(&c),
-                    )?));
+                    return Ok(warned(
+                        render_sequence(stage, job, &mut *sink, Hooks::cancel_on(&c))?,
+                        full,
+                    ));
                 };
                 let preview = matches!(target, Target::Preview(_));
                 let mut sink = LiveSink::new(live.clone(), generation, noticed, target);
                 let tick = || live.tile_done();
                 let hooks = live_hooks(live, generation, &c, &tick, preview);
-                Ok(warned(render_sequence(stage, job, &mut sink, hooks)?))
+                Ok(warned(render_sequence(stage, job, &mut sink, hooks)?, full))
             };
             let work = std::panic::AssertUnwindSafe(|| -> Result<usize> {
                 let preview = job.preview(&stage)?;
@@ -937,9 +940,10 @@ pub fn run(
     }
 }
 
-/// The number of frames of `reports`, after warning of any whose samples were not finite.
-fn warned(reports: Vec<crate::pipeline::FrameReport>) -> usize {
-    for r in &reports {
+/// The number of frames of `reports`, after warning (with `warn`) of any whose samples
+/// were not finite.
+fn warned(reports: Vec<crate::pipeline::FrameReport>, warn: bool) -> usize {
+    for r in reports.iter().filter(|_| warn) {
         if let Some(w) = crate::progress::non_finite_warning(r) {
             crate::cli::warn(format_args!("warning: {w}"));
         }

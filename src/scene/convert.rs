@@ -606,7 +606,6 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
     Ok(match d {
         ShapeDesc::Obj { path } => {
             let (file, bytes, key) = res.file(c, "shape.path", path, 0)?;
-            // (A mesh already read for this load, or the last, warned then.)
             let mut noticed = Vec::new();
             let mesh = res
                 .meshes
@@ -616,7 +615,16 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
                     Ok(mesh)
                 })
                 .map_err(|e: String| c.err("shape.path", e))?;
-            res.warnings.append(&mut noticed);
+            // The file's warnings once a load, also when its mesh was read by an earlier
+            // load (`kinescope watch`), not again for each entity that shares it.
+            let first_use = !res.mesh_notes.used.contains_key(&key);
+            let notes = res
+                .mesh_notes
+                .get_or_build(key, || Ok::<_, std::convert::Infallible>(noticed))
+                .unwrap_or_else(|never| match never {});
+            if first_use {
+                res.warnings.extend(notes.iter().cloned());
+            }
             Shape::Mesh(mesh)
         }
         ShapeDesc::Gltf { .. } => {

@@ -1176,7 +1176,9 @@ pub enum ShapeDesc {
         max: V3,
     },
     /// A Wavefront OBJ file: every object in it, with its normals (smooth shading) and uvs
-    /// when present. Entities naming the same file share one mesh and one BVH.
+    /// when every face gives them (otherwise none are used, with a warning). Degenerate
+    /// triangles are left out with a warning. Entities naming the same file share one mesh
+    /// and one BVH.
     Obj {
         /// The .obj file, relative to the scene file.
         ///

@@ -62,7 +62,8 @@ pub const MAX_OCTAVES: u32 = 12;
 /// Largest specular coefficient, and largest component of a texture's colours (a
 /// diffuse colour, a map's): a real surface reflects at most 1, and with bright lights
 /// larger values overflow shading's arithmetic (whose samples would then be left out).
-pub const MAX_COEFFICIENT: f32 = 1000.0;
+/// (The material model's own bound, which keyed values are clamped to as well.)
+pub const MAX_COEFFICIENT: f32 = crate::shading::material::MAX_COEFFICIENT;
 /// Largest Blinn–Phong exponent (its highlight is a point long before).
 pub const MAX_SHININESS: f32 = 1.0e6;
 

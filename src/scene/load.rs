@@ -39,6 +39,9 @@ pub fn load_file(path: &Path) -> Result<Stage> {
 #[derive(Default)]
 pub struct Loader {
     meshes: HashMap<u64, Arc<Mesh>>,
+    /// What reading each cached mesh's file noticed (its warnings, said again by every
+    /// load that uses it).
+    mesh_notes: HashMap<u64, Arc<Vec<String>>>,
     images: HashMap<u64, Arc<Image>>,
     /// Mesh BVHs built by the last load.
     pub meshes_built: usize,
@@ -129,6 +132,7 @@ impl Loader {
         let mut res = Resources {
             base: path.parent().map(Path::to_path_buf).unwrap_or_default(),
             meshes: Cache::new(&self.meshes),
+            mesh_notes: Cache::new(&self.mesh_notes),
             images: Cache::new(&self.images),
             deps: Vec::new(),
             limits: self.limits,
@@ -146,6 +150,7 @@ impl Loader {
         self.warnings.append(&mut warnings);
         let Resources {
             meshes,
+            mesh_notes,
             images,
             deps,
             warnings: mut read,
@@ -156,7 +161,7 @@ impl Loader {
         self.dependencies = deps;
         let stage = built?;
         let counts = (meshes.built, meshes.reused, images.built, images.reused);
-        let (mesh_map, image_map) = (meshes.used, images.used);
+        let (mesh_map, image_map, notes_map) = (meshes.used, images.used, mesh_notes.used);
         (
             self.meshes_built,
             self.meshes_reused,
@@ -164,6 +169,7 @@ impl Loader {
             self.images_reused,
         ) = counts;
         self.meshes = mesh_map;
+        self.mesh_notes = notes_map;
         self.images = image_map;
         Ok(stage)
     }

@@ -89,10 +89,17 @@ pub fn parse(path: &Path, text: &str) -> Result<(Mesh, Vec<String>), String> {
         crate::geometry::triangle::normal(a, b, c).is_some()
     });
     let dropped = before - triangles.len();
-    if dropped > 0 && !triangles.is_empty() {
-        warnings.push(format!(
-            "{}: {dropped} of its {before} triangles are degenerate (zero area) and were left out",
+    if dropped > 0 && triangles.is_empty() {
+        return Err(format!(
+            "{}: all {before} of its triangles are degenerate (zero area)",
             path.display()
+        ));
+    }
+    if dropped > 0 {
+        warnings.push(format!(
+            "{}: {dropped} of its {before} triangles {} degenerate (zero area) and left out",
+            path.display(),
+            if dropped == 1 { "is" } else { "are" }
         ));
     }
     // Zero-length authored normals would make shading undefined: fall back to flat.

@@ -153,6 +153,8 @@ pub(super) struct Resources<'a> {
     /// Folder of the scene file: referenced paths are relative to it.
     pub(super) base: PathBuf,
     pub(super) meshes: Cache<'a, Mesh>,
+    /// The warnings of each mesh's file, under the mesh's key.
+    pub(super) mesh_notes: Cache<'a, Vec<String>>,
     pub(super) images: Cache<'a, Image>,
     /// Every file referenced, with a hash of its content as read (None: missing).
     pub(super) deps: Vec<(PathBuf, Option<u64>)>,

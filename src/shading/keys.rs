@@ -3,6 +3,7 @@
 //! that changes within one shutter is rarely what a shot is about, and evaluating once
 //! keeps the per-ray work unchanged). Values from smooth curves are kept in range.
 
+use super::material::MAX_COEFFICIENT;
 use super::texture::ImageMap;
 use super::{Bump, Light, Material, Texture};
 use crate::math::{Vec2, Vec3, Vec3A};
@@ -42,8 +43,9 @@ pub struct MaterialKeys {
 impl MaterialKeys {
     /// `m` with its keyed values at scene time `t`.
     pub fn apply(&self, m: &mut Material, t: f32) {
+        // Smooth keys may overshoot their values: kept within the ranges the keys were.
         if let Some(k) = &self.diffuse {
-            m.diffuse = Texture::Constant(color(k, t));
+            m.diffuse = Texture::Constant(color(k, t).min(Vec3A::splat(MAX_COEFFICIENT)));
         }
         if let Some(k) = &self.mirror {
             m.mirror = color(k, t).min(Vec3A::ONE);
@@ -52,7 +54,7 @@ impl MaterialKeys {
             m.emission = color(k, t);
         }
         if let Some(k) = &self.specular {
-            m.specular = scalar(k, t).max(0.0);
+            m.specular = scalar(k, t).clamp(0.0, MAX_COEFFICIENT);
         }
         if let Some(k) = &self.roughness {
             m.roughness = scalar(k, t).clamp(0.0, 1.0);

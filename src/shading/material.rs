@@ -120,6 +120,12 @@ impl Bump {
     }
 }
 
+/// Largest specular coefficient and diffuse (or texture) colour component a material
+/// takes: a real surface reflects at most 1, and with bright lights larger values
+/// overflow shading's arithmetic. The loader refuses larger values, and keyed values
+/// that overshoot their keys are clamped to it.
+pub const MAX_COEFFICIENT: f32 = 1000.0;
+
 /// A material, referenced by index from instances.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Material {

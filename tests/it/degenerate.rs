@@ -129,8 +129,9 @@ fn a_hundred_thousand_vertex_polygon_loads_quickly_into_a_shallow_bvh() {
     assert_eq!(
         warnings,
         [format!(
-            "polygon.obj: {dropped} of its {} triangles are degenerate (zero area) and were left out",
-            n - 2
+            "polygon.obj: {dropped} of its {} triangles {} degenerate (zero area) and left out",
+            n - 2,
+            if dropped == 1 { "is" } else { "are" }
         )]
     );
     // Logarithmic, not a chain (which would be thousands deep): the four-wide tree

@@ -442,6 +442,15 @@ fn a_known_material_under_a_known_sun_gives_the_expected_pixel() {
     let pi = std::f32::consts::PI;
     let want = Vec3A::new(0.5, 0.25, 0.125) * (2.0 / pi) + Vec3A::splat(0.04 / (4.0 * pi) * 2.0);
     assert!(close(got, want, 0.005 * want.x), "{got} vs {want}");
+    // Factors past glTF's 0..=1 are clamped, as the scene's own colours are bounded.
+    g.json["materials"][0]["pbrMetallicRoughness"]["baseColorFactor"] =
+        json!([5000.0, 1e30, 0.125, 1.0]);
+    std::fs::write(dir.path().join("wall.gltf"), g.text()).unwrap();
+    let mut stage = load(&ron);
+    let (film, _) = render(&mut stage, 0);
+    let got = mean(&film, 6, 6, 10, 10);
+    let want = Vec3A::new(1.0, 1.0, 0.125) * (2.0 / pi) + Vec3A::splat(0.04 / (4.0 * pi) * 2.0);
+    assert!(close(got, want, 0.005 * want.x), "{got} vs {want}");
 }
 
 #[test]

@@ -524,7 +524,15 @@ fn patterns_and_formats_name_the_files() {
         ),
         (
             &["--out", "x/new", "--gif", "x/new"][..],
-            "error: --gif x/new: is the output folder the frames go in (name a file beside it)\n",
+            "error: --gif x/new: is the output folder the frames go in, or holds it (name a file beside it)\n",
+        ),
+        (
+            &["--out", "x/new/sub", "--gif", "./x/new"][..],
+            "error: --gif ./x/new: is the output folder the frames go in, or holds it (name a file beside it)\n",
+        ),
+        (
+            &["--out", "x/sc_####.mp4"][..],
+            "error: --out `x/sc_####.mp4`: Kinescope writes frames as .png and .exr files, not .mp4 (for an animation of the frames, give --gif FILE or --mp4 FILE)\n",
         ),
         (
             &["--out", "x/##/a.exr"][..],
@@ -1082,7 +1090,15 @@ fn watch_refuses_a_bad_command_line_at_once() {
         ),
         (
             &["--out", "shots/a_####.exr"][..],
-            "error: --out shots/a_####.exr: watch writes frame_NNNN.png files into a folder (patterns are for render)\n",
+            "error: --out shots/a_####.exr: watch writes frame_NNNN.png files into a folder (patterns and single files are for render)\n",
+        ),
+        (
+            &["--out", "still.png"][..],
+            "error: --out still.png: watch writes frame_NNNN.png files into a folder (patterns and single files are for render)\n",
+        ),
+        (
+            &["--out", "x.jpg"][..],
+            "error: --out `x.jpg`: Kinescope writes frames as .png and .exr files, not .jpg\n",
         ),
     ] {
         let mut child = Command::new(env!("CARGO_BIN_EXE_kinescope"))

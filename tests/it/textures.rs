@@ -516,33 +516,69 @@ fn an_emission_map_multiplies_the_emission_per_channel() {
 fn obj_attributes_that_only_some_faces_give_are_dropped_with_a_warning() {
     let dir = tempfile::tempdir().unwrap();
     let quad = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nvn 0 0 1\n";
-    let load = |obj: &str| {
+    // Two entities share the file, and the file's mesh.
+    let ent = r#"(name: "m", shape: Obj(path: "m.obj")), (name: "n", shape: Obj(path: "m.obj"))"#;
+    let path = dir.path().join("s.ron");
+    let text = make("width: 8, height: 8, samples: 1", "", "", "", ent);
+    std::fs::write(&path, text).unwrap();
+    let mut loader = kinescope::scene::Loader::default();
+    let mut load = |obj: &str| {
         std::fs::write(dir.path().join("m.obj"), obj).unwrap();
-        let path = dir.path().join("s.ron");
-        let ent = r#"(name: "m", shape: Obj(path: "m.obj"))"#;
-        std::fs::write(
-            &path,
-            make("width: 8, height: 8, samples: 1", "", "", "", ent),
-        )
-        .unwrap();
-        let mut loader = kinescope::scene::Loader::default();
         loader.load_file(&path).unwrap();
-        loader.warnings
+        (loader.warnings.clone(), loader.meshes_reused)
     };
     let whole = format!("{quad}f 1/1/1 2/2/1 3/3/1 4/4/1\n");
-    assert_eq!(load(&whole), Vec::<String>::new());
+    assert_eq!(load(&whole), (Vec::<String>::new(), 1));
     // A second face without `vt` and `vn`.
     let part = format!("{quad}v 2 0 0\nf 1/1/1 2/2/1 3/3/1 4/4/1\nf 2 5 3\n");
     let m = dir.path().join("m.obj").display().to_string();
+    let some = |what: &str| format!("{m}: only some faces give {what}");
+    let want = vec![
+        some(
+            "texture coordinates (vt): none are used, and textures fall back to the triangles' own coordinates",
+        ),
+        some("normals (vn): none are used, and the mesh is flat shaded"),
+    ];
+    // Said once, though two entities use the mesh.
+    assert_eq!(load(&part), (want.clone(), 1));
+    // Loaded again by the same loader (as `kinescope watch` does), the mesh comes from
+    // the cache, and its warnings with it.
+    assert_eq!(load(&part), (want, 2));
+    // A zero normal, and a degenerate triangle.
+    let bad = format!("{quad}vn 0 0 0\nf 1/1/2 2/2/1 3/3/1 4/4/1\nf 1 2 4\nf 1 2 1\n");
+    let (warnings, _) = load(&bad);
     assert_eq!(
-        load(&part),
+        warnings,
         [
-            format!(
-                "{m}: only some faces give texture coordinates (vt): none are used, and textures fall back to the triangles' own coordinates"
+            some(
+                "texture coordinates (vt): none are used, and textures fall back to the triangles' own coordinates"
             ),
-            format!(
-                "{m}: only some faces give normals (vn): none are used, and the mesh is flat shaded"
-            ),
+            some("normals (vn): none are used, and the mesh is flat shaded"),
+            format!("{m}: 1 of its 4 triangles is degenerate (zero area) and left out"),
         ]
+    );
+    let whole_bad = format!("{quad}vn 0 0 0\nf 1/1/2 2/2/1 3/3/1 4/4/1\n");
+    let (warnings, _) = load(&whole_bad);
+    assert_eq!(
+        warnings,
+        [format!(
+            "{m}: a normal (vn) is zero or not finite: none are used, and the mesh is flat shaded"
+        )]
+    );
+    // All degenerate: an error that says so.
+    std::fs::write(
+        dir.path().join("m.obj"),
+        "v 0 0 0\nv 1 0 0\nf 1 2 1\nf 2 2 1\n",
+    )
+    .unwrap();
+    let e = kinescope::load_file(&path)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.ends_with(&format!(
+            "{m}: all 2 of its triangles are degenerate (zero area)"
+        )),
+        "{e}"
     );
 }

@@ -1233,7 +1233,9 @@ impl<'a, 'r> Spawn<'a, 'r> {
         for v in f {
             bad("baseColorFactor", v)?;
         }
-        let base = Vec3A::new(f[0], f[1], f[2]).max(Vec3A::ZERO);
+        // glTF's factors are fractions (0..=1); larger ones are clamped, as the scene's
+        // own colours are bounded.
+        let base = Vec3A::new(f[0], f[1], f[2]).clamp(Vec3A::ZERO, Vec3A::ONE);
         let alpha = f[3].clamp(0.0, 1.0);
         let metallic = bad("metallicFactor", pbr.metallic_factor())?.clamp(0.0, 1.0);
         let roughness = bad("roughnessFactor", pbr.roughness_factor())?.clamp(0.0, 1.0);
