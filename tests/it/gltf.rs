@@ -1015,3 +1015,35 @@ fn authored_tangents_orient_normal_maps() {
         "uv tangent {without}, authored {with}: {ratio}"
     );
 }
+
+/// A primitive's degenerate triangles are dropped with a warning, which every load that
+/// uses the mesh gives (the second from the loader's cache), once however many nodes
+/// share it.
+#[test]
+fn dropped_triangles_are_warned_of_by_every_load() {
+    let mut g = Gltf::new();
+    let pos = g.floats(&[0., 0., 0., 1., 0., 0., 0., 1., 0., 2., 0., 0.], "VEC3");
+    // The second triangle's corners lie on a line.
+    let idx = g.indices(&[0, 1, 2, 0, 1, 3]);
+    let mesh = g.push(
+        "meshes",
+        json!({"primitives": [{"attributes": {"POSITION": pos}, "indices": idx}]}),
+    );
+    g.node(json!({"name": "a", "mesh": mesh}), true);
+    g.node(
+        json!({"name": "b", "mesh": mesh, "translation": [3.0, 0.0, 0.0]}),
+        true,
+    );
+    let (_dir, path) = g.write("flat.gltf");
+    let mut loader = kinescope::scene::Loader::default();
+    let dropped = |w: &[String]| {
+        w.iter()
+            .filter(|w| w.ends_with(": 1 degenerate triangle dropped"))
+            .count()
+    };
+    loader.load_file(&path).unwrap();
+    assert_eq!(dropped(&loader.warnings), 1, "{:?}", loader.warnings);
+    loader.load_file(&path).unwrap();
+    assert_eq!(loader.meshes_reused, 2, "the second load reuses the mesh");
+    assert_eq!(dropped(&loader.warnings), 1, "{:?}", loader.warnings);
+}

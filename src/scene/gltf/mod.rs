@@ -784,11 +784,26 @@ impl<'a, 'r> Spawn<'a, 'r> {
                 doc.path.display()
             ));
         }
-        if dropped > 0 {
-            self.out.warnings.push(format!(
-                "{}: {here}: {dropped} degenerate triangles dropped",
-                doc.path.display()
-            ));
+        // Said by every load that uses the mesh (a cached one was built by an earlier
+        // load, which counted its dropped triangles), once a load.
+        let first_use = !self.res.mesh_notes.used.contains_key(&key);
+        let path = doc.path.display();
+        let notes = self
+            .res
+            .mesh_notes
+            .get_or_build(key, || {
+                Ok::<_, std::convert::Infallible>(if dropped > 0 {
+                    let s = if dropped == 1 { "" } else { "s" };
+                    vec![format!(
+                        "{path}: {here}: {dropped} degenerate triangle{s} dropped"
+                    )]
+                } else {
+                    Vec::new()
+                })
+            })
+            .unwrap_or_else(|never| match never {});
+        if first_use {
+            self.out.warnings.extend(notes.iter().cloned());
         }
         Ok((Shape::Mesh(mesh), material))
     }
