@@ -616,15 +616,9 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
                 })
                 .map_err(|e: String| c.err("shape.path", e))?;
             // The file's warnings once a load, also when its mesh was read by an earlier
-            // load (`kinescope watch`), not again for each entity that shares it.
-            let first_use = !res.mesh_notes.used.contains_key(&key);
-            let notes = res
-                .mesh_notes
-                .get_or_build(key, || Ok::<_, std::convert::Infallible>(noticed))
-                .unwrap_or_else(|never| match never {});
-            if first_use {
-                res.warnings.extend(notes.iter().cloned());
-            }
+            // load (`kinescope watch`).
+            let mut notes = res.mesh_warnings(key, noticed);
+            res.warnings.append(&mut notes);
             Shape::Mesh(mesh)
         }
         ShapeDesc::Gltf { .. } => {

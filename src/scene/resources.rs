@@ -164,6 +164,24 @@ pub(super) struct Resources<'a> {
     pub(super) warnings: Vec<String>,
 }
 
+impl Resources<'_> {
+    /// The warnings of the mesh under `key` that this load gives: `fresh` (what building
+    /// it just now noticed) or, for a mesh an earlier load built, what that load
+    /// noticed; none when this load already gave them (entities sharing the mesh).
+    pub(super) fn mesh_warnings(&mut self, key: u64, fresh: Vec<String>) -> Vec<String> {
+        let first_use = !self.mesh_notes.used.contains_key(&key);
+        let notes = self
+            .mesh_notes
+            .get_or_build(key, || Ok::<_, std::convert::Infallible>(fresh))
+            .unwrap_or_else(|never| match never {});
+        if first_use {
+            notes.to_vec()
+        } else {
+            Vec::new()
+        }
+    }
+}
+
 /// Hash of a file's bytes (the same function the watcher uses to detect changes).
 pub fn bytes_hash(bytes: &[u8]) -> u64 {
     use std::hash::{Hash, Hasher};

@@ -786,25 +786,17 @@ impl<'a, 'r> Spawn<'a, 'r> {
         }
         // Said by every load that uses the mesh (a cached one was built by an earlier
         // load, which counted its dropped triangles), once a load.
-        let first_use = !self.res.mesh_notes.used.contains_key(&key);
-        let path = doc.path.display();
-        let notes = self
-            .res
-            .mesh_notes
-            .get_or_build(key, || {
-                Ok::<_, std::convert::Infallible>(if dropped > 0 {
-                    let s = if dropped == 1 { "" } else { "s" };
-                    vec![format!(
-                        "{path}: {here}: {dropped} degenerate triangle{s} dropped"
-                    )]
-                } else {
-                    Vec::new()
-                })
-            })
-            .unwrap_or_else(|never| match never {});
-        if first_use {
-            self.out.warnings.extend(notes.iter().cloned());
-        }
+        let fresh = if dropped > 0 {
+            let s = if dropped == 1 { "" } else { "s" };
+            vec![format!(
+                "{}: {here}: {dropped} degenerate triangle{s} dropped",
+                doc.path.display()
+            )]
+        } else {
+            Vec::new()
+        };
+        let mut notes = self.res.mesh_warnings(key, fresh);
+        self.out.warnings.append(&mut notes);
         Ok((Shape::Mesh(mesh), material))
     }
 
