@@ -700,8 +700,13 @@ fn render_with(
     opts: &RenderOpts,
     mode: progress::Mode,
 ) -> Result<()> {
+    // The default is a folder, whatever the scene file's name (`poster.png.ron`).
+    let given = o.out.is_some();
     let out = o.out.clone().unwrap_or(default_out);
     let mut outputs = outputs(&out, &opts.formats, opts.exr_float, !opts.no_aovs)?;
+    if !given {
+        outputs.naming = Naming::folder(&out);
+    }
     outputs.aovs &= outputs.formats.contains(&Format::Exr);
     outputs.exr_float &= outputs.formats.contains(&Format::Exr);
     job.aovs = outputs.aovs;
@@ -714,6 +719,13 @@ fn render_with(
         .naming
         .single_file(&out, all.len())
         .map_err(|e| Error::Usage(format!("--out {e}")))?;
+    if outputs.naming.is_single() && job.shard.is_some_and(|s| s.count > 1) {
+        return Err(Error::Usage(format!(
+            "--out {}: one file is one frame, which needs no shards: render it without them",
+            out.display()
+        ))
+        .into());
+    }
     if (opts.gif.is_some() || opts.mp4.is_some()) && job.shard.is_some() {
         return Err(Error::Usage(
             "--gif and --mp4 need the whole sequence: make them in a run without shards (with --resume it renders only what the shards left)".into(),
@@ -739,10 +751,23 @@ fn render_with(
         if let Some(p) = path {
             // (The output folder may not exist yet: the render makes it, and its
             // parents.)
-            let clean = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
-            if clean(&dir).starts_with(clean(p)) {
+            let at = lexical(p);
+            if lexical(&dir).starts_with(&at) {
                 return Err(Error::Usage(format!(
                     "{flag} {}: is the output folder the frames go in, or holds it (name a file beside it)",
+                    p.display()
+                ))
+                .into());
+            }
+            let frame = all.iter().find(|&f| {
+                outputs
+                    .formats
+                    .iter()
+                    .any(|&fmt| lexical(&outputs.naming.path(f, fmt)) == at)
+            });
+            if let Some(f) = frame {
+                return Err(Error::Usage(format!(
+                    "{flag} {}: is where frame {f} goes (name another file)",
                     p.display()
                 ))
                 .into());
@@ -823,6 +848,24 @@ fn render_with(
         info.preview("mp4", path);
     }
     Ok(())
+}
+
+/// `p` absolute, with `.` and `..` resolved by its names alone (no symbolic links are
+/// followed), for comparing paths spelled differently.
+fn lexical(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let abs = std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let mut out = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => {
+                out.pop();
+            }
+            c => out.push(c),
+        }
+    }
+    out
 }
 
 /// Refuses, before any frame is rendered, a preview path that cannot be written: a

@@ -212,6 +212,11 @@ impl Naming {
         ))
     }
 
+    /// Whether this names one file (`--out still.png`), not a file per frame.
+    pub fn is_single(&self) -> bool {
+        self.single
+    }
+
     /// For a naming of one file (`out`, as `--out shot.png` gave it), the error a
     /// render of `frames` frames gets when that is more than one.
     pub fn single_file(&self, out: &Path, frames: u64) -> std::result::Result<(), String> {
@@ -267,7 +272,12 @@ impl Naming {
     /// The file name of `frame` in `format`.
     pub fn file_name(&self, frame: u32, format: Format) -> String {
         if self.single {
-            return format!("{}.{}", self.prefix, format.extension());
+            // The extension as written, for the format it names (`STILL.PNG`).
+            let ext = match self.suffix.get(1..) {
+                Some(e) if e.eq_ignore_ascii_case(format.extension()) => e,
+                _ => format.extension(),
+            };
+            return format!("{}.{ext}", self.prefix);
         }
         format!(
             "{}{frame:0digits$}{}.{}",

@@ -616,9 +616,10 @@ pub(super) fn shape(c: &Ctx, d: &ShapeDesc, res: &mut Resources) -> Result<Shape
                 })
                 .map_err(|e: String| c.err("shape.path", e))?;
             // The file's warnings once a load, also when its mesh was read by an earlier
-            // load (`kinescope watch`).
-            let mut notes = res.mesh_warnings(key, noticed);
-            res.warnings.append(&mut notes);
+            // load (`kinescope watch`), naming the file as this load reached it.
+            for note in res.mesh_warnings(key, noticed) {
+                res.warnings.push(format!("{}: {note}", file.display()));
+            }
             Shape::Mesh(mesh)
         }
         ShapeDesc::Gltf { .. } => {

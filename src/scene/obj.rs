@@ -9,8 +9,9 @@ use crate::geometry::Mesh;
 use crate::math::{Vec2, Vec3A};
 
 /// Parses OBJ `text` read from `path` (named in errors), with warnings of what was
-/// dropped: degenerate triangles, and texture coordinates or normals that only some
-/// faces give.
+/// dropped (degenerate triangles, and texture coordinates or normals that only some
+/// faces give), which do not name the file: a cached mesh may be read again from
+/// another path.
 pub fn parse(path: &Path, text: &str) -> Result<(Mesh, Vec<String>), String> {
     // A byte-order mark would hide the first line's keyword.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -51,7 +52,7 @@ pub fn parse(path: &Path, text: &str) -> Result<(Mesh, Vec<String>), String> {
         ),
     ] {
         if some && !all {
-            warnings.push(format!("{}: only some faces give {what}", path.display()));
+            warnings.push(format!("only some faces give {what}"));
         }
     }
     for m in &models {
@@ -97,8 +98,7 @@ pub fn parse(path: &Path, text: &str) -> Result<(Mesh, Vec<String>), String> {
     }
     if dropped > 0 {
         warnings.push(format!(
-            "{}: {dropped} of its {before} triangles {} degenerate (zero area) and left out",
-            path.display(),
+            "{dropped} of its {before} triangles {} degenerate (zero area) and left out",
             if dropped == 1 { "is" } else { "are" }
         ));
     }
@@ -108,10 +108,10 @@ pub fn parse(path: &Path, text: &str) -> Result<(Mesh, Vec<String>), String> {
         .any(|n: &Vec3A| n.length_squared() == 0.0 || !n.is_finite())
     {
         normals.clear();
-        warnings.push(format!(
-            "{}: a normal (vn) is zero or not finite: none are used, and the mesh is flat shaded",
-            path.display()
-        ));
+        warnings.push(
+            "a normal (vn) is zero or not finite: none are used, and the mesh is flat shaded"
+                .into(),
+        );
     }
     let mesh = Mesh::new(positions, normals, uvs, triangles)
         .map_err(|e| format!("{}: {e}", path.display()))?;

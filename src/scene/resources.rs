@@ -167,7 +167,8 @@ pub(super) struct Resources<'a> {
 impl Resources<'_> {
     /// The warnings of the mesh under `key` that this load gives: `fresh` (what building
     /// it just now noticed) or, for a mesh an earlier load built, what that load
-    /// noticed; none when this load already gave them (entities sharing the mesh).
+    /// noticed; none when this load already gave them (entities sharing the mesh). They
+    /// do not name the file or node, which the caller adds as this load reached them.
     pub(super) fn mesh_warnings(&mut self, key: u64, fresh: Vec<String>) -> Vec<String> {
         let first_use = !self.mesh_notes.used.contains_key(&key);
         let notes = self

@@ -129,7 +129,7 @@ fn a_hundred_thousand_vertex_polygon_loads_quickly_into_a_shallow_bvh() {
     assert_eq!(
         warnings,
         [format!(
-            "polygon.obj: {dropped} of its {} triangles {} degenerate (zero area) and left out",
+            "{dropped} of its {} triangles {} degenerate (zero area) and left out",
             n - 2,
             if dropped == 1 { "is" } else { "are" }
         )]

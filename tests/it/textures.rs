@@ -565,6 +565,26 @@ fn obj_attributes_that_only_some_faces_give_are_dropped_with_a_warning() {
             "{m}: a normal (vn) is zero or not finite: none are used, and the mesh is flat shaded"
         )]
     );
+    // The same bytes under another name, read by the same loader (the mesh comes from
+    // its cache): the warnings name the file the scene now reads.
+    std::fs::write(dir.path().join("other.obj"), &whole_bad).unwrap();
+    let renamed = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("m.obj", "other.obj");
+    std::fs::write(&path, renamed).unwrap();
+    loader.load_file(&path).unwrap();
+    assert_eq!(loader.meshes_reused, 2);
+    let other = dir.path().join("other.obj").display().to_string();
+    assert_eq!(
+        loader.warnings,
+        [format!(
+            "{other}: a normal (vn) is zero or not finite: none are used, and the mesh is flat shaded"
+        )]
+    );
+    let back = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("other.obj", "m.obj");
+    std::fs::write(&path, back).unwrap();
     // All degenerate: an error that says so.
     std::fs::write(
         dir.path().join("m.obj"),

@@ -251,7 +251,8 @@ struct Doc {
     dir: PathBuf,
     document: gltf::Document,
     buffers: Buffers,
-    /// Hash of the file's bytes: cache keys of its meshes and images.
+    /// Hash of the file's bytes and of its external buffers': cache keys of its meshes
+    /// and images.
     key: u64,
     /// The `KHR_animation_pointer` channels.
     pointers: Vec<Pointer>,
@@ -324,7 +325,7 @@ fn doc(
     if !(lower.ends_with(".gltf") || lower.ends_with(".glb")) {
         return Err(c.err(field, format!("{}: not a .gltf or .glb file", quoted(rel))));
     }
-    let (path, bytes, key) = res.file(c, field, rel, 0x91f7)?;
+    let (path, bytes, mut key) = res.file(c, field, rel, 0x91f7)?;
     let fail = |context: &str, msg: String| Error::Gltf {
         path: path.clone(),
         context: context.into(),
@@ -369,7 +370,11 @@ fn doc(
                 Some(d) => d.map_err(|m| fail(&context, m))?,
                 None => {
                     let file = dir.join(data::uri_path(uri).map_err(|m| fail(&context, m))?);
-                    res.file(c, field, &file.to_string_lossy(), 0)?.1
+                    // The meshes' cache keys cover their buffers' bytes too: a .bin
+                    // changed under an unchanged .gltf is new geometry.
+                    let (_, bytes, buffer_key) = res.file(c, field, &file.to_string_lossy(), 0)?;
+                    key = key.rotate_left(17) ^ buffer_key;
+                    bytes
                 }
             },
         };
@@ -788,15 +793,14 @@ impl<'a, 'r> Spawn<'a, 'r> {
         // load, which counted its dropped triangles), once a load.
         let fresh = if dropped > 0 {
             let s = if dropped == 1 { "" } else { "s" };
-            vec![format!(
-                "{}: {here}: {dropped} degenerate triangle{s} dropped",
-                doc.path.display()
-            )]
+            vec![format!("{dropped} degenerate triangle{s} dropped")]
         } else {
             Vec::new()
         };
-        let mut notes = self.res.mesh_warnings(key, fresh);
-        self.out.warnings.append(&mut notes);
+        for note in self.res.mesh_warnings(key, fresh) {
+            let at = format!("{}: {here}: {note}", doc.path.display());
+            self.out.warnings.push(at);
+        }
         Ok((Shape::Mesh(mesh), material))
     }
 
