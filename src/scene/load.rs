@@ -218,14 +218,81 @@ pub fn scene_text<'a>(bytes: &'a [u8], path: &Path) -> Result<&'a str> {
 pub fn parse(text: &str, path: &Path) -> Result<SceneFile> {
     let options =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    options
-        .from_str::<SceneFile>(text)
-        .map_err(|e| Error::Syntax {
+    options.from_str::<SceneFile>(text).map_err(|e| {
+        let (line, col) = (e.span.start.line, e.span.start.col);
+        let said = crate::error::clip_tokens(&e.code.to_string());
+        // (ron suggests a raw identifier, `r#0.8`, where a number stands for a name: no
+        // scene needs one.)
+        let msg = match (value_hint(text, line, col, &e.code), &e.code) {
+            (Some(hint), ron::Error::SuggestRawIdentifier(_)) => hint,
+            (Some(hint), _) => format!("{said}: {hint}"),
+            (None, ron::Error::SuggestRawIdentifier(found)) => format!(
+                "Found `{}` where a name (of a field or a variant) was expected",
+                crate::error::clip(found, crate::error::MAX_ECHO)
+            ),
+            (None, _) => said,
+        };
+        Error::Syntax {
             path: path.to_path_buf(),
-            line: e.span.start.line,
-            col: e.span.start.col,
-            msg: crate::error::clip_tokens(&e.code.to_string()),
-        })
+            line,
+            col,
+            msg,
+        }
+    })
+}
+
+/// Fields whose value is a texture ([`TextureDesc`]).
+const TEXTURE_FIELDS: [&str; 4] = ["diffuse", "specular_map", "mirror_map", "emission_map"];
+
+/// Fields whose value is a colour ([`Rgb`]).
+const COLOUR_FIELDS: [&str; 10] = [
+    "background",
+    "ambient",
+    "mirror",
+    "tint",
+    "emission",
+    "color",
+    "even",
+    "odd",
+    "a",
+    "b",
+];
+
+/// What the value of the field named just before line `line`, column `col` of `text`
+/// (1-based, in characters) is written as, when the parser's error `code` there says
+/// that value has the wrong form and the field is a texture or a colour: the usual
+/// slips are a colour where a texture goes (`diffuse: (1, 0, 0)`) and the reverse.
+fn value_hint(text: &str, line: usize, col: usize, code: &ron::Error) -> Option<String> {
+    let row = text.lines().nth(line.checked_sub(1)?)?;
+    let at = row
+        .char_indices()
+        .nth(col.checked_sub(1)?)
+        .map_or(row.len(), |(i, _)| i);
+    let before = row[..at].trim_end().strip_suffix(':')?.trim_end();
+    let start = before
+        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .map_or(0, |i| i + 1);
+    let field = &before[start..];
+    let texture = TEXTURE_FIELDS.contains(&field)
+        && matches!(
+            code,
+            ron::Error::ExpectedIdentifier | ron::Error::SuggestRawIdentifier(_)
+        );
+    let colour = COLOUR_FIELDS.contains(&field)
+        && matches!(
+            code,
+            ron::Error::ExpectedStructLike | ron::Error::ExpectedArray
+        );
+    if texture {
+        Some(format!(
+            "`{field}` is a texture: Rgb(r, g, b), Checker(even: (r, g, b), odd: (r, g, b)), \
+             Image(path: \"file.png\"), Noise(..), Marble(..) or Wood(..)"
+        ))
+    } else if colour {
+        Some(format!("`{field}` is a colour, written (r, g, b)"))
+    } else {
+        None
+    }
 }
 
 /// Loads a scene from RON text; `path` is used in messages and output naming.

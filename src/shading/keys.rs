@@ -228,6 +228,35 @@ mod tests {
     }
 
     #[test]
+    fn smooth_colours_and_highlights_stop_at_the_materials_bound() {
+        // Keyed at the bound, a smooth curve through 900, 1000, 0 overshoots it.
+        let over = || {
+            track(
+                &[(0.0, 900.0), (1.0, MAX_COEFFICIENT), (2.0, 0.0)],
+                Interpolation::Smooth,
+            )
+        };
+        let keys = MaterialKeys {
+            diffuse: Some(over()),
+            specular: Some(over()),
+            ..MaterialKeys::default()
+        };
+        let overshoots = (1..20).any(|i| over().eval(i as f32 * 0.05).x > MAX_COEFFICIENT);
+        assert!(overshoots, "the curve reaches past the bound");
+        let mut m = Material::default();
+        for i in 0..=40 {
+            keys.apply(&mut m, i as f32 * 0.05);
+            let Texture::Constant(kd) = m.diffuse else {
+                panic!("a keyed diffuse colour is constant");
+            };
+            assert!(kd.max_element() <= MAX_COEFFICIENT, "{kd}");
+            assert!(m.specular <= MAX_COEFFICIENT, "{}", m.specular);
+        }
+        keys.apply(&mut m, 1.0);
+        assert_eq!(m.specular, MAX_COEFFICIENT);
+    }
+
+    #[test]
     fn a_rect_lights_power_follows_its_radiance() {
         let l = Light::Rect {
             corner: Vec3A::ZERO,

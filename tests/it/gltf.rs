@@ -1047,3 +1047,36 @@ fn dropped_triangles_are_warned_of_by_every_load() {
     assert_eq!(loader.meshes_reused, 2, "the second load reuses the mesh");
     assert_eq!(dropped(&loader.warnings), 1, "{:?}", loader.warnings);
 }
+
+#[test]
+fn a_changed_external_buffer_is_read_again_by_a_reused_loader() {
+    // `kinescope watch` keeps one loader, whose cache keys a glTF's meshes by its bytes:
+    // those of its .bin too, or an edited .bin would leave the old triangles.
+    let dir = tempfile::tempdir().unwrap();
+    let mut g = Gltf::new();
+    let mesh = g.mesh(false, None);
+    g.node(json!({"name": "n", "mesh": mesh}), true);
+    let mut j = g.json.clone();
+    j["buffers"] = json!([{"byteLength": g.bin.len(), "uri": "m.bin"}]);
+    for key in ["animations", "materials"] {
+        j.as_object_mut().unwrap().remove(key);
+    }
+    let path = dir.path().join("m.gltf");
+    std::fs::write(&path, j.to_string()).unwrap();
+    std::fs::write(dir.path().join("m.bin"), &g.bin).unwrap();
+    let mut loader = kinescope::scene::Loader::default();
+    let rightmost = |loader: &mut kinescope::scene::Loader| {
+        let mut stage = loader.load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        let snap = stage.snapshot(0).unwrap();
+        let m = &snap.geometry.meshes[0].shape;
+        let mut p = m.positions.clone();
+        p.sort_by(|a, b| a.x.total_cmp(&b.x));
+        p[2]
+    };
+    assert_eq!(rightmost(&mut loader), Vec3A::X);
+    // The positions lead the buffer: vertex 1 (1, 0, 0) moves to (0.5, 0, 0).
+    let mut bin = g.bin.clone();
+    bin[12..16].copy_from_slice(&0.5f32.to_le_bytes());
+    std::fs::write(dir.path().join("m.bin"), &bin).unwrap();
+    assert_eq!(rightmost(&mut loader), Vec3A::new(0.5, 0.0, 0.0));
+}

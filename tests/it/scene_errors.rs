@@ -22,6 +22,49 @@ fn syntax_error_names_file_line_and_column() {
 }
 
 #[test]
+fn a_value_of_the_wrong_form_says_how_the_field_is_written() {
+    // Line 5 holds the materials, line 6 the lights.
+    let texture = "`diffuse` is a texture: Rgb(r, g, b), Checker(even: (r, g, b), \
+                   odd: (r, g, b)), Image(path: \"file.png\"), Noise(..), Marble(..) or Wood(..)";
+    let e = load_error(&make("", "", r#"(name: "m", diffuse: (1, 0, 0))"#, "", ""));
+    assert_eq!(e, format!("test.ron:5:38: Expected identifier: {texture}"));
+    // ron's own words here suggest `r#0.8`: the hint replaces them.
+    let e = load_error(&make("", "", r#"(name: "m", diffuse:0.8)"#, "", ""));
+    assert_eq!(e, format!("test.ron:5:37: {texture}"));
+    let e = load_error(&make(
+        "",
+        "",
+        r#"(name: "m", mirror: Rgb(1, 1, 1))"#,
+        "",
+        "",
+    ));
+    assert_eq!(
+        e,
+        "test.ron:5:36: Expected opening `(`: `mirror` is a colour, written (r, g, b)"
+    );
+    let e = load_error(&make("", "", "", "Point(color: 0.5)", ""));
+    assert_eq!(
+        e,
+        "test.ron:6:26: Expected opening `(`: `color` is a colour, written (r, g, b)"
+    );
+    // A number where a name goes, elsewhere: ron's words would suggest `r#1`.
+    let text = make(
+        "",
+        "",
+        r#"(name: "m", animate: (emission: (1, 0, 0)))"#,
+        "",
+        "",
+    );
+    assert_eq!(
+        load_error(&text),
+        "test.ron:5:50: Found `1` where a name (of a field or a variant) was expected"
+    );
+    // Other fields keep the parser's words alone.
+    let e = load_error(&make("", "position: 1", "", "", ""));
+    assert_eq!(e, "test.ron:4:23: Expected opening `(`");
+}
+
+#[test]
 fn unknown_field_is_an_error_with_position() {
     let text = "Scene(\n    version: 1,\n    render: (width: 8, colour: 3),\n)\n";
     let e = load_error(text);
