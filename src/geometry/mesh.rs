@@ -113,6 +113,9 @@ impl std::fmt::Display for MeshError {
 /// threads: on the bench's 1.31M triangles those took 50-55 ms of a 300 ms build on one.
 const PARALLEL_CHECK: usize = 100_000;
 
+/// Blocks per piece of the parallel layout of a large mesh's triangles.
+const LAYOUT_RUN: usize = 4096;
+
 impl Mesh {
     /// Validates the data and builds the object-space BVH.
     pub fn new(
@@ -199,6 +202,13 @@ impl Mesh {
         let bvh = build_bvh::<8>(&aabbs, BvhBuildParams::fast_build());
         // Triangles in block order; each block's lanes name them in that order. The
         // blocks are laid out in parallel, each from where the blocks before it end.
+        let mut starts = Vec::with_capacity(bvh.blocks.len());
+        let mut end = 0u32;
+        for block in &bvh.blocks {
+            starts.push(end);
+            end += block.iter().filter(|&&i| i != u32::MAX).count() as u32;
+        }
+        debug_assert_eq!(end as usize, triangles.len());
         let all = &triangles;
         let in_block = |block: &[u32; LEAF_SIZE]| {
             (*block)
@@ -207,17 +217,32 @@ impl Mesh {
                 .map(move |i| all[i as usize])
         };
         let ordered: Vec<[u32; 3]> = if parallel {
-            bvh.blocks.par_iter().flat_map_iter(in_block).collect()
+            // Written in place, runs of blocks on all threads (collected, the pieces
+            // would be copied together on one): a zeroed vector takes fresh pages,
+            // which the writers touch first.
+            let mut ordered = vec![[0u32; 3]; triangles.len()];
+            let mut rest = &mut ordered[..];
+            let mut runs = Vec::new();
+            for (blocks, first) in bvh
+                .blocks
+                .chunks(LAYOUT_RUN)
+                .zip(starts.iter().step_by(LAYOUT_RUN))
+            {
+                let next = starts.get(runs.len() * LAYOUT_RUN + blocks.len()).copied();
+                let len = next.unwrap_or(end) - first;
+                let (run, tail) = std::mem::take(&mut rest).split_at_mut(len as usize);
+                runs.push((blocks, run));
+                rest = tail;
+            }
+            runs.into_par_iter().for_each(|(blocks, run)| {
+                for (slot, tri) in run.iter_mut().zip(blocks.iter().flat_map(in_block)) {
+                    *slot = tri;
+                }
+            });
+            ordered
         } else {
             bvh.blocks.iter().flat_map(in_block).collect()
         };
-        debug_assert_eq!(ordered.len(), triangles.len());
-        let mut starts = Vec::with_capacity(bvh.blocks.len());
-        let mut end = 0u32;
-        for block in &bvh.blocks {
-            starts.push(end);
-            end += block.iter().filter(|&&i| i != u32::MAX).count() as u32;
-        }
         let tris = bvh
             .blocks
             .par_iter()
