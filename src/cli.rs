@@ -342,7 +342,8 @@ where
             crate::watch::run(&opts, &stop, &mut |e| {
                 use std::io::Write;
                 match e {
-                    crate::watch::WatchEvent::Failed { .. } => eprintln!("{}", e.line()),
+                    crate::watch::WatchEvent::Failed { .. }
+                    | crate::watch::WatchEvent::Waiting { .. } => eprintln!("{}", e.line()),
                     _ => say(format_args!("{}\n", e.line())),
                 }
                 let _ = std::io::stdout().flush();
@@ -983,9 +984,9 @@ fn render_frames(
 /// Settings that override the scene file.
 #[derive(Debug, Args, Default, Clone)]
 pub struct Overrides {
-    /// Output folder (default: out/ and the scene file name without .ron), or for
-    /// `render` a file pattern with # for the frame digits (shots/sc010_####.exr), or
-    /// one .png or .exr file for a one-frame render (still.png).
+    /// Output folder (default: out/ and the scene file name without .ron); for `render`
+    /// also a file pattern with # for the frame digits (shots/sc010_####.exr) or one
+    /// .png or .exr file for a one-frame render (still.png).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// A transparent film: camera rays that miss add no colour, and images get an alpha

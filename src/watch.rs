@@ -112,6 +112,11 @@ pub enum WatchEvent {
     },
     /// The file changed on disk but its content did not.
     Unchanged,
+    /// A folder to watch does not exist yet: watching it starts when it appears.
+    Waiting {
+        /// The folder.
+        folder: PathBuf,
+    },
 }
 
 impl WatchEvent {
@@ -144,6 +149,10 @@ impl WatchEvent {
                 format!("error: {message} (last good frames kept; still watching)")
             }
             WatchEvent::Unchanged => "change without new content: skipped".into(),
+            WatchEvent::Waiting { folder } => format!(
+                "{}: no such folder yet; waiting for it to appear",
+                folder.display()
+            ),
         }
     }
 }
@@ -393,12 +402,7 @@ impl Watches {
         for d in dirs.difference(&self.dirs) {
             if !d.is_dir() {
                 // Watching starts when it appears (see `retry`).
-                report(&WatchEvent::Failed {
-                    message: format!(
-                        "{}: no such folder yet; waiting for it to appear",
-                        d.display()
-                    ),
-                });
+                report(&WatchEvent::Waiting { folder: d.clone() });
                 self.missing.insert(d.clone());
             } else if let Err(e) = debouncer.watch(d) {
                 report(&WatchEvent::Failed {

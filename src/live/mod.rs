@@ -313,7 +313,10 @@ impl Live {
             WatchEvent::Cancelled { generation } => {
                 self.broadcast(sse("cancelled", &json!({ "generation": generation })))
             }
-            WatchEvent::Started { .. } | WatchEvent::Preview { .. } | WatchEvent::Unchanged => {}
+            WatchEvent::Started { .. }
+            | WatchEvent::Preview { .. }
+            | WatchEvent::Unchanged
+            | WatchEvent::Waiting { .. } => {}
         }
     }
 

@@ -499,7 +499,8 @@ pub struct MaterialDesc {
     /// Default: `0.0`; unit: —; range: [`MIN_FRACTION`]..=[`MAX_FRACTION`].
     #[serde(default)]
     pub roughness: f32,
-    /// Emitted radiance.
+    /// Emitted radiance: seen by the camera, in reflections and through glass, but
+    /// lighting nothing else (lights do: `Rect` and `Sphere` are visible area lights).
     ///
     /// Default: `(0.0, 0.0, 0.0)`; unit: radiance; range: >= 0 per component.
     #[serde(default)]

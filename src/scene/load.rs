@@ -43,13 +43,14 @@ pub struct Loader {
     /// load that uses it).
     mesh_notes: HashMap<u64, Arc<Vec<String>>>,
     images: HashMap<u64, Arc<Image>>,
-    /// Mesh BVHs built by the last load.
+    /// Mesh BVHs built by the last load (each once, however many entities share it).
     pub meshes_built: usize,
-    /// Mesh BVHs reused from earlier loads (or shared within the load) by the last load.
+    /// Mesh BVHs the last load took from earlier loads (each once, however many
+    /// entities share it).
     pub meshes_reused: usize,
     /// Images decoded by the last load.
     pub images_decoded: usize,
-    /// Images reused by the last load.
+    /// Images the last load took from earlier loads.
     pub images_reused: usize,
     /// Files the last load referenced (even if it failed), with the hash of the content
     /// it read (None: missing).

@@ -112,7 +112,9 @@ pub fn human_bytes(n: u64) -> String {
 }
 
 /// A cache during one load: hits come from `old`, everything used goes to `used` (so
-/// entries no longer referenced are dropped after a successful load).
+/// entries no longer referenced are dropped after a successful load). `built` and
+/// `reused` count distinct entries: those made by this load and those an earlier one
+/// made; entities sharing one count once.
 pub(super) struct Cache<'a, T> {
     pub(super) old: &'a HashMap<u64, Arc<T>>,
     pub(super) used: HashMap<u64, Arc<T>>,
@@ -135,7 +137,11 @@ impl<'a, T> Cache<'a, T> {
         key: u64,
         build: impl FnOnce() -> std::result::Result<T, E>,
     ) -> std::result::Result<Arc<T>, E> {
-        if let Some(m) = self.used.get(&key).or_else(|| self.old.get(&key)) {
+        // (Shared within this load: neither built nor reused.)
+        if let Some(m) = self.used.get(&key) {
+            return Ok(m.clone());
+        }
+        if let Some(m) = self.old.get(&key) {
             self.reused += 1;
             let m = m.clone();
             self.used.insert(key, m.clone());

@@ -1043,8 +1043,13 @@ fn dropped_triangles_are_warned_of_by_every_load() {
     };
     loader.load_file(&path).unwrap();
     assert_eq!(dropped(&loader.warnings), 1, "{:?}", loader.warnings);
+    assert_eq!((loader.meshes_built, loader.meshes_reused), (1, 0));
     loader.load_file(&path).unwrap();
-    assert_eq!(loader.meshes_reused, 2, "the second load reuses the mesh");
+    assert_eq!(
+        (loader.meshes_built, loader.meshes_reused),
+        (0, 1),
+        "the second load reuses the mesh both nodes share"
+    );
     assert_eq!(dropped(&loader.warnings), 1, "{:?}", loader.warnings);
 }
 

@@ -528,7 +528,9 @@ fn obj_attributes_that_only_some_faces_give_are_dropped_with_a_warning() {
         (loader.warnings.clone(), loader.meshes_reused)
     };
     let whole = format!("{quad}f 1/1/1 2/2/1 3/3/1 4/4/1\n");
-    assert_eq!(load(&whole), (Vec::<String>::new(), 1));
+    // (Reused counts meshes an earlier load built: none yet, though two entities share
+    // this one.)
+    assert_eq!(load(&whole), (Vec::<String>::new(), 0));
     // A second face without `vt` and `vn`.
     let part = format!("{quad}v 2 0 0\nf 1/1/1 2/2/1 3/3/1 4/4/1\nf 2 5 3\n");
     let m = dir.path().join("m.obj").display().to_string();
@@ -540,10 +542,10 @@ fn obj_attributes_that_only_some_faces_give_are_dropped_with_a_warning() {
         some("normals (vn): none are used, and the mesh is flat shaded"),
     ];
     // Said once, though two entities use the mesh.
-    assert_eq!(load(&part), (want.clone(), 1));
+    assert_eq!(load(&part), (want.clone(), 0));
     // Loaded again by the same loader (as `kinescope watch` does), the mesh comes from
     // the cache, and its warnings with it.
-    assert_eq!(load(&part), (want, 2));
+    assert_eq!(load(&part), (want, 1));
     // A zero normal, and a degenerate triangle.
     let bad = format!("{quad}vn 0 0 0\nf 1/1/2 2/2/1 3/3/1 4/4/1\nf 1 2 4\nf 1 2 1\n");
     let (warnings, _) = load(&bad);
@@ -573,7 +575,7 @@ fn obj_attributes_that_only_some_faces_give_are_dropped_with_a_warning() {
         .replace("m.obj", "other.obj");
     std::fs::write(&path, renamed).unwrap();
     loader.load_file(&path).unwrap();
-    assert_eq!(loader.meshes_reused, 2);
+    assert_eq!(loader.meshes_reused, 1);
     let other = dir.path().join("other.obj").display().to_string();
     assert_eq!(
         loader.warnings,

@@ -364,11 +364,27 @@ fn a_panicking_reload_is_reported_like_a_broken_save_and_watching_goes_on() {
 #[test]
 fn a_scene_whose_folder_appears_after_start_is_picked_up() {
     let w = Watcher::start_with(None, "later/scene.ron", false, None);
+    // Reported as a wait, not as an error.
+    let folder = w.path("later");
     w.wait("the missing folder reported", |w| {
-        w.errors()
-            .iter()
-            .any(|e| e.contains("no such folder yet; waiting for it to appear"))
+        w.count(|e| {
+            *e == WatchEvent::Waiting {
+                folder: folder.clone(),
+            }
+        }) > 0
     });
+    let line = WatchEvent::Waiting {
+        folder: folder.clone(),
+    }
+    .line();
+    assert_eq!(
+        line,
+        format!(
+            "{}: no such folder yet; waiting for it to appear",
+            folder.display()
+        )
+    );
+    assert!(w.errors().is_empty(), "{:?}", w.errors());
     std::fs::create_dir(w.path("later")).unwrap();
     let text = scene_text("0.8, 0.8, 0.1", "0.5");
     std::fs::write(w.path("later/scene.ron"), &text).unwrap();
