@@ -244,8 +244,10 @@ where
     let cli = match Cli::try_parse_from(&args) {
         Ok(cli) => cli,
         Err(e) => {
-            // A usage error is an event too for a log parser that asked for JSON.
-            if e.use_stderr() && args.iter().any(|a| a == "--json") {
+            // A usage error is an event too for a log parser that asked for JSON (but
+            // `bench --json` names a file).
+            let bench = args.get(1).is_some_and(|a| a == "bench");
+            if e.use_stderr() && !bench && args.iter().any(|a| a == "--json") {
                 let msg = e.render().to_string();
                 let first = msg
                     .lines()

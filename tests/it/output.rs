@@ -1046,6 +1046,19 @@ fn machine_readable_errors_and_a_closed_log() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["event"], "error");
     assert!(v["message"].as_str().unwrap().contains("tiff"), "{v}");
+    // `bench --json` names a file: its usage errors are text alone.
+    let o = kinescope(tmp.path(), &["bench", "--quick", "--json"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        o.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with("error: a value is required for '--json <FILE>'"),
+        "{err}"
+    );
     // A resume with nothing to do still starts and ends.
     let run = |args: &[&str]| kinescope(tmp.path(), args);
     assert!(run(&["render", "s.ron", "--out", "r"]).status.success());
