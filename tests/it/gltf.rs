@@ -968,7 +968,8 @@ fn authored_tangents_orient_normal_maps() {
             .write_image_data(&texel.repeat(4))
             .unwrap();
     }
-    let render_with = |tangents: bool| {
+    // `first`: the first vertex's tangent, or no TANGENT attribute.
+    let render_with = |first: Option<[f32; 4]>| {
         let mut g = Gltf::new();
         let pos = g.floats(
             &[-1., -1., 0., 1., -1., 0., 1., 1., 0., -1., 1., 0.],
@@ -978,8 +979,10 @@ fn authored_tangents_orient_normal_maps() {
         let uv = g.floats(&[0., 1., 1., 1., 1., 0., 0., 0.], "VEC2");
         let idx = g.indices(&[0, 1, 2, 0, 2, 3]);
         let mut attributes = json!({"POSITION": pos, "NORMAL": nrm, "TEXCOORD_0": uv});
-        if tangents {
-            attributes["TANGENT"] = json!(g.floats(&[0., 1., 0., 1.].repeat(4), "VEC4"));
+        if let Some(t) = first {
+            let mut tangents = [0., 1., 0., 1.].repeat(4);
+            tangents[..4].copy_from_slice(&t);
+            attributes["TANGENT"] = json!(g.floats(&tangents, "VEC4"));
         }
         g.push(
             "meshes",
@@ -1003,16 +1006,29 @@ fn authored_tangents_orient_normal_maps() {
   import: (path: "n.gltf"))"#,
         )
         .unwrap();
-        let (film, _) = render(&mut load(&dir.path().join("n.ron")), 0);
-        mean(&film, 2, 2, 6, 6).x
+        let mut loader = kinescope::scene::Loader::default();
+        let mut stage = loader.load_file(&dir.path().join("n.ron")).unwrap();
+        let (film, _) = render(&mut stage, 0);
+        (mean(&film, 2, 2, 6, 6).x, loader.warnings)
     };
     // A white dielectric (its faint highlight aside): radiance is cos / π.
-    let (with, without) = (render_with(true), render_with(false));
+    let ((with, _), (without, _)) = (render_with(Some([0., 1., 0., 1.])), render_with(None));
     assert!((with - 1.0 / std::f32::consts::PI).abs() < 0.01, "{with}");
     let ratio = without / with;
     assert!(
         (ratio - 0.64).abs() < 0.02,
         "uv tangent {without}, authored {with}: {ratio}"
+    );
+    // A zero tangent anywhere: the uvs' tangents, with a warning.
+    let (zero, warnings) = render_with(Some([0.0; 4]));
+    assert_eq!(zero, without);
+    assert!(
+        warnings.len() == 1
+            && warnings[0].ends_with(
+                ": mesh \"0\" primitive 0: a TANGENT is zero: none are used, and normal \
+                 maps take their tangents from the texture coordinates"
+            ),
+        "{warnings:?}"
     );
 }
 
@@ -1084,4 +1100,29 @@ fn a_changed_external_buffer_is_read_again_by_a_reused_loader() {
     bin[12..16].copy_from_slice(&0.5f32.to_le_bytes());
     std::fs::write(dir.path().join("m.bin"), &bin).unwrap();
     assert_eq!(rightmost(&mut loader), Vec3A::new(0.5, 0.0, 0.0));
+}
+
+#[test]
+fn a_zero_normal_gives_flat_shading_with_a_warning() {
+    let mut g = Gltf::new();
+    let pos = g.floats(&[0., 0., 0., 1., 0., 0., 0., 1., 0.], "VEC3");
+    let nrm = g.floats(&[0., 0., 1., 0., 0., 0., 0., 0., 1.], "VEC3");
+    let idx = g.indices(&[0, 1, 2]);
+    let mesh = g.push(
+        "meshes",
+        json!({"primitives": [{"attributes": {"POSITION": pos, "NORMAL": nrm}, "indices": idx}]}),
+    );
+    g.node(json!({"name": "n", "mesh": mesh}), true);
+    let (_dir, path) = g.write("z.gltf");
+    let mut loader = kinescope::scene::Loader::default();
+    let mut stage = loader.load_file(&path).unwrap();
+    assert_eq!(
+        loader.warnings[0],
+        format!(
+            "{}: node \"n\": mesh \"0\" primitive 0: a NORMAL is zero: none are used, and the mesh is flat shaded",
+            path.display()
+        )
+    );
+    let snap = stage.snapshot(0).unwrap();
+    assert!(snap.geometry.meshes[0].shape.normals.is_empty());
 }

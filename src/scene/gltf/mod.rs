@@ -705,6 +705,8 @@ impl<'a, 'r> Spawn<'a, 'r> {
         };
         let buffers = &doc.buffers;
         let mut dropped = 0;
+        // What building the mesh set aside: its normals, its tangents (a zero one).
+        let mut notes = Vec::new();
         let mesh = self.res.meshes.get_or_build(key, || -> Result<Mesh> {
             let fail = |m: String| doc.err(here.clone(), m);
             let positions = p
@@ -729,6 +731,7 @@ impl<'a, 'r> Spawn<'a, 'r> {
             };
             // A zero normal (which some exporters write) becomes flat shading.
             let normals = if normals.iter().any(|n: &Vec3A| n.length_squared() == 0.0) {
+                notes.push("a NORMAL is zero: none are used, and the mesh is flat shaded");
                 Vec::new()
             } else {
                 normals
@@ -775,6 +778,19 @@ impl<'a, 'r> Spawn<'a, 'r> {
                 }
                 _ => Vec::new(),
             };
+            // Likewise a zero tangent: normal maps then take their tangents from the uvs.
+            let tangents = if tangents
+                .iter()
+                .any(|t| t.truncate().length_squared() == 0.0)
+            {
+                notes.push(
+                    "a TANGENT is zero: none are used, and normal maps take their tangents \
+                     from the texture coordinates",
+                );
+                Vec::new()
+            } else {
+                tangents
+            };
             let mesh = Mesh::new(positions, normals, uvs, kept).map_err(|e| fail(e.to_string()))?;
             if tangents.is_empty() {
                 Ok(mesh)
@@ -791,12 +807,11 @@ impl<'a, 'r> Spawn<'a, 'r> {
         }
         // Said by every load that uses the mesh (a cached one was built by an earlier
         // load, which counted its dropped triangles), once a load.
-        let fresh = if dropped > 0 {
+        let mut fresh: Vec<String> = notes.into_iter().map(str::to_string).collect();
+        if dropped > 0 {
             let s = if dropped == 1 { "" } else { "s" };
-            vec![format!("{dropped} degenerate triangle{s} dropped")]
-        } else {
-            Vec::new()
-        };
+            fresh.push(format!("{dropped} degenerate triangle{s} dropped"));
+        }
         for note in self.res.mesh_warnings(key, fresh) {
             let at = format!("{}: {here}: {note}", doc.path.display());
             self.out.warnings.push(at);
