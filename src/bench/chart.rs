@@ -354,6 +354,8 @@ fn passes<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .disable_y_mesh()
+        // (A label for every pass: plotters' default is about ten.)
+        .y_labels(n + 1)
         .x_desc("Mrays/s")
         .y_label_formatter(&|y| match y {
             SegmentValue::CenterOf(i) => r
@@ -364,6 +366,10 @@ fn passes<DB: DrawingBackend>(
             _ => String::new(),
         })
         .draw()?;
+    // The two bars of a pass share its row: each takes most of a half (in pixels, the
+    // row's height less the caption and the axis).
+    let row = (area.dim_in_pixel().1 as f64 - 110.0).max(0.0) / n as f64;
+    let (edge, middle) = ((row * 0.12) as u32, (row * 0.52) as u32);
     let bar = |i: usize, v: f64, top: bool, colour: RGBColor| {
         let i = n - 1 - i;
         let mut b = Rectangle::new(
@@ -374,9 +380,9 @@ fn passes<DB: DrawingBackend>(
             colour.filled(),
         );
         if top {
-            b.set_margin(3, 14, 0, 0);
+            b.set_margin(edge, middle, 0, 0);
         } else {
-            b.set_margin(14, 3, 0, 0);
+            b.set_margin(middle, edge, 0, 0);
         }
         b
     };
