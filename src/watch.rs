@@ -372,6 +372,15 @@ fn content_hash(text: &str, deps: &[PathBuf]) -> u64 {
     combine(text, deps.iter().map(|d| crate::scene::load::file_hash(d)))
 }
 
+/// Reports the wait for missing folder `d`, unless `waited` says it is reported already.
+fn wait_for(waited: &mut BTreeSet<PathBuf>, d: &Path, report: &mut dyn FnMut(&WatchEvent)) {
+    if waited.insert(d.to_path_buf()) {
+        report(&WatchEvent::Waiting {
+            folder: d.to_path_buf(),
+        });
+    }
+}
+
 /// The watched files and the folders watched for them.
 #[derive(Default)]
 struct Watches {
@@ -379,6 +388,8 @@ struct Watches {
     files: HashSet<PathBuf>,
     /// Folders that could not be watched (they do not exist yet): retried.
     missing: BTreeSet<PathBuf>,
+    /// Missing folders whose wait was reported (each once until it appears).
+    waited: BTreeSet<PathBuf>,
 }
 
 impl Watches {
@@ -402,7 +413,7 @@ impl Watches {
         for d in dirs.difference(&self.dirs) {
             if !d.is_dir() {
                 // Watching starts when it appears (see `retry`).
-                report(&WatchEvent::Waiting { folder: d.clone() });
+                wait_for(&mut self.waited, d, report);
                 self.missing.insert(d.clone());
             } else if let Err(e) = debouncer.watch(d) {
                 report(&WatchEvent::Failed {
@@ -438,6 +449,7 @@ impl Watches {
         for d in &appeared {
             if debouncer.watch(d).is_ok() {
                 self.missing.remove(d);
+                self.waited.remove(d);
             }
         }
         if !appeared.is_empty() {
@@ -781,6 +793,10 @@ impl<'a> Watcher<'a> {
             LoadOutcome::Unchanged => return (self.report)(&WatchEvent::Unchanged),
             LoadOutcome::Unreadable(e) => {
                 self.last_hash = None;
+                // A scene in a folder not made yet (or removed): a wait, not an error.
+                if let Some(d) = self.scene_path.parent().filter(|d| !d.is_dir()) {
+                    return wait_for(&mut self.watches.waited, d, self.report);
+                }
                 return self.load_failed(e);
             }
             LoadOutcome::Read { result, deps, hash } => {

@@ -366,9 +366,9 @@ fn passes<DB: DrawingBackend>(
             _ => String::new(),
         })
         .draw()?;
-    // The two bars of a pass share its row: each takes most of a half (in pixels, the
-    // row's height less the caption and the axis).
-    let row = (area.dim_in_pixel().1 as f64 - 110.0).max(0.0) / n as f64;
+    // The two bars of a pass share its row: each takes most of a half (in pixels; the
+    // axis has a row more than there are passes).
+    let row = chart.plotting_area().dim_in_pixel().1 as f64 / (n + 1) as f64;
     let (edge, middle) = ((row * 0.12) as u32, (row * 0.52) as u32);
     let bar = |i: usize, v: f64, top: bool, colour: RGBColor| {
         let i = n - 1 - i;

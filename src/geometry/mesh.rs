@@ -208,7 +208,7 @@ impl Mesh {
             starts.push(end);
             end += block.iter().filter(|&&i| i != u32::MAX).count() as u32;
         }
-        debug_assert_eq!(end as usize, triangles.len());
+        assert_eq!(end as usize, triangles.len(), "every triangle in one block");
         let all = &triangles;
         let in_block = |block: &[u32; LEAF_SIZE]| {
             (*block)

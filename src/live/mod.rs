@@ -313,10 +313,13 @@ impl Live {
             WatchEvent::Cancelled { generation } => {
                 self.broadcast(sse("cancelled", &json!({ "generation": generation })))
             }
-            WatchEvent::Started { .. }
-            | WatchEvent::Preview { .. }
-            | WatchEvent::Unchanged
-            | WatchEvent::Waiting { .. } => {}
+            // (The page shows a wait where it shows errors: there is nothing to see yet.)
+            WatchEvent::Waiting { .. } => {
+                let message = e.line();
+                lock(&self.inner.state).error = Some(message.clone());
+                self.broadcast(sse("failed", &json!({ "message": message })));
+            }
+            WatchEvent::Started { .. } | WatchEvent::Preview { .. } | WatchEvent::Unchanged => {}
         }
     }
 

@@ -245,8 +245,9 @@ pub fn parse(text: &str, path: &Path) -> Result<SceneFile> {
 /// Fields whose value is a texture ([`TextureDesc`]).
 const TEXTURE_FIELDS: [&str; 4] = ["diffuse", "specular_map", "mirror_map", "emission_map"];
 
-/// Fields whose value is a colour ([`Rgb`]).
-const COLOUR_FIELDS: [&str; 10] = [
+/// Fields whose value is a colour ([`Rgb`]); not the solid textures' `a` and `b`, which
+/// name a `Triangle`'s corners too.
+const COLOUR_FIELDS: [&str; 8] = [
     "background",
     "ambient",
     "mirror",
@@ -255,8 +256,6 @@ const COLOUR_FIELDS: [&str; 10] = [
     "color",
     "even",
     "odd",
-    "a",
-    "b",
 ];
 
 /// What the value of the field named just before line `line`, column `col` of `text`
@@ -270,10 +269,11 @@ fn value_hint(text: &str, line: usize, col: usize, code: &ron::Error) -> Option<
         .nth(col.checked_sub(1)?)
         .map_or(row.len(), |(i, _)| i);
     let before = row[..at].trim_end().strip_suffix(':')?.trim_end();
-    let start = before
-        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
-        .map_or(0, |i| i + 1);
-    let field = &before[start..];
+    // (Split, not sliced: the character before the name may be any width.)
+    let field = before
+        .rsplit(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+        .next()
+        .unwrap_or("");
     let texture = TEXTURE_FIELDS.contains(&field)
         && matches!(
             code,

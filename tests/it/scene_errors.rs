@@ -59,6 +59,27 @@ fn a_value_of_the_wrong_form_says_how_the_field_is_written() {
         load_error(&text),
         "test.ron:5:50: Found `1` where a name (of a field or a variant) was expected"
     );
+    // Whitespace of any width before the name (ron takes U+2028 for a space; a pasted
+    // left-to-right mark, U+200E, is not trimmed): no panic, and the same hint.
+    let e = load_error(&make(
+        "",
+        "",
+        "(name: \"m\",\u{2028}diffuse: (1, 0, 0))",
+        "",
+        "",
+    ));
+    assert_eq!(e, format!("test.ron:5:38: Expected identifier: {texture}"));
+    let e = load_error(&make("", "", "(name: \"m\", diffuse\u{200E}: 0.8)", "", ""));
+    assert!(e.starts_with("test.ron:5:"), "{e}");
+    // A triangle's corner `a` is a point, not a colour.
+    let e = load_error(&make(
+        "",
+        "",
+        "",
+        "",
+        r#"(name: "t", shape: Triangle(a: 0))"#,
+    ));
+    assert_eq!(e, "test.ron:7:46: Expected opening `(`");
     // Other fields keep the parser's words alone.
     let e = load_error(&make("", "position: 1", "", "", ""));
     assert_eq!(e, "test.ron:4:23: Expected opening `(`");

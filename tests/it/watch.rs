@@ -384,6 +384,9 @@ fn a_scene_whose_folder_appears_after_start_is_picked_up() {
             folder.display()
         )
     );
+    // Nor is the scene file it cannot read there (the first load gives up on it after
+    // half a second of retries).
+    std::thread::sleep(std::time::Duration::from_millis(1500));
     assert!(w.errors().is_empty(), "{:?}", w.errors());
     std::fs::create_dir(w.path("later")).unwrap();
     let text = scene_text("0.8, 0.8, 0.1", "0.5");
@@ -398,11 +401,14 @@ fn a_scene_whose_folder_appears_after_start_is_picked_up() {
     // The folder removed (its watch goes with it) and made again, as a checkout or a
     // sync tool does: the watcher is not deaf to it.
     std::fs::remove_dir_all(w.path("later")).unwrap();
-    w.wait("the removal reported", |w| {
-        w.errors()
-            .iter()
-            .any(|e| e.contains("scene.ron: No such file"))
+    w.wait("the removal reported as a wait", |w| {
+        w.count(|e| {
+            *e == WatchEvent::Waiting {
+                folder: folder.clone(),
+            }
+        }) == 2
     });
+    assert!(w.errors().is_empty(), "{:?}", w.errors());
     std::fs::create_dir(w.path("later")).unwrap();
     let text = scene_text("0.8, 0.1, 0.8", "0.5");
     std::fs::write(w.path("later/scene.ron"), &text).unwrap();
