@@ -41,6 +41,7 @@ use crate::math::{Aabb, Ray, Ray4, RayPacket, Vec3A, Vec4};
 use crate::motion::Placement;
 use crate::simd::Wide;
 pub use shadow::{ShadowFilter, Visibility};
+use surface::StillPlane;
 pub use surface::Surface;
 pub use walk::FLAT;
 use walk::FlatBounds;
@@ -201,6 +202,9 @@ pub struct Geometry {
     /// Per plane (the same length as `planes`), its world equation if it does not move
     /// (see [`plane::world_equation`]): such planes are tested without a transform.
     plane_eqs: Vec<Option<Vec4>>,
+    /// Per plane, what its surface needs that does not change if it does not move
+    /// (see [`StillPlane`]).
+    still_planes: Vec<Option<StillPlane>>,
     /// BVH leaf slot to primitive.
     pub leaves: Vec<Leaf>,
     /// For frames of at most [`FLAT`] leaves, which rays test without the BVH: their
@@ -457,6 +461,7 @@ impl Geometry {
                 Placement::Moving { .. } | Placement::Child(_) => None,
             })
             .collect();
+        g.still_planes = g.planes.iter().map(StillPlane::of).collect();
         if bounds.is_empty() {
             top.last = TreeUpdate::None;
             return g;

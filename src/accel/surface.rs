@@ -47,6 +47,17 @@ impl Geometry {
     /// read neither, see [`Material::reads_uv`](crate::shading::Material::reads_uv)).
     #[inline(always)]
     pub fn surface_for(&self, r: &Ray, hit: &SceneHit, detail: bool) -> Surface {
+        let plane = (hit.prim as usize).checked_sub(self.leaves.len());
+        if let Some(Some(still)) = plane.map(|i| &self.still_planes[i]) {
+            return still.surface(r, hit);
+        }
+        self.placed_surface(r, hit, detail)
+    }
+
+    /// [`Geometry::surface_for`] from the primitive's placement at the ray's time, for
+    /// every kind of primitive.
+    #[inline(always)]
+    fn placed_surface(&self, r: &Ray, hit: &SceneHit, detail: bool) -> Surface {
         /// The object-space surface with the matrices of the primitive at the ray's time.
         struct At<'a>(&'a Ray, &'a SceneHit, bool);
         impl PrimQuery<'_> for At<'_> {
@@ -95,5 +106,130 @@ impl Geometry {
             material,
             curvature,
         }
+    }
+}
+
+/// An unmoving plane's surface parts that are the same at every hit, computed once per
+/// frame as [`Geometry::surface_for`] computes them per hit (its inverse transform, its
+/// tangent frame, its world normal and tangents), so that its surfaces come out the same
+/// bit for bit, cheaper: most of the floor of a typical scene is shaded here.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct StillPlane {
+    object_from_world: Affine3A,
+    world_from_object: Affine3A,
+    normal_to_world: Mat3A,
+    /// Object-space unit normal and tangent frame.
+    n: Vec3A,
+    frame: (Vec3A, Vec3A),
+    /// World unit normal and tangents.
+    n_geom: Vec3A,
+    dpdu: Vec3A,
+    dpdv: Vec3A,
+    material: u32,
+}
+
+impl StillPlane {
+    /// The parts of plane `p` if it does not move.
+    pub(super) fn of(p: &Placed<Vec3A>) -> Option<StillPlane> {
+        // (A child placement counts as moving.)
+        if p.placement.is_moving() {
+            return None;
+        }
+        let (object_from_world, world_from_object) = p.placement.matrices(0.0);
+        let normal_to_world = object_from_world.matrix3.transpose();
+        let frame = crate::math::orthonormal_basis(p.shape);
+        Some(StillPlane {
+            object_from_world,
+            world_from_object,
+            normal_to_world,
+            n: p.shape,
+            frame,
+            n_geom: (normal_to_world * p.shape).normalize(),
+            dpdu: world_from_object.transform_vector3a(frame.0),
+            dpdv: world_from_object.transform_vector3a(frame.1),
+            material: p.material,
+        })
+    }
+
+    /// The world-space surface at hit `hit` of ray `r`.
+    #[inline(always)]
+    fn surface(&self, r: &Ray, hit: &SceneHit) -> Surface {
+        let o = self.object_from_world.transform_point3a(r.origin);
+        let d = self.object_from_world.transform_vector3a(r.dir);
+        let s = crate::geometry::plane::surface_in(o, d, self.n, self.frame, &hit.local);
+        Surface {
+            p: self.world_from_object.transform_point3a(s.p),
+            n_geom: self.n_geom,
+            n_shading: self.n_geom,
+            uv: s.uv,
+            p_object: s.p,
+            dpdu: self.dpdu,
+            dpdv: self.dpdv,
+            tangent: glam::Vec4::ZERO,
+            normal_to_world: self.normal_to_world,
+            material: self.material,
+            curvature: 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::Instance;
+    use crate::geometry::Shape;
+    use crate::motion::Placement;
+    use crate::transform::Transform;
+    use glam::{Quat, Vec3};
+
+    /// A still plane's kept parts give the surface that its placement gives, bit for
+    /// bit, under a rotation, an uneven scale and a translation, for rays from both
+    /// sides; a moving plane keeps nothing.
+    #[test]
+    fn still_planes_keep_their_surfaces_bit_for_bit() {
+        let t = Transform {
+            translation: Vec3::new(0.3, 2.0, -1.7),
+            rotation: Quat::from_euler(glam::EulerRot::YXZ, 0.4, 0.3, -0.2),
+            scale: Vec3::new(3.0, 0.5, 2.0),
+        };
+        let plane = |placement| Instance {
+            shape: Shape::Plane {
+                normal: Vec3::new(0.2, 1.0, -0.1).normalize(),
+            },
+            placement,
+            material: 0,
+            object: 1,
+        };
+        let geom = Geometry::build(vec![], &[], vec![plane(Placement::fixed(&t))]);
+        assert!(geom.still_planes[0].is_some());
+        let mut seed = 12345u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32 * 2.0 - 1.0
+        };
+        let mut hits = 0;
+        for _ in 0..500 {
+            let o = Vec3A::new(next() * 20.0, next() * 20.0, next() * 20.0);
+            let d = Vec3A::new(next(), next(), next());
+            let r = Ray::new(o, d, 0.0);
+            let Some(hit) = geom.intersect(&r) else {
+                continue;
+            };
+            hits += 1;
+            let (kept, placed) = (geom.surface(&r, &hit), geom.placed_surface(&r, &hit, true));
+            assert_eq!(format!("{kept:?}"), format!("{placed:?}"), "{r:?}");
+        }
+        assert!(hits > 100, "{hits} hits");
+        let moving = Placement::moving(
+            &t,
+            &crate::motion::Motion {
+                velocity: Vec3::X,
+                ..Default::default()
+            },
+        );
+        let geom = Geometry::build(vec![], &[], vec![plane(moving)]);
+        assert!(geom.still_planes[0].is_none());
     }
 }

@@ -59,9 +59,21 @@ pub fn world_equation(object_from_world: &Affine3A, n: Vec3A) -> Vec4 {
 /// the plane's tangent frame (object units), so a checker of size 1 has unit squares.
 #[inline]
 pub fn surface(o: Vec3A, d: Vec3A, n: Vec3A, hit: &LocalHit) -> LocalSurface {
+    surface_in(o, d, n, orthonormal_basis(n), hit)
+}
+
+/// [`surface`] with the plane's tangent frame `(t, b)` ([`orthonormal_basis`] of `n`)
+/// given, for planes that keep theirs.
+#[inline]
+pub fn surface_in(
+    o: Vec3A,
+    d: Vec3A,
+    n: Vec3A,
+    (t, b): (Vec3A, Vec3A),
+    hit: &LocalHit,
+) -> LocalSurface {
     let p = o + d * hit.t;
     let p = p - n * n.dot(p);
-    let (t, b) = orthonormal_basis(n);
     LocalSurface {
         p,
         n_geom: n,
