@@ -206,10 +206,10 @@ pub fn thread_pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
 }
 
 /// Bytes a frame needs per pixel while it is rendered and written: the per-pixel sums
-/// and sample weights the passes add to (20) and the tiles' new sums being gathered into
-/// them (20); then the film made from the sums in place (16), its 8-bit encoding (3) and
-/// the PNG being compressed (about 3); when progressive, the sums (20) stay beside each
-/// pass's film while it is encoded. Rounded up from those 42.
+/// and sample weights the tiles add to in place (20); then the film made from the sums
+/// in place (16), its 8-bit encoding (3) and the PNG being compressed (about 3); when
+/// progressive, the sums (20) stay beside each pass's film while it is encoded. Rounded
+/// up from those 42.
 pub const FILM_BYTES_PER_PIXEL: u64 = 44;
 
 /// Memory a render needs whatever its size: each worker's allocator arena (glibc
@@ -227,8 +227,8 @@ pub fn check_film_memory(width: u32, height: u32, threads: usize) -> Result<()> 
 /// layers add to the estimate).
 pub fn check_film_memory_of(width: u32, height: u32, layers: Layers, threads: usize) -> Result<()> {
     use crate::scene::{ENV_MAX_FILM_BYTES, ResourceLimits, human_bytes};
-    // Coverage: its counts (twice, as the colour's) and the resolved alpha.
-    let coverage = if layers.alpha || layers.aovs { 12 } else { 0 };
+    // Coverage: its counts and the resolved alpha.
+    let coverage = if layers.alpha || layers.aovs { 8 } else { 0 };
     let aovs = if layers.aovs {
         crate::render::AOV_BYTES_PER_PIXEL
     } else {

@@ -91,10 +91,10 @@ impl Layers {
     };
 }
 
-/// Bytes per pixel the first-hit layers add while a frame is rendered: their sums (twice,
-/// as the colour's: the film's and a tile's being gathered), the resolved layers (52) and
-/// their planes being encoded into an EXR (44 as float, and the compressed bytes).
-pub const AOV_BYTES_PER_PIXEL: u64 = 2 * std::mem::size_of::<AovSum>() as u64 + 52 + 44 + 24;
+/// Bytes per pixel the first-hit layers add while a frame is rendered: their sums (which
+/// the tiles add to in place), the resolved layers (52) and their planes being encoded
+/// into an EXR (44 as float, and the compressed bytes).
+pub const AOV_BYTES_PER_PIXEL: u64 = std::mem::size_of::<AovSum>() as u64 + 52 + 44 + 24;
 
 /// One pixel's first-hit sums (see [`Aovs`] for what they resolve to).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -258,7 +258,8 @@ impl Accum {
             return;
         }
         let spp = self.spp as f32;
-        let inv_spp = 1.0 / spp;
+        // (No samples yet: every sum is zero, and so is every pixel.)
+        let inv_spp = 1.0 / spp.max(1.0);
         for (p, &n) in pixels.iter_mut().zip(&self.weight) {
             *p = if n == spp {
                 *p * inv_spp
@@ -287,8 +288,10 @@ pub fn render_frame(
 
 /// Adds samples `accum.spp()..spp` of every pixel to `accum` (one pass of a progressive
 /// render; `render_frame` is the one pass `0..spp`), on the current rayon pool. `cancel`
-/// is checked before each tile; `progress` is called once per finished tile. On
-/// cancellation `accum` is left as it was.
+/// is checked before each tile; `progress` is called once per finished tile. Each tile
+/// adds to its own pixels of `accum` in place. On cancellation `accum` is emptied (no
+/// samples, as [`Accum::with_layers`] makes it): its tiles would have been left with
+/// different sample counts.
 pub fn render_samples(
     snap: &FrameSnapshot,
     accum: &mut Accum,
@@ -305,51 +308,85 @@ pub fn render_samples(
     }
     let first = accum.spp;
     let filter = FilterSampler::new(snap.settings.filter);
-    let shared = &*accum;
-    let results: Vec<Option<(Tile, TileSums, RayStats)>> = tiles(w, h)
+    let results: Vec<Option<RayStats>> = accum
+        .tile_views()
         .into_par_iter()
-        .map(|tile| {
+        .map(|view| {
             if cancel.load(Ordering::Relaxed) {
                 return None;
             }
-            let r = render_tile(snap, shared, tile, first..spp, filter.as_ref(), cancel)?;
+            let stats = render_tile(snap, view, first..spp, filter.as_ref(), cancel)?;
             progress();
-            Some(r)
+            Some(stats)
         })
         .collect();
-    // All tiles first: a cancelled pass leaves `accum` untouched.
     if results.iter().any(Option::is_none) {
+        *accum = Accum::with_layers(w, h, accum.layers);
         return Err(Error::Cancelled);
     }
     let mut stats = RayStats::default();
-    for (tile, sums, s) in results.into_iter().flatten() {
+    for s in results.into_iter().flatten() {
         stats += s;
-        let tw = (tile.x1 - tile.x0) as usize;
-        for (row, y) in (tile.y0..tile.y1).enumerate() {
-            let dst = (y * w + tile.x0) as usize;
-            let src = row * tw..(row + 1) * tw;
-            accum.sum[dst..dst + tw].copy_from_slice(&sums.sum[src.clone()]);
-            accum.weight[dst..dst + tw].copy_from_slice(&sums.weight[src.clone()]);
-            if !accum.covered.is_empty() {
-                accum.covered[dst..dst + tw].copy_from_slice(&sums.covered[src.clone()]);
-            }
-            if !accum.aov.is_empty() {
-                accum.aov[dst..dst + tw].copy_from_slice(&sums.aov[src]);
-            }
-        }
     }
     accum.spp = spp;
     accum.filtered = filter.is_some();
     Ok(stats)
 }
 
-/// A tile's new per-pixel sums, row-major (`covered` and `aov` empty when the
-/// accumulator does not record them).
-struct TileSums {
-    sum: Vec<Vec3A>,
-    weight: Vec<f32>,
-    covered: Vec<u32>,
-    aov: Vec<AovSum>,
+/// One tile's pixels of an [`Accum`], a slice per row of each array (`covered` and
+/// `aov` empty when the accumulator does not record them), for the tile to add to in
+/// place.
+struct TileView<'a> {
+    tile: Tile,
+    sum: Vec<&'a mut [Vec3A]>,
+    weight: Vec<&'a mut [f32]>,
+    covered: Vec<&'a mut [u32]>,
+    aov: Vec<&'a mut [AovSum]>,
+}
+
+impl Accum {
+    /// Every tile's pixels (in [`tiles`]' order), split off the arrays row by row.
+    fn tile_views(&mut self) -> Vec<TileView<'_>> {
+        let (w, h) = (self.width, self.height);
+        let tiles = tiles(w, h);
+        let across = w.div_ceil(TILE) as usize;
+        let (w, n) = (w as usize, tiles.len());
+        let Accum {
+            sum,
+            weight,
+            covered,
+            aov,
+            ..
+        } = self;
+        let (sum, weight) = (deal(sum, w, across, n), deal(weight, w, across, n));
+        let (covered, aov) = (deal(covered, w, across, n), deal(aov, w, across, n));
+        tiles
+            .into_iter()
+            .zip(sum)
+            .zip(weight)
+            .zip(covered.into_iter().zip(aov))
+            .map(|(((tile, sum), weight), (covered, aov))| TileView {
+                tile,
+                sum,
+                weight,
+                covered,
+                aov,
+            })
+            .collect()
+    }
+}
+
+/// The rows of a `w`-pixel-wide image's array `data` dealt out to its `n` tiles
+/// (`across` to a row of tiles): row `y`'s part in tile column `c` goes to tile
+/// `y / TILE * across + c`. No rows for an empty array.
+fn deal<T>(data: &mut [T], w: usize, across: usize, n: usize) -> Vec<Vec<&mut [T]>> {
+    let mut out: Vec<Vec<&mut [T]>> = (0..n).map(|_| Vec::new()).collect();
+    for (y, row) in data.chunks_mut(w.max(1)).enumerate() {
+        for (c, part) in row.chunks_mut(TILE as usize).enumerate() {
+            out[y / TILE as usize * across + c].push(part);
+        }
+    }
+    out
 }
 
 /// The sums of up to four neighbouring pixels being added to.
@@ -417,26 +454,25 @@ struct CameraRays {
 }
 
 /// Renders samples `samples` of one tile, four neighbouring pixels at a time (see
-/// [`pixel_samples`]), adding them to the tile's sums in `accum`; `None` if `cancel` was
+/// [`pixel_samples`]), adding them to the tile's sums in `view`; `None` if `cancel` was
 /// set (checked per row, so a tile of many samples still stops promptly).
 fn render_tile(
     snap: &FrameSnapshot,
-    accum: &Accum,
-    tile: Tile,
+    view: TileView,
     samples: std::ops::Range<u32>,
     filter: Option<&FilterSampler>,
     cancel: &AtomicBool,
-) -> Option<(Tile, TileSums, RayStats)> {
+) -> Option<RayStats> {
     let setup = CameraSetup::new(snap, filter);
     let mut scratch = integrator::Scratch::new(snap.lights.len());
-    let n = ((tile.x1 - tile.x0) * (tile.y1 - tile.y0)) as usize;
-    let (cover, aovs) = (!accum.covered.is_empty(), !accum.aov.is_empty());
-    let mut sums = TileSums {
-        sum: Vec::with_capacity(n),
-        weight: Vec::with_capacity(n),
-        covered: Vec::with_capacity(if cover { n } else { 0 }),
-        aov: Vec::with_capacity(if aovs { n } else { 0 }),
-    };
+    let TileView {
+        tile,
+        mut sum,
+        mut weight,
+        mut covered,
+        mut aov,
+    } = view;
+    let (cover, aovs) = (!covered.is_empty(), !aov.is_empty());
     let blank = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0);
     let mut batch: [CameraRays; BATCH] = [CameraRays {
         rays: [blank; 4],
@@ -448,28 +484,27 @@ fn render_tile(
         time: Vec4::ZERO,
         offset: Points4::ZERO,
     }; BATCH];
-    let w = accum.width as usize;
-    for y in tile.y0..tile.y1 {
+    for (r, y) in (tile.y0..tile.y1).enumerate() {
         if cancel.load(Ordering::Relaxed) {
             return None;
         }
         for x0 in (tile.x0..tile.x1).step_by(4) {
             let lanes = (tile.x1 - x0).min(4) as usize;
-            let at = y as usize * w + x0 as usize;
+            let at = (x0 - tile.x0) as usize;
+            let px = at..at + lanes;
             let mut q = QuadSums {
                 sum: [Vec3A::ZERO; 4],
                 weight: [0.0; 4],
                 covered: [0; 4],
                 aov: [AovSum::NONE; 4],
             };
-            let px = at..at + lanes;
-            q.sum[..lanes].copy_from_slice(&accum.sum[px.clone()]);
-            q.weight[..lanes].copy_from_slice(&accum.weight[px.clone()]);
+            q.sum[..lanes].copy_from_slice(&sum[r][px.clone()]);
+            q.weight[..lanes].copy_from_slice(&weight[r][px.clone()]);
             if cover {
-                q.covered[..lanes].copy_from_slice(&accum.covered[px.clone()]);
+                q.covered[..lanes].copy_from_slice(&covered[r][px.clone()]);
             }
             if aovs {
-                q.aov[..lanes].copy_from_slice(&accum.aov[px]);
+                q.aov[..lanes].copy_from_slice(&aov[r][px.clone()]);
             }
             let quad = Quad { x0, y, lanes };
             pixel_samples(
@@ -482,17 +517,17 @@ fn render_tile(
                 &mut batch,
                 &mut scratch,
             );
-            sums.sum.extend_from_slice(&q.sum[..lanes]);
-            sums.weight.extend_from_slice(&q.weight[..lanes]);
+            sum[r][px.clone()].copy_from_slice(&q.sum[..lanes]);
+            weight[r][px.clone()].copy_from_slice(&q.weight[..lanes]);
             if cover {
-                sums.covered.extend_from_slice(&q.covered[..lanes]);
+                covered[r][px.clone()].copy_from_slice(&q.covered[..lanes]);
             }
             if aovs {
-                sums.aov.extend_from_slice(&q.aov[..lanes]);
+                aov[r][px].copy_from_slice(&q.aov[..lanes]);
             }
         }
     }
-    Some((tile, sums, scratch.stats))
+    Some(scratch.stats)
 }
 
 /// Up to four neighbouring pixels of a row: `lanes` (1 to 4) pixels from `(x0, y)`

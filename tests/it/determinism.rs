@@ -85,6 +85,64 @@ fn a_cancelled_render_stops_and_says_so() {
     assert!(done.load(Ordering::Relaxed) < kinescope::render::tile_count(64, 36) as usize);
 }
 
+/// Tiles add to their pixels of the film in place: two passes (0..2, then 2..4) give the
+/// bits of one (0..4), and a pass cancelled part way empties the film (no samples, every
+/// pixel zero) rather than leaving its tiles at different sample counts; rendered again,
+/// the emptied film gives the same bits as a new one.
+#[test]
+fn passes_add_in_place_and_a_cancelled_pass_empties_the_film() {
+    use kinescope::render::{Accum, render_samples};
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let mut stage = small_showcase();
+    let mut settings = stage.settings().clone();
+    (settings.width, settings.height) = (64, 36);
+    let (snap, _) = stage.run_frame(0, &settings).unwrap();
+    let (w, h) = (settings.width, settings.height);
+    let go = AtomicBool::new(false);
+    let render = |accum: &mut Accum, spp, cancel: &AtomicBool, tile_done: &(dyn Fn() + Sync)| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| render_samples(&snap, accum, spp, cancel, tile_done))
+    };
+    let mut whole = Accum::new(w, h);
+    render(&mut whole, 4, &go, &|| {}).unwrap();
+    let whole = whole.resolve().pixels;
+    let mut passes = Accum::new(w, h);
+    render(&mut passes, 2, &go, &|| {}).unwrap();
+    render(&mut passes, 4, &go, &|| {}).unwrap();
+    assert_eq!(passes.spp(), 4);
+    assert!(
+        passes.resolve().pixels == whole,
+        "two passes differ from one"
+    );
+
+    let mut accum = Accum::new(w, h);
+    render(&mut accum, 2, &go, &|| {}).unwrap();
+    let (cancel, done) = (AtomicBool::new(false), AtomicUsize::new(0));
+    let tile_done = || {
+        if done.fetch_add(1, Ordering::Relaxed) == 2 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    };
+    let r = render(&mut accum, 4, &cancel, &tile_done);
+    assert!(matches!(r, Err(kinescope::Error::Cancelled)), "{r:?}");
+    assert_eq!(accum.spp(), 0);
+    assert!(
+        accum
+            .resolve()
+            .pixels
+            .iter()
+            .all(|p| *p == glam::Vec3A::ZERO)
+    );
+    render(&mut accum, 4, &go, &|| {}).unwrap();
+    assert!(
+        accum.resolve().pixels == whole,
+        "the emptied film renders differently"
+    );
+}
+
 /// The real binary renders the same bytes with its AVX2 paths (where the CPU has them:
 /// eight-wide walks, the sampler's SSE4.1 and SSSE3 lanes for camera rays and area
 /// lights) as with `KINESCOPE_SIMD=portable`, on scenes with a lens, area lights, motion
