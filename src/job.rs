@@ -206,10 +206,10 @@ pub fn thread_pool(threads: Option<NonZeroUsize>) -> Result<rayon::ThreadPool> {
 }
 
 /// Bytes a frame needs per pixel while it is rendered and written: the per-pixel sums
-/// and sample weights the tiles add to in place (20); then the film made from the sums
-/// in place (16), its 8-bit encoding (3) and the PNG being compressed (about 3); when
-/// progressive, the sums (20) stay beside each pass's film while it is encoded. Rounded
-/// up from those 42.
+/// and sample weights the tiles add to in place (20, and about 2 for the tiles' lists of
+/// their row slices); then the film made from the sums in place (16), its 8-bit encoding
+/// (3) and the PNG being compressed (about 3); when progressive, the sums (20) stay
+/// beside each pass's film while it is encoded. Rounded up from those 42.
 pub const FILM_BYTES_PER_PIXEL: u64 = 44;
 
 /// Memory a render needs whatever its size: each worker's allocator arena (glibc

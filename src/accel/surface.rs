@@ -110,7 +110,7 @@ impl Geometry {
 }
 
 /// An unmoving plane's surface parts that are the same at every hit, computed once per
-/// frame as [`Geometry::surface_for`] computes them per hit (its inverse transform, its
+/// frame as `Geometry::placed_surface` computes them per hit (its inverse transform, its
 /// tangent frame, its world normal and tangents), so that its surfaces come out the same
 /// bit for bit, cheaper: most of the floor of a typical scene is shaded here.
 #[derive(Clone, Copy, Debug)]

@@ -321,7 +321,7 @@ pub fn render_samples(
         })
         .collect();
     if results.iter().any(Option::is_none) {
-        *accum = Accum::with_layers(w, h, accum.layers);
+        accum.clear();
         return Err(Error::Cancelled);
     }
     let mut stats = RayStats::default();
@@ -345,6 +345,15 @@ struct TileView<'a> {
 }
 
 impl Accum {
+    /// Back to no samples, as [`Accum::with_layers`] makes it (in the same memory).
+    fn clear(&mut self) {
+        self.sum.fill(Vec3A::ZERO);
+        self.weight.fill(0.0);
+        self.covered.fill(0);
+        self.aov.fill(AovSum::NONE);
+        (self.spp, self.filtered) = (0, false);
+    }
+
     /// Every tile's pixels (in [`tiles`]' order), split off the arrays row by row.
     fn tile_views(&mut self) -> Vec<TileView<'_>> {
         let (w, h) = (self.width, self.height);
@@ -378,9 +387,10 @@ impl Accum {
 
 /// The rows of a `w`-pixel-wide image's array `data` dealt out to its `n` tiles
 /// (`across` to a row of tiles): row `y`'s part in tile column `c` goes to tile
-/// `y / TILE * across + c`. No rows for an empty array.
+/// `y / TILE * across + c`. No rows (and no allocation per tile) for an empty array.
 fn deal<T>(data: &mut [T], w: usize, across: usize, n: usize) -> Vec<Vec<&mut [T]>> {
-    let mut out: Vec<Vec<&mut [T]>> = (0..n).map(|_| Vec::new()).collect();
+    let rows = if data.is_empty() { 0 } else { TILE as usize };
+    let mut out: Vec<Vec<&mut [T]>> = (0..n).map(|_| Vec::with_capacity(rows)).collect();
     for (y, row) in data.chunks_mut(w.max(1)).enumerate() {
         for (c, part) in row.chunks_mut(TILE as usize).enumerate() {
             out[y / TILE as usize * across + c].push(part);

@@ -86,7 +86,7 @@ fn a_cancelled_render_stops_and_says_so() {
 }
 
 /// Tiles add to their pixels of the film in place: two passes (0..2, then 2..4) give the
-/// bits of one (0..4), and a pass cancelled part way empties the film (no samples, every
+/// bits of one (0..4) on two threads, and a pass cancelled part way empties the film (no samples, every
 /// pixel zero) rather than leaving its tiles at different sample counts; rendered again,
 /// the emptied film gives the same bits as a new one.
 #[test]
@@ -95,7 +95,8 @@ fn passes_add_in_place_and_a_cancelled_pass_empties_the_film() {
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     let mut stage = small_showcase();
     let mut settings = stage.settings().clone();
-    (settings.width, settings.height) = (64, 36);
+    // Tiles cut short on both edges (16-pixel tiles).
+    (settings.width, settings.height) = (37, 20);
     let (snap, _) = stage.run_frame(0, &settings).unwrap();
     let (w, h) = (settings.width, settings.height);
     let go = AtomicBool::new(false);
