@@ -36,7 +36,7 @@ impl Geometry {
     /// equation (no transform), moving ones in object space.
     #[inline(always)]
     pub(super) fn hit_plane(&self, i: usize, r: &Ray, t_max: f32) -> Option<LocalHit> {
-        if let Some(eq) = self.plane_eqs[i] {
+        if let Some(eq) = self.plane_eq(i) {
             return plane::intersect_world(eq, r.origin, r.dir, t_max);
         }
         let p = &self.planes[i];
@@ -108,7 +108,8 @@ impl Geometry {
         let mut best: [Option<SceneHit>; 4] = [None; 4];
         let mut objects = [u32::MAX; 4];
         let n = self.leaves.len() as u32;
-        for (i, eq) in self.plane_eqs.iter().enumerate() {
+        for i in 0..self.planes.len() {
+            let eq = self.plane_eq(i);
             let mut out = Best {
                 prim: n + i as u32,
                 object: self.planes[i].object,
@@ -117,7 +118,7 @@ impl Geometry {
             };
             match eq {
                 Some(eq) => {
-                    let (t, hit) = plane::intersect_world4(*eq, world.o, world.d, world.t);
+                    let (t, hit) = plane::intersect_world4(eq, world.o, world.d, world.t);
                     for k in 0..4 {
                         if hit & (1 << k) != 0 && out.beats(k, t[k]) {
                             let local = LocalHit {

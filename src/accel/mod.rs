@@ -199,10 +199,8 @@ pub struct Geometry {
     pub meshes: Vec<Placed<Arc<Mesh>>>,
     /// Infinite planes (unit normal), outside the BVH.
     pub planes: Vec<Placed<Vec3A>>,
-    /// Per plane (the same length as `planes`), its world equation if it does not move
-    /// (see [`plane::world_equation`]): such planes are tested without a transform.
-    plane_eqs: Vec<Option<Vec4>>,
-    /// Per plane, what its surface needs that does not change if it does not move
+    /// Per plane (the same length as `planes`), if it does not move, its world equation
+    /// (tested without a transform) and what its surfaces need that stays the same
     /// (see [`StillPlane`]).
     still_planes: Vec<Option<StillPlane>>,
     /// BVH leaf slot to primitive.
@@ -451,16 +449,6 @@ impl Geometry {
                 }
             })
             .collect();
-        g.plane_eqs = g
-            .planes
-            .iter()
-            .map(|p| match &p.placement {
-                Placement::Static {
-                    object_from_world, ..
-                } => Some(plane::world_equation(object_from_world, p.shape)),
-                Placement::Moving { .. } | Placement::Child(_) => None,
-            })
-            .collect();
         g.still_planes = g.planes.iter().map(StillPlane::of).collect();
         if bounds.is_empty() {
             top.last = TreeUpdate::None;
@@ -576,6 +564,12 @@ impl Geometry {
     /// True when the frame has no geometry.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// The world equation of plane `i` if it does not move ([`plane::world_equation`]).
+    #[inline(always)]
+    fn plane_eq(&self, i: usize) -> Option<Vec4> {
+        self.still_planes[i].as_ref().map(|s| s.eq)
     }
 
     /// Runs `query` on primitive `prim` as its own kind: planes here, bounded

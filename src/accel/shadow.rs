@@ -514,7 +514,7 @@ impl Geometry {
         let f = &self.filtering;
         f.slots.len() > FEW_FILTERS
             || f.bounds.iter().any(|b| beam.overlaps(b))
-            || f.planes.iter().any(|&i| match self.plane_eqs[i as usize] {
+            || f.planes.iter().any(|&i| match self.plane_eq(i as usize) {
                 Some(eq) => beam.crosses(|v| Vec3A::from_vec4(eq).dot(v) + eq.w),
                 None => true,
             })
@@ -526,11 +526,12 @@ impl Geometry {
     fn beam_candidates(&self, beam: &Beam, skip: impl Fn(u32) -> bool) -> Option<Candidates> {
         let mut out = Candidates::EMPTY;
         let n = self.leaves.len() as u32;
-        for (i, eq) in self.plane_eqs.iter().enumerate() {
+        for i in 0..self.planes.len() {
+            let eq = self.plane_eq(i);
             // The side of an unmoving plane as its ray test computes it (`w·x + k`).
             let maybe = !skip(self.planes[i].material)
                 && match eq {
-                    Some(eq) => beam.crosses(|v| Vec3A::from_vec4(*eq).dot(v) + eq.w),
+                    Some(eq) => beam.crosses(|v| Vec3A::from_vec4(eq).dot(v) + eq.w),
                     None => true,
                 };
             if maybe && !out.push(n + i as u32) {
@@ -588,7 +589,7 @@ impl Geometry {
             let i = prim as usize;
             let (blocked, sub) = if i < n {
                 self.on_leaf(i, Blocks4(rays, &packet, pending))
-            } else if let Some(eq) = self.plane_eqs[i - n] {
+            } else if let Some(eq) = self.plane_eq(i - n) {
                 let hit = plane::intersect_world4(eq, packet.o, packet.d, packet.t).1;
                 (hit & pending, 0)
             } else {

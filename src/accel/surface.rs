@@ -115,6 +115,8 @@ impl Geometry {
 /// bit for bit, cheaper: most of the floor of a typical scene is shaded here.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct StillPlane {
+    /// The world equation ([`plane::world_equation`](crate::geometry::plane::world_equation)).
+    pub(super) eq: glam::Vec4,
     object_from_world: Affine3A,
     world_from_object: Affine3A,
     normal_to_world: Mat3A,
@@ -139,6 +141,7 @@ impl StillPlane {
         let normal_to_world = object_from_world.matrix3.transpose();
         let frame = crate::math::orthonormal_basis(p.shape);
         Some(StillPlane {
+            eq: crate::geometry::plane::world_equation(&object_from_world, p.shape),
             object_from_world,
             world_from_object,
             normal_to_world,

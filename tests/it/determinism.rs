@@ -100,12 +100,12 @@ fn passes_add_in_place_and_a_cancelled_pass_empties_the_film() {
     let (snap, _) = stage.run_frame(0, &settings).unwrap();
     let (w, h) = (settings.width, settings.height);
     let go = AtomicBool::new(false);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
     let render = |accum: &mut Accum, spp, cancel: &AtomicBool, tile_done: &(dyn Fn() + Sync)| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap()
-            .install(|| render_samples(&snap, accum, spp, cancel, tile_done))
+        pool.install(|| render_samples(&snap, accum, spp, cancel, tile_done))
     };
     let mut whole = Accum::new(w, h);
     render(&mut whole, 4, &go, &|| {}).unwrap();
