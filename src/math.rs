@@ -160,6 +160,50 @@ pub fn transform_lanes<L: Wide>(m: &Affine3A, o: &[L; 3], d: &[L; 3]) -> ([L; 3]
     )
 }
 
+/// Four vectors in SoA form: their x, y and z components as lanes (a 4x4 transpose
+/// without the fourth row).
+#[inline(always)]
+pub fn to_lanes3(v: [Vec3A; 4]) -> [Vec4; 3] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use safe_arch::*;
+        let [a, b, c, d] = v.map(|v| m128(v.into()));
+        let (ab_lo, cd_lo) = (unpack_low_m128(a, b), unpack_low_m128(c, d));
+        let ab_hi = unpack_high_m128(a, b);
+        let cd_hi = unpack_high_m128(c, d);
+        [
+            move_low_high_m128(ab_lo, cd_lo),
+            move_high_low_m128(cd_lo, ab_lo),
+            move_low_high_m128(ab_hi, cd_hi),
+        ]
+        .map(|m| Vec4::from(m.0))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    [0, 1, 2].map(|a| Vec4::new(v[0][a], v[1][a], v[2][a], v[3][a]))
+}
+
+/// [`to_lanes3`] undone: the four vectors of x, y and z lanes.
+#[inline(always)]
+pub fn from_lanes3(v: [Vec4; 3]) -> [Vec3A; 4] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use safe_arch::*;
+        let [x, y, z] = v.map(|v| m128(v.into()));
+        let zero = zeroed_m128();
+        let (xy_lo, z_lo) = (unpack_low_m128(x, y), unpack_low_m128(z, zero));
+        let (xy_hi, z_hi) = (unpack_high_m128(x, y), unpack_high_m128(z, zero));
+        [
+            move_low_high_m128(xy_lo, z_lo),
+            move_high_low_m128(z_lo, xy_lo),
+            move_low_high_m128(xy_hi, z_hi),
+            move_high_low_m128(z_hi, xy_hi),
+        ]
+        .map(|m| Vec3A::from(m.0))
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    std::array::from_fn(|k| Vec3A::new(v[0][k], v[1][k], v[2][k]))
+}
+
 /// `a·b` lane by lane for three-component vectors in SoA form (lanes as rays).
 #[inline(always)]
 pub(crate) fn dot4(a: [Vec4; 3], b: [Vec4; 3]) -> Vec4 {
@@ -350,6 +394,23 @@ pub fn sin_cos_quarter<F: crate::simd::F32Lanes>(y: F) -> (F, F) {
         - k(0.5) * z
         + k(1.0);
     (s, c)
+}
+
+#[cfg(test)]
+mod lanes3_tests {
+    use super::*;
+
+    /// The transposes put component `a` of vector `k` in lane `k` of row `a`, and back.
+    #[test]
+    fn lanes3_transpose_and_back() {
+        let v: [Vec3A; 4] =
+            std::array::from_fn(|k| Vec3A::new(k as f32 + 0.5, -(k as f32) * 3.0, 10.0 + k as f32));
+        let l = to_lanes3(v);
+        for (a, row) in l.iter().enumerate() {
+            assert_eq!(row.to_array(), v.map(|v| v[a]), "row {a}");
+        }
+        assert_eq!(from_lanes3(l), v);
+    }
 }
 
 #[cfg(test)]

@@ -42,7 +42,7 @@ use crate::motion::Placement;
 use crate::simd::Wide;
 pub use shadow::{ShadowFilter, Visibility};
 use surface::StillPlane;
-pub use surface::Surface;
+pub use surface::{Surface, Surfaces4};
 pub use walk::FLAT;
 use walk::FlatBounds;
 

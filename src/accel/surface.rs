@@ -4,7 +4,7 @@
 
 use super::{Geometry, LeafShape, Placed, PrimQuery, SceneHit};
 use crate::geometry::LocalSurface;
-use crate::math::{Affine3A, Mat3A, Ray, Vec2, Vec3A};
+use crate::math::{Affine3A, Mat3A, Ray, Vec2, Vec3A, Vec4};
 
 /// The surface at a hit, in world space.
 #[derive(Clone, Copy, Debug)]
@@ -109,6 +109,59 @@ impl Geometry {
     }
 }
 
+/// The surfaces of four rays' hits on one unmoving plane, lane by lane (lanes as rays):
+/// what [`Geometry::surface_for`] gives for each, with the same float operations in the
+/// same order per lane, so the same bits. The parts every hit shares are kept once.
+#[derive(Clone, Copy, Debug)]
+pub struct Surfaces4 {
+    /// Hit points per axis.
+    pub p: [Vec4; 3],
+    /// Hit points in object space per axis.
+    pub p_object: [Vec4; 3],
+    /// Texture coordinates (u, v).
+    pub uv: [Vec4; 2],
+    /// Unit geometric (and shading) normal.
+    pub n_geom: Vec3A,
+    /// World-space derivative of the point along `u`.
+    pub dpdu: Vec3A,
+    /// World-space derivative of the point along `v`.
+    pub dpdv: Vec3A,
+    /// Material index.
+    pub material: u32,
+}
+
+impl Geometry {
+    /// The surfaces of the hits `hits` of rays `rays` in lanes, if all four are on the
+    /// same unmoving plane (`None` otherwise: shade them one by one).
+    #[inline]
+    pub fn still_plane_surfaces(&self, rays: &[Ray; 4], hits: &[SceneHit; 4]) -> Option<Surfaces4> {
+        let prim = hits[0].prim;
+        if hits[1..].iter().any(|h| h.prim != prim) {
+            return None;
+        }
+        let i = (prim as usize).checked_sub(self.leaves.len())?;
+        let still = self.still_planes[i].as_ref()?;
+        let o = crate::math::to_lanes3(rays.map(|r| r.origin));
+        let d = crate::math::to_lanes3(rays.map(|r| r.dir));
+        let t = Vec4::from_array(hits.map(|h| h.local.t));
+        Some(still.surfaces4(o, d, t))
+    }
+}
+
+/// `m` applied to the points `p` (per axis, lanes as points), with the operations of
+/// glam's `transform_point3a` per lane.
+#[inline(always)]
+fn transform_points4(m: &Affine3A, p: &[Vec4; 3]) -> [Vec4; 3] {
+    let (x, y, z) = (m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis);
+    let t = m.translation;
+    [0, 1, 2].map(|c| {
+        Vec4::splat(x[c]) * p[0]
+            + Vec4::splat(y[c]) * p[1]
+            + Vec4::splat(z[c]) * p[2]
+            + Vec4::splat(t[c])
+    })
+}
+
 /// An unmoving plane's surface parts that are the same at every hit, computed once per
 /// frame as `Geometry::placed_surface` computes them per hit (its inverse transform, its
 /// tangent frame, its world normal and tangents), so that its surfaces come out the same
@@ -152,6 +205,28 @@ impl StillPlane {
             dpdv: world_from_object.transform_vector3a(frame.1),
             material: p.material,
         })
+    }
+
+    /// [`StillPlane::surface`] of four rays in lanes (origins `o` and directions `d` per
+    /// axis, hits at `t`): `plane::surface_in` and the transforms, lane by lane.
+    #[inline(always)]
+    fn surfaces4(&self, o: [Vec4; 3], d: [Vec4; 3], t: Vec4) -> Surfaces4 {
+        let (o, d) = crate::math::transform_lanes(&self.object_from_world, &o, &d);
+        let p = [0, 1, 2].map(|a| o[a] + d[a] * t);
+        let n = self.n.to_array().map(Vec4::splat);
+        let along = crate::math::dot4(n, p);
+        let p = [0, 1, 2].map(|a| p[a] - n[a] * along);
+        let (tu, tv) = (self.frame.0.to_array(), self.frame.1.to_array());
+        let uv = [tu, tv].map(|f| crate::math::dot4(p, f.map(Vec4::splat)));
+        Surfaces4 {
+            p: transform_points4(&self.world_from_object, &p),
+            p_object: p,
+            uv,
+            n_geom: self.n_geom,
+            dpdu: self.dpdu,
+            dpdv: self.dpdv,
+            material: self.material,
+        }
     }
 
     /// The world-space surface at hit `hit` of ray `r`.

@@ -69,6 +69,39 @@ pub fn shade_camera_ray(
     shade(snap, ray, diff, hit, 0, 1.0, sampler, scratch)
 }
 
+/// Radiance along the four camera rays `rays` of a quad whose nearest hits `hits` lie on
+/// one unmoving plane: [`shade_camera_ray`] lane by lane, the same bits, with the four
+/// shading points made together in SIMD lanes (a floor fills most quads of a typical
+/// frame). `diffs` makes each lane's ray differentials (only called when they are used),
+/// `samplers` gives each lane's sampler. `None`, having done nothing, where the hits are
+/// not on one still plane or its material is bump mapped: shade them one by one.
+#[inline]
+pub fn shade_camera_quad(
+    snap: &FrameSnapshot,
+    rays: &[Ray; 4],
+    hits: &[SceneHit; 4],
+    diffs: Option<impl Fn(usize) -> RayDiff>,
+    mut samplers: impl FnMut(usize) -> Sampler,
+    scratch: &mut Scratch,
+) -> Option<[Vec3A; 4]> {
+    let s = snap.geometry.still_plane_surfaces(rays, hits)?;
+    let m = &snap.materials[s.material as usize];
+    if m.bump.is_some() {
+        return None;
+    }
+    let diffs = diffs
+        .filter(|_| m.may_spawn_rays() || m.reads_uv())
+        .map(|f| [f(0), f(1), f(2), f(3)]);
+    let quad = StillQuad::new(m, rays, diffs.as_ref(), s);
+    let mut l = [Vec3A::ZERO; 4];
+    for (k, l) in l.iter_mut().enumerate() {
+        scratch.stats.camera += 1;
+        let sp = quad.point(k, rays, diffs.as_ref());
+        *l = shade_point(snap, &sp, 0, 1.0, &mut samplers(k), scratch);
+    }
+    Some(l)
+}
+
 /// What a camera ray first hit, for the first-hit layers ([`Aovs`](crate::film::Aovs)).
 #[derive(Clone, Copy, Debug)]
 pub struct FirstHit {
@@ -288,6 +321,150 @@ impl<'a> ShadingPoint<'a> {
             dir: ls.wi,
             time: self.time,
             t_max: ls.distance * (1.0 - 1e-4),
+        }
+    }
+}
+
+/// The shading points of four rays whose hits lie on one unmoving plane (a material
+/// without bump mapping), made lane by lane with the same float operations in the same
+/// order as [`ShadingPoint::new`] (the same bits): `surface_diff` and `footprint` in
+/// lanes. On a plane the shading normal is the geometric one, and it does not turn.
+struct StillQuad<'a> {
+    m: &'a Material,
+    n_geom: Vec3A,
+    /// Per lane: the hit point and its object-space twin, the unit direction towards the
+    /// viewer, and texture coordinates.
+    p: [Vec3A; 4],
+    p_object: [Vec3A; 4],
+    wo: [Vec3A; 4],
+    uv: [[f32; 4]; 2],
+    /// Bit `k`: ray `k` came from the normal's side.
+    outside: u32,
+    /// With differentials: the point's change towards the neighbouring pixels, and the
+    /// uv footprint (change along x, along y, and shift) when the material reads uv.
+    diff: Option<QuadDiff>,
+}
+
+/// [`SurfaceDiff`]'s changing parts and the [`Footprint`] of four lanes.
+struct QuadDiff {
+    dpdx: [Vec3A; 4],
+    dpdy: [Vec3A; 4],
+    fp: Option<[[[f32; 4]; 2]; 3]>,
+}
+
+impl<'a> StillQuad<'a> {
+    /// The quad of rays `rays` (differentials `diffs`, when they serve) with surfaces `s`
+    /// on a plane of material `m`.
+    #[inline(always)]
+    fn new(
+        m: &'a Material,
+        rays: &[Ray; 4],
+        diffs: Option<&[RayDiff; 4]>,
+        s: crate::accel::Surfaces4,
+    ) -> StillQuad<'a> {
+        use crate::math::{dot4, from_lanes3, to_lanes3};
+        let splat3 = |v: Vec3A| v.to_array().map(Vec4::splat);
+        let n = splat3(s.n_geom);
+        // `-ray.dir.normalize()`, and which side each ray came from.
+        let dir = to_lanes3(rays.map(|r| r.dir));
+        let len = dot4(dir, dir).sqrt();
+        let wo = [0, 1, 2].map(|a| -(dir[a] / len));
+        let outside = dot4(n, wo).cmpge(Vec4::ZERO).bitmask();
+        let diff = diffs.map(|d| {
+            let plane = dot4(n, s.p);
+            let meet = |o: [Vec4; 3], dir: [Vec4; 3]| {
+                let t = (plane - dot4(n, o)) / dot4(n, dir);
+                let q = [0, 1, 2].map(|a| o[a] + dir[a] * t - s.p[a]);
+                // A grazing neighbour: no usable difference.
+                let finite = q[0].is_finite_mask() & q[1].is_finite_mask() & q[2].is_finite_mask();
+                q.map(|c| Vec4::select(finite, c, Vec4::ZERO))
+            };
+            let dpdx = meet(
+                to_lanes3(d.map(|d| d.rx_origin)),
+                to_lanes3(d.map(|d| d.rx_dir)),
+            );
+            let dpdy = meet(
+                to_lanes3(d.map(|d| d.ry_origin)),
+                to_lanes3(d.map(|d| d.ry_dir)),
+            );
+            let fp = m.reads_uv().then(|| {
+                let (du, dv) = (s.dpdu, s.dpdv);
+                let (a00, a01, a11) = (du.dot(du), du.dot(dv), dv.dot(dv));
+                let det = a00 * a11 - a01 * a01;
+                let inv = Vec4::splat(if det.is_normal() { 1.0 / det } else { 0.0 });
+                let [a00, a01, a11] = [a00, a01, a11].map(Vec4::splat);
+                let solve = |dp: [Vec4; 3]| {
+                    let (b0, b1) = (dot4(splat3(du), dp), dot4(splat3(dv), dp));
+                    let uv = [(a11 * b0 - a01 * b1) * inv, (a00 * b1 - a01 * b0) * inv];
+                    let finite = uv[0].is_finite_mask() & uv[1].is_finite_mask();
+                    uv.map(|c| {
+                        let c = c.max(Vec4::splat(-1e8)).min(Vec4::splat(1e8));
+                        Vec4::select(finite, c, Vec4::ZERO)
+                    })
+                };
+                let (dx, dy) = (solve(dpdx), solve(dpdy));
+                let off = [0, 1].map(|a| Vec4::from_array(d.map(|d| d.offset[a])));
+                let shift = [0, 1].map(|a| -(dx[a] * off[0] + dy[a] * off[1]));
+                [dx, dy, shift].map(|v| v.map(|c| c.to_array()))
+            });
+            QuadDiff {
+                dpdx: from_lanes3(dpdx),
+                dpdy: from_lanes3(dpdy),
+                fp,
+            }
+        });
+        StillQuad {
+            m,
+            n_geom: s.n_geom,
+            p: from_lanes3(s.p),
+            p_object: from_lanes3(s.p_object),
+            wo: from_lanes3(wo),
+            uv: s.uv.map(|c| c.to_array()),
+            outside,
+            diff,
+        }
+    }
+
+    /// The shading point of lane `k` (`rays` and `diffs` as given to [`StillQuad::new`]).
+    #[inline(always)]
+    fn point(&self, k: usize, rays: &[Ray; 4], diffs: Option<&[RayDiff; 4]>) -> ShadingPoint<'a> {
+        let v2 = |v: &[[f32; 4]; 2]| Vec2::new(v[0][k], v[1][k]);
+        let outside = self.outside & (1 << k) != 0;
+        let n_g = if outside { self.n_geom } else { -self.n_geom };
+        let p = self.p[k];
+        let (fp, diff) = match (&self.diff, diffs) {
+            (Some(q), Some(d)) => (
+                q.fp.as_ref()
+                    .map_or(Footprint::POINT, |[dx, dy, shift]| Footprint {
+                        duv_dx: v2(dx),
+                        duv_dy: v2(dy),
+                        shift: v2(shift),
+                    }),
+                Some(SurfaceDiff {
+                    dpdx: q.dpdx[k],
+                    dpdy: q.dpdy[k],
+                    dndx: Vec3A::ZERO,
+                    dndy: Vec3A::ZERO,
+                    rx_dir: d[k].rx_dir,
+                    ry_dir: d[k].ry_dir,
+                    offset: d[k].offset,
+                }),
+            ),
+            _ => (Footprint::POINT, None),
+        };
+        ShadingPoint {
+            m: self.m,
+            p,
+            p_out: offset_ray_origin(p, n_g),
+            uv: v2(&self.uv),
+            p_object: self.p_object[k],
+            n_g,
+            n_s: n_g,
+            wo: self.wo[k],
+            outside,
+            time: rays[k].time,
+            fp,
+            diff,
         }
     }
 }

@@ -407,6 +407,20 @@ struct QuadSums {
     aov: [AovSum; 4],
 }
 
+impl QuadSums {
+    /// Adds radiance `l` with filter weight `w` to lane `k`, or counts it as dropped if it
+    /// is not finite.
+    #[inline(always)]
+    fn add(&mut self, k: usize, l: Vec3A, w: f32, stats: &mut RayStats) {
+        if l.is_finite() {
+            self.sum[k] += l.max(Vec3A::ZERO) * w;
+            self.weight[k] += w;
+        } else {
+            stats.non_finite += 1;
+        }
+    }
+}
+
 /// What every camera ray of the frame shares: the film's pixel size, the shutter, the
 /// pixel filter and, when the camera does not move, the camera itself.
 struct CameraSetup<'f> {
@@ -599,8 +613,36 @@ fn pixel_samples(
             let i = first + b as u32;
             let (rays, weights) = (&made.rays, made.weights);
             let hits = snap.geometry.intersect4_packet(rays, made.packet);
+            let sampler = |k: usize| Sampler::for_pixel(keys[k], i).at_dimension(3);
+            // A whole quad on one still plane (and no first hits to record): its shading
+            // points are made together.
+            let quad = match &hits {
+                [Some(a), Some(b), Some(c), Some(d)] if lanes == 4 && !aovs => {
+                    let diffs = setup
+                        .differentials
+                        .map(|scale| move |k| camera_diff(snap, setup, made, k, scale));
+                    integrator::shade_camera_quad(
+                        snap,
+                        rays,
+                        &[*a, *b, *c, *d],
+                        diffs,
+                        sampler,
+                        scratch,
+                    )
+                }
+                _ => None,
+            };
+            if let Some(ls) = quad {
+                for (k, l) in ls.into_iter().enumerate() {
+                    if cover {
+                        q.covered[k] += 1;
+                    }
+                    q.add(k, l, weights[k], &mut scratch.stats);
+                }
+                continue;
+            }
             for k in 0..lanes {
-                let mut sampler = Sampler::for_pixel(keys[k], i).at_dimension(3);
+                let mut sampler = sampler(k);
                 let diff = match (&hits[k], setup.differentials) {
                     (Some(_), Some(scale)) => Some(camera_diff(snap, setup, made, k, scale)),
                     _ => None,
@@ -641,12 +683,7 @@ fn pixel_samples(
                         )
                     }
                 };
-                if l.is_finite() {
-                    q.sum[k] += l.max(Vec3A::ZERO) * weights[k];
-                    q.weight[k] += weights[k];
-                } else {
-                    scratch.stats.non_finite += 1;
-                }
+                q.add(k, l, weights[k], &mut scratch.stats);
             }
         }
     }

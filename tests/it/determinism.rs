@@ -190,3 +190,137 @@ fn avx2_and_portable_paths_render_the_same_bytes() {
         assert!(best == portable, "{name}: AVX2 and portable frames differ");
     }
 }
+
+/// A quad of camera rays on one still plane is shaded with its four shading points made
+/// together in lanes (`shade_camera_quad`): the bits and ray counts of shading each ray
+/// alone, for planes that are turned, unevenly scaled and moved, seen from both sides,
+/// with and without differentials, under a checker (filtered), a mirror (rays spawned
+/// with differentials) and a rough mirror (random numbers drawn). A bump-mapped plane and
+/// hits on two primitives are left to the one-by-one path.
+#[test]
+fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
+    use kinescope::accel::SceneHit;
+    use kinescope::math::{Ray, RayDiff, Vec2, Vec3A};
+    use kinescope::render::integrator::{Scratch, shade_camera_quad, shade_camera_ray};
+    use kinescope::sampling::Sampler;
+
+    let materials = [
+        r#"diffuse: Checker(even: (0.9, 0.8, 0.7), odd: (0.1, 0.2, 0.3), size: 0.7), specular: 0.4, shininess: 40.0"#,
+        r#"diffuse: Rgb(0.1, 0.1, 0.1), mirror: (0.8, 0.8, 0.8)"#,
+        r#"diffuse: Rgb(0.0, 0.0, 0.0), mirror: (0.9, 0.9, 0.9), roughness: 0.3"#,
+    ];
+    let mut seed = 0x9e37_79b9u32;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32
+    };
+    let mut quads = 0;
+    for (mi, material) in materials.iter().enumerate() {
+        let text = crate::util::make(
+            "width: 32, height: 24, samples: 1, max_depth: 3",
+            "position: (0.0, 3.0, 6.0), look_at: (0.0, 0.0, 0.0)",
+            &format!(r#"(name: "floor", {material}), (name: "ball", diffuse: Rgb(0.8, 0.3, 0.2))"#),
+            "Point(position: (-2.0, 4.0, 2.0), intensity: 60.0), Point(position: (3.0, -2.0, 1.0), intensity: 20.0)",
+            r#"(name: "floor", shape: Plane(), material: "floor", transform: (translate: (0.2, -0.3, 0.1), rotate: (20.0, 30.0, -10.0), scale: (1.5, 1.0, 0.6))),
+               (name: "ball", shape: Sphere(radius: 0.6), material: "ball", transform: (translate: (0.3, 0.9, 0.2)))"#,
+        );
+        let snap = crate::util::scene(&text).snapshot(0).unwrap();
+        let lights = snap.lights.len();
+        for _ in 0..300 {
+            // Four neighbouring rays from above or below the plane.
+            let below = next() < 0.3;
+            let origin = Vec3A::new(
+                next() * 4.0 - 2.0,
+                if below { -4.0 } else { 4.0 },
+                next() * 4.0 - 2.0,
+            );
+            let aim = Vec3A::new(next() * 6.0 - 3.0, 0.0, next() * 6.0 - 3.0);
+            let rays: [Ray; 4] = std::array::from_fn(|k| {
+                let d = aim + Vec3A::new(k as f32 * 0.01, 0.0, next() * 0.01) - origin;
+                Ray::new(origin, d, 0.0)
+            });
+            let diffs: [RayDiff; 4] = std::array::from_fn(|k| RayDiff {
+                rx_origin: rays[k].origin + Vec3A::new(next() * 0.01, 0.0, 0.0),
+                rx_dir: rays[k].dir + Vec3A::new(0.004, next() * 0.001, 0.0),
+                ry_origin: rays[k].origin,
+                ry_dir: rays[k].dir + Vec3A::new(0.0, -0.003, 0.004 * next()),
+                offset: Vec2::new(next() - 0.5, next() - 0.5),
+            });
+            let hits: Vec<SceneHit> = rays
+                .iter()
+                .filter_map(|r| snap.geometry.intersect(r))
+                .collect();
+            let Ok(hits) = <[SceneHit; 4]>::try_from(hits) else {
+                continue;
+            };
+            // (The floor is the first entity, object 1.)
+            let on_floor = hits.iter().all(|h| h.prim == hits[0].prim)
+                && snap.geometry.object(hits[0].prim) == 1;
+            for with_diffs in [true, false] {
+                let sampler =
+                    |k: usize| Sampler::for_pixel(k as u32 * 977 + quads, 5).at_dimension(3);
+                let mut together = Scratch::new(lights);
+                let quad = shade_camera_quad(
+                    &snap,
+                    &rays,
+                    &hits,
+                    with_diffs.then_some(|k: usize| diffs[k]),
+                    sampler,
+                    &mut together,
+                );
+                let mut alone = Scratch::new(lights);
+                let one_by_one: [Vec3A; 4] = std::array::from_fn(|k| {
+                    let d = with_diffs.then_some(&diffs[k]);
+                    shade_camera_ray(
+                        &snap,
+                        &rays[k],
+                        d,
+                        Some(hits[k]),
+                        &mut sampler(k),
+                        &mut alone,
+                    )
+                });
+                assert_eq!(quad.is_some(), on_floor, "{hits:?}");
+                let Some(quad) = quad else {
+                    continue;
+                };
+                quads += 1;
+                for k in 0..4 {
+                    let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+                    assert_eq!(
+                        bits(quad[k]),
+                        bits(one_by_one[k]),
+                        "material {mi}, lane {k}: {quad:?} {one_by_one:?}"
+                    );
+                }
+                assert_eq!(together.stats, alone.stats);
+            }
+        }
+    }
+    assert!(quads > 600, "{quads} quads compared");
+
+    // Bump mapping is left to the one-by-one path.
+    let text = crate::util::make(
+        "width: 8, height: 8, samples: 1",
+        "position: (0.0, 3.0, 6.0), look_at: (0.0, 0.0, 0.0)",
+        r#"(name: "floor", diffuse: Rgb(0.5, 0.5, 0.5), bump: Noise(scale: 3.0, strength: 0.25))"#,
+        "Point(position: (0.0, 4.0, 0.0), intensity: 10.0)",
+        r#"(name: "floor", shape: Plane(), material: "floor")"#,
+    );
+    let snap = crate::util::scene(&text).snapshot(0).unwrap();
+    let rays: [Ray; 4] =
+        std::array::from_fn(|k| Ray::new(Vec3A::new(k as f32 * 0.1, 2.0, 0.0), -Vec3A::Y, 0.0));
+    let hits = rays.map(|r| snap.geometry.intersect(&r).unwrap());
+    let none: Option<fn(usize) -> RayDiff> = None;
+    let quad = shade_camera_quad(
+        &snap,
+        &rays,
+        &hits,
+        none,
+        |_| Sampler::for_pixel(1, 0),
+        &mut Scratch::new(1),
+    );
+    assert!(quad.is_none());
+}
