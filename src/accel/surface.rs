@@ -131,19 +131,31 @@ pub struct Surfaces4 {
 }
 
 impl Geometry {
-    /// The surfaces of the hits `hits` of rays `rays` in lanes, if all four are on the
-    /// same unmoving plane (`None` otherwise: shade them one by one).
+    /// The surfaces of the hits `hits` of rays `rays` in lanes, if all four rays hit the
+    /// same unmoving plane and `accept` takes its material (`None` otherwise, cheaply:
+    /// shade them one by one).
     #[inline]
-    pub fn still_plane_surfaces(&self, rays: &[Ray; 4], hits: &[SceneHit; 4]) -> Option<Surfaces4> {
-        let prim = hits[0].prim;
-        if hits[1..].iter().any(|h| h.prim != prim) {
+    pub fn still_plane_surfaces(
+        &self,
+        rays: &[Ray; 4],
+        hits: &[Option<SceneHit>; 4],
+        accept: impl Fn(u32) -> bool,
+    ) -> Option<Surfaces4> {
+        let prim = hits[0].as_ref()?.prim;
+        let i = (prim as usize).checked_sub(self.leaves.len())?;
+        if hits[1..]
+            .iter()
+            .any(|h| h.as_ref().map(|h| h.prim) != Some(prim))
+        {
             return None;
         }
-        let i = (prim as usize).checked_sub(self.leaves.len())?;
         let still = self.still_planes[i].as_ref()?;
+        if !accept(still.material) {
+            return None;
+        }
         let o = crate::math::to_lanes3(rays.map(|r| r.origin));
         let d = crate::math::to_lanes3(rays.map(|r| r.dir));
-        let t = Vec4::from_array(hits.map(|h| h.local.t));
+        let t = Vec4::from_array(hits.map(|h| h.map_or(0.0, |h| h.local.t)));
         Some(still.surfaces4(o, d, t))
     }
 }

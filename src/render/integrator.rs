@@ -79,16 +79,16 @@ pub fn shade_camera_ray(
 pub fn shade_camera_quad(
     snap: &FrameSnapshot,
     rays: &[Ray; 4],
-    hits: &[SceneHit; 4],
+    hits: &[Option<SceneHit>; 4],
     diffs: Option<impl Fn(usize) -> RayDiff>,
     mut samplers: impl FnMut(usize) -> Sampler,
     scratch: &mut Scratch,
 ) -> Option<[Vec3A; 4]> {
-    let s = snap.geometry.still_plane_surfaces(rays, hits)?;
-    let m = &snap.materials[s.material as usize];
-    if m.bump.is_some() {
-        return None;
-    }
+    let materials = &snap.materials;
+    let s = snap
+        .geometry
+        .still_plane_surfaces(rays, hits, |m| materials[m as usize].bump.is_none())?;
+    let m = &materials[s.material as usize];
     let diffs = diffs
         .filter(|_| m.may_spawn_rays() || m.reads_uv())
         .map(|f| [f(0), f(1), f(2), f(3)]);

@@ -616,21 +616,13 @@ fn pixel_samples(
             let sampler = |k: usize| Sampler::for_pixel(keys[k], i).at_dimension(3);
             // A whole quad on one still plane (and no first hits to record): its shading
             // points are made together.
-            let quad = match &hits {
-                [Some(a), Some(b), Some(c), Some(d)] if lanes == 4 && !aovs => {
-                    let diffs = setup
-                        .differentials
-                        .map(|scale| move |k| camera_diff(snap, setup, made, k, scale));
-                    integrator::shade_camera_quad(
-                        snap,
-                        rays,
-                        &[*a, *b, *c, *d],
-                        diffs,
-                        sampler,
-                        scratch,
-                    )
-                }
-                _ => None,
+            let quad = if lanes == 4 && !aovs {
+                let diffs = setup
+                    .differentials
+                    .map(|scale| move |k| camera_diff(snap, setup, made, k, scale));
+                integrator::shade_camera_quad(snap, rays, &hits, diffs, sampler, scratch)
+            } else {
+                None
             };
             if let Some(ls) = quad {
                 for (k, l) in ls.into_iter().enumerate() {

@@ -216,7 +216,7 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         seed ^= seed << 5;
         seed as f32 / u32::MAX as f32
     };
-    let mut quads = 0;
+    let (mut quads, mut misses) = (0, 0);
     for (mi, material) in materials.iter().enumerate() {
         let text = crate::util::make(
             "width: 32, height: 24, samples: 1, max_depth: 3",
@@ -230,7 +230,7 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         let lights = snap.lights.len();
         for _ in 0..300 {
             // Four neighbouring rays from above or below the plane.
-            let below = next() < 0.3;
+            let (below, away) = (next() < 0.3, next() < 0.1);
             let origin = Vec3A::new(
                 next() * 4.0 - 2.0,
                 if below { -4.0 } else { 4.0 },
@@ -239,6 +239,8 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
             let aim = Vec3A::new(next() * 6.0 - 3.0, 0.0, next() * 6.0 - 3.0);
             let rays: [Ray; 4] = std::array::from_fn(|k| {
                 let d = aim + Vec3A::new(k as f32 * 0.01, 0.0, next() * 0.01) - origin;
+                // Sometimes one ray looks away (and misses).
+                let d = if away && k == 3 { -d } else { d };
                 Ray::new(origin, d, 0.0)
             });
             let diffs: [RayDiff; 4] = std::array::from_fn(|k| RayDiff {
@@ -248,11 +250,21 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
                 ry_dir: rays[k].dir + Vec3A::new(0.0, -0.003, 0.004 * next()),
                 offset: Vec2::new(next() - 0.5, next() - 0.5),
             });
-            let hits: Vec<SceneHit> = rays
-                .iter()
-                .filter_map(|r| snap.geometry.intersect(r))
-                .collect();
-            let Ok(hits) = <[SceneHit; 4]>::try_from(hits) else {
+            let found = rays.map(|r| snap.geometry.intersect(&r));
+            let Some(hits) = found.iter().copied().collect::<Option<Vec<SceneHit>>>() else {
+                // A lane that misses: one by one.
+                let none: Option<fn(usize) -> RayDiff> = None;
+                let sampler = |_| Sampler::for_pixel(0, 0);
+                let quad = shade_camera_quad(
+                    &snap,
+                    &rays,
+                    &found,
+                    none,
+                    sampler,
+                    &mut Scratch::new(lights),
+                );
+                assert!(quad.is_none());
+                misses += 1;
                 continue;
             };
             // (The floor is the first entity, object 1.)
@@ -265,7 +277,7 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
                 let quad = shade_camera_quad(
                     &snap,
                     &rays,
-                    &hits,
+                    &found,
                     with_diffs.then_some(|k: usize| diffs[k]),
                     sampler,
                     &mut together,
@@ -299,7 +311,10 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
             }
         }
     }
-    assert!(quads > 600, "{quads} quads compared");
+    assert!(
+        quads > 600 && misses > 10,
+        "{quads} quads compared, {misses} with a miss"
+    );
 
     // Bump mapping is left to the one-by-one path.
     let text = crate::util::make(
@@ -312,7 +327,8 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
     let snap = crate::util::scene(&text).snapshot(0).unwrap();
     let rays: [Ray; 4] =
         std::array::from_fn(|k| Ray::new(Vec3A::new(k as f32 * 0.1, 2.0, 0.0), -Vec3A::Y, 0.0));
-    let hits = rays.map(|r| snap.geometry.intersect(&r).unwrap());
+    let hits = rays.map(|r| snap.geometry.intersect(&r));
+    assert!(hits.iter().all(Option::is_some));
     let none: Option<fn(usize) -> RayDiff> = None;
     let quad = shade_camera_quad(
         &snap,
