@@ -117,6 +117,41 @@ impl Camera {
         }
     }
 
+    /// [`Camera::differentials`] of four rays in lanes (origins `o` and directions `d`
+    /// per axis), with the same operations lane by lane: `[rx, ry]` as (origins,
+    /// directions) per axis. `None` for the panoramic projection (which generates its
+    /// neighbours: see [`Camera::differentials`] ray by ray).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    pub fn differentials4(
+        &self,
+        o: &[Vec4; 3],
+        d: &[Vec4; 3],
+        step: Vec2,
+    ) -> Option<[([Vec4; 3], [Vec4; 3]); 2]> {
+        let splat3 = |v: Vec3A| v.to_array().map(Vec4::splat);
+        let (right, up) = (splat3(self.right), splat3(self.up));
+        match self.projection {
+            Projection::Perspective => {
+                let span = Vec4::splat(2.0 * self.tan_half_fov)
+                    * crate::math::dot4(*d, splat3(self.forward));
+                let (sx, sy) = (span * self.aspect * step.x, span * step.y);
+                Some([
+                    (*o, [0, 1, 2].map(|a| d[a] + right[a] * sx)),
+                    (*o, [0, 1, 2].map(|a| d[a] - up[a] * sy)),
+                ])
+            }
+            Projection::Orthographic { height } => {
+                let (sx, sy) = (height * self.aspect * step.x, height * step.y);
+                Some([
+                    ([0, 1, 2].map(|a| o[a] + right[a] * sx), *d),
+                    ([0, 1, 2].map(|a| o[a] - up[a] * sy), *d),
+                ])
+            }
+            Projection::Panoramic => None,
+        }
+    }
+
     /// The camera carried by `m` (a parent's object-to-world transform): its lens centre
     /// as a point, its frame as directions (re-orthonormalised), its focus distance
     /// along the scaled view direction.
@@ -508,5 +543,54 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The differentials of four rays in lanes are those of each ray alone, bit for bit,
+    /// for a pinhole, a thin lens and an orthographic camera; the panoramic projection
+    /// has none in lanes.
+    #[test]
+    fn differentials_in_lanes_are_the_rays_ones_bit_for_bit() {
+        let mut lens = Camera::look_at(
+            Vec3A::new(0.3, 1.0, 4.0),
+            Vec3A::new(-0.2, 0.2, 0.1),
+            Vec3A::Y,
+            40.0,
+            1.5,
+        );
+        let pinhole = lens;
+        lens.aperture = 0.2;
+        lens.focus_distance = 3.0;
+        let mut ortho = pinhole;
+        ortho.projection = Projection::Orthographic { height: 3.0 };
+        let step = Vec2::new(0.7 / 640.0, 0.7 / 480.0);
+        let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+        for cam in [pinhole, lens, ortho] {
+            for i in 0..50 {
+                let at = |k: usize| {
+                    let f = (i * 4 + k) as f32;
+                    (
+                        Vec2::new((f * 0.618_034).fract(), (f * 0.414_214).fract()),
+                        Vec2::new((f * 0.732_051).fract(), (f * 0.236_068).fract()),
+                    )
+                };
+                let rays: [Ray; 4] =
+                    std::array::from_fn(|k| cam.generate_ray(at(k).0, at(k).1, 0.0));
+                let o = crate::math::to_lanes3(rays.map(|r| r.origin));
+                let d = crate::math::to_lanes3(rays.map(|r| r.dir));
+                let lanes = cam.differentials4(&o, &d, step).unwrap();
+                for (k, ray) in rays.iter().enumerate() {
+                    let alone = cam.differentials(ray, at(k).0, at(k).1, step);
+                    for (j, (o, d)) in lanes.iter().enumerate() {
+                        let lane = |v: &[Vec4; 3]| Vec3A::new(v[0][k], v[1][k], v[2][k]);
+                        assert_eq!(bits(lane(o)), bits(alone[j].0), "{cam:?}");
+                        assert_eq!(bits(lane(d)), bits(alone[j].1), "{cam:?}");
+                    }
+                }
+            }
+        }
+        let mut pano = pinhole;
+        pano.projection = Projection::Panoramic;
+        let z = [Vec4::ZERO; 3];
+        assert!(pano.differentials4(&z, &z, step).is_none());
     }
 }

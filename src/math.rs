@@ -43,6 +43,35 @@ pub struct RayDiff {
     pub offset: Vec2,
 }
 
+/// The [`RayDiff`]s of four rays in SoA form (per axis, lanes as rays).
+#[derive(Clone, Copy, Debug)]
+pub struct RayDiff4 {
+    /// Origins of the rays one pixel to the right.
+    pub rx_origin: [Vec4; 3],
+    /// Their directions.
+    pub rx_dir: [Vec4; 3],
+    /// Origins of the rays one pixel down.
+    pub ry_origin: [Vec4; 3],
+    /// Their directions.
+    pub ry_dir: [Vec4; 3],
+    /// [`RayDiff::offset`] per axis.
+    pub offset: [Vec4; 2],
+}
+
+impl RayDiff4 {
+    /// Four differentials in lanes.
+    #[inline(always)]
+    pub fn of(d: &[RayDiff; 4]) -> RayDiff4 {
+        RayDiff4 {
+            rx_origin: to_lanes3(d.map(|d| d.rx_origin)),
+            rx_dir: to_lanes3(d.map(|d| d.rx_dir)),
+            ry_origin: to_lanes3(d.map(|d| d.ry_origin)),
+            ry_dir: to_lanes3(d.map(|d| d.ry_dir)),
+            offset: [0, 1].map(|a| Vec4::from_array(d.map(|d| d.offset[a]))),
+        }
+    }
+}
+
 impl Ray {
     /// A ray with no upper distance bound.
     pub fn new(origin: Vec3A, dir: Vec3A, time: f32) -> Self {

@@ -114,6 +114,10 @@ impl Geometry {
 /// same order per lane, so the same bits. The parts every hit shares are kept once.
 #[derive(Clone, Copy, Debug)]
 pub struct Surfaces4 {
+    /// The rays' origins per axis.
+    pub o: [Vec4; 3],
+    /// The rays' directions per axis.
+    pub d: [Vec4; 3],
     /// Hit points per axis.
     pub p: [Vec4; 3],
     /// Hit points in object space per axis.
@@ -222,8 +226,8 @@ impl StillPlane {
     /// [`StillPlane::surface`] of four rays in lanes (origins `o` and directions `d` per
     /// axis, hits at `t`): `plane::surface_in` and the transforms, lane by lane.
     #[inline(always)]
-    fn surfaces4(&self, o: [Vec4; 3], d: [Vec4; 3], t: Vec4) -> Surfaces4 {
-        let (o, d) = crate::math::transform_lanes(&self.object_from_world, &o, &d);
+    fn surfaces4(&self, world_o: [Vec4; 3], world_d: [Vec4; 3], t: Vec4) -> Surfaces4 {
+        let (o, d) = crate::math::transform_lanes(&self.object_from_world, &world_o, &world_d);
         let p = [0, 1, 2].map(|a| o[a] + d[a] * t);
         let n = self.n.to_array().map(Vec4::splat);
         let along = crate::math::dot4(n, p);
@@ -231,6 +235,8 @@ impl StillPlane {
         let (tu, tv) = (self.frame.0.to_array(), self.frame.1.to_array());
         let uv = [tu, tv].map(|f| crate::math::dot4(p, f.map(Vec4::splat)));
         Surfaces4 {
+            o: world_o,
+            d: world_d,
             p: transform_points4(&self.world_from_object, &p),
             p_object: p,
             uv,

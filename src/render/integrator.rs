@@ -20,7 +20,7 @@ use super::RayStats;
 use crate::accel::{Occluder, SceneHit, Visibility};
 use crate::cpu::OnU32x4;
 use crate::frame::FrameSnapshot;
-use crate::math::{Ray, RayDiff, Vec2, Vec3A, Vec4, offset_ray_origin};
+use crate::math::{Ray, RayDiff, RayDiff4, Vec2, Vec3A, Vec4, offset_ray_origin};
 use crate::sampling::Sampler;
 use crate::sampling::lanes::{Lanes4, Points4};
 use crate::sampling::sampler::SampleSet;
@@ -80,7 +80,7 @@ pub fn shade_camera_quad(
     snap: &FrameSnapshot,
     rays: &[Ray; 4],
     hits: &[Option<SceneHit>; 4],
-    diffs: Option<impl Fn(usize) -> RayDiff>,
+    diffs: Option<impl FnOnce(&[Vec4; 3], &[Vec4; 3]) -> RayDiff4>,
     mut samplers: impl FnMut(usize) -> Sampler,
     scratch: &mut Scratch,
 ) -> Option<[Vec3A; 4]> {
@@ -91,12 +91,12 @@ pub fn shade_camera_quad(
     let m = &materials[s.material as usize];
     let diffs = diffs
         .filter(|_| m.may_spawn_rays() || m.reads_uv())
-        .map(|f| [f(0), f(1), f(2), f(3)]);
-    let quad = StillQuad::new(m, rays, diffs.as_ref(), s);
+        .map(|f| f(&s.o, &s.d));
+    let quad = StillQuad::new(m, diffs.as_ref(), s);
     let mut l = [Vec3A::ZERO; 4];
     for (k, l) in l.iter_mut().enumerate() {
         scratch.stats.camera += 1;
-        let sp = quad.point(k, rays, diffs.as_ref());
+        let sp = quad.point(k, rays[k].time);
         *l = shade_point(snap, &sp, 0, 1.0, &mut samplers(k), scratch);
     }
     Some(l)
@@ -340,37 +340,41 @@ struct StillQuad<'a> {
     uv: [[f32; 4]; 2],
     /// Bit `k`: ray `k` came from the normal's side.
     outside: u32,
-    /// With differentials: the point's change towards the neighbouring pixels, and the
-    /// uv footprint (change along x, along y, and shift) when the material reads uv.
+    /// With differentials: the uv footprint (change along x, along y, and shift) when the
+    /// material reads uv, and what spawned rays need when it spawns rays.
     diff: Option<QuadDiff>,
 }
 
-/// [`SurfaceDiff`]'s changing parts and the [`Footprint`] of four lanes.
+/// The [`Footprint`]s of four lanes, and their [`SurfaceDiff`]s (without the turn of the
+/// normal: there is none) when rays are spawned.
 struct QuadDiff {
+    fp: Option<[[[f32; 4]; 2]; 3]>,
+    spawn: Option<QuadSpawn>,
+}
+
+/// [`SurfaceDiff`]'s parts per lane.
+struct QuadSpawn {
     dpdx: [Vec3A; 4],
     dpdy: [Vec3A; 4],
-    fp: Option<[[[f32; 4]; 2]; 3]>,
+    rx_dir: [Vec3A; 4],
+    ry_dir: [Vec3A; 4],
+    offset: [[f32; 4]; 2],
 }
 
 impl<'a> StillQuad<'a> {
-    /// The quad of rays `rays` (differentials `diffs`, when they serve) with surfaces `s`
-    /// on a plane of material `m`.
+    /// The quad of rays with surfaces `s` (the rays in it) on a plane of material `m`, and
+    /// differentials `d` when they serve.
     #[inline(always)]
-    fn new(
-        m: &'a Material,
-        rays: &[Ray; 4],
-        diffs: Option<&[RayDiff; 4]>,
-        s: crate::accel::Surfaces4,
-    ) -> StillQuad<'a> {
-        use crate::math::{dot4, from_lanes3, to_lanes3};
+    fn new(m: &'a Material, d: Option<&RayDiff4>, s: crate::accel::Surfaces4) -> StillQuad<'a> {
+        use crate::math::{dot4, from_lanes3};
         let splat3 = |v: Vec3A| v.to_array().map(Vec4::splat);
         let n = splat3(s.n_geom);
         // `-ray.dir.normalize()`, and which side each ray came from.
-        let dir = to_lanes3(rays.map(|r| r.dir));
+        let dir = s.d;
         let len = dot4(dir, dir).sqrt();
         let wo = [0, 1, 2].map(|a| -(dir[a] / len));
         let outside = dot4(n, wo).cmpge(Vec4::ZERO).bitmask();
-        let diff = diffs.map(|d| {
+        let diff = d.map(|d| {
             let plane = dot4(n, s.p);
             let meet = |o: [Vec4; 3], dir: [Vec4; 3]| {
                 let t = (plane - dot4(n, o)) / dot4(n, dir);
@@ -379,14 +383,8 @@ impl<'a> StillQuad<'a> {
                 let finite = q[0].is_finite_mask() & q[1].is_finite_mask() & q[2].is_finite_mask();
                 q.map(|c| Vec4::select(finite, c, Vec4::ZERO))
             };
-            let dpdx = meet(
-                to_lanes3(d.map(|d| d.rx_origin)),
-                to_lanes3(d.map(|d| d.rx_dir)),
-            );
-            let dpdy = meet(
-                to_lanes3(d.map(|d| d.ry_origin)),
-                to_lanes3(d.map(|d| d.ry_dir)),
-            );
+            let dpdx = meet(d.rx_origin, d.rx_dir);
+            let dpdy = meet(d.ry_origin, d.ry_dir);
             let fp = m.reads_uv().then(|| {
                 let (du, dv) = (s.dpdu, s.dpdv);
                 let (a00, a01, a11) = (du.dot(du), du.dot(dv), dv.dot(dv));
@@ -403,15 +401,19 @@ impl<'a> StillQuad<'a> {
                     })
                 };
                 let (dx, dy) = (solve(dpdx), solve(dpdy));
-                let off = [0, 1].map(|a| Vec4::from_array(d.map(|d| d.offset[a])));
+                let off = d.offset;
                 let shift = [0, 1].map(|a| -(dx[a] * off[0] + dy[a] * off[1]));
                 [dx, dy, shift].map(|v| v.map(|c| c.to_array()))
             });
-            QuadDiff {
+            // (Only spawned rays read a shading point's differentials.)
+            let spawn = m.may_spawn_rays().then(|| QuadSpawn {
                 dpdx: from_lanes3(dpdx),
                 dpdy: from_lanes3(dpdy),
-                fp,
-            }
+                rx_dir: from_lanes3(d.rx_dir),
+                ry_dir: from_lanes3(d.ry_dir),
+                offset: d.offset.map(|c| c.to_array()),
+            });
+            QuadDiff { fp, spawn }
         });
         StillQuad {
             m,
@@ -425,33 +427,30 @@ impl<'a> StillQuad<'a> {
         }
     }
 
-    /// The shading point of lane `k` (`rays` and `diffs` as given to [`StillQuad::new`]).
+    /// The shading point of lane `k`, whose ray has time `time`.
     #[inline(always)]
-    fn point(&self, k: usize, rays: &[Ray; 4], diffs: Option<&[RayDiff; 4]>) -> ShadingPoint<'a> {
+    fn point(&self, k: usize, time: f32) -> ShadingPoint<'a> {
         let v2 = |v: &[[f32; 4]; 2]| Vec2::new(v[0][k], v[1][k]);
         let outside = self.outside & (1 << k) != 0;
         let n_g = if outside { self.n_geom } else { -self.n_geom };
         let p = self.p[k];
-        let (fp, diff) = match (&self.diff, diffs) {
-            (Some(q), Some(d)) => (
-                q.fp.as_ref()
-                    .map_or(Footprint::POINT, |[dx, dy, shift]| Footprint {
-                        duv_dx: v2(dx),
-                        duv_dy: v2(dy),
-                        shift: v2(shift),
-                    }),
-                Some(SurfaceDiff {
-                    dpdx: q.dpdx[k],
-                    dpdy: q.dpdy[k],
-                    dndx: Vec3A::ZERO,
-                    dndy: Vec3A::ZERO,
-                    rx_dir: d[k].rx_dir,
-                    ry_dir: d[k].ry_dir,
-                    offset: d[k].offset,
-                }),
-            ),
-            _ => (Footprint::POINT, None),
-        };
+        let q = self.diff.as_ref();
+        let fp = q
+            .and_then(|q| q.fp.as_ref())
+            .map_or(Footprint::POINT, |[dx, dy, shift]| Footprint {
+                duv_dx: v2(dx),
+                duv_dy: v2(dy),
+                shift: v2(shift),
+            });
+        let diff = q.and_then(|q| q.spawn.as_ref()).map(|s| SurfaceDiff {
+            dpdx: s.dpdx[k],
+            dpdy: s.dpdy[k],
+            dndx: Vec3A::ZERO,
+            dndy: Vec3A::ZERO,
+            rx_dir: s.rx_dir[k],
+            ry_dir: s.ry_dir[k],
+            offset: v2(&s.offset),
+        });
         ShadingPoint {
             m: self.m,
             p,
@@ -462,7 +461,7 @@ impl<'a> StillQuad<'a> {
             n_s: n_g,
             wo: self.wo[k],
             outside,
-            time: rays[k].time,
+            time,
             fp,
             diff,
         }

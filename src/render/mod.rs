@@ -21,7 +21,7 @@ use crate::error::{Error, Result};
 use crate::film::{Aovs, Film};
 use crate::frame::FrameSnapshot;
 use crate::math::Ray4;
-use crate::math::{Ray, RayDiff, Vec2, Vec3, Vec3A};
+use crate::math::{Ray, RayDiff, RayDiff4, Vec2, Vec3, Vec3A};
 use crate::sampling::Sampler;
 use crate::sampling::filter::FilterSampler;
 use crate::sampling::lanes::{Lanes4, Points4, U32x4};
@@ -617,9 +617,11 @@ fn pixel_samples(
             // A whole quad on one still plane (and no first hits to record): its shading
             // points are made together.
             let quad = if lanes == 4 && !aovs {
-                let diffs = setup
-                    .differentials
-                    .map(|scale| move |k| camera_diff(snap, setup, made, k, scale));
+                let diffs = setup.differentials.map(|scale| {
+                    move |o: &[Vec4; 3], d: &[Vec4; 3]| {
+                        camera_diffs4(snap, setup, made, o, d, scale)
+                    }
+                });
                 integrator::shade_camera_quad(snap, rays, &hits, diffs, sampler, scratch)
             } else {
                 None
@@ -789,6 +791,35 @@ fn camera_rays<L: U32Lanes<Float = Vec4>>(
             },
             Some(_) => Points4::ZERO,
         },
+    }
+}
+
+/// [`camera_diff`] of all four lanes of `made`, in lanes (`o` and `d`: the rays'
+/// origins and directions per axis): a still camera's closed forms lane by lane (the
+/// same operations), else [`camera_diff`] lane by lane.
+#[inline(always)]
+fn camera_diffs4(
+    snap: &FrameSnapshot,
+    setup: &CameraSetup,
+    made: &CameraRays,
+    o: &[Vec4; 3],
+    d: &[Vec4; 3],
+    scale: f32,
+) -> RayDiff4 {
+    let step = Vec2::new(setup.inv.x * scale, setup.inv.y * scale);
+    match setup
+        .still
+        .as_ref()
+        .and_then(|c| c.differentials4(o, d, step))
+    {
+        Some([(rx_origin, rx_dir), (ry_origin, ry_dir)]) => RayDiff4 {
+            rx_origin,
+            rx_dir,
+            ry_origin,
+            ry_dir,
+            offset: [made.offset.x, made.offset.y].map(|c| c / Vec4::splat(scale)),
+        },
+        None => RayDiff4::of(&[0, 1, 2, 3].map(|k| camera_diff(snap, setup, made, k, scale))),
     }
 }
 

@@ -200,9 +200,11 @@ fn avx2_and_portable_paths_render_the_same_bytes() {
 #[test]
 fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
     use kinescope::accel::SceneHit;
-    use kinescope::math::{Ray, RayDiff, Vec2, Vec3A};
+    use kinescope::math::{Ray, RayDiff, RayDiff4, Vec2, Vec3A, Vec4};
     use kinescope::render::integrator::{Scratch, shade_camera_quad, shade_camera_ray};
     use kinescope::sampling::Sampler;
+    /// No differentials.
+    type NoDiffs = Option<fn(&[Vec4; 3], &[Vec4; 3]) -> RayDiff4>;
 
     let materials = [
         r#"diffuse: Checker(even: (0.9, 0.8, 0.7), odd: (0.1, 0.2, 0.3), size: 0.7), specular: 0.4, shininess: 40.0"#,
@@ -253,7 +255,7 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
             let found = rays.map(|r| snap.geometry.intersect(&r));
             let Some(hits) = found.iter().copied().collect::<Option<Vec<SceneHit>>>() else {
                 // A lane that misses: one by one.
-                let none: Option<fn(usize) -> RayDiff> = None;
+                let none: NoDiffs = None;
                 let sampler = |_| Sampler::for_pixel(0, 0);
                 let quad = shade_camera_quad(
                     &snap,
@@ -278,7 +280,7 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
                     &snap,
                     &rays,
                     &found,
-                    with_diffs.then_some(|k: usize| diffs[k]),
+                    with_diffs.then_some(|_: &[Vec4; 3], _: &[Vec4; 3]| RayDiff4::of(&diffs)),
                     sampler,
                     &mut together,
                 );
@@ -329,7 +331,7 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         std::array::from_fn(|k| Ray::new(Vec3A::new(k as f32 * 0.1, 2.0, 0.0), -Vec3A::Y, 0.0));
     let hits = rays.map(|r| snap.geometry.intersect(&r));
     assert!(hits.iter().all(Option::is_some));
-    let none: Option<fn(usize) -> RayDiff> = None;
+    let none: NoDiffs = None;
     let quad = shade_camera_quad(
         &snap,
         &rays,
