@@ -129,12 +129,11 @@ impl Camera {
         d: &[Vec4; 3],
         step: Vec2,
     ) -> Option<[([Vec4; 3], [Vec4; 3]); 2]> {
-        let splat3 = |v: Vec3A| v.to_array().map(Vec4::splat);
-        let (right, up) = (splat3(self.right), splat3(self.up));
+        let (right, up): ([Vec4; 3], [Vec4; 3]) = (splat3(self.right), splat3(self.up));
         match self.projection {
             Projection::Perspective => {
                 let span = Vec4::splat(2.0 * self.tan_half_fov)
-                    * crate::math::dot4(*d, splat3(self.forward));
+                    * crate::math::dot4(*d, splat3::<Vec4>(self.forward));
                 let (sx, sy) = (span * self.aspect * step.x, span * step.y);
                 Some([
                     (*o, [0, 1, 2].map(|a| d[a] + right[a] * sx)),

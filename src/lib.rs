@@ -28,6 +28,8 @@ pub mod frame;
 pub mod frames;
 pub mod geometry;
 pub mod job;
+#[cfg(test)]
+mod lane_checks;
 pub mod live;
 pub mod manifest;
 pub mod math;

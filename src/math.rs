@@ -172,21 +172,23 @@ impl<L: Wide> RayPacket<L> {
 /// the operations of glam's `transform_point3a` and `transform_vector3a` per lane.
 #[inline(always)]
 pub fn transform_lanes<L: Wide>(m: &Affine3A, o: &[L; 3], d: &[L; 3]) -> ([L; 3], [L; 3]) {
-    /// Component `c` of the matrix `axes` times `v`.
-    #[inline(always)]
-    fn apply<L: Wide>(axes: &[Vec3A; 3], v: &[L; 3], c: usize) -> L {
-        L::splat(axes[0][c]) * v[0] + L::splat(axes[1][c]) * v[1] + L::splat(axes[2][c]) * v[2]
-    }
-    let axes = [m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis];
-    let t = m.translation;
-    (
-        [
-            apply(&axes, o, 0) + L::splat(t.x),
-            apply(&axes, o, 1) + L::splat(t.y),
-            apply(&axes, o, 2) + L::splat(t.z),
-        ],
-        [apply(&axes, d, 0), apply(&axes, d, 1), apply(&axes, d, 2)],
-    )
+    (transform_points_lanes(m, o), transform_vectors_lanes(m, d))
+}
+
+/// Vectors `v` (per axis, lanes as vectors) under `m`'s matrix, with the operations of
+/// glam's `transform_vector3a` per lane.
+#[inline(always)]
+pub fn transform_vectors_lanes<L: Wide>(m: &Affine3A, v: &[L; 3]) -> [L; 3] {
+    let (x, y, z) = (m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis);
+    [0, 1, 2].map(|c| L::splat(x[c]) * v[0] + L::splat(y[c]) * v[1] + L::splat(z[c]) * v[2])
+}
+
+/// Points `p` (per axis, lanes as points) under `m`, with the operations of glam's
+/// `transform_point3a` per lane.
+#[inline(always)]
+pub fn transform_points_lanes<L: Wide>(m: &Affine3A, p: &[L; 3]) -> [L; 3] {
+    let v = transform_vectors_lanes(m, p);
+    [0, 1, 2].map(|c| v[c] + L::splat(m.translation[c]))
 }
 
 /// Four vectors in SoA form: their x, y and z components as lanes (a 4x4 transpose
@@ -231,6 +233,12 @@ pub fn from_lanes3(v: [Vec4; 3]) -> [Vec3A; 4] {
     }
     #[cfg(not(target_arch = "x86_64"))]
     std::array::from_fn(|k| Vec3A::new(v[0][k], v[1][k], v[2][k]))
+}
+
+/// The components of `v`, each in all lanes of one [`Wide`] value.
+#[inline(always)]
+pub fn splat3<L: Wide>(v: Vec3A) -> [L; 3] {
+    [L::splat(v.x), L::splat(v.y), L::splat(v.z)]
 }
 
 /// `a·b` lane by lane for three-component vectors in SoA form (lanes as rays).

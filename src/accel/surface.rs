@@ -109,9 +109,13 @@ impl Geometry {
     }
 }
 
-/// The surfaces of four rays' hits on one unmoving plane, lane by lane (lanes as rays):
-/// what [`Geometry::surface_for`] gives for each, with the same float operations in the
-/// same order per lane, so the same bits. The parts every hit shares are kept once.
+/// The surfaces of four rays' hits on one unmoving plane, lane by lane (lanes as rays),
+/// made by [`Geometry::still_plane_surfaces`]: the parts of what
+/// [`Geometry::surface_for`] gives for each that shading a plane reads, with the same
+/// float operations in the same order per lane, so the same bits (on x86-64, whose glam
+/// backend the one-ray path's operations are matched to). The parts every hit shares
+/// are kept once; the normal matrix, tangent and curvature, which a plane's shading does
+/// not read, are left out.
 #[derive(Clone, Copy, Debug)]
 pub struct Surfaces4 {
     /// The rays' origins per axis.
@@ -159,23 +163,10 @@ impl Geometry {
         }
         let o = crate::math::to_lanes3(rays.map(|r| r.origin));
         let d = crate::math::to_lanes3(rays.map(|r| r.dir));
+        // (Every lane hit: checked above.)
         let t = Vec4::from_array(hits.map(|h| h.map_or(0.0, |h| h.local.t)));
         Some(still.surfaces4(o, d, t))
     }
-}
-
-/// `m` applied to the points `p` (per axis, lanes as points), with the operations of
-/// glam's `transform_point3a` per lane.
-#[inline(always)]
-fn transform_points4(m: &Affine3A, p: &[Vec4; 3]) -> [Vec4; 3] {
-    let (x, y, z) = (m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis);
-    let t = m.translation;
-    [0, 1, 2].map(|c| {
-        Vec4::splat(x[c]) * p[0]
-            + Vec4::splat(y[c]) * p[1]
-            + Vec4::splat(z[c]) * p[2]
-            + Vec4::splat(t[c])
-    })
 }
 
 /// An unmoving plane's surface parts that are the same at every hit, computed once per
@@ -229,7 +220,7 @@ impl StillPlane {
     fn surfaces4(&self, world_o: [Vec4; 3], world_d: [Vec4; 3], t: Vec4) -> Surfaces4 {
         let (o, d) = crate::math::transform_lanes(&self.object_from_world, &world_o, &world_d);
         let p = [0, 1, 2].map(|a| o[a] + d[a] * t);
-        let n = self.n.to_array().map(Vec4::splat);
+        let n = crate::math::splat3(self.n);
         let along = crate::math::dot4(n, p);
         let p = [0, 1, 2].map(|a| p[a] - n[a] * along);
         let (tu, tv) = (self.frame.0.to_array(), self.frame.1.to_array());
@@ -237,7 +228,7 @@ impl StillPlane {
         Surfaces4 {
             o: world_o,
             d: world_d,
-            p: transform_points4(&self.world_from_object, &p),
+            p: crate::math::transform_points_lanes(&self.world_from_object, &p),
             p_object: p,
             uv,
             n_geom: self.n_geom,

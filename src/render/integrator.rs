@@ -265,7 +265,9 @@ impl<'a> ShadingPoint<'a> {
                 normal_to_world: s.normal_to_world,
             });
         }
-        let wo = -ray.dir.normalize();
+        // (`normalize`, written as the division that quads do in lanes: glam's SSE2
+        // `normalize` divides so too, its other backends multiply by the reciprocal.)
+        let wo = -(ray.dir / ray.dir.length());
         // Orient both normals towards the incoming ray; remember which side it came from.
         let outside = s.n_geom.dot(wo) >= 0.0;
         let (n_g, mut n_s) = if outside {
@@ -332,11 +334,13 @@ impl<'a> ShadingPoint<'a> {
 struct StillQuad<'a> {
     m: &'a Material,
     n_geom: Vec3A,
-    /// Per lane: the hit point and its object-space twin, the unit direction towards the
-    /// viewer, and texture coordinates.
+    /// Hit points, per lane.
     p: [Vec3A; 4],
+    /// Hit points in object space.
     p_object: [Vec3A; 4],
+    /// Unit directions towards the viewer.
     wo: [Vec3A; 4],
+    /// Texture coordinates (u and v, each per lane).
     uv: [[f32; 4]; 2],
     /// Bit `k`: ray `k` came from the normal's side.
     outside: u32,
@@ -366,8 +370,7 @@ impl<'a> StillQuad<'a> {
     /// differentials `d` when they serve.
     #[inline(always)]
     fn new(m: &'a Material, d: Option<&RayDiff4>, s: crate::accel::Surfaces4) -> StillQuad<'a> {
-        use crate::math::{dot4, from_lanes3};
-        let splat3 = |v: Vec3A| v.to_array().map(Vec4::splat);
+        use crate::math::{dot4, from_lanes3, splat3};
         let n = splat3(s.n_geom);
         // `-ray.dir.normalize()`, and which side each ray came from.
         let dir = s.d;
@@ -1188,4 +1191,76 @@ fn specular_transmission(
     let dir = spec.refracted?;
     let wt = weight * spec.kt.max_element();
     (wt >= min).then(|| (Ray::new(offset_ray_origin(sp.p, -sp.n_g), dir, sp.time), wt))
+}
+
+/// Every field of a shading point, as bits (`None` differentials as no bits).
+#[cfg(test)]
+fn point_bits(sp: &ShadingPoint) -> Vec<u32> {
+    let mut v: Vec<f32> = vec![];
+    for a in [sp.p, sp.p_out, sp.p_object, sp.n_g, sp.n_s, sp.wo] {
+        v.extend(a.to_array());
+    }
+    for a in [sp.uv, sp.fp.duv_dx, sp.fp.duv_dy, sp.fp.shift] {
+        v.extend(a.to_array());
+    }
+    v.push(sp.time);
+    if let Some(d) = &sp.diff {
+        for a in [d.dpdx, d.dpdy, d.dndx, d.dndy, d.rx_dir, d.ry_dir] {
+            v.extend(a.to_array());
+        }
+        v.extend(d.offset.to_array());
+    }
+    let mut b: Vec<u32> = v.into_iter().map(f32::to_bits).collect();
+    b.push(sp.outside as u32);
+    b.push(sp.diff.is_some() as u32);
+    b
+}
+
+/// Checks that a quad's shading points on the still plane of `snap` (its only entity, of
+/// the frame's first material, which reads uv or spawns rays) are [`ShadingPoint::new`]'s,
+/// field by field and bit for bit (the differentials spawned rays carry included; a
+/// material that spawns none keeps none, and nothing reads them then), for 200 quads of
+/// rays from both sides at their own times drawn from `next`; returns how many quads
+/// were compared (`lane_checks` calls it).
+#[cfg(test)]
+pub(crate) fn check_still_quads(snap: &FrameSnapshot, mut next: impl FnMut() -> f32) -> usize {
+    let m = &snap.materials[1];
+    assert!(m.reads_uv() || m.may_spawn_rays());
+    let mut compared = 0;
+    for _ in 0..200 {
+        let y = if next() < 0.3 { -4.0 } else { 4.0 };
+        let origin = Vec3A::new(next() * 4.0 - 2.0, y, next() * 4.0 - 2.0);
+        let rays: [Ray; 4] = std::array::from_fn(|_| {
+            let aim = Vec3A::new(next() * 4.0 - 2.0, 0.0, next() * 4.0 - 2.0);
+            Ray::new(origin, aim - origin, next())
+        });
+        let diffs: [RayDiff; 4] = std::array::from_fn(|k| RayDiff {
+            rx_origin: rays[k].origin + Vec3A::new(next() * 0.01, 0.0, 0.0),
+            rx_dir: rays[k].dir + Vec3A::new(0.004, next() * 0.001, 0.0),
+            ry_origin: rays[k].origin + Vec3A::new(0.0, 0.0, next() * 0.01),
+            ry_dir: rays[k].dir + Vec3A::new(-0.001, -0.003, 0.004 * next()),
+            offset: Vec2::new(next() - 0.5, next() - 0.5),
+        });
+        let hits = rays.map(|r| snap.geometry.intersect(&r));
+        let Some(s) = snap.geometry.still_plane_surfaces(&rays, &hits, |_| true) else {
+            continue;
+        };
+        assert_eq!(s.material, 1, "the scene's material");
+        let quad = StillQuad::new(m, Some(&RayDiff4::of(&diffs)), s);
+        for (k, (ray, hit)) in rays.iter().zip(&hits).enumerate() {
+            let Some(hit) = hit else {
+                unreachable!("a quad of hits")
+            };
+            let mut one = ShadingPoint::new(snap, ray, Some(&diffs[k]), hit);
+            let lanes = quad.point(k, ray.time);
+            if !m.may_spawn_rays() {
+                // The one-ray path keeps differentials that nothing reads.
+                assert!(lanes.diff.is_none());
+                one.diff = None;
+            }
+            assert_eq!(point_bits(&lanes), point_bits(&one), "lane {k}");
+        }
+        compared += 1;
+    }
+    compared
 }

@@ -566,7 +566,9 @@ struct Quad {
 /// Adds samples `samples` of the pixels of `quad` to their sums and finite-sample
 /// counts: their camera rays for each sample index are made together (independent
 /// arithmetic chains overlap) and traced as one packet (coherent rays share the BVH
-/// traversal); each is then shaded on its own. With `cover`, the samples whose camera
+/// traversal); each is then shaded on its own, or where all four hit one unmoving plane,
+/// with their shading points made together ([`integrator::shade_camera_quad`]). With
+/// `cover`, the samples whose camera
 /// ray hits are counted, and with `aovs` their first hits recorded. `batch` is the
 /// tile's scratch for camera rays.
 #[allow(clippy::too_many_arguments)]
@@ -636,7 +638,7 @@ fn pixel_samples(
                 continue;
             }
             for k in 0..lanes {
-                let mut sampler = sampler(k);
+                let mut lane_sampler = sampler(k);
                 let diff = match (&hits[k], setup.differentials) {
                     (Some(_), Some(scale)) => Some(camera_diff(snap, setup, made, k, scale)),
                     _ => None,
@@ -651,7 +653,7 @@ fn pixel_samples(
                             &rays[k],
                             diff,
                             hit,
-                            &mut sampler,
+                            &mut lane_sampler,
                             scratch,
                         );
                         q.aov[k].add(&first);
@@ -672,7 +674,7 @@ fn pixel_samples(
                             &rays[k],
                             diff,
                             *hit,
-                            &mut sampler,
+                            &mut lane_sampler,
                             scratch,
                         )
                     }
@@ -855,5 +857,54 @@ fn camera_diff(
         ry_origin,
         ry_dir,
         offset: made.offset.get(k) / scale,
+    }
+}
+
+/// Checks that a quad's camera differentials in lanes are each lane's [`camera_diff`],
+/// bit for bit, for the camera of `snap` (a frame with a filtered texture), over 25
+/// quads of camera samples (`lane_checks` calls it on cameras of each kind).
+#[cfg(test)]
+pub(crate) fn check_camera_diffs4(snap: &FrameSnapshot, label: &str) {
+    use crate::math::to_lanes3;
+    let bits = |d: &RayDiff4| {
+        let mut v = vec![];
+        for a in [d.rx_origin, d.rx_dir, d.ry_origin, d.ry_dir] {
+            v.extend(a.iter().flat_map(|l| l.to_array().map(f32::to_bits)));
+        }
+        v.extend(d.offset.iter().flat_map(|l| l.to_array().map(f32::to_bits)));
+        v
+    };
+    let setup = CameraSetup::new(snap, None);
+    let scale = setup.differentials.expect("a filtered texture");
+    assert_eq!(setup.still.is_some(), !snap.camera.is_moving(), "{label}");
+    let (open, shutter) = (snap.time_open, snap.time_close - snap.time_open);
+    for i in 0..25 {
+        let f = |k: usize, a: f32| ((i * 4 + k) as f32 * a).fract();
+        let points = |a: f32, b: f32| {
+            Points4::from_points(std::array::from_fn(|k| Vec2::new(f(k, a), f(k, b))))
+        };
+        let (film, lens) = (points(0.618_034, 0.414_214), points(0.732_051, 0.236_068));
+        let time = Vec4::from_array(std::array::from_fn(|k| open + f(k, 0.7) * shutter));
+        let rays: [Ray; 4] = std::array::from_fn(|k| {
+            let t = time[k];
+            snap.camera.at(t).generate_ray(film.get(k), lens.get(k), t)
+        });
+        let made = CameraRays {
+            rays,
+            packet: Ray4::new(rays.map(|r| (r.origin, r.dir, r.t_max))),
+            weights: Vec4::ONE,
+            film_x: film.x,
+            film_y: film.y,
+            lens,
+            time,
+            offset: points(0.3, 0.9),
+        };
+        let (o, d) = (
+            to_lanes3(rays.map(|r| r.origin)),
+            to_lanes3(rays.map(|r| r.dir)),
+        );
+        let lanes = camera_diffs4(snap, &setup, &made, &o, &d, scale);
+        let alone = [0, 1, 2, 3].map(|k| camera_diff(snap, &setup, &made, k, scale));
+        assert_eq!(bits(&lanes), bits(&RayDiff4::of(&alone)), "{label}");
     }
 }

@@ -195,8 +195,9 @@ fn avx2_and_portable_paths_render_the_same_bytes() {
 /// together in lanes (`shade_camera_quad`): the bits and ray counts of shading each ray
 /// alone, for planes that are turned, unevenly scaled and moved, seen from both sides,
 /// with and without differentials, under a checker (filtered), a mirror (rays spawned
-/// with differentials) and a rough mirror (random numbers drawn). A bump-mapped plane and
-/// hits on two primitives are left to the one-by-one path.
+/// with differentials, seeing a filtered ball), a rough mirror (random numbers drawn) and
+/// a checkered mirror, each ray at its own time (the ball moves). A quad with a miss, a
+/// bump-mapped plane and hits on two primitives are left to the one-by-one path.
 #[test]
 fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
     use kinescope::accel::SceneHit;
@@ -210,6 +211,7 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         r#"diffuse: Checker(even: (0.9, 0.8, 0.7), odd: (0.1, 0.2, 0.3), size: 0.7), specular: 0.4, shininess: 40.0"#,
         r#"diffuse: Rgb(0.1, 0.1, 0.1), mirror: (0.8, 0.8, 0.8)"#,
         r#"diffuse: Rgb(0.0, 0.0, 0.0), mirror: (0.9, 0.9, 0.9), roughness: 0.3"#,
+        r#"diffuse: Checker(even: (0.5, 0.5, 0.4), odd: (0.1, 0.1, 0.2), size: 0.3), mirror: (0.6, 0.6, 0.6)"#,
     ];
     let mut seed = 0x9e37_79b9u32;
     let mut next = move || {
@@ -223,13 +225,18 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         let text = crate::util::make(
             "width: 32, height: 24, samples: 1, max_depth: 3",
             "position: (0.0, 3.0, 6.0), look_at: (0.0, 0.0, 0.0)",
-            &format!(r#"(name: "floor", {material}), (name: "ball", diffuse: Rgb(0.8, 0.3, 0.2))"#),
+            // (A filtered ball, seen in the mirrors: reflected rays' differentials count.)
+            &format!(
+                r#"(name: "floor", {material}), (name: "ball", diffuse: Checker(even: (0.8, 0.3, 0.2), odd: (0.2, 0.3, 0.8), size: 0.15))"#
+            ),
             "Point(position: (-2.0, 4.0, 2.0), intensity: 60.0), Point(position: (3.0, -2.0, 1.0), intensity: 20.0)",
             r#"(name: "floor", shape: Plane(), material: "floor", transform: (translate: (0.2, -0.3, 0.1), rotate: (20.0, 30.0, -10.0), scale: (1.5, 1.0, 0.6))),
-               (name: "ball", shape: Sphere(radius: 0.6), material: "ball", transform: (translate: (0.3, 0.9, 0.2)))"#,
+               (name: "ball", shape: Sphere(radius: 0.6), material: "ball", transform: (translate: (0.3, 0.9, 0.2)), motion: (velocity: (2.0, 0.0, 1.0)))"#,
         );
         let snap = crate::util::scene(&text).snapshot(0).unwrap();
         let lights = snap.lights.len();
+        let (open, shutter) = (snap.time_open, snap.time_close - snap.time_open);
+        assert!(shutter > 0.0);
         for _ in 0..300 {
             // Four neighbouring rays from above or below the plane.
             let (below, away) = (next() < 0.3, next() < 0.1);
@@ -238,12 +245,13 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
                 if below { -4.0 } else { 4.0 },
                 next() * 4.0 - 2.0,
             );
-            let aim = Vec3A::new(next() * 6.0 - 3.0, 0.0, next() * 6.0 - 3.0);
+            let aim = Vec3A::new(next() * 4.0 - 2.0, 0.0, next() * 4.0 - 2.0);
             let rays: [Ray; 4] = std::array::from_fn(|k| {
                 let d = aim + Vec3A::new(k as f32 * 0.01, 0.0, next() * 0.01) - origin;
                 // Sometimes one ray looks away (and misses).
                 let d = if away && k == 3 { -d } else { d };
-                Ray::new(origin, d, 0.0)
+                // (Each its own time: the ball moves, and so do its shadows.)
+                Ray::new(origin, d, open + next() * shutter)
             });
             let diffs: [RayDiff; 4] = std::array::from_fn(|k| RayDiff {
                 rx_origin: rays[k].origin + Vec3A::new(next() * 0.01, 0.0, 0.0),
@@ -318,6 +326,29 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         "{quads} quads compared, {misses} with a miss"
     );
 
+    // Whether a quad is left to the one-by-one path.
+    let left_one_by_one = |snap: &kinescope::FrameSnapshot, rays: &[Ray; 4], hits: &_| {
+        let none: NoDiffs = None;
+        let sampler = |_| Sampler::for_pixel(1, 0);
+        shade_camera_quad(snap, rays, hits, none, sampler, &mut Scratch::new(1)).is_none()
+    };
+
+    // Two lanes on the ball, two on the floor: one by one.
+    let text = crate::util::make(
+        "width: 8, height: 8, samples: 1",
+        "position: (0.0, 3.0, 6.0), look_at: (0.0, 0.0, 0.0)",
+        r#"(name: "floor", diffuse: Rgb(0.5, 0.5, 0.5))"#,
+        "Point(position: (0.0, 4.0, 0.0), intensity: 10.0)",
+        r#"(name: "floor", shape: Plane(), material: "floor"), (name: "ball", shape: Sphere(radius: 0.5), material: "floor", transform: (translate: (0.0, 1.0, 0.0)))"#,
+    );
+    let snap = crate::util::scene(&text).snapshot(0).unwrap();
+    let o = Vec3A::new(0.0, 4.0, 0.0);
+    let rays = [0.0, 0.1, 2.0, 2.1].map(|x| Ray::new(o, Vec3A::new(x, -1.0, 0.0), 0.0));
+    let hits = rays.map(|r| snap.geometry.intersect(&r));
+    let objects = hits.map(|h| snap.geometry.object(h.unwrap().prim));
+    assert_eq!(objects, [2, 2, 1, 1]);
+    assert!(left_one_by_one(&snap, &rays, &hits));
+
     // Bump mapping is left to the one-by-one path.
     let text = crate::util::make(
         "width: 8, height: 8, samples: 1",
@@ -331,14 +362,5 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         std::array::from_fn(|k| Ray::new(Vec3A::new(k as f32 * 0.1, 2.0, 0.0), -Vec3A::Y, 0.0));
     let hits = rays.map(|r| snap.geometry.intersect(&r));
     assert!(hits.iter().all(Option::is_some));
-    let none: NoDiffs = None;
-    let quad = shade_camera_quad(
-        &snap,
-        &rays,
-        &hits,
-        none,
-        |_| Sampler::for_pixel(1, 0),
-        &mut Scratch::new(1),
-    );
-    assert!(quad.is_none());
+    assert!(left_one_by_one(&snap, &rays, &hits));
 }
