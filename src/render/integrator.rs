@@ -72,8 +72,9 @@ pub fn shade_camera_ray(
 /// Radiance along the four camera rays `rays` of a quad whose nearest hits `hits` lie on
 /// one unmoving plane: [`shade_camera_ray`] lane by lane, the same bits, with the four
 /// shading points made together in SIMD lanes (a floor fills most quads of a typical
-/// frame). `diffs` makes each lane's ray differentials (only called when they are used),
-/// `samplers` gives each lane's sampler. `None`, having done nothing, where the hits are
+/// frame). `diffs` makes the four rays' differentials in lanes from their origins and
+/// directions per axis (called only when they are used); `samplers` gives each lane's
+/// sampler. `None`, having done nothing, where the hits are
 /// not on one still plane or its material is bump mapped: shade them one by one.
 #[inline]
 pub fn shade_camera_quad(
@@ -329,8 +330,8 @@ impl<'a> ShadingPoint<'a> {
 
 /// The shading points of four rays whose hits lie on one unmoving plane (a material
 /// without bump mapping), made lane by lane with the same float operations in the same
-/// order as [`ShadingPoint::new`] (the same bits): `surface_diff` and `footprint` in
-/// lanes. On a plane the shading normal is the geometric one, and it does not turn.
+/// order as [`ShadingPoint::new`] (the same bits on x86-64): `surface_diff` and
+/// `footprint` in lanes. On a plane the shading normal is the geometric one, and it does not turn.
 struct StillQuad<'a> {
     m: &'a Material,
     n_geom: Vec3A,
@@ -372,7 +373,7 @@ impl<'a> StillQuad<'a> {
     fn new(m: &'a Material, d: Option<&RayDiff4>, s: crate::accel::Surfaces4) -> StillQuad<'a> {
         use crate::math::{dot4, from_lanes3, splat3};
         let n = splat3(s.n_geom);
-        // `-ray.dir.normalize()`, and which side each ray came from.
+        // `-(ray.dir / ray.dir.length())`, and which side each ray came from.
         let dir = s.d;
         let len = dot4(dir, dir).sqrt();
         let wo = [0, 1, 2].map(|a| -(dir[a] / len));

@@ -566,11 +566,10 @@ struct Quad {
 /// Adds samples `samples` of the pixels of `quad` to their sums and finite-sample
 /// counts: their camera rays for each sample index are made together (independent
 /// arithmetic chains overlap) and traced as one packet (coherent rays share the BVH
-/// traversal); each is then shaded on its own, or where all four hit one unmoving plane,
-/// with their shading points made together ([`integrator::shade_camera_quad`]). With
-/// `cover`, the samples whose camera
-/// ray hits are counted, and with `aovs` their first hits recorded. `batch` is the
-/// tile's scratch for camera rays.
+/// traversal); each is then shaded on its own, or, where all four hit one unmoving
+/// plane, with their shading points made together ([`integrator::shade_camera_quad`]).
+/// With `cover`, the samples whose camera ray hits are counted, and with `aovs` their
+/// first hits recorded. `batch` is the tile's scratch for camera rays.
 #[allow(clippy::too_many_arguments)]
 fn pixel_samples(
     snap: &FrameSnapshot,
