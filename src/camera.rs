@@ -507,23 +507,22 @@ impl CameraSetup {
 mod tests {
     use super::*;
 
-    /// The closed-form differentials point where the neighbouring pixels' rays do.
-    #[test]
-    fn differentials_match_the_neighbouring_rays() {
-        let mut lens = Camera::look_at(
-            Vec3A::new(0.3, 1.0, 4.0),
-            Vec3A::new(0.0, 0.2, 0.0),
-            Vec3A::Y,
-            40.0,
-            1.5,
-        );
-        let pinhole = lens;
+    /// A pinhole, a thin-lens and an orthographic camera looking from one place at `target`.
+    fn cameras(target: Vec3A) -> [Camera; 3] {
+        let pinhole = Camera::look_at(Vec3A::new(0.3, 1.0, 4.0), target, Vec3A::Y, 40.0, 1.5);
+        let mut lens = pinhole;
         lens.aperture = 0.2;
         lens.focus_distance = 3.0;
         let mut ortho = pinhole;
         ortho.projection = Projection::Orthographic { height: 3.0 };
+        [pinhole, lens, ortho]
+    }
+
+    /// The closed-form differentials point where the neighbouring pixels' rays do.
+    #[test]
+    fn differentials_match_the_neighbouring_rays() {
         let step = Vec2::new(1.0 / 640.0, 1.0 / 480.0);
-        for cam in [pinhole, lens, ortho] {
+        for cam in cameras(Vec3A::new(0.0, 0.2, 0.0)) {
             for (film, u) in [
                 (Vec2::new(0.5, 0.5), Vec2::new(0.5, 0.5)),
                 (Vec2::new(0.1, 0.8), Vec2::new(0.9, 0.2)),
@@ -549,21 +548,10 @@ mod tests {
     /// has none in lanes.
     #[test]
     fn differentials_in_lanes_are_the_rays_ones_bit_for_bit() {
-        let mut lens = Camera::look_at(
-            Vec3A::new(0.3, 1.0, 4.0),
-            Vec3A::new(-0.2, 0.2, 0.1),
-            Vec3A::Y,
-            40.0,
-            1.5,
-        );
-        let pinhole = lens;
-        lens.aperture = 0.2;
-        lens.focus_distance = 3.0;
-        let mut ortho = pinhole;
-        ortho.projection = Projection::Orthographic { height: 3.0 };
         let step = Vec2::new(0.7 / 640.0, 0.7 / 480.0);
         let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
-        for cam in [pinhole, lens, ortho] {
+        let [pinhole, ..] = cameras(Vec3A::new(-0.2, 0.2, 0.1));
+        for cam in cameras(Vec3A::new(-0.2, 0.2, 0.1)) {
             for i in 0..50 {
                 let at = |k: usize| {
                     let f = (i * 4 + k) as f32;

@@ -44,13 +44,8 @@ fn camera_differentials_in_lanes_are_each_rays() {
 /// bit for bit, for a filtered checker, a mirror and a checkered mirror.
 #[test]
 fn still_quads_make_the_shading_points_of_their_rays() {
-    let mut seed = 0x1234_5678u32;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 17;
-        seed ^= seed << 5;
-        seed as f32 / u32::MAX as f32
-    };
+    let mut rng = fastrand::Rng::with_seed(0x1234_5678);
+    let mut next = move || rng.f32();
     for material in [
         format!("{CHECKER}, mirror: (0.5, 0.5, 0.5)"),
         CHECKER.to_string(),

@@ -732,18 +732,9 @@ mod tests {
     use std::mem;
     use std::time::Instant;
 
-    /// A small xorshift generator: reproducible inputs without a dependency.
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> f32 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 40) as f32 / (1u64 << 24) as f32
-        }
-        fn point(&mut self, scale: f32) -> Vec3A {
-            Vec3A::new(self.next(), self.next(), self.next()) * scale
-        }
+    /// A point with coordinates drawn from `[0, scale)`.
+    fn point(rng: &mut fastrand::Rng, scale: f32) -> Vec3A {
+        Vec3A::new(rng.f32(), rng.f32(), rng.f32()) * scale
     }
 
     fn triangle_box(a: Vec3A, b: Vec3A, c: Vec3A) -> Aabb {
@@ -753,14 +744,14 @@ mod tests {
     /// Random small triangles in a cube, random boxes of mixed sizes, and a tessellated
     /// sphere (shared edges, many equal-sized neighbours): the inputs obvhs is made for.
     fn ordinary_inputs() -> Vec<Vec<Aabb>> {
-        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut rng = fastrand::Rng::with_seed(0x9e37_79b9_7f4a_7c15);
         let mut out = Vec::new();
         for n in [2, 3, 17, 200, 3_000, 40_000] {
             out.push(
                 (0..n)
                     .map(|_| {
-                        let a = rng.point(10.0);
-                        triangle_box(a, a + rng.point(0.3), a + rng.point(0.3))
+                        let a = point(&mut rng, 10.0);
+                        triangle_box(a, a + point(&mut rng, 0.3), a + point(&mut rng, 0.3))
                     })
                     .collect(),
             );
@@ -768,9 +759,9 @@ mod tests {
         out.push(
             (0..5_000)
                 .map(|_| {
-                    let a = rng.point(100.0);
-                    let size = rng.next().powi(4) * 20.0;
-                    Aabb::new(a, a + rng.point(size))
+                    let a = point(&mut rng, 100.0);
+                    let size = rng.f32().powi(4) * 20.0;
+                    Aabb::new(a, a + point(&mut rng, size))
                 })
                 .collect(),
         );
@@ -910,11 +901,11 @@ mod tests {
     /// threads: a mesh's parameters over 150,000 small triangles.
     #[test]
     fn large_builds_on_two_threads_get_obvhs_s_tree() {
-        let mut rng = Rng(0x51_7cc1_b727_220a);
+        let mut rng = fastrand::Rng::with_seed(0x51_7cc1_b727_220a);
         let aabbs: Vec<Aabb> = (0..150_000)
             .map(|_| {
-                let a = rng.point(100.0);
-                triangle_box(a, a + rng.point(1.0), a + rng.point(1.0))
+                let a = point(&mut rng, 100.0);
+                triangle_box(a, a + point(&mut rng, 1.0), a + point(&mut rng, 1.0))
             })
             .collect();
         let pool = rayon::ThreadPoolBuilder::new()
@@ -1018,11 +1009,11 @@ mod tests {
             }
             assert!(chunked_passes > 0);
         }
-        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let mut rng = fastrand::Rng::with_seed(0x2545_f491_4f6c_dd1d);
         let random: Vec<Aabb> = (0..3000)
             .map(|_| {
-                let a = rng.point(100.0);
-                Aabb::new(a, a + rng.point(4.0))
+                let a = point(&mut rng, 100.0);
+                Aabb::new(a, a + point(&mut rng, 4.0))
             })
             .collect();
         for aabbs in ordinary_inputs()
@@ -1103,11 +1094,11 @@ mod tests {
         check_build(&vec![b; 100_000], BvhBuildParams::very_fast_build(), 2.0);
         check_build(&vec![b; 300_000], BvhBuildParams::medium_build(), 4.0);
         // An ordinary scene with a clump of coincident copies in it.
-        let mut rng = Rng(3);
+        let mut rng = fastrand::Rng::with_seed(3);
         let mut mixed: Vec<Aabb> = (0..50_000)
             .map(|_| {
-                let a = rng.point(100.0);
-                Aabb::new(a, a + rng.point(1.0))
+                let a = point(&mut rng, 100.0);
+                Aabb::new(a, a + point(&mut rng, 1.0))
             })
             .collect();
         mixed.extend(std::iter::repeat_n(b, 50_000));
@@ -1288,12 +1279,12 @@ mod tests {
     /// The last resort: pairing alone gives a balanced binary tree over the Morton order.
     #[test]
     fn pairing_alone_is_balanced() {
-        let mut rng = Rng(7);
+        let mut rng = fastrand::Rng::with_seed(7);
         for n in [1, 2, 5, 1_000, 4_097] {
             let aabbs: Vec<Aabb> = (0..n)
                 .map(|_| {
-                    let a = rng.point(1.0);
-                    Aabb::new(a, a + rng.point(0.1))
+                    let a = point(&mut rng, 1.0);
+                    Aabb::new(a, a + point(&mut rng, 0.1))
                 })
                 .collect();
             let (bvh, _) = ploc::<14>(&aabbs, &BvhBuildParams::medium_build(), true);

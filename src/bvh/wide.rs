@@ -1230,20 +1230,15 @@ mod tests {
         [single, packet]
     }
 
-    /// A xorshift stream of numbers in [-10, 10).
-    fn xorshift(seed: u32) -> impl FnMut() -> f32 {
-        let mut x = seed;
-        move || {
-            x ^= x << 13;
-            x ^= x >> 17;
-            x ^= x << 5;
-            (x >> 8) as f32 / (1u32 << 24) as f32 * 20.0 - 10.0
-        }
+    /// A reproducible stream of numbers in [-10, 10).
+    fn stream(seed: u32) -> impl FnMut() -> f32 {
+        let mut rng = fastrand::Rng::with_seed(seed.into());
+        move || rng.f32() * 20.0 - 10.0
     }
 
     /// Random small boxes in a 20-unit cube.
     fn random_boxes(n: usize, seed: u32) -> Vec<Aabb> {
-        let mut next = xorshift(seed);
+        let mut next = stream(seed);
         (0..n)
             .map(|_| {
                 let c = Vec3A::new(next(), next(), next());
@@ -1381,7 +1376,7 @@ mod tests {
             |i| Vec3A::new((i % 7) as f32 * 0.03, -0.02, (i % 3) as f32 * 0.05),
             1.5,
         );
-        let mut next = xorshift(0x1234_5677);
+        let mut next = stream(0x1234_5677);
         for fold in [1, 3] {
             let built = tree(&boxes, fold);
             let mut prims = built.prims.clone();

@@ -893,13 +893,8 @@ mod tests {
         }
         let data = crate::geometry::generate::icosphere(4);
         let mesh = Mesh::new(data.positions, data.normals, data.uvs, data.triangles).unwrap();
-        let mut state = 0x2545_f491u32;
-        let mut unit = move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state as f32 / u32::MAX as f32
-        };
+        let mut rng = fastrand::Rng::with_seed(0x2545_f491);
+        let mut unit = move || rng.f32();
         for (lanes, (hits, blocked)) in [
             (4, check::<Vec4>(&mesh, &mut unit)),
             (8, check::<Pair>(&mesh, &mut unit)),

@@ -6,25 +6,7 @@ use kinescope::geometry::{LocalHit, aabox, plane, sphere, triangle};
 use kinescope::math::{Ray, Vec3A};
 use kinescope::motion::Placement;
 
-use crate::util::scene;
-
-/// A small deterministic generator (xorshift*).
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
-    }
-    pub fn next_f32(&mut self) -> f32 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        ((self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32) / (1u64 << 24) as f32
-    }
-    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.next_f32()
-    }
-}
+use crate::util::{Range, scene};
 
 /// The nearest hit of `r` found by testing every primitive with its shape's own kernel
 /// over the ray's whole range (the reference every accelerated path must match exactly):
@@ -94,7 +76,7 @@ pub fn brute_force(geom: &Geometry, r: &Ray) -> Option<SceneHit> {
 
 /// A random scene of `n` entities of every bounded kind, some moving and spinning.
 pub fn random_scene(n: usize, seed: u64) -> String {
-    let mut r = Rng::new(seed);
+    let mut r = fastrand::Rng::with_seed(seed);
     let mut e = String::new();
     for i in 0..n {
         let shape = match i % 4 {
@@ -159,7 +141,7 @@ fn bvh_matches_brute_force_on_a_random_moving_scene() {
         assert_eq!(leaf.index(), next[leaf.kind() as usize]);
         next[leaf.kind() as usize] += 1;
     }
-    let mut r = Rng::new(2);
+    let mut r = fastrand::Rng::with_seed(2);
     let (mut hits, mut occluded) = (0, 0);
     for _ in 0..4000 {
         let origin = Vec3A::new(r.range(-12., 12.), r.range(-12., 12.), r.range(-12., 12.));
@@ -352,7 +334,7 @@ fn keyframe_tracks_interpolate_and_their_swept_bounds_contain_the_path() {
 #[test]
 fn bvh_matches_brute_force_with_keyframed_entities() {
     let mut e = String::new();
-    let mut r = Rng::new(7);
+    let mut r = fastrand::Rng::with_seed(7);
     for i in 0..120 {
         e += &format!(
             "(name: \"k{i}\", shape: Box(min: (-0.6, -0.1, -0.1), max: (0.6, 0.1, 0.1)), motion: (translate: (keys: [(time: 0, value: ({}, {}, {})), (time: 0.5, value: ({}, {}, {})), (time: 1, value: ({}, {}, {}))], interpolation: Smooth), rotate: (keys: [(time: 0, value: (0, 0, 0)), (time: 1, value: ({}, {}, {}))]))),\n",
@@ -426,7 +408,7 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
     let mut s = scene(&random_scene(60, 7));
     let snap = s.snapshot(2).unwrap();
     let geom = &snap.geometry;
-    let mut r = Rng::new(9);
+    let mut r = fastrand::Rng::with_seed(9);
     let (mut empty, mut some, mut rays, mut blocked) = (0, 0, 0, 0);
     for k in 0..600 {
         let mut apex = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
@@ -485,7 +467,7 @@ fn shadow_beams_agree_with_per_ray_occlusion() {
         }
         let mut answers = Vec::new();
         for _ in 0..16 {
-            let ls = light.sample(apex, Vec2::new(r.next_f32(), r.next_f32()));
+            let ls = light.sample(apex, Vec2::new(r.f32(), r.f32()));
             if ls.irradiance.max_element() <= 0.0 {
                 continue;
             }
@@ -556,7 +538,7 @@ fn beams_skip_the_lights_own_surface() {
 /// occlusion alike, and rays aimed at the bounds' edges do not slip through.
 #[test]
 fn small_frames_without_a_top_level_bvh_match_brute_force() {
-    let mut r = Rng::new(11);
+    let mut r = fastrand::Rng::with_seed(11);
     let (mut hits, mut blocked) = (0, 0);
     for n in 1..=kinescope::accel::FLAT {
         let mut s = scene(&random_scene(n, 20 + n as u64));
@@ -653,7 +635,7 @@ fn packets_match_single_rays() {
             tri.join(",")
         )
     };
-    let mut r = Rng::new(31);
+    let mut r = fastrand::Rng::with_seed(31);
     // A fifth of the entities (of every kind) and the ground glass: shadow rays pass
     // them (filtered, not blocked). The same scene opaque, with the same rays, blocks more.
     let opaque = random_scene(200, 5);
@@ -681,7 +663,7 @@ fn packets_match_single_rays() {
     for (scene_i, text) in texts.iter().enumerate() {
         // The last two scenes see the same rays.
         if scene_i >= 3 {
-            r = Rng::new(32);
+            r = fastrand::Rng::with_seed(32);
         }
         let mut s = scene(text);
         let snap = s.snapshot(1).unwrap();

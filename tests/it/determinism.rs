@@ -213,13 +213,8 @@ fn quads_on_a_still_plane_shade_as_their_rays_one_by_one() {
         r#"diffuse: Rgb(0.0, 0.0, 0.0), mirror: (0.9, 0.9, 0.9), roughness: 0.3"#,
         r#"diffuse: Checker(even: (0.5, 0.5, 0.4), odd: (0.1, 0.1, 0.2), size: 0.3), mirror: (0.6, 0.6, 0.6)"#,
     ];
-    let mut seed = 0x9e37_79b9u32;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 17;
-        seed ^= seed << 5;
-        seed as f32 / u32::MAX as f32
-    };
+    let mut rng = fastrand::Rng::with_seed(0x9e37_79b9);
+    let mut next = move || rng.f32();
     let (mut quads, mut misses) = (0, 0);
     for (mi, material) in materials.iter().enumerate() {
         let text = crate::util::make(

@@ -3,7 +3,7 @@
 
 use kinescope::math::{Quat, Vec3, Vec3A};
 
-use crate::util::{load_error, scene, sphere_of};
+use crate::util::{Range, load_error, scene, sphere_of};
 
 /// A scene of `entities` with a shutter over the whole frame at 1 fps.
 fn with(entities: &str) -> String {
@@ -76,7 +76,7 @@ fn parents_may_come_after_their_children() {
 
 #[test]
 fn swept_bounds_of_composed_motion_hold_every_sampled_pose() {
-    let mut rng = crate::accel::Rng::new(7);
+    let mut rng = fastrand::Rng::with_seed(7);
     for case in 0..40 {
         let mut v = |s: f32| {
             format!(

@@ -6,6 +6,8 @@ use kinescope::math::{Quat, Ray, Vec3, Vec3A};
 use kinescope::motion::Placement;
 use kinescope::transform::Transform;
 
+use crate::util::Range;
+
 const INF: f32 = f32::INFINITY;
 
 fn v(x: f32, y: f32, z: f32) -> Vec3A {
@@ -324,22 +326,6 @@ fn placed_planes_hit_where_their_transform_puts_them() {
     assert!(packet[..3].iter().all(|h| h.is_some()) && packet[3].is_none());
 }
 
-/// A small deterministic generator (xorshift64*), so the mesh test needs no RNG crate.
-struct Xorshift(u64);
-
-impl Xorshift {
-    fn unit(&mut self) -> f32 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.unit()
-    }
-}
-
 /// A mesh's four-wide BVH, its triangle blocks and its packets find what testing every
 /// triangle finds: the same nearest distance to the bit (with a triangle at that
 /// distance), an occluder exactly when something is hit, and every crossing once. The
@@ -348,7 +334,7 @@ impl Xorshift {
 /// the grid's plane and rays through its vertices.
 #[test]
 fn a_mesh_bvh_finds_what_testing_every_triangle_finds() {
-    let mut rng = Xorshift(0x9E37_79B9_7F4A_7C15);
+    let mut rng = fastrand::Rng::with_seed(0x9E37_79B9_7F4A_7C15);
     let mut positions = Vec::new();
     let mut triangles = Vec::new();
     // A 12 x 12 grid of quads in z = 0 over [-3, 3]².

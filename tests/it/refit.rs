@@ -12,8 +12,8 @@ use kinescope::math::{Aabb, Ray, Vec3A};
 use kinescope::motion::Placement;
 use kinescope::transform::Transform;
 
-use crate::accel::{Rng, brute_force};
-use crate::util::scene;
+use crate::accel::brute_force;
+use crate::util::{Range, scene};
 
 /// A sphere of `radius` at `at` with `material`, numbered `object`.
 fn ball(at: Vec3A, radius: f32, material: u32, object: u32) -> (Instance, Aabb) {
@@ -43,9 +43,9 @@ fn build(balls: &[(Instance, Aabb)], order: &[usize]) -> Geometry {
 /// Entry orders of `n` balls: as listed, reversed, and shuffled.
 fn orders(n: usize) -> Vec<Vec<usize>> {
     let mut shuffled: Vec<usize> = (0..n).collect();
-    let mut r = Rng::new(5);
+    let mut r = fastrand::Rng::with_seed(5);
     for i in (1..n).rev() {
-        shuffled.swap(i, (r.next_f32() * (i + 1) as f32) as usize % (i + 1));
+        shuffled.swap(i, (r.f32() * (i + 1) as f32) as usize % (i + 1));
     }
     vec![(0..n).collect(), (0..n).rev().collect(), shuffled]
 }
@@ -60,7 +60,7 @@ fn exact_ties_go_to_the_earlier_object_whatever_the_tree() {
         balls.push(ball(at, 1.0, 1, 2 * k + 1));
         balls.push(ball(at, 1.0, 2, 2 * k + 2));
     }
-    let mut r = Rng::new(3);
+    let mut r = fastrand::Rng::with_seed(3);
     let rays: Vec<Ray> = (0..400)
         .map(|_| {
             let target = Vec3A::new(r.range(-1.0, 10.0), r.range(-1.0, 7.0), r.range(-1.0, 1.0));
@@ -147,7 +147,7 @@ fn kept_bits(mut g: Geometry, rays: &[Ray]) -> Vec<[u32; 3]> {
 
 /// Shadow rays up the column of [`column`].
 fn up_the_column() -> Vec<Ray> {
-    let mut r = Rng::new(9);
+    let mut r = fastrand::Rng::with_seed(9);
     (0..60)
         .map(|_| {
             let origin = Vec3A::new(r.range(-0.3, 0.3), -5.0, r.range(-0.3, 0.3));
@@ -225,7 +225,7 @@ fn few_filtered_shadows_multiply_the_same_in_any_entry_order() {
 
 /// Moving balls: at time `t`, ball `k` has moved along its own direction.
 fn drifting(n: u32, t: f32, spread: f32) -> Vec<(Instance, Aabb)> {
-    let mut r = Rng::new(17);
+    let mut r = fastrand::Rng::with_seed(17);
     (0..n)
         .map(|k| {
             let home = Vec3A::new(r.range(-10., 10.), r.range(-10., 10.), r.range(-10., 10.));
@@ -279,7 +279,7 @@ fn a_refitted_tree_finds_what_a_new_tree_finds() {
         }
     }
     assert_eq!(covered, n);
-    let mut r = Rng::new(4);
+    let mut r = fastrand::Rng::with_seed(4);
     let mut hits = 0;
     for i in 0..2000 {
         let origin = Vec3A::new(r.range(-30., 30.), r.range(-30., 30.), r.range(-30., 30.));
@@ -331,7 +331,7 @@ fn a_tree_that_drifts_too_far_is_rebuilt() {
 /// mirror floor.
 fn field() -> String {
     let mut e = String::new();
-    let mut r = Rng::new(23);
+    let mut r = fastrand::Rng::with_seed(23);
     for k in 0..40 {
         let (x, y, z) = (r.range(-6., 6.), r.range(0.5, 5.), r.range(-6., 2.));
         let v = (r.range(-2., 2.), r.range(-1., 1.), r.range(-2., 2.));
@@ -466,7 +466,7 @@ fn a_small_frames_shadow_rays_keep_what_occlusion_and_filtering_say() {
     use kinescope::motion::Motion;
     let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
     for (n, plane) in [(6u32, false), (FLAT as u32, false), (5, true), (12, false)] {
-        let mut r = Rng::new(21 + n as u64);
+        let mut r = fastrand::Rng::with_seed(21 + n as u64);
         let mut balls: Vec<(Instance, Aabb)> = (0..n - 1)
             .map(|k| {
                 let at = Vec3A::new(r.range(-3.0, 3.0), r.range(-3.0, 3.0), r.range(-3.0, 3.0));

@@ -82,3 +82,15 @@ pub fn sphere_of(snap: &kinescope::FrameSnapshot, object: u32) -> &kinescope::mo
         .expect("the sphere")
         .placement
 }
+
+/// A number drawn uniformly from `[lo, hi)`: the one thing tests want of `fastrand` that it
+/// lacks for floats.
+pub trait Range {
+    fn range(&mut self, lo: f32, hi: f32) -> f32;
+}
+
+impl Range for fastrand::Rng {
+    fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.f32()
+    }
+}
