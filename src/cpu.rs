@@ -28,13 +28,15 @@
 //!   and `detect` reports AVX2 only where SSE4.1 and SSSE3 are there too.
 //!
 //! Code that those five functions instantiate must not hold an `Avx` (or `U32x4Avx2`)
-//! operation in a closure bound with `let`: such a closure is compiled without AVX, so
-//! the intrinsics in it may stay calls (unless the closure happens to be inlined
-//! first), and the spills around them cost far more than their instruction count shows
-//! (one in the small-frame packet test slowed eight-ray packets by about a fifth). Use
-//! a nested `#[inline(always)]` function, a `match`, or a closure passed straight as an
-//! argument with `#[inline(always)]` on it. `benches/peers/embree/run.sh` checks the
-//! release binary for out-of-line AVX, SSE4.1 and SSSE3 intrinsics.
+//! operation in a closure bound with `let`, nor in one given to arrays' `map` (which is
+//! not always inlined): such a closure is compiled without AVX, so the intrinsics in it
+//! may stay calls (unless the closure happens to be inlined first), and the spills
+//! around them cost far more than their instruction count shows (one in the
+//! small-frame packet test slowed eight-ray packets by about a fifth; `map` over a
+//! packet's axes, a third). Use a nested `#[inline(always)]` function, a `match`,
+//! [`crate::math::map3`], or a closure passed straight as an argument with
+//! `#[inline(always)]` on it. CI (`.ci/check-intrinsics`) fails a release binary that
+//! holds out-of-line AVX, SSE4.1 or SSSE3 intrinsics.
 //!
 //! Every operation is the exact IEEE operation the four-lane code does per lane (no
 //! fused multiply-adds), so the AVX2 packets, the portable packets of four and single

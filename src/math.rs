@@ -111,13 +111,13 @@ impl<L: Wide> RayPacket<L> {
     #[inline(always)]
     pub fn of(rays: &[Ray]) -> RayPacket<L> {
         debug_assert_eq!(rays.len(), L::LANES);
-        let o = [0, 1, 2].map(|a| L::gather(|k| rays[k].origin[a]));
+        let o = map3([0, 1, 2], |a| L::gather(|k| rays[k].origin[a]));
         // +0.0 for -0.0, as for single rays (see `math::bvh_ray`).
-        let d = [0, 1, 2].map(|a| L::gather(|k| rays[k].dir[a] + 0.0));
+        let d = map3([0, 1, 2], |a| L::gather(|k| rays[k].dir[a] + 0.0));
         RayPacket {
             o,
             d,
-            inv: d.map(|d| L::splat(1.0) / d),
+            inv: map3(d, |d| L::splat(1.0) / d),
             t: L::gather(|k| rays[k].t_max),
         }
     }
@@ -175,12 +175,23 @@ pub fn transform_lanes<L: Wide>(m: &Affine3A, o: &[L; 3], d: &[L; 3]) -> ([L; 3]
     (transform_points_lanes(m, o), transform_vectors_lanes(m, d))
 }
 
+/// `a.map(f)` for three elements, always inlined. Lane code generic over
+/// [`Wide`] uses it instead of arrays' `map`, which the compiler does not always inline:
+/// a closure left out of line cannot inline the AVX intrinsics of `crate::cpu`'s lanes,
+/// and each of their operations becomes a call.
+#[inline(always)]
+pub fn map3<T, U>([x, y, z]: [T; 3], mut f: impl FnMut(T) -> U) -> [U; 3] {
+    [f(x), f(y), f(z)]
+}
+
 /// Vectors `v` (per axis, lanes as vectors) under `m`'s matrix, with the operations of
 /// glam's `transform_vector3a` per lane.
 #[inline(always)]
 pub fn transform_vectors_lanes<L: Wide>(m: &Affine3A, v: &[L; 3]) -> [L; 3] {
     let (x, y, z) = (m.matrix3.x_axis, m.matrix3.y_axis, m.matrix3.z_axis);
-    [0, 1, 2].map(|c| L::splat(x[c]) * v[0] + L::splat(y[c]) * v[1] + L::splat(z[c]) * v[2])
+    map3([0, 1, 2], |c| {
+        L::splat(x[c]) * v[0] + L::splat(y[c]) * v[1] + L::splat(z[c]) * v[2]
+    })
 }
 
 /// Points `p` (per axis, lanes as points) under `m`, with the operations of glam's
@@ -188,7 +199,7 @@ pub fn transform_vectors_lanes<L: Wide>(m: &Affine3A, v: &[L; 3]) -> [L; 3] {
 #[inline(always)]
 pub fn transform_points_lanes<L: Wide>(m: &Affine3A, p: &[L; 3]) -> [L; 3] {
     let v = transform_vectors_lanes(m, p);
-    [0, 1, 2].map(|c| v[c] + L::splat(m.translation[c]))
+    map3([0, 1, 2], |c| v[c] + L::splat(m.translation[c]))
 }
 
 /// Four vectors in SoA form: their x, y and z components as lanes (a 4x4 transpose

@@ -9,7 +9,7 @@
 
 use super::{Best, Placed, to_object};
 use crate::geometry::Mesh;
-use crate::math::{Ray, RayPacket, Vec3A, transform_lanes};
+use crate::math::{Ray, RayPacket, Vec3A, map3, transform_lanes};
 use crate::motion::Placement;
 use crate::simd::Wide;
 
@@ -68,7 +68,7 @@ fn to_mesh<L: Wide>(
         Placement::Static {
             object_from_world, ..
         } => {
-            let d = [0, 1, 2].map(|a| L::gather(|k| rays[k].dir[a]));
+            let d = map3([0, 1, 2], |a| L::gather(|k| rays[k].dir[a]));
             transform_lanes(object_from_world, &w.o, &d)
         }
         _ => {
@@ -77,17 +77,17 @@ fn to_mesh<L: Wide>(
                 obj[k] = to_object(&p.placement, &rays[k]);
             }
             (
-                [0, 1, 2].map(|a| L::gather(|k| obj[k].0[a])),
-                [0, 1, 2].map(|a| L::gather(|k| obj[k].1[a])),
+                map3([0, 1, 2], |a| L::gather(|k| obj[k].0[a])),
+                map3([0, 1, 2], |a| L::gather(|k| obj[k].1[a])),
             )
         }
     };
     // (+0.0 for -0.0 in the walk, as for single rays; the hit record takes `d` as is.)
-    let walk_d = d.map(|d| d + L::splat(0.0));
+    let walk_d = map3(d, |d| d + L::splat(0.0));
     let local = RayPacket {
         o,
         d: walk_d,
-        inv: walk_d.map(|d| L::splat(1.0) / d),
+        inv: map3(walk_d, |d| L::splat(1.0) / d),
         t: L::select(lanes, w.t, L::splat(-1.0)),
     };
     (local, o, d)

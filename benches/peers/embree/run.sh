@@ -21,20 +21,9 @@ fi
 out=target/peers/embree
 mkdir -p "$out"
 cargo build --release --locked
-# AVX intrinsics left as calls (a closure in an AVX2 walk, see src/cpu.rs) slow the
-# eight-wide paths by a fifth or more, and SSE4.1 or SSSE3 ones the sampler's lanes
-# (`with_u32x4`) likewise: say so before measuring them.
-# (All of nm's output read, not `grep -q`: under pipefail nm's SIGPIPE would hide a match.)
-if command -v nm >/dev/null; then
-    syms=$(nm -C target/release/kinescope 2>/dev/null || true)
-    avx=$(echo "$syms" | grep -E 'core_arch::x86::(avx|sse41|ssse3)' || true)
-    if [ -z "$syms" ]; then
-        echo "warning: no symbols in target/release/kinescope: out-of-line AVX, SSE4.1 and SSSE3 intrinsics not checked" >&2
-    elif [ -n "$avx" ]; then
-        echo "warning: out-of-line AVX, SSE4.1 or SSSE3 intrinsics in target/release/kinescope:" >&2
-        echo "$avx" >&2
-    fi
-fi
+# AVX intrinsics left as calls slow the eight-wide paths by a third or more, and SSE4.1
+# or SSSE3 ones the sampler's lanes (`with_u32x4`): say so before measuring them.
+bash .ci/check-intrinsics target/release/kinescope || echo "warning: the figures below are not the code's best" >&2
 cc -O3 -march=x86-64 -Wall -o "$out/peer" benches/peers/embree/peer.c -lembree3 -lm
 target/release/kinescope bench --dump "$out/dump"
 echo
