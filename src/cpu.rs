@@ -510,13 +510,8 @@ mod tests {
             -7.25,
             0.1,
         ];
-        let mut state = 0x2545_f491u32;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            special[state as usize % special.len()]
-        };
+        let mut rng = fastrand::Rng::with_seed(0x2545_f491);
+        let mut next = || special[rng.usize(..special.len())];
         // Bits, NaNs as one NaN (the compiler may swap an addition's operands, which
         // picks the other NaN's sign and payload: Rust does not specify them).
         let canon = |x: f32| {
@@ -727,13 +722,8 @@ mod tests {
         }
         let data = crate::geometry::generate::icosphere(4);
         let mesh = Mesh::new(data.positions, data.normals, data.uvs, data.triangles).unwrap();
-        let mut state = 0x9e37_79b9u32;
-        let mut unit = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state as f32 / u32::MAX as f32
-        };
+        let mut rng = fastrand::Rng::with_seed(0x9e37_79b9);
+        let mut unit = || rng.f32();
         let mut point = |r: f32| Vec3A::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 2.0 * r;
         let (mut hits, mut blocked) = (0, 0);
         for i in 0..20_000 {

@@ -289,13 +289,8 @@ mod tests {
         };
         let geom = Geometry::build(vec![], &[], vec![plane(Placement::fixed(&t))]);
         assert!(geom.still_planes[0].is_some());
-        let mut seed = 12345u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32 * 2.0 - 1.0
-        };
+        let mut rng = fastrand::Rng::with_seed(12345);
+        let mut next = move || rng.f32() * 2.0 - 1.0;
         let mut hits = 0;
         for _ in 0..500 {
             let o = Vec3A::new(next() * 20.0, next() * 20.0, next() * 20.0);

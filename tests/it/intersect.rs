@@ -485,13 +485,8 @@ fn a_mesh_bvh_finds_what_testing_every_triangle_finds() {
 fn a_still_placement_inverts_its_matrix_to_the_bit_as_glam_does() {
     // The inverse a still placement gives for every hit (by a stored reciprocal
     // determinant) is glam's, bit for bit, for rotations, scales, shears and mirrors.
-    let mut x = 0x9e37_79b9u32;
-    let mut rnd = || {
-        x ^= x << 13;
-        x ^= x >> 17;
-        x ^= x << 5;
-        (x as f32 / u32::MAX as f32) * 2.0 - 1.0
-    };
+    let mut rng = fastrand::Rng::with_seed(0x9e37_79b9);
+    let mut rnd = || rng.range(-1.0, 1.0);
     for i in 0..20_000 {
         let m = if i % 3 == 0 {
             Transform {
