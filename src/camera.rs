@@ -550,8 +550,8 @@ mod tests {
     fn differentials_in_lanes_are_the_rays_ones_bit_for_bit() {
         let step = Vec2::new(0.7 / 640.0, 0.7 / 480.0);
         let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
-        let [pinhole, ..] = cameras(Vec3A::new(-0.2, 0.2, 0.1));
-        for cam in cameras(Vec3A::new(-0.2, 0.2, 0.1)) {
+        let all = cameras(Vec3A::new(-0.2, 0.2, 0.1));
+        for cam in all {
             for i in 0..50 {
                 let at = |k: usize| {
                     let f = (i * 4 + k) as f32;
@@ -575,7 +575,7 @@ mod tests {
                 }
             }
         }
-        let mut pano = pinhole;
+        let mut pano = all[0];
         pano.projection = Projection::Panoramic;
         let z = [Vec4::ZERO; 3];
         assert!(pano.differentials4(&z, &z, step).is_none());
